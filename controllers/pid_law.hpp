@@ -1,0 +1,72 @@
+#pragma once
+// Shared law of the output-feedback structures of method.md section 2, acting on e = r - y,
+// y = l x:
+//     q(s) = kp + ki/s + kd s (+ ka s^2 for PIDA),   C(s) = -q(s),   L(s) = q(s) l H(s) b e^{-s tau}.
+// PIDA makes the loop neutral: |L(j inf)| = |ka l M^-1 b|.
+// Time-domain law (the simulator's ControllerStateSpace): one state xc = int e, and the
+// derivative/acceleration act on the measurement -y by default; on the error, a reference step
+// adds the impulses kd delta (and ka delta').
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <receptune/controller.hpp>
+#include <receptune/error.hpp>
+
+namespace receptune::controllers {
+
+template <bool Acceleration>
+class PidLaw : public Controller {
+ public:
+  Feedback feedback() const override { return Feedback::Output; }
+  std::vector<std::string> parameter_names(int) const override {
+    if (Acceleration) return {"kp", "ki", "kd", "ka"};
+    return {"kp", "ki", "kd"};
+  }
+  Eigen::RowVectorXcd transfer(cplx s, const Eigen::VectorXd& t, int) const override {
+    cplx q = t[0] + t[1] / s + t[2] * s;
+    if (Acceleration) q += t[3] * s * s;
+    Eigen::RowVectorXcd c(1);
+    c(0) = -q;
+    return c;
+  }
+  int integrators(const Eigen::VectorXd& theta) const override { return theta[1] != 0.0 ? 1 : 0; }
+  bool neutral() const override { return Acceleration; }
+  std::optional<double> high_frequency_gain(const Plant& plant, const Eigen::VectorXd& theta) const override {
+    if (!Acceleration) return std::nullopt;
+    auto mb = plant.inverse_mass_times_b();
+    auto l = plant.sensor();
+    if (!mb || !l) return std::nullopt;
+    return std::abs(theta[3] * l->dot(*mb));
+  }
+  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& t, DerivativeOn on) const override {
+    auto lopt = plant.sensor();
+    if (!lopt) throw Error(name() + ": the time-domain law needs the sensor row l (a matrix plant)");
+    const Eigen::VectorXd& l = *lopt;
+    const int n = plant.dofs();
+    const double ka = Acceleration ? t[3] : 0.0;
+    ControllerStateSpace ss;
+    ss.A = Eigen::MatrixXd::Zero(1, 1);
+    ss.Bz = Eigen::MatrixXd::Zero(1, 3 * n);
+    ss.Bz.block(0, 0, 1, n) = -l.transpose();  // xc' = e = r - l x
+    ss.Br = Eigen::VectorXd::Ones(1);
+    ss.C = Eigen::RowVectorXd::Constant(1, t[1]);
+    ss.Dz = Eigen::RowVectorXd::Zero(3 * n);
+    ss.Dz.segment(0, n) = -t[0] * l.transpose();
+    ss.Dz.segment(n, n) = -t[2] * l.transpose();
+    ss.Dz.segment(2 * n, n) = -ka * l.transpose();
+    ss.Dr = t[0];
+    if (on == DerivativeOn::Error) {
+      ss.Dr1 = t[2];
+      ss.Dr2 = ka;
+    }
+    return ss;
+  }
+  void default_bounds(int, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    const int p = Acceleration ? 4 : 3;
+    lower = Eigen::VectorXd::Constant(p, -10.0);
+    upper = Eigen::VectorXd::Constant(p, 10.0);
+  }
+};
+
+}  // namespace receptune::controllers

@@ -1,0 +1,77 @@
+#pragma once
+// A controller structure (method.md section 2) is a plugin: it names its gains, gives its transfer
+// C(s; theta) from the measured signal to the control, and its time-domain law. The framework forms
+// the loop gain from it:
+//     L(s) = -C(s; theta) H(s) b e^{-s tau}        (state feedback:  C is a 1 x n row)
+//     L(s) = -C(s; theta) l H(s) b e^{-s tau}      (output feedback: C is 1 x 1)
+// so that the closed loop is 1 + L(s) = 0. With this sign, RE is C = (s f + g)^T and PID is
+// C = -(kp + ki/s + kd s): u = -q(s) y, i.e. q(s) acting on e = r - y.
+// Linearity in the gains is a fast path (Loop::regressor), not an assumption: a structure that
+// is not linear (e.g. a derivative filter constant) returns linear_in_gains() == false.
+#include <Eigen/Dense>
+#include <complex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <receptune/plant.hpp>
+
+namespace receptune {
+
+enum class Feedback { State, Output };
+enum class DerivativeOn { Measurement, Error };
+
+/// The controller's time-domain law as an LTI system, used by the simulator:
+///     xc' = A xc + Bz z + Br r,    v = C xc + Dz z + Dr r + Dr1 r' + Dr2 r''
+/// with z = [x; x'; x''] (3n) measured at time t, and the plant force b v(t - tau) (the delay sits
+/// between measurement and actuation). Dr1/Dr2 are nonzero only for derivative/acceleration on the
+/// error: a reference step then gives impulses (Dr1 delta, Dr2 delta').
+struct ControllerStateSpace {
+  Eigen::MatrixXd A;      ///< nc x nc
+  Eigen::MatrixXd Bz;     ///< nc x 3n
+  Eigen::VectorXd Br;     ///< nc
+  Eigen::RowVectorXd C;   ///< 1 x nc
+  Eigen::RowVectorXd Dz;  ///< 1 x 3n
+  double Dr = 0.0;
+  double Dr1 = 0.0;
+  double Dr2 = 0.0;
+  /// True when Dz has nonzero acceleration entries: the closed loop is a neutral delay system.
+  bool uses_acceleration() const;
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+
+  /// Registry name, e.g. "PID".
+  virtual std::string name() const = 0;
+  virtual std::string description() const = 0;
+  virtual Feedback feedback() const = 0;
+  /// Gain names in the order the user types them (RE: f1..fn, g1..gn; PID: kp, ki, kd).
+  virtual std::vector<std::string> parameter_names(int dofs) const = 0;
+  int parameter_count(int dofs) const { return static_cast<int>(parameter_names(dofs).size()); }
+
+  /// C(s; theta): 1 x n (State) or 1 x 1 (Output).
+  virtual Eigen::RowVectorXcd transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const = 0;
+  /// When true, C is linear in theta, so L(s; theta) = phi(s)^T theta with phi_k = L(s; e_k).
+  virtual bool linear_in_gains() const { return true; }
+  /// Order of the pole of C(s) at s = 0 (1 for an integrator), for the theta at hand.
+  virtual int integrators(const Eigen::VectorXd& theta) const { (void)theta; return 0; }
+  /// True when L(jw) does not vanish as w -> inf for general gains (RD, PIDA): a neutral closed loop.
+  virtual bool neutral() const { return false; }
+  /// |L(j inf)| for neutral structures (method.md section 2), nullopt if it cannot be known
+  /// for this plant (e.g. measured data without M).
+  virtual std::optional<double> high_frequency_gain(const Plant& plant, const Eigen::VectorXd& theta) const {
+    (void)plant; (void)theta;
+    return std::nullopt;
+  }
+  /// The time-domain law (see ControllerStateSpace). Needs the sensor row for output feedback.
+  virtual ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& theta,
+                                        DerivativeOn derivative_on) const = 0;
+  /// Default search box when the problem file gives none.
+  virtual void default_bounds(int dofs, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
+  /// Throws Error if theta is not admissible for this structure (size is checked by the framework).
+  virtual void validate(const Eigen::VectorXd& theta) const { (void)theta; }
+};
+
+}  // namespace receptune

@@ -1,0 +1,53 @@
+#pragma once
+// A plant given by its matrices. H(s) b is obtained by an LU solve of (M s^2 + C s + K) x = b,
+// which is stable at any complex s (no explicit inverse, no modal truncation), and works for
+// non-symmetric C, K and singular M. Poles come from the quadratic eigenvalue problem through
+// a companion linearisation (generalised eigenproblem, so singular M is fine).
+#include <receptune/plant.hpp>
+
+namespace receptune {
+
+struct MatrixPlantData {
+  Eigen::MatrixXd M, C, K;
+  Eigen::VectorXd b;  ///< actuator column B (m = 1)
+  Eigen::VectorXd l;  ///< sensor row (y = l x)
+};
+
+class MatrixPlant final : public Plant {
+ public:
+  /// Validates sizes and finiteness; throws Error with a one-line message otherwise.
+  explicit MatrixPlant(MatrixPlantData data);
+
+  int dofs() const override { return static_cast<int>(d_.M.rows()); }
+  bool has_state_column() const override { return true; }
+  Eigen::VectorXcd receptance_column(cplx s) const override;
+  cplx output_receptance(cplx s) const override;
+  bool evaluates_off_axis() const override { return true; }
+  const OpenLoopPoles& poles() const override { return poles_; }
+  std::optional<Eigen::VectorXd> inverse_mass_times_b() const override { return minv_b_; }
+  std::optional<Eigen::VectorXd> sensor() const override { return d_.l; }
+  std::optional<Eigen::VectorXd> actuator() const override { return d_.b; }
+  std::string describe() const override;
+
+  const MatrixPlantData& data() const { return d_; }
+
+ private:
+  MatrixPlantData d_;
+  OpenLoopPoles poles_;
+  std::optional<Eigen::VectorXd> minv_b_;
+  // Hessenberg form of the first-order realisation (used for n > 6 with invertible M).
+  bool use_hessenberg_ = false;
+  Eigen::MatrixXd hess_, Q_;
+  Eigen::VectorXd qtb_;
+};
+
+/// Roots of det(M s^2 + C s + K) (finite ones only), via the generalised eigenproblem of the
+/// companion pencil. Exposed for tests and the roots module.
+std::vector<cplx> quadratic_eigenvalues(const Eigen::MatrixXd& M, const Eigen::MatrixXd& C,
+                                        const Eigen::MatrixXd& K);
+
+/// Classifies poles into P, on-axis poles (with multiplicity) and lightly damped modes.
+/// `axis_tol` is relative to max(1, |p|).
+OpenLoopPoles classify_poles(const std::vector<cplx>& poles, double axis_tol = 1e-9);
+
+}  // namespace receptune

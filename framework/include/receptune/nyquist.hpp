@@ -1,0 +1,84 @@
+#pragma once
+// Exact Nyquist analysis of 1 + L(s) = 0 with the delay kept exact (method.md section 3):
+// winding number of 1 + L over the full contour (conjugate symmetry, right indentations around
+// every pole on the imaginary axis, closing arc), adaptive frequency grid, the stability verdict
+// Z = P - N_ccw = 0 plus the neutral condition |L(j inf)| < 1, the achieved Ms with refined
+// minimum distance to -1, every gain margin and phase margin.
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <receptune/loop.hpp>
+
+namespace receptune {
+
+struct NyquistOptions {
+  /// Successive grid points of 1 + L (and of L where |L| > 1e-2) differ by less than this angle.
+  double max_angle_deg = 5.0;
+  /// ... and by less than this relative change of magnitude.
+  double max_relative_step = 0.05;
+  /// Indentation radius around an axis pole at j w0: eps = indentation_radius * max(1, w0).
+  double indentation_radius = 1e-7;
+  /// For strictly proper loops the grid ends where |L| stays below this for good.
+  double tail_level = 1e-4;
+  /// Hard cap on the number of grid points on the positive axis (a warning says when it binds).
+  int max_points = 400000;
+  /// Extra multiplier on the initial density (tests use it to show grid independence).
+  double density = 1.0;
+  /// Keep the grid and curve in the report (plots); off for speed.
+  bool keep_curve = true;
+};
+
+struct NyquistReport {
+  bool stable = false;
+  int rhp_poles = 0;          ///< P
+  int encirclements_ccw = 0;  ///< counter-clockwise encirclements of -1 (= P - Z)
+  int closed_loop_rhp = 0;    ///< Z = P - encirclements_ccw (when the neutral condition holds)
+  double min_distance = 0.0;  ///< min_w |1 + L(jw)|
+  double ms = 0.0;            ///< 1 / min_distance
+  double w_min_distance = 0.0;
+  std::vector<double> gain_margins_db;        ///< ascending
+  std::vector<double> gain_margin_frequencies;
+  std::vector<double> phase_margins_deg;      ///< in order of frequency
+  std::vector<double> phase_margin_frequencies;
+  std::optional<double> high_frequency_gain;  ///< |L(j inf)|, neutral structures only
+  double winding_residual = 0.0;  ///< distance of the total winding (in turns) from an integer
+  int grid_points = 0;
+  std::string reason;             ///< why unstable, in words
+  std::vector<std::string> warnings;
+  std::vector<double> w;          ///< positive-axis grid (when keep_curve)
+  std::vector<cplx> curve;        ///< L(jw) on it
+};
+
+/// The loop as the analysis sees it: a function plus what is known about its poles.
+struct LoopFunction {
+  std::function<cplx(cplx)> L;                      ///< exact L(s)
+  std::function<double(double)> magnitude;          ///< |L(jw)| (delay-free evaluation; optional)
+  bool off_axis = true;                             ///< L may be evaluated off the axis
+  int poles_at_origin = 0;
+  std::vector<double> axis_poles;                   ///< w > 0 of poles on the axis
+  std::vector<double> hint_frequencies;             ///< where features are (lightly damped modes)
+  std::vector<double> hint_bandwidths;              ///< their half-widths
+  int rhp_poles = 0;                                ///< P
+  std::optional<double> high_frequency_gain;        ///< |L(j inf)| when it does not vanish
+  bool neutral = false;
+  double delay = 0.0;
+  double band_lo = 0.0, band_hi = std::numeric_limits<double>::infinity();  ///< where L is known
+};
+
+NyquistReport analyze_nyquist(const LoopFunction& loop, const NyquistOptions& options = {});
+/// Convenience: the loop of a plant/controller/delay at gains theta.
+LoopFunction make_loop_function(const Loop& loop, const Eigen::VectorXd& theta);
+NyquistReport analyze_nyquist(const Loop& loop, const Eigen::VectorXd& theta,
+                              const NyquistOptions& options = {});
+
+/// Winding (radians) of 1 + L across an indentation around an axis pole, from the values just
+/// before (z0) and after (z1) it and the local pole order k: the principal continuation nearest
+/// -k*pi (the exact limit as the radius goes to zero). Shared by the exact analysis (for data that
+/// cannot be evaluated off the axis) and the fast grid assessment.
+double indentation_winding(cplx z0, cplx z1, int order);
+/// Local pole order from |L| at distances eps and 2 eps from the pole (rounded log2 ratio).
+int local_pole_order(double mag_eps, double mag_2eps);
+
+}  // namespace receptune

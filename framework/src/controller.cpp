@@ -1,0 +1,18 @@
+#include <receptune/controller.hpp>
+
+namespace receptune {
+
+bool ControllerStateSpace::uses_acceleration() const {
+  const Eigen::Index n3 = Dz.size();
+  if (n3 == 0) return false;
+  const Eigen::Index n = n3 / 3;
+  return !Dz.tail(n).isZero(0.0);
+}
+
+void Controller::default_bounds(int dofs, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
+  const int p = parameter_count(dofs);
+  lower = Eigen::VectorXd::Constant(p, -10.0);
+  upper = Eigen::VectorXd::Constant(p, 10.0);
+}
+
+}  // namespace receptune

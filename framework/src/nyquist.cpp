@@ -1,0 +1,508 @@
+// Exact Nyquist analysis (method.md section 3). See nyquist.hpp for the contract.
+//
+// Contour: up the imaginary axis from -j inf to +j inf, indented to the right around every pole
+// of L on the axis (radius eps), closed by a large right half-circle: clockwise around the right
+// half-plane. By the argument principle the total change of arg(1 + L) along it is
+// -2 pi (Z - P), so  encirclements_ccw := (total change) / (2 pi) = P - Z  and the closed loop is
+// stable iff encirclements_ccw == P (and, for neutral loops, |L(j inf)| < 1).
+// Conjugate symmetry (L(-jw) = conj L(jw)) gives the negative half from the positive one.
+#include <receptune/nyquist.hpp>
+
+#include <algorithm>
+#include <boost/math/tools/minima.hpp>
+#include <boost/math/tools/roots.hpp>
+#include <cmath>
+#include <sstream>
+
+#include <receptune/error.hpp>
+
+namespace receptune {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct Sample {
+  double w;
+  cplx L;
+};
+
+double step_angle(cplx a, cplx b) { return std::arg(b * std::conj(a)); }
+
+bool finite(cplx z) { return std::isfinite(z.real()) && std::isfinite(z.imag()); }
+
+class Analyzer {
+ public:
+  Analyzer(const LoopFunction& f, const NyquistOptions& o) : f_(f), o_(o) {
+    max_angle_ = o.max_angle_deg * kPi / 180.0;
+  }
+
+  NyquistReport run();
+
+ private:
+  cplx L(double w) const { return f_.L(cplx(0.0, w)); }
+  double mag(double w) const { return f_.magnitude ? f_.magnitude(w) : std::abs(L(w)); }
+  bool needs_split(const Sample& a, const Sample& b) const;
+  std::vector<Sample> sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped);
+  double indentation(double w0, int order_hint, const Sample& before, const Sample& after);
+  double choose_upper_frequency(double scale, std::vector<std::string>& warnings, double& tail_sup);
+
+  const LoopFunction& f_;
+  const NyquistOptions& o_;
+  double max_angle_;
+  int points_ = 0;
+};
+
+bool Analyzer::needs_split(const Sample& a, const Sample& b) const {
+  const cplx za = 1.0 + a.L, zb = 1.0 + b.L;
+  const double ma = std::abs(za), mb = std::abs(zb);
+  if (std::abs(step_angle(za, zb)) > max_angle_) return true;
+  if (std::abs(zb - za) > o_.max_relative_step * std::max(ma, mb)) return true;
+  // L itself where it matters for margins (crossings of the negative real axis and of |L| = 1).
+  const double la = std::abs(a.L), lb = std::abs(b.L);
+  if (std::max(la, lb) > 1e-2) {
+    if (std::abs(step_angle(a.L, b.L)) > max_angle_) return true;
+    if (std::abs(lb - la) > o_.max_relative_step * std::max(la, lb)) return true;
+  }
+  return false;
+}
+
+std::vector<Sample> Analyzer::sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped) {
+  std::vector<double> w;
+  w.push_back(a);
+  for (double x : seeds)
+    if (x > a && x < b) w.push_back(x);
+  w.push_back(b);
+  std::sort(w.begin(), w.end());
+  w.erase(std::unique(w.begin(), w.end()), w.end());
+  std::vector<Sample> s;
+  s.reserve(w.size() * 2);
+  for (double x : w) s.push_back({x, L(x)});
+  points_ += static_cast<int>(s.size());
+  // Bisect every interval that fails the smoothness test, pass after pass.
+  for (int pass = 0; pass < 60; ++pass) {
+    std::vector<Sample> next;
+    next.reserve(s.size() * 2);
+    bool split_any = false;
+    for (size_t i = 0; i + 1 < s.size(); ++i) {
+      next.push_back(s[i]);
+      const double wa = s[i].w, wb = s[i + 1].w;
+      const bool resolvable = (wb - wa) > 1e-13 * std::max(1.0, wb);
+      if (resolvable && points_ < o_.max_points && needs_split(s[i], s[i + 1])) {
+        const double wm = 0.5 * (wa + wb);
+        next.push_back({wm, L(wm)});
+        ++points_;
+        split_any = true;
+      }
+    }
+    next.push_back(s.back());
+    s.swap(next);
+    if (!split_any) break;
+    if (points_ >= o_.max_points) {
+      capped = true;
+      break;
+    }
+  }
+  return s;
+}
+
+// Winding of 1 + L along the right half-circle s = j w0 + eps e^{j phi}, phi: -pi/2 -> pi/2.
+double Analyzer::indentation(double w0, int order_hint, const Sample& before, const Sample& after) {
+  const double eps = o_.indentation_radius * std::max(1.0, w0);
+  if (!f_.off_axis) {
+    // Data known only on the axis: the exact eps -> 0 limit from the local pole order.
+    const int k = order_hint >= 0 ? order_hint : local_pole_order(std::abs(after.L), std::abs(L(w0 + 2 * eps)));
+    return indentation_winding(1.0 + before.L, 1.0 + after.L, k);
+  }
+  auto z = [&](double phi) { return 1.0 + f_.L(cplx(0.0, w0) + eps * std::exp(cplx(0.0, phi))); };
+  std::vector<std::pair<double, cplx>> pts;
+  const int n0 = 64;
+  for (int i = 0; i <= n0; ++i) {
+    double phi = -kPi / 2 + kPi * i / n0;
+    pts.push_back({phi, z(phi)});
+  }
+  for (int pass = 0; pass < 30; ++pass) {
+    std::vector<std::pair<double, cplx>> next;
+    bool split = false;
+    for (size_t i = 0; i + 1 < pts.size(); ++i) {
+      next.push_back(pts[i]);
+      if (std::abs(step_angle(pts[i].second, pts[i + 1].second)) > max_angle_ &&
+          pts[i + 1].first - pts[i].first > 1e-12) {
+        double pm = 0.5 * (pts[i].first + pts[i + 1].first);
+        next.push_back({pm, z(pm)});
+        split = true;
+      }
+    }
+    next.push_back(pts.back());
+    pts.swap(next);
+    if (!split) break;
+  }
+  double total = 0.0;
+  // Connect the axis samples to the arc ends (identical points up to rounding).
+  total += step_angle(1.0 + before.L, pts.front().second);
+  for (size_t i = 0; i + 1 < pts.size(); ++i) total += step_angle(pts[i].second, pts[i + 1].second);
+  total += step_angle(pts.back().second, 1.0 + after.L);
+  return total;
+}
+
+// Upper end W of the sampled band: beyond it |L| stays below tail_level (strictly proper loops)
+// or within a small margin of its limit |L(j inf)| < 1 (neutral loops), judged on the delay-free
+// magnitude, which is smooth (the delay only rotates L).
+double Analyzer::choose_upper_frequency(double scale, std::vector<std::string>& warnings, double& tail_sup) {
+  const double hf = f_.high_frequency_gain.value_or(0.0);
+  const bool neutral = f_.neutral;
+  const double top = std::min(f_.band_hi, scale * 1e9);
+  std::vector<double> w, m;
+  for (double x = scale * 1e-3; x <= top * 1.0000001; x *= std::pow(10.0, 1.0 / 40.0)) {
+    w.push_back(x);
+    m.push_back(mag(x));
+  }
+  if (w.empty()) return std::min(scale, f_.band_hi);
+  // suffix sup of the magnitude
+  std::vector<double> sup(m.size());
+  double run = neutral ? hf : 0.0;
+  for (size_t i = m.size(); i-- > 0;) {
+    if (std::isfinite(m[i])) run = std::max(run, m[i]);
+    sup[i] = run;
+  }
+  const double need_hi = std::max(scale * 10.0, 1.0);
+  const double level = neutral ? hf + std::max(1e-6, 1e-4 * hf) : o_.tail_level;
+  size_t idx = w.size() - 1;
+  for (size_t i = 0; i < w.size(); ++i)
+    if (w[i] >= need_hi && sup[i] <= level) {
+      idx = i;
+      break;
+    }
+  double W = w[idx];
+  // Cap the delay-resolving sample count (about 360/max_angle points per 2 pi of w tau).
+  if (f_.delay > 0) {
+    const double per_rad = 1.0 / max_angle_;
+    const double wcap = 0.5 * o_.max_points / (per_rad * f_.delay);
+    if (W > wcap && neutral) {
+      std::ostringstream os;
+      os << "neutral tail truncated at w = " << wcap << " (|L| there within " << (sup[idx] - hf)
+         << " of its limit would need w = " << W << ")";
+      W = wcap;
+      warnings.push_back(os.str());
+    }
+  }
+  if (W >= f_.band_hi) {
+    W = f_.band_hi;
+    if (!neutral && mag(W) > o_.tail_level) {
+      std::ostringstream os;
+      os << "|L| = " << mag(W) << " at the top of the known band (w = " << W
+         << "): the curve above it is extrapolated";
+      warnings.push_back(os.str());
+    }
+  }
+  // sup of |L| over [W, inf)
+  tail_sup = neutral ? hf : 0.0;
+  for (size_t i = 0; i < w.size(); ++i)
+    if (w[i] >= W && std::isfinite(m[i])) tail_sup = std::max(tail_sup, m[i]);
+  return W;
+}
+
+NyquistReport Analyzer::run() {
+  NyquistReport r;
+  r.rhp_poles = f_.rhp_poles;
+  r.high_frequency_gain = f_.neutral ? f_.high_frequency_gain : std::nullopt;
+  if (f_.neutral && !f_.high_frequency_gain)
+    r.warnings.push_back("neutral loop with unknown |L(j inf)|: estimated from the top of the band");
+
+  // Characteristic frequency scale of the loop.
+  double scale = 1.0;
+  for (double w : f_.hint_frequencies) scale = std::max(scale, w);
+  for (double w : f_.axis_poles) scale = std::max(scale, w);
+  if (f_.delay > 0) scale = std::max(scale, 1.0 / f_.delay);
+  double low = scale;
+  for (double w : f_.hint_frequencies)
+    if (w > 0) low = std::min(low, w);
+  for (double w : f_.axis_poles) low = std::min(low, w);
+  if (f_.delay > 0) low = std::min(low, 1.0 / f_.delay);
+
+  double tail_sup = 0.0;
+  double W = choose_upper_frequency(scale, r.warnings, tail_sup);
+  std::optional<double> hf = f_.high_frequency_gain;
+  if (f_.neutral && !hf) {
+    hf = mag(W);
+    r.high_frequency_gain = hf;
+    tail_sup = std::max(tail_sup, *hf);
+  }
+  for (double w : f_.axis_poles) W = std::max(W, 2.0 * w);
+
+  // Seed points: a log grid, the delay rotation (pi/4 per step), and every lightly damped mode
+  // with points at fractions of its half-power width (a 2000-point log grid misses such peaks).
+  std::vector<double> seeds;
+  const double dens = std::max(0.1, o_.density);
+  const double w_start = std::max(low * 1e-4, 1e-12);
+  const int per_decade = static_cast<int>(std::ceil(40 * dens));
+  for (double x = w_start; x < W; x *= std::pow(10.0, 1.0 / per_decade)) seeds.push_back(x);
+  if (f_.delay > 0) {
+    const double dw = (kPi / 4) / f_.delay / dens;
+    // Only where L is not negligible (judged on the delay-free magnitude) to keep it cheap.
+    for (double x = dw; x < W; x += dw)
+      if (f_.neutral || mag(x) > 1e-3 * o_.tail_level) seeds.push_back(x);
+  }
+  for (size_t i = 0; i < f_.hint_frequencies.size(); ++i) {
+    const double w0 = f_.hint_frequencies[i];
+    const double bw = i < f_.hint_bandwidths.size() ? std::max(f_.hint_bandwidths[i], 1e-9 * w0) : 1e-3 * w0;
+    seeds.push_back(w0);
+    for (double k : {0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0}) {
+      seeds.push_back(w0 - k * bw / dens);
+      seeds.push_back(w0 + k * bw / dens);
+    }
+  }
+
+  // Segments of the positive axis between the indentations.
+  std::vector<double> poles = f_.axis_poles;
+  std::sort(poles.begin(), poles.end());
+  const double eps0 = o_.indentation_radius;
+  struct Segment {
+    double a, b;
+  };
+  std::vector<Segment> segs;
+  double a = f_.poles_at_origin > 0 ? eps0 : 0.0;
+  for (double wp : poles) {
+    const double eps = o_.indentation_radius * std::max(1.0, wp);
+    segs.push_back({a, wp - eps});
+    a = wp + eps;
+  }
+  segs.push_back({a, W});
+
+  bool capped = false;
+  std::vector<std::vector<Sample>> curves;
+  for (const auto& sg : segs) {
+    // Near an indentation |L| blows up: add log-spaced points approaching the pole.
+    std::vector<double> sd = seeds;
+    for (double wp : poles) {
+      const double eps = o_.indentation_radius * std::max(1.0, wp);
+      for (double d = eps; d < 0.5 * wp; d *= 2.0) {
+        sd.push_back(wp - d);
+        sd.push_back(wp + d);
+      }
+    }
+    if (f_.poles_at_origin > 0)
+      for (double d = eps0; d < w_start; d *= 2.0) sd.push_back(d);
+    curves.push_back(sample_segment(sg.a, sg.b, sd, capped));
+  }
+  if (capped) r.warnings.push_back("grid capped at " + std::to_string(o_.max_points) + " points");
+
+  // ---- winding number ----
+  double total = 0.0;
+  for (const auto& c : curves)
+    for (size_t i = 0; i + 1 < c.size(); ++i) total += 2.0 * step_angle(1.0 + c[i].L, 1.0 + c[i + 1].L);
+  if (f_.poles_at_origin > 0) {
+    const Sample& after = curves.front().front();
+    Sample before{-after.w, std::conj(after.L)};
+    total += indentation(0.0, f_.off_axis ? -1 : f_.poles_at_origin, before, after);
+  }
+  for (size_t k = 0; k < poles.size(); ++k)
+    total += 2.0 * indentation(poles[k], -1, curves[k].back(), curves[k + 1].front());
+  // Closing: from +jW through the right half-plane to -jW. Beyond W, |L| < 1, so 1 + L stays in
+  // the open right half-plane and the change is the difference of principal arguments.
+  const cplx zW = 1.0 + curves.back().back().L;
+  if (tail_sup < 1.0) {
+    total += -2.0 * std::arg(zW);
+  } else {
+    r.warnings.push_back("|L| >= 1 beyond the sampled band: winding number not defined by the tail");
+    total += -2.0 * std::arg(zW);
+  }
+  const double turns = total / (2 * kPi);
+  r.encirclements_ccw = static_cast<int>(std::lround(turns));
+  r.winding_residual = std::abs(turns - r.encirclements_ccw);
+  r.closed_loop_rhp = r.rhp_poles - r.encirclements_ccw;
+
+  // ---- minimum distance to -1 (refined) ----
+  double best = std::numeric_limits<double>::infinity(), wbest = 0.0;
+  auto dist = [&](double w) { return std::abs(1.0 + L(w)); };
+  for (const auto& c : curves) {
+    std::vector<std::pair<double, size_t>> minima;
+    for (size_t i = 0; i < c.size(); ++i) {
+      const double d = std::abs(1.0 + c[i].L);
+      const bool left = i == 0 || d <= std::abs(1.0 + c[i - 1].L);
+      const bool right = i + 1 == c.size() || d <= std::abs(1.0 + c[i + 1].L);
+      if (left && right) minima.push_back({d, i});
+    }
+    std::sort(minima.begin(), minima.end());
+    if (minima.size() > 40) minima.resize(40);
+    for (auto [d, i] : minima) {
+      double wm = c[i].w, dm = d;
+      if (i > 0 && i + 1 < c.size()) {
+        auto res = boost::math::tools::brent_find_minima(dist, c[i - 1].w, c[i + 1].w,
+                                                         std::numeric_limits<double>::digits / 2 + 4);
+        if (res.second < dm) {
+          wm = res.first;
+          dm = res.second;
+        }
+      }
+      if (dm < best) {
+        best = dm;
+        wbest = wm;
+      }
+    }
+  }
+  if (f_.neutral && hf) {
+    // Over the tail the rotating e^{-jw tau} brings L as close to -|L| as we like: inf >= 1 - sup|L|.
+    const double tail_min = 1.0 - tail_sup;
+    if (tail_min < best) {
+      best = std::max(tail_min, 0.0);
+      wbest = std::numeric_limits<double>::infinity();
+    }
+  }
+  r.min_distance = best;
+  r.ms = best > 0 ? 1.0 / best : std::numeric_limits<double>::infinity();
+  r.w_min_distance = wbest;
+
+  // ---- gain and phase margins ----
+  std::vector<std::pair<double, double>> gms;  // (dB, w)
+  auto im_at = [&](double w) { return L(w).imag(); };
+  auto mag1_at = [&](double w) { return std::abs(L(w)) - 1.0; };
+  boost::math::tools::eps_tolerance<double> tol(48);
+  for (const auto& c : curves) {
+    if (&c == &curves.front() && c.front().w == 0.0 && c.front().L.real() < 0 &&
+        std::abs(c.front().L.imag()) <= 1e-12 * std::abs(c.front().L))
+      gms.push_back({-20 * std::log10(std::abs(c.front().L)), 0.0});
+    for (size_t i = 0; i + 1 < c.size(); ++i) {
+      const Sample &p = c[i], &q = c[i + 1];
+      if (p.w == 0.0) continue;
+      const double ip = p.L.imag(), iq = q.L.imag();
+      if ((ip < 0) != (iq < 0) && (p.L.real() < 0 || q.L.real() < 0)) {
+        std::uintmax_t it = 60;
+        auto root = boost::math::tools::toms748_solve(im_at, p.w, q.w, ip, iq, tol, it);
+        const double w = 0.5 * (root.first + root.second);
+        const cplx Lw = L(w);
+        if (Lw.real() < 0) gms.push_back({-20 * std::log10(std::abs(Lw)), w});
+      }
+      const double mp = std::abs(p.L) - 1.0, mq = std::abs(q.L) - 1.0;
+      if ((mp < 0) != (mq < 0)) {
+        std::uintmax_t it = 60;
+        auto root = boost::math::tools::toms748_solve(mag1_at, p.w, q.w, mp, mq, tol, it);
+        const double w = 0.5 * (root.first + root.second);
+        double pm = 180.0 + std::arg(L(w)) * 180.0 / kPi;
+        if (pm > 180.0) pm -= 360.0;
+        r.phase_margins_deg.push_back(pm);
+        r.phase_margin_frequencies.push_back(w);
+      }
+    }
+  }
+  std::sort(gms.begin(), gms.end());
+  for (auto [db, w] : gms) {
+    r.gain_margins_db.push_back(db);
+    r.gain_margin_frequencies.push_back(w);
+  }
+
+  // ---- verdict ----
+  r.stable = true;
+  std::ostringstream why;
+  if (r.winding_residual > 0.05) {
+    r.stable = false;
+    why << "winding number not resolved (residual " << r.winding_residual << " turns); ";
+  }
+  if (f_.neutral && hf && *hf >= 1.0) {
+    r.stable = false;
+    why << "neutral loop with |L(j inf)| = " << *hf << " >= 1 (infinitely many roots near or right of the axis); ";
+  }
+  if (r.encirclements_ccw != r.rhp_poles) {
+    r.stable = false;
+    why << "N_ccw = " << r.encirclements_ccw << " but P = " << r.rhp_poles << ": Z = " << r.closed_loop_rhp
+        << " closed-loop poles in the right half-plane; ";
+  }
+  if (best <= 1e-12) {
+    r.stable = false;
+    why << "the curve passes through -1 (closed-loop pole on the imaginary axis); ";
+  }
+  r.reason = why.str();
+  if (!r.reason.empty()) r.reason.resize(r.reason.size() - 2);
+
+  for (const auto& c : curves) r.grid_points += static_cast<int>(c.size());
+  if (o_.keep_curve)
+    for (const auto& c : curves)
+      for (const auto& s : c) {
+        r.w.push_back(s.w);
+        r.curve.push_back(s.L);
+      }
+  if (f_.band_lo > 0) {
+    std::ostringstream os;
+    os << "below the measured band (w < " << f_.band_lo << ") the plant is held at its value at the band edge";
+    r.warnings.push_back(os.str());
+  }
+  if (std::isfinite(f_.band_hi)) {
+    std::ostringstream os;
+    os << "above the measured band (w > " << f_.band_hi << ") the plant is extrapolated as a mass line (1/w^2)";
+    r.warnings.push_back(os.str());
+  }
+  return r;
+}
+
+}  // namespace
+
+double indentation_winding(cplx z0, cplx z1, int order) {
+  const double d = step_angle(z0, z1);
+  const double target = -order * kPi;
+  return d + 2 * kPi * std::round((target - d) / (2 * kPi));
+}
+
+int local_pole_order(double mag_eps, double mag_2eps) {
+  if (!(mag_eps > 0) || !(mag_2eps > 0)) return 0;
+  return std::max(0, static_cast<int>(std::lround(std::log2(mag_eps / mag_2eps))));
+}
+
+NyquistReport analyze_nyquist(const LoopFunction& loop, const NyquistOptions& options) {
+  if (!loop.L) throw Error("Nyquist analysis without a loop function");
+  if (!(options.max_angle_deg > 0) || !(options.max_relative_step > 0) || !(options.indentation_radius > 0))
+    throw Error("Nyquist options must be positive");
+  Analyzer a(loop, options);
+  return a.run();
+}
+
+LoopFunction make_loop_function(const Loop& loop, const Eigen::VectorXd& theta) {
+  loop.check_gains(theta);
+  LoopFunction f;
+  const Plant& plant = loop.plant();
+  const double lo = plant.min_frequency(), hi = plant.max_frequency();
+  const bool measured = !plant.evaluates_off_axis();
+  const double tau = loop.delay();
+  // Measured data: outside the band the plant is held (below) or extrapolated as a mass line
+  // (above); the report says so. Matrix plants are exact everywhere.
+  const bool output = loop.controller().feedback() == Feedback::Output;
+  const int n = plant.dofs();
+  const double hf_power = loop.controller().neutral() ? 0.0 : 1.0;
+  auto plant_point = [&loop, theta, lo, hi, measured, output, n, hf_power](cplx s) -> cplx {
+    if (!measured) return loop.L_undelayed(s, theta);
+    const double w = s.imag();
+    if (w >= lo && w <= hi) return loop.L_undelayed(s, theta);
+    const double we = w < lo ? lo : hi;
+    const cplx edge = loop.L_undelayed(cplx(0, we), theta);
+    if (output) {
+      // Plant part held (below) or continued as a mass line 1/w^2 (above); controller exact.
+      const cplx c_edge = loop.controller().transfer(cplx(0, we), theta, n)(0);
+      const cplx c_here = loop.controller().transfer(s, theta, n)(0);
+      const double plant_scale = w < lo ? 1.0 : (hi * hi) / (w * w);
+      return c_edge == cplx(0.0) ? cplx(0.0) : edge / c_edge * c_here * plant_scale;
+    }
+    // State feedback on measured columns: the loop held below, decaying like its structure above.
+    return w < lo ? edge : edge * std::pow(hi / w, hf_power);
+  };
+  f.L = [plant_point, tau](cplx s) { return plant_point(s) * std::exp(-s * tau); };
+  f.magnitude = [plant_point](double w) { return std::abs(plant_point(cplx(0.0, w))); };
+  f.off_axis = !measured;
+  f.poles_at_origin = loop.poles_at_origin(theta);
+  f.axis_poles = loop.axis_poles_positive();
+  f.hint_frequencies = plant.poles().mode_frequencies;
+  f.hint_bandwidths = plant.poles().mode_bandwidths;
+  f.rhp_poles = plant.poles().rhp_count;
+  f.neutral = loop.controller().neutral();
+  f.high_frequency_gain = loop.high_frequency_gain(theta);
+  f.delay = tau;
+  if (measured) {
+    f.band_lo = lo;
+    f.band_hi = hi;
+  }
+  return f;
+}
+
+NyquistReport analyze_nyquist(const Loop& loop, const Eigen::VectorXd& theta, const NyquistOptions& options) {
+  return analyze_nyquist(make_loop_function(loop, theta), options);
+}
+
+}  // namespace receptune

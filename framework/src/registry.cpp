@@ -1,0 +1,62 @@
+#include <receptune/registry.hpp>
+
+#include <algorithm>
+#include <cctype>
+
+#include <receptune/controller.hpp>
+#include <receptune/optimizer.hpp>
+
+namespace receptune {
+
+namespace {
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+}  // namespace
+
+template <class T>
+void Registry<T>::add(const std::string& name, const std::string& description, Factory make,
+                      const std::string& origin) {
+  if (name.empty()) throw Error("cannot register a " + kind_ + " with an empty name");
+  if (const Entry* e = find(name))
+    throw Error(kind_ + " '" + name + "' is already registered (by " + e->origin + ")");
+  entries_.push_back(Entry{name, description, origin, std::move(make)});
+}
+
+template <class T>
+const typename Registry<T>::Entry* Registry<T>::find(const std::string& name) const {
+  const std::string key = lower(name);
+  for (const Entry& e : entries_)
+    if (lower(e.name) == key) return &e;
+  return nullptr;
+}
+
+template <class T>
+std::unique_ptr<T> Registry<T>::create(const std::string& name) const {
+  if (const Entry* e = find(name)) return e->make();
+  std::string known;
+  for (const Entry& e : entries_) known += (known.empty() ? "" : ", ") + e.name;
+  throw Error("unknown " + kind_ + " '" + name + "' (known: " + (known.empty() ? "none" : known) + ")");
+}
+
+template <class T>
+void Registry<T>::remove_origin(const std::string& origin) {
+  entries_.erase(std::remove_if(entries_.begin(), entries_.end(),
+                                [&](const Entry& e) { return e.origin == origin; }),
+                 entries_.end());
+}
+
+template class Registry<Controller>;
+template class Registry<Optimizer>;
+
+Registry<Controller>& controller_registry() {
+  static Registry<Controller> r("controller");
+  return r;
+}
+Registry<Optimizer>& optimizer_registry() {
+  static Registry<Optimizer> r("optimizer");
+  return r;
+}
+
+}  // namespace receptune

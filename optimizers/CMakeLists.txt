@@ -1,0 +1,11 @@
+# Each built-in optimizer is one header/source pair that registers itself (RECEPTUNE_REGISTER_OPTIMIZER).
+file(GLOB RECEPTUNE_OPTIMIZER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(builtin_optimizers OBJECT ${RECEPTUNE_OPTIMIZER_SOURCES})
+target_include_directories(builtin_optimizers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(builtin_optimizers PUBLIC framework NLopt::nlopt PkgConfig::IPOPT Threads::Threads)
+find_package(Pagmo QUIET)
+if(Pagmo_FOUND)
+  target_link_libraries(builtin_optimizers PUBLIC Pagmo::pagmo)
+  target_compile_definitions(builtin_optimizers PUBLIC RECEPTUNE_HAVE_PAGMO=1)
+endif()
+target_compile_options(builtin_optimizers PRIVATE -Wall -Wextra)

@@ -1,0 +1,15 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+# One test executable per test_*.cpp; every executable links the built-in plugins.
+file(GLOB RECEPTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${RECEPTUNE_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE framework builtin_controllers builtin_optimizers
+                        nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    RECEPTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    RECEPTUNE_BINARY="$<TARGET_FILE:receptune>")
+  add_dependencies(${name} receptune)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endforeach()

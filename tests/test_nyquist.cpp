@@ -1,0 +1,225 @@
+// Exact Nyquist analysis (method.md section 3) against published figures and closed forms.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include <receptune/matrix_plant.hpp>
+#include <receptune/nyquist.hpp>
+#include <receptune/registry.hpp>
+
+using namespace receptune;
+
+namespace {
+
+std::shared_ptr<const Controller> ctrl(const std::string& name) {
+  return std::shared_ptr<const Controller>(controller_registry().create(name));
+}
+
+std::shared_ptr<const Plant> plant(Eigen::MatrixXd M, Eigen::MatrixXd C, Eigen::MatrixXd K, Eigen::VectorXd b,
+                                   Eigen::VectorXd l) {
+  return std::make_shared<MatrixPlant>(MatrixPlantData{M, C, K, b, l});
+}
+
+std::shared_ptr<const Plant> mass_spring() {
+  return plant(Eigen::MatrixXd::Constant(1, 1, 1.0), Eigen::MatrixXd::Constant(1, 1, 0.01),
+               Eigen::MatrixXd::Constant(1, 1, 5.0), Eigen::VectorXd::Ones(1), Eigen::VectorXd::Ones(1));
+}
+
+std::shared_ptr<const Plant> two_dof(double c12, Eigen::Vector2d b, Eigen::Vector2d l) {
+  Eigen::Matrix2d M = Eigen::Matrix2d::Identity(), C, K;
+  C << 1, c12, c12, 1;
+  K << 3, -2, -2, 3;
+  return plant(M, C, K, b, l);
+}
+
+std::shared_ptr<const Plant> unstable_two_dof() {
+  Eigen::Matrix2d M, C, K;
+  M << 10, 0, 0, 11;
+  C << 4, 1, 1, 5;
+  K << 8, 4, -4, 9;
+  return plant(M, C, K, Eigen::Vector2d(-1, 1), Eigen::Vector2d(1, 0));
+}
+
+Eigen::VectorXd v(std::initializer_list<double> x) {
+  Eigen::VectorXd r(static_cast<Eigen::Index>(x.size()));
+  Eigen::Index i = 0;
+  for (double d : x) r[i++] = d;
+  return r;
+}
+
+}  // namespace
+
+// problems.md, mass_spring_1dof: the four published RE/RD designs and their gain margins. The
+// papers print one decimal, hence 0.1 dB (plus rounding of their 4-digit gains, checked below).
+struct PublishedMargin {
+  const char* controller;
+  double f, g, gm_db;
+};
+
+class MassSpringPublished : public ::testing::TestWithParam<PublishedMargin> {};
+
+TEST_P(MassSpringPublished, ReproducesGainMarginAndMs) {
+  const auto& d = GetParam();
+  Loop loop(mass_spring(), ctrl(d.controller), 0.1);
+  NyquistReport r = analyze_nyquist(loop, v({d.f, d.g}));
+  ASSERT_TRUE(r.stable) << r.reason;
+  EXPECT_EQ(r.rhp_poles, 0);
+  EXPECT_EQ(r.encirclements_ccw, 0);
+  ASSERT_FALSE(r.gain_margins_db.empty());
+  EXPECT_NEAR(r.gain_margins_db.front(), d.gm_db, 0.1);
+  // "All four have achieved Ms close to 1.66" (problems.md): within 0.02.
+  EXPECT_NEAR(r.ms, 1.66, 0.02);
+}
+
+INSTANTIATE_TEST_SUITE_P(Papers, MassSpringPublished,
+                         ::testing::Values(PublishedMargin{"RE", -2.6097, -5.9599, 14.3},
+                                           PublishedMargin{"RE", -4.4300, -6.1675, 10.2},
+                                           PublishedMargin{"RD", -0.0057, 0.0015, 44.7},
+                                           PublishedMargin{"RD", -0.3656, -4.1493, 8.0}));
+
+TEST(Nyquist, UnstablePlantNeedsTwoCounterClockwiseEncirclements) {
+  auto p = unstable_two_dof();
+  EXPECT_EQ(p->poles().rhp_count, 2);
+  // problems.md: two poles at about 0.0039 +- 0.90j.
+  EXPECT_NEAR(p->poles().all.front().real(), 0.0039, 5e-4);
+  EXPECT_NEAR(std::abs(p->poles().all.front().imag()), 0.90, 0.01);
+  Loop loop(p, ctrl("PID"), 0.5);
+  for (auto g : {v({-4.4787, -3.3738, -11.1194}), v({-2.1975, -4.3664, -10.8658})}) {
+    NyquistReport r = analyze_nyquist(loop, g);
+    EXPECT_TRUE(r.stable) << r.reason;
+    EXPECT_EQ(r.encirclements_ccw, 2);
+    EXPECT_LT(r.winding_residual, 1e-6);
+  }
+  NyquistReport zero = analyze_nyquist(loop, v({0, 0, 0}));
+  EXPECT_FALSE(zero.stable);
+  EXPECT_EQ(zero.encirclements_ccw, 0);
+  EXPECT_EQ(zero.closed_loop_rhp, 2);
+}
+
+TEST(Nyquist, UndampedModeIndentationMatchesPerturbedPlant) {
+  // two_dof_colocated_tau5: C [1 1]^T = 0, so the mode at w = 1 is undamped (poles at +-j).
+  auto exact = two_dof(-1.0, {1, 0}, {1, 0});
+  auto perturbed = two_dof(-0.9999, {1, 0}, {1, 0});
+  ASSERT_EQ(exact->poles().imaginary_axis.size(), 1u);
+  EXPECT_NEAR(exact->poles().imaginary_axis[0], 1.0, 1e-9);
+  for (auto g : {v({0.5710, 0.2829, 0.4713}), v({0.5193, 0.2424, 0.1804})}) {
+    NyquistReport a = analyze_nyquist(Loop(exact, ctrl("PID"), 5.0), g);
+    NyquistReport b = analyze_nyquist(Loop(perturbed, ctrl("PID"), 5.0), g);
+    EXPECT_EQ(a.stable, b.stable);
+    EXPECT_TRUE(a.stable) << a.reason;
+    EXPECT_EQ(a.encirclements_ccw, b.encirclements_ccw);
+    EXPECT_NEAR(a.ms, b.ms, 1e-3);
+  }
+}
+
+TEST(Nyquist, VerdictAndMsIndependentOfGridAndIndentation) {
+  struct Case {
+    std::shared_ptr<const Plant> p;
+    const char* c;
+    double tau;
+    Eigen::VectorXd g;
+  };
+  std::vector<Case> cases = {
+      {mass_spring(), "RE", 0.1, v({-2.6097, -5.9599})},
+      {mass_spring(), "RD", 0.1, v({-0.3656, -4.1493})},
+      {two_dof(-1.0, {1, 0}, {1, 0}), "PID", 5.0, v({0.5710, 0.2829, 0.4713})},
+      {unstable_two_dof(), "PID", 0.5, v({-4.4787, -3.3738, -11.1194})},
+  };
+  for (const auto& cs : cases) {
+    Loop loop(cs.p, ctrl(cs.c), cs.tau);
+    NyquistOptions coarse, fine;
+    fine.density = 4.0;
+    fine.max_angle_deg = 1.0;
+    fine.indentation_radius = 1e-9;
+    NyquistReport a = analyze_nyquist(loop, cs.g, coarse), b = analyze_nyquist(loop, cs.g, fine);
+    EXPECT_EQ(a.stable, b.stable) << cs.c;
+    EXPECT_EQ(a.encirclements_ccw, b.encirclements_ccw) << cs.c;
+    // The refined minimum is a 1-D local optimum: it agrees to 1e-6 relative (method.md).
+    EXPECT_NEAR(a.ms / b.ms, 1.0, 1e-6) << cs.c;
+    EXPECT_GT(b.grid_points, a.grid_points);
+  }
+}
+
+TEST(Nyquist, AnalyticIndentationEqualsExplicitArc) {
+  auto p = two_dof(-1.0, {1, 0}, {1, 0});
+  Loop loop(p, ctrl("PID"), 5.0);
+  for (auto g : {v({0.5710, 0.2829, 0.4713}), v({3.0, 2.0, 1.0}), v({0.5, 0.0, 0.2})}) {
+    LoopFunction f = make_loop_function(loop, g);
+    NyquistReport a = analyze_nyquist(f);
+    f.off_axis = false;
+    NyquistReport b = analyze_nyquist(f);
+    EXPECT_EQ(a.encirclements_ccw, b.encirclements_ccw);
+    EXPECT_EQ(a.stable, b.stable);
+  }
+}
+
+// First-order lag with delay under P control: L(s) = k e^{-s tau} / (T s + 1). Closed forms:
+// phase crossover atan(w T) + w tau = pi, GM = -20 log10(k / sqrt(1 + (w T)^2));
+// gain crossover w_c = sqrt(k^2 - 1) / T, PM = pi - atan(w_c T) - w_c tau; stable iff GM > 0.
+TEST(Nyquist, FirstOrderLagWithDelayClosedForm) {
+  const double T = 2.0, tau = 0.5;
+  for (double k : {0.5, 2.0, 4.0, 8.0}) {
+    LoopFunction f;
+    f.L = [=](cplx s) { return k * std::exp(-s * tau) / (T * s + 1.0); };
+    f.delay = tau;
+    f.hint_frequencies = {1.0 / T};
+    f.hint_bandwidths = {1.0 / T};
+    NyquistReport r = analyze_nyquist(f);
+    // Solve atan(wT) + w tau = pi by bisection for the closed form.
+    double lo = 0, hi = M_PI / tau;
+    for (int i = 0; i < 200; ++i) {
+      double m = 0.5 * (lo + hi);
+      (std::atan(m * T) + m * tau < M_PI ? lo : hi) = m;
+    }
+    const double w180 = 0.5 * (lo + hi);
+    const double gm = -20 * std::log10(k / std::sqrt(1 + w180 * w180 * T * T));
+    ASSERT_FALSE(r.gain_margins_db.empty());
+    EXPECT_NEAR(r.gain_margins_db.front(), gm, 1e-8) << k;
+    EXPECT_NEAR(r.gain_margin_frequencies[std::min_element(r.gain_margins_db.begin(), r.gain_margins_db.end()) -
+                                          r.gain_margins_db.begin()],
+                w180, 1e-6);
+    EXPECT_EQ(r.stable, gm > 0) << k;
+    EXPECT_EQ(r.encirclements_ccw, gm > 0 ? 0 : -2) << k;
+    if (k > 1) {
+      const double wc = std::sqrt(k * k - 1) / T;
+      double pm = 180.0 - (std::atan(wc * T) + wc * tau) * 180 / M_PI;
+      pm = std::fmod(pm + 540.0, 360.0) - 180.0;
+      ASSERT_EQ(r.phase_margins_deg.size(), 1u);
+      EXPECT_NEAR(r.phase_margins_deg[0], pm, 1e-6);
+    } else {
+      EXPECT_TRUE(r.phase_margins_deg.empty());
+    }
+    // Ms against an independent brute-force scan (1e6 points up to w = 50, |L| < 0.1 beyond).
+    double dmin = 1e300;
+    for (int i = 0; i <= 1000000; ++i) {
+      double w = 50.0 * i / 1e6;
+      dmin = std::min(dmin, std::abs(1.0 + f.L(cplx(0, w))));
+    }
+    EXPECT_LE(r.min_distance, dmin + 1e-12);
+    EXPECT_NEAR(r.min_distance, dmin, 1e-7);
+  }
+}
+
+TEST(Nyquist, NeutralHighFrequencyGainDecidesStability) {
+  // RD with |f^T M^-1 b| >= 1 is not strongly stable whatever the rest of the curve does.
+  Loop loop(mass_spring(), ctrl("RD"), 0.1);
+  NyquistReport r = analyze_nyquist(loop, v({-1.2, -0.5}));
+  ASSERT_TRUE(r.high_frequency_gain.has_value());
+  EXPECT_NEAR(*r.high_frequency_gain, 1.2, 1e-12);
+  EXPECT_FALSE(r.stable);
+  // |L(j inf)| = 0.3656 < 1 - 1/Ms is needed for Ms: the tail's bound 1 - c is honoured.
+  NyquistReport ok = analyze_nyquist(loop, v({-0.3656, -4.1493}));
+  EXPECT_LE(ok.min_distance, 1.0 - 0.3656 + 1e-9);
+}
+
+TEST(Nyquist, IntegratorAtOriginIsIndented) {
+  // PID on the stable mass-spring: the integrator pole at s = 0 must not break the count.
+  Loop loop(mass_spring(), ctrl("PID"), 0.1);
+  NyquistReport small = analyze_nyquist(loop, v({0.5, 0.2, 0.1}));
+  EXPECT_TRUE(small.stable) << small.reason;
+  EXPECT_EQ(small.encirclements_ccw, 0);
+  EXPECT_LT(small.winding_residual, 1e-6);
+  NyquistReport big = analyze_nyquist(loop, v({50.0, 20.0, 5.0}));
+  EXPECT_FALSE(big.stable);
+}
