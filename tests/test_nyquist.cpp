@@ -223,3 +223,49 @@ TEST(Nyquist, IntegratorAtOriginIsIndented) {
   NyquistReport big = analyze_nyquist(loop, v({50.0, 20.0, 5.0}));
   EXPECT_FALSE(big.stable);
 }
+
+// The precomputed-regressor fast path agrees with the exact analysis on random candidates.
+#include <random>
+#include <receptune/loop_grid.hpp>
+TEST(LoopGrid, AgreesWithExactAnalysis) {
+  struct Case {
+    std::shared_ptr<const Plant> p;
+    const char* c;
+    double tau;
+    Eigen::VectorXd lo, hi;
+  };
+  std::vector<Case> cases = {
+      {mass_spring(), "RE", 0.1, v({-8, -8}), v({2, 2})},
+      {mass_spring(), "RD", 0.1, v({-0.9, -8}), v({0.9, 2})},
+      {two_dof(-1.0, {1, 0}, {1, 0}), "PID", 5.0, v({0, 0, 0}), v({1.5, 1, 1.5})},
+      {unstable_two_dof(), "PID", 0.5, v({-8, -8, -15}), v({0, 0, 0})},
+      {mass_spring(), "PIDA", 0.1, v({-2, -2, -2, -0.9}), v({5, 5, 5, 0.9})},
+  };
+  std::mt19937_64 rng(7);
+  for (const auto& cs : cases) {
+    auto loop = std::make_shared<Loop>(cs.p, ctrl(cs.c), cs.tau);
+    LoopGridOptions go;
+    go.lower = cs.lo;
+    go.upper = cs.hi;
+    LoopGrid grid(loop, go);
+    auto ws = grid.make_workspace();
+    int compared = 0;
+    for (int t = 0; t < 60; ++t) {
+      Eigen::VectorXd g(cs.lo.size());
+      for (Eigen::Index k = 0; k < g.size(); ++k)
+        g[k] = cs.lo[k] + (cs.hi[k] - cs.lo[k]) * std::uniform_real_distribution<double>(0, 1)(rng);
+      NyquistReport exact = analyze_nyquist(*loop, g);
+      if (exact.min_distance < 1e-3) continue;  // a grazing curve: only the exact analysis decides
+      GridAssessment a;
+      grid.assess(g, ws, a);
+      ++compared;
+      EXPECT_EQ(a.stable, exact.stable) << cs.c << " " << g.transpose();
+      EXPECT_EQ(a.encirclements_ccw, exact.encirclements_ccw) << cs.c << " " << g.transpose();
+      EXPECT_GE(a.min_distance, exact.min_distance - 1e-4 * exact.min_distance);
+      // Parabolic refinement on the grid: within 0.2% of the refined exact minimum (h^3 error at
+      // 5-degree steps), i.e. well inside the F3 tangency tolerance sqrt(1e-5) = 3e-3.
+      EXPECT_NEAR(a.min_distance, exact.min_distance, 2e-3 * std::max(exact.min_distance, 0.05)) << cs.c;
+    }
+    EXPECT_GT(compared, 40);
+  }
+}

@@ -1,0 +1,78 @@
+#pragma once
+// The fast path of the design loop (method.md sections 2 and 8): L(s; theta) = phi(s)^T theta, so
+// the regressor phi(jw_i) is computed once per problem on a fixed grid, and assessing a candidate
+// costs one complex mat-vec and one pass over the grid (no allocation, reusable Workspace).
+// The grid is refined until every regressor component is smooth (angle and relative-magnitude
+// steps below NyquistOptions thresholds), with exact extra points around the indentations; the
+// winding number then follows from the same formulas as the exact analysis (nyquist.hpp).
+// Search results are always re-checked by the exact analysis (verification.hpp).
+#include <vector>
+
+#include <receptune/loop.hpp>
+#include <receptune/nyquist.hpp>
+
+namespace receptune {
+
+struct LoopGridOptions {
+  NyquistOptions nyquist;           ///< angle / magnitude thresholds used for the refinement
+  /// Box of the search: it bounds |L| over every candidate, which fixes the top of the grid.
+  Eigen::VectorXd lower, upper;
+  int max_points = 20000;
+};
+
+/// Fast assessment of one gain vector on the grid.
+struct GridAssessment {
+  bool stable = false;
+  int encirclements_ccw = 0;
+  double winding_residual = 0.0;
+  double min_distance = 0.0;        ///< min_i |1 + L(jw_i)| (and 1 - |L(j inf)| for neutral loops)
+  int argmin = -1;                  ///< grid index of the minimum (-1: the neutral tail)
+  double high_frequency_gain = 0.0; ///< |L(j inf)| (0 for strictly proper loops)
+  /// Most negative real part among the crossings of the real axis (sign changes of Im L with
+  /// Re L < 0), +inf when none. Used by F1/F2 (method.md section 5).
+  double leftmost_real_crossing = 0.0;
+};
+
+class LoopGrid {
+ public:
+  /// Requires controller().linear_in_gains(). Throws Error otherwise.
+  LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& options);
+
+  const Loop& loop() const { return *loop_; }
+  int size() const { return static_cast<int>(w_.size()); }
+  int gains() const { return p_; }
+  const std::vector<double>& frequencies() const { return w_; }
+  /// Regressor on the grid: row i is phi(jw_i)^T (size() x gains()).
+  const Eigen::MatrixXcd& regressor() const { return phi_; }
+  /// Limit of phi(jw) e^{jw tau} as w -> inf (neutral loops; zero otherwise).
+  const Eigen::VectorXcd& high_frequency_regressor() const { return phi_inf_; }
+
+  /// Per-thread scratch space (sized once).
+  struct Workspace {
+    Eigen::VectorXcd L;
+    Eigen::VectorXcd theta;
+  };
+  Workspace make_workspace() const;
+
+  /// Fills `out`; `ws.L` holds L(jw_i) afterwards (used for gradients). No allocation.
+  void assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessment& out) const;
+
+ private:
+  struct Indentation {
+    int before, after;  ///< grid indices of the samples on each side (-1: mirror of `after`)
+    int order_probe;    ///< row of phi_probe_ holding phi at 2 eps beyond `after`
+  };
+  bool crosses_indentation(Eigen::Index first, Eigen::Index last) const;
+  std::shared_ptr<const Loop> loop_;
+  int p_ = 0;
+  std::vector<double> w_;
+  std::vector<int> segment_end_;       ///< last index of each segment
+  std::vector<Indentation> indentations_;
+  bool origin_indentation_ = false;
+  Eigen::MatrixXcd phi_, phi_probe_;
+  Eigen::VectorXcd phi_inf_;
+  bool neutral_ = false;
+  int rhp_ = 0;
+};
+
+}  // namespace receptune
