@@ -5,6 +5,9 @@
 namespace receptune {
 
 bool better(const Evaluation& a, const Evaluation& b) {
+  // A non-finite fitness ranks last (a broken evaluation must never stay "best").
+  if (!std::isfinite(b.fitness) && std::isfinite(a.fitness)) return true;
+  if (!std::isfinite(a.fitness)) return false;
   if (a.feasible() != b.feasible()) return a.feasible();
   return a.fitness < b.fitness;
 }

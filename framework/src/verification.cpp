@@ -1,13 +1,60 @@
 #include <receptune/verification.hpp>
 
+#include <receptune/error.hpp>
+#include <receptune/matrix_plant.hpp>
+#include <receptune/roots.hpp>
+#include <receptune/simulation.hpp>
+
 namespace receptune {
 
 Verification verify(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
                     const VerificationOptions& options) {
+  loop.check_gains(theta);
   Verification v;
   v.nyquist = analyze_nyquist(loop, theta, options.nyquist);
   v.ms_target = problem.ms;
-  v.ms_met = v.nyquist.stable && v.nyquist.ms <= problem.ms * (1.0 + 1e-9);
+  v.ms_met = v.nyquist.stable && v.nyquist.ms <= problem.ms * (1.0 + 1e-6);
+  if (!options.time_domain) return v;
+  if (!dynamic_cast<const MatrixPlant*>(&loop.plant())) {
+    v.notes.push_back("measured plant: no closed-loop roots or time-domain simulation (they need M, C, K)");
+    return v;
+  }
+  // Closed-loop roots: an independent stability verdict (method.md section 7).
+  try {
+    RootReport rr = closed_loop_roots(loop, theta);
+    Verification::Roots r;
+    r.dominant = rr.roots;
+    r.damping = rr.damping;
+    r.spectral_abscissa = rr.spectral_abscissa;
+    r.essential_abscissa = rr.essential_abscissa;
+    r.stable = rr.stable;
+    v.roots = r;
+    if (r.stable != v.nyquist.stable)
+      v.notes.push_back(std::string("roots and Nyquist disagree (roots say ") + (r.stable ? "stable" : "unstable") +
+                        ", spectral abscissa " + std::to_string(r.spectral_abscissa) +
+                        "): the design is within numerical reach of the stability boundary");
+  } catch (const Error& e) {
+    v.notes.push_back(std::string("closed-loop roots not computed: ") + e.what());
+  }
+  // Time-domain indices of the scenario.
+  const Scenario sc = options.scenario.empty() ? default_scenario(loop.controller()) : scenario_from_string(options.scenario);
+  SimulationOptions so = simulation_options_for(problem, sc);
+  so.derivative_on = options.derivative_on;
+  if (options.horizon) so.horizon = *options.horizon;
+  Simulator sim(loop, so);
+  const SimulationResult res = sim.simulate(theta);
+  Verification::Indices ix;
+  ix.scenario = to_string(sc);
+  ix.horizon = so.horizon;
+  ix.iae = res.indices.iae;
+  ix.ise = res.indices.ise;
+  ix.itae = res.indices.itae;
+  ix.itse = res.indices.itse;
+  ix.overshoot = res.indices.overshoot;
+  ix.settling_time = res.indices.settling_time;
+  ix.peak_u = res.indices.peak_control;
+  ix.diverged = res.indices.diverged;
+  v.indices = ix;
   return v;
 }
 

@@ -21,7 +21,7 @@ struct NyquistOptions {
   /// Indentation radius around an axis pole at j w0: eps = indentation_radius * max(1, w0).
   double indentation_radius = 1e-7;
   /// For strictly proper loops the grid ends where |L| stays below this for good.
-  double tail_level = 1e-4;
+  double tail_level = 1e-3;
   /// Hard cap on the number of grid points on the positive axis (a warning says when it binds).
   int max_points = 400000;
   /// Extra multiplier on the initial density (tests use it to show grid independence).

@@ -1,0 +1,145 @@
+// `receptune design`: from a problem file to a verified robust controller.
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+
+#include "cli.hpp"
+#include "design_setup.hpp"
+#include "report.hpp"
+#include <receptune/design_plots.hpp>
+#include <receptune/matrix_plant.hpp>
+#include <receptune/simulation.hpp>
+
+namespace receptune::cli {
+namespace {
+
+void write_file(const std::filesystem::path& p, const std::string& text) {
+  std::ofstream f(p);
+  if (!f) throw Error("cannot write '" + p.string() + "'");
+  f << text;
+}
+
+void write_pictures(const std::filesystem::path& dir, const Problem& problem, const Loop& loop,
+                    const DesignSpec& spec, const DesignOutcome& out) {
+  const std::string title = problem.name + " / " + loop.controller().name() + " / " + out.optimizer;
+  write_file(dir / "nyquist.svg", nyquist_svg(out.verification.nyquist, spec.formulation.ms, "Nyquist: " + title));
+  if (out.verification.roots)
+    write_file(dir / "poles.svg",
+               poles_svg(out.verification.roots->dominant, out.verification.roots->essential_abscissa,
+                         "Rightmost closed-loop roots: " + title));
+  if (dynamic_cast<const MatrixPlant*>(&loop.plant())) {
+    SimulationOptions so = spec.formulation.simulation;
+    so.record = true;
+    so.record_every = 1;
+    Simulator sim(loop, so);
+    SimulationResult res = sim.simulate(out.gains);
+    if (res.series) {
+      const TimeSeries& ts = *res.series;
+      // Thin the series to at most ~4000 points for the picture.
+      const size_t stride = std::max<size_t>(1, ts.t.size() / 4000);
+      std::vector<double> t, y, u, r;
+      for (size_t i = 0; i < ts.t.size(); i += stride) {
+        t.push_back(ts.t[i]);
+        y.push_back(ts.y[i]);
+        u.push_back(ts.u[i]);
+        r.push_back(ts.r[i]);
+      }
+      const bool tracking = so.scenario == Scenario::Tracking;
+      write_file(dir / "response.svg",
+                 response_svg(t, {y}, {"y (" + to_string(so.scenario) + ")"}, u, tracking ? &r : nullptr,
+                              "Response: " + title));
+    }
+  }
+}
+
+int run_design_cmd(const std::vector<std::string>& argv) {
+  Args a = parse_args(argv,
+                      {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "seed",
+                       "budget", "time-limit", "out", "option", "scenario", "horizon", "initial", "alpha"},
+                      {"json", "no-plots", "quiet"});
+  Setup s = make_setup(a);
+  DesignText text = design_text_from_problem(s.problem);
+  DesignText cli;
+  auto put = [&](const char* opt, const char* key) {
+    if (auto v = a.get(opt)) cli.values[key] = *v;
+  };
+  put("optimizer", "optimizer");
+  put("formulation", "formulation");
+  put("objective", "objective");
+  put("ms", "ms");
+  put("seed", "seed");
+  put("budget", "budget");
+  put("time-limit", "time_limit");
+  put("scenario", "scenario");
+  put("horizon", "horizon");
+  put("alpha", "alpha");
+  put("derivative-on", "derivative_on");
+  for (const auto& kv : a.all("option")) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) throw Error("--option expects key=value (got '" + kv + "')");
+    cli.optimizer_options.push_back({"option." + kv.substr(0, eq), kv.substr(eq + 1)});
+  }
+  merge(text, cli);
+  DesignSpec spec = make_design_spec(s.problem, *s.loop, text);
+  if (auto init = a.get("initial")) {
+    std::vector<double> v = parse_number_list(*init, "--initial");
+    spec.initial = Eigen::Map<Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  }
+  const bool progress = stderr_is_terminal() && !a.has("quiet") && !a.has("json");
+  if (progress)
+    spec.run.progress = [](const Progress& p) {
+      std::cerr << "\r  search: " << p.evaluations << "/" << p.budget << " evaluations, " << std::fixed
+                << std::setprecision(1) << p.elapsed_s << " s, best " << std::setprecision(6) << std::defaultfloat
+                << p.best_fitness << (p.best_feasible ? " (feasible)" : " (infeasible)") << "      " << std::flush;
+    };
+  DesignOutcome out = run_design(s.problem, s.loop, spec);
+  if (progress) std::cerr << "\n";
+
+  const std::string dir_name = a.get_or("out", "design-" + s.problem.name + "-" + s.controller->name() + "-" + out.optimizer);
+  std::filesystem::path dir(dir_name);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw Error("cannot create output folder '" + dir_name + "': " + ec.message());
+  nlohmann::json j = design_json(s.problem, *s.loop, spec, out);
+  write_file(dir / "result.json", j.dump(2) + "\n");
+  if (!a.has("no-plots")) write_pictures(dir, s.problem, *s.loop, spec, out);
+
+  if (a.has("json")) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::cout << "problem " << s.problem.name << ", controller " << s.controller->name() << ", optimizer "
+              << out.optimizer << ", formulation " << to_string(spec.formulation.kind);
+    if (spec.formulation.kind == FormulationKind::F5) std::cout << " (" << to_string(spec.formulation.objective) << ")";
+    std::cout << ", Ms target " << spec.formulation.ms << "\n";
+    std::cout << "search: " << out.evaluations << " evaluations (" << out.seeding_evaluations << " for the detuned seeds), "
+              << out.wall_time_s << " s; stopped: " << out.search.stop_reason << "\n";
+    std::cout << "verified by the exact analysis:\n";
+    print_verification(std::cout, out.verification, s.loop->parameter_names(), out.gains);
+    std::cout << (out.success ? "RESULT: verified design" : "RESULT: " + out.failure) << "\n";
+    std::cout << "written: " << (dir / "result.json").string() << (a.has("no-plots") ? "" : " and the SVG pictures")
+              << "\n";
+  }
+  if (!out.success) {
+    if (a.has("json")) std::cerr << "receptune: " << out.failure << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plugin and verify them exactly",
+                      "usage: receptune design PROBLEM --controller NAME --optimizer NAME [--formulation F1..F5]\n"
+                      "         [--objective iae|ise|itae|itse|tangency] [--ms VALUE] [--alpha A]\n"
+                      "         [--derivative-on measurement|error] [--scenario tracking|regulation|load]\n"
+                      "         [--horizon T] [--seed N] [--budget EVALS] [--time-limit S]\n"
+                      "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n\n"
+                      "Formulations (method.md section 5): F1 tangency, F2 tangency on the real axis, F3 IAE with\n"
+                      "h <= 1e-5 (the papers' GA), F4 alpha*h + (1-alpha)*IAE, F5 minimise the objective subject to\n"
+                      "min|1+L| >= 1/Ms (default). Defaults come from the problem's [design] table; the command line\n"
+                      "wins. The winner is re-checked by the exact analysis; a design that fails its constraints is\n"
+                      "reported as 'no feasible design' with exit code 1.\n"
+                      "Writes DIR/result.json, DIR/nyquist.svg, DIR/response.svg, DIR/poles.svg\n"
+                      "(DIR defaults to design-PROBLEM-CONTROLLER-OPTIMIZER).\n",
+                      run_design_cmd);
+}  // namespace receptune::cli

@@ -1,0 +1,119 @@
+#include "design_setup.hpp"
+
+#include <set>
+
+#include "cli.hpp"
+#include "report.hpp"
+
+namespace receptune::cli {
+
+namespace {
+const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
+                                     "scenario", "horizon", "derivative_on", "budget", "time_limit", "seed",
+                                     "seeds"};
+}
+
+void merge(DesignText& base, const DesignText& over) {
+  for (const auto& [k, v] : over.values) base.values[k] = v;
+  for (const auto& kv : over.optimizer_options) base.optimizer_options.push_back(kv);
+}
+
+DesignText design_text_from_problem(const Problem& problem) {
+  DesignText t;
+  for (const auto& [k, v] : problem.design_options) {
+    const auto dot = k.find('.');
+    if (dot != std::string::npos) {
+      t.optimizer_options.push_back({k, v});  // filtered by optimizer name in make_design_spec
+    } else {
+      t.values[k] = v;
+    }
+  }
+  return t;
+}
+
+DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const DesignText& text) {
+  for (const auto& [k, v] : text.values)
+    if (!kKeys.count(k)) throw Error("unknown design option '" + k + "'");
+  auto get = [&](const std::string& k) -> const std::string* {
+    auto it = text.values.find(k);
+    return it == text.values.end() ? nullptr : &it->second;
+  };
+  DesignSpec s;
+  if (auto v = get("optimizer")) s.optimizer = *v;
+  FormulationOptions& f = s.formulation;
+  f.ms = problem.ms;
+  if (auto v = get("ms")) f.ms = parse_number(*v, "ms");
+  if (auto v = get("formulation")) f.kind = formulation_from_string(*v);
+  if (auto v = get("objective")) f.objective = index_from_string(*v);
+  if (auto v = get("alpha")) f.alpha = parse_number(*v, "alpha");
+  if (auto v = get("tangency_tol")) f.tangency_tol = parse_number(*v, "tangency_tol");
+  const Scenario sc = get("scenario") ? scenario_from_string(*get("scenario")) : default_scenario(loop.controller());
+  f.simulation = simulation_options_for(problem, sc);
+  if (auto v = get("horizon")) f.simulation.horizon = parse_number(*v, "horizon");
+  if (auto v = get("derivative_on")) {
+    if (*v == "measurement") f.simulation.derivative_on = DerivativeOn::Measurement;
+    else if (*v == "error") f.simulation.derivative_on = DerivativeOn::Error;
+    else throw Error("derivative_on must be 'measurement' or 'error' (got '" + *v + "')");
+  }
+  f.validate();
+  if (auto v = get("budget")) {
+    const double b = parse_number(*v, "budget");
+    if (b < 1 || b != std::floor(b)) throw Error("budget must be a positive whole number of evaluations");
+    s.run.budget = static_cast<long>(b);
+  }
+  if (auto v = get("time_limit")) {
+    s.run.time_limit_s = parse_number(*v, "time_limit");
+    if (s.run.time_limit_s < 0) throw Error("time_limit must be >= 0");
+  }
+  if (auto v = get("seed")) {
+    const double x = parse_number(*v, "seed");
+    if (x < 0 || x != std::floor(x)) throw Error("seed must be a non-negative integer");
+    s.run.seed = static_cast<std::uint64_t>(x);
+  }
+  if (auto v = get("seeds")) s.seeds = static_cast<int>(parse_number(*v, "seeds"));
+  // Optimizer options: "name.key" applies to optimizer `name`, "option.key" to whichever runs.
+  std::string opt_lower = s.optimizer;
+  for (auto& ch : opt_lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  for (const auto& [k, v] : text.optimizer_options) {
+    const auto dot = k.find('.');
+    std::string owner = dot == std::string::npos ? "option" : k.substr(0, dot);
+    std::string key = dot == std::string::npos ? k : k.substr(dot + 1);
+    for (auto& ch : owner) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (owner == "option" || owner == opt_lower) s.optimizer_options.push_back({key, v});
+  }
+  return s;
+}
+
+nlohmann::json design_json(const Problem& problem, const Loop& loop, const DesignSpec& spec,
+                           const DesignOutcome& out) {
+  nlohmann::json j = verification_json(out.verification);
+  j["problem"] = problem.name;
+  j["controller"] = loop.controller().name();
+  j["parameter_names"] = loop.parameter_names();
+  j["gains"] = std::vector<double>(out.gains.data(), out.gains.data() + out.gains.size());
+  j["lower"] = std::vector<double>(out.lower.data(), out.lower.data() + out.lower.size());
+  j["upper"] = std::vector<double>(out.upper.data(), out.upper.data() + out.upper.size());
+  j["optimizer"] = out.optimizer;
+  j["optimizer_options"] = out.optimizer_options;
+  j["formulation"] = to_string(spec.formulation.kind);
+  j["objective"] = to_string(spec.formulation.objective);
+  j["seed"] = spec.run.seed;
+  j["budget"] = spec.run.budget;
+  j["evaluations"] = out.evaluations;
+  j["seeding_evaluations"] = out.seeding_evaluations;
+  j["wall_time_s"] = out.wall_time_s;
+  j["stop_reason"] = out.search.stop_reason;
+  nlohmann::json h = nlohmann::json::array();
+  for (const auto& [e, f] : out.search.history) h.push_back({e + out.seeding_evaluations, f});
+  j["history"] = h;
+  j["search_belief"] = {{"fitness", out.search_belief.fitness},
+                        {"objective", out.search_belief.objective},
+                        {"tangency", out.search_belief.tangency},
+                        {"stable", out.search_belief.stable},
+                        {"violation", out.search_belief.violation}};
+  j["success"] = out.success;
+  j["failure"] = out.failure;
+  return j;
+}
+
+}  // namespace receptune::cli

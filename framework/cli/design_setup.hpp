@@ -1,0 +1,33 @@
+#pragma once
+// Shared by `design` and `bench`: DesignSpec from the problem's [design] table and options,
+// and the JSON record of a finished design.
+#include <map>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <receptune/design.hpp>
+
+namespace receptune::cli {
+
+/// Options a design takes, as text (from the problem's [design] table, a suite cell or the CLI).
+/// Keys: optimizer, formulation, objective, ms, alpha, tangency_tol, scenario, horizon,
+/// derivative_on, budget, time_limit, seed, seeds, and "<optimizer>.<key>" / "option.<key>"
+/// for optimizer hyperparameters. Unknown keys are an Error.
+struct DesignText {
+  std::map<std::string, std::string> values;
+  std::vector<std::pair<std::string, std::string>> optimizer_options;
+};
+
+/// Merges `over` into `base` (later wins).
+void merge(DesignText& base, const DesignText& over);
+/// From the problem's [design] table.
+DesignText design_text_from_problem(const Problem& problem);
+/// Builds the spec; throws Error on bad values (names the key).
+DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const DesignText& text);
+
+/// The record of a design: analyze's keys plus gains, parameter_names, optimizer, options,
+/// evaluations, wall_time_s, history, success, failure.
+nlohmann::json design_json(const Problem& problem, const Loop& loop, const DesignSpec& spec,
+                           const DesignOutcome& out);
+
+}  // namespace receptune::cli

@@ -1,0 +1,56 @@
+#pragma once
+// The product's main job (method.md section 8): problem -> search box -> precomputed grid ->
+// formulation -> detuned seeds -> optimizer plugin -> exact verification of the winner.
+// Used by `receptune design` and by every run of `receptune bench`.
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <receptune/formulation.hpp>
+#include <receptune/optimizer.hpp>
+#include <receptune/problem.hpp>
+#include <receptune/verification.hpp>
+
+namespace receptune {
+
+struct DesignSpec {
+  std::string optimizer = "ga";
+  std::vector<std::pair<std::string, std::string>> optimizer_options;  ///< applied in order
+  FormulationOptions formulation;
+  RunOptions run;                            ///< budget (seeding included), time limit, seed, progress
+  std::optional<Eigen::VectorXd> initial;    ///< first gain vector for detuning (default: see design.cpp)
+  Eigen::VectorXd lower, upper;              ///< search box; empty: the problem's, else the controller's default
+  int seeds = 20;                            ///< size of the detuned initial population
+  VerificationOptions verification;
+};
+
+struct DesignOutcome {
+  std::string optimizer;
+  std::map<std::string, std::string> optimizer_options;  ///< every hyperparameter, as run
+  Eigen::VectorXd gains;
+  Eigen::VectorXd lower, upper;
+  OptimizationResult search;
+  long seeding_evaluations = 0;
+  long evaluations = 0;       ///< seeding + search
+  double wall_time_s = 0.0;   ///< seeding + search + verification
+  Evaluation search_belief;   ///< what the search thought of the winner (grid)
+  Verification verification;  ///< what the exact analysis says
+  bool success = false;
+  std::string failure;        ///< why not, in words
+};
+
+/// The search box: explicit spec > problem file [bounds.NAME] > controller default.
+void search_box(const Problem& problem, const Loop& loop, const DesignSpec& spec, Eigen::VectorXd& lower,
+                Eigen::VectorXd& upper);
+
+/// Runs a design. Throws Error for bad set-ups (unknown optimizer/option, bad box); an
+/// infeasible result is NOT an exception: success = false with the reason.
+DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loop, const DesignSpec& spec);
+
+/// Checks a verified design against its formulation's constraints (method.md section 5); returns
+/// "" when met, else the reason.
+std::string check_constraints(const Verification& v, const FormulationOptions& f);
+
+}  // namespace receptune

@@ -1,0 +1,46 @@
+#pragma once
+// The pictures of a design (issue 4: nyquist.svg, response.svg, poles.svg) and of a benchmark
+// (issue 5: convergence-<problem>.svg), built on svg_plot.hpp. Each returns a complete SVG 1.1
+// document as a string; the caller writes it to a file.
+#include <complex>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <receptune/nyquist.hpp>
+
+namespace receptune {
+
+/// Two panels side by side. Left: the whole picture - L(jw) for w > 0 from r.w / r.curve (needs
+/// NyquistOptions::keep_curve), its mirror w < 0 dashed and lighter, the unit circle, the Ms circle
+/// (centre -1, radius 1 / ms_target) and -1, in a window that holds the region around -1 and every
+/// finite resonance loop (|L| up to 1e3) but not the branches that run off to infinity (PID
+/// integrator, undamped modes), which are clipped. Right: a zoom on the box of half-width
+/// 2.5 / ms_target around -1, with the closest point of the curve to -1 (at r.w_min_distance)
+/// marked and joined to -1. Equal aspect on both: the circles are circles.
+/// ms_target <= 1 or not finite: the achieved r.ms is used for the circle (if finite > 1).
+std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::string& title);
+
+/// Two stacked panels on the same time axis "t [s]": the outputs (one line each, labelled;
+/// plus the reference dashed, if given) above, the control effort u below. Every vector must have
+/// t.size() entries; outputs.size() == output_labels.size().
+std::string response_svg(const std::vector<double>& t, const std::vector<std::vector<double>>& outputs,
+                         const std::vector<std::string>& output_labels, const std::vector<double>& u,
+                         const std::vector<double>* reference, const std::string& title);
+
+/// Closed-loop roots in the complex plane as 'x'. Pass one root of each conjugate pair (either
+/// sign of the imaginary part, e.g. Verification::Roots::dominant); both s and conj(s) are drawn.
+/// The imaginary axis is highlighted, the essential-spectrum abscissa (neutral structures) is a
+/// vertical dashed line when given, and light rays through the origin mark damping ratios 0.05,
+/// 0.1 and 0.3.
+std::string poles_svg(const std::vector<std::complex<double>>& roots, std::optional<double> essential_abscissa,
+                      const std::string& title);
+
+/// Best-so-far objective against evaluations, one stepped line per optimizer (labels[i] names
+/// series[i]; each series is (evaluations, best-so-far) pairs in increasing evaluations). The y axis
+/// is logarithmic when every finite value is positive and they span more than two decades.
+std::string convergence_svg(const std::string& title, const std::vector<std::string>& labels,
+                            const std::vector<std::vector<std::pair<double, double>>>& series);
+
+}  // namespace receptune

@@ -1,0 +1,200 @@
+#pragma once
+// Exact time-domain simulation of the delayed closed loop (method.md section 6) and its
+// performance indices (IAE, ISE, ITAE, ITSE, overshoot, 2% settling time, peak |u|).
+//
+// The closed loop is the matrix plant  M x'' + C x' + K x = b w(t),  w(t) = v(t - tau) + d(t),
+// with the controller's generic LTI time law (ControllerStateSpace, controller.hpp)
+//     xc' = A xc + Bz z + Br r,   v = Cc xc + Dz z + Dr r + Dr1 r' + Dr2 r'',   z = [x; x'; x''].
+// So RE, RD, PID, PIDA and any out-of-tree structure (e.g. a PID with a derivative filter, which
+// has extra controller states) are simulated by the same code. The scheme is described in
+// simulation.cpp; in short: the plant and the controller states form one LTI system
+// X' = F X + G w + E r whose input w is the delayed controller output; the step is h = tau / m so
+// the delay is exactly m steps; over each step w is the cubic Hermite interpolant of v and v' (both
+// known exactly at the grid points), and the step is propagated exactly with matrix exponentials
+// (Van Loan). Global error O(h^4); the algebraic loop of neutral structures (x'' on both sides)
+// is resolved through the delay, and reference impulses (derivative on the error) are exact
+// state jumps.
+//
+// A Simulator is built once per (plant, structure, delay, options) and then evaluates gain vectors
+// fast: no allocation in the time loop, the discretisation is cached and reused for every gain
+// vector that leaves the controller's (A, Bz, Br) unchanged (RE, RD, PID, PIDA: all of them).
+// A Simulator holds mutable work buffers: use one per thread (it is copyable).
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include <receptune/controller.hpp>
+#include <receptune/loop.hpp>
+#include <receptune/matrix_plant.hpp>
+#include <receptune/problem.hpp>
+
+namespace receptune {
+
+/// tracking:   unit step r(t) = 1 (t >= 0), x(0) = x'(0) = 0, indices of e = r - y.
+/// regulation: r = 0, x(0) = x0, x'(0) = v0, indices of y (e = -y).
+/// load:       r = 0, x(0) = x'(0) = 0, a unit step disturbance d(t) = 1 added to the plant input
+///             after the delay (w = v(t - tau) + d), indices of y (issue 7).
+enum class Scenario { Tracking, Regulation, Load };
+
+std::string to_string(Scenario s);
+/// "tracking" | "regulation" | "load"; throws Error otherwise.
+Scenario scenario_from_string(const std::string& text);
+/// Tracking for output feedback (PID, PIDA), regulation for state feedback (RE, RD).
+Scenario default_scenario(const Controller& controller);
+
+struct SimulationOptions {
+  Scenario scenario = Scenario::Tracking;
+  double horizon = 100.0;  ///< T (s); indices integrate over [0, T]
+  DerivativeOn derivative_on = DerivativeOn::Measurement;
+  /// Regulation initial state (size n each; empty = zero). Ignored by the other scenarios.
+  Eigen::VectorXd x0, v0;
+  /// Regulated/measured output y = output_row . x (size n). Empty: the plant's sensor row l.
+  Eigen::VectorXd output_row;
+  double reference = 1.0;    ///< step height of r (tracking)
+  double disturbance = 1.0;  ///< step height of d (load)
+
+  // ---- accuracy (the step is h = tau / steps_per_delay, or <= max_step when tau = 0) ----
+  /// Whole steps per delay; 0 chooses it from max_step and step_accuracy.
+  int steps_per_delay = 0;
+  /// Upper bound on h (s); 0: horizon / 400.
+  double max_step = 0.0;
+  /// Upper bound on h * omega_max, omega_max = largest |eigenvalue| of the open-loop augmented
+  /// matrix F (fastest plant/controller mode). 0.1 keeps the O(h^4) error of IAE near 1e-7.
+  double step_accuracy = 0.1;
+
+  // ---- divergence ----
+  /// The run stops as diverged when |x|, |x'| or |v| exceeds divergence_factor * scale
+  /// (scale: see simulation.cpp, from the initial state, the inputs and the static compliance).
+  double divergence_factor = 1e6;
+  /// Every index of a diverged run is divergence_penalty * (1 + T - t_stop): finite, large, and
+  /// larger the earlier the response blew up.
+  double divergence_penalty = 1e6;
+  double settling_band = 0.02;  ///< settling-time band, relative (2%)
+
+  /// Keep the time series (every `record_every` steps, plus the last point). Off in the hot path.
+  bool record = false;
+  int record_every = 1;
+};
+
+/// Performance of one run. All fields finite. On divergence every index is the penalty.
+struct TimeIndices {
+  double iae = 0.0;   ///< int_0^T |e| dt
+  double ise = 0.0;   ///< int e^2
+  double itae = 0.0;  ///< int t |e|
+  double itse = 0.0;  ///< int t e^2
+  /// Percent. Tracking: largest excursion of y beyond the target r, relative to |r - y(0)|.
+  /// Regulation/load: largest excursion of y through zero opposite to the first excursion,
+  /// relative to that first excursion (|y(0)| when y(0) != 0).
+  double overshoot = 0.0;
+  /// Last time |y - y_target| exceeds settling_band * scale (scale: |r| for tracking, the peak
+  /// |y| for regulation/load); T when the response is still outside the band at T.
+  double settling_time = 0.0;
+  bool settled = false;
+  double peak_control = 0.0;  ///< max |v(t)| over [0, T], the regular part (impulses excluded)
+  double peak_output = 0.0;   ///< max |y - y_target| over [0, T]
+  double final_value = 0.0;   ///< y(T)
+  double steady_state_error = 0.0;  ///< y_target - y(T) (r - y(T) for tracking, -y(T) otherwise)
+  /// True when the control contains impulses (derivative/acceleration on the error, tracking).
+  bool impulsive_control = false;
+  bool diverged = false;
+  double stop_time = 0.0;  ///< T, or the time the divergence was detected
+};
+
+/// Time series of a run (SimulationOptions::record). u is the controller output v(t) (regular
+/// part); the plant input is w(t) = u(t - tau) + d(t). At a grid point where the signals jump
+/// (steps, impulses) the value after the jump is recorded.
+struct TimeSeries {
+  std::vector<double> t, r, y, e, u, w;
+  std::vector<Eigen::VectorXd> x, xdot;  ///< displacements and velocities (n each)
+  /// Impulses of u: time, coefficient of delta, coefficient of delta'.
+  struct Impulse { double t, delta, delta_prime; };
+  std::vector<Impulse> impulses;
+};
+
+struct SimulationResult {
+  TimeIndices indices;
+  std::optional<TimeSeries> series;
+  double step = 0.0;       ///< h (s)
+  int steps_per_delay = 0;  ///< m (0 when tau = 0)
+  long steps = 0;           ///< steps taken
+};
+
+class Simulator {
+ public:
+  /// Throws Error for an unusable set-up: singular M (the explicit first-order form needs M^-1),
+  /// negative/non-finite delay or horizon, wrong sizes of x0/v0/output_row, bad options.
+  Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller> controller, double delay,
+            SimulationOptions options);
+  /// The loop's plant must be a MatrixPlant.
+  Simulator(const Loop& loop, SimulationOptions options);
+
+  /// One run at gains theta (theta is passed to Controller::time_law).
+  SimulationResult simulate(const Eigen::VectorXd& theta);
+  /// One run with a time law given directly (tests, structures outside the registry).
+  SimulationResult simulate(const ControllerStateSpace& law);
+
+  const SimulationOptions& options() const { return opt_; }
+  double step() const { return h_; }
+  int steps_per_delay() const { return m_; }
+
+ private:
+  void build_discretisation(const ControllerStateSpace& law);
+  SimulationResult run(const ControllerStateSpace& law);
+
+  MatrixPlantData d_;
+  std::shared_ptr<const Controller> controller_;
+  std::shared_ptr<const MatrixPlant> plant_holder_;  // for Controller::time_law
+  const Plant* plant_ = nullptr;
+  double tau_ = 0.0;
+  SimulationOptions opt_;
+  int n_ = 0;
+  Eigen::MatrixXd Minv_;
+  Eigen::MatrixXd Ap_;  // plant first-order matrix [[0, I], [-M^-1 K, -M^-1 C]]
+  Eigen::VectorXd Bp_;  // [0; M^-1 b]
+  Eigen::RowVectorXd out_;  // output row over x
+  double omega_plant_ = 0.0;
+  double h_ = 0.0;
+  int m_ = 0;
+  long steps_ = 0;
+  double compliance_ = 1.0;
+
+  // ---- discretisation cache (depends on A, Bz, Br of the law only, or on everything if tau = 0)
+  bool have_disc_ = false;
+  Eigen::MatrixXd cache_A_, cache_Bz_;
+  Eigen::VectorXd cache_Br_;
+  Eigen::RowVectorXd cache_out_;  // tau = 0 only: closed-loop output map used to build it
+  double cache_J_ = 0.0, cache_Dr_ = 0.0;
+  int N_ = 0;              // augmented state size 2n + nc
+  Eigen::MatrixXd F_;      // N x N
+  Eigen::VectorXd G_, E_;  // N
+  Eigen::MatrixXd Phi_;    // e^{F h} (tau > 0) or the closed-loop e^{Fcl h} (tau = 0)
+  Eigen::MatrixXd Gam_;    // N x 5: Hermite inputs w0, h w0', w1, h w1', then r (tau > 0)
+                           // tau = 0: column 0 = constant-input response (r and d combined)
+  // ---- work buffers
+  Eigen::VectorXd X_, Xn_;
+  std::vector<double> ring_;   // 4 per step: v_start, dv_start, v_end, dv_end
+  std::vector<double> ytrace_;  // 4 per step: e0, de0, e1, de1 (for the settling post-pass)
+};
+
+/// The closed loop as one LTI system driven by the plant input w (see simulation.cpp):
+///     X' = F X + G w + E r,   v = H X + J w + Dr r (+ Dr1 r' + Dr2 r''),   w(t) = v(t - tau) + d(t),
+/// X = [x; x'; xc] (N = 2n + nc). J = Dz_acc M^-1 b is the neutral coefficient (|J| = |L(j inf)|).
+/// Shared by the simulator and the root finder. Throws Error when M is (numerically) singular.
+struct AugmentedLoop {
+  int n = 0, nc = 0;
+  Eigen::MatrixXd F;
+  Eigen::VectorXd G, E;
+  Eigen::RowVectorXd H;
+  double J = 0.0, Dr = 0.0;
+};
+AugmentedLoop augment(const MatrixPlantData& plant, const ControllerStateSpace& law);
+/// Throws Error when the law's sizes do not fit an n-DOF plant or an entry is not finite.
+void check_time_law(const ControllerStateSpace& law, int n);
+
+/// Convenience: the problem's scenario data (x0, v0, horizon for the scenario) into options.
+SimulationOptions simulation_options_for(const Problem& problem, Scenario scenario);
+
+}  // namespace receptune

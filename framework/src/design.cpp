@@ -1,0 +1,133 @@
+#include <receptune/design.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include <receptune/error.hpp>
+#include <receptune/registry.hpp>
+
+namespace receptune {
+
+void search_box(const Problem& problem, const Loop& loop, const DesignSpec& spec, Eigen::VectorXd& lower,
+                Eigen::VectorXd& upper) {
+  const int p = loop.gains();
+  if (spec.lower.size() > 0 || spec.upper.size() > 0) {
+    lower = spec.lower;
+    upper = spec.upper;
+  } else {
+    std::string key = loop.controller().name();
+    for (auto& ch : key) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    auto it = problem.bounds.find(key);
+    if (it != problem.bounds.end()) {
+      lower = Eigen::Map<const Eigen::VectorXd>(it->second.lower.data(), static_cast<Eigen::Index>(it->second.lower.size()));
+      upper = Eigen::Map<const Eigen::VectorXd>(it->second.upper.data(), static_cast<Eigen::Index>(it->second.upper.size()));
+    } else {
+      loop.controller().default_bounds(loop.plant().dofs(), lower, upper);
+    }
+  }
+  if (lower.size() != p || upper.size() != p)
+    throw Error("search box for " + loop.controller().name() + " has " + std::to_string(lower.size()) +
+                " entries, expected " + std::to_string(p));
+}
+
+std::string check_constraints(const Verification& v, const FormulationOptions& f) {
+  const NyquistReport& n = v.nyquist;
+  std::ostringstream why;
+  if (!n.stable) return "unstable closed loop (" + n.reason + ")";
+  if (v.roots && !v.roots->stable)
+    return "the closed-loop roots are not all in the left half-plane (spectral abscissa " +
+           std::to_string(v.roots->spectral_abscissa) + ")";
+  const double target = 1.0 / f.ms;
+  switch (f.kind) {
+    case FormulationKind::F1:
+    case FormulationKind::F2: {
+      // Re L >= -1 + 1/Ms at every crossing <=> every gain margin >= -20 log10(1 - 1/Ms).
+      const double gm_min = -20.0 * std::log10(1.0 - target);
+      if (!n.gain_margins_db.empty() && n.gain_margins_db.front() < gm_min - 1e-3) {
+        why << "a real-axis crossing lies left of -1 + 1/Ms (gain margin " << n.gain_margins_db.front() << " dB < "
+            << gm_min << " dB)";
+        return why.str();
+      }
+      break;
+    }
+    case FormulationKind::F3: {
+      const double h = (n.min_distance - target) * (n.min_distance - target);
+      if (h > f.tangency_tol * 1.0001) {
+        why << "tangency not reached: h = " << h << " > " << f.tangency_tol << " (achieved Ms " << n.ms << ")";
+        return why.str();
+      }
+      break;
+    }
+    case FormulationKind::F4: break;
+    case FormulationKind::F5:
+      if (n.ms > f.ms * (1.0 + 1e-6)) {
+        why << "achieved Ms " << n.ms << " exceeds the target " << f.ms;
+        return why.str();
+      }
+      break;
+  }
+  return "";
+}
+
+DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loop, const DesignSpec& spec) {
+  const auto t0 = std::chrono::steady_clock::now();
+  DesignOutcome out;
+  std::unique_ptr<Optimizer> opt = optimizer_registry().create(spec.optimizer);
+  for (const auto& [k, v] : spec.optimizer_options) opt->set_option(k, v);
+  out.optimizer = opt->name();
+  out.optimizer_options = opt->options();
+  if (spec.run.budget <= 0) throw Error("evaluation budget must be > 0");
+  search_box(problem, *loop, spec, out.lower, out.upper);
+
+  DesignObjective objective(loop, spec.formulation, out.lower, out.upper);
+  // Detuned seeds (method.md section 5). Their grid assessments count against the budget.
+  Eigen::VectorXd theta0;
+  if (spec.initial) {
+    loop->check_gains(*spec.initial);
+    theta0 = *spec.initial;
+  } else {
+    theta0 = 0.5 * (out.lower + out.upper);
+    for (Eigen::Index k = 0; k < theta0.size(); ++k)
+      if (theta0[k] == 0.0) theta0[k] = 0.5 * out.upper[k] + 0.25 * out.lower[k];
+  }
+  RunOptions run = spec.run;
+  long seeding = 0;
+  std::vector<Eigen::VectorXd> seeds =
+      detuned_population(objective, theta0, std::max(0, std::min<int>(spec.seeds, static_cast<int>(run.budget / 4))), seeding);
+  out.seeding_evaluations = seeding;
+  run.budget = std::max<long>(1, spec.run.budget - seeding);
+  if (run.time_limit_s > 0) {
+    const double used = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    run.time_limit_s = std::max(1e-3, run.time_limit_s - used);
+  }
+  for (auto& s : spec.run.initial_population) seeds.insert(seeds.begin(), s);
+  run.initial_population = seeds;
+
+  Tracker tracker(objective, run);
+  out.search = opt->minimize(tracker);
+  out.evaluations = seeding + out.search.evaluations;
+  if (out.search.best.size() != loop->gains()) {
+    out.success = false;
+    out.failure = "the optimizer returned no candidate";
+    out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  }
+  out.gains = out.search.best;
+  out.search_belief = out.search.best_evaluation;
+
+  VerificationOptions vo = spec.verification;
+  if (vo.scenario.empty()) vo.scenario = to_string(spec.formulation.simulation.scenario);
+  if (!vo.horizon) vo.horizon = spec.formulation.simulation.horizon;
+  vo.derivative_on = spec.formulation.simulation.derivative_on;
+  Problem p = problem;
+  p.ms = spec.formulation.ms;
+  out.verification = verify(p, *loop, out.gains, vo);
+  out.failure = check_constraints(out.verification, spec.formulation);
+  out.success = out.failure.empty();
+  if (!out.success) out.failure = "no feasible design: " + out.failure;
+  out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace receptune

@@ -1,0 +1,260 @@
+// The design and benchmark pictures (see design_plots.hpp). Only choices of content and window
+// live here; drawing, ticks and clipping are svg_plot's.
+#include <receptune/design_plots.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <receptune/error.hpp>
+#include <receptune/svg_plot.hpp>
+
+namespace receptune {
+
+namespace {
+
+using svg::LineStyle;
+using svg::MarkerShape;
+using svg::MarkerStyle;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string fmt(const char* format, double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, x);
+  return buf;
+}
+
+/// L at frequency w by linear interpolation on the analysis grid (the grid keeps successive
+/// points within a few degrees, so this is accurate to the drawing); nullopt outside the grid.
+std::optional<cplx> curve_at(const NyquistReport& r, double w) {
+  if (r.w.size() < 2 || r.w.size() != r.curve.size() || !std::isfinite(w) || w < r.w.front() || w > r.w.back())
+    return std::nullopt;
+  const auto it = std::lower_bound(r.w.begin(), r.w.end(), w);
+  const std::size_t i = static_cast<std::size_t>(it - r.w.begin());
+  if (i == 0) return r.curve.front();
+  const double w0 = r.w[i - 1], w1 = r.w[i];
+  const double t = w1 > w0 ? (w - w0) / (w1 - w0) : 0.0;
+  return r.curve[i - 1] + t * (r.curve[i] - r.curve[i - 1]);
+}
+
+}  // namespace
+
+std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::string& title) {
+  if (r.w.size() != r.curve.size())
+    throw Error("nyquist plot: the report's grid and curve differ in length");
+  if (r.w.empty()) throw Error("nyquist plot: the report has no curve (analyse with keep_curve)");
+  double ms = ms_target;
+  if (!(std::isfinite(ms) && ms > 1.0)) ms = std::isfinite(r.ms) && r.ms > 1.0 ? r.ms : 2.0;
+  const double rc = 1.0 / ms;
+
+  // Window of the global view. Points of the curve farther than `far` are the branches that run
+  // off to infinity (integrator as w -> 0, undamped modes): they are dropped, which also keeps a
+  // straight chord from being drawn across a pole (the grid jumps over each indentation).
+  // The view holds every finite resonance loop - local maxima of |L| up to 1e3 - and at least
+  // |L| <= 4, which shows the unit circle, the Ms circle and how the curve approaches them.
+  const std::size_t n = r.w.size();
+  double cap = 4.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double m = std::abs(r.curve[i]);
+    if (!std::isfinite(m) || m > 1e3) continue;
+    const bool peak = (i == 0 || m >= std::abs(r.curve[i - 1])) && (i + 1 == n || m >= std::abs(r.curve[i + 1]));
+    if (peak) cap = std::max(cap, 1.05 * m);
+  }
+  const double far = 100.0 * cap;
+  std::vector<double> x(n), y(n), ym(n);
+  double xlo = -1.0 - rc - 0.1, xhi = 1.1, yhi = 1.1;  // unit circle, -1 and the Ms circle
+  for (std::size_t i = 0; i < n; ++i) {
+    const cplx L = r.curve[i];
+    const double m = std::abs(L);
+    if (!std::isfinite(m) || m > far) {
+      x[i] = y[i] = ym[i] = kNaN;
+      continue;
+    }
+    x[i] = L.real();
+    y[i] = L.imag();
+    ym[i] = -L.imag();
+    if (m <= cap) {
+      xlo = std::min(xlo, x[i]);
+      xhi = std::max(xhi, x[i]);
+      yhi = std::max(yhi, std::fabs(y[i]));
+    }
+  }
+  const double pad = 0.05 * std::max(xhi - xlo, 2.0 * yhi);
+
+  const std::optional<cplx> closest = curve_at(r, r.w_min_distance);
+  const LineStyle curve{"#1f77b4", 1.8, "", 1.0};
+  const LineStyle mirror{"#1f77b4", 1.3, "6 4", 0.45};
+  const LineStyle ms_style{"#d62728", 1.6, "", 1.0};
+  const LineStyle unit{"#888888", 1.0, "3 3", 1.0};
+  const LineStyle axis{"#b0b0b0", 1.0, "", 1.0};
+  const MarkerStyle minus_one{MarkerShape::plus, "#000000", 12.0, 2.0, false};
+  const MarkerStyle touch{MarkerShape::circle, "#2ca02c", 8.0, 2.0, true};
+  const std::string ms_label = "Ms circle (Ms = " + fmt("%.3g", ms) + ")";
+
+  svg::Figure fig(1, 2, 540, 520);
+  fig.set_title(title);
+  std::string sub = r.stable ? "stable" : "UNSTABLE";
+  sub += ": P = " + std::to_string(r.rhp_poles) + ", ccw encirclements = " + std::to_string(r.encirclements_ccw);
+  if (std::isfinite(r.ms)) sub += ", achieved Ms = " + fmt("%.4g", r.ms);
+  if (!r.gain_margins_db.empty()) sub += ", GM = " + fmt("%.3g", r.gain_margins_db.front()) + " dB";
+  fig.set_subtitle(sub);
+
+  for (int k = 0; k < 2; ++k) {
+    svg::Plot& p = fig.panel(0, k);
+    const bool zoom = k == 1;
+    p.set_title(zoom ? "near -1" : "Nyquist plot of L(s)");
+    p.set_x_label("Re L(jω)");
+    p.set_y_label("Im L(jω)");
+    p.set_equal_aspect(true);
+    if (zoom) {
+      const double h = 2.5 * rc;
+      p.set_x_range(-1.0 - h, -1.0 + h);
+      p.set_y_range(-h, h);
+    } else {
+      p.set_x_range(xlo - pad, xhi + pad);
+      p.set_y_range(-yhi - pad, yhi + pad);
+    }
+    p.add_hline(0.0, axis);
+    p.add_vline(0.0, axis);
+    p.add_circle(0.0, 0.0, 1.0, unit, "none", 0.0, zoom ? "" : "unit circle");
+    p.add_circle(-1.0, 0.0, rc, ms_style, "#d62728", 0.08, ms_label);
+    p.add_line(x, ym, mirror, zoom ? "" : "ω < 0");
+    p.add_line(x, y, curve, zoom ? "" : "L(jω), ω > 0");
+    p.add_markers({-1.0}, {0.0}, minus_one, "-1");
+    if (closest) {
+      const LineStyle link{"#2ca02c", 1.2, "2 2", 1.0};
+      p.add_line({-1.0, closest->real()}, {0.0, closest->imag()}, link);
+      p.add_markers({closest->real()}, {closest->imag()}, touch,
+                    zoom ? "closest: |1+L| = " + fmt("%.4g", r.min_distance) + " at ω = " + fmt("%.4g", r.w_min_distance)
+                         : "");
+    }
+  }
+  return fig.svg();
+}
+
+std::string response_svg(const std::vector<double>& t, const std::vector<std::vector<double>>& outputs,
+                         const std::vector<std::string>& output_labels, const std::vector<double>& u,
+                         const std::vector<double>* reference, const std::string& title) {
+  if (outputs.size() != output_labels.size()) throw Error("response plot: one label per output is needed");
+  for (const auto& y : outputs)
+    if (y.size() != t.size()) throw Error("response plot: every output needs one value per time point");
+  if (u.size() != t.size()) throw Error("response plot: the control effort needs one value per time point");
+  if (reference && reference->size() != t.size())
+    throw Error("response plot: the reference needs one value per time point");
+
+  svg::Figure fig(2, 1, 860, 330);
+  fig.set_title(title);
+  svg::Plot& top = fig.panel(0, 0);
+  top.set_y_label("output");
+  if (reference) top.add_line(t, *reference, LineStyle{"#000000", 1.2, "6 4", 0.8}, "reference");
+  for (std::size_t i = 0; i < outputs.size(); ++i)
+    top.add_line(t, outputs[i], LineStyle{svg::palette(i), 1.7, "", 1.0}, output_labels[i]);
+  svg::Plot& bottom = fig.panel(1, 0);
+  bottom.set_x_label("t [s]");
+  bottom.set_y_label("control u");
+  bottom.add_line(t, u, LineStyle{"#9467bd", 1.5, "", 1.0}, "u(t)");
+  // Same time axis on both panels, so that features line up.
+  double t0 = std::numeric_limits<double>::infinity(), t1 = -t0;
+  for (double v : t)
+    if (std::isfinite(v)) t0 = std::min(t0, v), t1 = std::max(t1, v);
+  if (t1 > t0) {
+    top.set_x_range(t0, t1);
+    bottom.set_x_range(t0, t1);
+  }
+  return fig.svg();
+}
+
+std::string poles_svg(const std::vector<std::complex<double>>& roots, std::optional<double> essential_abscissa,
+                      const std::string& title) {
+  std::vector<double> re, im;
+  double xlo = 0.0, xhi = 0.0, ymax = 0.0;
+  for (const auto& s : roots) {
+    if (!std::isfinite(s.real()) || !std::isfinite(s.imag())) continue;
+    re.push_back(s.real());
+    im.push_back(s.imag());
+    if (s.imag() != 0.0) {
+      re.push_back(s.real());
+      im.push_back(-s.imag());
+    }
+    xlo = std::min(xlo, s.real());
+    xhi = std::max(xhi, s.real());
+    ymax = std::max(ymax, std::fabs(s.imag()));
+  }
+  const bool ess = essential_abscissa && std::isfinite(*essential_abscissa);
+  if (ess) xlo = std::min(xlo, *essential_abscissa), xhi = std::max(xhi, *essential_abscissa);
+  // Window: all roots, the imaginary axis and the essential abscissa, with a margin; a span never
+  // degenerate (a single real root, or none).
+  double span = std::max({xhi - xlo, 0.05 * ymax, 1e-3});
+  const double x0 = xlo - 0.12 * span, x1 = xhi + 0.12 * span;
+  const double Y = ymax > 0.0 ? 1.12 * ymax : std::max(1.0, 0.5 * (x1 - x0));
+
+  svg::Plot p;
+  p.set_title(title);
+  p.set_x_label("Re s");
+  p.set_y_label("Im s");
+  p.set_x_range(x0, x1);
+  p.set_y_range(-Y, Y);
+  // Damping-ratio rays s = r (-zeta + j sqrt(1 - zeta^2)), drawn long and clipped.
+  const LineStyle guide{"#aaaaaa", 1.0, "4 3", 1.0};
+  const double R = 10.0 * std::max(Y, std::max(std::fabs(x0), std::fabs(x1)));
+  bool first = true;
+  for (double z : {0.05, 0.1, 0.3}) {
+    const double c = -z * R, d = std::sqrt(1.0 - z * z) * R;
+    p.add_line({0.0, c}, {0.0, d}, guide, first ? "damping ratio 0.05, 0.1, 0.3" : "");
+    p.add_line({0.0, c}, {0.0, -d}, guide);
+    first = false;
+    // Label each ray just inside where it leaves the window: through the top or the left side.
+    const double slope = std::sqrt(1.0 - z * z) / z;  // Im / |Re| along the ray
+    const std::string label = "ζ = " + fmt("%g", z);
+    if (-0.93 * Y / slope > x0) p.add_text(-0.93 * Y / slope, 0.93 * Y, label, "#777777", svg::TextAnchor::end, -3, 0, 10);
+    else if (x0 < 0.0 && -x0 * slope < Y) p.add_text(x0, -x0 * slope, label, "#777777", svg::TextAnchor::start, 4, -4, 10);
+  }
+  p.add_hline(0.0, LineStyle{"#b0b0b0", 1.0, "", 1.0});
+  p.add_vline(0.0, LineStyle{"#333333", 2.0, "", 1.0}, "imaginary axis");
+  if (ess)
+    p.add_vline(*essential_abscissa, LineStyle{"#ff7f0e", 1.6, "7 4", 1.0},
+                "essential spectrum, Re s = " + fmt("%.4g", *essential_abscissa));
+  p.add_markers(re, im, MarkerStyle{MarkerShape::cross, "#d62728", 10.0, 2.0, false}, "closed-loop roots");
+  return svg::to_svg(p, 760, 560);
+}
+
+std::string convergence_svg(const std::string& title, const std::vector<std::string>& labels,
+                            const std::vector<std::vector<std::pair<double, double>>>& series) {
+  if (labels.size() != series.size()) throw Error("convergence plot: one label per series is needed");
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  bool positive = true;
+  for (const auto& s : series)
+    for (const auto& [e, b] : s) {
+      if (!std::isfinite(e) || !std::isfinite(b)) continue;
+      positive = positive && b > 0.0;
+      lo = std::min(lo, b);
+      hi = std::max(hi, b);
+    }
+  const bool log_y = positive && lo <= hi && hi > 100.0 * lo;
+
+  svg::Plot p;
+  p.set_title(title);
+  p.set_x_label("evaluations");
+  p.set_y_label(log_y ? "best objective so far (log scale)" : "best objective so far");
+  p.set_log_y(log_y);
+  for (std::size_t i = 0; i < series.size(); ++i) {
+    // Best-so-far is a staircase: it keeps its value until the next improvement.
+    std::vector<double> x, y;
+    for (std::size_t k = 0; k < series[i].size(); ++k) {
+      const auto [e, b] = series[i][k];
+      if (k > 0) {
+        x.push_back(e);
+        y.push_back(series[i][k - 1].second);
+      }
+      x.push_back(e);
+      y.push_back(b);
+    }
+    const std::string dash = i < 10 ? "" : (i < 20 ? "6 3" : "2 2");
+    p.add_line(x, y, LineStyle{svg::palette(i), 1.8, dash, 1.0}, labels[i]);
+  }
+  return svg::to_svg(p, 820, 520);
+}
+
+}  // namespace receptune

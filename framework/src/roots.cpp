@@ -1,0 +1,271 @@
+// Closed-loop roots of the delayed loop: spectral discretisation + Newton (see roots.hpp).
+//
+// Discretisation. The DDE is X' = F X + G w(t), w(t) = v(t - tau), v = H X + J w (simulation.hpp,
+// AugmentedLoop). Its state at time t is X(t) and the history phi(theta) = v(t + theta),
+// theta in [-tau, 0]. The infinitesimal generator acts as
+//     (X, phi) -> (F X + G phi(-tau), phi'),   domain: phi(0) = H X + J phi(-tau)
+// (its eigenfunctions are phi = e^{lambda theta} v^, which gives exactly D(lambda) = 0). Collocating
+// phi at the Chebyshev points theta_j = tau (cos(j pi / P) - 1) / 2, j = 0..P (theta_0 = 0,
+// theta_P = -tau), with phi_0 eliminated through the boundary condition, gives the (N + P)-square
+// matrix
+//     [ F              G e_P^T                          ]
+//     [ D_{:,0} H      D_{1:P,1:P} + D_{:,0} J e_P^T     ]
+// (D: Chebyshev differentiation on [-tau, 0]; Breda, Maset & Vermiglio 2005 in this rank-one form).
+// Its eigenvalues converge spectrally to the roots with |lambda| tau small against P; they are
+// only starting points: every one is polished by Newton on the exact D(s).
+#include <receptune/roots.hpp>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <receptune/error.hpp>
+#include <receptune/simulation.hpp>
+
+namespace receptune {
+
+namespace {
+
+using MatC = Eigen::MatrixXcd;
+
+/// Chebyshev differentiation matrix on the points x_j = cos(j pi / P), j = 0..P (Trefethen 2000).
+Eigen::MatrixXd chebyshev_differentiation(int P) {
+  Eigen::VectorXd x(P + 1), c(P + 1);
+  for (int j = 0; j <= P; ++j) {
+    x[j] = std::cos(M_PI * j / P);
+    c[j] = ((j == 0 || j == P) ? 2.0 : 1.0) * (j % 2 ? -1.0 : 1.0);
+  }
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(P + 1, P + 1);
+  for (int i = 0; i <= P; ++i)
+    for (int j = 0; j <= P; ++j)
+      if (i != j) D(i, j) = (c[i] / c[j]) / (x[i] - x[j]);
+  for (int i = 0; i <= P; ++i) D(i, i) = -D.row(i).sum();  // negative sum trick
+  return D;
+}
+
+/// Builds the characteristic matrix T(s) (n + nc + 1 square) and dT/ds.
+struct CharacteristicMatrix {
+  const MatrixPlantData& p;
+  const ControllerStateSpace& law;
+  double tau;
+  int n, nc;
+
+  void build(cplx s, MatC& T, MatC* dT) const {
+    const int m = n + nc + 1;
+    T.setZero(m, m);
+    const cplx ed = std::exp(-s * tau);
+    T.topLeftCorner(n, n) = (p.M.cast<cplx>() * s + p.C.cast<cplx>()) * s + p.K.cast<cplx>();
+    T.block(0, m - 1, n, 1) = -p.b.cast<cplx>();
+    const auto Dx = law.Dz.segment(0, n), Dv = law.Dz.segment(n, n), Da = law.Dz.segment(2 * n, n);
+    Eigen::RowVectorXcd DzZ = Dx.cast<cplx>() + s * Dv.cast<cplx>() + s * s * Da.cast<cplx>();
+    T.block(m - 1, 0, 1, n) = -ed * DzZ;
+    T(m - 1, m - 1) = 1.0;
+    if (nc > 0) {
+      const auto Bx = law.Bz.leftCols(n), Bv = law.Bz.middleCols(n, n), Ba = law.Bz.rightCols(n);
+      T.block(n, 0, nc, n) = -(Bx.cast<cplx>() + s * Bv.cast<cplx>() + s * s * Ba.cast<cplx>());
+      T.block(n, n, nc, nc) = s * MatC::Identity(nc, nc) - law.A.cast<cplx>();
+      T.block(m - 1, n, 1, nc) = -ed * law.C.cast<cplx>();
+    }
+    if (!dT) return;
+    dT->setZero(m, m);
+    dT->topLeftCorner(n, n) = 2.0 * s * p.M.cast<cplx>() + p.C.cast<cplx>();
+    Eigen::RowVectorXcd dDzZ = Dv.cast<cplx>() + 2.0 * s * Da.cast<cplx>();
+    dT->block(m - 1, 0, 1, n) = tau * ed * DzZ - ed * dDzZ;
+    if (nc > 0) {
+      const auto Bv = law.Bz.middleCols(n, n), Ba = law.Bz.rightCols(n);
+      dT->block(n, 0, nc, n) = -(Bv.cast<cplx>() + 2.0 * s * Ba.cast<cplx>());
+      dT->block(n, n, nc, nc) = MatC::Identity(nc, nc);
+      dT->block(m - 1, n, 1, nc) = tau * ed * law.C.cast<cplx>();
+    }
+  }
+
+  /// Newton correction D / D' at s (0 when T(s) is exactly singular).
+  cplx newton_step(cplx s, MatC& T, MatC& dT) const {
+    build(s, T, &dT);
+    Eigen::PartialPivLU<MatC> lu(T);
+    const MatC X = lu.solve(dT);
+    const cplx tr = X.trace();
+    if (!std::isfinite(tr.real()) || !std::isfinite(tr.imag()) || tr == cplx(0.0)) return 0.0;
+    return 1.0 / tr;
+  }
+
+  /// v / w of the open loop at s: T(s) = (Dz Z + Cc (sI - A)^-1 Bz Z) Q^-1 b = -L(s) e^{s tau}.
+  cplx loop_transfer(cplx s) const {
+    MatC Q = (p.M.cast<cplx>() * s + p.C.cast<cplx>()) * s + p.K.cast<cplx>();
+    Eigen::VectorXcd x = Q.partialPivLu().solve(p.b.cast<cplx>());
+    Eigen::VectorXcd z(3 * n);
+    z << x, s * x, s * s * x;
+    cplx v = law.Dz.cast<cplx>().dot(z);
+    if (nc > 0) {
+      MatC S = s * MatC::Identity(nc, nc) - law.A.cast<cplx>();
+      Eigen::VectorXcd xc = S.partialPivLu().solve(law.Bz.cast<cplx>() * z);
+      v += (law.C.cast<cplx>() * xc)(0);
+    }
+    return v;
+  }
+};
+
+bool finite(cplx z) { return std::isfinite(z.real()) && std::isfinite(z.imag()); }
+
+}  // namespace
+
+CharacteristicValue characteristic_function(const MatrixPlantData& plant, const ControllerStateSpace& law,
+                                            double delay, cplx s) {
+  const int n = static_cast<int>(plant.M.rows());
+  check_time_law(law, n);
+  CharacteristicMatrix cm{plant, law, delay, n, static_cast<int>(law.A.rows())};
+  MatC T, dT;
+  cm.build(s, T, &dT);
+  Eigen::PartialPivLU<MatC> lu(T);
+  CharacteristicValue out;
+  out.value = lu.determinant();
+  out.log_derivative = lu.solve(dT).trace();
+  return out;
+}
+
+RootReport closed_loop_roots(const Loop& loop, const Eigen::VectorXd& theta, const RootOptions& options) {
+  auto* mp = dynamic_cast<const MatrixPlant*>(&loop.plant());
+  if (!mp) throw Error("closed-loop roots need a matrix plant (M, C, K), not measured data");
+  loop.check_gains(theta);
+  // The characteristic equation does not depend on where the derivative acts (reference path only).
+  return closed_loop_roots(mp->data(), loop.controller().time_law(*mp, theta, DerivativeOn::Measurement),
+                           loop.delay(), options);
+}
+
+RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerStateSpace& law, double tau,
+                             const RootOptions& options) {
+  if (!std::isfinite(tau) || tau < 0) throw Error("closed-loop roots: the delay must be a finite number >= 0");
+  if (options.max_roots < 1) throw Error("closed-loop roots: max_roots must be >= 1");
+  if (options.collocation_points < 0) throw Error("closed-loop roots: collocation_points must be >= 0");
+  const AugmentedLoop al = augment(plant, law);  // validates the law, needs invertible M
+  const int n = al.n, nc = al.nc, N = 2 * n + nc;
+  CharacteristicMatrix cm{plant, law, tau, n, nc};
+  RootReport rep;
+  rep.high_frequency_gain = std::abs(al.J);
+  if (tau > 0 && al.J != 0.0) rep.essential_abscissa = std::log(std::abs(al.J)) / tau;
+
+  // ---- approximate roots ----
+  Eigen::VectorXcd approx;
+  const double omega_F = N > 0 ? Eigen::MatrixXd(al.F).eigenvalues().cwiseAbs().maxCoeff() : 0.0;
+  if (tau == 0.0) {
+    if (std::abs(1.0 - al.J) < 1e-12)
+      throw Error("closed-loop roots: improper closed loop without delay (1 - J = 0, J = high-frequency gain)");
+    const Eigen::MatrixXd Fcl = al.F + al.G * al.H / (1.0 - al.J);
+    approx = Fcl.eigenvalues();
+    rep.resolved_frequency = std::numeric_limits<double>::max();
+  } else {
+    // Frequency range holding the roots of interest: a root s satisfies e^{s tau} = T(s), so
+    // Re s >= sigma needs |T(s)| >= e^{sigma tau}. Scan |T(jw)| and take the largest w where it
+    // exceeds a threshold well below 1 (roots with Re s >~ -1.4 / tau), plus the plant modes.
+    const double absJ = std::abs(al.J);
+    const double thr = absJ < 0.25 ? 0.25 : (absJ < 1.0 ? 0.5 * (1.0 + absJ) : 2.0);
+    double omega = std::max(omega_F, 4.0 / tau);
+    const double w_ref = std::max(omega_F, 1.0 / tau);
+    const int scan = 240;
+    for (int i = 0; i <= scan; ++i) {
+      const double w = w_ref * std::pow(10.0, -3.0 + 6.0 * i / scan);
+      const cplx t = cm.loop_transfer(cplx(0.0, w));
+      if (!finite(t) || std::abs(t) >= thr) omega = std::max(omega, w);
+    }
+    int P = options.collocation_points;
+    if (P == 0) P = std::clamp(static_cast<int>(std::ceil(0.75 * omega * tau)) + 24, 24, 400);
+    rep.collocation_points = P;
+    rep.resolved_frequency = omega;
+    Eigen::MatrixXd D = chebyshev_differentiation(P) * (2.0 / tau);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(N + P, N + P);
+    A.topLeftCorner(N, N) = al.F;
+    A.block(0, N + P - 1, N, 1) = al.G;
+    A.block(N, 0, P, N) = D.block(1, 0, P, 1) * al.H;
+    A.block(N, N, P, P) = D.block(1, 1, P, P);
+    A.block(N, N + P - 1, P, 1) += D.block(1, 0, P, 1) * al.J;
+    Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
+    if (es.info() != Eigen::Success) throw Error("closed-loop roots: the eigenvalue solver did not converge");
+    approx = es.eigenvalues();
+  }
+
+  // ---- Newton polish on the exact characteristic function ----
+  std::vector<cplx> found;
+  std::vector<double> resid;
+  MatC T, dT;
+  const double reach = tau > 0 ? 2.0 * rep.resolved_frequency + 10.0 / tau : std::numeric_limits<double>::max();
+  for (Eigen::Index i = 0; i < approx.size(); ++i) {
+    cplx s = approx[i];
+    if (s.imag() < -1e-9 * std::max(1.0, std::abs(s))) continue;  // conjugate of another
+    if (std::abs(s) > reach || !finite(s)) continue;
+    double last = std::numeric_limits<double>::infinity();
+    bool ok = false;
+    for (int it = 0; it < options.max_newton_iterations; ++it) {
+      const cplx step = cm.newton_step(s, T, dT);
+      if (!finite(step)) break;
+      s -= step;
+      const double rel = std::abs(step) / std::max(1.0, std::abs(s));
+      if (!finite(s) || std::abs(s) > 4.0 * reach) break;
+      if (rel <= 4e-16 || (rel < 1e-9 && rel >= last)) {  // converged, or stagnating at round-off
+        last = std::min(last, rel);
+        ok = true;
+        break;
+      }
+      last = rel;
+      if (it == options.max_newton_iterations - 1) ok = rel < 1e-7;  // slow (multiple root)
+    }
+    if (!ok) {
+      ++rep.discarded;
+      continue;
+    }
+    if (std::abs(s.imag()) <= 1e-10 * std::max(1.0, std::abs(s))) s = cplx(s.real(), 0.0);
+    if (s.imag() < 0) s = std::conj(s);
+    bool dup = false;
+    for (const cplx& f : found) dup = dup || std::abs(f - s) <= 1e-7 * std::max(1.0, std::abs(s));
+    if (dup) continue;
+    found.push_back(s);
+    resid.push_back(last);
+  }
+
+  // ---- controller modes the loop does not see (non-minimal realisation) are not roots of Delta ----
+  if (nc > 0) {
+    Eigen::EigenSolver<Eigen::MatrixXd> ea(law.A, true);
+    const MatC V = ea.eigenvectors();
+    const MatC W = V.inverse();  // rows: left eigenvectors
+    const double cn = law.C.norm(), bn = law.Bz.norm();
+    for (int k = 0; k < nc; ++k) {
+      const cplx mu = ea.eigenvalues()[k];
+      const double obs = std::abs((law.C.cast<cplx>() * V.col(k))(0));
+      const double ctr = (W.row(k) * law.Bz.cast<cplx>()).norm();
+      const bool hidden = obs <= 1e-12 * (cn + 1e-300) * V.col(k).norm() || obs == 0.0 ||
+                          ctr <= 1e-12 * (bn + 1e-300) * W.row(k).norm() || ctr == 0.0;
+      if (!hidden) continue;
+      for (size_t j = 0; j < found.size();) {
+        if (std::abs(found[j] - mu) <= 1e-6 * std::max(1.0, std::abs(mu)) ||
+            std::abs(found[j] - std::conj(mu)) <= 1e-6 * std::max(1.0, std::abs(mu))) {
+          found.erase(found.begin() + static_cast<long>(j));
+          resid.erase(resid.begin() + static_cast<long>(j));
+          ++rep.discarded;
+        } else {
+          ++j;
+        }
+      }
+    }
+  }
+  if (found.empty() && !rep.essential_abscissa)
+    throw Error("closed-loop roots: no root converged (the discretisation may need more collocation points)");
+
+  std::vector<size_t> order(found.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return found[a].real() != found[b].real() ? found[a].real() > found[b].real() : found[a].imag() < found[b].imag();
+  });
+  for (size_t i = 0; i < order.size() && static_cast<int>(rep.roots.size()) < options.max_roots; ++i) {
+    const cplx s = found[order[i]];
+    rep.roots.push_back(s);
+    rep.damping.push_back(std::abs(s) > 0 ? -s.real() / std::abs(s) : 0.0);
+    rep.max_relative_residual = std::max(rep.max_relative_residual, resid[order[i]]);
+  }
+  rep.spectral_abscissa = rep.roots.empty() ? -std::numeric_limits<double>::max() : rep.roots[0].real();
+  if (rep.essential_abscissa) rep.spectral_abscissa = std::max(rep.spectral_abscissa, *rep.essential_abscissa);
+  rep.stable = rep.spectral_abscissa < 0.0;
+  return rep;
+}
+
+}  // namespace receptune

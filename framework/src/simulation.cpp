@@ -1,0 +1,711 @@
+// Exact time-domain simulation of the delayed closed loop (method.md section 6).
+//
+// The scheme
+// ----------
+// Plant state p = [x; x'] (2n), controller state xc (nc), X = [p; xc] (N = 2n + nc). With the plant
+// input w(t) = v(t - tau) + d(t), the acceleration is x'' = M^-1 (b w - C x' - K x), so the measured
+// vector is z = Zp p + Zw w with Zp = [I 0; 0 I; -M^-1 K  -M^-1 C], Zw = [0; 0; M^-1 b]. Hence
+//     X' = F X + G w + E r,      F = [Ap 0; Bz Zp  A],  G = [Bp; Bz Zw],  E = [0; Br]
+//     v  = H X + J w + Dr r (+ Dr1 r' + Dr2 r'')   H = [Dz Zp  Cc],  J = Dz Zw.
+// x'' therefore never appears on both sides at the same instant: it is a function of the state
+// and of the DELAYED controller output, and v(t) = H X(t) + J v(t - tau) + ... is explicit.
+// (J = f^T M^-1 b for RD, -ka l M^-1 b for PIDA: the neutral structures; |J| = |L(j inf)|.)
+//
+// The step is h = tau / m (m whole steps per delay), so every instant where a signal can be
+// discontinuous (t = 0 and its echoes t = j tau) is a grid point, and inside a step w is smooth.
+// Over step [t_k, t_k + h] the input w is replaced by its cubic Hermite interpolant built from
+// v and v' at both ends of the step m steps earlier (one-sided values, so jumps are exact).
+// v' is known exactly: v' = H X' + J w' with X' = F X + G w + E r. The ODE is then integrated
+// exactly for that cubic input by one matrix exponential of an augmented matrix (Van Loan 1978):
+//     exp([hF  hG 0 0 0 hE; 0 S; 0 0]) with S the nilpotent shift of the monomials s^j / j!
+// gives e^{Fh} and the responses to w = s^j (j = 0..3) and to a constant r, from which the
+// responses to the four Hermite basis functions follow. Local error O(h^5) (interpolation error
+// of w is O(h^4), integrated over h), global error O(h^4). The exponentials depend only on F, G,
+// E, i.e. on the plant and on (A, Bz, Br) of the controller law: for RE, RD, PID and PIDA those
+// do not depend on the gains, so one discretisation serves every gain vector; the gains only
+// enter H, J, Dr (scalar products per step).
+//
+// tau = 0: w = (H X + Dr r + d) / (1 - J), the closed loop X' = (F + G H / (1 - J)) X + const is
+// a plain LTI system, propagated exactly by e^{Fcl h} (the step only sets the sampling of the
+// indices).
+//
+// Impulses (tracking, derivative/acceleration on the error): v contains Dr1 r delta(t) +
+// Dr2 r delta'(t). An input w = c1 delta + c2 delta' makes the state X = G c2 delta + Y with a
+// jump of Y by G c1 + F G c2 (substitute and match the delta and delta' terms), and the output
+// v = H X + J w then carries the impulse (H G c2 + J c1) delta + J c2 delta', which re-enters one
+// delay later: a geometric chain, applied exactly as state jumps at t = j tau.
+//
+// Indices: e = r - y is the cubic Hermite interpolant of (e, e') at the ends of each step (exact
+// grid values, O(h^4) inside, consistent with the scheme); IAE, ISE, ITAE, ITSE integrate that
+// cubic exactly (|e| split at its real roots), overshoot/peaks use its interior extrema, the
+// settling time its last crossing of the band.
+#include <receptune/simulation.hpp>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <receptune/error.hpp>
+
+namespace receptune {
+
+namespace {
+
+/// p(s) = a + b s + c s^2 + d s^3 on s in [0, 1] (one step, t = t_k + h s).
+struct Cubic {
+  double a, b, c, d;
+  double operator()(double s) const { return a + s * (b + s * (c + s * d)); }
+  double slope(double s) const { return b + s * (2.0 * c + 3.0 * d * s); }
+  /// Antiderivatives of p and of s p, vanishing at 0.
+  double P1(double s) const { return s * (a + s * (b / 2 + s * (c / 3 + s * d / 4))); }
+  double P2(double s) const { return s * s * (a / 2 + s * (b / 3 + s * (c / 4 + s * d / 5))); }
+};
+
+inline Cubic hermite(double p0, double dp0, double p1, double dp1, double h) {
+  const double m0 = h * dp0, m1 = h * dp1;
+  return {p0, m0, -3.0 * p0 - 2.0 * m0 + 3.0 * p1 - m1, 2.0 * p0 + m0 - 2.0 * p1 + m1};
+}
+
+/// Interior critical points of p in (lo, hi), ascending. Returns how many (0..2).
+int critical_points(const Cubic& p, double lo, double hi, double out[2]) {
+  const double A = 3.0 * p.d, B = 2.0 * p.c, C = p.b;
+  int k = 0;
+  double r[2];
+  const double scale = std::abs(A) + std::abs(B) + std::abs(C);
+  if (scale == 0.0) return 0;
+  if (std::abs(A) <= 1e-14 * scale) {
+    if (B != 0.0) r[k++] = -C / B;
+  } else {
+    const double disc = B * B - 4.0 * A * C;
+    if (disc < 0.0) return 0;
+    const double q = -0.5 * (B + std::copysign(std::sqrt(disc), B));
+    r[k++] = q / A;
+    if (q != 0.0) r[k++] = C / q;
+  }
+  int m = 0;
+  for (int i = 0; i < k; ++i)
+    if (r[i] > lo && r[i] < hi) out[m++] = r[i];
+  if (m == 2 && out[0] > out[1]) std::swap(out[0], out[1]);
+  return m;
+}
+
+/// Root of p in [lo, hi] where p is monotone and p(lo), p(hi) have opposite signs
+/// (safeguarded Newton: bisection whenever Newton leaves the bracket).
+double bracketed_root(const Cubic& p, double lo, double hi, double plo) {
+  double x = 0.5 * (lo + hi);
+  for (int it = 0; it < 60; ++it) {
+    const double fx = p(x);
+    if (fx == 0.0) return x;
+    if ((fx < 0.0) == (plo < 0.0)) lo = x; else hi = x;
+    const double dfx = p.slope(x);
+    double xn = dfx != 0.0 ? x - fx / dfx : 0.5 * (lo + hi);
+    if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
+    if (std::abs(xn - x) <= 1e-15 * (1.0 + std::abs(x))) return xn;
+    x = xn;
+  }
+  return x;
+}
+
+/// Running integrals and extremes of e over the run.
+struct Accumulator {
+  double iae = 0, ise = 0, itae = 0, itse = 0;
+  double emax = -std::numeric_limits<double>::infinity();
+  double emin = std::numeric_limits<double>::infinity();
+  double vmax = 0;  // max |v|
+
+  /// Adds step [t0, t0 + h * se] of e(t0 + h s) = p(s).
+  void add(const Cubic& p, double t0, double h, double se) {
+    double split[4];
+    int ns = 0;
+    split[ns++] = 0.0;
+    double cp[2];
+    const int nc = critical_points(p, 0.0, se, cp);
+    for (int i = 0; i < nc; ++i) split[ns++] = cp[i];
+    split[ns++] = se;
+    double val[4];
+    for (int i = 0; i < ns; ++i) {
+      val[i] = p(split[i]);
+      emax = std::max(emax, val[i]);
+      emin = std::min(emin, val[i]);
+    }
+    // |e| and t|e|: piecewise over the monotone pieces, split at a sign change.
+    double a1 = 0, a2 = 0;  // int |p| ds, int s |p| ds
+    for (int i = 0; i + 1 < ns; ++i) {
+      double u0 = split[i], u1 = split[i + 1], p0 = val[i], p1 = val[i + 1];
+      if ((p0 < 0.0 && p1 > 0.0) || (p0 > 0.0 && p1 < 0.0)) {
+        const double rho = bracketed_root(p, u0, u1, p0);
+        const double sg0 = p0 > 0 ? 1.0 : -1.0;
+        a1 += sg0 * (p.P1(rho) - p.P1(u0)) - sg0 * (p.P1(u1) - p.P1(rho));
+        a2 += sg0 * (p.P2(rho) - p.P2(u0)) - sg0 * (p.P2(u1) - p.P2(rho));
+      } else {
+        const double sg = (p0 + p1) >= 0.0 ? 1.0 : -1.0;
+        a1 += sg * (p.P1(u1) - p.P1(u0));
+        a2 += sg * (p.P2(u1) - p.P2(u0));
+      }
+    }
+    iae += h * a1;
+    itae += h * (t0 * a1 + h * a2);
+    // e^2 and t e^2: exact polynomial integrals of p^2.
+    const double q[7] = {p.a * p.a,
+                         2 * p.a * p.b,
+                         p.b * p.b + 2 * p.a * p.c,
+                         2 * p.a * p.d + 2 * p.b * p.c,
+                         p.c * p.c + 2 * p.b * p.d,
+                         2 * p.c * p.d,
+                         p.d * p.d};
+    double i0 = 0, i1 = 0, sp = se;  // sp = se^(i+1)
+    for (int i = 0; i < 7; ++i) {
+      i0 += q[i] * sp / (i + 1);
+      i1 += q[i] * sp * se / (i + 2);
+      sp *= se;
+    }
+    ise += h * i0;
+    itse += h * (t0 * i0 + h * i1);
+  }
+
+  /// Peak |v| over a step from its Hermite data (interior extremum when v' changes sign).
+  void add_control(double v0, double dv0, double v1, double dv1, double h, double se) {
+    double m = std::max(std::abs(v0), std::abs(v1));
+    if (dv0 * dv1 < 0.0 || se < 1.0) {
+      const Cubic c = hermite(v0, dv0, v1, dv1, h);
+      if (se < 1.0) m = std::max(std::abs(v0), std::abs(c(se)));
+      double cp[2];
+      const int k = critical_points(c, 0.0, se, cp);
+      for (int i = 0; i < k; ++i) m = std::max(m, std::abs(c(cp[i])));
+    }
+    vmax = std::max(vmax, m);
+  }
+};
+
+Eigen::MatrixXd checked_inverse(const Eigen::MatrixXd& M) {
+  Eigen::FullPivLU<Eigen::MatrixXd> lu(M);
+  if (!lu.isInvertible())
+    throw Error("time-domain simulation needs an invertible mass matrix M (explicit first-order form)");
+  const double rc = 1.0 / (M.cwiseAbs().rowwise().sum().maxCoeff() *
+                           lu.inverse().cwiseAbs().rowwise().sum().maxCoeff());
+  if (!(rc > 1e-13)) throw Error("time-domain simulation: the mass matrix M is numerically singular");
+  return lu.inverse();
+}
+
+AugmentedLoop augment_with_inverse(const MatrixPlantData& d, const Eigen::MatrixXd& Minv,
+                                   const ControllerStateSpace& law) {
+  const int n = static_cast<int>(d.M.rows());
+  const int nc = static_cast<int>(law.A.rows());
+  AugmentedLoop a;
+  a.n = n;
+  a.nc = nc;
+  const int N = 2 * n + nc;
+  // z = [x; x'; x''] = Zp p + Zw w  (x'' = M^-1 (b w - C x' - K x)).
+  Eigen::MatrixXd Zp = Eigen::MatrixXd::Zero(3 * n, 2 * n);
+  Zp.topLeftCorner(2 * n, 2 * n).setIdentity();
+  Zp.bottomLeftCorner(n, n) = -Minv * d.K;
+  Zp.bottomRightCorner(n, n) = -Minv * d.C;
+  Eigen::VectorXd Zw = Eigen::VectorXd::Zero(3 * n);
+  Zw.tail(n) = Minv * d.b;
+  a.F = Eigen::MatrixXd::Zero(N, N);
+  a.F.block(0, n, n, n).setIdentity();
+  a.F.block(n, 0, n, 2 * n) = Zp.bottomRows(n);
+  a.G = Eigen::VectorXd::Zero(N);
+  a.G.segment(n, n) = Zw.tail(n);
+  a.E = Eigen::VectorXd::Zero(N);
+  a.H = Eigen::RowVectorXd::Zero(N);
+  a.H.head(2 * n) = law.Dz * Zp;
+  if (nc > 0) {
+    a.F.bottomLeftCorner(nc, 2 * n) = law.Bz * Zp;
+    a.F.bottomRightCorner(nc, nc) = law.A;
+    a.G.tail(nc) = law.Bz * Zw;
+    a.E.tail(nc) = law.Br;
+    a.H.tail(nc) = law.C;
+  }
+  a.J = law.Dz.dot(Zw);
+  a.Dr = law.Dr;
+  return a;
+}
+
+}  // namespace
+
+void check_time_law(const ControllerStateSpace& law, int n) {
+  const Eigen::Index nc = law.A.rows();
+  if (law.A.cols() != nc || law.Bz.rows() != nc || law.Bz.cols() != 3 * n || law.Br.size() != nc ||
+      law.C.size() != nc || law.Dz.size() != 3 * n)
+    throw Error("controller time law has inconsistent sizes for a " + std::to_string(n) + "-DOF plant");
+  if (!law.A.allFinite() || !law.Bz.allFinite() || !law.Br.allFinite() || !law.C.allFinite() ||
+      !law.Dz.allFinite() || !std::isfinite(law.Dr) || !std::isfinite(law.Dr1) || !std::isfinite(law.Dr2))
+    throw Error("controller time law has non-finite entries");
+}
+
+AugmentedLoop augment(const MatrixPlantData& plant, const ControllerStateSpace& law) {
+  check_time_law(law, static_cast<int>(plant.M.rows()));
+  return augment_with_inverse(plant, checked_inverse(plant.M), law);
+}
+
+std::string to_string(Scenario s) {
+  switch (s) {
+    case Scenario::Tracking: return "tracking";
+    case Scenario::Regulation: return "regulation";
+    case Scenario::Load: return "load";
+  }
+  return "?";
+}
+
+Scenario scenario_from_string(const std::string& text) {
+  if (text == "tracking") return Scenario::Tracking;
+  if (text == "regulation") return Scenario::Regulation;
+  if (text == "load") return Scenario::Load;
+  throw Error("scenario must be 'tracking', 'regulation' or 'load' (got '" + text + "')");
+}
+
+Scenario default_scenario(const Controller& controller) {
+  return controller.feedback() == Feedback::Output ? Scenario::Tracking : Scenario::Regulation;
+}
+
+SimulationOptions simulation_options_for(const Problem& problem, Scenario scenario) {
+  SimulationOptions o;
+  o.scenario = scenario;
+  o.horizon = scenario == Scenario::Regulation ? problem.regulation_horizon : problem.tracking_horizon;
+  o.x0 = problem.x0;
+  o.v0 = problem.v0;
+  return o;
+}
+
+Simulator::Simulator(const Loop& loop, SimulationOptions options)
+    : Simulator(
+          [&]() -> const MatrixPlant& {
+            auto* mp = dynamic_cast<const MatrixPlant*>(&loop.plant());
+            if (!mp) throw Error("time-domain simulation needs a matrix plant (M, C, K), not measured data");
+            return *mp;
+          }(),
+          loop.controller_ptr(), loop.delay(), std::move(options)) {}
+
+Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller> controller, double delay,
+                     SimulationOptions options)
+    : d_(plant.data()), controller_(std::move(controller)), tau_(delay), opt_(std::move(options)) {
+  plant_holder_ = std::make_shared<MatrixPlant>(plant);
+  plant_ = plant_holder_.get();
+  n_ = static_cast<int>(d_.M.rows());
+  const int n = n_;
+  if (!std::isfinite(tau_) || tau_ < 0) throw Error("simulation: the delay must be a finite number >= 0");
+  if (!std::isfinite(opt_.horizon) || opt_.horizon <= 0)
+    throw Error("simulation: the horizon must be a finite number > 0 (got " + std::to_string(opt_.horizon) + ")");
+  if (opt_.x0.size() != 0 && opt_.x0.size() != n)
+    throw Error("simulation: x0 has " + std::to_string(opt_.x0.size()) + " entries, expected " + std::to_string(n));
+  if (opt_.v0.size() != 0 && opt_.v0.size() != n)
+    throw Error("simulation: v0 has " + std::to_string(opt_.v0.size()) + " entries, expected " + std::to_string(n));
+  if (opt_.output_row.size() != 0 && opt_.output_row.size() != n)
+    throw Error("simulation: the output row has " + std::to_string(opt_.output_row.size()) + " entries, expected " +
+                std::to_string(n));
+  if ((opt_.x0.size() && !opt_.x0.allFinite()) || (opt_.v0.size() && !opt_.v0.allFinite()) ||
+      (opt_.output_row.size() && !opt_.output_row.allFinite()))
+    throw Error("simulation: initial state and output row must be finite");
+  if (!std::isfinite(opt_.reference) || !std::isfinite(opt_.disturbance))
+    throw Error("simulation: reference and disturbance must be finite");
+  if (opt_.steps_per_delay < 0) throw Error("simulation: steps_per_delay must be >= 0 (0 = automatic)");
+  if (!(opt_.max_step >= 0) || !std::isfinite(opt_.max_step)) throw Error("simulation: max_step must be >= 0");
+  if (!(opt_.step_accuracy > 0) || !std::isfinite(opt_.step_accuracy))
+    throw Error("simulation: step_accuracy must be > 0");
+  if (!(opt_.divergence_factor > 1) || !std::isfinite(opt_.divergence_factor))
+    throw Error("simulation: divergence_factor must be > 1");
+  if (!(opt_.divergence_penalty > 0) || !std::isfinite(opt_.divergence_penalty))
+    throw Error("simulation: divergence_penalty must be > 0");
+  if (!(opt_.settling_band > 0 && opt_.settling_band < 1)) throw Error("simulation: settling_band must be in (0, 1)");
+  if (opt_.record_every < 1) throw Error("simulation: record_every must be >= 1");
+  if (!controller_) throw Error("simulation without a controller");
+
+  Minv_ = checked_inverse(d_.M);
+  Ap_ = Eigen::MatrixXd::Zero(2 * n, 2 * n);
+  Ap_.topRightCorner(n, n).setIdentity();
+  Ap_.bottomLeftCorner(n, n) = -Minv_ * d_.K;
+  Ap_.bottomRightCorner(n, n) = -Minv_ * d_.C;
+  Bp_ = Eigen::VectorXd::Zero(2 * n);
+  Bp_.tail(n) = Minv_ * d_.b;
+  out_ = (opt_.output_row.size() ? opt_.output_row : d_.l).transpose();
+
+  // Fastest plant mode sets the step (h * omega_max <= step_accuracy): the Hermite interpolation
+  // error of the delayed input scales with (omega h)^4.
+  omega_plant_ = Ap_.eigenvalues().cwiseAbs().maxCoeff();
+  double hmax = opt_.max_step > 0 ? opt_.max_step : opt_.horizon / 400.0;
+  if (omega_plant_ > 0) hmax = std::min(hmax, opt_.step_accuracy / omega_plant_);
+  if (tau_ > 0) {
+    m_ = opt_.steps_per_delay > 0 ? opt_.steps_per_delay : static_cast<int>(std::ceil(tau_ / hmax - 1e-9));
+    m_ = std::max(m_, 1);
+    h_ = tau_ / m_;
+  } else {
+    m_ = 0;
+    h_ = hmax;
+  }
+  const double nsteps = std::ceil(opt_.horizon / h_ - 1e-9);
+  if (nsteps > 5e7)
+    throw Error("simulation: " + std::to_string(static_cast<long>(nsteps)) +
+                " steps needed; shorten the horizon or increase steps (steps_per_delay/max_step)");
+  steps_ = std::max(1L, static_cast<long>(nsteps));
+
+  // Static compliance ||K^-1 b||: the displacement scale of a unit force (divergence bound).
+  Eigen::FullPivLU<Eigen::MatrixXd> klu(d_.K);
+  compliance_ = klu.isInvertible() ? klu.solve(d_.b).cwiseAbs().maxCoeff() : 1.0;
+  if (!std::isfinite(compliance_)) compliance_ = 1.0;
+
+  ring_.assign(static_cast<size_t>(4 * std::max(m_, 1)), 0.0);
+  ytrace_.assign(static_cast<size_t>(4 * steps_), 0.0);
+}
+
+void Simulator::build_discretisation(const ControllerStateSpace& law) {
+  const AugmentedLoop al = augment_with_inverse(d_, Minv_, law);
+  const int N = 2 * n_ + al.nc;
+  N_ = N;
+  F_ = al.F;
+  G_ = al.G;
+  E_ = al.E;
+  if (tau_ > 0) {
+    // Van Loan: one exponential gives e^{Fh}, the responses R_j to w = s^j (j = 0..3, s = (t - t_k)/h)
+    // and to a constant r.
+    Eigen::MatrixXd big = Eigen::MatrixXd::Zero(N + 5, N + 5);
+    big.topLeftCorner(N, N) = F_ * h_;
+    big.block(0, N, N, 1) = G_ * h_;
+    big(N, N + 1) = 1.0;
+    big(N + 1, N + 2) = 1.0;
+    big(N + 2, N + 3) = 1.0;
+    big.block(0, N + 4, N, 1) = E_ * h_;
+    Eigen::MatrixXd ex = big.exp();
+    Phi_ = ex.topLeftCorner(N, N);
+    Eigen::VectorXd R0 = ex.block(0, N, N, 1), R1 = ex.block(0, N + 1, N, 1), R2 = 2.0 * ex.block(0, N + 2, N, 1),
+                    R3 = 6.0 * ex.block(0, N + 3, N, 1);
+    Gam_.resize(N, 5);
+    Gam_.col(0) = R0 - 3.0 * R2 + 2.0 * R3;  // h00 = 1 - 3s^2 + 2s^3   (w0)
+    Gam_.col(1) = R1 - 2.0 * R2 + R3;        // h10 = s - 2s^2 + s^3    (h w0')
+    Gam_.col(2) = 3.0 * R2 - 2.0 * R3;       // h01 = 3s^2 - 2s^3       (w1)
+    Gam_.col(3) = R3 - R2;                   // h11 = s^3 - s^2         (h w1')
+    Gam_.col(4) = ex.block(0, N + 4, N, 1);  // constant r
+  }
+  cache_A_ = law.A;
+  cache_Bz_ = law.Bz;
+  cache_Br_ = law.Br;
+  have_disc_ = true;
+  X_.resize(N);
+  Xn_.resize(N);
+}
+
+SimulationResult Simulator::simulate(const Eigen::VectorXd& theta) {
+  return simulate(controller_->time_law(*plant_, theta, opt_.derivative_on));
+}
+
+SimulationResult Simulator::simulate(const ControllerStateSpace& law) {
+  check_time_law(law, n_);
+  const Eigen::Index nc = law.A.rows();
+  const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == law.A && cache_Bz_ == law.Bz &&
+                    cache_Br_ == law.Br;
+  if (!same) build_discretisation(law);
+  return run(law);
+}
+
+SimulationResult Simulator::run(const ControllerStateSpace& law) {
+  const int n = n_, N = N_;
+  const double h = h_, T = opt_.horizon;
+  const bool tracking = opt_.scenario == Scenario::Tracking;
+  const double r = tracking ? opt_.reference : 0.0;
+  const double dist = opt_.scenario == Scenario::Load ? opt_.disturbance : 0.0;
+
+  // Gain-dependent output maps (v = H X + J w + Dr r).
+  const AugmentedLoop al = augment_with_inverse(d_, Minv_, law);
+  const Eigen::RowVectorXd& H = al.H;
+  const double J = al.J;
+  const double Dr = law.Dr;
+  const double imp1 = tracking ? law.Dr1 * r : 0.0, imp2 = tracking ? law.Dr2 * r : 0.0;
+
+  SimulationResult res;
+  res.step = h;
+  res.steps_per_delay = m_;
+  TimeIndices& ix = res.indices;
+  ix.impulsive_control = imp1 != 0.0 || imp2 != 0.0;
+  TimeSeries* ts = nullptr;
+  if (opt_.record) {
+    res.series.emplace();
+    ts = &*res.series;
+  }
+
+  // Initial state.
+  Eigen::VectorXd& X = X_;
+  X.setZero(N);
+  if (opt_.scenario == Scenario::Regulation) {
+    if (opt_.x0.size()) X.head(n) = opt_.x0;
+    if (opt_.v0.size()) X.segment(n, n) = opt_.v0;
+  }
+  const double x0max = X.head(2 * n).size() ? X.head(2 * n).cwiseAbs().maxCoeff() : 0.0;
+  const double scale = std::max(1.0, x0max) * std::max(1.0, compliance_) *
+                       std::max({1.0, std::abs(r), std::abs(dist)});
+  const double bound = opt_.divergence_factor * scale;
+  const double y_target = tracking ? r : 0.0;
+  const Eigen::VectorXd FG = F_ * G_;
+
+  auto fail = [&](double t_stop) {
+    const double pen = opt_.divergence_penalty * (1.0 + std::max(0.0, T - t_stop));
+    ix.iae = ix.ise = ix.itae = ix.itse = pen;
+    ix.overshoot = ix.settling_time = ix.peak_control = ix.peak_output = pen;
+    ix.final_value = ix.steady_state_error = pen;
+    ix.settled = false;
+    ix.diverged = true;
+    ix.stop_time = t_stop;
+    return res;
+  };
+
+  // Rows evaluated on the state after each step: H X, (H F) X, y, y'.
+  Eigen::MatrixXd R(4, N);
+  double cv0, cdv0;  // tau = 0: v = R0 X + cv0, v' = R1 X + cdv0
+  Eigen::MatrixXd PG;  // [Phi Gam]
+  Eigen::VectorXd Z;   // [X; inputs]
+  Eigen::VectorXd Ccl;  // tau = 0: constant input of the closed loop
+  Eigen::MatrixXd Fcl;
+  R.setZero();
+  R.row(2).head(n) = out_;
+  R.row(3).segment(n, n) = out_;
+  if (tau_ > 0) {
+    R.row(0) = H;
+    R.row(1) = H * F_;
+    PG.resize(N, N + 5);
+    PG << Phi_, Gam_;
+    Z.resize(N + 5);
+    cv0 = cdv0 = 0.0;
+  } else {
+    if (std::abs(1.0 - J) < 1e-12)
+      return fail(0.0);  // improper closed loop (1 - J = 0): no solution; documented penalty
+    const double g = 1.0 / (1.0 - J);
+    Fcl = F_ + g * G_ * H;
+    Ccl = g * (Dr * r + dist) * G_ + r * E_;
+    Eigen::MatrixXd big = Eigen::MatrixXd::Zero(N + 1, N + 1);
+    big.topLeftCorner(N, N) = Fcl * h;
+    big.topRightCorner(N, 1) = Ccl * h;
+    Eigen::MatrixXd ex = big.exp();
+    PG = ex.topRows(N);
+    Z.resize(N + 1);
+    R.row(0) = g * H;
+    R.row(1) = g * (H * Fcl);
+    cv0 = g * (Dr * r + dist) - dist;
+    cdv0 = g * H.dot(Ccl);
+  }
+
+  Accumulator acc;
+  std::fill(ring_.begin(), ring_.end(), 0.0);  // zero control history: v(t) = 0 for t < 0
+  double* ring = ring_.data();
+  double* trace = ytrace_.data();
+  // Pending impulse of v at the latest multiple of tau (delta and delta' coefficients).
+  double vimp1 = 0.0, vimp2 = 0.0;
+  // Impulses at t = 0 (reference through Dr1, Dr2).
+  if (tau_ > 0) {
+    vimp1 = imp1;
+    vimp2 = imp2;
+  } else if (imp1 != 0.0 || imp2 != 0.0) {
+    // No delay: w = v + d carries the impulse itself: b = Dr2 r / (1 - J), a = (H G b + Dr1 r) / (1 - J).
+    const double g = 1.0 / (1.0 - J);
+    const double b2 = g * imp2, a1 = g * (H.dot(G_) * b2 + imp1);
+    X += G_ * a1 + FG * b2;
+    vimp1 = a1;
+    vimp2 = b2;
+  }
+  if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({0.0, vimp1, vimp2});
+
+  Eigen::Vector4d q = R * X;  // H X, HF X, y, y' at the current grid point (after jumps)
+  double y_first = q[2];
+  const double e_first = r - y_first;
+  double w0 = 0, dw0 = 0, w1 = 0, dw1 = 0;
+  long k = 0;
+  double tk = 0.0;
+  bool diverged = false;
+  double t_stop = T;
+  auto record = [&](double t, double rr, double y, double u, double w, const Eigen::VectorXd& XX) {
+    ts->t.push_back(t);
+    ts->r.push_back(rr);
+    ts->y.push_back(y);
+    ts->e.push_back(rr - y);
+    ts->u.push_back(u);
+    ts->w.push_back(w);
+    ts->x.push_back(XX.head(n));
+    ts->xdot.push_back(XX.segment(n, n));
+  };
+
+  double v_s = 0, dv_s = 0, v_e = 0, dv_e = 0, y_e = 0, dy_e = 0;
+  const double HG = H.dot(G_), HE = H.dot(E_);
+  Eigen::VectorXd X_last_start;  // state at the start of the last step (final sample at T)
+  for (k = 0; k < steps_; ++k) {
+    tk = k * h;
+    const double se = (k == steps_ - 1) ? std::min(1.0, (T - tk) / h) : 1.0;
+    double* rs = nullptr;
+    if (tau_ > 0) {
+      const long slot = k % m_;
+      rs = ring + 4 * slot;
+      if (slot == 0 && k > 0 && (vimp1 != 0.0 || vimp2 != 0.0)) {
+        // w carries the impulse v had one delay ago: exact state jump, new impulse of v.
+        const double c1 = vimp1, c2 = vimp2;
+        X += G_ * c1 + FG * c2;
+        q = R * X;
+        vimp1 = HG * c2 + J * c1;
+        vimp2 = J * c2;
+        if (std::abs(vimp1) < 1e-300 && std::abs(vimp2) < 1e-300) vimp1 = vimp2 = 0.0;
+        if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({tk, vimp1, vimp2});
+      }
+      // The delayed controller output over this step: v on the step m steps earlier (zero history).
+      w0 = rs[0] + dist;
+      dw0 = rs[1];
+      w1 = rs[2] + dist;
+      dw1 = rs[3];
+      v_s = q[0] + J * w0 + Dr * r;
+      dv_s = q[1] + HG * w0 + HE * r + J * dw0;
+    } else {
+      v_s = q[0] + cv0;
+      dv_s = q[1] + cdv0;
+      w0 = v_s + dist;
+    }
+    const double y_s = q[2], dy_s = q[3];
+    if (ts && k % opt_.record_every == 0) record(tk, r, y_s, v_s, w0, X);
+    if (ts && k == steps_ - 1) X_last_start = X;
+    Z.head(N) = X;
+    if (tau_ > 0) {
+      Z[N] = w0;
+      Z[N + 1] = h * dw0;
+      Z[N + 2] = w1;
+      Z[N + 3] = h * dw1;
+      Z[N + 4] = r;
+    } else {
+      Z[N] = 1.0;
+    }
+    Xn_.noalias() = PG * Z;
+    X.swap(Xn_);
+    q = R * X;
+    y_e = q[2];
+    dy_e = q[3];
+    if (tau_ > 0) {
+      v_e = q[0] + J * w1 + Dr * r;
+      dv_e = q[1] + HG * w1 + HE * r + J * dw1;
+      rs[0] = v_s;  // this slot is read again m steps later
+      rs[1] = dv_s;
+      rs[2] = v_e;
+      rs[3] = dv_e;
+    } else {
+      v_e = q[0] + cv0;
+      dv_e = q[1] + cdv0;
+    }
+    double* tr = trace + 4 * k;
+    tr[0] = r - y_s;
+    tr[1] = -dy_s;
+    tr[2] = r - y_e;
+    tr[3] = -dy_e;
+    acc.add(hermite(tr[0], tr[1], tr[2], tr[3], h), tk, h, se);
+    acc.add_control(v_s, dv_s, v_e, dv_e, h, se);
+    // Divergence: the plant state (displacements, velocities) beyond the bound, or non-finite.
+    const double pm = X.head(2 * n).cwiseAbs().maxCoeff();
+    if (!(pm <= bound) || !std::isfinite(v_e)) {
+      diverged = true;
+      t_stop = std::min(T, tk + h);
+      break;
+    }
+  }
+  res.steps = diverged ? k + 1 : steps_;
+  if (diverged) return fail(t_stop);
+
+  // Final values at T (the last step may end past T).
+  const long last = steps_ - 1;
+  const double tl = last * h;
+  const double se_last = std::min(1.0, (T - tl) / h);
+  const double* trl = trace + 4 * last;
+  const Cubic elast = hermite(trl[0], trl[1], trl[2], trl[3], h);
+  const double eT = elast(se_last);
+  ix.iae = acc.iae;
+  ix.ise = acc.ise;
+  ix.itae = acc.itae;
+  ix.itse = acc.itse;
+  ix.final_value = r - eT;
+  ix.steady_state_error = y_target - ix.final_value;
+  ix.peak_control = acc.vmax;
+  ix.stop_time = T;
+  // Deviation dev = y - y_target = -e.
+  const double devmax = -acc.emin, devmin = -acc.emax;
+  ix.peak_output = std::max(std::abs(devmax), std::abs(devmin));
+  {
+    const double dev0 = -e_first;
+    double sigma, norm;
+    if (std::abs(dev0) > 1e-12 * std::max(1.0, ix.peak_output)) {
+      sigma = dev0 > 0 ? 1.0 : -1.0;
+      norm = std::abs(dev0);
+    } else {
+      sigma = std::abs(devmax) >= std::abs(devmin) ? 1.0 : -1.0;
+      norm = ix.peak_output;
+    }
+    const double beyond = sigma > 0 ? -devmin : devmax;  // excursion on the opposite side
+    ix.overshoot = norm > 0 ? 100.0 * std::max(0.0, beyond) / norm : 0.0;
+  }
+  // Settling: last time |e| exceeds the band, scanning the steps backwards.
+  {
+    const double sc = tracking ? std::abs(r) : ix.peak_output;
+    const double band = opt_.settling_band * sc;
+    ix.settling_time = 0.0;
+    ix.settled = true;
+    for (long j = last; j >= 0; --j) {
+      const double* tr = trace + 4 * j;
+      const double sej = j == last ? se_last : 1.0;
+      const Cubic c = hermite(tr[0], tr[1], tr[2], tr[3], h);
+      double pts[4];
+      int np = 0;
+      pts[np++] = 0.0;
+      double cp[2];
+      const int ncp = critical_points(c, 0.0, sej, cp);
+      for (int i = 0; i < ncp; ++i) pts[np++] = cp[i];
+      pts[np++] = sej;
+      bool exceeds = false;
+      for (int i = 0; i < np; ++i) exceeds = exceeds || std::abs(c(pts[i])) > band;
+      if (!exceeds) continue;
+      if (j == last && std::abs(c(sej)) > band) {
+        ix.settling_time = T;
+        ix.settled = false;
+        break;
+      }
+      // Last crossing of |e| = band inside this step: search the monotone pieces from the right.
+      double tcross = j * h;
+      for (int i = np - 2; i >= 0; --i) {
+        const double u0 = pts[i], u1 = pts[i + 1];
+        const double p0 = std::abs(c(u0)), p1 = std::abs(c(u1));
+        if (p1 > band) {
+          tcross = j * h + u1 * h;
+          break;
+        }
+        if (p0 > band) {
+          const double sg = c(u0) > 0 ? 1.0 : -1.0;
+          Cubic shifted = c;
+          shifted.a -= sg * band;
+          tcross = j * h + h * bracketed_root(shifted, u0, u1, shifted(u0));
+          break;
+        }
+      }
+      ix.settling_time = std::min(T, tcross);
+      break;
+    }
+  }
+  if (ts) {
+    // Last sample exactly at T: cubic Hermite interpolation over the last step (x with x', x' with
+    // x'' = M^-1 (b w - C x' - K x)), consistent with the scheme.
+    const double se = se_last;
+    const double wT = tau_ > 0 ? hermite(w0, dw0, w1, dw1, h)(se) : hermite(v_s, dv_s, v_e, dv_e, h)(se) + dist;
+    const double w_end = tau_ > 0 ? w1 : v_e + dist;
+    auto acc_of = [&](const Eigen::VectorXd& XX, double w) -> Eigen::VectorXd {
+      return Ap_.bottomRows(n) * XX.head(2 * n) + Bp_.tail(n) * w;
+    };
+    const Eigen::VectorXd a0 = acc_of(X_last_start, w0), a1 = acc_of(X, w_end);
+    Eigen::VectorXd xT(n), vT(n);
+    for (int i = 0; i < n; ++i) {
+      xT[i] = hermite(X_last_start[i], X_last_start[n + i], X[i], X[n + i], h)(se);
+      vT[i] = hermite(X_last_start[n + i], a0[i], X[n + i], a1[i], h)(se);
+    }
+    if (ts->t.empty() || ts->t.back() < T) {
+      ts->t.push_back(T);
+      ts->r.push_back(r);
+      ts->y.push_back(r - eT);
+      ts->e.push_back(eT);
+      ts->u.push_back(hermite(v_s, dv_s, v_e, dv_e, h)(se));
+      ts->w.push_back(wT);
+      ts->x.push_back(xT);
+      ts->xdot.push_back(vT);
+    }
+  }
+  return res;
+}
+
+}  // namespace receptune

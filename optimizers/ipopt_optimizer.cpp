@@ -1,0 +1,303 @@
+#include "ipopt_optimizer.hpp"
+
+#include <IpIpoptApplication.hpp>
+#include <IpJournalist.hpp>
+#include <IpTNLP.hpp>
+
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <mutex>
+#include <sstream>
+
+#include <receptune/error.hpp>
+#include <receptune/registry.hpp>
+
+namespace receptune {
+
+namespace {
+
+using Ipopt::Index;
+using Ipopt::Number;
+
+/// The formulation as an Ipopt TNLP: n gains, m constraints c_i(x) <= 0, a dense Jacobian.
+class TrackedNlp : public Ipopt::TNLP {
+ public:
+  TrackedNlp(Tracker& tracker, const Eigen::VectorXd& start, int m, double margin)
+      : tracker_(tracker), start_(start), n_(tracker.dimension()), m_(m), margin_(margin),
+        x_(n_), grad_(n_), c_(m), jac_(m, n_) {}
+
+  bool stopped() const { return stopped_; }
+  std::exception_ptr error() const { return error_; }
+
+  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
+                    IndexStyleEnum& index_style) override {
+    n = n_;
+    m = m_;
+    nnz_jac_g = n_ * m_;
+    nnz_h_lag = 0;  // limited-memory Hessian
+    index_style = C_STYLE;
+    return true;
+  }
+
+  bool get_bounds_info(Index, Number* x_l, Number* x_u, Index, Number* g_l, Number* g_u) override {
+    for (int j = 0; j < n_; ++j) {
+      x_l[j] = tracker_.lower()[j];
+      x_u[j] = tracker_.upper()[j];
+    }
+    for (int i = 0; i < m_; ++i) {
+      g_l[i] = -1e19;  // Ipopt's default nlp_lower_bound_inf: no lower bound
+      g_u[i] = -margin_;
+    }
+    return true;
+  }
+
+  bool get_starting_point(Index, bool init_x, Number* x, bool init_z, Number*, Number*, Index,
+                          bool init_lambda, Number*) override {
+    if (!init_x || init_z || init_lambda) return false;
+    Eigen::Map<Eigen::VectorXd>(x, n_) = start_;
+    return true;
+  }
+
+  bool eval_f(Index, const Number* x, bool, Number& value) override {
+    if (!evaluate(x)) return false;
+    value = f_;
+    return true;
+  }
+  bool eval_grad_f(Index, const Number* x, bool, Number* grad) override {
+    if (!evaluate(x)) return false;
+    Eigen::Map<Eigen::VectorXd>(grad, n_) = grad_;
+    return true;
+  }
+  bool eval_g(Index, const Number* x, bool, Index, Number* g) override {
+    if (!evaluate(x)) return false;
+    Eigen::Map<Eigen::VectorXd>(g, m_) = c_;
+    return true;
+  }
+  bool eval_jac_g(Index, const Number* x, bool, Index, Index, Index* rows, Index* cols,
+                  Number* values) override {
+    if (values == nullptr) {  // structure: dense, row by row
+      for (int i = 0, k = 0; i < m_; ++i)
+        for (int j = 0; j < n_; ++j, ++k) {
+          rows[k] = i;
+          cols[k] = j;
+        }
+      return true;
+    }
+    if (!evaluate(x)) return false;
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(values, m_,
+                                                                                      n_) = jac_;
+    return true;
+  }
+
+  void finalize_solution(Ipopt::SolverReturn, Index, const Number*, const Number*, const Number*,
+                         Index, const Number*, const Number*, Number, const Ipopt::IpoptData*,
+                         Ipopt::IpoptCalculatedQuantities*) override {}
+
+  bool intermediate_callback(Ipopt::AlgorithmMode, Index, Number, Number, Number, Number, Number,
+                             Number, Number, Number, Index, const Ipopt::IpoptData*,
+                             Ipopt::IpoptCalculatedQuantities*) override {
+    return !stopped_ && !tracker_.done();
+  }
+
+ private:
+  /// Evaluates x (one counted evaluation) unless it is the cached point; false to stop Ipopt.
+  bool evaluate(const Number* xp) {
+    const Eigen::Map<const Eigen::VectorXd> point(xp, n_);
+    if (cached_ && point == x_) return true;
+    if (stopped_ || tracker_.done()) {
+      stopped_ = true;
+      return false;
+    }
+    try {
+      x_ = point;
+      cached_ = false;
+      tracker_.evaluate_constrained(x_, f_, &grad_, c_, m_ > 0 ? &jac_ : nullptr);
+      if (c_.size() != m_ || grad_.size() != n_ || (m_ > 0 && (jac_.rows() != m_ || jac_.cols() != n_)))
+        throw Error("ipopt: evaluate_constrained returned arrays of the wrong size (" +
+                    std::to_string(c_.size()) + " constraints for " + std::to_string(m_) + ")");
+      if (!std::isfinite(f_) || !c_.allFinite() || !grad_.allFinite() || !jac_.allFinite())
+        throw Error("ipopt: the objective returned a non-finite value (a formulation bug)");
+      cached_ = true;
+      return true;
+    } catch (...) {
+      error_ = std::current_exception();
+      stopped_ = true;
+      return false;
+    }
+  }
+
+  Tracker& tracker_;
+  Eigen::VectorXd start_;
+  int n_, m_;
+  double margin_;
+  bool cached_ = false, stopped_ = false;
+  Eigen::VectorXd x_;
+  double f_ = 0.0;
+  Eigen::VectorXd grad_, c_;
+  Eigen::MatrixXd jac_;
+  std::exception_ptr error_;
+};
+
+/// Collects what Ipopt prints about the NLP (the derivative checker's report) into a string.
+class CaptureJournal : public Ipopt::Journal {
+ public:
+  CaptureJournal() : Ipopt::Journal("receptune-derivative-checker", Ipopt::J_NONE) {}
+  const std::string& text() const { return text_; }
+
+ protected:
+  void PrintImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* s) override { text_ += s; }
+  void PrintfImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* format,
+                  va_list ap) override {
+    char buffer[512];
+    std::vsnprintf(buffer, sizeof buffer, format, ap);
+    text_ += buffer;
+  }
+  void FlushBufferImpl() override {}
+
+ private:
+  std::string text_;
+};
+
+/// -1 when the checker's summary is absent, else the number of errors it reported.
+int checker_errors(const std::string& text) {
+  if (text.find("No errors detected by derivative checker.") != std::string::npos) return 0;
+  const std::string key = "Derivative checker detected ";
+  const auto at = text.find(key);
+  if (at == std::string::npos) return -1;
+  return std::atoi(text.c_str() + at + key.size());
+}
+
+std::string status_text(Ipopt::ApplicationReturnStatus s) {
+  switch (s) {
+    case Ipopt::Solve_Succeeded: return "solved";
+    case Ipopt::Solved_To_Acceptable_Level: return "solved to acceptable level";
+    case Ipopt::Infeasible_Problem_Detected: return "infeasible problem detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small: return "search direction too small";
+    case Ipopt::Diverging_Iterates: return "diverging iterates";
+    case Ipopt::User_Requested_Stop: return "stopped";
+    case Ipopt::Feasible_Point_Found: return "feasible point found";
+    case Ipopt::Maximum_Iterations_Exceeded: return "maximum iterations";
+    case Ipopt::Restoration_Failed: return "restoration failed";
+    case Ipopt::Error_In_Step_Computation: return "error in step computation";
+    case Ipopt::Maximum_CpuTime_Exceeded: return "maximum CPU time";
+    case Ipopt::Not_Enough_Degrees_Of_Freedom: return "not enough degrees of freedom";
+    case Ipopt::Invalid_Problem_Definition: return "invalid problem definition";
+    case Ipopt::Invalid_Option: return "invalid option";
+    case Ipopt::Invalid_Number_Detected: return "invalid number detected";
+    default: return "Ipopt status " + std::to_string(static_cast<int>(s));
+  }
+}
+
+void describe(IpoptOptions& o, evo::OptionTable& t) {
+  t.real("tol", o.tol, [](double v) { return v > 0.0; }, "a number > 0");
+  t.integer("max_iter", o.max_iter, [](long v) { return v >= 1 && v <= 1000000000L; },
+            "an integer >= 1");
+  t.integer("restarts", o.restarts, [](long v) { return v >= -1; },
+            "an integer >= 0, or -1 (restart while the budget lasts)");
+  t.choice("mu_strategy", o.mu_strategy, {"monotone", "adaptive"});
+  t.integer("print_level", o.print_level, [](long v) { return v >= 0 && v <= 12; },
+            "an integer in [0, 12]");
+  t.real("constraint_margin", o.constraint_margin, [](double v) { return v >= 0.0; },
+         "a number >= 0");
+  t.choice("derivative_test", o.derivative_test, {"none", "first-order"});
+  t.real("derivative_test_tol", o.derivative_test_tol, [](double v) { return v > 0.0; },
+         "a number > 0");
+}
+
+std::mutex& ipopt_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+}  // namespace
+
+std::string IpoptOptimizer::description() const {
+  return "Ipopt interior point on the smooth constrained form, exact first derivatives, L-BFGS "
+         "Hessian, multi-start from the initial population then random points";
+}
+
+void IpoptOptimizer::set_option(const std::string& key, const std::string& value) {
+  evo::OptionTable table("ipopt");
+  describe(options_, table);
+  table.set(key, value);
+}
+
+std::map<std::string, std::string> IpoptOptimizer::options() const {
+  IpoptOptions copy = options_;
+  evo::OptionTable table("ipopt");
+  describe(copy, table);
+  return table.values();
+}
+
+OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
+  const IpoptOptions& o = options_;
+  evo::check_box(tracker, "ipopt");
+  if (!tracker.objective().has_gradient())
+    throw Error("ipopt needs exact gradients; this formulation has none (use nlopt with an LN_ or "
+                "GN_ algorithm, or a metaheuristic)");
+  const int m = tracker.objective().constraint_count();
+  derivative_errors_ = -1;
+
+  std::lock_guard<std::mutex> lock(ipopt_mutex());  // see the header: MUMPS is not thread-safe
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = new Ipopt::IpoptApplication(o.print_level > 0);
+  Ipopt::SmartPtr<Ipopt::OptionsList> options = app->Options();
+  bool ok = options->SetIntegerValue("print_level", static_cast<Index>(o.print_level));
+  options->SetStringValue("sb", "yes");  // banner off (an undocumented option of some versions)
+  ok = ok && options->SetStringValue("hessian_approximation", "limited-memory");
+  ok = ok && options->SetNumericValue("tol", o.tol);
+  ok = ok && options->SetIntegerValue("max_iter", static_cast<Index>(o.max_iter));
+  ok = ok && options->SetStringValue("mu_strategy", o.mu_strategy);
+  // Constraint values must really satisfy c(x) <= -margin at Ipopt's points, not a relaxed
+  // version of it: the Tracker ranks feasible points first with no tolerance.
+  ok = ok && options->SetNumericValue("bound_relax_factor", 0.0);
+  ok = ok && options->SetIntegerValue("mumps_mem_percent", 5);
+  ok = ok && options->SetStringValue("derivative_test", o.derivative_test);
+  ok = ok && options->SetNumericValue("derivative_test_tol", o.derivative_test_tol);
+  if (!ok) throw Error("ipopt: the installed Ipopt rejected one of the options");
+  std::istringstream no_options_file;  // never read ./ipopt.opt: results must not depend on cwd
+  if (app->Initialize(no_options_file) != Ipopt::Solve_Succeeded)
+    throw Error("ipopt: initialisation failed");
+  Ipopt::SmartPtr<CaptureJournal> journal = new CaptureJournal();
+  journal->SetPrintLevel(Ipopt::J_NLP, Ipopt::J_WARNING);
+  app->Jnlst()->AddJournal(Ipopt::GetRawPtr(journal));
+
+  StartPoints starts(tracker, tracker.options().seed, "ipopt");
+  std::string last = "not started";
+  for (;;) {
+    if (tracker.done()) {
+      last = evo::exhausted_reason(tracker);
+      break;
+    }
+    const long started = starts.used();
+    if (started > 0 && o.restarts >= 0 && started > o.restarts) break;
+    if (started == 1) options->SetStringValue("derivative_test", "none");  // first start only
+    Ipopt::SmartPtr<TrackedNlp> nlp = new TrackedNlp(tracker, starts.next(), m, o.constraint_margin);
+    const long before = tracker.evaluations();
+    const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
+    if (nlp->error()) std::rethrow_exception(nlp->error());
+    if (status == Ipopt::Invalid_Option || status == Ipopt::Invalid_Problem_Definition ||
+        status == Ipopt::Insufficient_Memory || status == Ipopt::Internal_Error ||
+        status == Ipopt::Unrecoverable_Exception || status == Ipopt::NonIpopt_Exception_Thrown)
+      throw Error("ipopt: " + status_text(status));
+    last = nlp->stopped() || status == Ipopt::User_Requested_Stop ? evo::exhausted_reason(tracker)
+                                                                  : status_text(status);
+    if (started == 0 && o.derivative_test != "none") derivative_errors_ = checker_errors(journal->text());
+    if (tracker.evaluations() == before) break;  // a start that evaluates nothing: no progress
+  }
+  std::string reason = "ipopt, " + std::to_string(starts.used()) +
+                       (starts.used() == 1 ? " start: " : " starts: ") + last;
+  if (o.derivative_test != "none")
+    reason += derivative_errors_ < 0 ? ", derivative checker did not report"
+                                     : ", derivative checker: " +
+                                           std::to_string(derivative_errors_) + " error(s)";
+  return tracker.result(reason);
+}
+
+RECEPTUNE_REGISTER_OPTIMIZER(IpoptOptimizer, "ipopt",
+                             "Ipopt interior point, exact first derivatives, L-BFGS Hessian, "
+                             "multi-start");
+
+}  // namespace receptune

@@ -1,0 +1,66 @@
+#pragma once
+// "ipopt": the interior-point solver Ipopt (Waechter & Biegler, Math. Prog. 106, 2006; Debian's
+// coinor-libipopt 3.11 with MUMPS) on the smooth form of a formulation:
+//
+//   minimise f(x)  subject to  c_i(x) <= 0 (Ipopt's g(x) in [-inf, -constraint_margin]),
+//                              lower <= x <= upper (the Tracker's box),
+//
+// with f, c and their exact first derivatives from Objective::evaluate_constrained (required:
+// Objective::has_gradient()), and a limited-memory (L-BFGS) Hessian of the Lagrangian, so no
+// second derivatives are needed (method.md section 5: F5 with the Ms circle sampled on the grid,
+// |1 + L(jw_i)|^2 >= 1/Ms^2, is smooth in the gains because L is linear in them).
+//
+// Multi-start: from every RunOptions::initial_population point (the framework's detuned or
+// metaheuristic seeds), or the box centre when there is none, then from uniform random points of
+// the box (seeded), while the budget lasts and `restarts` allows. The Tracker keeps the best point
+// seen over all starts (feasible first), so an Ipopt run that ends at a local or infeasible point
+// costs budget but cannot spoil the result.
+// Evaluation counting: Ipopt asks for f, grad f, g and the Jacobian in separate calls; the last
+// point is cached, so each distinct point costs one Tracker evaluation.
+// Budget: when Tracker::done() the eval_* callbacks return false and intermediate_callback stops
+// Ipopt at the next iteration (User_Requested_Stop), so the budget is never exceeded.
+// Options (defaults in IpoptOptions): tol, max_iter (per start), restarts, mu_strategy
+// (monotone | adaptive), print_level (0..12, 0 = quiet; the banner is always suppressed),
+// constraint_margin, derivative_test (none | first-order: Ipopt's finite-difference check of the
+// gradients at the first start; the number of errors it reports is appended to the stop reason,
+// and derivative_test_tol sets its relative tolerance).
+// Threads: Ipopt 3.11 with the sequential MUMPS is not safe to run in parallel, so every Ipopt run
+// in the process holds one mutex (other optimizers still run in parallel in `receptune bench`).
+// Deterministic for a seed: Ipopt and MUMPS are deterministic, the start points are seeded.
+#include <string>
+
+#include "nlopt_optimizer.hpp"  // StartPoints, evo::OptionTable
+
+namespace receptune {
+
+struct IpoptOptions {
+  double tol = 1e-8;                  ///< Ipopt's relative convergence tolerance
+  long max_iter = 500;                ///< iterations per start
+  long restarts = -1;                 ///< extra starts; -1: while the budget lasts
+  std::string mu_strategy = "adaptive";  ///< monotone | adaptive
+  long print_level = 0;               ///< Ipopt's console output, 0..12
+  double constraint_margin = 0.0;     ///< asks c_i(x) <= -margin (a feasibility cushion)
+  std::string derivative_test = "none";  ///< none | first-order
+  double derivative_test_tol = 1e-4;  ///< relative error that the checker reports
+};
+
+class IpoptOptimizer : public Optimizer {
+ public:
+  std::string name() const override { return "ipopt"; }
+  std::string description() const override;
+  void set_option(const std::string& key, const std::string& value) override;
+  std::map<std::string, std::string> options() const override;
+  OptimizationResult minimize(Tracker& tracker) override;
+  bool uses_gradients() const override { return true; }
+  bool uses_constraints() const override { return true; }
+  const IpoptOptions& settings() const { return options_; }
+
+  /// Errors reported by Ipopt's derivative checker in the last run (-1: the checker did not run).
+  int derivative_errors() const { return derivative_errors_; }
+
+ private:
+  IpoptOptions options_;
+  int derivative_errors_ = -1;
+};
+
+}  // namespace receptune

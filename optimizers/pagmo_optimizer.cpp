@@ -1,0 +1,193 @@
+#include "pagmo_optimizer.hpp"
+
+#ifdef RECEPTUNE_HAVE_PAGMO
+
+#include <pagmo/algorithm.hpp>
+#include <pagmo/algorithms/cmaes.hpp>
+#include <pagmo/algorithms/de.hpp>
+#include <pagmo/algorithms/de1220.hpp>
+#include <pagmo/algorithms/gaco.hpp>
+#include <pagmo/algorithms/pso.hpp>
+#include <pagmo/algorithms/pso_gen.hpp>
+#include <pagmo/algorithms/sade.hpp>
+#include <pagmo/algorithms/sga.hpp>
+#include <pagmo/algorithms/xnes.hpp>
+#include <pagmo/population.hpp>
+#include <pagmo/problem.hpp>
+#include <pagmo/threading.hpp>
+
+#include <algorithm>
+#include <climits>
+#include <exception>
+
+#include <receptune/error.hpp>
+#include <receptune/registry.hpp>
+
+namespace receptune {
+
+namespace {
+
+/// Thrown by the bridge once the Tracker is done; ends pagmo's evolve() at once.
+struct BudgetExhausted {};
+
+/// The formulation as a pagmo user-defined problem: penalised fitness through the Tracker.
+struct TrackedProblem {
+  Tracker* tracker = nullptr;  // pagmo copies the problem; all copies share the Tracker
+
+  pagmo::vector_double fitness(const pagmo::vector_double& x) const {
+    if (tracker->done()) throw BudgetExhausted{};
+    const Eigen::Map<const Eigen::VectorXd> point(x.data(), static_cast<Eigen::Index>(x.size()));
+    return {tracker->evaluate(point).fitness};
+  }
+  std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const {
+    const Eigen::VectorXd& lo = tracker->lower();
+    const Eigen::VectorXd& hi = tracker->upper();
+    return {pagmo::vector_double(lo.data(), lo.data() + lo.size()),
+            pagmo::vector_double(hi.data(), hi.data() + hi.size())};
+  }
+  // The Tracker is not thread-safe: this forbids pagmo from evaluating in parallel.
+  pagmo::thread_safety get_thread_safety() const { return pagmo::thread_safety::none; }
+  std::string get_name() const { return "receptune formulation"; }
+};
+
+const std::vector<std::string> kAlgorithms = {"sga", "pso",    "pso_gen", "de",  "sade",
+                                              "de1220", "cmaes", "xnes",  "gaco"};
+
+/// pagmo's algorithm for a number of generations (its defaults, with our option values).
+pagmo::algorithm make_algorithm(const PagmoOptions& o, unsigned gens, unsigned seed, int pop) {
+  const std::string& a = o.algorithm;
+  const auto variant = [&](unsigned fallback) {
+    return o.variant > 0 ? static_cast<unsigned>(o.variant) : fallback;
+  };
+  if (a == "sga")
+    return pagmo::algorithm(pagmo::sga(gens, o.cr, 1., o.m, 1., 2u, "exponential", "polynomial",
+                                       "tournament", seed));
+  if (a == "pso")
+    return pagmo::algorithm(pagmo::pso(gens, o.omega, 2.05, 2.05, 0.5, variant(5u), 2u, 4u, false, seed));
+  if (a == "pso_gen")
+    return pagmo::algorithm(
+        pagmo::pso_gen(gens, o.omega, 2.05, 2.05, 0.5, variant(5u), 2u, 4u, false, seed));
+  if (a == "de") return pagmo::algorithm(pagmo::de(gens, o.F, o.CR, variant(2u), o.ftol, o.xtol, seed));
+  if (a == "sade")
+    return pagmo::algorithm(pagmo::sade(gens, variant(2u), 1u, o.ftol, o.xtol, false, seed));
+  if (a == "de1220")
+    return pagmo::algorithm(pagmo::de1220(gens, pagmo::de1220_statics<void>::allowed_variants, 1u,
+                                          o.ftol, o.xtol, false, seed));
+  if (a == "cmaes")
+    return pagmo::algorithm(pagmo::cmaes(gens, -1, -1, -1, -1, o.sigma0, o.ftol, o.xtol, false, true, seed));
+  if (a == "xnes")
+    return pagmo::algorithm(pagmo::xnes(gens, -1, -1, -1, -1, o.ftol, o.xtol, false, true, seed));
+  // gaco: the kernel (solution archive) cannot exceed the population.
+  return pagmo::algorithm(pagmo::gaco(gens, static_cast<unsigned>(std::min(63, pop)), 1.0, 0., 0.01,
+                                      1u, 7u, 100000u, 100000u, 0., false, seed));
+}
+
+void describe(PagmoOptions& o, evo::OptionTable& t) {
+  const auto unit = [](double v) { return v >= 0.0 && v <= 1.0; };
+  t.choice("algorithm", o.algorithm, kAlgorithms);
+  t.integer("population", o.population, [](long v) { return v >= 8 && v <= 1000000; },
+            "an integer in [8, 1000000] (every algorithm here accepts 8 or more)");
+  t.integer("restarts", o.restarts, [](long v) { return v >= -1; },
+            "an integer >= 0, or -1 (restart while the budget lasts)");
+  t.real("ftol", o.ftol, [](double v) { return v >= 0.0; }, "a number >= 0");
+  t.real("xtol", o.xtol, [](double v) { return v >= 0.0; }, "a number >= 0");
+  t.integer("variant", o.variant, [](long v) { return v >= 0 && v <= 18; },
+            "0 (pagmo's default) or a variant number: de 1..10, sade 1..18, pso 1..6");
+  t.real("F", o.F, [](double v) { return v > 0.0 && v <= 2.0; }, "a number in (0, 2]");
+  t.real("CR", o.CR, unit, "a number in [0, 1]");
+  t.real("cr", o.cr, unit, "a number in [0, 1]");
+  t.real("m", o.m, unit, "a number in [0, 1]");
+  t.real("omega", o.omega, unit, "a number in [0, 1]");
+  t.real("sigma0", o.sigma0, [](double v) { return v > 0.0 && v <= 1.0; }, "a number in (0, 1]");
+}
+
+void check_variant(const PagmoOptions& o) {
+  const std::string& a = o.algorithm;
+  const long limit = a == "de" ? 10 : a == "sade" ? 18 : (a == "pso" || a == "pso_gen") ? 6 : 0;
+  if (o.variant > limit)
+    throw Error("pagmo: option 'variant' = '" + std::to_string(o.variant) + "' is invalid for " + a +
+                (limit ? ": expected 1.." + std::to_string(limit) : ": it has no variants"));
+}
+
+}  // namespace
+
+std::string PagmoOptimizer::description() const {
+  return "pagmo2 baselines (sga, pso, pso_gen, de, sade, de1220, cmaes, xnes, gaco) on the "
+         "penalised fitness, same budget and evaluation count";
+}
+
+void PagmoOptimizer::set_option(const std::string& key, const std::string& value) {
+  evo::OptionTable table("pagmo");
+  describe(options_, table);
+  table.set(key, value);
+}
+
+std::map<std::string, std::string> PagmoOptimizer::options() const {
+  PagmoOptions copy = options_;
+  evo::OptionTable table("pagmo");
+  describe(copy, table);
+  return table.values();
+}
+
+OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
+  const PagmoOptions& o = options_;
+  evo::check_box(tracker, "pagmo");
+  check_variant(o);
+  const int pop_size = static_cast<int>(o.population);
+  const std::uint64_t seed = tracker.options().seed;
+  const std::vector<Eigen::VectorXd>& seeds = tracker.options().initial_population;
+  for (std::size_t k = 0; k < seeds.size(); ++k)
+    if (seeds[k].size() != tracker.dimension())
+      throw Error("pagmo: initial population point " + std::to_string(k) + " has " +
+                  std::to_string(seeds[k].size()) + " components, the problem has " +
+                  std::to_string(tracker.dimension()));
+
+  TrackedProblem bridge;
+  bridge.tracker = &tracker;
+  const pagmo::problem problem(bridge);
+  std::string label = "pagmo " + o.algorithm;
+  std::string last = "not started";
+  long runs = 0;
+  try {
+    for (;;) {
+      if (tracker.done()) throw BudgetExhausted{};
+      if (runs > 0 && o.restarts >= 0 && runs > o.restarts) break;
+      ++runs;
+      // 32-bit seeds for pagmo, different for every restart.
+      const std::uint64_t mixed = seed + 0x9E3779B97F4A7C15ULL * static_cast<std::uint64_t>(runs - 1);
+      const unsigned run_seed = static_cast<unsigned>(mixed ^ (mixed >> 32));
+      pagmo::population population(problem, 0u, run_seed);
+      for (int i = 0; i < pop_size; ++i) {
+        if (runs == 1 && i < static_cast<int>(seeds.size())) {
+          const Eigen::VectorXd x = tracker.clip(seeds[i]);
+          population.push_back(pagmo::vector_double(x.data(), x.data() + x.size()));
+        } else {
+          population.push_back(population.random_decision_vector());
+        }
+      }
+      // At least one generation: the Tracker cuts the last one short if the budget is smaller.
+      const long generations = std::max(1L, tracker.remaining() / pop_size);
+      pagmo::algorithm algorithm =
+          make_algorithm(o, static_cast<unsigned>(std::min<long>(generations, UINT_MAX)), run_seed, pop_size);
+      const long before = tracker.evaluations();
+      try {
+        algorithm.evolve(population);
+      } catch (const std::invalid_argument& e) {
+        throw Error("pagmo " + o.algorithm + ": " + e.what());
+      }
+      last = tracker.done() ? evo::exhausted_reason(tracker) : "converged (ftol/xtol)";
+      if (tracker.evaluations() == before) break;  // nothing evaluated: no progress
+    }
+  } catch (const BudgetExhausted&) {
+    last = evo::exhausted_reason(tracker);
+  }
+  return tracker.result(label + ", " + std::to_string(runs) + (runs == 1 ? " run: " : " runs: ") + last);
+}
+
+RECEPTUNE_REGISTER_OPTIMIZER(PagmoOptimizer, "pagmo",
+                             "pagmo2 baselines: sga, pso, pso_gen, de, sade, de1220, cmaes, xnes, "
+                             "gaco (option algorithm)");
+
+}  // namespace receptune
+
+#endif  // RECEPTUNE_HAVE_PAGMO

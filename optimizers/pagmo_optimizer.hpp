@@ -1,0 +1,57 @@
+#pragma once
+// "pagmo": the population-based algorithms of pagmo2 (Biscani & Izzo, JOSS 5(53) 2020; Debian's
+// libpagmo-dev 2.18), as established baselines for our own ga / pso / de under the same budget
+// and the same evaluation count (issue 5). Registered only when built with pagmo
+// (RECEPTUNE_HAVE_PAGMO).
+//
+// algorithm: sga | pso | pso_gen | de | sade | de1220 | cmaes | xnes | gaco (pagmo's defaults
+//   except: cmaes/xnes force_bounds = true, so every sample lies in the box; the option keys
+//   below). The formulation is seen as a single-objective box-constrained problem whose fitness
+//   is the penalised Tracker::evaluate(x).fitness (pagmo's own constraint handling is not used).
+// Budget: the initial population costs `population` evaluations (RunOptions::initial_population
+//   first, then uniform points drawn by pagmo from the seed), then generations =
+//   (budget - population) / population, each generation costing `population` evaluations for
+//   every algorithm here. The Tracker is the truth: once Tracker::done() (budget or time limit),
+//   the bridge's fitness() throws a private exception that ends evolve() at once, so neither the
+//   budget nor the time limit is ever exceeded whatever pagmo's own count says.
+// Restarts: an algorithm that stops by its own tolerances (de, sade, de1220, cmaes, xnes: ftol /
+//   xtol) leaves budget unused; with `restarts` > 0 (or -1: while the budget lasts) it starts
+//   again from a new random population (seed + restart). Default 0: pagmo's algorithm as it is.
+// Threads and determinism: the bridge declares thread_safety::none and no batch evaluator is set,
+//   so pagmo evaluates in the calling thread only (no TBB); the seed (folded to 32 bits) is given
+//   to both the population and the algorithm, so a seed gives the same result.
+#include <string>
+
+#include "ga.hpp"  // evo::OptionTable and the shared optimizer helpers
+
+namespace receptune {
+
+struct PagmoOptions {
+  std::string algorithm = "sade";
+  long population = 40;
+  long restarts = 0;        ///< extra runs after a convergence stop; -1: while budget lasts
+  double ftol = 1e-6;       ///< de, sade, de1220, cmaes, xnes stopping tolerance (pagmo's default)
+  double xtol = 1e-6;       ///< idem
+  long variant = 0;         ///< de (1..10), sade (1..18), pso / pso_gen (1..6); 0: pagmo's default
+  double F = 0.8;           ///< de
+  double CR = 0.9;          ///< de
+  double cr = 0.9;          ///< sga crossover probability
+  double m = 0.02;          ///< sga mutation probability
+  double omega = 0.7298;    ///< pso / pso_gen inertia (variant 5: constriction factor)
+  double sigma0 = 0.5;      ///< cmaes initial step (fraction of the box)
+};
+
+class PagmoOptimizer : public Optimizer {
+ public:
+  std::string name() const override { return "pagmo"; }
+  std::string description() const override;
+  void set_option(const std::string& key, const std::string& value) override;
+  std::map<std::string, std::string> options() const override;
+  OptimizationResult minimize(Tracker& tracker) override;
+  const PagmoOptions& settings() const { return options_; }
+
+ private:
+  PagmoOptions options_;
+};
+
+}  // namespace receptune

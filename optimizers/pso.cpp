@@ -1,0 +1,110 @@
+#include "pso.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <receptune/error.hpp>
+#include <receptune/registry.hpp>
+
+namespace receptune {
+
+void PsoOptions::describe(evo::OptionTable& t) {
+  PsoOptions& o = *this;
+  const auto positive = [](double v) { return v > 0.0; };
+  t.integer("swarm_size", o.swarm_size, [](long v) { return v >= 2; }, "an integer >= 2");
+  t.choice("topology", o.topology, {"gbest", "lbest"});
+  t.integer("neighbours", o.neighbours, [](long v) { return v >= 1; }, "an integer >= 1");
+  t.real("chi", o.chi, [](double v) { return v > 0.0 && v <= 1.0; }, "a number in (0, 1]");
+  t.real("c1", o.c1, positive, "a number > 0");
+  t.real("c2", o.c2, positive, "a number > 0");
+  t.real("vmax_fraction", o.vmax_fraction, [](double v) { return v >= 0.0; },
+         "a number >= 0 (0 disables clamping)");
+  t.integer("stall_generations", o.stall_generations, [](long v) { return v >= 0; },
+            "an integer >= 0 (0 disables the stall stop)");
+  t.real("stall_tol", o.stall_tol, [](double v) { return v >= 0.0; }, "a number >= 0");
+}
+
+void PsoOptions::validate() const {
+  if (topology == "lbest" && 2 * neighbours + 1 > swarm_size)
+    throw Error("pso: option 'neighbours' = " + std::to_string(neighbours) +
+                " makes a ring neighbourhood larger than 'swarm_size' = " +
+                std::to_string(swarm_size));
+}
+
+namespace {
+const char* const kDescription =
+    "particle swarm, Clerc-Kennedy constriction (chi 0.7298, c1 = c2 = 2.05), gbest or "
+    "lbest ring, Deb's feasibility rules";
+}  // namespace
+
+std::string ParticleSwarm::description() const { return kDescription; }
+
+OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
+  const PsoOptions& o = options_;
+  o.validate();
+  evo::check_box(tracker, "pso");
+  evo::Random random(tracker.options().seed);
+  const int n = static_cast<int>(o.swarm_size);
+  const int dim = tracker.dimension();
+  const Eigen::VectorXd& lower = tracker.lower();
+  const Eigen::VectorXd& upper = tracker.upper();
+  const Eigen::VectorXd vmax = o.vmax_fraction * (upper - lower);
+
+  std::vector<Eigen::VectorXd> x;  // positions
+  std::vector<Evaluation> pe;      // evaluations of the personal bests
+  if (!evo::evaluate_initial(tracker, random, n, "pso", x, pe))
+    return tracker.result(evo::exhausted_reason(tracker));
+  std::vector<Eigen::VectorXd> p = x;  // personal bests
+  std::vector<Eigen::VectorXd> v(n, Eigen::VectorXd(dim));
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < dim; ++j) v[i][j] = 0.5 * (random.uniform(lower[j], upper[j]) - x[i][j]);
+
+  std::vector<int> guide(n);  // index of the neighbourhood best of each particle
+  evo::StallCounter stall(o.stall_generations, o.stall_tol);
+  for (;;) {
+    // Neighbourhood bests from the personal bests (gbest: one for everybody).
+    const int global = evo::best_index(pe);
+    if (stall.update(pe[global])) return tracker.result(stall.reason());
+    for (int i = 0; i < n; ++i) {
+      if (o.topology == "gbest") {
+        guide[i] = global;
+        continue;
+      }
+      int best = i;
+      for (long k = -o.neighbours; k <= o.neighbours; ++k) {
+        const int m = static_cast<int>(((i + k) % n + n) % n);
+        if (evo::deb_better(pe[m], pe[best])) best = m;
+      }
+      guide[i] = best;
+    }
+
+    // Move every particle, then evaluate.
+    for (int i = 0; i < n; ++i) {
+      const Eigen::VectorXd& g = p[guide[i]];
+      for (int j = 0; j < dim; ++j) {
+        double vj = o.chi * (v[i][j] + o.c1 * random.uniform() * (p[i][j] - x[i][j]) +
+                             o.c2 * random.uniform() * (g[j] - x[i][j]));
+        if (o.vmax_fraction > 0.0) vj = std::min(std::max(vj, -vmax[j]), vmax[j]);
+        double xj = x[i][j] + vj;
+        if (xj < lower[j] || xj > upper[j]) {
+          xj = std::min(std::max(xj, lower[j]), upper[j]);
+          vj = 0.0;
+        }
+        v[i][j] = vj;
+        x[i][j] = xj;
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      if (tracker.done()) return tracker.result(evo::exhausted_reason(tracker));
+      const Evaluation e = evo::evaluate(tracker, x[i]);
+      if (!evo::deb_better(pe[i], e)) {
+        pe[i] = e;
+        p[i] = x[i];
+      }
+    }
+  }
+}
+
+RECEPTUNE_REGISTER_OPTIMIZER(ParticleSwarm, "pso", kDescription);
+
+}  // namespace receptune

@@ -1,0 +1,48 @@
+#pragma once
+// "pso": particle swarm optimisation with Clerc & Kennedy's constriction coefficient (IEEE TEC
+// 2002, "The particle swarm - explosion, stability, and convergence"; type 1'' constriction):
+//
+//   v <- chi * (v + c1 r1 .* (p_i - x) + c2 r2 .* (g_i - x)),   x <- x + v,
+//   chi = 2 / |2 - phi - sqrt(phi^2 - 4 phi)|, phi = c1 + c2 = 4.1  ->  chi = 0.7298,
+//
+// r1, r2 uniform in [0, 1) per component; p_i the particle's personal best, g_i the best of its
+// neighbourhood: the whole swarm (topology = gbest) or the ring i-k..i+k (topology = lbest,
+// k = neighbours), which keeps diversity longer on multimodal landscapes. Velocities are clamped
+// to vmax_fraction * (upper - lower) per component (Eberhart & Shi 2000 recommend Vmax = Xmax
+// with constriction; 0 disables clamping). A particle leaving the box is put back on the bound
+// and that velocity component is zeroed ("absorbing walls"). Initial velocities (U(lower, upper)
+// - x) / 2 as in SPSO 2007. Personal and neighbourhood bests follow Deb's feasibility rules
+// (evo::deb_better), a new position replacing the personal best when it is not worse.
+// The swarm moves synchronously: all particles move, then all are evaluated, then the bests are
+// updated; every position evaluated counts one evaluation, swarm_size per iteration.
+// Stops: budget / time limit (Tracker::done()), or optionally no improvement of the best in
+// stall_generations iterations (evo::StallCounter; 0, the default, disables it).
+#include "ga.hpp"
+
+namespace receptune {
+
+struct PsoOptions {
+  long swarm_size = 40;
+  std::string topology = "gbest";  ///< gbest | lbest (ring)
+  long neighbours = 1;             ///< lbest: particles on each side in the ring
+  double chi = 0.7298;             ///< constriction coefficient (Clerc-Kennedy, phi = 4.1)
+  double c1 = 2.05;                ///< cognitive acceleration
+  double c2 = 2.05;                ///< social acceleration
+  double vmax_fraction = 0.5;      ///< velocity clamp as a fraction of the box width; 0: none
+  long stall_generations = 0;      ///< optional stall stop, 0 disables
+  double stall_tol = 1e-12;        ///< relative improvement that counts for the stall stop
+
+  /// Binds every field to its key and accepted range.
+  void describe(evo::OptionTable& table);
+  /// Cross-field checks (ring neighbourhood fits in the swarm); throws Error.
+  void validate() const;
+};
+
+class ParticleSwarm : public evo::TabledOptimizer<PsoOptions> {
+ public:
+  std::string name() const override { return "pso"; }
+  std::string description() const override;
+  OptimizationResult minimize(Tracker& tracker) override;
+};
+
+}  // namespace receptune

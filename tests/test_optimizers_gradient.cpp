@@ -1,0 +1,524 @@
+// The constrained / gradient-based optimizer plugins (nlopt, ipopt) and the pagmo baselines on toy
+// objectives with optima known in closed form:
+//
+//  DiscQuadratic: min (x0 - 2)^2 + (x1 - 1)^2  s.t.  x0^2 + x1^2 <= 1, box [-2, 2]^2.
+//    The optimum is the projection of (2, 1) on the unit disc: x* = (2, 1) / sqrt(5),
+//    f* = (sqrt(5) - 1)^2 = 6 - 2 sqrt(5), multiplier lambda* = sqrt(5) - 1 = 1.236.
+//  MsCircle (shaped like the Ms constraint of method.md section 4): a "Nyquist curve"
+//    L_k(x) = phi_k^T x with phi_k = (-1, e^{j t_k}), t_k = 2 pi k / 64, i.e. a circle of radius
+//    x1 centred at -x0; constraints c_k = 1/Ms^2 - |1 + L_k|^2 <= 0 with Ms = 2 (r = 0.5), and
+//    the objective (x0 - 0.4)^2 + (x1 - 0.4)^2 on the box [-1, 1] x [0, 1]. For 0 <= x0 <= 1 the
+//    point of the circle nearest to -1 is t = pi (on the grid), |1 + L| = |1 - x0 - x1|, so the
+//    feasible set is x0 + x1 <= 0.5 (curve outside the disc, not around -1) or x0 + x1 >= 1.5
+//    (curve around the disc). Projections of (0.4, 0.4): x* = (0.25, 0.25), f* = 0.045 (global;
+//    the curve just touches the circle at -1 + r, as in F2), and (0.75, 0.75), f = 0.245 (local).
+//    Multiplier of the active constraint: lambda* = 0.3.
+//  Both have fitness = f + 10 * sum max(0, c_k): an exact L1 penalty (10 > lambda*), so the
+//  penalised minimiser is the constrained one and derivative-free penalised searches aim at x*.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <complex>
+#include <memory>
+#include <thread>
+
+#include <receptune/error.hpp>
+#include <receptune/optimizer.hpp>
+#include <receptune/registry.hpp>
+
+#include "ipopt_optimizer.hpp"
+#include "nlopt_optimizer.hpp"
+
+using namespace receptune;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+namespace {
+
+VectorXd v2(double a, double b) {
+  VectorXd v(2);
+  v << a, b;
+  return v;
+}
+
+/// A toy formulation: smooth f and c with exact gradients, L1-penalised fitness, call counters.
+class Toy : public Objective {
+ public:
+  long penalised_calls = 0;    ///< evaluate()
+  long constrained_calls = 0;  ///< evaluate_constrained()
+  bool gradients = true;
+  double rho = 10.0;
+
+  virtual double f(const VectorXd& x, VectorXd* grad) const = 0;
+  virtual void c(const VectorXd& x, VectorXd& c, MatrixXd* jac) const = 0;
+
+  bool has_gradient() const override { return gradients; }
+  Evaluation evaluate(const VectorXd& x) override {
+    ++penalised_calls;
+    return assess(x);
+  }
+  void evaluate_constrained(const VectorXd& x, double& fx, VectorXd* grad, VectorXd& cx,
+                            MatrixXd* jac) override {
+    ++constrained_calls;
+    fx = f(x, gradients ? grad : nullptr);
+    c(x, cx, gradients ? jac : nullptr);
+    last_ = assess(x);
+  }
+  Evaluation last_evaluation() const override { return last_; }
+  long calls() const { return penalised_calls + constrained_calls; }
+
+ private:
+  Evaluation assess(const VectorXd& x) const {
+    VectorXd cx;
+    c(x, cx, nullptr);
+    Evaluation e;
+    e.stable = true;
+    e.objective = f(x, nullptr);
+    e.violation = cx.cwiseMax(0.0).sum();
+    e.fitness = e.objective + rho * e.violation;
+    return e;
+  }
+  Evaluation last_;
+};
+
+class DiscQuadratic : public Toy {
+ public:
+  static VectorXd optimum() { return v2(2.0, 1.0) / std::sqrt(5.0); }
+  static double optimal_value() { return 6.0 - 2.0 * std::sqrt(5.0); }
+  int dimension() const override { return 2; }
+  void bounds(VectorXd& lo, VectorXd& hi) const override {
+    lo = VectorXd::Constant(2, -2.0);
+    hi = VectorXd::Constant(2, 2.0);
+  }
+  int constraint_count() const override { return 1; }
+  double f(const VectorXd& x, VectorXd* grad) const override {
+    const VectorXd d = x - v2(2.0, 1.0);
+    if (grad) *grad = 2.0 * d;
+    return d.squaredNorm();
+  }
+  void c(const VectorXd& x, VectorXd& cx, MatrixXd* jac) const override {
+    cx.resize(1);
+    cx[0] = x.squaredNorm() - 1.0;
+    if (jac) *jac = 2.0 * x.transpose();
+  }
+};
+
+class MsCircle : public Toy {
+ public:
+  static constexpr int kPoints = 64;
+  static constexpr double kRadius = 0.5;  // 1 / Ms, Ms = 2
+  static VectorXd optimum() { return v2(0.25, 0.25); }
+  static double optimal_value() { return 0.045; }
+  MsCircle() {
+    for (int k = 0; k < kPoints; ++k) phi_[k] = std::polar(1.0, 2.0 * M_PI * k / kPoints);
+  }
+  int dimension() const override { return 2; }
+  void bounds(VectorXd& lo, VectorXd& hi) const override {
+    lo = v2(-1.0, 0.0);
+    hi = v2(1.0, 1.0);
+  }
+  int constraint_count() const override { return kPoints; }
+  double f(const VectorXd& x, VectorXd* grad) const override {
+    const VectorXd d = x - v2(0.4, 0.4);
+    if (grad) *grad = 2.0 * d;
+    return d.squaredNorm();
+  }
+  // c_k = r^2 - |1 + L_k|^2, d|1 + L|^2 / dx_i = 2 Re(conj(1 + L) dL/dx_i), dL/dx = (-1, phi_k).
+  void c(const VectorXd& x, VectorXd& cx, MatrixXd* jac) const override {
+    cx.resize(kPoints);
+    if (jac) jac->resize(kPoints, 2);
+    for (int k = 0; k < kPoints; ++k) {
+      const std::complex<double> one_plus_l = 1.0 - x[0] + x[1] * phi_[k];
+      cx[k] = kRadius * kRadius - std::norm(one_plus_l);
+      if (jac) {
+        (*jac)(k, 0) = 2.0 * std::real(std::conj(one_plus_l));
+        (*jac)(k, 1) = -2.0 * std::real(std::conj(one_plus_l) * phi_[k]);
+      }
+    }
+  }
+
+ private:
+  std::complex<double> phi_[kPoints];
+};
+
+/// Unconstrained: min sum (x_i - 0.3)^2 on [-1, 1]^n (the pagmo sphere, shifted off the centre).
+class Sphere : public Toy {
+ public:
+  explicit Sphere(int n) : n_(n) {}
+  int dimension() const override { return n_; }
+  void bounds(VectorXd& lo, VectorXd& hi) const override {
+    lo = VectorXd::Constant(n_, -1.0);
+    hi = VectorXd::Constant(n_, 1.0);
+  }
+  double f(const VectorXd& x, VectorXd* grad) const override {
+    const VectorXd d = x.array() - 0.3;
+    if (grad) *grad = 2.0 * d;
+    return d.squaredNorm();
+  }
+  void c(const VectorXd&, VectorXd& cx, MatrixXd* jac) const override {
+    cx.resize(0);
+    if (jac) jac->resize(0, n_);
+  }
+
+ private:
+  int n_;
+};
+
+/// DiscQuadratic with a wrong d f / d x1 (factor 1.5): what a derivative checker must catch.
+class WrongGradient : public DiscQuadratic {
+ public:
+  double f(const VectorXd& x, VectorXd* grad) const override {
+    const double value = DiscQuadratic::f(x, grad);
+    if (grad) (*grad)[1] *= 1.5;
+    return value;
+  }
+};
+
+OptimizationResult run(Optimizer& opt, Objective& objective, long budget, std::uint64_t seed = 1,
+                       std::vector<VectorXd> initial = {}) {
+  RunOptions options;
+  options.budget = budget;
+  options.seed = seed;
+  options.initial_population = std::move(initial);
+  Tracker tracker(objective, options);
+  return opt.minimize(tracker);
+}
+
+NloptOptimizer nlopt_with(const std::string& algorithm) {
+  NloptOptimizer opt;
+  opt.set_option("algorithm", algorithm);
+  return opt;
+}
+
+// ---------------------------------------------------------------- nlopt: known optima
+
+struct Case {
+  std::string algorithm;
+  double tolerance;  ///< on |x - x*| (max norm)
+};
+
+// Tolerances: local gradient-based / model-based solvers converge to the xtol_rel = 1e-8 step
+// tolerance (1e-6 leaves room for the constraint tolerance of SLSQP / MMA); COBYLA's linear
+// models stop at its trust-region radius; the stochastic and DIRECT searches are judged after
+// 20000 evaluations on a 2-D box of width 2-4 (1e-3 relative to the box is what they reach
+// reliably on a kink-shaped penalised landscape).
+const std::vector<Case> kNloptCases = {
+    {"GN_ISRES", 2e-3},  {"GN_ESCH", 2e-2},    {"GN_CRS2_LM", 1e-3}, {"GN_DIRECT_L", 2e-3},
+    {"G_MLSL_LDS", 1e-5}, {"LN_COBYLA", 1e-5}, {"LN_BOBYQA", 1e-4},  {"LD_SLSQP", 1e-6},
+    {"LD_MMA", 1e-6},    {"LD_CCSAQ", 1e-6},   {"GN_ORIG_DIRECT_L", 2e-3}, {"AUGLAG", 1e-4},
+};
+
+template <class Problem>
+void expect_optimum(const Case& c, long budget) {
+  Problem problem;
+  NloptOptimizer opt = nlopt_with(c.algorithm);
+  const OptimizationResult r = run(opt, problem, budget, 3);
+  SCOPED_TRACE(c.algorithm + ": " + r.stop_reason);
+  ASSERT_EQ(r.best.size(), 2);
+  EXPECT_TRUE(r.best_evaluation.feasible());
+  const VectorXd error = r.best - Problem::optimum();
+  EXPECT_LE(error.lpNorm<Eigen::Infinity>(), c.tolerance)
+      << "best " << r.best.transpose();
+  // f(x) - f* <= |grad f| |dx| + O(dx^2) with |grad f| <= 3 here.
+  EXPECT_NEAR(r.best_evaluation.objective, Problem::optimal_value(), 3.0 * c.tolerance);
+  EXPECT_LE(r.evaluations, budget);
+  EXPECT_EQ(problem.calls(), r.evaluations) << "every objective call is counted exactly once";
+}
+
+TEST(Nlopt, EveryAlgorithmReachesTheDiscOptimum) {
+  for (const Case& c : kNloptCases) expect_optimum<DiscQuadratic>(c, 20000);
+}
+
+TEST(Nlopt, EveryAlgorithmReachesTheMsCircleTangency) {
+  for (const Case& c : kNloptCases) expect_optimum<MsCircle>(c, 20000);
+}
+
+// ---------------------------------------------------------------- nlopt: constraint handling
+
+TEST(Nlopt, ConstraintsNativeWhereNloptAcceptsThemPenalisedOtherwise) {
+  MsCircle circle;
+  Sphere sphere(2);
+  for (const std::string a : {"GN_ISRES", "LN_COBYLA", "LD_SLSQP", "LD_MMA", "GN_ORIG_DIRECT", "AUGLAG"})
+    EXPECT_EQ(nlopt_with(a).constraint_handling(circle), "native") << a;
+  for (const std::string a : {"GN_ESCH", "GN_CRS2_LM", "GN_DIRECT_L", "LN_BOBYQA", "G_MLSL_LDS", "LD_LBFGS"})
+    EXPECT_EQ(nlopt_with(a).constraint_handling(circle), "penalty") << a;
+  EXPECT_EQ(nlopt_with("LD_SLSQP").constraint_handling(sphere), "none");
+  NloptOptimizer forced = nlopt_with("LD_SLSQP");
+  forced.set_option("constraints", "penalty");
+  EXPECT_EQ(forced.constraint_handling(circle), "penalty");
+  NloptOptimizer refused = nlopt_with("LN_BOBYQA");
+  refused.set_option("constraints", "native");
+  EXPECT_THROW(refused.constraint_handling(circle), Error);
+}
+
+TEST(Nlopt, NativeModeUsesTheConstraintsPenaltyModeTheFitness) {
+  // Native: only evaluate_constrained (f and the 64 c_k) is called; derivative-free penalty:
+  // only the penalised evaluate(); gradient-based penalty: evaluate_constrained for the gradients.
+  MsCircle native, penalised, smooth;
+  NloptOptimizer cobyla = nlopt_with("LN_COBYLA"), bobyqa = nlopt_with("LN_BOBYQA"),
+                 lbfgs = nlopt_with("LD_LBFGS");
+  run(cobyla, native, 500);
+  EXPECT_GT(native.constrained_calls, 0);
+  EXPECT_EQ(native.penalised_calls, 0);
+  run(bobyqa, penalised, 500);
+  EXPECT_EQ(penalised.constrained_calls, 0);
+  EXPECT_GT(penalised.penalised_calls, 0);
+  run(lbfgs, smooth, 500);
+  EXPECT_GT(smooth.constrained_calls, 0);
+  EXPECT_EQ(smooth.penalised_calls, 0);
+}
+
+TEST(Nlopt, SmoothPenaltyOfGradientSolversLandsNearTheConstrainedOptimum) {
+  // LD_LBFGS minimises f + rho sum max(0, c)^2: its minimiser violates the active constraint by
+  // about lambda* / (2 rho |grad c|^2) (lambda* = 1.236, |grad c| = 2 on the disc), 1.5e-5 for
+  // rho = 1e4, so the best feasible point seen is within about that of x*.
+  DiscQuadratic disc;
+  NloptOptimizer opt = nlopt_with("LD_LBFGS");
+  const OptimizationResult r = run(opt, disc, 2000);
+  EXPECT_TRUE(r.best_evaluation.feasible()) << r.stop_reason;
+  EXPECT_LT((r.best - DiscQuadratic::optimum()).norm(), 1e-3) << r.best.transpose();
+}
+
+TEST(Nlopt, GradientAlgorithmsNeedGradients) {
+  DiscQuadratic disc;
+  disc.gradients = false;
+  for (const std::string a : {"LD_SLSQP", "LD_MMA", "GD_STOGO"}) {
+    NloptOptimizer opt = nlopt_with(a);
+    try {
+      run(opt, disc, 100);
+      ADD_FAILURE() << a << " ran without gradients";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(a + " needs gradients"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(disc.calls(), 0);
+  // MLSL picks its local solver by what the formulation offers: derivative-free here.
+  NloptOptimizer mlsl = nlopt_with("G_MLSL_LDS");
+  EXPECT_NO_THROW(run(mlsl, disc, 200));
+  EXPECT_GT(disc.calls(), 0);
+}
+
+TEST(Nlopt, OptionsAreCheckedAndListed) {
+  NloptOptimizer opt;
+  const auto defaults = opt.options();
+  EXPECT_EQ(defaults.at("algorithm"), "GN_ISRES");
+  EXPECT_EQ(defaults.at("local_algorithm"), "auto");
+  EXPECT_EQ(defaults.at("restarts"), "-1");
+  opt.set_option("algorithm", "ln_cobyla");  // case-insensitive, stored canonically
+  EXPECT_EQ(opt.options().at("algorithm"), "LN_COBYLA");
+  opt.set_option("algorithm", "NLOPT_GN_CRS2_LM");
+  EXPECT_EQ(opt.options().at("algorithm"), "GN_CRS2_LM");
+  try {
+    opt.set_option("algorithm", "GN_FOO");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("'algorithm'"), std::string::npos) << m;
+    EXPECT_NE(m.find("GN_FOO"), std::string::npos) << m;
+    EXPECT_NE(m.find("GN_ISRES"), std::string::npos) << m;
+  }
+  try {
+    opt.set_option("xtol_rel", "-1");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("xtol_rel"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(opt.set_option("no_such_key", "1"), Error);
+  NloptOptimizer nested = nlopt_with("G_MLSL_LDS");
+  nested.set_option("local_algorithm", "AUGLAG");
+  DiscQuadratic disc;
+  EXPECT_THROW(run(nested, disc, 100), Error);
+}
+
+// ---------------------------------------------------------------- nlopt: budget, seeds, threads
+
+TEST(Nlopt, BudgetIsNeverExceeded) {
+  for (const std::string a : {"GN_ISRES", "GN_DIRECT_L", "LN_COBYLA", "LD_SLSQP", "G_MLSL_LDS"}) {
+    for (const long budget : {1L, 7L, 137L}) {
+      MsCircle circle;
+      NloptOptimizer opt = nlopt_with(a);
+      const OptimizationResult r = run(opt, circle, budget);
+      EXPECT_EQ(r.evaluations, budget) << a << " " << r.stop_reason;
+      EXPECT_EQ(circle.calls(), budget) << a;
+      EXPECT_NE(r.stop_reason.find("budget exhausted"), std::string::npos) << r.stop_reason;
+    }
+  }
+}
+
+TEST(Nlopt, LocalAlgorithmsMultiStartFromTheInitialPopulation) {
+  // Started at (0.9, 0.9) COBYLA falls into the local optimum (0.75, 0.75) (f = 0.245); with one
+  // restart it goes on from the next initial point, (0, 0), and finds the global one.
+  MsCircle one, two;
+  NloptOptimizer opt = nlopt_with("LN_COBYLA");
+  opt.set_option("restarts", "0");
+  const std::vector<VectorXd> seeds = {v2(0.9, 0.9), v2(0.0, 0.0)};
+  const OptimizationResult r1 = run(opt, one, 5000, 1, seeds);
+  EXPECT_NEAR(r1.best[0], 0.75, 1e-5) << r1.stop_reason;
+  EXPECT_NEAR(r1.best_evaluation.objective, 0.245, 1e-5);
+  opt.set_option("restarts", "1");
+  const OptimizationResult r2 = run(opt, two, 5000, 1, seeds);
+  EXPECT_NEAR(r2.best[0], 0.25, 1e-5) << r2.stop_reason;
+  EXPECT_NE(r2.stop_reason.find("2 starts"), std::string::npos) << r2.stop_reason;
+}
+
+TEST(Nlopt, SameSeedSameResultAlsoInParallelThreads) {
+  const auto solve = [](const std::string& algorithm, std::uint64_t seed) {
+    MsCircle circle;
+    NloptOptimizer opt = nlopt_with(algorithm);
+    return run(opt, circle, 3000, seed);
+  };
+  for (const std::string a : {"GN_ISRES", "GN_CRS2_LM", "GN_ESCH"}) {
+    const OptimizationResult serial = solve(a, 11);
+    const OptimizationResult again = solve(a, 11);
+    EXPECT_EQ(serial.best, again.best) << a;
+    EXPECT_EQ(serial.history, again.history) << a;
+    EXPECT_NE(serial.history, solve(a, 12).history) << a << ": the seed is used";
+    // Four concurrent runs, two with the same seed: each equals its serial run.
+    std::vector<OptimizationResult> parallel(4);
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 4; ++t)
+      threads.emplace_back([&, t] { parallel[t] = solve(a, t % 2 == 0 ? 11 : 12); });
+    for (auto& t : threads) t.join();
+    EXPECT_EQ(parallel[0].history, serial.history) << a;
+    EXPECT_EQ(parallel[2].history, serial.history) << a;
+    EXPECT_EQ(parallel[1].history, parallel[3].history) << a;
+  }
+  EXPECT_TRUE(NloptOptimizer::rng_is_thread_local()) << "Debian's NLopt keeps its RNG per thread";
+}
+
+// ---------------------------------------------------------------- ipopt
+
+TEST(Ipopt, ConvergesToTheKnownOptima) {
+  {
+    DiscQuadratic disc;
+    IpoptOptimizer opt;
+    opt.set_option("restarts", "0");
+    const OptimizationResult r = run(opt, disc, 2000);
+    SCOPED_TRACE(r.stop_reason);
+    EXPECT_TRUE(r.best_evaluation.feasible());
+    EXPECT_LT((r.best - DiscQuadratic::optimum()).lpNorm<Eigen::Infinity>(), 1e-6);
+    EXPECT_NE(r.stop_reason.find("solved"), std::string::npos);
+    EXPECT_LT(r.evaluations, 200) << "an interior point method on a 2-D smooth problem";
+    EXPECT_EQ(disc.calls(), r.evaluations);
+  }
+  {
+    // Multi-start: from (0.9, 0.9) Ipopt ends on the local branch; the random restarts that
+    // follow within the budget find the global tangency point.
+    MsCircle circle;
+    IpoptOptimizer opt;
+    const OptimizationResult r = run(opt, circle, 3000, 5, {v2(0.9, 0.9)});
+    SCOPED_TRACE(r.stop_reason);
+    EXPECT_TRUE(r.best_evaluation.feasible());
+    EXPECT_LT((r.best - MsCircle::optimum()).lpNorm<Eigen::Infinity>(), 1e-6);
+    EXPECT_NEAR(r.best_evaluation.objective, MsCircle::optimal_value(), 1e-6);
+    EXPECT_EQ(r.evaluations, 3000);
+    EXPECT_EQ(circle.calls(), 3000);
+  }
+}
+
+TEST(Ipopt, DerivativeCheckerCatchesAWrongGradient) {
+  DiscQuadratic right;
+  WrongGradient wrong;
+  IpoptOptimizer opt;
+  opt.set_option("restarts", "0");
+  opt.set_option("derivative_test", "first-order");
+  const OptimizationResult good = run(opt, right, 500);
+  EXPECT_EQ(opt.derivative_errors(), 0) << good.stop_reason;
+  EXPECT_NE(good.stop_reason.find("derivative checker: 0 error(s)"), std::string::npos);
+  run(opt, wrong, 500);
+  EXPECT_GE(opt.derivative_errors(), 1) << "grad f[1] is 1.5 times too large";
+  opt.set_option("derivative_test", "none");
+  run(opt, right, 500);
+  EXPECT_EQ(opt.derivative_errors(), -1);
+}
+
+TEST(Ipopt, NeedsGradientsRespectsTheBudgetAndIsDeterministic) {
+  DiscQuadratic no_gradients;
+  no_gradients.gradients = false;
+  IpoptOptimizer opt;
+  EXPECT_THROW(run(opt, no_gradients, 100), Error);
+  for (const long budget : {1L, 5L, 333L}) {
+    MsCircle circle;
+    const OptimizationResult r = run(opt, circle, budget, 9);
+    EXPECT_EQ(r.evaluations, budget) << r.stop_reason;
+    EXPECT_EQ(circle.calls(), budget);
+  }
+  MsCircle a, b;
+  const OptimizationResult ra = run(opt, a, 1500, 21), rb = run(opt, b, 1500, 21);
+  EXPECT_EQ(ra.best, rb.best);
+  EXPECT_EQ(ra.history, rb.history);
+  EXPECT_THROW(opt.set_option("mu_strategy", "fast"), Error);
+  EXPECT_THROW(opt.set_option("tol", "0"), Error);
+  EXPECT_EQ(opt.options().at("max_iter"), "500");
+}
+
+// ---------------------------------------------------------------- pagmo
+
+TEST(Pagmo, IsRegisteredWhenBuiltWithPagmo) {
+#ifdef RECEPTUNE_HAVE_PAGMO
+  EXPECT_TRUE(optimizer_registry().contains("pagmo"));
+#else
+  EXPECT_FALSE(optimizer_registry().contains("pagmo"));
+  GTEST_SKIP() << "built without pagmo";
+#endif
+}
+
+#ifdef RECEPTUNE_HAVE_PAGMO
+std::unique_ptr<Optimizer> pagmo_with(const std::string& algorithm) {
+  std::unique_ptr<Optimizer> opt = optimizer_registry().create("pagmo");
+  opt->set_option("algorithm", algorithm);
+  return opt;
+}
+
+TEST(Pagmo, EveryAlgorithmReachesTheSphereOptimum) {
+  // 4-D sphere f = |x - 0.3|^2 on [-1, 1]^4, budget 10000, population 40. Threshold per
+  // algorithm: what a correct implementation of it reaches at that budget (cmaes / xnes converge
+  // linearly to their ftol; the DE family to about 1e-10; sga's polynomial mutation and pso on
+  // 250 generations to about 1e-6..1e-4; gaco's archive resolution is coarser).
+  const std::vector<std::pair<std::string, double>> cases = {
+      {"sga", 1e-3},   {"pso", 1e-6},   {"pso_gen", 1e-6}, {"de", 1e-6},  {"sade", 1e-6},
+      {"de1220", 1e-6}, {"cmaes", 1e-6}, {"xnes", 1e-6},   {"gaco", 1e-3}};
+  for (const auto& [algorithm, threshold] : cases) {
+    Sphere sphere(4);
+    auto opt = pagmo_with(algorithm);
+    const OptimizationResult r = run(*opt, sphere, 10000, 4);
+    SCOPED_TRACE(algorithm + ": " + r.stop_reason);
+    EXPECT_LT(r.best_evaluation.fitness, threshold);
+    EXPECT_LE(r.evaluations, 10000);
+    EXPECT_EQ(sphere.calls(), r.evaluations);
+  }
+}
+
+TEST(Pagmo, BudgetSeedsAndInitialPopulation) {
+  for (const std::string a : {"sga", "de", "cmaes", "pso"}) {
+    for (const long budget : {3L, 40L, 1001L}) {
+      Sphere sphere(3);
+      auto opt = pagmo_with(a);
+      opt->set_option("restarts", "-1");
+      const OptimizationResult r = run(*opt, sphere, budget, 2);
+      EXPECT_EQ(r.evaluations, budget) << a << " " << r.stop_reason;
+      EXPECT_EQ(sphere.calls(), budget) << a;
+    }
+    Sphere s1(3), s2(3), s3(3);
+    auto opt = pagmo_with(a);
+    const OptimizationResult r1 = run(*opt, s1, 2000, 8), r2 = run(*opt, s2, 2000, 8);
+    EXPECT_EQ(r1.best, r2.best) << a;
+    EXPECT_EQ(r1.history, r2.history) << a;
+    EXPECT_NE(r1.history, run(*opt, s3, 2000, 9).history) << a;
+  }
+  // The first initial point is evaluated first: the optimum given as a seed is found at once.
+  Sphere sphere(3);
+  auto opt = pagmo_with("sade");
+  const OptimizationResult r = run(*opt, sphere, 500, 1, {VectorXd::Constant(3, 0.3)});
+  EXPECT_EQ(r.best_evaluation.fitness, 0.0);
+  ASSERT_FALSE(r.history.empty());
+  EXPECT_EQ(r.history.front().first, 1);
+  EXPECT_THROW(opt->set_option("algorithm", "nsga2"), Error);
+  EXPECT_THROW(opt->set_option("population", "3"), Error);
+  opt->set_option("algorithm", "cmaes");
+  opt->set_option("variant", "3");
+  EXPECT_THROW(run(*opt, sphere, 100), Error);
+}
+#endif
+
+}  // namespace

@@ -1,0 +1,514 @@
+// SVG plotting (svg_plot.hpp) and the design pictures (design_plots.hpp). Everything is measured
+// on the SVG text itself: pixel scales come from the positions of the tick labels the picture
+// prints, so "a circle of radius 1/Ms" is checked against what a reader of the picture sees.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include <receptune/design_plots.hpp>
+#include <receptune/error.hpp>
+#include <receptune/matrix_plant.hpp>
+#include <receptune/nyquist.hpp>
+#include <receptune/registry.hpp>
+#include <receptune/svg_plot.hpp>
+
+using namespace receptune;
+
+namespace {
+
+// ---- a minimal XML well-formedness check (tags balanced, attributes quoted, entities valid) ----
+std::string xml_problem(const std::string& s) {
+  std::vector<std::string> stack;
+  std::size_t i = 0;
+  bool root_seen = false;
+  while (i < s.size()) {
+    if (s[i] == '&') {
+      const std::size_t semi = s.find(';', i);
+      if (semi == std::string::npos) return "unterminated entity";
+      const std::string e = s.substr(i, semi - i + 1);
+      if (e != "&amp;" && e != "&lt;" && e != "&gt;" && e != "&quot;" && e != "&apos;") return "bad entity " + e;
+      i = semi + 1;
+      continue;
+    }
+    if (s[i] == '>') return "stray '>' in text at " + std::to_string(i);
+    if (s[i] != '<') {
+      if (stack.empty() && !std::isspace(static_cast<unsigned char>(s[i]))) return "text outside the root";
+      ++i;
+      continue;
+    }
+    if (s.compare(i, 5, "<?xml") == 0) {
+      const std::size_t e = s.find("?>", i);
+      if (e == std::string::npos || i != 0) return "bad XML declaration";
+      i = e + 2;
+      continue;
+    }
+    // A tag: find its end outside quotes.
+    std::size_t j = i + 1;
+    char quote = 0;
+    for (; j < s.size(); ++j) {
+      if (quote) {
+        if (s[j] == quote) quote = 0;
+        else if (s[j] == '<') return "'<' inside an attribute value";
+      } else if (s[j] == '"' || s[j] == '\'') {
+        quote = s[j];
+      } else if (s[j] == '>') {
+        break;
+      } else if (s[j] == '<') {
+        return "'<' inside a tag";
+      }
+    }
+    if (j >= s.size()) return "unterminated tag";
+    std::string tag = s.substr(i + 1, j - i - 1);
+    if (!tag.empty() && tag[0] == '/') {
+      const std::string name = tag.substr(1);
+      if (stack.empty() || stack.back() != name) return "unbalanced </" + name + ">";
+      stack.pop_back();
+    } else {
+      const bool self_closing = !tag.empty() && tag.back() == '/';
+      const std::string name = tag.substr(0, tag.find_first_of(" \t\n/"));
+      if (name.empty()) return "empty tag name";
+      if (stack.empty()) {
+        if (root_seen) return "two root elements";
+        root_seen = true;
+      }
+      // Every attribute is name="value".
+      static const std::regex attr_re(R"re(\s+[A-Za-z_:][-A-Za-z0-9_:.]*="[^"]*")re");
+      std::string rest = tag.substr(name.size());
+      if (self_closing) rest.pop_back();
+      if (std::regex_replace(rest, attr_re, "").find_first_not_of(" \t\n") != std::string::npos)
+        return "malformed attributes in <" + name + ">";
+      if (!self_closing) stack.push_back(name);
+    }
+    i = j + 1;
+  }
+  if (!stack.empty()) return "unclosed <" + stack.back() + ">";
+  if (!root_seen) return "no root element";
+  return {};
+}
+
+/// Also ask xmllint when the machine has it (it does on the CI image; skipped quietly otherwise).
+void expect_well_formed(const std::string& svg, const std::string& name) {
+  EXPECT_EQ(xml_problem(svg), "") << name;
+  if (std::system("command -v xmllint >/dev/null 2>&1") == 0) {
+    const std::string path = ::testing::TempDir() + "receptune_" + name + ".svg";
+    std::ofstream(path) << svg;
+    EXPECT_EQ(std::system(("xmllint --noout '" + path + "'").c_str()), 0) << name;
+    std::remove(path.c_str());
+  }
+  EXPECT_NE(svg.find("viewBox=\"0 0 "), std::string::npos);
+  EXPECT_NE(svg.find("font-family=\"sans-serif\""), std::string::npos);
+}
+
+std::string lower(std::string s) {
+  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+void expect_no_nan_inf(const std::string& svg, const std::string& name) {
+  const std::string l = lower(svg);
+  EXPECT_EQ(l.find("nan"), std::string::npos) << name;
+  EXPECT_EQ(l.find("inf"), std::string::npos) << name;
+}
+
+struct ViewBox {
+  double w = 0, h = 0;
+};
+ViewBox view_box(const std::string& svg) {
+  std::smatch m;
+  static const std::regex re(R"re(viewBox="0 0 ([0-9.]+) ([0-9.]+)")re");
+  ViewBox v;
+  if (std::regex_search(svg, m, re)) v = {std::stod(m[1]), std::stod(m[2])};
+  return v;
+}
+
+/// Every number in every geometric attribute and path, in document order.
+std::vector<double> all_coordinates(const std::string& svg) {
+  std::vector<double> out;
+  static const std::regex attr(R"re(\s(x|y|cx|cy|r|rx|ry|width|height|d|points)="([^"]*)")re");
+  static const std::regex number(R"(-?[0-9]+(\.[0-9]+)?([eE][-+]?[0-9]+)?)");
+  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), attr); it != std::sregex_iterator(); ++it) {
+    const std::string v = (*it)[2];
+    for (auto n = std::sregex_iterator(v.begin(), v.end(), number); n != std::sregex_iterator(); ++n)
+      out.push_back(std::stod(n->str()));
+  }
+  return out;
+}
+
+void expect_inside_view_box(const std::string& svg, const std::string& name) {
+  const ViewBox vb = view_box(svg);
+  ASSERT_GT(vb.w, 0) << name;
+  const double lim = std::max(vb.w, vb.h);
+  for (double c : all_coordinates(svg)) {
+    ASSERT_TRUE(std::isfinite(c)) << name;
+    ASSERT_GE(c, -10.0) << name;  // relative tick marks ("h-5") are the only negatives
+    ASSERT_LE(c, lim) << name;
+  }
+}
+
+/// The pixel scale of an axis measured from its tick labels: pixels per data unit.
+struct TickScale {
+  double px_per_unit = 0;
+  double origin_px = 0;  // pixel position of data value 0
+  int count = 0;
+};
+TickScale tick_scale(const std::string& svg, const std::string& cls) {
+  // x ticks: <text class="xtick" x="X" y=".." ...>LABEL</text>; y ticks: <text class="ytick" x=".." y="Y" ...>
+  const std::regex re(cls == "xtick" ? R"re(<text class="xtick" x="([-0-9.]+)"[^>]*>([^<]*)</text>)re"
+                                     : R"re(<text class="ytick" x="[-0-9.]+" y="([-0-9.]+)"[^>]*>([^<]*)</text>)re");
+  std::vector<std::pair<double, double>> pts;  // (value, pixel)
+  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), re); it != std::sregex_iterator(); ++it)
+    pts.emplace_back(std::stod((*it)[2]), std::stod((*it)[1]));
+  TickScale t;
+  t.count = static_cast<int>(pts.size());
+  if (pts.size() < 2) return t;
+  const auto& a = pts.front();
+  const auto& b = pts.back();
+  t.px_per_unit = std::fabs((b.second - a.second) / (b.first - a.first));
+  const double sign = cls == "xtick" ? 1.0 : -1.0;  // SVG y grows downwards
+  t.origin_px = a.second - sign * t.px_per_unit * a.first;
+  return t;
+}
+
+struct CircleEl {
+  double cx, cy, r;
+};
+std::vector<CircleEl> circles_with_stroke(const std::string& svg, const std::string& stroke) {
+  std::vector<CircleEl> out;
+  const std::regex re("<circle cx=\"([-0-9.]+)\" cy=\"([-0-9.]+)\" r=\"([-0-9.]+)\"[^>]*stroke=\"" + stroke + "\"");
+  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), re); it != std::sregex_iterator(); ++it)
+    out.push_back({std::stod((*it)[1]), std::stod((*it)[2]), std::stod((*it)[3])});
+  return out;
+}
+
+/// The text of panel k of a Figure (its <g class="panel" id="pk"> ... up to the next panel).
+std::string panel_text(const std::string& svg, int k) {
+  const std::size_t a = svg.find("<g class=\"panel\" id=\"p" + std::to_string(k) + "\">");
+  if (a == std::string::npos) return {};
+  const std::size_t b = svg.find("<g class=\"panel\" id=\"p" + std::to_string(k + 1) + "\">");
+  return svg.substr(a, b == std::string::npos ? std::string::npos : b - a);
+}
+
+/// (x, y) pairs of the absolute M/L commands of the first path with that stroke colour.
+std::vector<std::pair<double, double>> path_points(const std::string& svg, const std::string& stroke) {
+  const std::regex re("<path fill=\"none\" stroke=\"" + stroke + "\"[^>]* d=\"([^\"]*)\"");
+  std::smatch m;
+  std::vector<std::pair<double, double>> pts;
+  if (!std::regex_search(svg, m, re)) return pts;
+  const std::string d = m[1];
+  static const std::regex cmd(R"(([ML])(-?[0-9.]+) (-?[0-9.]+))");
+  for (auto it = std::sregex_iterator(d.begin(), d.end(), cmd); it != std::sregex_iterator(); ++it)
+    pts.emplace_back(std::stod((*it)[2]), std::stod((*it)[3]));
+  return pts;
+}
+
+bool is_nice_step(double step) {
+  const double mag = std::pow(10.0, std::floor(std::log10(step) + 1e-9));
+  const double m = step / mag;
+  return std::fabs(m - 1) < 1e-9 || std::fabs(m - 2) < 1e-9 || std::fabs(m - 5) < 1e-9;
+}
+
+std::shared_ptr<const Controller> ctrl(const std::string& name) {
+  return std::shared_ptr<const Controller>(controller_registry().create(name));
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------------
+
+TEST(SvgTicks, NiceStepsCoverTheDataRange) {
+  struct R {
+    double lo, hi;
+  };
+  for (R r : {R{0.013, 0.97}, R{-3.7, 12.2}, R{1e5, 3.3e5}, R{-1e-6, 2e-6}, R{0.0, 100.0}, R{-2.6, 1.1},
+              R{41.0, 41.5}, R{-350.0, -7.0}}) {
+    svg::Plot p;
+    p.add_line({r.lo, r.hi}, {r.lo, r.hi}, {});
+    const svg::PanelGeometry g = p.layout(0, 0, 700, 450);
+    for (const auto* ticks : {&g.x_ticks, &g.y_ticks}) {
+      ASSERT_GE(ticks->size(), 3u) << r.lo << " " << r.hi;
+      EXPECT_LE(ticks->size(), 13u) << r.lo << " " << r.hi;
+      const double step = (*ticks)[1] - (*ticks)[0];
+      EXPECT_TRUE(is_nice_step(step)) << step;
+      for (std::size_t i = 0; i < ticks->size(); ++i) {
+        // Multiples of the step, evenly spaced.
+        EXPECT_NEAR((*ticks)[i] / step, std::round((*ticks)[i] / step), 1e-6);
+        if (i > 0) EXPECT_NEAR((*ticks)[i] - (*ticks)[i - 1], step, 1e-9 * step);
+      }
+      // Automatic ranges are widened to ticks: the first and last ticks enclose the data.
+      EXPECT_LE(ticks->front(), r.lo + 1e-12 * std::fabs(r.lo));
+      EXPECT_GE(ticks->back(), r.hi - 1e-12 * std::fabs(r.hi));
+      EXPECT_GT(ticks->front(), r.lo - step * (1 + 1e-9));  // ... and by less than one step
+      EXPECT_LT(ticks->back(), r.hi + step * (1 + 1e-9));
+    }
+  }
+}
+
+TEST(SvgTicks, LabelsReadBackAsTheTicks) {
+  for (double step : {1e-7, 2e-4, 0.05, 0.5, 2.0, 50.0, 2e5}) {
+    std::vector<double> ticks;
+    for (int k = -3; k <= 4; ++k) ticks.push_back(k * step);
+    const auto labels = svg::tick_labels(ticks, step);
+    ASSERT_EQ(labels.size(), ticks.size());
+    for (std::size_t i = 0; i < ticks.size(); ++i) {
+      EXPECT_NEAR(std::strtod(labels[i].c_str(), nullptr), ticks[i], 1e-9 * step) << labels[i];
+      EXPECT_LE(labels[i].size(), 7u) << labels[i];  // "-0.0003", "2e5", "-1.5e-6": short
+      if (i > 0) EXPECT_NE(labels[i], labels[i - 1]);
+    }
+  }
+  EXPECT_EQ(svg::tick_labels({0.0, 0.25, 0.5}, 0.25)[1], "0.25");
+  EXPECT_EQ(svg::tick_labels({-200.0, 0.0, 200.0}, 200.0)[0], "-200");
+}
+
+TEST(SvgTicks, LogAxisUsesDecades) {
+  svg::Plot p;
+  p.set_log_y(true);
+  p.add_line({0, 1, 2}, {3e-5, 0.2, 40.0}, {});
+  const auto g = p.layout(0, 0, 700, 450);
+  EXPECT_DOUBLE_EQ(g.y_min, 1e-5);
+  EXPECT_NEAR(g.y_max, 100.0, 1e-12);
+  ASSERT_GE(g.y_ticks.size(), 3u);
+  for (double t : g.y_ticks) EXPECT_NEAR(std::log10(t), std::round(std::log10(t)), 1e-12);
+}
+
+TEST(SvgPlot, EqualAspectDrawsTheMsCircleAsACircleOfRadiusOneOverMs) {
+  const double ms = 1.66;
+  svg::Plot p;
+  p.set_equal_aspect(true);
+  p.add_line({-3.0, 1.0}, {-1.0, 1.0}, {});
+  p.add_circle(-1.0, 0.0, 1.0 / ms, {"#d62728", 1.5, "", 1.0});
+  // A wide and a tall cell: in both the scales must come out equal.
+  for (auto [w, h] : {std::pair<double, double>{900, 400}, {400, 800}}) {
+    const std::string s = svg::to_svg(p, w, h);
+    expect_well_formed(s, "equal_aspect");
+    const TickScale sx = tick_scale(s, "xtick"), sy = tick_scale(s, "ytick");
+    ASSERT_GE(sx.count, 3);
+    ASSERT_GE(sy.count, 3);
+    // Tick positions are printed to 0.01 px over >= 100 px: 2e-4 relative.
+    EXPECT_NEAR(sx.px_per_unit / sy.px_per_unit, 1.0, 2e-4) << w << "x" << h;
+    const auto c = circles_with_stroke(s, "#d62728");
+    ASSERT_EQ(c.size(), 1u);
+    EXPECT_NEAR(c[0].r, sx.px_per_unit / ms, 0.02 + 2e-4 * c[0].r);
+    EXPECT_NEAR(c[0].cx, sx.origin_px - 1.0 * sx.px_per_unit, 0.05);
+    EXPECT_NEAR(c[0].cy, sy.origin_px, 0.05);
+  }
+}
+
+TEST(SvgPlot, HugeValuesAreClippedToThePlotArea) {
+  svg::Plot p;
+  p.set_x_range(-2, 2);
+  p.set_y_range(-2, 2);
+  const double nan = std::nan(""), inf = HUGE_VAL;
+  // In, out to 1e30 along the diagonal, a NaN gap, infinities, back in.
+  p.add_line({0.0, 1.0, 1e30, nan, -1e30, inf, -1.0, -1.5}, {0.0, 1.0, 1e30, 0.0, 5.0, 1.0, -1.0, -1.5},
+             {"#123456", 1.0, "", 1.0});
+  p.add_circle(0.0, 0.0, 1e20, {"#654321", 1.0, "", 1.0}, "#654321");  // covers everything
+  p.add_markers({1e30, 0.5}, {0.0, 0.5}, {});
+  const std::string s = svg::to_svg(p, 600, 500);
+  expect_well_formed(s, "clipping");
+  expect_no_nan_inf(s, "clipping");
+  expect_inside_view_box(s, "clipping");
+  const svg::PanelGeometry g = [&] {
+    svg::Figure f(1, 1, 600, 500);
+    f.panel(0, 0) = p;
+    return f.geometry(0, 0);
+  }();
+  const auto pts = path_points(s, "#123456");
+  ASSERT_GE(pts.size(), 2u);
+  for (auto [x, y] : pts) {
+    EXPECT_GE(x, g.left - 0.01);
+    EXPECT_LE(x, g.left + g.width + 0.01);
+    EXPECT_GE(y, g.top - 0.01);
+    EXPECT_LE(y, g.top + g.height + 0.01);
+  }
+  // The segment towards (1e30, 1e30) is not dropped: it leaves through the corner (2, 2).
+  bool corner = false;
+  for (auto [x, y] : pts) corner = corner || (std::fabs(x - (g.left + g.width)) < 0.02 && std::fabs(y - g.top) < 0.02);
+  EXPECT_TRUE(corner);
+  // The segment (-1, -1) -> (-1.5, -1.5) after the gap is drawn too: the path has two pieces.
+  const std::regex re("<path fill=\"none\" stroke=\"#123456\"[^>]* d=\"([^\"]*)\"");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(s, m, re));
+  const std::string d = m[1];
+  EXPECT_EQ(std::count(d.begin(), d.end(), 'M'), 2);
+  // The huge circle became a polygon clipped to the area (no giant radius in the file).
+  EXPECT_TRUE(circles_with_stroke(s, "#654321").empty());
+}
+
+TEST(SvgPlot, TextIsEscaped) {
+  svg::Plot p;
+  p.set_title("a < b & c > \"d\"");
+  p.set_x_label("t<sub>");
+  p.add_line({0, 1}, {0, 1}, {}, "k'p & <ki>");
+  p.add_text(0.5, 0.5, "1 < 2");
+  const std::string s = svg::to_svg(p);
+  expect_well_formed(s, "escaping");
+  EXPECT_NE(s.find("a &lt; b &amp; c &gt; &quot;d&quot;"), std::string::npos);
+  EXPECT_NE(s.find("k&apos;p &amp; &lt;ki&gt;"), std::string::npos);
+  EXPECT_EQ(s.find("<sub>"), std::string::npos);
+}
+
+TEST(SvgPlot, StackedAndSideBySidePanelsDoNotOverlap) {
+  svg::Figure stacked(2, 1, 700, 300), side(1, 2, 500, 450);
+  for (svg::Figure* f : {&stacked, &side}) {
+    f->set_title("two panels");
+    f->panel(0, 0).add_line({0, 1}, {0, 1}, {});
+    (f == &stacked ? f->panel(1, 0) : f->panel(0, 1)).add_line({0, 10}, {5, -5}, {});
+    const auto a = f->geometry(0, 0);
+    const auto b = f == &stacked ? f->geometry(1, 0) : f->geometry(0, 1);
+    if (f == &stacked) EXPECT_LT(a.top + a.height, b.top);
+    else EXPECT_LT(a.left + a.width, b.left);
+    for (const auto& g : {a, b}) {
+      EXPECT_GE(g.left, 0);
+      EXPECT_GE(g.top, 0);
+      EXPECT_LE(g.left + g.width, f->width());
+      EXPECT_LE(g.top + g.height, f->height());
+    }
+    const std::string s = f->svg();
+    expect_well_formed(s, "panels");
+    EXPECT_NE(panel_text(s, 1).find("clip-p1"), std::string::npos);
+  }
+  EXPECT_THROW(stacked.panel(2, 0), Error);
+}
+
+TEST(SvgPlot, BadInputThrows) {
+  svg::Plot p;
+  EXPECT_THROW(p.add_line({0, 1}, {0}, {}), Error);
+  EXPECT_THROW(p.set_x_range(1, 1), Error);
+  EXPECT_THROW(p.set_y_range(0, std::nan("")), Error);
+  EXPECT_THROW(p.add_circle(0, 0, -1, {}), Error);
+  EXPECT_THROW(svg::Figure(0, 1), Error);
+}
+
+// ---- design pictures on real analyses ----
+
+// mass_spring_1dof with the published RE gains (problems.md): the red Ms circle in each panel has
+// radius 1/Ms in that panel's own scale, measured from its tick labels.
+TEST(DesignPlots, NyquistOfMassSpringRE) {
+  auto plant = std::make_shared<MatrixPlant>(MatrixPlantData{
+      Eigen::MatrixXd::Constant(1, 1, 1.0), Eigen::MatrixXd::Constant(1, 1, 0.01), Eigen::MatrixXd::Constant(1, 1, 5.0),
+      Eigen::VectorXd::Ones(1), Eigen::VectorXd::Ones(1)});
+  Loop loop(plant, ctrl("RE"), 0.1);
+  Eigen::VectorXd theta(2);
+  theta << -2.6097, -5.9599;
+  const NyquistReport r = analyze_nyquist(loop, theta);
+  ASSERT_TRUE(r.stable);
+  const double ms = 1.66;
+  const std::string s = nyquist_svg(r, ms, "mass_spring_1dof RE");
+  expect_well_formed(s, "nyquist_re");
+  expect_no_nan_inf(s, "nyquist_re");
+  expect_inside_view_box(s, "nyquist_re");
+  for (int k = 0; k < 2; ++k) {
+    const std::string panel = panel_text(s, k);
+    const TickScale sx = tick_scale(panel, "xtick"), sy = tick_scale(panel, "ytick");
+    ASSERT_GE(sx.count, 2) << k;
+    ASSERT_GE(sy.count, 2) << k;
+    EXPECT_NEAR(sx.px_per_unit / sy.px_per_unit, 1.0, 5e-4) << k;
+    const auto c = circles_with_stroke(panel, "#d62728");
+    ASSERT_EQ(c.size(), 1u) << k;
+    EXPECT_NEAR(c[0].r, sx.px_per_unit / ms, 0.02 + 5e-4 * c[0].r) << k;
+    EXPECT_NEAR(c[0].cx, sx.origin_px - sx.px_per_unit, 0.1) << k;
+  }
+  // The resonance loop (|L| about 330 at w = sqrt(5)) is in the global view: its x ticks reach
+  // within one tick step of the largest Re L of the curve.
+  double re_max = 0;
+  for (const auto& L : r.curve) re_max = std::max(re_max, L.real());
+  EXPECT_GT(re_max, 250.0);
+  const std::string p0 = panel_text(s, 0);
+  const std::regex xt(R"re(<text class="xtick" x="[-0-9.]+"[^>]*>([^<]*)</text>)re");
+  std::vector<double> labels;
+  for (auto it = std::sregex_iterator(p0.begin(), p0.end(), xt); it != std::sregex_iterator(); ++it)
+    labels.push_back(std::stod((*it)[1]));
+  ASSERT_GE(labels.size(), 2u);
+  EXPECT_GE(labels.back() + (labels[1] - labels[0]), re_max);
+  // The closest point's annotation carries the analysis' own distance.
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", r.min_distance);
+  EXPECT_NE(s.find(std::string("|1+L| = ") + buf), std::string::npos);
+}
+
+// two_dof_colocated_tau5 with the published PID gains: L is unbounded at w -> 0 (integrator) and
+// at w = 1 (undamped mode). The picture must stay finite, inside its viewBox and small.
+TEST(DesignPlots, NyquistOfPidWithPolesOnTheAxisIsClipped) {
+  Eigen::Matrix2d M = Eigen::Matrix2d::Identity(), C, K;
+  C << 1, -1, -1, 1;
+  K << 3, -2, -2, 3;
+  auto plant = std::make_shared<MatrixPlant>(MatrixPlantData{M, C, K, Eigen::Vector2d(1, 0), Eigen::Vector2d(1, 0)});
+  Loop loop(plant, ctrl("PID"), 5.0);
+  Eigen::VectorXd theta(3);
+  theta << 0.5710, 0.2829, 0.4713;
+  const NyquistReport r = analyze_nyquist(loop, theta);
+  ASSERT_TRUE(r.stable);
+  double big = 0;
+  for (const auto& L : r.curve) big = std::max(big, std::abs(L));
+  EXPECT_GT(big, 1e5);  // the data really do run off to infinity
+  const std::string s = nyquist_svg(r, 2.0, "two_dof_colocated_tau5 PID");
+  expect_well_formed(s, "nyquist_pid");
+  expect_no_nan_inf(s, "nyquist_pid");
+  expect_inside_view_box(s, "nyquist_pid");
+  EXPECT_LT(s.size(), 1'000'000u) << "curve of " << r.w.size() << " points not thinned";
+  // Global view: at most a few units around -1, not the 1e5 of the data.
+  const TickScale sx = tick_scale(panel_text(s, 0), "xtick");
+  ASSERT_GT(sx.px_per_unit, 0);
+  EXPECT_GT(sx.px_per_unit, 400.0 / 20.0);  // the ~430 px wide panel spans less than 20 units
+}
+
+TEST(DesignPlots, PolesDrawBothRootsOfEachPair) {
+  const std::vector<std::complex<double>> roots{{-0.1, 2.0}, {-0.3, 0.0}, {-0.05, 5.0}};
+  const std::string s = poles_svg(roots, -0.2, "roots");
+  expect_well_formed(s, "poles");
+  expect_no_nan_inf(s, "poles");
+  // One cross per root and per conjugate: 2 + 1 + 2 markers.
+  const std::regex cross("<g stroke=\"#d62728\"[^>]*>(.*?)</g>");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(s, m, cross));
+  const std::string body = m[1];
+  std::size_t n = 0;
+  for (std::size_t pos = body.find("<path"); pos != std::string::npos; pos = body.find("<path", pos + 1)) ++n;
+  EXPECT_EQ(n, 5u);
+  EXPECT_NE(s.find("essential spectrum, Re s = -0.2"), std::string::npos);
+}
+
+TEST(DesignPlots, ResponseChecksSizesAndDrawsTwoPanels) {
+  std::vector<double> t, y, u, ref;
+  for (int i = 0; i <= 200; ++i) {
+    t.push_back(0.5 * i);
+    y.push_back(1.0 - std::exp(-0.05 * t.back()) * std::cos(t.back()));
+    u.push_back(std::exp(-0.05 * t.back()));
+    ref.push_back(1.0);
+  }
+  const std::string s = response_svg(t, {y}, {"y"}, u, &ref, "step");
+  expect_well_formed(s, "response");
+  expect_no_nan_inf(s, "response");
+  EXPECT_FALSE(panel_text(s, 1).empty());
+  EXPECT_NE(panel_text(s, 1).find("t [s]"), std::string::npos);
+  // Both panels share the time axis: the same x tick labels at the same pixels.
+  const TickScale a = tick_scale(panel_text(s, 0), "xtick"), b = tick_scale(panel_text(s, 1), "xtick");
+  EXPECT_NEAR(a.px_per_unit, b.px_per_unit, 1e-6);
+  EXPECT_NEAR(a.origin_px, b.origin_px, 1e-6);
+  EXPECT_THROW(response_svg(t, {y}, {"y"}, std::vector<double>(3), nullptr, ""), Error);
+  EXPECT_THROW(response_svg(t, {y}, {}, u, nullptr, ""), Error);
+}
+
+TEST(DesignPlots, ConvergenceUsesLogScaleOnlyBeyondTwoDecades) {
+  std::vector<std::pair<double, double>> a, b;
+  for (int e = 1; e <= 100; ++e) {
+    a.push_back({e * 10.0, 1.0 / e / e});  // 1 .. 1e-4: four decades
+    b.push_back({e * 10.0, 2.0 + 1.0 / e});
+  }
+  const std::string wide = convergence_svg("c", {"ga", "pso"}, {a, b});
+  const std::string narrow = convergence_svg("c", {"pso"}, {b});
+  expect_well_formed(wide, "convergence");
+  EXPECT_NE(wide.find("log scale"), std::string::npos);
+  EXPECT_EQ(narrow.find("log scale"), std::string::npos);
+  EXPECT_NE(wide.find(">ga</text>"), std::string::npos);
+  EXPECT_NE(wide.find(">pso</text>"), std::string::npos);
+  EXPECT_THROW(convergence_svg("c", {"x"}, {}), Error);
+}
