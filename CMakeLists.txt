@@ -36,3 +36,6 @@ endif()
 if(RECEPTUNE_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
+
+# Install: library, public headers, CLI and the CMake package for out-of-tree plugins (issue 6).
+include(cmake/receptuneInstall.cmake)

@@ -253,7 +253,6 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
   // Constraint values must really satisfy c(x) <= -margin at Ipopt's points, not a relaxed
   // version of it: the Tracker ranks feasible points first with no tolerance.
   ok = ok && options->SetNumericValue("bound_relax_factor", 0.0);
-  ok = ok && options->SetIntegerValue("mumps_mem_percent", 5);
   ok = ok && options->SetStringValue("derivative_test", o.derivative_test);
   ok = ok && options->SetNumericValue("derivative_test_tol", o.derivative_test_tol);
   if (!ok) throw Error("ipopt: the installed Ipopt rejected one of the options");

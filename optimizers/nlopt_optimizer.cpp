@@ -376,7 +376,10 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
                                          &callbacks, tol.data()) != NLOPT_SUCCESS)
       throw Error("nlopt: " + plan.name + " refused the constraints: " + nlopt_get_errmsg(opt.get()));
   }
-  set_tolerances(opt.get(), o);
+  // NLopt's global methods are meant to be stopped by the budget: an ftol / xtol stop ends CRS2
+  // or DIRECT at the first small improvement, far from the optimum (measured on the toys of
+  // tests/test_optimizers_gradient.cpp), so the tolerances apply to local searches only.
+  if (plan.local_search) set_tolerances(opt.get(), o);
   if (o.population > 0) nlopt_set_population(opt.get(), static_cast<unsigned>(o.population));
   if (plan.has_local) {
     OptPtr local = make_opt(plan.local, static_cast<unsigned>(n));

@@ -406,13 +406,15 @@ TEST(Ipopt, ConvergesToTheKnownOptima) {
     // follow within the budget find the global tangency point.
     MsCircle circle;
     IpoptOptimizer opt;
-    const OptimizationResult r = run(opt, circle, 3000, 5, {v2(0.9, 0.9)});
+    // (About half of the box lies in the basin of the global branch, so a few random starts
+    // suffice; Ipopt's own overhead is ~3 ms per iteration here, hence the small budget.)
+    const OptimizationResult r = run(opt, circle, 300, 5, {v2(0.9, 0.9)});
     SCOPED_TRACE(r.stop_reason);
     EXPECT_TRUE(r.best_evaluation.feasible());
     EXPECT_LT((r.best - MsCircle::optimum()).lpNorm<Eigen::Infinity>(), 1e-6);
     EXPECT_NEAR(r.best_evaluation.objective, MsCircle::optimal_value(), 1e-6);
-    EXPECT_EQ(r.evaluations, 3000);
-    EXPECT_EQ(circle.calls(), 3000);
+    EXPECT_EQ(r.evaluations, 300);
+    EXPECT_EQ(circle.calls(), 300);
   }
 }
 
@@ -437,14 +439,14 @@ TEST(Ipopt, NeedsGradientsRespectsTheBudgetAndIsDeterministic) {
   no_gradients.gradients = false;
   IpoptOptimizer opt;
   EXPECT_THROW(run(opt, no_gradients, 100), Error);
-  for (const long budget : {1L, 5L, 333L}) {
+  for (const long budget : {1L, 5L, 133L}) {
     MsCircle circle;
     const OptimizationResult r = run(opt, circle, budget, 9);
     EXPECT_EQ(r.evaluations, budget) << r.stop_reason;
     EXPECT_EQ(circle.calls(), budget);
   }
   MsCircle a, b;
-  const OptimizationResult ra = run(opt, a, 1500, 21), rb = run(opt, b, 1500, 21);
+  const OptimizationResult ra = run(opt, a, 200, 21), rb = run(opt, b, 200, 21);
   EXPECT_EQ(ra.best, rb.best);
   EXPECT_EQ(ra.history, rb.history);
   EXPECT_THROW(opt.set_option("mu_strategy", "fast"), Error);

@@ -79,12 +79,25 @@ std::string xml_problem(const std::string& s) {
         if (root_seen) return "two root elements";
         root_seen = true;
       }
-      // Every attribute is name="value".
-      static const std::regex attr_re(R"re(\s+[A-Za-z_:][-A-Za-z0-9_:.]*="[^"]*")re");
+      // Every attribute is name="value" (parsed by hand: std::regex recurses per character).
       std::string rest = tag.substr(name.size());
       if (self_closing) rest.pop_back();
-      if (std::regex_replace(rest, attr_re, "").find_first_not_of(" \t\n") != std::string::npos)
-        return "malformed attributes in <" + name + ">";
+      std::size_t k = 0;
+      while (true) {
+        while (k < rest.size() && std::isspace(static_cast<unsigned char>(rest[k]))) ++k;
+        if (k == rest.size()) break;
+        const std::size_t n0 = k;
+        while (k < rest.size() && (std::isalnum(static_cast<unsigned char>(rest[k])) || rest[k] == '-' ||
+                                   rest[k] == '_' || rest[k] == ':' || rest[k] == '.'))
+          ++k;
+        if (k == n0 || k + 1 >= rest.size() || rest[k] != '=' || rest[k + 1] != '"')
+          return "malformed attributes in <" + name + ">";
+        const std::size_t close = rest.find('"', k + 2);
+        if (close == std::string::npos) return "unterminated attribute in <" + name + ">";
+        k = close + 1;
+        if (k < rest.size() && !std::isspace(static_cast<unsigned char>(rest[k])))
+          return "attributes not separated in <" + name + ">";
+      }
       if (!self_closing) stack.push_back(name);
     }
     i = j + 1;
@@ -129,16 +142,41 @@ ViewBox view_box(const std::string& svg) {
   return v;
 }
 
-/// Every number in every geometric attribute and path, in document order.
+/// The values of every attribute `name` (std::regex would recurse too deep on long paths).
+std::vector<std::string> attribute_values(const std::string& svg, const std::string& name) {
+  std::vector<std::string> out;
+  const std::string key = " " + name + "=\"";
+  for (std::size_t a = svg.find(key); a != std::string::npos; a = svg.find(key, a + 1)) {
+    const std::size_t b = svg.find('"', a + key.size());
+    if (b == std::string::npos) break;
+    out.push_back(svg.substr(a + key.size(), b - a - key.size()));
+  }
+  return out;
+}
+
+/// The numbers in a text (path data, coordinates), in order.
+std::vector<double> numbers_in(const std::string& v) {
+  std::vector<double> out;
+  const char* p = v.c_str();
+  while (*p) {
+    if (*p == '-' || *p == '.' || std::isdigit(static_cast<unsigned char>(*p))) {
+      char* end = nullptr;
+      out.push_back(std::strtod(p, &end));
+      if (end == p) ++p;
+      else p = end;
+    } else {
+      ++p;
+    }
+  }
+  return out;
+}
+
+/// Every number in every geometric attribute and path.
 std::vector<double> all_coordinates(const std::string& svg) {
   std::vector<double> out;
-  static const std::regex attr(R"re(\s(x|y|cx|cy|r|rx|ry|width|height|d|points)="([^"]*)")re");
-  static const std::regex number(R"(-?[0-9]+(\.[0-9]+)?([eE][-+]?[0-9]+)?)");
-  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), attr); it != std::sregex_iterator(); ++it) {
-    const std::string v = (*it)[2];
-    for (auto n = std::sregex_iterator(v.begin(), v.end(), number); n != std::sregex_iterator(); ++n)
-      out.push_back(std::stod(n->str()));
-  }
+  for (const char* name : {"x", "y", "cx", "cy", "r", "rx", "ry", "width", "height", "d", "points"})
+    for (const auto& v : attribute_values(svg, name))
+      for (double x : numbers_in(v)) out.push_back(x);
   return out;
 }
 
@@ -180,7 +218,12 @@ TickScale tick_scale(const std::string& svg, const std::string& cls) {
 struct CircleEl {
   double cx, cy, r;
 };
-std::vector<CircleEl> circles_with_stroke(const std::string& svg, const std::string& stroke) {
+/// Circles drawn in the plot area (legend samples excluded).
+std::vector<CircleEl> circles_with_stroke(std::string svg, const std::string& stroke) {
+  for (std::size_t a = svg.find("<g class=\"legend\">"); a != std::string::npos; a = svg.find("<g class=\"legend\">")) {
+    const std::size_t b = svg.find("</g>", a);
+    svg.erase(a, b + 4 - a);
+  }
   std::vector<CircleEl> out;
   const std::regex re("<circle cx=\"([-0-9.]+)\" cy=\"([-0-9.]+)\" r=\"([-0-9.]+)\"[^>]*stroke=\"" + stroke + "\"");
   for (auto it = std::sregex_iterator(svg.begin(), svg.end(), re); it != std::sregex_iterator(); ++it)
@@ -196,16 +239,22 @@ std::string panel_text(const std::string& svg, int k) {
   return svg.substr(a, b == std::string::npos ? std::string::npos : b - a);
 }
 
-/// (x, y) pairs of the absolute M/L commands of the first path with that stroke colour.
+/// The d attribute of the first unfilled path with that stroke colour.
+std::string path_data(const std::string& svg, const std::string& stroke) {
+  const std::size_t a = svg.find("<path fill=\"none\" stroke=\"" + stroke + "\"");
+  if (a == std::string::npos) return {};
+  const std::size_t e = svg.find("/>", a);
+  const auto d = attribute_values(svg.substr(a, e - a), "d");
+  return d.empty() ? std::string() : d.front();
+}
+
+/// (x, y) pairs of a path made of absolute M/L commands only.
 std::vector<std::pair<double, double>> path_points(const std::string& svg, const std::string& stroke) {
-  const std::regex re("<path fill=\"none\" stroke=\"" + stroke + "\"[^>]* d=\"([^\"]*)\"");
-  std::smatch m;
+  const std::string d = path_data(svg, stroke);
+  EXPECT_EQ(d.find_first_not_of("ML0123456789.- "), std::string::npos);
+  const std::vector<double> n = numbers_in(d);
   std::vector<std::pair<double, double>> pts;
-  if (!std::regex_search(svg, m, re)) return pts;
-  const std::string d = m[1];
-  static const std::regex cmd(R"(([ML])(-?[0-9.]+) (-?[0-9.]+))");
-  for (auto it = std::sregex_iterator(d.begin(), d.end(), cmd); it != std::sregex_iterator(); ++it)
-    pts.emplace_back(std::stod((*it)[2]), std::stod((*it)[3]));
+  for (std::size_t i = 0; i + 1 < n.size(); i += 2) pts.emplace_back(n[i], n[i + 1]);
   return pts;
 }
 
@@ -263,7 +312,7 @@ TEST(SvgTicks, LabelsReadBackAsTheTicks) {
       if (i > 0) EXPECT_NE(labels[i], labels[i - 1]);
     }
   }
-  EXPECT_EQ(svg::tick_labels({0.0, 0.25, 0.5}, 0.25)[1], "0.25");
+  EXPECT_EQ(svg::tick_labels({0.0, 0.2, 0.4}, 0.2)[1], "0.2");
   EXPECT_EQ(svg::tick_labels({-200.0, 0.0, 200.0}, 200.0)[0], "-200");
 }
 
@@ -333,10 +382,7 @@ TEST(SvgPlot, HugeValuesAreClippedToThePlotArea) {
   for (auto [x, y] : pts) corner = corner || (std::fabs(x - (g.left + g.width)) < 0.02 && std::fabs(y - g.top) < 0.02);
   EXPECT_TRUE(corner);
   // The segment (-1, -1) -> (-1.5, -1.5) after the gap is drawn too: the path has two pieces.
-  const std::regex re("<path fill=\"none\" stroke=\"#123456\"[^>]* d=\"([^\"]*)\"");
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(s, m, re));
-  const std::string d = m[1];
+  const std::string d = path_data(s, "#123456");
   EXPECT_EQ(std::count(d.begin(), d.end(), 'M'), 2);
   // The huge circle became a polygon clipped to the area (no giant radius in the file).
   EXPECT_TRUE(circles_with_stroke(s, "#654321").empty());

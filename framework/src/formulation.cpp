@@ -184,8 +184,8 @@ int DesignObjective::constraint_count() const {
 
 // Soft-min of d_i = |1 + L_i| over the grid (ws_.L must hold L for x), with its exact gradient.
 double DesignObjective::smooth_distance(const Eigen::VectorXd& x, Eigen::VectorXd* grad) {
-  (void)x;
   const Eigen::MatrixXcd& phi = grid_->regressor();
+  if (!grid_->linear()) grad = nullptr;  // gradients by differences (evaluate_constrained)
   const Eigen::Index N = ws_.L.size();
   double dmin = std::numeric_limits<double>::infinity();
   for (Eigen::Index i = 0; i < N; ++i) dmin = std::min(dmin, std::abs(1.0 + ws_.L[i]));
@@ -208,6 +208,26 @@ double DesignObjective::smooth_distance(const Eigen::VectorXd& x, Eigen::VectorX
 void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, Eigen::VectorXd* grad_f,
                                            Eigen::VectorXd& c, Eigen::MatrixXd* jac) {
   const int p = dimension();
+  if (!grid_->linear() && (grad_f || jac)) {
+    // No regressor: forward differences of the smooth values (p extra assessments).
+    evaluate_constrained(x, f, nullptr, c, nullptr);
+    const Evaluation e0 = last_;
+    if (grad_f) grad_f->resize(p);
+    if (jac) jac->resize(c.size(), p);
+    for (int k = 0; k < p; ++k) {
+      Eigen::VectorXd y = x;
+      const double hstep = 1e-6 * std::max(1.0, std::abs(x[k]));
+      y[k] = x[k] + hstep <= upper_[k] ? x[k] + hstep : x[k] - hstep;
+      double fk;
+      Eigen::VectorXd ck;
+      evaluate_constrained(y, fk, nullptr, ck, nullptr);
+      const double dx = y[k] - x[k];
+      if (grad_f) (*grad_f)[k] = (fk - f) / dx;
+      if (jac) jac->col(k) = (ck - c) / dx;
+    }
+    last_ = e0;
+    return;
+  }
   Evaluation e = evaluate(x);  // also leaves L(jw_i) for x in ws_.L
   Eigen::VectorXd gd(p);
   const double ds = smooth_distance(x, &gd);
@@ -279,7 +299,9 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
       set(target * (1.0 + o_.ms_safety) - ds, -gd);
       break;
   }
-  if (loop_->controller().neutral()) {
+  if (loop_->controller().neutral() && !grid_->linear()) {
+    set(loop_->high_frequency_gain(x).value_or(0.0) - (1.0 - target), Eigen::VectorXd::Zero(p));
+  } else if (loop_->controller().neutral()) {
     const Eigen::VectorXcd& psi = grid_->high_frequency_regressor();
     const cplx Linf = psi.transpose() * x.cast<cplx>();
     const double m = std::abs(Linf);

@@ -11,10 +11,17 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 double step_angle(cplx a, cplx b) { return std::arg(b * std::conj(a)); }
+constexpr double kNegligibleReach = 0.3;
 
 // True when some significant regressor component changes too much between two rows.
 bool rough(const Eigen::VectorXcd& a, const Eigen::VectorXcd& b, const Eigen::VectorXd& scale,
            double max_angle, double max_rel) {
+  // Where no candidate of the box can have |L| > kNegligibleReach, 1 + L stays in the disc of
+  // radius 0.3 around 1: principal argument steps are exact whatever the spacing, the distance
+  // to -1 exceeds 0.7 > 1/Ms for every Ms > 1.43 and no crossing can violate F1/F2 (Ms > 1.43).
+  double reach = 0.0;
+  for (Eigen::Index k = 0; k < a.size(); ++k) reach += scale[k] * std::max(std::abs(a[k]), std::abs(b[k]));
+  if (reach < kNegligibleReach) return false;
   for (Eigen::Index k = 0; k < a.size(); ++k) {
     const double ma = std::abs(a[k]) * scale[k], mb = std::abs(b[k]) * scale[k];
     if (std::max(ma, mb) < 1e-3) continue;  // negligible for every candidate in the box
@@ -51,8 +58,7 @@ double cubic_min_distance(const double* w, const cplx* L, double a, double b) {
 
 LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) : loop_(std::move(loop)) {
   const Loop& L = *loop_;
-  if (!L.controller().linear_in_gains())
-    throw Error("controller " + L.controller().name() + " is not linear in its gains: no precomputed grid");
+  linear_ = L.controller().linear_in_gains();
   p_ = L.gains();
   if (o.lower.size() != p_ || o.upper.size() != p_) throw Error("search box has the wrong size");
   neutral_ = L.controller().neutral();
@@ -60,34 +66,62 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
   // |theta_k| <= scale_k over the box.
   Eigen::VectorXd scale(p_);
   for (int k = 0; k < p_; ++k) scale[k] = std::max(std::abs(o.lower[k]), std::abs(o.upper[k]));
+  if (!linear_) scale = Eigen::VectorXd::Ones(5);
   const double max_angle = o.nyquist.max_angle_deg * kPi / 180.0;
   const double tau = L.delay();
   const Plant& plant = L.plant();
   const double lo_band = plant.min_frequency(), hi_band = plant.max_frequency();
+  // Non-linear structures: the "regressor" used for refinement is L at a few probe gain vectors
+  // (box centre and Halton points), each with unit scale.
+  std::vector<Eigen::VectorXd> probes_theta;
+  if (!linear_) {
+    probes_theta.push_back(0.5 * (o.lower + o.upper));
+    const int primes[] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29};
+    for (int i = 1; i <= 4; ++i) {
+      Eigen::VectorXd t(p_);
+      for (int k = 0; k < p_; ++k) {
+        const int base = primes[k % 10];
+        double f = 1.0, r = 0.0;
+        for (int n = i; n > 0; n /= base) {
+          f /= base;
+          r += f * (n % base);
+        }
+        t[k] = o.lower[k] + r * (o.upper[k] - o.lower[k]);
+      }
+      probes_theta.push_back(t);
+    }
+    for (auto& t : probes_theta) L.controller().validate(t);
+  }
+  auto raw_at = [&](cplx s) -> Eigen::VectorXcd {
+    if (linear_) return L.regressor(s);
+    Eigen::VectorXcd r(static_cast<Eigen::Index>(probes_theta.size()));
+    for (size_t j = 0; j < probes_theta.size(); ++j) r[static_cast<Eigen::Index>(j)] = L.L(s, probes_theta[j]);
+    return r;
+  };
   auto phi_at = [&](double w) {
     const double wc = std::min(std::max(w, lo_band), hi_band);  // measured data: hold at the band edges
-    Eigen::VectorXcd r = L.regressor(cplx(0.0, wc));
+    Eigen::VectorXcd r = raw_at(cplx(0.0, wc));
     if (wc != w) r *= std::exp(cplx(0.0, -(w - wc) * tau));
     return r;
   };
 
   // High-frequency limit of phi e^{jw tau} (neutral structures).
-  phi_inf_ = Eigen::VectorXcd::Zero(p_);
+  phi_inf_ = Eigen::VectorXcd::Zero(linear_ ? p_ : 5);
   double scale_w = 1.0;
   for (double w : plant.poles().mode_frequencies) scale_w = std::max(scale_w, w);
   if (tau > 0) scale_w = std::max(scale_w, 1.0 / tau);
   if (neutral_ && std::isinf(hi_band)) {
     const double wbig = scale_w * 1e7;
-    phi_inf_ = L.regressor(cplx(0.0, wbig)) * std::exp(cplx(0.0, wbig * tau));
+    phi_inf_ = raw_at(cplx(0.0, wbig)) * std::exp(cplx(0.0, wbig * tau));
   }
   // Top of the grid: where the box bound on |L - L_inf| falls below the tail level.
   double W = scale_w * 10.0;
   for (double w = scale_w * 10.0; w < scale_w * 1e8; w *= 1.25) {
-    Eigen::VectorXcd r = L.regressor(cplx(0.0, std::min(w, hi_band))) * std::exp(cplx(0.0, std::min(w, hi_band) * tau));
+    Eigen::VectorXcd r = raw_at(cplx(0.0, std::min(w, hi_band))) * std::exp(cplx(0.0, std::min(w, hi_band) * tau));
     double bound = 0.0;
-    for (int k = 0; k < p_; ++k) bound += scale[k] * std::abs(r[k] - phi_inf_[k]);
+    for (Eigen::Index k = 0; k < r.size(); ++k) bound += scale[k] * std::abs(r[k] - phi_inf_[k]);
     W = w;
-    if (bound < std::max(o.nyquist.tail_level, 1e-3) || w >= hi_band) break;
+    if (bound < kNegligibleReach || w >= hi_band) break;
   }
   W = std::min(W, hi_band);
   if (tau > 0) W = std::min(W, 0.5 * o.max_points * max_angle / tau);  // keep the delay resolvable
@@ -97,9 +131,15 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
 
   // Integrators vary with theta (ki may be 0), plant poles at the origin do not: indent whenever
   // any candidate could have a pole there.
-  Eigen::VectorXd probe = scale;
-  for (int k = 0; k < p_; ++k) probe[k] = scale[k] > 0 ? scale[k] : 1.0;
+  Eigen::VectorXd probe(p_);
+  for (int k = 0; k < p_; ++k) probe[k] = linear_ ? (scale[k] > 0 ? scale[k] : 1.0) : 0.5 * (o.lower[k] + o.upper[k]);
   origin_indentation_ = L.poles_at_origin(probe) > 0;
+  if (!linear_)
+    for (int k = 0; k < p_; ++k) {  // any candidate with an integrator needs the indentation
+      Eigen::VectorXd t = probe;
+      t[k] = o.upper[k];
+      origin_indentation_ = origin_indentation_ || L.poles_at_origin(t) > 0;
+    }
   const double eps0 = o.nyquist.indentation_radius;
 
   // Seeds: log grid, delay rotation, modes (as in the exact analysis).
@@ -180,14 +220,17 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
     // Indentation at the start of this segment (origin for the first, the axis pole otherwise).
     if (si == 0 && origin_indentation_) {
       probes.push_back(phi_at(2 * eps0));
+      probe_w_.push_back(2 * eps0);
       indentations_.push_back({-1, first, static_cast<int>(probes.size()) - 1});
     } else if (si > 0) {
       const double wp = axis[si - 1];
       const double eps = eps0 * std::max(1.0, wp);
       probes.push_back(phi_at(wp + 2 * eps));
+      probe_w_.push_back(wp + 2 * eps);
       indentations_.push_back({first - 1, first, static_cast<int>(probes.size()) - 1});
     }
   }
+  if (!linear_) return;  // no regressor: assess() evaluates L itself
   phi_.resize(static_cast<Eigen::Index>(rows.size()), p_);
   for (size_t i = 0; i < rows.size(); ++i) phi_.row(static_cast<Eigen::Index>(i)) = rows[i].transpose();
   phi_probe_.resize(static_cast<Eigen::Index>(probes.size()), p_);
@@ -196,7 +239,7 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
 
 LoopGrid::Workspace LoopGrid::make_workspace() const {
   Workspace ws;
-  ws.L.resize(phi_.rows());
+  ws.L.resize(static_cast<Eigen::Index>(w_.size()));
   ws.theta.resize(p_);
   return ws;
 }
@@ -209,7 +252,16 @@ bool LoopGrid::crosses_indentation(Eigen::Index first, Eigen::Index last) const 
 
 void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessment& out) const {
   ws.theta = theta.cast<cplx>();  // preallocated: no allocation
-  ws.L.noalias() = phi_ * ws.theta;
+  if (linear_) {
+    ws.L.noalias() = phi_ * ws.theta;
+  } else {
+    const Loop& L = *loop_;
+    const double lo = L.plant().min_frequency(), hi = L.plant().max_frequency();
+    for (size_t i = 0; i < w_.size(); ++i) {
+      const double wc = std::min(std::max(w_[i], lo), hi);
+      ws.L[static_cast<Eigen::Index>(i)] = L.L(cplx(0.0, wc), theta) * std::exp(cplx(0.0, -(w_[i] - wc) * L.delay()));
+    }
+  }
   const Eigen::Index N = ws.L.size();
   double total = 0.0, dmin = std::numeric_limits<double>::infinity(), left = std::numeric_limits<double>::infinity();
   int imin = -1;
@@ -239,7 +291,8 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
     const Indentation& ind = indentations_[k];
     const cplx after = ws.L[ind.after];
     const cplx before = ind.before < 0 ? std::conj(after) : ws.L[ind.before];
-    const cplx probe = phi_probe_.row(ind.order_probe).transpose().cwiseProduct(ws.theta).sum();
+    const cplx probe = linear_ ? phi_probe_.row(ind.order_probe).transpose().cwiseProduct(ws.theta).sum()
+                               : loop_->L(cplx(0.0, probe_w_[static_cast<size_t>(ind.order_probe)]), theta);
     const int order = local_pole_order(std::abs(after), std::abs(probe));
     const double weight = ind.before < 0 ? 1.0 : 2.0;  // poles at +-j w0 are both indented
     total += weight * indentation_winding(1.0 + before, 1.0 + after, order);
@@ -268,7 +321,9 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
       }
     }
   }
-  out.high_frequency_gain = neutral_ ? std::abs(phi_inf_.dot(ws.theta)) : 0.0;
+  out.high_frequency_gain = !neutral_ ? 0.0
+                            : linear_ ? std::abs(phi_inf_.dot(ws.theta))
+                                      : loop_->high_frequency_gain(theta).value_or(0.0);
   if (neutral_ && 1.0 - out.high_frequency_gain < dmin) {
     dmin = std::max(0.0, 1.0 - out.high_frequency_gain);
     imin = -1;

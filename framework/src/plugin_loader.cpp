@@ -1,9 +1,20 @@
+// Plugin loading (issue 6). Every way a file can fail to be a usable plugin ends in one Error line
+// naming the file; nothing of a refused plugin stays registered. Checks, cheapest and safest first:
+//   1. the file exists, is not a folder, and starts with an ELF header (a text file, a CSV...);
+//   2. dlopen succeeds (RTLD_NOW: unresolved symbols are reported here, not at first call);
+//   3. the RECEPTUNE_PLUGIN entry points exist (libm.so.6 is a shared library but no plugin);
+//   4. the ABI number matches (an int returned by a C function: safe to call whatever the ABI);
+//   5. the framework version's major.minor matches (the C++ interfaces may change between minors);
+//   6. the registration runs; a name clash (Registry::add throws) removes what was added.
+// The library's own static constructors run inside dlopen (step 2) and cannot be guarded.
 #include <receptune/plugin_loader.hpp>
 
 #include <dlfcn.h>
-#include <sys/stat.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include <receptune/error.hpp>
@@ -11,49 +22,116 @@
 
 namespace receptune {
 
+namespace fs = std::filesystem;
+
 namespace {
+
 std::vector<std::string>& loaded() {
   static std::vector<std::string> v;
   return v;
 }
+
+/// "0.1.0" -> "0.1": plugins must match the framework's major.minor (0.x minors break the
+/// C++ interfaces; patch releases do not).
+std::string major_minor(const std::string& version) {
+  const auto first = version.find('.');
+  if (first == std::string::npos) return version;
+  const auto second = version.find('.', first + 1);
+  return version.substr(0, second);
+}
+
+bool has_elf_header(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  char magic[4] = {0, 0, 0, 0};
+  if (!f.read(magic, 4)) return false;
+  return magic[0] == 0x7f && magic[1] == 'E' && magic[2] == 'L' && magic[3] == 'F';
+}
+
+std::string dl_error() {
+  const char* e = dlerror();
+  return e ? std::string(e) : std::string("unknown reason");
+}
+
+/// Removes every registry entry of `origin` (a plugin refused half-way leaves nothing behind).
+void roll_back(const std::string& origin) {
+  controller_registry().remove_origin(origin);
+  optimizer_registry().remove_origin(origin);
+}
+
 }  // namespace
 
 const std::vector<std::string>& loaded_plugins() { return loaded(); }
 
-void load_plugin(const std::string& path) {
-  for (const auto& p : loaded())
-    if (p == path) return;
-  struct stat st {};
-  if (stat(path.c_str(), &st) != 0) throw Error("plugin '" + path + "': no such file");
-  void* h = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-  if (!h) {
-    const char* e = dlerror();
-    throw Error("plugin '" + path + "': cannot be loaded (" + std::string(e ? e : "unknown reason") + ")");
-  }
+void load_plugin(const std::string& path, const std::string& relative_to) {
+  if (path.empty()) throw Error("plugin path is empty");
+  const std::string what = "plugin '" + path + "'";
+  fs::path p(path);
+  if (p.is_relative() && !relative_to.empty()) p = fs::path(relative_to) / p;
+  std::error_code ec;
+  const fs::file_status st = fs::status(p, ec);
+  if (ec || !fs::exists(st)) throw Error(what + ": no such file");
+  if (fs::is_directory(st)) throw Error(what + ": is a folder, not a shared library");
+  // Canonical path: dlopen("libx.so") without a slash would search the library path instead of
+  // the working directory, and two spellings of one file must not load it twice.
+  const fs::path canonical_path = fs::canonical(p, ec);
+  if (ec) throw Error(what + ": cannot resolve the path (" + ec.message() + ")");
+  const std::string canonical = canonical_path.string();
+  if (std::find(loaded().begin(), loaded().end(), canonical) != loaded().end()) return;
+#ifdef __ELF__
+  if (!has_elf_header(canonical_path)) throw Error(what + ": not a shared library (no ELF header)");
+#endif
+
+  dlerror();  // clear a stale message
+  void* h = dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (!h) throw Error(what + ": cannot be loaded (" + dl_error() + ")");
   using AbiFn = int (*)();
+  using VersionFn = const char* (*)();
   using RegFn = void (*)(PluginRegistrar*);
   auto abi = reinterpret_cast<AbiFn>(dlsym(h, "receptune_plugin_abi_version"));
+  auto version = reinterpret_cast<VersionFn>(dlsym(h, "receptune_plugin_framework_version"));
   auto reg = reinterpret_cast<RegFn>(dlsym(h, "receptune_plugin_register"));
   if (!abi || !reg) {
     dlclose(h);
-    throw Error("plugin '" + path + "': not a receptune plugin (no RECEPTUNE_PLUGIN entry point)");
+    throw Error(what + ": not a receptune plugin (no RECEPTUNE_PLUGIN entry points)");
   }
-  if (int v = abi(); v != kPluginAbiVersion) {
+  if (const int v = abi(); v != kPluginAbiVersion) {
     dlclose(h);
-    throw Error("plugin '" + path + "': built against plugin ABI " + std::to_string(v) +
-                ", this receptune has ABI " + std::to_string(kPluginAbiVersion) + "; rebuild it");
+    throw Error(what + ": built for plugin ABI " + std::to_string(v) + ", this receptune has ABI " +
+                std::to_string(kPluginAbiVersion) + "; rebuild it against this receptune");
   }
-  PluginRegistrar r(path);
+  const char* pv = version ? version() : nullptr;
+  const std::string plugin_version = pv ? std::string(pv) : std::string();
+  if (plugin_version.empty()) {
+    dlclose(h);
+    throw Error(what + ": has no framework version stamp (not built with RECEPTUNE_PLUGIN of receptune/plugin.hpp)");
+  }
+  if (major_minor(plugin_version) != major_minor(RECEPTUNE_VERSION_STRING)) {
+    dlclose(h);
+    throw Error(what + ": built against receptune " + plugin_version + ", this is receptune " +
+                RECEPTUNE_VERSION_STRING + "; rebuild it against this receptune");
+  }
+
+  PluginRegistrar r(canonical);
+  std::string failure;
   try {
     reg(&r);
-  } catch (const Error& e) {
-    controller_registry().remove_origin(path);
-    optimizer_registry().remove_origin(path);
-    // The library stays loaded: factories of other plugins never point into it, but static
-    // objects might; unloading is not worth the risk.
-    throw Error("plugin '" + path + "': " + e.what());
+    // Every factory must produce an object: a null one would crash the first command using it.
+    for (const auto& e : controller_registry().entries())
+      if (e.origin == canonical && !e.make()) failure = "controller '" + e.name + "' has a factory that returns null";
+    for (const auto& e : optimizer_registry().entries())
+      if (e.origin == canonical && !e.make()) failure = "optimizer '" + e.name + "' has a factory that returns null";
+  } catch (const std::exception& e) {
+    failure = e.what();
+  } catch (...) {
+    failure = "its registration threw an unknown exception";
   }
-  loaded().push_back(path);
+  if (!failure.empty()) {
+    roll_back(canonical);
+    // The library stays loaded: it may have left static objects behind; unloading is not worth
+    // the risk, and nothing in the registries points into it any more.
+    throw Error(what + ": refused: " + failure);
+  }
+  loaded().push_back(canonical);
 }
 
 void load_plugins_from_environment() {
@@ -61,8 +139,20 @@ void load_plugins_from_environment() {
   if (!env || !*env) return;
   std::stringstream ss(env);
   std::string item;
-  while (std::getline(ss, item, ':'))
-    if (!item.empty()) load_plugin(item);
+  while (std::getline(ss, item, ':')) {
+    if (item.empty()) continue;
+    std::error_code ec;
+    if (!fs::is_directory(item, ec)) {
+      load_plugin(item);
+      continue;
+    }
+    std::vector<std::string> files;
+    for (const auto& entry : fs::directory_iterator(item, ec))
+      if (entry.path().extension() == ".so" && entry.is_regular_file(ec)) files.push_back(entry.path().string());
+    if (ec) throw Error("RECEPTUNE_PLUGIN_PATH: cannot list folder '" + item + "' (" + ec.message() + ")");
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) load_plugin(f);
+  }
 }
 
 }  // namespace receptune

@@ -231,7 +231,8 @@ std::shared_ptr<const Plant> read_measured(const Reader& rd, const toml::table& 
   const long long p = rd.integer(
       required(rd, t, "rhp_poles", sec, "number P of open-loop right-half-plane poles, which data cannot reveal"),
       sec + "rhp_poles");
-  if (p < 0 || p > 100000) rd.fail(sec + "rhp_poles = " + std::to_string(p) + " must be >= 0");
+  if (p < 0) rd.fail(sec + "rhp_poles = " + std::to_string(p) + " must be >= 0");
+  if (p > 100000) rd.fail(sec + "rhp_poles = " + std::to_string(p) + " is implausibly large (at most 100000)");
   std::vector<double> axis;
   if (const toml::node* a = t.get("imaginary_axis_poles")) {
     if (const toml::array* arr = a->as_array(); arr && arr->empty()) {

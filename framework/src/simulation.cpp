@@ -59,8 +59,9 @@ struct Cubic {
   double operator()(double s) const { return a + s * (b + s * (c + s * d)); }
   double slope(double s) const { return b + s * (2.0 * c + 3.0 * d * s); }
   /// Antiderivatives of p and of s p, vanishing at 0.
-  double P1(double s) const { return s * (a + s * (b / 2 + s * (c / 3 + s * d / 4))); }
-  double P2(double s) const { return s * s * (a / 2 + s * (b / 3 + s * (c / 4 + s * d / 5))); }
+  // (multiplications by constant reciprocals: divisions dominate the per-step cost otherwise)
+  double P1(double s) const { return s * (a + s * (b * 0.5 + s * (c * (1.0 / 3) + s * d * 0.25))); }
+  double P2(double s) const { return s * s * (a * 0.5 + s * (b * (1.0 / 3) + s * (c * 0.25 + s * d * 0.2))); }
 };
 
 inline Cubic hermite(double p0, double dp0, double p1, double dp1, double h) {
@@ -117,6 +118,25 @@ struct Accumulator {
 
   /// Adds step [t0, t0 + h * se] of e(t0 + h s) = p(s).
   void add(const Cubic& p, double t0, double h, double se) {
+    // Fast path (almost every step): on a full step the Bernstein coefficients of p' = b, b + c,
+    // b + 2c + 3d share a sign, so p is monotone (convex-hull property): the extremes are the end
+    // values and, when those share a sign too, |p| = +-p on the whole step.
+    if (se == 1.0) {
+      const double b0 = p.b, b1 = p.b + p.c, b2 = p.b + 2.0 * p.c + 3.0 * p.d;
+      const double p1 = p.a + p.b + p.c + p.d;
+      if (((b0 >= 0 && b1 >= 0 && b2 >= 0) || (b0 <= 0 && b1 <= 0 && b2 <= 0)) &&
+          ((p.a > 0 && p1 > 0) || (p.a < 0 && p1 < 0))) {
+        emax = std::max(emax, std::max(p.a, p1));
+        emin = std::min(emin, std::min(p.a, p1));
+        const double sg = p.a > 0 ? 1.0 : -1.0;
+        const double a1 = sg * (p.a + p.b * 0.5 + p.c * (1.0 / 3) + p.d * 0.25);
+        const double a2 = sg * (p.a * 0.5 + p.b * (1.0 / 3) + p.c * 0.25 + p.d * 0.2);
+        iae += h * a1;
+        itae += h * (t0 * a1 + h * a2);
+        add_squares(p, t0, h, se);
+        return;
+      }
+    }
     double split[4];
     int ns = 0;
     split[ns++] = 0.0;
@@ -147,7 +167,11 @@ struct Accumulator {
     }
     iae += h * a1;
     itae += h * (t0 * a1 + h * a2);
-    // e^2 and t e^2: exact polynomial integrals of p^2.
+    add_squares(p, t0, h, se);
+  }
+
+  /// e^2 and t e^2: exact polynomial integrals of p^2.
+  void add_squares(const Cubic& p, double t0, double h, double se) {
     const double q[7] = {p.a * p.a,
                          2 * p.a * p.b,
                          p.b * p.b + 2 * p.a * p.c,
@@ -155,11 +179,20 @@ struct Accumulator {
                          p.c * p.c + 2 * p.b * p.d,
                          2 * p.c * p.d,
                          p.d * p.d};
-    double i0 = 0, i1 = 0, sp = se;  // sp = se^(i+1)
-    for (int i = 0; i < 7; ++i) {
-      i0 += q[i] * sp / (i + 1);
-      i1 += q[i] * sp * se / (i + 2);
-      sp *= se;
+    static constexpr double inv[9] = {1.0, 1.0 / 2, 1.0 / 3, 1.0 / 4, 1.0 / 5, 1.0 / 6, 1.0 / 7, 1.0 / 8, 1.0 / 9};
+    double i0 = 0, i1 = 0;
+    if (se == 1.0) {
+      for (int i = 0; i < 7; ++i) {
+        i0 += q[i] * inv[i];
+        i1 += q[i] * inv[i + 1];
+      }
+    } else {
+      double sp = se;  // se^(i+1)
+      for (int i = 0; i < 7; ++i) {
+        i0 += q[i] * sp * inv[i];
+        i1 += q[i] * sp * se * inv[i + 1];
+        sp *= se;
+      }
     }
     ise += h * i0;
     itse += h * (t0 * i0 + h * i1);
@@ -178,6 +211,138 @@ struct Accumulator {
     vmax = std::max(vmax, m);
   }
 };
+
+void record_sample(TimeSeries& ts, int n, double t, double r, double y, double u, double w,
+                   const Eigen::Ref<const Eigen::VectorXd>& X) {
+  ts.t.push_back(t);
+  ts.r.push_back(r);
+  ts.y.push_back(y);
+  ts.e.push_back(r - y);
+  ts.u.push_back(u);
+  ts.w.push_back(w);
+  ts.x.push_back(X.head(n));
+  ts.xdot.push_back(X.segment(n, n));
+}
+
+/// Everything the time loop reads and writes (see Simulator::run).
+struct LoopState {
+  // set-up
+  long steps = 0;
+  int m = 0, n = 0;
+  bool delayed = true;
+  double h = 0, T = 0, J = 0, Dr = 0, r = 0, dist = 0, HG = 0, HE = 0, cv0 = 0, cdv0 = 0, bound = 0;
+  const Eigen::VectorXd* G = nullptr;
+  const Eigen::VectorXd* FG = nullptr;
+  double* ring = nullptr;   // 4 per slot: v, v' at the start and at the end of a step
+  double* trace = nullptr;  // 4 per step: e, e' at the start and at the end
+  TimeSeries* ts = nullptr;
+  int record_every = 1;
+  // state in/out
+  Eigen::VectorXd X;
+  double vimp1 = 0, vimp2 = 0;  // pending impulse of v (delta, delta') at the last multiple of tau
+  Eigen::Vector4d q;            // H X, (H F) X, y, y' at the current grid point
+  // results
+  Accumulator acc;
+  long k = 0;
+  bool diverged = false;
+  double t_stop = 0;
+  double v_s = 0, dv_s = 0, v_e = 0, dv_e = 0, w0 = 0, dw0 = 0, w1 = 0, dw1 = 0;
+  Eigen::VectorXd X_last_start;
+};
+
+/// The time loop, with the state size NS fixed at compile time for the common small loops
+/// (Eigen then unrolls and vectorises the two small products per step) or Eigen::Dynamic.
+///   X_{k+1} = Phi X_k + Gam u_k,  u_k = [w0, h w0', w1, h w1', r]  (tau > 0)  or  [1, 0, 0, 0, 0].
+template <int NS>
+void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd& Gam_d, const Eigen::MatrixXd& R_d) {
+  using Vec = Eigen::Matrix<double, NS, 1>;
+  const Eigen::Matrix<double, NS, NS> Phi = Phi_d;
+  const Eigen::Matrix<double, NS, 5> Gam = Gam_d;
+  const Eigen::Matrix<double, 4, NS> R = R_d;
+  const int n = L.n;
+  Vec X = L.X, Xn = L.X;
+  Eigen::Matrix<double, 5, 1> u = Eigen::Matrix<double, 5, 1>::Zero();
+  const double h = L.h, J = L.J, Dr = L.Dr, r = L.r, dist = L.dist, HG = L.HG, HE = L.HE;
+  Eigen::Vector4d& q = L.q;
+  Accumulator& acc = L.acc;
+  long slot = 0;  // k mod m, without a division per step
+  long k = 0;
+  for (; k < L.steps; ++k, slot = (slot + 1 == L.m ? 0 : slot + 1)) {
+    const double tk = k * h;
+    const double se = (k == L.steps - 1) ? std::min(1.0, (L.T - tk) / h) : 1.0;
+    double* rs = nullptr;
+    double v_s, dv_s, w0;
+    if (L.delayed) {
+      rs = L.ring + 4 * slot;
+      if (slot == 0 && k > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
+        // w carries the impulse v had one delay ago: exact state jump, new impulse of v.
+        const double c1 = L.vimp1, c2 = L.vimp2;
+        X += *L.G * c1 + *L.FG * c2;
+        q.noalias() = R * X;
+        L.vimp1 = HG * c2 + J * c1;
+        L.vimp2 = J * c2;
+        if (std::abs(L.vimp1) < 1e-300 && std::abs(L.vimp2) < 1e-300) L.vimp1 = L.vimp2 = 0.0;
+        if (L.ts && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) L.ts->impulses.push_back({tk, L.vimp1, L.vimp2});
+      }
+      // The delayed controller output over this step: v on the step m steps earlier (zero history).
+      w0 = rs[0] + dist;
+      L.dw0 = rs[1];
+      L.w1 = rs[2] + dist;
+      L.dw1 = rs[3];
+      v_s = q[0] + J * w0 + Dr * r;
+      dv_s = q[1] + HG * w0 + HE * r + J * L.dw0;
+      u << w0, h * L.dw0, L.w1, h * L.dw1, r;
+    } else {
+      v_s = q[0] + L.cv0;
+      dv_s = q[1] + L.cdv0;
+      w0 = v_s + dist;
+      u[0] = 1.0;
+    }
+    const double y_s = q[2], dy_s = q[3];
+    if (L.ts) {
+      if (k % L.record_every == 0) record_sample(*L.ts, n, tk, r, y_s, v_s, w0, X);
+      if (k == L.steps - 1) L.X_last_start = X;
+    }
+    Xn.noalias() = Phi * X;
+    Xn.noalias() += Gam * u;
+    X = Xn;
+    q.noalias() = R * X;
+    double v_e, dv_e;
+    if (L.delayed) {
+      v_e = q[0] + J * L.w1 + Dr * r;
+      dv_e = q[1] + HG * L.w1 + HE * r + J * L.dw1;
+      rs[0] = v_s;  // this slot is read again m steps later
+      rs[1] = dv_s;
+      rs[2] = v_e;
+      rs[3] = dv_e;
+    } else {
+      v_e = q[0] + L.cv0;
+      dv_e = q[1] + L.cdv0;
+    }
+    double* tr = L.trace + 4 * k;
+    tr[0] = r - y_s;
+    tr[1] = -dy_s;
+    tr[2] = r - q[2];
+    tr[3] = -q[3];
+    acc.add(hermite(tr[0], tr[1], tr[2], tr[3], h), tk, h, se);
+    acc.add_control(v_s, dv_s, v_e, dv_e, h, se);
+    L.v_s = v_s;
+    L.dv_s = dv_s;
+    L.v_e = v_e;
+    L.dv_e = dv_e;
+    L.w0 = w0;
+    // Divergence: the plant state (displacements, velocities) beyond the bound, or non-finite.
+    double pm = 0.0;
+    for (int i = 0; i < 2 * n; ++i) pm = std::max(pm, std::abs(X[i]));
+    if (!(pm <= L.bound) || !std::isfinite(v_e)) {
+      L.diverged = true;
+      L.t_stop = std::min(L.T, tk + h);
+      break;
+    }
+  }
+  L.k = k;
+  L.X = X;
+}
 
 Eigen::MatrixXd checked_inverse(const Eigen::MatrixXd& M) {
   Eigen::FullPivLU<Eigen::MatrixXd> lu(M);
@@ -450,157 +615,91 @@ SimulationResult Simulator::run(const ControllerStateSpace& law) {
   };
 
   // Rows evaluated on the state after each step: H X, (H F) X, y, y'.
-  Eigen::MatrixXd R(4, N);
-  double cv0, cdv0;  // tau = 0: v = R0 X + cv0, v' = R1 X + cdv0
-  Eigen::MatrixXd PG;  // [Phi Gam]
-  Eigen::VectorXd Z;   // [X; inputs]
-  Eigen::VectorXd Ccl;  // tau = 0: constant input of the closed loop
-  Eigen::MatrixXd Fcl;
-  R.setZero();
+  LoopState L;
+  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(4, N);
   R.row(2).head(n) = out_;
   R.row(3).segment(n, n) = out_;
+  Eigen::MatrixXd Phi, Gam;
   if (tau_ > 0) {
     R.row(0) = H;
     R.row(1) = H * F_;
-    PG.resize(N, N + 5);
-    PG << Phi_, Gam_;
-    Z.resize(N + 5);
-    cv0 = cdv0 = 0.0;
+    Phi = Phi_;
+    Gam = Gam_;
   } else {
     if (std::abs(1.0 - J) < 1e-12)
       return fail(0.0);  // improper closed loop (1 - J = 0): no solution; documented penalty
     const double g = 1.0 / (1.0 - J);
-    Fcl = F_ + g * G_ * H;
-    Ccl = g * (Dr * r + dist) * G_ + r * E_;
+    const Eigen::MatrixXd Fcl = F_ + g * G_ * H;
+    const Eigen::VectorXd Ccl = g * (Dr * r + dist) * G_ + r * E_;  // constant input of the closed loop
     Eigen::MatrixXd big = Eigen::MatrixXd::Zero(N + 1, N + 1);
     big.topLeftCorner(N, N) = Fcl * h;
     big.topRightCorner(N, 1) = Ccl * h;
-    Eigen::MatrixXd ex = big.exp();
-    PG = ex.topRows(N);
-    Z.resize(N + 1);
+    const Eigen::MatrixXd ex = big.exp();
+    Phi = ex.topLeftCorner(N, N);
+    Gam = Eigen::MatrixXd::Zero(N, 5);
+    Gam.col(0) = ex.topRightCorner(N, 1);
     R.row(0) = g * H;
     R.row(1) = g * (H * Fcl);
-    cv0 = g * (Dr * r + dist) - dist;
-    cdv0 = g * H.dot(Ccl);
+    L.cv0 = g * (Dr * r + dist) - dist;  // v = R0 X + cv0, v' = R1 X + cdv0
+    L.cdv0 = g * H.dot(Ccl);
   }
 
-  Accumulator acc;
   std::fill(ring_.begin(), ring_.end(), 0.0);  // zero control history: v(t) = 0 for t < 0
-  double* ring = ring_.data();
-  double* trace = ytrace_.data();
-  // Pending impulse of v at the latest multiple of tau (delta and delta' coefficients).
-  double vimp1 = 0.0, vimp2 = 0.0;
   // Impulses at t = 0 (reference through Dr1, Dr2).
   if (tau_ > 0) {
-    vimp1 = imp1;
-    vimp2 = imp2;
+    L.vimp1 = imp1;
+    L.vimp2 = imp2;
   } else if (imp1 != 0.0 || imp2 != 0.0) {
     // No delay: w = v + d carries the impulse itself: b = Dr2 r / (1 - J), a = (H G b + Dr1 r) / (1 - J).
     const double g = 1.0 / (1.0 - J);
     const double b2 = g * imp2, a1 = g * (H.dot(G_) * b2 + imp1);
     X += G_ * a1 + FG * b2;
-    vimp1 = a1;
-    vimp2 = b2;
+    L.vimp1 = a1;
+    L.vimp2 = b2;
   }
-  if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({0.0, vimp1, vimp2});
+  if (ts && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) ts->impulses.push_back({0.0, L.vimp1, L.vimp2});
 
-  Eigen::Vector4d q = R * X;  // H X, HF X, y, y' at the current grid point (after jumps)
-  double y_first = q[2];
-  const double e_first = r - y_first;
-  double w0 = 0, dw0 = 0, w1 = 0, dw1 = 0;
-  long k = 0;
-  double tk = 0.0;
-  bool diverged = false;
-  double t_stop = T;
-  auto record = [&](double t, double rr, double y, double u, double w, const Eigen::VectorXd& XX) {
-    ts->t.push_back(t);
-    ts->r.push_back(rr);
-    ts->y.push_back(y);
-    ts->e.push_back(rr - y);
-    ts->u.push_back(u);
-    ts->w.push_back(w);
-    ts->x.push_back(XX.head(n));
-    ts->xdot.push_back(XX.segment(n, n));
-  };
-
-  double v_s = 0, dv_s = 0, v_e = 0, dv_e = 0, y_e = 0, dy_e = 0;
-  const double HG = H.dot(G_), HE = H.dot(E_);
-  Eigen::VectorXd X_last_start;  // state at the start of the last step (final sample at T)
-  for (k = 0; k < steps_; ++k) {
-    tk = k * h;
-    const double se = (k == steps_ - 1) ? std::min(1.0, (T - tk) / h) : 1.0;
-    double* rs = nullptr;
-    if (tau_ > 0) {
-      const long slot = k % m_;
-      rs = ring + 4 * slot;
-      if (slot == 0 && k > 0 && (vimp1 != 0.0 || vimp2 != 0.0)) {
-        // w carries the impulse v had one delay ago: exact state jump, new impulse of v.
-        const double c1 = vimp1, c2 = vimp2;
-        X += G_ * c1 + FG * c2;
-        q = R * X;
-        vimp1 = HG * c2 + J * c1;
-        vimp2 = J * c2;
-        if (std::abs(vimp1) < 1e-300 && std::abs(vimp2) < 1e-300) vimp1 = vimp2 = 0.0;
-        if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({tk, vimp1, vimp2});
-      }
-      // The delayed controller output over this step: v on the step m steps earlier (zero history).
-      w0 = rs[0] + dist;
-      dw0 = rs[1];
-      w1 = rs[2] + dist;
-      dw1 = rs[3];
-      v_s = q[0] + J * w0 + Dr * r;
-      dv_s = q[1] + HG * w0 + HE * r + J * dw0;
-    } else {
-      v_s = q[0] + cv0;
-      dv_s = q[1] + cdv0;
-      w0 = v_s + dist;
-    }
-    const double y_s = q[2], dy_s = q[3];
-    if (ts && k % opt_.record_every == 0) record(tk, r, y_s, v_s, w0, X);
-    if (ts && k == steps_ - 1) X_last_start = X;
-    Z.head(N) = X;
-    if (tau_ > 0) {
-      Z[N] = w0;
-      Z[N + 1] = h * dw0;
-      Z[N + 2] = w1;
-      Z[N + 3] = h * dw1;
-      Z[N + 4] = r;
-    } else {
-      Z[N] = 1.0;
-    }
-    Xn_.noalias() = PG * Z;
-    X.swap(Xn_);
-    q = R * X;
-    y_e = q[2];
-    dy_e = q[3];
-    if (tau_ > 0) {
-      v_e = q[0] + J * w1 + Dr * r;
-      dv_e = q[1] + HG * w1 + HE * r + J * dw1;
-      rs[0] = v_s;  // this slot is read again m steps later
-      rs[1] = dv_s;
-      rs[2] = v_e;
-      rs[3] = dv_e;
-    } else {
-      v_e = q[0] + cv0;
-      dv_e = q[1] + cdv0;
-    }
-    double* tr = trace + 4 * k;
-    tr[0] = r - y_s;
-    tr[1] = -dy_s;
-    tr[2] = r - y_e;
-    tr[3] = -dy_e;
-    acc.add(hermite(tr[0], tr[1], tr[2], tr[3], h), tk, h, se);
-    acc.add_control(v_s, dv_s, v_e, dv_e, h, se);
-    // Divergence: the plant state (displacements, velocities) beyond the bound, or non-finite.
-    const double pm = X.head(2 * n).cwiseAbs().maxCoeff();
-    if (!(pm <= bound) || !std::isfinite(v_e)) {
-      diverged = true;
-      t_stop = std::min(T, tk + h);
-      break;
-    }
+  L.steps = steps_;
+  L.m = m_;
+  L.n = n;
+  L.delayed = tau_ > 0;
+  L.h = h;
+  L.T = T;
+  L.J = J;
+  L.Dr = Dr;
+  L.r = r;
+  L.dist = dist;
+  L.HG = H.dot(G_);
+  L.HE = H.dot(E_);
+  L.bound = bound;
+  L.G = &G_;
+  L.FG = &FG;
+  L.ring = ring_.data();
+  L.trace = ytrace_.data();
+  L.ts = ts;
+  L.record_every = opt_.record_every;
+  L.X = X;
+  L.q = R * X;
+  L.t_stop = T;
+  const double e_first = r - L.q[2];
+  switch (N) {
+    case 2: time_loop<2>(L, Phi, Gam, R); break;
+    case 3: time_loop<3>(L, Phi, Gam, R); break;
+    case 4: time_loop<4>(L, Phi, Gam, R); break;
+    case 5: time_loop<5>(L, Phi, Gam, R); break;
+    case 6: time_loop<6>(L, Phi, Gam, R); break;
+    case 7: time_loop<7>(L, Phi, Gam, R); break;
+    case 8: time_loop<8>(L, Phi, Gam, R); break;
+    default: time_loop<Eigen::Dynamic>(L, Phi, Gam, R); break;
   }
-  res.steps = diverged ? k + 1 : steps_;
-  if (diverged) return fail(t_stop);
+  X = L.X;
+  const Accumulator& acc = L.acc;
+  const double* trace = ytrace_.data();
+  const double v_s = L.v_s, dv_s = L.dv_s, v_e = L.v_e, dv_e = L.dv_e;
+  const double w0 = L.w0, dw0 = L.dw0, w1 = L.w1, dw1 = L.dw1;
+  const Eigen::VectorXd& X_last_start = L.X_last_start;
+  res.steps = L.diverged ? L.k + 1 : steps_;
+  if (L.diverged) return fail(L.t_stop);
 
   // Final values at T (the last step may end past T).
   const long last = steps_ - 1;

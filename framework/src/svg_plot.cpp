@@ -798,7 +798,7 @@ std::string Plot::render(double x0, double y0, double width, double height, cons
     if (vv < -1e-9 || vv > 1 + 1e-9) continue;
     const double y = f.py(vv);
     ticks += "M" + num(f.left) + " " + num(y) + "h-5";
-    labels += "<text class=\"ytick\" x=\"" + num(f.left - 8) + "\" y=\"" + num(y + 4) + "\" text-anchor=\"end\">" +
+    labels += "<text class=\"ytick\" x=\"" + num(f.left - 8) + "\" y=\"" + num(y) + "\" dy=\"0.35em\" text-anchor=\"end\">" +
               f.y.labels[i] + "</text>\n";
   }
   if (!ticks.empty()) s += "<path d=\"" + ticks + "\" stroke=\"#444444\" stroke-width=\"1\"/>\n";

@@ -35,14 +35,18 @@ struct GridAssessment {
 
 class LoopGrid {
  public:
-  /// Requires controller().linear_in_gains(). Throws Error otherwise.
+  /// Linear structures get the regressor fast path. Structures that are not linear in their
+  /// gains (e.g. a derivative filter constant) get the same grid, refined on the loop at probe
+  /// gain vectors of the box, and each assessment evaluates L(jw_i; theta) directly (slower).
   LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& options);
 
   const Loop& loop() const { return *loop_; }
   int size() const { return static_cast<int>(w_.size()); }
   int gains() const { return p_; }
   const std::vector<double>& frequencies() const { return w_; }
-  /// Regressor on the grid: row i is phi(jw_i)^T (size() x gains()).
+  /// True when the regressor fast path is available (controller linear in its gains).
+  bool linear() const { return linear_; }
+  /// Regressor on the grid: row i is phi(jw_i)^T (size() x gains()); empty when !linear().
   const Eigen::MatrixXcd& regressor() const { return phi_; }
   /// Limit of phi(jw) e^{jw tau} as w -> inf (neutral loops; zero otherwise).
   const Eigen::VectorXcd& high_frequency_regressor() const { return phi_inf_; }
@@ -72,6 +76,8 @@ class LoopGrid {
   Eigen::MatrixXcd phi_, phi_probe_;
   Eigen::VectorXcd phi_inf_;
   bool neutral_ = false;
+  bool linear_ = true;
+  std::vector<double> probe_w_;  ///< frequencies of the indentation probes (non-linear path)
   int rhp_ = 0;
 };
 

@@ -1,8 +1,9 @@
 #pragma once
 // Out-of-tree plugins: shared libraries that register controllers and/or optimizers through the
-// same registries as the built-ins. A plugin defines (see receptune/plugin.hpp):
-//     RECEPTUNE_PLUGIN { registry calls }
-// which exports the ABI version it was built against and a registration entry point.
+// same registries as the built-ins. A plugin defines (see receptune/plugin.hpp, docs/plugins.md)
+//     RECEPTUNE_PLUGIN(registrar) { registrar.add_controller<T>(...); ... }
+// which exports the ABI version and framework version it was built against and a registration
+// entry point. Every refusal is a receptune::Error with a one-line message naming the file.
 #include <string>
 #include <vector>
 
@@ -11,12 +12,17 @@ namespace receptune {
 /// ABI version of the plugin interface; bumped whenever Controller/Optimizer/Objective change.
 constexpr int kPluginAbiVersion = 1;
 
-/// Loads one plugin; throws Error (file missing, not a plugin, other ABI version, name clash).
-/// Loading the same path twice is a no-op.
-void load_plugin(const std::string& path);
-/// Loads every plugin listed in RECEPTUNE_PLUGIN_PATH (':'-separated files).
+/// Loads one plugin. Throws Error when the file is missing, is not a shared library, has no
+/// RECEPTUNE_PLUGIN entry points, was built for another ABI or framework major.minor version,
+/// or registers a name already taken (then nothing it registered is kept).
+/// A relative path is taken relative to `relative_to` when that is non-empty (e.g. the folder
+/// of a bench suite file), else to the working directory. Loading the same file twice (by any
+/// path that resolves to it) is a no-op.
+void load_plugin(const std::string& path, const std::string& relative_to = "");
+/// Loads every entry of RECEPTUNE_PLUGIN_PATH (':'-separated). An entry that is a folder loads
+/// every *.so file in it, in name order.
 void load_plugins_from_environment();
-/// Paths loaded so far.
+/// Canonical paths of the plugins loaded so far, in load order.
 const std::vector<std::string>& loaded_plugins();
 
 }  // namespace receptune

@@ -1,0 +1,82 @@
+// One fast assessment of a gain vector (precomputed regressor, method.md section 8) and one exact
+// Nyquist analysis, per reference problem and controller. Run: build/benchmarks/bench_assessment
+#include <benchmark/benchmark.h>
+
+#include <receptune/design.hpp>
+#include <receptune/loop_grid.hpp>
+#include <receptune/nyquist.hpp>
+#include <receptune/problem.hpp>
+#include <receptune/registry.hpp>
+
+using namespace receptune;
+
+namespace {
+
+struct Fixture {
+  Problem problem;
+  std::shared_ptr<Loop> loop;
+  Eigen::VectorXd gains, lower, upper;
+};
+
+Fixture make(const std::string& problem, const std::string& controller) {
+  Fixture f;
+  f.problem = load_problem(problem);
+  f.loop = std::make_shared<Loop>(f.problem.plant, std::shared_ptr<const Controller>(controller_registry().create(controller)),
+                                  f.problem.delay);
+  DesignSpec spec;
+  search_box(f.problem, *f.loop, spec, f.lower, f.upper);
+  for (const auto& d : f.problem.published)
+    if (d.controller == controller) {
+      f.gains = Eigen::Map<const Eigen::VectorXd>(d.gains.data(), static_cast<Eigen::Index>(d.gains.size()));
+      break;
+    }
+  if (f.gains.size() == 0) f.gains = 0.5 * (f.lower + f.upper);
+  return f;
+}
+
+void BM_GridAssessment(benchmark::State& state, std::string problem, std::string controller) {
+  Fixture f = make(problem, controller);
+  LoopGridOptions go;
+  go.lower = f.lower;
+  go.upper = f.upper;
+  LoopGrid grid(f.loop, go);
+  auto ws = grid.make_workspace();
+  GridAssessment a;
+  for (auto _ : state) {
+    grid.assess(f.gains, ws, a);
+    benchmark::DoNotOptimize(a.min_distance);
+  }
+  state.counters["grid_points"] = grid.size();
+}
+
+void BM_ExactNyquist(benchmark::State& state, std::string problem, std::string controller) {
+  Fixture f = make(problem, controller);
+  NyquistOptions o;
+  o.keep_curve = false;
+  for (auto _ : state) {
+    NyquistReport r = analyze_nyquist(*f.loop, f.gains, o);
+    benchmark::DoNotOptimize(r.ms);
+    state.counters["grid_points"] = r.grid_points;
+  }
+}
+
+#define RECEPTUNE_BENCH_PAIR(problem, controller)                                              \
+  BENCHMARK_CAPTURE(BM_GridAssessment, problem##_##controller, #problem, #controller)          \
+      ->Unit(benchmark::kMicrosecond);                                                         \
+  BENCHMARK_CAPTURE(BM_ExactNyquist, problem##_##controller, #problem, #controller)->Unit(benchmark::kMillisecond)
+
+RECEPTUNE_BENCH_PAIR(mass_spring_1dof, RE);
+RECEPTUNE_BENCH_PAIR(mass_spring_1dof, RD);
+RECEPTUNE_BENCH_PAIR(mass_spring_1dof, PID);
+RECEPTUNE_BENCH_PAIR(three_dof_tau07, RE);
+RECEPTUNE_BENCH_PAIR(three_dof_tau07, RD);
+RECEPTUNE_BENCH_PAIR(two_dof_colocated_tau5, PID);
+RECEPTUNE_BENCH_PAIR(two_dof_noncolocated_tau5, PID);
+RECEPTUNE_BENCH_PAIR(unstable_two_dof_tau05, PID);
+RECEPTUNE_BENCH_PAIR(two_dof_tau5, PID);
+RECEPTUNE_BENCH_PAIR(two_dof_tau05, PID);
+RECEPTUNE_BENCH_PAIR(two_dof_tau05, PIDA);
+
+}  // namespace
+
+BENCHMARK_MAIN();
