@@ -257,7 +257,7 @@ void GaOptions::describe(evo::OptionTable& t) {
          "a number in [0, 10] (fraction of the box width)");
   t.real("mutation_decay", o.mutation_decay, [](double v) { return v > 0.0 && v <= 1.0; },
          "a number in (0, 1]");
-  t.choice("ranking", o.ranking, {"lexicographic", "fitness", "feasibility"});
+  t.choice("ranking", o.ranking, {"auto", "lexicographic", "fitness", "feasibility"});
   t.real("h_tol", o.h_tol, [](double v) { return v >= 0.0; }, "a number >= 0");
   t.integer("min_generations", o.min_generations, [](long v) { return v >= 0; },
             "an integer >= 0");
@@ -329,11 +329,14 @@ OptimizationResult GeneticAlgorithm::minimize(Tracker& tracker) {
   const int elites = static_cast<int>(o.elite_count);
   const int dim = tracker.dimension();
   const Eigen::VectorXd width = tracker.upper() - tracker.lower();
-  const GaRanking ranks_before{o.ranking == "fitness"       ? GaRanking::Mode::fitness
-                               : o.ranking == "feasibility" ? GaRanking::Mode::feasibility
-                                                            : GaRanking::Mode::lexicographic,
+  const std::string ranking = o.ranking != "auto"                           ? o.ranking
+                              : tracker.objective().tangency_constrained() ? "lexicographic"
+                                                                           : "feasibility";
+  const GaRanking ranks_before{ranking == "fitness"       ? GaRanking::Mode::fitness
+                               : ranking == "feasibility" ? GaRanking::Mode::feasibility
+                                                          : GaRanking::Mode::lexicographic,
                                o.h_tol};
-  const bool lexicographic = o.ranking == "lexicographic";
+  const bool lexicographic = ranking == "lexicographic";
 
   std::vector<Eigen::VectorXd> x;
   std::vector<Evaluation> e;

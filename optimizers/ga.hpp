@@ -17,7 +17,8 @@
 //   So generation g has used population + g * (population - elite_count) evaluations.
 //
 // Ranking (option `ranking`):
-//   lexicographic (default, the papers' F3 GA): stable before unstable, then by the tangency h
+//   auto (default): lexicographic when Objective::tangency_constrained() (F3), else feasibility;
+//   lexicographic (the papers' F3 GA): stable before unstable, then by the tangency h
 //     with every h <= h_tol counting as equal (F3 asks h <= eps, not h minimal), then by the
 //     objective (IAE), then by fitness;
 //   fitness: by Evaluation::fitness alone (the thesis' weighted F4 with its penalties);
@@ -196,7 +197,9 @@ struct GaOptions {
   double mutation_rate = 0.2;            ///< per-gene probability of a gaussian mutation
   double mutation_scale = 0.1;           ///< initial sigma as a fraction of the box width
   double mutation_decay = 0.97;          ///< sigma is multiplied by this every generation
-  std::string ranking = "lexicographic"; ///< lexicographic | fitness | feasibility
+  /// auto (default: lexicographic when the objective is tangency-constrained, i.e. F3, else
+  /// feasibility) | lexicographic | fitness | feasibility
+  std::string ranking = "auto";
   double h_tol = 1e-5;                   ///< stop (a) and the lexicographic tangency threshold
   long min_generations = 20;             ///< stop (a)
   long variance_window = 10;             ///< stop (b): generations in the window (>= 2)

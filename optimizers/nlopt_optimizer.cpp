@@ -102,6 +102,23 @@ struct Plan {
   Mode mode = Mode::Fitness;
 };
 
+/// local_algorithm = auto (measured on the toys of tests/test_optimizers_gradient.cpp):
+/// - AUGLAG*: its subproblems are smooth (augmented Lagrangian): LD_SLSQP with gradients, else
+///   LN_BOBYQA;
+/// - *MLSL* on a constrained formulation: MLSL cannot pass constraints on, so the local solver
+///   sees the penalised fitness, whose L1 penalty has a kink at the optimum: LN_SBPLX (BOBYQA's
+///   quadratic models stall 3e-3 away, SLSQP on the smooth quadratic penalty ends infeasible);
+/// - *MLSL* unconstrained: LD_SLSQP with gradients, else LN_BOBYQA.
+/// GN_MLSL* is derivative-free and GD_MLSL* gradient-based by name.
+std::string auto_local(const std::string& name, const Objective& objective) {
+  const bool gradient = name.rfind("GN_", 0) == 0   ? false
+                        : name.rfind("GD_", 0) == 0 ? true
+                                                    : objective.has_gradient();
+  if (name.find("AUGLAG") != std::string::npos) return gradient ? "LD_SLSQP" : "LN_BOBYQA";
+  if (objective.constraint_count() > 0 && name.rfind("GD_", 0) != 0) return "LN_SBPLX";
+  return gradient ? "LD_SLSQP" : "LN_BOBYQA";
+}
+
 Plan make_plan(const NloptOptions& o, const Objective& objective) {
   Plan p;
   const int a = find_algorithm(o.algorithm);
@@ -113,12 +130,7 @@ Plan make_plan(const NloptOptions& o, const Objective& objective) {
   if (takes_local(p.name)) {
     p.has_local = true;
     std::string local = o.local_algorithm;
-    if (upper_case(local) == "AUTO") {
-      if (p.name[0] != 'G' && p.name[0] != 'L')  // G_MLSL*, AUGLAG*: by what the objective offers
-        local = objective.has_gradient() ? "LD_SLSQP" : "LN_BOBYQA";
-      else
-        local = named_gradient(p.name) ? "LD_SLSQP" : "LN_BOBYQA";
-    }
+    if (upper_case(local) == "AUTO") local = auto_local(p.name, objective);
     const int l = find_algorithm(local);
     if (l < 0) unknown_algorithm("local_algorithm", o.local_algorithm);
     p.local = static_cast<nlopt_algorithm>(l);

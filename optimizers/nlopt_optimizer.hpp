@@ -6,7 +6,9 @@
 //   GN_CRS2_LM, GN_DIRECT_L, GN_ORIG_DIRECT, G_MLSL_LDS, GN_AGS, LN_COBYLA, LN_BOBYQA, LN_SBPLX,
 //   LN_NELDERMEAD, LD_SLSQP, LD_MMA, LD_CCSAQ, LD_LBFGS, AUGLAG, ...
 // local_algorithm: the subsidiary solver of G_MLSL*, GN_MLSL*, GD_MLSL* and the AUGLAG family;
-//   "auto" (default) = LD_SLSQP when the objective has exact gradients, else LN_BOBYQA.
+//   "auto" (default): LD_SLSQP when the objective has exact gradients, else LN_BOBYQA; except
+//   that MLSL on a constrained formulation (which MLSL can only see penalised) gets LN_SBPLX,
+//   which copes with the kink of the penalty (see auto_local in the .cpp for the measurements).
 // constraints (how the formulation's c(x) <= 0 reaches NLopt):
 //   native  - nlopt_add_inequality_mconstraint on evaluate_constrained() (ISRES, COBYLA, SLSQP,
 //             MMA, CCSAQ, ORIG_DIRECT(_L), AGS, AUGLAG*). NLopt itself says which algorithms
@@ -14,7 +16,10 @@
 //   penalty - algorithms without constraint support: derivative-free ones minimise the
 //             formulation's penalised fitness (Tracker::evaluate(x).fitness); gradient-based ones
 //             minimise f + penalty * sum max(0, c_i)^2 with its exact gradient (C1, so L-BFGS and
-//             SLSQP behave; its minimiser is infeasible by O(lambda / penalty), see limitations).
+//             SLSQP behave). Its minimiser violates the active constraints by about
+//             lambda / (2 penalty |grad c|^2), and the Tracker keeps the best FEASIBLE point, so
+//             the result is the last feasible iterate before the crossing: a large penalty
+//             (default 1e6) keeps that close; prefer a native or derivative-free method.
 //   auto    - (default) native when NLopt accepts it, else penalty.
 //   With no constraints in the formulation both are the same: f (gradient-based: with grad f from
 //   evaluate_constrained) or the fitness (derivative-free).
@@ -46,11 +51,13 @@ struct NloptOptions {
   std::string constraints = "auto";      ///< auto | native | penalty
   long restarts = -1;                    ///< extra starts of local algorithms; -1: while budget lasts
   long population = 0;                   ///< ISRES/ESCH/CRS2/MLSL population; 0: NLopt's default
+  // Stopping tolerances of local searches (L*, AUGLAG*, and MLSL's local solver); NLopt's global
+  // methods stop on the budget only (an ftol / xtol stop ends CRS2 or DIRECT far too early).
   double xtol_rel = 1e-8;                ///< relative step tolerance (0 disables)
   double ftol_rel = 1e-12;               ///< relative objective tolerance (0 disables)
   double ftol_abs = 0.0;                 ///< absolute objective tolerance (0 disables)
   double constraint_tol = 0.0;           ///< NLopt's tolerance on c_i(x) <= 0 (native)
-  double penalty = 1e4;                  ///< weight of the quadratic penalty (gradient, penalty)
+  double penalty = 1e6;                  ///< weight of the quadratic penalty (gradient, penalty)
 };
 
 /// Multi-start points for the local solvers (nlopt, ipopt): RunOptions::initial_population first

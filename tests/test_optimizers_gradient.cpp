@@ -197,15 +197,24 @@ struct Case {
   double tolerance;  ///< on |x - x*| (max norm)
 };
 
-// Tolerances: local gradient-based / model-based solvers converge to the xtol_rel = 1e-8 step
-// tolerance (1e-6 leaves room for the constraint tolerance of SLSQP / MMA); COBYLA's linear
-// models stop at its trust-region radius; the stochastic and DIRECT searches are judged after
-// 20000 evaluations on a 2-D box of width 2-4 (1e-3 relative to the box is what they reach
-// reliably on a kink-shaped penalised landscape).
+// Tolerances (seed 3, budget 20000; errors measured for seeds 1-4 in brackets, max over both toys):
+// - local solvers run multi-start to the budget and converge to their xtol_rel = 1e-8 step
+//   tolerance: COBYLA, SLSQP, CCSAQ, AUGLAG (native; 1e-9..1e-12), MMA (3e-7), Subplex on the
+//   penalised fitness (5e-8), so 1e-6 (1e-5 for MMA);
+// - BOBYQA on the penalised fitness: its quadratic models stall at the kink of the L1 penalty
+//   (4.5e-4), so 1e-3;
+// - G_MLSL_LDS (local LN_SBPLX by default here): 4e-8, so 1e-6;
+// - CRS2 (1e-8) 1e-6; DIRECT_L (3.5e-5; it ends early: on tiny boxes its centres repeat and
+//   repeated points are free) 1e-4; ISRES (1.6e-5..2.9e-3) 5e-3;
+// - ESCH, NLopt's Cauchy-mutation evolution strategy, is by far the weakest (0.02..0.2): 0.25 only
+//   asserts that it ends in the right basin (the circle's local optimum is 0.5 away).
+// GN_ORIG_DIRECT(_L) is left out: its cost grows quadratically with the evaluations (5 s for 4000
+// on these toys), see the constraint-handling test for its use.
 const std::vector<Case> kNloptCases = {
-    {"GN_ISRES", 2e-3},  {"GN_ESCH", 2e-2},    {"GN_CRS2_LM", 1e-3}, {"GN_DIRECT_L", 2e-3},
-    {"G_MLSL_LDS", 1e-5}, {"LN_COBYLA", 1e-5}, {"LN_BOBYQA", 1e-4},  {"LD_SLSQP", 1e-6},
-    {"LD_MMA", 1e-6},    {"LD_CCSAQ", 1e-6},   {"GN_ORIG_DIRECT_L", 2e-3}, {"AUGLAG", 1e-4},
+    {"GN_ISRES", 5e-3},  {"GN_ESCH", 0.25},     {"GN_CRS2_LM", 1e-6}, {"GN_DIRECT_L", 1e-4},
+    {"G_MLSL_LDS", 1e-6}, {"LN_COBYLA", 1e-6},  {"LN_BOBYQA", 1e-3},  {"LN_SBPLX", 1e-6},
+    {"LD_SLSQP", 1e-6},  {"LD_MMA", 1e-5},      {"LD_CCSAQ", 1e-6},   {"AUGLAG", 1e-6},
+    {"LN_AUGLAG", 1e-6},
 };
 
 template <class Problem>
@@ -269,14 +278,19 @@ TEST(Nlopt, NativeModeUsesTheConstraintsPenaltyModeTheFitness) {
 }
 
 TEST(Nlopt, SmoothPenaltyOfGradientSolversLandsNearTheConstrainedOptimum) {
-  // LD_LBFGS minimises f + rho sum max(0, c)^2: its minimiser violates the active constraint by
-  // about lambda* / (2 rho |grad c|^2) (lambda* = 1.236, |grad c| = 2 on the disc), 1.5e-5 for
-  // rho = 1e4, so the best feasible point seen is within about that of x*.
-  DiscQuadratic disc;
+  // LD_LBFGS minimises f + rho sum max(0, c)^2, whose minimiser violates the active constraint by
+  // about lambda* / (2 rho |grad c|^2) = 1.5e-7 for rho = 1e6 (lambda* = 1.236, |grad c| = 2 on
+  // the disc); the Tracker keeps the best FEASIBLE point, an iterate from before the crossing, so
+  // the result is only as close as the iterates happen to be: measured 2.7e-4 with 20000
+  // evaluations; a smaller penalty is worse (1.6e-3 for rho = 1e4).
+  DiscQuadratic disc, disc_low;
   NloptOptimizer opt = nlopt_with("LD_LBFGS");
-  const OptimizationResult r = run(opt, disc, 2000);
+  const OptimizationResult r = run(opt, disc, 20000, 3);
   EXPECT_TRUE(r.best_evaluation.feasible()) << r.stop_reason;
   EXPECT_LT((r.best - DiscQuadratic::optimum()).norm(), 1e-3) << r.best.transpose();
+  opt.set_option("penalty", "1e4");
+  const OptimizationResult low = run(opt, disc_low, 20000, 3);
+  EXPECT_GT(low.best_evaluation.objective, r.best_evaluation.objective);
 }
 
 TEST(Nlopt, GradientAlgorithmsNeedGradients) {
@@ -454,6 +468,49 @@ TEST(Ipopt, NeedsGradientsRespectsTheBudgetAndIsDeterministic) {
   EXPECT_EQ(opt.options().at("max_iter"), "500");
 }
 
+TEST(Ipopt, UnconstrainedAndInParallelThreads) {
+  Sphere sphere(3);
+  IpoptOptimizer opt;
+  opt.set_option("restarts", "0");
+  const OptimizationResult r = run(opt, sphere, 200);
+  EXPECT_LT(r.best_evaluation.fitness, 1e-12) << r.stop_reason;
+  // Ipopt runs are serialised by a mutex (MUMPS); results do not depend on the threads.
+  const auto solve = [](std::uint64_t seed) {
+    MsCircle circle;
+    IpoptOptimizer ipopt;
+    return run(ipopt, circle, 120, seed);
+  };
+  const OptimizationResult serial = solve(4);
+  std::vector<OptimizationResult> parallel(3);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 3; ++t) threads.emplace_back([&, t] { parallel[t] = solve(4); });
+  for (auto& t : threads) t.join();
+  for (const OptimizationResult& p : parallel) EXPECT_EQ(p.history, serial.history);
+}
+
+TEST(AllThree, StopOnTheTimeLimit) {
+  // A budget that would take hours and a 0.1 s limit: each returns, saying why.
+  std::vector<std::unique_ptr<Optimizer>> optimizers;
+  optimizers.push_back(std::make_unique<NloptOptimizer>(nlopt_with("GN_ISRES")));
+  optimizers.push_back(std::make_unique<NloptOptimizer>(nlopt_with("LD_SLSQP")));
+  optimizers.push_back(std::make_unique<IpoptOptimizer>());
+#ifdef RECEPTUNE_HAVE_PAGMO
+  optimizers.push_back(optimizer_registry().create("pagmo"));
+  optimizers.back()->set_option("restarts", "-1");
+#endif
+  for (auto& opt : optimizers) {
+    MsCircle circle;
+    RunOptions options;
+    options.budget = 1000000000L;
+    options.time_limit_s = 0.1;
+    Tracker tracker(circle, options);
+    const OptimizationResult r = opt->minimize(tracker);
+    EXPECT_NE(r.stop_reason.find("time limit reached"), std::string::npos) << r.stop_reason;
+    EXPECT_LT(r.evaluations, options.budget);
+    EXPECT_EQ(circle.calls(), r.evaluations);
+  }
+}
+
 // ---------------------------------------------------------------- pagmo
 
 TEST(Pagmo, IsRegisteredWhenBuiltWithPagmo) {
@@ -473,13 +530,14 @@ std::unique_ptr<Optimizer> pagmo_with(const std::string& algorithm) {
 }
 
 TEST(Pagmo, EveryAlgorithmReachesTheSphereOptimum) {
-  // 4-D sphere f = |x - 0.3|^2 on [-1, 1]^4, budget 10000, population 40. Threshold per
-  // algorithm: what a correct implementation of it reaches at that budget (cmaes / xnes converge
-  // linearly to their ftol; the DE family to about 1e-10; sga's polynomial mutation and pso on
-  // 250 generations to about 1e-6..1e-4; gaco's archive resolution is coarser).
+  // 4-D sphere f = |x - 0.3|^2 on [-1, 1]^4, budget 10000, population 40. Thresholds from what
+  // each reached for seeds 1, 4, 7 (measured, in brackets): the DE family, cmaes and xnes stop by
+  // pagmo's ftol = 1e-6 on the population's spread after 1200-4100 evaluations (1e-9..5e-8);
+  // pso / pso_gen use the whole budget (1e-17..6e-16); sga's polynomial mutation (3e-5..4e-5)
+  // and gaco's kernel density resolution (1.7e-4..2.1e-4) are coarser.
   const std::vector<std::pair<std::string, double>> cases = {
-      {"sga", 1e-3},   {"pso", 1e-6},   {"pso_gen", 1e-6}, {"de", 1e-6},  {"sade", 1e-6},
-      {"de1220", 1e-6}, {"cmaes", 1e-6}, {"xnes", 1e-6},   {"gaco", 1e-3}};
+      {"sga", 2e-4},   {"pso", 1e-12},  {"pso_gen", 1e-12}, {"de", 1e-6},  {"sade", 1e-6},
+      {"de1220", 1e-6}, {"cmaes", 1e-6}, {"xnes", 1e-6},    {"gaco", 1e-3}};
   for (const auto& [algorithm, threshold] : cases) {
     Sphere sphere(4);
     auto opt = pagmo_with(algorithm);
@@ -515,6 +573,18 @@ TEST(Pagmo, BudgetSeedsAndInitialPopulation) {
   EXPECT_EQ(r.best_evaluation.fitness, 0.0);
   ASSERT_FALSE(r.history.empty());
   EXPECT_EQ(r.history.front().first, 1);
+  // Concurrent runs give the serial result.
+  const auto solve = [](std::uint64_t seed) {
+    Sphere s(3);
+    auto de = pagmo_with("de");
+    return run(*de, s, 1000, seed);
+  };
+  const OptimizationResult serial = solve(5);
+  std::vector<OptimizationResult> parallel(3);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 3; ++t) threads.emplace_back([&, t] { parallel[t] = solve(5); });
+  for (auto& t : threads) t.join();
+  for (const OptimizationResult& p : parallel) EXPECT_EQ(p.history, serial.history);
   EXPECT_THROW(opt->set_option("algorithm", "nsga2"), Error);
   EXPECT_THROW(opt->set_option("population", "3"), Error);
   opt->set_option("algorithm", "cmaes");

@@ -131,6 +131,7 @@ class TangencyToy : public ToyObjective {
   double eps = default_eps;  ///< the F3 threshold on h (the GA's h_tol must match)
   TangencyToy()
       : ToyObjective(Eigen::VectorXd::Constant(2, -2.0), Eigen::VectorXd::Constant(2, 2.0)) {}
+  bool tangency_constrained() const override { return true; }  // F3-like: the GA's auto ranking is lexicographic
   Evaluation value(const Eigen::VectorXd& x) override {
     const Eigen::Vector2d c(0.5, 0.5), q(2.0, -1.0);
     Evaluation e;
@@ -443,7 +444,7 @@ TEST(MetaheuristicsContract, OptionsAreListedAndChecked) {
   auto ga = make("ga");
   EXPECT_EQ(ga->options().at("population"), "100");
   EXPECT_EQ(ga->options().at("h_tol"), "1e-05");
-  EXPECT_EQ(ga->options().at("ranking"), "lexicographic");
+  EXPECT_EQ(ga->options().at("ranking"), "auto");
   EXPECT_EQ(ga->options().at("variance_tol"), "1e-07");
   EXPECT_EQ(ga->options().at("min_generations"), "20");
   auto pso = make("pso");

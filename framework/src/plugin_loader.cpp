@@ -63,8 +63,8 @@ void roll_back(const std::string& origin) {
 const std::vector<std::string>& loaded_plugins() { return loaded(); }
 
 void load_plugin(const std::string& path, const std::string& relative_to) {
-  if (path.empty()) throw Error("plugin path is empty");
   const std::string what = "plugin '" + path + "'";
+  if (path.empty()) throw Error(what + ": empty path");
   fs::path p(path);
   if (p.is_relative() && !relative_to.empty()) p = fs::path(relative_to) / p;
   std::error_code ec;

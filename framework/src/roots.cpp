@@ -172,7 +172,7 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     int P = options.collocation_points;
     if (P == 0) P = std::clamp(static_cast<int>(std::ceil(0.75 * omega * tau)) + 24, 24, 400);
     rep.collocation_points = P;
-    rep.resolved_frequency = omega;
+    rep.resolved_frequency = std::max(omega, (P - 24) / (0.75 * tau));
     Eigen::MatrixXd D = chebyshev_differentiation(P) * (2.0 / tau);
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(N + P, N + P);
     A.topLeftCorner(N, N) = al.F;

@@ -79,6 +79,7 @@ class DesignObjective final : public Objective {
   void evaluate_constrained(const Eigen::VectorXd& x, double& f, Eigen::VectorXd* grad_f, Eigen::VectorXd& c,
                             Eigen::MatrixXd* jac) override;
   Evaluation last_evaluation() const override { return last_; }
+  bool tangency_constrained() const override { return o_.kind == FormulationKind::F3; }
 
   const FormulationOptions& options() const { return o_; }
   const LoopGrid& grid() const { return *grid_; }

@@ -42,6 +42,9 @@ class Objective {
     if (grad_f) grad_f->setZero(x.size());
     if (jac) jac->resize(0, x.size());
   }
+  /// True for formulations whose constraint is the tangency h <= tol (F3): the papers' GA ranks
+  /// those lexicographically (stable, h <= tol, objective); others are ranked by feasibility.
+  virtual bool tangency_constrained() const { return false; }
   /// The full Evaluation of the last point given to evaluate_constrained (for best-so-far tracking).
   virtual Evaluation last_evaluation() const { return Evaluation{}; }
 };

@@ -62,8 +62,9 @@ struct SimulationOptions {
   /// Upper bound on h (s); 0: horizon / 400.
   double max_step = 0.0;
   /// Upper bound on h * omega_max, omega_max = largest |eigenvalue| of the open-loop augmented
-  /// matrix F (fastest plant/controller mode). 0.1 keeps the O(h^4) error of IAE near 1e-7.
-  double step_accuracy = 0.1;
+  /// matrix F (fastest plant/controller mode). 0.2 keeps the O(h^4) error of IAE below ~5e-6 on the
+  /// reference problems (halving the step changes it by that much; see tests/test_simulation.cpp).
+  double step_accuracy = 0.2;
 
   // ---- divergence ----
   /// The run stops as diverged when |x|, |x'| or |v| exceeds divergence_factor * scale

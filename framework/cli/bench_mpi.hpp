@@ -1,0 +1,45 @@
+#pragma once
+// `mpirun -np K receptune bench SUITE` (issue 5): rank r runs pending runs r, r + K, r + 2K, ...
+// and sends each finished record to rank 0, which writes runs.jsonl exactly as a threaded run
+// does. Only the main thread of each rank calls MPI (MPI_THREAD_FUNNELED); worker threads hand
+// their records over through a queue. Without RECEPTUNE_HAVE_MPI, or when not started by an MPI
+// launcher, this is a single rank and MPI is never initialised.
+#include <string>
+#include <vector>
+
+namespace receptune::cli {
+
+class MpiSession {
+ public:
+  MpiSession();
+  ~MpiSession();
+  MpiSession(const MpiSession&) = delete;
+  MpiSession& operator=(const MpiSession&) = delete;
+
+  bool active() const { return active_; }
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+
+  /// True on every rank iff `ok` is true on every rank.
+  bool all_ok(bool ok) const;
+  /// Rank 0's list (indices of the runs to do) to every rank; an empty optional-like "abort"
+  /// is sent as `abort = true`.
+  void broadcast(std::vector<long>& values, bool& abort) const;
+  /// Rank > 0: one record to rank 0; then done() once when this rank has finished.
+  void send_record(const std::string& line) const;
+  void send_done() const;
+  enum class Message { None, Record, Done };
+  /// Rank 0: the next waiting message, if any (non-blocking).
+  Message poll(std::string& record) const;
+  /// Terminates every rank (fatal error on one of them).
+  [[noreturn]] void abort(int code) const;
+
+ private:
+  bool active_ = false;
+  int rank_ = 0, size_ = 1;
+};
+
+/// True when built with MPI support.
+bool mpi_available();
+
+}  // namespace receptune::cli

@@ -1,0 +1,135 @@
+// The command line as a user meets it (issue 2): bad input gets one clear error line and a
+// non-zero exit code, never a crash or a hang; good input gives the documented JSON keys.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace {
+
+struct Outcome {
+  int code;
+  std::string out, err;
+};
+
+Outcome run(const std::string& args) {
+  static int counter = 0;
+  const std::string base = ::testing::TempDir() + "/receptune_cli_" + std::to_string(counter++);
+  const std::string cmd = "timeout 120 " + std::string(RECEPTUNE_BINARY) + " " + args + " > " + base + ".out 2> " + base + ".err";
+  const int rc = std::system(cmd.c_str());
+  auto slurp = [](const std::string& p) {
+    std::ifstream f(p);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  };
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(base + ".out"), slurp(base + ".err")};
+}
+
+std::string write_problem(const std::string& name, const std::string& text) {
+  const std::string p = ::testing::TempDir() + "/" + name + ".toml";
+  std::ofstream(p) << text;
+  return p;
+}
+
+const char* kGood = R"(delay = 0.1
+ms = 1.66
+[plant]
+type = "matrices"
+M = [[1.0]]
+C = [[0.01]]
+K = [[5.0]]
+b = [1.0]
+l = [1.0]
+)";
+
+void expect_error(const Outcome& r, const std::string& fragment) {
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.code, -1) << "killed or crashed";
+  EXPECT_GE(r.code, 1);
+  EXPECT_LE(r.code, 2) << "internal error instead of a clear message: " << r.err;
+  EXPECT_NE(r.err.find(fragment), std::string::npos) << "stderr: " << r.err;
+  // one line
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+}  // namespace
+
+TEST(Cli, AnalyzeJsonHasTheDocumentedKeys) {
+  // Negative gains typed as a user would; the unstable plant needs 2 ccw encirclements.
+  Outcome r = run("analyze unstable_two_dof_tau05 --controller PID --gains -4.4787,-3.3738,-11.1194 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  for (const char* k : {"stable", "open_loop_rhp_poles", "encirclements_ccw", "ms", "min_distance", "gain_margins_db",
+                        "phase_margins_deg", "high_frequency_gain", "iae", "ise", "itae", "itse", "overshoot",
+                        "settling_time", "dominant_poles", "spectral_abscissa"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_TRUE(j["stable"].get<bool>());
+  EXPECT_EQ(j["open_loop_rhp_poles"].get<int>(), 2);
+  EXPECT_EQ(j["encirclements_ccw"].get<int>(), 2);
+  EXPECT_TRUE(j["high_frequency_gain"].is_null());
+  auto gm = j["gain_margins_db"].get<std::vector<double>>();
+  EXPECT_TRUE(std::is_sorted(gm.begin(), gm.end()));
+  EXPECT_LT(j["spectral_abscissa"].get<double>(), 0.0);
+}
+
+TEST(Cli, NeutralStructureReportsItsHighFrequencyGain) {
+  Outcome r = run("analyze mass_spring_1dof --controller RD --gains -0.3656,-4.1493 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j["high_frequency_gain"].get<double>(), 0.3656, 1e-12);  // |f^T M^-1 b|
+}
+
+TEST(Cli, PluginsListsBuiltIns) {
+  Outcome r = run("plugins");
+  ASSERT_EQ(r.code, 0);
+  for (const char* n : {"RE", "RD", "PID", "PIDA", "ga", "pso", "de", "nlopt", "ipopt"})
+    EXPECT_NE(r.out.find(std::string("  ") + n + "  "), std::string::npos) << n;
+}
+
+TEST(Cli, HelpOnEveryCommand) {
+  for (const char* c : {"analyze", "design", "simulate", "plugins"}) {
+    Outcome r = run(std::string(c) + " --help");
+    EXPECT_EQ(r.code, 0) << c;
+    EXPECT_NE(r.out.find("usage: receptune"), std::string::npos) << c;
+  }
+}
+
+TEST(Cli, BadInputsGetOneClearLine) {
+  expect_error(run("analyze /nonexistent/x.toml --controller PID --gains 1,1,1"), "cannot open problem file");
+  expect_error(run("analyze mass_spring_1dof --controller NOPE --gains 1,1"), "unknown controller 'NOPE'");
+  expect_error(run("analyze mass_spring_1dof --controller PID --gains 1,1"), "takes 3 gains");
+  expect_error(run("analyze mass_spring_1dof --controller PID --gains 1,x,1"), "not a number");
+  expect_error(run("analyze mass_spring_1dof --controller PID --gains 1,nan,1"), "not a finite number");
+  expect_error(run("analyze mass_spring_1dof --controller PID"), "missing --gains");
+  expect_error(run("analyze mass_spring_1dof --controller PID --gains 1,1,1 --ms 0.9"), "--ms must be > 1");
+  expect_error(run("analyze mass_spring_1dof --controller PID --gains 1,1,1 --bogus 3"), "unknown option --bogus");
+  expect_error(run("frobnicate"), "unknown command");
+
+  std::string good = kGood;
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string t = good;
+    t.replace(t.find(from), from.size(), to);
+    return t;
+  };
+  expect_error(run("analyze " + write_problem("badK", with("K = [[5.0]]", "K = [[5.0, 1.0]]")) +
+                   " --controller PID --gains 1,1,1"),
+               "K is 1x2");
+  expect_error(run("analyze " + write_problem("nanC", with("C = [[0.01]]", "C = [[nan]]")) +
+                   " --controller PID --gains 1,1,1"),
+               "is not finite");
+  expect_error(run("analyze " + write_problem("negdelay", with("delay = 0.1", "delay = -0.1")) +
+                   " --controller PID --gains 1,1,1"),
+               "delay");
+  expect_error(run("analyze " + write_problem("lowms", with("ms = 1.66", "ms = 1.0")) +
+                   " --controller PID --gains 1,1,1"),
+               "ms");
+  expect_error(run("analyze " + write_problem("syntax", "delay = [") + " --controller PID --gains 1,1,1"), "syntax");
+  expect_error(run("design mass_spring_1dof --controller PID --optimizer nope --budget 10"), "unknown optimizer 'nope'");
+  expect_error(run("design mass_spring_1dof --controller PID --optimizer ga --option population=abc --budget 10"),
+               "population");
+  expect_error(run("design mass_spring_1dof --controller PID --optimizer ga --formulation F9"), "unknown formulation");
+}

@@ -1,0 +1,188 @@
+// `design` end to end in-process (issue 4): every optimizer plugin gives a verified design on an
+// RE/RD and a PID reference problem with a fixed seed; the same seed gives the same gains; the
+// smooth-form gradients match finite differences; an unreachable Ms target is reported as failed.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include <receptune/design.hpp>
+#include <receptune/registry.hpp>
+
+using namespace receptune;
+
+namespace {
+
+struct Case0 {
+  Problem problem;
+  std::shared_ptr<Loop> loop;
+};
+
+Case0 setup(const std::string& problem, const std::string& controller) {
+  Case0 s;
+  s.problem = load_problem(problem);
+  s.loop = std::make_shared<Loop>(s.problem.plant,
+                                  std::shared_ptr<const Controller>(controller_registry().create(controller)),
+                                  s.problem.delay);
+  return s;
+}
+
+DesignSpec spec_for(const Case0& s, FormulationKind kind, PerformanceIndex J, const std::string& optimizer,
+                    std::vector<std::pair<std::string, std::string>> options, long budget, std::uint64_t seed) {
+  DesignSpec d;
+  d.optimizer = optimizer;
+  d.optimizer_options = std::move(options);
+  d.formulation.kind = kind;
+  d.formulation.objective = J;
+  d.formulation.ms = s.problem.ms;
+  d.formulation.simulation = simulation_options_for(s.problem, default_scenario(s.loop->controller()));
+  d.run.budget = budget;
+  d.run.seed = seed;
+  return d;
+}
+
+struct OptimizerCase {
+  std::string name;
+  std::vector<std::pair<std::string, std::string>> options;
+};
+
+std::vector<OptimizerCase> all_optimizers() {
+  std::vector<OptimizerCase> v = {
+      {"ga", {}},
+      {"pso", {}},
+      {"de", {}},
+      {"de", {{"variant", "jde"}}},
+      {"nlopt", {{"algorithm", "GN_ISRES"}}},
+      {"nlopt", {{"algorithm", "GN_ESCH"}}},
+      {"nlopt", {{"algorithm", "GN_CRS2_LM"}}},
+      {"nlopt", {{"algorithm", "GN_DIRECT_L"}}},
+      {"nlopt", {{"algorithm", "G_MLSL_LDS"}}},
+      {"nlopt", {{"algorithm", "LN_COBYLA"}}},
+      {"nlopt", {{"algorithm", "LN_BOBYQA"}}},
+      {"nlopt", {{"algorithm", "LD_SLSQP"}}},
+      {"ipopt", {}},
+  };
+  if (optimizer_registry().contains("pagmo"))
+    for (const char* a : {"sga", "pso", "de", "sade", "cmaes"}) v.push_back({"pagmo", {{"algorithm", a}}});
+  return v;
+}
+
+std::string label(const OptimizerCase& c) {
+  std::string s = c.name;
+  for (const auto& [k, v] : c.options) s += " " + k + "=" + v;
+  return s;
+}
+
+}  // namespace
+
+// Tangency (F1) on the 1-DOF RE problem: cheap (no simulation), checks the state-feedback path.
+TEST(Design, EveryOptimizerVerifiesAStateFeedbackDesign) {
+  Case0 s = setup("mass_spring_1dof", "RE");
+  for (const auto& oc : all_optimizers()) {
+    DesignSpec d = spec_for(s, FormulationKind::F1, PerformanceIndex::Tangency, oc.name, oc.options, 4000, 1);
+    DesignOutcome out = run_design(s.problem, s.loop, d);
+    EXPECT_TRUE(out.success) << label(oc) << ": " << out.failure;
+    EXPECT_LE(out.evaluations, 4000) << label(oc);
+    // The verified Ms is the exact one, on a fresh grid: F1 puts the curve on the circle.
+    EXPECT_NEAR(out.verification.nyquist.ms, 1.66, 0.05) << label(oc);
+  }
+}
+
+// F5-IAE on the colocated PID problem: the product's main path (simulation in the loop).
+TEST(Design, EveryOptimizerVerifiesAPidDesign) {
+  Case0 s = setup("two_dof_colocated_tau5", "PID");
+  for (const auto& oc : all_optimizers()) {
+    DesignSpec d = spec_for(s, FormulationKind::F5, PerformanceIndex::IAE, oc.name, oc.options, 2500, 1);
+    DesignOutcome out = run_design(s.problem, s.loop, d);
+    EXPECT_TRUE(out.success) << label(oc) << ": " << out.failure;
+    ASSERT_TRUE(out.verification.indices.has_value());
+    EXPECT_LE(out.verification.nyquist.ms, 2.0 * (1 + 1e-6)) << label(oc);
+    // The verified IAE matches what the search believed (same simulator, same gains).
+    EXPECT_NEAR(out.verification.indices->iae, out.search_belief.objective, 1e-9 * out.search_belief.objective)
+        << label(oc);
+  }
+}
+
+TEST(Design, SameSeedSameGains) {
+  Case0 s = setup("two_dof_colocated_tau5", "PID");
+  for (const auto& oc : all_optimizers()) {
+    DesignSpec d = spec_for(s, FormulationKind::F3, PerformanceIndex::IAE, oc.name, oc.options, 1500, 7);
+    DesignOutcome a = run_design(s.problem, s.loop, d), b = run_design(s.problem, s.loop, d);
+    ASSERT_EQ(a.gains.size(), b.gains.size());
+    EXPECT_EQ(a.gains, b.gains) << label(oc);
+    EXPECT_EQ(a.evaluations, b.evaluations) << label(oc);
+  }
+}
+
+TEST(Design, RdDesignOnThreeDof) {
+  Case0 s = setup("three_dof_tau07", "RD");
+  DesignSpec d = spec_for(s, FormulationKind::F5, PerformanceIndex::Tangency, "de", {{"variant", "jde"}}, 6000, 3);
+  DesignOutcome out = run_design(s.problem, s.loop, d);
+  EXPECT_TRUE(out.success) << out.failure;
+  ASSERT_TRUE(out.verification.nyquist.high_frequency_gain.has_value());
+  EXPECT_LT(*out.verification.nyquist.high_frequency_gain, 1.0 - 1.0 / s.problem.ms);
+}
+
+// The smooth form's exact gradients (through the regressor) against central differences.
+TEST(Design, SmoothGradientsMatchFiniteDifferences) {
+  struct Case {
+    const char* problem;
+    const char* controller;
+    FormulationKind kind;
+    PerformanceIndex J;
+  };
+  for (const Case& c : {Case{"two_dof_colocated_tau5", "PID", FormulationKind::F5, PerformanceIndex::Tangency},
+                        Case{"mass_spring_1dof", "RE", FormulationKind::F1, PerformanceIndex::Tangency},
+                        Case{"three_dof_tau07", "RD", FormulationKind::F5, PerformanceIndex::Tangency},
+                        Case{"two_dof_tau05", "PIDA", FormulationKind::F5, PerformanceIndex::Tangency}}) {
+    Case0 s = setup(c.problem, c.controller);
+    DesignSpec d = spec_for(s, c.kind, c.J, "ipopt", {}, 100, 1);
+    Eigen::VectorXd lo, hi;
+    search_box(s.problem, *s.loop, d, lo, hi);
+    DesignObjective obj(s.loop, d.formulation, lo, hi);
+    long ev = 0;
+    auto pts = detuned_population(obj, 0.5 * (lo + hi), 4, ev);
+    ASSERT_FALSE(pts.empty()) << c.problem;
+    for (const auto& x : pts) {
+      double f;
+      Eigen::VectorXd g, cons;
+      Eigen::MatrixXd jac;
+      obj.evaluate_constrained(x, f, &g, cons, &jac);
+      for (int k = 0; k < x.size(); ++k) {
+        const double h = 1e-6 * std::max(1.0, std::abs(x[k]));
+        Eigen::VectorXd xp = x, xm = x, cp, cm;
+        xp[k] += h;
+        xm[k] -= h;
+        double fp, fm;
+        obj.evaluate_constrained(xp, fp, nullptr, cp, nullptr);
+        obj.evaluate_constrained(xm, fm, nullptr, cm, nullptr);
+        // Central differences are O(h^2) ~ 1e-12 accurate; the soft-min is smooth at this scale.
+        EXPECT_NEAR(g[k], (fp - fm) / (2 * h), 1e-5 * std::max(1.0, std::abs(g[k]))) << c.problem << " k=" << k;
+        for (int i = 0; i < cons.size(); ++i)
+          EXPECT_NEAR(jac(i, k), (cp[i] - cm[i]) / (2 * h), 1e-5 * std::max(1.0, std::abs(jac(i, k))))
+              << c.problem << " constraint " << i << " k=" << k;
+      }
+    }
+  }
+}
+
+// An Ms target no PID can reach on this plant: the CLI says so and exits 1, within its budget.
+TEST(Design, UnreachableMsTargetIsReportedAsInfeasible) {
+  const std::string out = ::testing::TempDir() + "/receptune_infeasible";
+  const std::string cmd = std::string(RECEPTUNE_BINARY) +
+                          " design unstable_two_dof_tau05 --controller PID --optimizer de --ms 1.02 --budget 1500"
+                          " --no-plots --json --out " + out + " > " + out + ".json 2> " + out + ".err";
+  const int rc = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 1);
+  std::ifstream err(out + ".err");
+  std::stringstream ss;
+  ss << err.rdbuf();
+  EXPECT_NE(ss.str().find("no feasible design"), std::string::npos) << ss.str();
+  std::ifstream js(out + ".json");
+  std::stringstream sj;
+  sj << js.rdbuf();
+  EXPECT_NE(sj.str().find("\"success\": false"), std::string::npos);
+  EXPECT_NE(sj.str().find("\"evaluations\": 1500"), std::string::npos);
+}
