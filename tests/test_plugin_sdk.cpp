@@ -55,7 +55,7 @@ void write_if_changed(const fs::path& p, const std::string& text) {
 
 std::string quote(const std::string& s) { return "'" + s + "'"; }
 
-struct Run {
+struct Result {
   int rc = -1;
   std::string out, err;
 };
@@ -70,21 +70,21 @@ struct Sdk {
   fs::path es() const { return examples / "libone_plus_one_es.so"; }
 
   /// Runs a shell command with RECEPTUNE_PLUGIN_PATH unset (unless the command sets it).
-  Run sh(const std::string& command) const {
+  Result sh(const std::string& command) const {
     static int counter = 0;
     const fs::path o = runs / ("out" + std::to_string(++counter)), e = runs / ("err" + std::to_string(counter));
     const std::string full = "unset RECEPTUNE_PLUGIN_PATH; " + command + " >" + quote(o) + " 2>" + quote(e);
     const int status = std::system(full.c_str());
-    Run r;
+    Result r;
     r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     r.out = read_text(o);
     r.err = read_text(e);
     return r;
   }
   /// `receptune ARGS` of this build tree.
-  Run receptune(const std::string& args) const { return sh(quote(RECEPTUNE_BINARY) + " " + args); }
+  Result receptune(const std::string& args) const { return sh(quote(RECEPTUNE_BINARY) + " " + args); }
   std::string step(const std::string& what, const std::string& command) {
-    Run r = sh(command);
+    Result r = sh(command);
     if (r.rc != 0) setup_failure = what + " failed (exit " + std::to_string(r.rc) + "):\n" + r.out + r.err;
     return r.out;
   }
@@ -194,13 +194,13 @@ class PluginSdk : public ::testing::Test {
   static std::string plugin(const fs::path& p) { return "--plugin " + quote(p); }
   /// `receptune analyze` of the reference problem as JSON.
   static nlohmann::json analyze(const std::string& plugins, const std::string& controller, const std::string& gains) {
-    Run r = sdk->receptune(plugins + " analyze " + quote(kProblem) + " --controller " + controller + " --gains " + gains + " --json");
+    Result r = sdk->receptune(plugins + " analyze " + quote(kProblem) + " --controller " + controller + " --gains " + gains + " --json");
     EXPECT_EQ(r.rc, 0) << r.err;
     return r.rc == 0 ? nlohmann::json::parse(r.out) : nlohmann::json::object();
   }
   /// A refused plugin: exit code 2 and exactly one line "receptune: error: plugin '...': <why>".
   static void expect_refused(const std::string& plugins, const std::string& why) {
-    Run r = sdk->receptune(plugins + " plugins");
+    Result r = sdk->receptune(plugins + " plugins");
     EXPECT_EQ(r.rc, 2) << r.out << r.err;
     EXPECT_EQ(r.err.rfind("receptune: error: plugin '", 0), 0u) << r.err;
     EXPECT_NE(r.err.find(why), std::string::npos) << "expected '" << why << "' in: " << r.err;
@@ -225,13 +225,13 @@ TEST_F(PluginSdk, InstalledPackageIsFoundByTheOutsideProject) {
   ASSERT_TRUE(cache.count("receptune_DIR"));
   EXPECT_EQ(cache.at("receptune_DIR").rfind(sdk->prefix.string(), 0), 0u) << cache.at("receptune_DIR");
   // The installed tool runs from its own lib folder (install RPATH).
-  Run r = sdk->sh(quote(sdk->prefix / "bin/receptune") + " " + plugin(sdk->pidf()) + " plugins");
+  Result r = sdk->sh(quote(sdk->prefix / "bin/receptune") + " " + plugin(sdk->pidf()) + " plugins");
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("PIDF"), std::string::npos);
 }
 
 TEST_F(PluginSdk, PluginsCommandListsBothExamples) {
-  Run r = sdk->receptune(plugin(sdk->pidf()) + " " + plugin(sdk->es()) + " plugins");
+  Result r = sdk->receptune(plugin(sdk->pidf()) + " " + plugin(sdk->es()) + " plugins");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("  PIDF  PID with a first-order derivative filter"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("  one_plus_one_es  (1+1)-ES"), std::string::npos) << r.out;
@@ -265,7 +265,7 @@ TEST_F(PluginSdk, PidfWithATinyFilterHasThePidVerdictAndMs) {
   ASSERT_FALSE(slow.empty());
   EXPECT_GT(std::abs(slow["ms"].get<double>() - pid["ms"].get<double>()), 0.1);
   // Tf <= 0 is refused by the plugin's validate().
-  Run r = sdk->receptune(plugin(sdk->pidf()) + " analyze " + quote(kProblem) + " --controller PIDF --gains 0.5,0.2,0.4,0");
+  Result r = sdk->receptune(plugin(sdk->pidf()) + " analyze " + quote(kProblem) + " --controller PIDF --gains 0.5,0.2,0.4,0");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("Tf must be > 0"), std::string::npos) << r.err;
 }
@@ -273,7 +273,7 @@ TEST_F(PluginSdk, PidfWithATinyFilterHasThePidVerdictAndMs) {
 TEST_F(PluginSdk, DesignWithTheEsPluginIsVerifiedAndSeedDeterministic) {
   auto design = [](const std::string& plugins, const std::string& controller, const std::string& optimizer,
                    const std::string& seed, const std::string& out) {
-    Run r = sdk->receptune(plugins + " design " + quote(kProblem) + " --controller " + controller + " --optimizer " +
+    Result r = sdk->receptune(plugins + " design " + quote(kProblem) + " --controller " + controller + " --optimizer " +
                            optimizer + " --budget 1500 --seed " + seed + " --no-plots --json --out " + quote(sdk->runs / out));
     EXPECT_EQ(r.rc, 0) << r.err;
     return r.rc == 0 ? nlohmann::json::parse(r.out) : nlohmann::json::object();
@@ -303,13 +303,13 @@ TEST_F(PluginSdk, DesignWithTheEsPluginIsVerifiedAndSeedDeterministic) {
 }
 
 TEST_F(PluginSdk, OneCellBench) {
-  Run help = sdk->receptune("--help");
+  Result help = sdk->receptune("--help");
   if (help.out.find("\n  bench") == std::string::npos) GTEST_SKIP() << "`receptune bench` does not exist in this build yet";
   const fs::path suite = sdk->runs / "one_cell.toml";
   std::ofstream(suite) << "name = \"sdk_one_cell\"\nseeds = [1]\n[budget]\nevaluations = 400\n[[cells]]\n"
                        << "problem = \"" << kProblem << "\"\ncontroller = \"PID\"\nformulation = \"F5-IAE\"\n"
                        << "optimizer = \"one_plus_one_es\"\n";
-  Run r = sdk->receptune(plugin(sdk->es()) + " bench " + quote(suite) + " --jobs 1 --out " + quote(sdk->runs / "bench"));
+  Result r = sdk->receptune(plugin(sdk->es()) + " bench " + quote(suite) + " --jobs 1 --out " + quote(sdk->runs / "bench"));
   ASSERT_EQ(r.rc, 0) << r.out << r.err;
   std::ifstream runs(sdk->runs / "bench/runs.jsonl");
   std::string line;
@@ -318,7 +318,7 @@ TEST_F(PluginSdk, OneCellBench) {
     if (!line.empty()) {
       ++records;
       EXPECT_NE(line.find("one_plus_one_es"), std::string::npos) << line;
-      EXPECT_NO_THROW((void)nlohmann::json::parse(line));
+      EXPECT_TRUE(nlohmann::json::accept(line)) << line;
     }
   EXPECT_EQ(records, 1);
 }

@@ -22,8 +22,8 @@ class MpiSession {
 
   /// True on every rank iff `ok` is true on every rank.
   bool all_ok(bool ok) const;
-  /// Rank 0's list (indices of the runs to do) to every rank; an empty optional-like "abort"
-  /// is sent as `abort = true`.
+  /// Rank 0's `values` (indices of the runs to do) to every rank, or rank 0's `abort = true`
+  /// (it failed before the runs; the others then stop too).
   void broadcast(std::vector<long>& values, bool& abort) const;
   /// Rank > 0: one record to rank 0; then done() once when this rank has finished.
   void send_record(const std::string& line) const;

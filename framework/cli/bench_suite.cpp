@@ -206,7 +206,7 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
   }
 
   std::vector<std::uint64_t> default_seeds;
-  if (const toml::node* sd = root.get("seeds")) default_seeds = rd.seeds(*sd, "seeds");
+  if (const toml::node* sd = root.get("seeds")) default_seeds = rd.seeds(*sd, "");
 
   const toml::array* cells = root.get("cells") ? root.get("cells")->as_array() : nullptr;
   if (!cells || cells->empty()) rd.fail("", "no cells (add [[cells]] entries)");

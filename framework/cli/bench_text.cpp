@@ -33,7 +33,8 @@ std::string table_number(double x, int digits) {
 std::string duration_text(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return "?";
   char buf[40];
-  if (seconds < 60) std::snprintf(buf, sizeof buf, "%.1f s", seconds);
+  if (seconds < 10) std::snprintf(buf, sizeof buf, "%.2f s", seconds);
+  else if (seconds < 60) std::snprintf(buf, sizeof buf, "%.1f s", seconds);
   else if (seconds < 3600) {
     const long s = std::lround(seconds);
     std::snprintf(buf, sizeof buf, "%ldm%02lds", s / 60, s % 60);

@@ -29,12 +29,12 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
                poles_svg(out.verification.roots->dominant, out.verification.roots->essential_abscissa,
                          "Rightmost closed-loop roots: " + title));
   if (dynamic_cast<const MatrixPlant*>(&loop.plant())) {
-    SimulationOptions so = spec.formulation.simulation;
-    so.record = true;
-    so.record_every = 1;
-    Simulator sim(loop, so);
-    SimulationResult res = sim.simulate(out.gains);
-    if (res.series) {
+    auto response = [&](const std::filesystem::path& file, SimulationOptions so, const std::string& what) {
+      so.record = true;
+      so.record_every = 1;
+      Simulator sim(loop, so);
+      SimulationResult res = sim.simulate(out.gains);
+      if (!res.series) return;
       const TimeSeries& ts = *res.series;
       // Thin the series to at most ~4000 points for the picture.
       const size_t stride = std::max<size_t>(1, ts.t.size() / 4000);
@@ -46,9 +46,20 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
         r.push_back(ts.r[i]);
       }
       const bool tracking = so.scenario == Scenario::Tracking;
-      write_file(dir / "response.svg",
-                 response_svg(t, {y}, {"y (" + to_string(so.scenario) + ")"}, u, tracking ? &r : nullptr,
-                              "Response: " + title));
+      write_file(file, response_svg(t, {y}, {"y (" + to_string(so.scenario) + ")"}, u, tracking ? &r : nullptr,
+                                    what + ": " + title));
+    };
+    const SimulationOptions& so = spec.formulation.simulation;
+    response(dir / "response.svg", so, "Response");
+    // The other practical view (issue 7): the load-disturbance response of every design, and the
+    // setpoint response of a load-optimised output-feedback design.
+    SimulationOptions other = so;
+    if (so.scenario != Scenario::Load) {
+      other.scenario = Scenario::Load;
+      response(dir / "response_load.svg", other, "Load step at the plant input");
+    } else if (loop.controller().feedback() == Feedback::Output) {
+      other.scenario = Scenario::Tracking;
+      response(dir / "response_tracking.svg", other, "Setpoint step");
     }
   }
 }
@@ -56,7 +67,8 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
 int run_design_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
                       {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "seed",
-                       "budget", "time-limit", "out", "option", "scenario", "horizon", "initial", "alpha"},
+                       "budget", "time-limit", "out", "option", "scenario", "horizon", "initial", "alpha", "mt",
+                       "min-damping", "max-effort", "noise-gain", "noise-filter"},
                       {"json", "no-plots", "quiet"});
   Setup s = make_setup(a);
   DesignText text = design_text_from_problem(s.problem);
@@ -75,6 +87,11 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   put("horizon", "horizon");
   put("alpha", "alpha");
   put("derivative-on", "derivative_on");
+  put("mt", "mt");
+  put("min-damping", "min_damping");
+  put("max-effort", "max_effort");
+  put("noise-gain", "noise_gain");
+  put("noise-filter", "noise_filter");
   for (const auto& kv : a.all("option")) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos || eq == 0) throw Error("--option expects key=value (got '" + kv + "')");
@@ -133,13 +150,22 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "         [--objective iae|ise|itae|itse|tangency] [--ms VALUE] [--alpha A]\n"
                       "         [--derivative-on measurement|error] [--scenario tracking|regulation|load]\n"
                       "         [--horizon T] [--seed N] [--budget EVALS] [--time-limit S]\n"
+                      "         [--mt VALUE] [--min-damping ZETA] [--max-effort U] [--noise-gain VALUE]\n"
+                      "         [--noise-filter N]\n"
                       "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n\n"
                       "Formulations (method.md section 5): F1 tangency, F2 tangency on the real axis, F3 IAE with\n"
                       "h <= 1e-5 (the papers' GA), F4 alpha*h + (1-alpha)*IAE, F5 minimise the objective subject to\n"
                       "min|1+L| >= 1/Ms (default). Defaults come from the problem's [design] table; the command line\n"
                       "wins. The winner is re-checked by the exact analysis; a design that fails its constraints is\n"
                       "reported as 'no feasible design' with exit code 1.\n"
-                      "Writes DIR/result.json, DIR/nyquist.svg, DIR/response.svg, DIR/poles.svg\n"
+                      "Practical constraints, each optional, together with Ms (docs/practical-criteria.md):\n"
+                      "--mt: sup|L/(1+L)| <= VALUE; --min-damping: every reported rightmost closed-loop root\n"
+                      "has damping ratio >= ZETA (exact roots; costly, checked last); --max-effort: peak |u| of\n"
+                      "the scenario <= U; --noise-gain: sup|K S| <= VALUE, K = controller from measurement\n"
+                      "noise to u (PID/PIDA: derivative filtered at Tf = 1/(N wc), N = --noise-filter, 10).\n"
+                      "--scenario load: unit step disturbance at the plant input (r = 0), e.g. with --objective iae.\n"
+                      "Writes DIR/result.json, DIR/nyquist.svg, DIR/response.svg, DIR/poles.svg, and\n"
+                      "DIR/response_load.svg (or response_tracking.svg for a load design)\n"
                       "(DIR defaults to design-PROBLEM-CONTROLLER-OPTIMIZER).\n",
                       run_design_cmd);
 }  // namespace receptune::cli

@@ -10,7 +10,7 @@ namespace receptune::cli {
 namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
                                      "scenario", "horizon", "derivative_on", "budget", "time_limit", "seed",
-                                     "seeds"};
+                                     "seeds", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter"};
 }
 
 void merge(DesignText& base, const DesignText& over) {
@@ -55,6 +55,18 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
     else if (*v == "error") f.simulation.derivative_on = DerivativeOn::Error;
     else throw Error("derivative_on must be 'measurement' or 'error' (got '" + *v + "')");
   }
+  // Practical constraints (issue 7); "none" or "" leaves one unset (overrides a problem-file value).
+  auto bound = [&](const char* key, std::optional<double>& target) {
+    if (auto v = get(key)) {
+      if (v->empty() || *v == "none") target.reset();
+      else target = parse_number(*v, key);
+    }
+  };
+  bound("mt", f.mt);
+  bound("min_damping", f.min_damping);
+  bound("max_effort", f.max_effort);
+  bound("noise_gain", f.noise_gain);
+  if (auto v = get("noise_filter")) f.noise_filter = parse_number(*v, "noise_filter");
   f.validate();
   if (auto v = get("budget")) {
     const double b = parse_number(*v, "budget");
@@ -97,6 +109,16 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   j["optimizer_options"] = out.optimizer_options;
   j["formulation"] = to_string(spec.formulation.kind);
   j["objective"] = to_string(spec.formulation.objective);
+  j["design_scenario"] = to_string(spec.formulation.simulation.scenario);
+  nlohmann::json cons = nlohmann::json::object();
+  const FormulationOptions& f = spec.formulation;
+  cons["ms"] = f.ms;
+  if (f.mt) cons["mt"] = *f.mt;
+  if (f.min_damping) cons["min_damping"] = *f.min_damping;
+  if (f.max_effort) cons["max_effort"] = *f.max_effort;
+  if (f.noise_gain) cons["noise_gain"] = *f.noise_gain;
+  j["constraints"] = cons;
+  j["noise_filter"] = f.noise_filter;
   j["seed"] = spec.run.seed;
   j["budget"] = spec.run.budget;
   j["evaluations"] = out.evaluations;

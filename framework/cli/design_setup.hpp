@@ -11,8 +11,10 @@ namespace receptune::cli {
 
 /// Options a design takes, as text (from the problem's [design] table, a suite cell or the CLI).
 /// Keys: optimizer, formulation, objective, ms, alpha, tangency_tol, scenario, horizon,
-/// derivative_on, budget, time_limit, seed, seeds, and "<optimizer>.<key>" / "option.<key>"
-/// for optimizer hyperparameters. Unknown keys are an Error.
+/// derivative_on, budget, time_limit, seed, seeds, the practical constraints mt, min_damping,
+/// max_effort, noise_gain (a number, or "none") and noise_filter (N of the PID filter the noise
+/// gain assumes), and "<optimizer>.<key>" / "option.<key>" for optimizer hyperparameters.
+/// Unknown keys are an Error.
 struct DesignText {
   std::map<std::string, std::string> values;
   std::vector<std::pair<std::string, std::string>> optimizer_options;

@@ -28,6 +28,27 @@ nlohmann::json verification_json(const Verification& v) {
   j["winding_residual"] = n.winding_residual;
   j["reason"] = n.reason;
   j["warnings"] = n.warnings;
+  // Closed-loop gains beyond Ms (issue 7).
+  const ExactClosedLoopGains& g = v.closed_loop;
+  j["mt"] = number_or_null(g.mt);
+  j["w_mt"] = number_or_null(g.w_mt);
+  j["noise_gain"] = number_or_null(g.noise_gain);
+  j["w_noise_gain"] = number_or_null(g.w_noise_gain);
+  j["noise_gain_assumption"] = g.noise_assumption;
+  j["noise_filter_time_constant"] = g.filter_time_constant;
+  j["gain_crossover_frequency"] = number_or_null(g.crossover);
+  j["min_damping_ratio"] = v.roots ? number_or_null(v.roots->min_damping) : nlohmann::json(nullptr);
+  if (v.load) {
+    const auto& l = *v.load;
+    j["load_iae"] = l.iae;
+    j["load_ise"] = l.ise;
+    j["load_itae"] = l.itae;
+    j["load_itse"] = l.itse;
+    j["load_peak"] = l.peak;
+    j["load_peak_u"] = l.peak_u;
+    j["load_settling_time"] = number_or_null(l.settling_time);
+    j["load_diverged"] = l.diverged;
+  }
   if (v.indices) {
     const auto& i = *v.indices;
     j["scenario"] = i.scenario;
@@ -89,7 +110,24 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
        << ", ITAE " << i.itae << ", ITSE " << i.itse << ", overshoot " << i.overshoot << ", settling "
        << i.settling_time << " s, peak |u| " << i.peak_u << (i.diverged ? " [DIVERGED: penalty values]" : "") << "\n";
   }
+  {
+    const ExactClosedLoopGains& g = v.closed_loop;
+    os << "Mt:                 " << g.mt;
+    if (std::isfinite(g.w_mt)) os << " at w = " << g.w_mt << " rad/s";
+    os << "; noise gain " << g.noise_gain;
+    if (std::isfinite(g.w_noise_gain)) os << " at w = " << g.w_noise_gain << " rad/s";
+    else os << " (high-frequency limit)";
+    os << "; gain crossover " << g.crossover << " rad/s\n";
+  }
+  if (v.load) {
+    const auto& l = *v.load;
+    os << "load step (d = 1 at the plant input): IAE " << l.iae << ", ISE " << l.ise << ", ITAE " << l.itae
+       << ", ITSE " << l.itse << ", peak |y| " << l.peak << ", peak |u| " << l.peak_u
+       << (l.diverged ? " [DIVERGED: penalty values]" : "") << "\n";
+  }
   if (v.roots) {
+    os << "min damping ratio:  " << v.roots->min_damping << " (over the " << v.roots->dominant.size()
+       << " rightmost roots)\n";
     os << "rightmost roots:   ";
     for (size_t k = 0; k < v.roots->dominant.size() && k < 4; ++k)
       os << " " << v.roots->dominant[k].real() << (v.roots->dominant[k].imag() >= 0 ? "+" : "") << v.roots->dominant[k].imag()

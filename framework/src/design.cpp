@@ -67,6 +67,31 @@ std::string check_constraints(const Verification& v, const FormulationOptions& f
       }
       break;
   }
+  // Practical constraints (issue 7), on the exact figures, same 1e-6 relative slack as Ms.
+  const ExactClosedLoopGains& g = v.closed_loop;
+  if (f.mt && !(g.mt <= *f.mt * (1.0 + 1e-6))) {
+    why << "achieved Mt " << g.mt << " exceeds the bound " << *f.mt;
+    return why.str();
+  }
+  if (f.noise_gain && !(g.noise_gain <= *f.noise_gain * (1.0 + 1e-6))) {
+    why << "noise gain " << g.noise_gain << " exceeds the bound " << *f.noise_gain;
+    return why.str();
+  }
+  if (f.max_effort) {
+    if (!v.indices) return "max_effort cannot be verified (no time-domain simulation for this plant)";
+    if (v.indices->diverged || !(v.indices->peak_u <= *f.max_effort * (1.0 + 1e-6))) {
+      why << "peak |u| " << v.indices->peak_u << " of the " << v.indices->scenario << " scenario exceeds the bound "
+          << *f.max_effort;
+      return why.str();
+    }
+  }
+  if (f.min_damping) {
+    if (!v.roots) return "min_damping cannot be verified (no closed-loop roots for this plant)";
+    if (!(v.roots->min_damping >= *f.min_damping - 1e-9)) {
+      why << "closed-loop damping ratio " << v.roots->min_damping << " is below the floor " << *f.min_damping;
+      return why.str();
+    }
+  }
   return "";
 }
 
@@ -120,6 +145,7 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   if (vo.scenario.empty()) vo.scenario = to_string(spec.formulation.simulation.scenario);
   if (!vo.horizon) vo.horizon = spec.formulation.simulation.horizon;
   vo.derivative_on = spec.formulation.simulation.derivative_on;
+  vo.noise_filter = spec.formulation.noise_filter;
   Problem p = problem;
   p.ms = spec.formulation.ms;
   out.verification = verify(p, *loop, out.gains, vo);

@@ -6,6 +6,7 @@
 
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
+#include <receptune/roots.hpp>
 
 namespace receptune {
 
@@ -55,9 +56,24 @@ void FormulationOptions::validate() const {
   if (!(tangency_tol > 0.0)) throw Error("tangency tolerance must be > 0");
   if (!(softmin_rho > 0.0)) throw Error("soft-min sharpness must be > 0");
   if (!(simulation.horizon > 0.0) || !std::isfinite(simulation.horizon)) throw Error("horizon must be a finite number > 0");
+  auto positive = [](const std::optional<double>& v, const char* key) {
+    if (v && (!(*v > 0.0) || !std::isfinite(*v)))
+      throw Error(std::string(key) + " must be a finite number > 0 (got " + std::to_string(*v) + ")");
+  };
+  positive(mt, "mt");
+  positive(max_effort, "max_effort");
+  positive(noise_gain, "noise_gain");
+  if (min_damping && !(*min_damping >= 0.0 && *min_damping < 1.0))
+    throw Error("min_damping must be in [0, 1) (got " + std::to_string(*min_damping) + ")");
+  if (!(noise_filter > 1.0) || !std::isfinite(noise_filter))
+    throw Error("noise_filter (the N of the PID derivative filter) must be a finite number > 1");
 }
 
-bool DesignObjective::needs_simulation() const {
+int FormulationOptions::practical_count() const {
+  return (mt ? 1 : 0) + (noise_gain ? 1 : 0) + (max_effort ? 1 : 0) + (min_damping ? 1 : 0);
+}
+
+bool DesignObjective::objective_is_time() const {
   switch (o_.kind) {
     case FormulationKind::F1:
     case FormulationKind::F2: return false;
@@ -67,6 +83,8 @@ bool DesignObjective::needs_simulation() const {
   }
   return false;
 }
+
+bool DesignObjective::needs_simulation() const { return objective_is_time() || o_.max_effort.has_value(); }
 
 DesignObjective::DesignObjective(std::shared_ptr<const Loop> loop, FormulationOptions options, Eigen::VectorXd lower,
                                  Eigen::VectorXd upper)
@@ -87,18 +105,34 @@ DesignObjective::DesignObjective(std::shared_ptr<const Loop> loop, FormulationOp
   go.upper = upper_;
   grid_ = std::make_shared<LoopGrid>(loop_, go);
   ws_ = grid_->make_workspace();
+  const bool matrices = dynamic_cast<const MatrixPlant*>(&loop_->plant()) != nullptr;
   if (needs_simulation()) {
-    if (!dynamic_cast<const MatrixPlant*>(&loop_->plant()))
+    if (!matrices && objective_is_time())
       throw Error("formulation " + to_string(o_.kind) + " with a time-domain objective needs a matrix plant "
                   "(measured FRF data cannot be simulated); use --objective tangency or F1/F2");
+    if (!matrices) throw Error("max_effort needs a matrix plant (measured FRF data cannot be simulated)");
     sim_ = std::make_unique<Simulator>(*loop_, o_.simulation);
   }
+  if (o_.min_damping && !matrices)
+    throw Error("min_damping needs a matrix plant (closed-loop roots need M, C, K, not measured data)");
+  init_practical();
 }
 
 DesignObjective::DesignObjective(const DesignObjective& other)
     : Objective(other), loop_(other.loop_), o_(other.o_), lower_(other.lower_), upper_(other.upper_),
       grid_(other.grid_), ws_(other.grid_->make_workspace()), last_(other.last_) {
   if (other.sim_) sim_ = std::make_unique<Simulator>(*other.sim_);
+  init_practical();
+}
+
+void DesignObjective::init_practical() {
+  if (!o_.mt && !o_.noise_gain) return;
+  cl_ = std::make_unique<GridClosedLoopGains>(grid_->frequencies(), loop_->axis_poles_positive(),
+                                              loop_->controller().neutral());
+  if (o_.noise_gain) {
+    noise_ = std::make_unique<NoiseTransfer>(*loop_, o_.noise_filter);
+    ws2_ = grid_->make_workspace();
+  }
 }
 
 GridAssessment DesignObjective::assess(const Eigen::VectorXd& x) {
@@ -107,8 +141,7 @@ GridAssessment DesignObjective::assess(const Eigen::VectorXd& x) {
   return a;
 }
 
-double DesignObjective::time_index(const Eigen::VectorXd& x) {
-  const TimeIndices t = sim_->simulate(x).indices;
+double DesignObjective::pick_index(const TimeIndices& t) const {
   switch (o_.objective) {
     case PerformanceIndex::ISE: return t.ise;
     case PerformanceIndex::ITAE: return t.itae;
@@ -130,7 +163,9 @@ Evaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
       std::isfinite(a.leftmost_real_crossing) ? std::max(0.0, left_target - a.leftmost_real_crossing) : 0.0;
   // Time-domain indices only for stable candidates (an unstable one is ranked by its penalty).
   const bool sim = needs_simulation() && e.stable;
-  const double J = sim ? time_index(x) : 0.0;
+  last_time_valid_ = sim;
+  if (sim) last_time_ = sim_->simulate(x).indices;
+  const double J = sim && objective_is_time() ? pick_index(last_time_) : 0.0;
   switch (o_.kind) {
     case FormulationKind::F1:
       e.objective = e.tangency;
@@ -156,11 +191,13 @@ Evaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
       break;
   }
   if (!std::isfinite(e.objective)) e.objective = kInfeasible;
+  figures_ = PracticalFigures{};
+  if (e.stable) e.violation += practical_violation(x, a, sim ? &last_time_ : nullptr, e.violation);
   if (!e.stable) {
     const int z = loop_->plant().poles().rhp_count - a.encirclements_ccw;
     e.fitness = kUnstable * (1.0 + std::abs(z)) + kInfeasible * std::min(1.0, a.winding_residual) +
                 kInfeasible * std::min(a.high_frequency_gain, 10.0);
-    e.objective = needs_simulation() ? e.fitness : e.objective;
+    e.objective = objective_is_time() ? e.fitness : e.objective;
   } else if (e.violation > 0.0) {
     e.fitness = kInfeasible * (1.0 + e.violation);
   } else {
@@ -170,16 +207,74 @@ Evaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
   return e;
 }
 
+// Relative violations of the practical constraints of a stable candidate (ws_.L holds L for x).
+// Cheap ones first; the roots only when everything else is met (the expensive one, see the header).
+double DesignObjective::practical_violation(const Eigen::VectorXd& x, const GridAssessment& a, const TimeIndices* t,
+                                            double violation_so_far) {
+  constexpr double kCap = 1e3;  // one term never exceeds this (fitness stays finite and ordered)
+  const double keep = 1.0 / (1.0 + o_.ms_safety);
+  auto excess = [&](double value, double bound) {
+    if (!std::isfinite(value)) return kCap;
+    return std::min(kCap, std::max(0.0, value - bound * keep) / bound);
+  };
+  double v = 0.0;
+  if (o_.mt) {
+    const double m = cl_->mt(ws_.L, a.high_frequency_gain);
+    figures_.mt = m;
+    v += excess(m, *o_.mt);
+  }
+  if (o_.noise_gain) {
+    noise_->set_gains(x, cl_->crossover(ws_.L));
+    const double g = cl_->noise_gain(ws_.L, *noise_, a.high_frequency_gain);
+    figures_.noise_gain = g;
+    v += excess(g, *o_.noise_gain);
+  }
+  if (o_.max_effort && t) {
+    figures_.peak_u = t->peak_control;
+    // Same simulator as the verification: no safety margin needed.
+    v += t->diverged ? kCap : std::min(kCap, std::max(0.0, t->peak_control - *o_.max_effort) / *o_.max_effort);
+  }
+  if (o_.min_damping && violation_so_far + v <= 0.0) {
+    const double z = min_damping_at(x);
+    figures_.min_damping = z;
+    v += std::max(0.0, *o_.min_damping - z);
+  }
+  return v;
+}
+
+// Smallest damping ratio of the reported rightmost closed-loop roots (exact; -1 when they cannot
+// be computed, which no damping floor accepts).
+double DesignObjective::min_damping_at(const Eigen::VectorXd& x) const {
+  try {
+    const RootReport r = closed_loop_roots(*loop_, x);
+    double z = 1.0;
+    for (double d : r.damping) z = std::min(z, d);
+    if (r.essential_abscissa && *r.essential_abscissa >= 0.0) z = std::min(z, -1.0);
+    return z;
+  } catch (const Error&) {
+    return -1.0;
+  }
+}
+
+// Smooth noise gain at x, with L for x assessed into `ws`.
+double DesignObjective::smooth_noise_at(const Eigen::VectorXd& x, LoopGrid::Workspace& ws) {
+  GridAssessment a;
+  grid_->assess(x, ws, a);
+  noise_->set_gains(x, cl_->crossover(ws.L));
+  return cl_->smooth_noise_gain(ws.L, *noise_, a.high_frequency_gain, o_.softmin_rho);
+}
+
 int DesignObjective::constraint_count() const {
   const int hf = loop_->controller().neutral() ? 1 : 0;
+  const int extra = hf + o_.practical_count();
   switch (o_.kind) {
     case FormulationKind::F1:
     case FormulationKind::F2:
-    case FormulationKind::F5: return 1 + hf;
-    case FormulationKind::F3: return 2 + hf;
-    case FormulationKind::F4: return hf;
+    case FormulationKind::F5: return 1 + extra;
+    case FormulationKind::F3: return 2 + extra;
+    case FormulationKind::F4: return extra;
   }
-  return hf;
+  return extra;
 }
 
 // Soft-min of d_i = |1 + L_i| over the grid (ws_.L must hold L for x), with its exact gradient.
@@ -212,6 +307,7 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
     // No regressor: forward differences of the smooth values (p extra assessments).
     evaluate_constrained(x, f, nullptr, c, nullptr);
     const Evaluation e0 = last_;
+    const PracticalFigures f0 = figures_;
     if (grad_f) grad_f->resize(p);
     if (jac) jac->resize(c.size(), p);
     for (int k = 0; k < p; ++k) {
@@ -226,9 +322,11 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
       if (jac) jac->col(k) = (ck - c) / dx;
     }
     last_ = e0;
+    figures_ = f0;
     return;
   }
-  Evaluation e = evaluate(x);  // also leaves L(jw_i) for x in ws_.L
+  Evaluation e = evaluate(x);  // also leaves L(jw_i) for x in ws_.L and the indices in last_time_
+  const PracticalFigures figures_x = figures_;
   Eigen::VectorXd gd(p);
   const double ds = smooth_distance(x, &gd);
   const double target = 1.0 / o_.ms;
@@ -240,16 +338,29 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
     if (jac) jac->row(ci) = g.transpose();
     ++ci;
   };
-  // Objective: analytic for the distance terms, forward differences for the rest.
-  auto time_part = [&](const Eigen::VectorXd& y) { return sim_ ? time_index(y) : 0.0; };
-  auto fd = [&](auto&& fun, double f0, Eigen::VectorXd& g) {
+  // Time-domain values at x (from evaluate) and, when a gradient needs them, at x + h_k e_k: one
+  // simulation per gain, shared by the objective J and the max_effort constraint.
+  const bool time_ok = sim_ && e.stable && last_time_valid_;
+  const TimeIndices t0 = time_ok ? last_time_ : TimeIndices{};
+  std::vector<TimeIndices> tk;
+  std::vector<double> hk;
+  if (time_ok && ((grad_f && objective_is_time()) || (jac && o_.max_effort))) {
+    tk.resize(static_cast<size_t>(p));
+    hk.resize(static_cast<size_t>(p));
     for (int k = 0; k < p; ++k) {
       Eigen::VectorXd y = x;
-      const double hstep = 1e-4 * std::max(1.0, std::abs(x[k]));
-      y[k] += hstep;
-      g[k] = (fun(y) - f0) / hstep;
+      hk[static_cast<size_t>(k)] = 1e-4 * std::max(1.0, std::abs(x[k]));
+      y[k] += hk[static_cast<size_t>(k)];
+      tk[static_cast<size_t>(k)] = sim_->simulate(y).indices;
     }
+  }
+  // d(index)/d(theta) by the forward differences above.
+  auto time_gradient = [&](auto&& value, Eigen::VectorXd& g) {
+    const double v0 = value(t0);
+    for (int k = 0; k < p; ++k)
+      g[k] = tk.empty() ? 0.0 : (value(tk[static_cast<size_t>(k)]) - v0) / hk[static_cast<size_t>(k)];
   };
+  auto J_of = [this](const TimeIndices& t) { return pick_index(t); };
   Eigen::VectorXd g = Eigen::VectorXd::Zero(p);
   switch (o_.kind) {
     case FormulationKind::F1:
@@ -260,11 +371,12 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
     case FormulationKind::F2: {
       f = e.objective;
       if (grad_f) {
-        auto fun = [&](const Eigen::VectorXd& y) {
-          Evaluation ey = evaluate(y);
-          return ey.objective;
-        };
-        fd(fun, f, g);
+        for (int k = 0; k < p; ++k) {
+          Eigen::VectorXd y = x;
+          const double hstep = 1e-4 * std::max(1.0, std::abs(x[k]));
+          y[k] += hstep;
+          g[k] = (evaluate(y).objective - f) / hstep;
+        }
         evaluate(x);
       }
       set(target - ds, -gd);
@@ -272,18 +384,18 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
     }
     case FormulationKind::F3: {
       const double s = std::sqrt(o_.tangency_tol);
-      f = e.stable ? time_part(x) : e.fitness;
-      if (grad_f && e.stable) fd(time_part, f, g);
+      f = e.stable ? J_of(t0) : e.fitness;
+      if (grad_f && e.stable) time_gradient(J_of, g);
       set(target - s - ds, -gd);
       set(ds - target - s, gd);
       break;
     }
     case FormulationKind::F4: {
-      const double J = e.stable ? time_part(x) : e.fitness;
+      const double J = e.stable ? J_of(t0) : e.fitness;
       f = o_.alpha * (ds - target) * (ds - target) + (1.0 - o_.alpha) * J;
       if (grad_f && e.stable) {
         Eigen::VectorXd gJ(p);
-        fd(time_part, J, gJ);
+        time_gradient(J_of, gJ);
         g = o_.alpha * 2.0 * (ds - target) * gd + (1.0 - o_.alpha) * gJ;
       }
       break;
@@ -293,8 +405,8 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
         f = (ds - target) * (ds - target);
         g = 2.0 * (ds - target) * gd;
       } else {
-        f = e.stable ? time_part(x) : e.fitness;
-        if (grad_f && e.stable) fd(time_part, f, g);
+        f = e.stable ? J_of(t0) : e.fitness;
+        if (grad_f && e.stable) time_gradient(J_of, g);
       }
       set(target * (1.0 + o_.ms_safety) - ds, -gd);
       break;
@@ -310,8 +422,50 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
       for (int k = 0; k < p; ++k) gm[k] = (std::conj(Linf) * psi[k]).real() / m;
     set(m - (1.0 - target), gm);
   }
+  // ---- practical constraints, each relative to its bound (c <= 0 when met) ----
+  constexpr double kCap = 1e3;
+  const double keep = 1.0 / (1.0 + o_.ms_safety);
+  if (o_.mt) {
+    const double bound = *o_.mt * keep;
+    Eigen::VectorXd gm = Eigen::VectorXd::Zero(p);
+    const double m = cl_->smooth_mt(ws_.L, grid_->regressor(), o_.softmin_rho, jac ? &gm : nullptr);
+    set(std::min(kCap, m / bound - 1.0), gm / bound);
+  }
+  if (o_.noise_gain) {
+    const double bound = *o_.noise_gain * keep;
+    const double n0 = smooth_noise_at(x, ws2_);
+    Eigen::VectorXd gn = Eigen::VectorXd::Zero(p);
+    if (jac && std::isfinite(n0) && n0 < kCap * bound)
+      for (int k = 0; k < p; ++k) {
+        Eigen::VectorXd y = x;
+        const double hstep = 1e-6 * std::max(1.0, std::abs(x[k]));
+        y[k] += hstep;
+        gn[k] = (smooth_noise_at(y, ws2_) - n0) / hstep / bound;
+      }
+    set(std::min(kCap, n0 / bound - 1.0), gn);
+  }
+  if (o_.max_effort) {
+    const double bound = *o_.max_effort;
+    auto effort = [&](const TimeIndices& t) { return t.diverged ? kCap : std::min(kCap, t.peak_control / bound - 1.0); };
+    Eigen::VectorXd ge = Eigen::VectorXd::Zero(p);
+    if (time_ok && jac) time_gradient(effort, ge);
+    set(time_ok ? effort(t0) : kCap, ge);
+  }
+  if (o_.min_damping) {
+    const double z0 = figures_x.min_damping ? *figures_x.min_damping : min_damping_at(x);
+    Eigen::VectorXd gz = Eigen::VectorXd::Zero(p);
+    if (jac)
+      for (int k = 0; k < p; ++k) {
+        Eigen::VectorXd y = x;
+        const double hstep = 1e-6 * std::max(1.0, std::abs(x[k]));
+        y[k] += hstep;
+        gz[k] = -(min_damping_at(y) - z0) / hstep;
+      }
+    set(*o_.min_damping - z0, gz);
+  }
   if (grad_f) *grad_f = g;
   last_ = e;
+  figures_ = figures_x;
 }
 
 std::vector<Eigen::VectorXd> detuned_population(DesignObjective& objective, const Eigen::VectorXd& theta0, int count,

@@ -118,20 +118,52 @@ MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::move(data)) {
       A.topRightCorner(n, n).setIdentity();
       A.bottomLeftCorner(n, n) = -lu.solve(d_.K);
       A.bottomRightCorner(n, n) = -lu.solve(d_.C);
+      Eigen::VectorXd B = Eigen::VectorXd::Zero(2 * n);
+      B.tail(n) = *minv_b_;
       Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(A);
       hess_ = hd.matrixH();
       Q_ = hd.matrixQ();
-      Eigen::VectorXd B = Eigen::VectorXd::Zero(2 * n);
-      B.tail(n) = *minv_b_;
       qtb_ = Q_.transpose() * B;
       use_hessenberg_ = true;
+      // Faster still, when the modes are well conditioned: the modal expansion
+      // H(s) b = sum_k v_k beta_k / (s - lambda_k), O(n) per evaluation of l H b. It is only kept
+      // if it reproduces the Hessenberg solve to 1e-10 at the modes and between them.
+      Eigen::EigenSolver<Eigen::MatrixXd> es(A);
+      if (es.info() == Eigen::Success) {
+        const Eigen::MatrixXcd V = es.eigenvectors();
+        Eigen::PartialPivLU<Eigen::MatrixXcd> vlu(V);
+        modal_lambda_ = es.eigenvalues();
+        modal_beta_ = vlu.solve(B.cast<cplx>());
+        modal_vx_ = V.topRows(n);
+        modal_out_ = modal_vx_.transpose() * d_.l.cast<cplx>();
+        use_modal_ = modal_beta_.allFinite();
+        double worst = 0.0;
+        for (int i = 0; i < modal_lambda_.size() && use_modal_; i += std::max<int>(1, static_cast<int>(modal_lambda_.size()) / 40)) {
+          for (double shift : {0.0, 0.5}) {
+            const cplx s(0.0, std::abs(modal_lambda_[i].imag()) * (1.0 + shift * 1e-2) + shift);
+            const cplx ref = d_.l.cast<cplx>().dot(hessenberg_column(s));
+            use_modal_ = false;
+            const cplx mod = output_receptance(s);
+            use_modal_ = true;
+            worst = std::max(worst, std::abs(mod - ref) / std::max(std::abs(ref), 1e-300));
+          }
+        }
+        if (worst > 1e-10) use_modal_ = false;
+      }
     }
   }
 }
 
 Eigen::VectorXcd MatrixPlant::receptance_column(cplx s) const {
+  if (use_modal_) return modal_vx_ * (modal_beta_.array() / (s - modal_lambda_.array())).matrix();
+  if (use_hessenberg_) return hessenberg_column(s);
+  Eigen::MatrixXcd D = d_.M.cast<cplx>() * (s * s) + d_.C.cast<cplx>() * s + d_.K.cast<cplx>();
+  return D.partialPivLu().solve(d_.b.cast<cplx>());
+}
+
+Eigen::VectorXcd MatrixPlant::hessenberg_column(cplx s) const {
   const Eigen::Index n = dofs();
-  if (use_hessenberg_) {
+  {
     // Solve (s I - H) y = Q^T B by Gaussian elimination with pivoting between adjacent rows,
     // then x = [I 0] Q y.
     const Eigen::Index m = 2 * n;
@@ -156,11 +188,14 @@ Eigen::VectorXcd MatrixPlant::receptance_column(cplx s) const {
     }
     return Q_.topRows(n).cast<cplx>() * y;
   }
-  Eigen::MatrixXcd D = d_.M.cast<cplx>() * (s * s) + d_.C.cast<cplx>() * s + d_.K.cast<cplx>();
-  return D.partialPivLu().solve(d_.b.cast<cplx>());
 }
 
 cplx MatrixPlant::output_receptance(cplx s) const {
+  if (use_modal_) {
+    cplx acc = 0.0;
+    for (Eigen::Index k = 0; k < modal_lambda_.size(); ++k) acc += modal_out_[k] * modal_beta_[k] / (s - modal_lambda_[k]);
+    return acc;
+  }
   return d_.l.cast<cplx>().dot(receptance_column(s));  // dot conjugates the first argument; l is real
 }
 

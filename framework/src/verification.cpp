@@ -1,5 +1,7 @@
 #include <receptune/verification.hpp>
 
+#include <algorithm>
+
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/roots.hpp>
@@ -11,9 +13,17 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
                     const VerificationOptions& options) {
   loop.check_gains(theta);
   Verification v;
-  v.nyquist = analyze_nyquist(loop, theta, options.nyquist);
+  NyquistOptions no = options.nyquist;
+  no.keep_curve = true;  // Mt and the noise gain are refined from the curve
+  v.nyquist = analyze_nyquist(loop, theta, no);
   v.ms_target = problem.ms;
   v.ms_met = v.nyquist.stable && v.nyquist.ms <= problem.ms * (1.0 + 1e-6);
+  v.closed_loop = exact_closed_loop_gains(loop, theta, v.nyquist, options.noise_filter);
+  v.notes.push_back(v.closed_loop.noise_assumption);
+  if (!options.nyquist.keep_curve) {
+    v.nyquist.w.clear();
+    v.nyquist.curve.clear();
+  }
   if (!options.time_domain) return v;
   if (!dynamic_cast<const MatrixPlant*>(&loop.plant())) {
     v.notes.push_back("measured plant: no closed-loop roots or time-domain simulation (they need M, C, K)");
@@ -28,6 +38,7 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
     r.spectral_abscissa = rr.spectral_abscissa;
     r.essential_abscissa = rr.essential_abscissa;
     r.stable = rr.stable;
+    for (double d : rr.damping) r.min_damping = std::min(r.min_damping, d);
     v.roots = r;
     if (r.stable != v.nyquist.stable)
       v.notes.push_back(std::string("roots and Nyquist disagree (roots say ") + (r.stable ? "stable" : "unstable") +
@@ -55,6 +66,21 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   ix.peak_u = res.indices.peak_control;
   ix.diverged = res.indices.diverged;
   v.indices = ix;
+  // The load scenario (issue 7), reported for every design.
+  SimulationOptions lo = simulation_options_for(problem, Scenario::Load);
+  lo.derivative_on = options.derivative_on;
+  if (options.horizon) lo.horizon = *options.horizon;
+  const TimeIndices lt = sc == Scenario::Load ? res.indices : Simulator(loop, lo).simulate(theta).indices;
+  Verification::LoadIndices li;
+  li.iae = lt.iae;
+  li.ise = lt.ise;
+  li.itae = lt.itae;
+  li.itse = lt.itse;
+  li.peak = lt.peak_output;
+  li.peak_u = lt.peak_control;
+  li.settling_time = lt.settling_time;
+  li.diverged = lt.diverged;
+  v.load = li;
   return v;
 }
 

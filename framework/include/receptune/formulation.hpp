@@ -24,10 +24,28 @@
 // Constraints c(theta) <= 0: c_1 = 1/Ms - d_s (F5; for F1..F4 it keeps the curve outside the disc
 // the tangency objective aims at), and for neutral structures c_2 = |L(j inf)| - (1 - 1/Ms).
 // Time-domain objectives get forward-difference gradients (p extra simulations; documented cost).
+//
+// Practical constraints (issue 7), optional, usable with every formulation (meant for F5), each
+// added to Evaluation::violation (relative to its bound) and, in the smooth form, as one more
+// c_i <= 0 after the ones above, in this order:
+//   mt           sup |L/(1+L)| <= mt      grid peak refined on the cubic of L (closed_loop_gains.hpp);
+//                                         smooth: soft-max over the grid, exact gradient
+//   noise_gain   sup |K S| <= noise_gain  (K and the PID filter assumption: closed_loop_gains.hpp);
+//                                         smooth: soft-max of log|K S|, forward differences (p grid passes)
+//   max_effort   peak |u| of the scenario <= max_effort; from the same simulation as J (a simulation
+//                                         is added when J needs none); forward differences shared with J
+//   min_damping  every reported closed-loop root (closed_loop_roots, the max_roots = 12 rightmost) has
+//                damping ratio >= min_damping. Exact but expensive (a Chebyshev eigenproblem + Newton,
+//                ~0.1-1 ms on the reference problems against ~10-50 us for a grid assessment), so the
+//                penalised form computes it only for candidates that meet every other constraint;
+//                the smooth form always (value + p forward differences).
+// The search bounds Mt and the noise gain with the same relative safety margin as Ms (ms_safety),
+// so the exact verification on a denser grid still meets them.
 #include <memory>
 #include <optional>
 #include <string>
 
+#include <receptune/closed_loop_gains.hpp>
 #include <receptune/loop_grid.hpp>
 #include <receptune/objective.hpp>
 #include <receptune/problem.hpp>
@@ -54,9 +72,22 @@ struct FormulationOptions {
   double ms_safety = 2e-4;
   double softmin_rho = 400.0;       ///< sharpness of the smooth minimum (per unit distance)
   SimulationOptions simulation;     ///< scenario, horizon, derivative on measurement/error
+  // ---- optional practical constraints (issue 7); unset = not imposed ----
+  std::optional<double> mt;           ///< bound on sup_w |L/(1+L)| (> 0)
+  std::optional<double> min_damping;  ///< floor on the damping ratio of the rightmost roots, in [0, 1)
+  std::optional<double> max_effort;   ///< bound on the scenario's peak |u| (> 0)
+  std::optional<double> noise_gain;   ///< bound on sup_w |K S| (> 0)
+  double noise_filter = 10.0;         ///< N of the PID derivative filter the noise gain assumes (> 1)
   LoopGridOptions grid;             ///< thresholds; the box is filled in by the objective
   /// Throws Error naming the defect (Ms <= 1, alpha outside [0,1], ...).
   void validate() const;
+  /// Number of practical constraints set.
+  int practical_count() const;
+};
+
+/// The practical figures of the last evaluation (unset: not computed for that candidate).
+struct PracticalFigures {
+  std::optional<double> mt, noise_gain, peak_u, min_damping;
 };
 
 class DesignObjective final : public Objective {
@@ -86,12 +117,20 @@ class DesignObjective final : public Objective {
   const Loop& loop() const { return *loop_; }
   /// Fast frequency-domain assessment only (seeding, tests).
   GridAssessment assess(const Eigen::VectorXd& x);
-  /// True when the formulation needs a simulation per evaluation.
+  /// True when the formulation needs a simulation per evaluation (J or max_effort).
   bool needs_simulation() const;
+  /// Figures of the practical constraints at the last evaluate() (tests, diagnostics).
+  const PracticalFigures& last_figures() const { return figures_; }
 
  private:
-  double time_index(const Eigen::VectorXd& x);
+  bool objective_is_time() const;
+  double pick_index(const TimeIndices& t) const;
   double smooth_distance(const Eigen::VectorXd& x, Eigen::VectorXd* grad);
+  double practical_violation(const Eigen::VectorXd& x, const GridAssessment& a, const TimeIndices* t,
+                             double violation_so_far);
+  double min_damping_at(const Eigen::VectorXd& x) const;
+  double smooth_noise_at(const Eigen::VectorXd& x, LoopGrid::Workspace& ws);
+  void init_practical();
   std::shared_ptr<const Loop> loop_;
   FormulationOptions o_;
   Eigen::VectorXd lower_, upper_;
@@ -99,6 +138,13 @@ class DesignObjective final : public Objective {
   LoopGrid::Workspace ws_;
   std::unique_ptr<Simulator> sim_;
   Evaluation last_;
+  // practical constraints
+  std::unique_ptr<GridClosedLoopGains> cl_;
+  std::unique_ptr<NoiseTransfer> noise_;
+  LoopGrid::Workspace ws2_;         ///< L at perturbed points (noise-gain differences)
+  TimeIndices last_time_;           ///< indices of the last simulated evaluate()
+  bool last_time_valid_ = false;
+  PracticalFigures figures_;
 };
 
 /// Initial population by detuning (method.md section 5): from theta0, shrink by `shrink` until

@@ -39,6 +39,11 @@ class MatrixPlant final : public Plant {
   bool use_hessenberg_ = false;
   Eigen::MatrixXd hess_, Q_;
   Eigen::VectorXd qtb_;
+  Eigen::VectorXcd hessenberg_column(cplx s) const;
+  // Modal expansion (n > 6, well-conditioned modes): H(s) b = Vx diag(1/(s - lambda)) beta.
+  bool use_modal_ = false;
+  Eigen::VectorXcd modal_lambda_, modal_beta_, modal_out_;
+  Eigen::MatrixXcd modal_vx_;
 };
 
 /// Roots of det(M s^2 + C s + K) (finite ones only), via the generalised eigenproblem of the

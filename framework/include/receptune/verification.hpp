@@ -1,11 +1,14 @@
 #pragma once
 // The exact check of a gain vector, whatever produced it (a user, a paper, an optimizer): the
-// Nyquist verdict on a fresh adaptive grid (method.md section 3), and - where the plant has
-// matrices - the closed-loop roots and the time-domain indices of the problem's scenario. Every
-// figure receptune prints comes from here, never from an optimizer's belief.
+// Nyquist verdict on a fresh adaptive grid (method.md section 3), Mt and the noise gain refined on
+// the exact L (closed_loop_gains.hpp), and - where the plant has matrices - the closed-loop roots
+// (with the smallest damping ratio among them), the time-domain indices of the chosen scenario and
+// those of the load scenario (unit step disturbance at the plant input, issue 7). Every figure
+// receptune prints comes from here, never from an optimizer's belief.
 #include <optional>
 #include <string>
 
+#include <receptune/closed_loop_gains.hpp>
 #include <receptune/loop.hpp>
 #include <receptune/nyquist.hpp>
 #include <receptune/problem.hpp>
@@ -18,6 +21,7 @@ struct VerificationOptions {
   std::optional<double> horizon;    ///< overrides the problem's horizon
   std::string scenario;             ///< "" = the structure's default (tracking for output feedback)
   bool time_domain = true;          ///< simulate and compute roots when the plant allows it
+  double noise_filter = 10.0;       ///< N of the PID derivative filter assumed by the noise gain
 };
 
 struct Verification {
@@ -31,12 +35,25 @@ struct Verification {
     bool diverged = false;
   };
   std::optional<Indices> indices;
+  /// The load scenario (r = 0, unit step at the plant input), whatever the chosen scenario is.
+  struct LoadIndices {
+    double iae = 0, ise = 0, itae = 0, itse = 0;
+    double peak = 0;          ///< peak |y|
+    double peak_u = 0;        ///< peak |u|
+    double settling_time = 0; ///< 2 % of the peak |y|
+    bool diverged = false;
+  };
+  std::optional<LoadIndices> load;
+  /// Mt, noise gain, gain crossover (exact; always computed).
+  ExactClosedLoopGains closed_loop;
   struct Roots {
     std::vector<cplx> dominant;       ///< rightmost first, one of each conjugate pair
     std::vector<double> damping;
     double spectral_abscissa = 0;
     std::optional<double> essential_abscissa;  ///< neutral structures
     bool stable = false;
+    /// Smallest damping ratio among `dominant` (the reported rightmost roots).
+    double min_damping = 1.0;
   };
   std::optional<Roots> roots;
   std::vector<std::string> notes;

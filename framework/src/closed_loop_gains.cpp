@@ -1,0 +1,375 @@
+// Mt and the noise gain (closed_loop_gains.hpp for the definitions and the filter assumption).
+#include <receptune/closed_loop_gains.hpp>
+
+#include <algorithm>
+#include <boost/math/tools/minima.hpp>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <receptune/error.hpp>
+
+namespace receptune {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Maximum of f over [a, b] by golden section (f unimodal there; 40 steps: 1e-8 relative width).
+template <class F>
+double golden_max(F&& f, double a, double b, double& arg) {
+  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+  double x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = f(x1), f2 = f(x2);
+  for (int it = 0; it < 40; ++it) {
+    if (f1 > f2) {
+      b = x2; x2 = x1; f2 = f1; x1 = b - g * (b - a); f1 = f(x1);
+    } else {
+      a = x1; x1 = x2; f1 = f2; x2 = a + g * (b - a); f2 = f(x2);
+    }
+  }
+  arg = f1 > f2 ? x1 : x2;
+  return std::max(f1, f2);
+}
+
+// The cubic through (w[k], L[k]), k = 0..3, at x (Lagrange form).
+cplx cubic_at(const double* w, const cplx* L, double x) {
+  cplx acc = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    double c = 1.0;
+    for (int m = 0; m < 4; ++m)
+      if (m != k) c *= (x - w[m]) / (w[k] - w[m]);
+    acc += c * L[k];
+  }
+  return acc;
+}
+
+double t_mag(cplx L) {
+  const double d = std::abs(1.0 + L);
+  return d > 0 ? std::abs(L) / d : kInf;
+}
+
+bool straddles_pole(double a, double b, const std::vector<double>& poles) {
+  for (double p : poles)
+    if (p >= a && p <= b) return true;
+  return false;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- NoiseTransfer
+
+NoiseTransfer::NoiseTransfer(const Loop& loop, double filter_factor) : loop_(&loop), N_(filter_factor) {
+  if (!(filter_factor > 1.0) || !std::isfinite(filter_factor))
+    throw Error("noise gain: the derivative filter factor N must be a finite number > 1");
+  const Controller& c = loop.controller();
+  const std::string name = c.name();
+  const auto names = loop.parameter_names();
+  if (c.feedback() == Feedback::Output && (name == "PID" || name == "PIDA") && names.size() >= 3 &&
+      names[0] == "kp" && names[1] == "ki" && names[2] == "kd") {
+    kind_ = Kind::Pid;
+    acceleration_ = name == "PIDA";
+  } else if (c.feedback() == Feedback::State) {
+    kind_ = Kind::StateLaw;
+  } else {
+    kind_ = Kind::Transfer;
+  }
+}
+
+void NoiseTransfer::set_gains(const Eigen::VectorXd& theta, double crossover) {
+  switch (kind_) {
+    case Kind::Pid: {
+      kp_ = theta[0];
+      ki_ = theta[1];
+      kd_ = theta[2];
+      ka_ = acceleration_ ? theta[3] : 0.0;
+      if (kd_ == 0.0 && ka_ == 0.0) {
+        tf_ = 0.0;  // PI: proper, no filter needed
+        limit_ = std::abs(kp_);
+        break;
+      }
+      if (!(crossover > 0.0) || !std::isfinite(crossover))
+        throw Error("noise gain: the PID derivative filter needs a finite gain-crossover frequency > 0");
+      tf_ = 1.0 / (N_ * crossover);
+      limit_ = std::abs(kp_ + kd_ / tf_ + ka_ / (tf_ * tf_));
+      break;
+    }
+    case Kind::StateLaw: {
+      const ControllerStateSpace law = loop_->controller().time_law(loop_->plant(), theta, DerivativeOn::Measurement);
+      A_ = law.A.cast<cplx>();
+      Bz_ = law.Bz.cast<cplx>();
+      Cc_ = law.C.cast<cplx>();
+      Dz_ = law.Dz.cast<cplx>();
+      limit_ = law.Dz.norm();
+      break;
+    }
+    case Kind::Transfer: {
+      theta_ = theta;
+      // Improper transfers grow without bound: compare two far frequencies.
+      double ref = 1.0;
+      for (double w : loop_->plant().poles().mode_frequencies) ref = std::max(ref, w);
+      if (loop_->delay() > 0) ref = std::max(ref, 1.0 / loop_->delay());
+      const double a = magnitude(1e6 * ref), b = magnitude(1e7 * ref);
+      limit_ = (b > 1.5 * a || !std::isfinite(b)) ? kInf : b;
+      break;
+    }
+  }
+}
+
+double NoiseTransfer::magnitude(double w) const {
+  switch (kind_) {
+    case Kind::Pid: {
+      const cplx s(0.0, w);
+      const cplx f = tf_ > 0 ? 1.0 / (1.0 + s * tf_) : cplx(1.0);
+      cplx q = kp_ + kd_ * s * f + ka_ * s * s * f * f;
+      if (ki_ != 0.0) q += ki_ / s;
+      return std::abs(q);
+    }
+    case Kind::StateLaw: {
+      if (A_.rows() == 0) return Dz_.norm();
+      const Eigen::MatrixXcd R = cplx(0.0, w) * Eigen::MatrixXcd::Identity(A_.rows(), A_.cols()) - A_;
+      const Eigen::RowVectorXcd K = Cc_ * R.partialPivLu().solve(Bz_) + Dz_;
+      return K.norm();
+    }
+    case Kind::Transfer:
+      return loop_->controller().transfer(cplx(0.0, w), theta_, loop_->plant().dofs()).norm();
+  }
+  return 0.0;
+}
+
+std::string NoiseTransfer::assumption() const {
+  std::ostringstream os;
+  switch (kind_) {
+    case Kind::Pid:
+      if (tf_ > 0) {
+        os << "noise gain = sup |q_f S|, only y measured; derivative filtered kd s/(1 + s Tf)"
+           << (acceleration_ ? ", ka s^2/(1 + s Tf)^2" : "") << ", Tf = 1/(N wc) = " << tf_ << " s (N = " << N_
+           << ", wc = gain crossover), for this figure only";
+      } else {
+        os << "noise gain = sup |q S| (no derivative term: no filter)";
+      }
+      break;
+    case Kind::StateLaw:
+      os << "noise gain = sup |K S|, unit noise on every measured channel of the state-feedback law";
+      break;
+    case Kind::Transfer: os << "noise gain = sup |C S| with the plugin's own transfer C"; break;
+  }
+  return os.str();
+}
+
+double sampled_crossover(const double* w, const cplx* L, long n) {
+  if (n < 1) throw Error("gain crossover: empty grid");
+  for (long i = n - 2; i >= 0; --i) {
+    const double a = std::abs(L[i]), b = std::abs(L[i + 1]);
+    if ((a >= 1.0) != (b >= 1.0) && a > 0 && b > 0 && w[i] > 0) {
+      // log|L| linear in log w between the samples
+      const double t = std::log(a) / (std::log(a) - std::log(b));
+      return std::exp(std::log(w[i]) + t * (std::log(w[i + 1]) - std::log(w[i])));
+    }
+  }
+  long best = 0;
+  for (long i = 1; i < n; ++i)
+    if (std::abs(L[i]) > std::abs(L[best])) best = i;
+  // |L| >= 1 everywhere cannot happen for a strictly proper loop; then the top sample is used.
+  return w[best] > 0 ? w[best] : (n > 1 ? w[1] : 1.0);
+}
+
+// ---------------------------------------------------------------- grid figures
+
+GridClosedLoopGains::GridClosedLoopGains(std::vector<double> w, const std::vector<double>& axis_poles, bool neutral)
+    : w_(std::move(w)), neutral_(neutral) {
+  const size_t N = w_.size();
+  stencil_ok_.assign(N, 0);
+  for (size_t j = 0; j + 3 < N; ++j) stencil_ok_[j] = straddles_pole(w_[j], w_[j + 3], axis_poles) ? 0 : 1;
+}
+
+// Max over the samples of g(L_i, w_i), then near every sample within 5 % of it the cubic through
+// four neighbouring samples is maximised by golden section on each adjacent interval.
+template <class G>
+double GridClosedLoopGains::refined_peak(const Eigen::VectorXcd& L, G&& g) const {
+  const Eigen::Index N = L.size();
+  double best = 0.0;
+  for (Eigen::Index i = 0; i < N; ++i) best = std::max(best, g(L[i], w_[static_cast<size_t>(i)]));
+  if (!std::isfinite(best)) return best;
+  const double level = best / 1.05;
+  double refined = best;
+  for (Eigen::Index i = 1; i + 1 < N; ++i) {
+    const double gi = g(L[i], w_[static_cast<size_t>(i)]);
+    if (gi < level) continue;
+    if (gi < g(L[i - 1], w_[static_cast<size_t>(i - 1)]) || gi < g(L[i + 1], w_[static_cast<size_t>(i + 1)])) continue;
+    for (int side = -1; side <= 0; ++side) {
+      const Eigen::Index j0 = i + side - 1;
+      if (j0 < 0 || j0 + 3 >= N || !stencil_ok_[static_cast<size_t>(j0)]) continue;
+      const double* ws = &w_[static_cast<size_t>(j0)];
+      const cplx* Ls = &L[j0];
+      double arg;
+      const double v = golden_max([&](double x) { return g(cubic_at(ws, Ls, x), x); }, w_[static_cast<size_t>(i + side)],
+                                  w_[static_cast<size_t>(i + side + 1)], arg);
+      refined = std::max(refined, v);
+    }
+  }
+  return refined;
+}
+
+double GridClosedLoopGains::mt(const Eigen::VectorXcd& L, double high_frequency_gain) const {
+  double m = refined_peak(L, [](cplx l, double) { return t_mag(l); });
+  if (neutral_ && high_frequency_gain > 0)
+    m = std::max(m, high_frequency_gain < 1.0 ? high_frequency_gain / (1.0 - high_frequency_gain) : kInf);
+  return m;
+}
+
+double GridClosedLoopGains::noise_gain(const Eigen::VectorXcd& L, const NoiseTransfer& K,
+                                       double high_frequency_gain) const {
+  double m = refined_peak(L, [&K](cplx l, double w) {
+    const double d = std::abs(1.0 + l);
+    return d > 0 ? K.magnitude(w) / d : kInf;
+  });
+  // Beyond the grid |L| keeps below its last sample (strictly proper) or |J| (neutral).
+  const double reach = neutral_ ? high_frequency_gain : std::abs(L[L.size() - 1]);
+  const double tail = reach < 1.0 ? K.limit() / (1.0 - reach) : kInf;
+  return std::max(m, tail);
+}
+
+double GridClosedLoopGains::smooth_mt(const Eigen::VectorXcd& L, const Eigen::MatrixXcd& phi, double rho,
+                                      Eigen::VectorXd* grad) const {
+  const Eigen::Index N = L.size();
+  double tmax = 0.0;
+  for (Eigen::Index i = 0; i < N; ++i) tmax = std::max(tmax, t_mag(L[i]));
+  if (!std::isfinite(tmax)) {
+    if (grad) grad->setZero();
+    return 1e6;
+  }
+  const bool g = grad && phi.rows() == N;
+  if (g) grad->setZero(phi.cols());
+  double S = 0.0;
+  for (Eigen::Index i = 0; i < N; ++i) {
+    const double ti = t_mag(L[i]);
+    const double wi = std::exp(rho * (ti - tmax));
+    if (wi < 1e-300) continue;
+    S += wi;
+    if (!g) continue;
+    // t = |L| / |1 + L|:  dt = (d|L| - t d|1 + L|) / |1 + L|,  d|z| = Re(conj(z) dz) / |z|
+    const cplx z = 1.0 + L[i];
+    const double a = std::abs(L[i]), d = std::abs(z);
+    if (a == 0.0) continue;
+    for (Eigen::Index k = 0; k < phi.cols(); ++k) {
+      const cplx dz = phi(i, k);
+      const double da = (std::conj(L[i]) * dz).real() / a, dd = (std::conj(z) * dz).real() / d;
+      (*grad)[k] += wi * (da - ti * dd) / d;
+    }
+  }
+  if (g) *grad /= S;
+  return tmax + std::log(S) / rho;
+}
+
+double GridClosedLoopGains::smooth_noise_gain(const Eigen::VectorXcd& L, const NoiseTransfer& K,
+                                              double high_frequency_gain, double rho) const {
+  const Eigen::Index N = L.size();
+  std::vector<double> v(static_cast<size_t>(N) + 1);
+  double vmax = -kInf;
+  for (Eigen::Index i = 0; i < N; ++i) {
+    const double d = std::abs(1.0 + L[i]);
+    const double x = d > 0 ? K.magnitude(w_[static_cast<size_t>(i)]) / d : kInf;
+    v[static_cast<size_t>(i)] = x > 0 ? std::log(x) : -kInf;
+  }
+  const double reach = neutral_ ? high_frequency_gain : std::abs(L[N - 1]);
+  const double tail = reach < 1.0 ? K.limit() / (1.0 - reach) : kInf;
+  v[static_cast<size_t>(N)] = tail > 0 ? std::log(tail) : -kInf;
+  for (double x : v) vmax = std::max(vmax, x);
+  if (!std::isfinite(vmax)) return vmax > 0 ? 1e12 : 0.0;
+  double S = 0.0;
+  for (double x : v) S += std::exp(rho * (x - vmax));
+  return std::exp(vmax + std::log(S) / rho);
+}
+
+// ---------------------------------------------------------------- exact figures
+
+ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::VectorXd& theta, const NyquistReport& r,
+                                             double filter_factor) {
+  if (r.w.empty() || r.w.size() != r.curve.size())
+    throw Error("closed-loop gains need the Nyquist curve (NyquistOptions::keep_curve)");
+  const LoopFunction f = make_loop_function(loop, theta);
+  auto L = [&f](double w) { return f.L(cplx(0.0, w)); };
+  const std::vector<double>& w = r.w;
+  const std::vector<double> poles = loop.axis_poles_positive();
+  const size_t N = w.size();
+  ExactClosedLoopGains out;
+
+  // Every local maximum of g on the curve, refined by Brent on the exact L in (w_{i-1}, w_{i+1}).
+  auto peak = [&](auto&& g, const std::vector<double>& ww, const std::vector<cplx>& LL, double& arg) {
+    double best = -kInf;
+    for (size_t i = 0; i < ww.size(); ++i) {
+      const double gi = g(LL[i], ww[i]);
+      if (gi > best) {
+        best = gi;
+        arg = ww[i];
+      }
+      if (i == 0 || i + 1 == ww.size()) continue;
+      if (gi < g(LL[i - 1], ww[i - 1]) || gi < g(LL[i + 1], ww[i + 1])) continue;
+      if (straddles_pole(ww[i - 1], ww[i + 1], poles) || !std::isfinite(gi)) continue;
+      auto neg = [&](double x) { return -g(L(x), x); };
+      auto res = boost::math::tools::brent_find_minima(neg, ww[i - 1], ww[i + 1], std::numeric_limits<double>::digits / 2 + 4);
+      if (-res.second > best) {
+        best = -res.second;
+        arg = res.first;
+      }
+    }
+    return best;
+  };
+  const double J = r.high_frequency_gain.value_or(0.0);
+  const bool neutral = loop.controller().neutral();
+
+  out.mt = peak([](cplx l, double) { return t_mag(l); }, w, r.curve, out.w_mt);
+  if (neutral && J > 0) {
+    const double tail = J < 1.0 ? J / (1.0 - J) : kInf;
+    if (tail > out.mt) {
+      out.mt = tail;
+      out.w_mt = kInf;
+    }
+  }
+
+  // Noise gain: the curve plus a sampled tail of three decades beyond it (K may still grow there),
+  // then the w -> inf limit.
+  out.crossover = sampled_crossover(w.data(), r.curve.data(), static_cast<long>(N));
+  // Refine the crossover on the exact |L| (bisection in log w between the bracketing samples).
+  for (size_t i = N - 1; i-- > 0;) {
+    const double a = std::abs(r.curve[i]), b = std::abs(r.curve[i + 1]);
+    if ((a >= 1.0) != (b >= 1.0) && w[i] > 0 && !straddles_pole(w[i], w[i + 1], poles)) {
+      double lo = w[i], hi = w[i + 1];
+      const bool a_above = a >= 1.0;
+      for (int it = 0; it < 60; ++it) {
+        const double m = std::sqrt(lo * hi);
+        ((std::abs(L(m)) >= 1.0) == a_above ? lo : hi) = m;
+      }
+      out.crossover = std::sqrt(lo * hi);
+      break;
+    }
+  }
+  NoiseTransfer K(loop, filter_factor);
+  K.set_gains(theta, out.crossover);
+  out.filter_time_constant = K.filter_time_constant();
+  out.noise_assumption = K.assumption();
+  std::vector<double> ww = w;
+  std::vector<cplx> LL = r.curve;
+  const double top = w.back();
+  for (int k = 1; k <= 3 * 20; ++k) {
+    const double x = top * std::pow(10.0, k / 20.0);
+    ww.push_back(x);
+    LL.push_back(L(x));
+  }
+  out.noise_gain = peak(
+      [&K](cplx l, double x) {
+        const double d = std::abs(1.0 + l);
+        return d > 0 ? K.magnitude(x) / d : kInf;
+      },
+      ww, LL, out.w_noise_gain);
+  // Beyond: |S| -> 1 (strictly proper) or sup |S| = 1 / (1 - |J|) (neutral: e^{-jw tau} rotates).
+  const double s_tail = neutral ? (J < 1.0 ? 1.0 / (1.0 - J) : kInf) : 1.0;
+  const double tail = K.limit() * s_tail;
+  if (tail > out.noise_gain) {
+    out.noise_gain = tail;
+    out.w_noise_gain = kInf;
+  }
+  return out;
+}
+
+}  // namespace receptune
