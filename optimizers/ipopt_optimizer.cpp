@@ -25,15 +25,10 @@ using Ipopt::Number;
 /// The formulation as an Ipopt TNLP: n gains, m constraints c_i(x) <= 0, a dense Jacobian.
 class TrackedNlp : public Ipopt::TNLP {
  public:
-  TrackedNlp(Tracker& tracker, int m, double margin)
-      : tracker_(tracker), n_(tracker.dimension()), m_(m), margin_(margin), x_(n_), grad_(n_),
-        c_(m), jac_(m, n_) {}
+  TrackedNlp(Tracker& tracker, const Eigen::VectorXd& start, int m, double margin)
+      : tracker_(tracker), start_(start), n_(tracker.dimension()), m_(m), margin_(margin),
+        x_(n_), grad_(n_), c_(m), jac_(m, n_) {}
 
-  /// The next start point; the cache is cleared (the previous run's last point is not reused).
-  void restart(const Eigen::VectorXd& start) {
-    start_ = start;
-    cached_ = false;
-  }
   bool stopped() const { return stopped_; }
   std::exception_ptr error() const { return error_; }
 
@@ -269,7 +264,6 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
   app->Jnlst()->AddJournal(Ipopt::GetRawPtr(journal));
 
   StartPoints starts(tracker, tracker.options().seed, "ipopt");
-  Ipopt::SmartPtr<TrackedNlp> nlp = new TrackedNlp(tracker, m, o.constraint_margin);
   std::string last = "not started";
   for (;;) {
     if (tracker.done()) {
@@ -279,22 +273,21 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
     const long started = starts.used();
     if (started > 0 && o.restarts >= 0 && started > o.restarts) break;
     if (started == 1) options->SetStringValue("derivative_test", "none");  // first start only
-    nlp->restart(starts.next());
+    Ipopt::SmartPtr<TrackedNlp> nlp = new TrackedNlp(tracker, starts.next(), m, o.constraint_margin);
     const long before = tracker.evaluations();
-    const Ipopt::ApplicationReturnStatus status =
-        started == 0 ? app->OptimizeTNLP(Ipopt::GetRawPtr(nlp)) : app->ReOptimizeTNLP(Ipopt::GetRawPtr(nlp));
+    const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
     if (nlp->error()) std::rethrow_exception(nlp->error());
     if (status == Ipopt::Invalid_Option || status == Ipopt::Invalid_Problem_Definition ||
         status == Ipopt::Insufficient_Memory || status == Ipopt::Internal_Error ||
         status == Ipopt::Unrecoverable_Exception || status == Ipopt::NonIpopt_Exception_Thrown)
       throw Error("ipopt: " + status_text(status));
-    last = nlp->stopped() || status == Ipopt::User_Requested_Stop ? evo::exhausted_reason(tracker)
-                                                                  : status_text(status);
+    const bool cut = nlp->stopped() || status == Ipopt::User_Requested_Stop;
+    last = cut ? evo::exhausted_reason(tracker) : status_text(status);
+    if (!cut) starts.finished(last);
     if (started == 0 && o.derivative_test != "none") derivative_errors_ = checker_errors(journal->text());
     if (tracker.evaluations() == before) break;  // a start that evaluates nothing: no progress
   }
-  std::string reason = "ipopt, " + std::to_string(starts.used()) +
-                       (starts.used() == 1 ? " start: " : " starts: ") + last;
+  std::string reason = "ipopt, " + starts.summary() + ": " + last;
   if (o.derivative_test != "none")
     reason += derivative_errors_ < 0 ? ", derivative checker did not report"
                                      : ", derivative checker: " +

@@ -33,6 +33,15 @@ Eigen::VectorXd StartPoints::next() {
   return x;
 }
 
+std::string StartPoints::summary() const {
+  std::string text = std::to_string(used_) + (used_ == 1 ? " start" : " starts");
+  if (used_ < 2 || outcomes_.empty()) return text;
+  std::string list;
+  for (const auto& [outcome, count] : outcomes_)
+    list += (list.empty() ? "" : ", ") + outcome + " " + std::to_string(count);
+  return text + " (" + list + ")";
+}
+
 namespace {
 
 // ---------------------------------------------------------------- algorithm names
@@ -418,7 +427,11 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
     if (started > 0 && (!plan.local_search || (o.restarts >= 0 && started > o.restarts))) break;
     Eigen::VectorXd x = starts.next();
     callbacks.cached = false;
-    nlopt_set_maxeval(opt.get(), static_cast<int>(std::min<long>(tracker.remaining(), INT_MAX)));
+    // NLopt's own count includes repeated points, which the cache answers without an evaluation
+    // (DIRECT_L and ESCH re-ask the previous point for 60-75 % of their calls on the toys of the
+    // tests), so NLopt's maxeval would end them early: the Tracker's budget is the real stop
+    // (force_stop), and the factor 10 only bounds a run that asks nothing but repeats.
+    nlopt_set_maxeval(opt.get(), static_cast<int>(std::min<long>(10 * tracker.remaining(), INT_MAX)));
     const long before = tracker.evaluations();
     double f = 0.0;
     const nlopt_result r = nlopt_optimize(opt.get(), x.data(), &f);
@@ -428,11 +441,10 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
       throw Error("nlopt " + plan.name + ": " + (message ? message : nlopt_result_to_string(r)));
     }
     last = r == NLOPT_FORCED_STOP ? evo::exhausted_reason(tracker) : nlopt_result_to_string(r);
+    if (r != NLOPT_FORCED_STOP) starts.finished(last);
     if (tracker.evaluations() == before) break;  // a start that evaluates nothing: no progress
   }
-  const long count = starts.used();
-  return tracker.result(label + ", " + std::to_string(count) + (count == 1 ? " start: " : " starts: ") +
-                        last);
+  return tracker.result(label + ", " + starts.summary() + ": " + last);
 }
 
 RECEPTUNE_REGISTER_OPTIMIZER(NloptOptimizer, "nlopt",

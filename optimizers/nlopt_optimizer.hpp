@@ -29,16 +29,18 @@
 //   RunOptions::initial_population point (else the box centre) and, while the budget lasts and
 //   `restarts` allows, again from the next initial points, then from uniform random points of
 //   the box (seeded). Global algorithms run once with the whole budget, from the same first point.
-// Budget: maxeval = Tracker::remaining() per start, and the callbacks call nlopt_force_stop as
-//   soon as Tracker::done(), so the budget and the time limit are never exceeded. NLopt asks for
-//   f and for c(x) in separate callbacks at the same x: the last point is cached, so each distinct
-//   point costs exactly one evaluation whichever callback comes first.
+// Budget: the callbacks call nlopt_force_stop as soon as Tracker::done(), so the budget and the
+//   time limit are never exceeded. NLopt asks for f and for c(x) in separate callbacks at the
+//   same x, and some algorithms (DIRECT_L, ESCH) ask again for the point they just had: the last
+//   point is cached, so each distinct point costs exactly one evaluation whichever callback comes
+//   first. NLopt's own maxeval (which counts the repeats) is set to 10 x Tracker::remaining().
 // Seeds and threads: the run calls nlopt_srand(seed) before each start. NLopt's generator lives in
 //   thread-local storage in the usual builds (Debian's included), so runs in different threads do
 //   not disturb each other; on the first run we check that at run time (a tiny probe with two
 //   threads), and if the generator turns out to be process-global, every NLopt run is serialised
 //   by one mutex so that a seed still gives the same result (at the price of no parallelism for
 //   NLopt runs in `receptune bench`).
+#include <map>
 #include <string>
 
 #include "ga.hpp"  // evo::OptionTable and the shared optimizer helpers
@@ -62,17 +64,23 @@ struct NloptOptions {
 
 /// Multi-start points for the local solvers (nlopt, ipopt): RunOptions::initial_population first
 /// (clipped into the box), or the box centre when there is none, then uniform points of the box.
+/// Also tallies how the starts ended, for the stop reason.
 class StartPoints {
  public:
   StartPoints(const Tracker& tracker, std::uint64_t seed, const std::string& optimizer);
   Eigen::VectorXd next();
   long used() const { return used_; }
+  /// Records how a start that ran to its own end (not cut by the budget) finished.
+  void finished(const std::string& outcome) { ++outcomes_[outcome]; }
+  /// "1 start" or "12 starts (XTOL_REACHED 9, FTOL_REACHED 2)".
+  std::string summary() const;
 
  private:
   const Tracker& tracker_;
   std::vector<Eigen::VectorXd> seeds_;
   evo::Random random_;
   long used_ = 0;
+  std::map<std::string, long> outcomes_;
 };
 
 class NloptOptimizer : public Optimizer {

@@ -165,8 +165,8 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
           population.push_back(population.random_decision_vector());
         }
       }
-      // At least one generation: the Tracker cuts the last one short if the budget is smaller.
-      const long generations = std::max(1L, tracker.remaining() / pop_size);
+      // Enough generations to use the whole budget; the Tracker cuts the last one short.
+      const long generations = (tracker.remaining() + pop_size - 1) / pop_size;
       pagmo::algorithm algorithm =
           make_algorithm(o, static_cast<unsigned>(std::min<long>(generations, UINT_MAX)), run_seed, pop_size);
       const long before = tracker.evaluations();
@@ -175,7 +175,7 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
       } catch (const std::invalid_argument& e) {
         throw Error("pagmo " + o.algorithm + ": " + e.what());
       }
-      last = tracker.done() ? evo::exhausted_reason(tracker) : "converged (ftol/xtol)";
+      last = tracker.done() ? evo::exhausted_reason(tracker) : "converged (pagmo's ftol / xtol)";
       if (tracker.evaluations() == before) break;  // nothing evaluated: no progress
     }
   } catch (const BudgetExhausted&) {

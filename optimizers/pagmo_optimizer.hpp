@@ -10,8 +10,8 @@
 //   is the penalised Tracker::evaluate(x).fitness (pagmo's own constraint handling is not used).
 // Budget: the initial population costs `population` evaluations (RunOptions::initial_population
 //   first, then uniform points drawn by pagmo from the seed), then generations =
-//   (budget - population) / population, each generation costing `population` evaluations for
-//   every algorithm here. The Tracker is the truth: once Tracker::done() (budget or time limit),
+//   ceil((budget - population) / population), each generation costing `population` evaluations
+//   for every algorithm here (so the last one is cut short when the budget is not a multiple). The Tracker is the truth: once Tracker::done() (budget or time limit),
 //   the bridge's fitness() throws a private exception that ends evolve() at once, so neither the
 //   budget nor the time limit is ever exceeded whatever pagmo's own count says.
 // Restarts: an algorithm that stops by its own tolerances (de, sade, de1220, cmaes, xnes: ftol /

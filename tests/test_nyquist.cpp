@@ -76,7 +76,10 @@ INSTANTIATE_TEST_SUITE_P(Papers, MassSpringPublished,
                          ::testing::Values(PublishedMargin{"RE", -2.6097, -5.9599, 14.3},
                                            PublishedMargin{"RE", -4.4300, -6.1675, 10.2},
                                            PublishedMargin{"RD", -0.0057, 0.0015, 44.7},
-                                           PublishedMargin{"RD", -0.3656, -4.1493, 8.0}));
+                                           PublishedMargin{"RD", -0.3656, -4.1493, 8.0}),
+                         [](const ::testing::TestParamInfo<PublishedMargin>& i) {
+                           return std::string(i.param.controller) + "_F" + std::to_string(i.index % 2 + 1);
+                         });
 
 TEST(Nyquist, UnstablePlantNeedsTwoCounterClockwiseEncirclements) {
   auto p = unstable_two_dof();

@@ -317,10 +317,14 @@ TEST_F(PluginSdk, OneCellBench) {
   while (std::getline(runs, line))
     if (!line.empty()) {
       ++records;
-      EXPECT_NE(line.find("one_plus_one_es"), std::string::npos) << line;
-      EXPECT_TRUE(nlohmann::json::accept(line)) << line;
+      ASSERT_TRUE(nlohmann::json::accept(line)) << line;
+      const nlohmann::json j = nlohmann::json::parse(line);
+      EXPECT_EQ(j.value("optimizer", ""), "one_plus_one_es") << line;
+      EXPECT_TRUE(j.value("success", false)) << line;  // verified stable and Ms met
+      EXPECT_LE(j.value("evaluations", 1L << 40), 400) << line;
     }
   EXPECT_EQ(records, 1);
+  EXPECT_TRUE(fs::exists(sdk->runs / "bench/summary.md"));
 }
 
 TEST_F(PluginSdk, BrokenPluginsAreRefusedWithOneLine) {

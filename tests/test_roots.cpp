@@ -67,6 +67,7 @@ TEST(RootsAnalytic, ScalarDdeMatchesLambertW) {
   Loop loop(plant, ctrl("RE"), tau);
   RootOptions o;
   o.max_roots = 8;
+  o.collocation_points = 80;  // the automatic choice resolves |Im s| up to ~4 a only; we want 7 branches
   const RootReport r = closed_loop_roots(loop, vec({-a, 0.0}), o);
   std::vector<cplx> expected = {0.0};
   for (int k = 0; k < 7; ++k) expected.push_back(lambert_w(cplx(-a * tau, 0.0), k) / tau);

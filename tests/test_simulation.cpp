@@ -186,7 +186,7 @@ TEST_P(DoubleIntegratorPid, MatchesMethodOfSteps) {
   double ise = 0, iae = 0, itae = 0;
   for (int j = 0; j < static_cast<int>(T / tau + 0.5); ++j) {
     const double a = j * tau + 1e-13, b = (j + 1) * tau - 1e-13;
-    ise += simpson([&](double t) { return e(t) * e(t); }, a, b, 2000);
+    ise += simpson([&](double t) { return e(t) * e(t); }, a, b, 20000);
     iae += simpson([&](double t) { return std::abs(e(t)); }, a, b, 20000);
     itae += simpson([&](double t) { return t * std::abs(e(t)); }, a, b, 20000);
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -10,6 +11,7 @@
 #include <memory>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "bench_run.hpp"
 #include "bench_text.hpp"
@@ -75,6 +77,39 @@ History history_of(const nlohmann::json& r) {
   return h;
 }
 
+/// "chain_2" < "chain_10": digit runs compare as numbers.
+bool natural_less(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (std::isdigit(static_cast<unsigned char>(a[i])) && std::isdigit(static_cast<unsigned char>(b[j]))) {
+      size_t i2 = i, j2 = j;
+      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
+      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
+      const std::string x = a.substr(i, i2 - i), y = b.substr(j, j2 - j);
+      const std::string xs = x.substr(std::min(x.find_first_not_of('0'), x.size()));
+      const std::string ys = y.substr(std::min(y.find_first_not_of('0'), y.size()));
+      if (xs.size() != ys.size()) return xs.size() < ys.size();
+      if (xs != ys) return xs < ys;
+      i = i2;
+      j = j2;
+    } else {
+      if (a[i] != b[j]) return a[i] < b[j];
+      ++i;
+      ++j;
+    }
+  }
+  return a.size() - i < b.size() - j;
+}
+struct NaturalLess {
+  bool operator()(const std::string& a, const std::string& b) const { return natural_less(a, b); }
+  bool operator()(const std::tuple<std::string, std::string, std::string>& a,
+                  const std::tuple<std::string, std::string, std::string>& b) const {
+    if (std::get<0>(a) != std::get<0>(b)) return natural_less(std::get<0>(a), std::get<0>(b));
+    if (std::get<1>(a) != std::get<1>(b)) return natural_less(std::get<1>(a), std::get<1>(b));
+    return natural_less(std::get<2>(a), std::get<2>(b));
+  }
+};
+
 struct Row {
   std::string optimizer;
   std::vector<const nlohmann::json*> runs;
@@ -82,7 +117,7 @@ struct Row {
 
 struct Group {
   std::string problem, controller, formulation;
-  std::map<std::string, Row> rows;  // by optimizer label
+  std::map<std::string, Row, NaturalLess> rows;  // by optimizer label
 };
 
 struct PublishedValue {
@@ -252,7 +287,7 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
     const std::string k = record_key(r);
     if (!k.empty()) by_key.emplace(k, &r);
   }
-  std::map<std::tuple<std::string, std::string, std::string>, Group> groups;
+  std::map<std::tuple<std::string, std::string, std::string>, Group, NaturalLess> groups;
   std::set<std::string> suites;
   long budget = 0;
   double time_limit = 0;
@@ -268,8 +303,11 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
     suites.insert(string_field(*r, "suite"));
     if (r->contains("design_text")) {
       const auto& v = (*r)["design_text"]["values"];
-      if (v.contains("budget")) budget = std::max(budget, std::stol(v["budget"].get<std::string>()));
-      if (v.contains("time_limit")) time_limit = std::max(time_limit, std::stod(v["time_limit"].get<std::string>()));
+      auto text_number = [&](const char* k) {
+        return v.contains(k) && v[k].is_string() ? std::strtod(v[k].get<std::string>().c_str(), nullptr) : 0.0;
+      };
+      budget = std::max(budget, static_cast<long>(text_number("budget")));
+      time_limit = std::max(time_limit, text_number("time_limit"));
     }
   }
 
@@ -303,7 +341,7 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
     std::string controller, formulation, optimizer;
     std::vector<std::pair<double, double>> curve;
   };
-  std::map<std::string, std::vector<Line>> lines;
+  std::map<std::string, std::vector<Line>, NaturalLess> lines;
   std::map<std::string, std::set<std::pair<std::string, std::string>>> pairs_of_problem;
 
   for (auto& [key, g] : groups) {

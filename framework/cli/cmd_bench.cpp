@@ -297,22 +297,27 @@ int bench_cmd(const std::vector<std::string>& argv) {
   return 0;
 }
 
+std::string bench_help() {
+  return std::string(
+             "usage: receptune bench SUITE [--jobs N] [--out DIR] [--resume] [--quiet]\n"
+             "       receptune bench --summarize DIR\n\n"
+             "Runs every cell x seed of SUITE (a TOML file, e.g. benchmarks/suites/quick.toml; format in\n"
+             "framework/cli/bench_suite.hpp) with the suite's shared budget. The whole suite is validated\n"
+             "first (problems, controllers, formulations, optimizers and their options, seeds); nothing runs\n"
+             "if anything is wrong. Runs go to N threads (default: all cores; 1 per rank under MPI); each\n"
+             "finished run is appended at once as one JSON line to DIR/runs.jsonl (DIR defaults to\n"
+             "bench-SUITENAME). --resume continues a bench that was stopped: runs already recorded are\n"
+             "skipped and a truncated last line is dropped. Built with MPI, `mpirun -np K receptune bench\n"
+             "SUITE` spreads the runs over K ranks; rank 0 writes the same runs.jsonl.\n"
+             "At the end, and with --summarize DIR from runs.jsonl alone: DIR/summary.md, DIR/summary.csv\n"
+             "(success rate, best/median/worst verified value, evaluations and time to reach 1% of the best,\n"
+             "published designs) and DIR/convergence-PROBLEM.svg.\n") +
+         (mpi_available() ? "This build: with MPI.\n" : "This build: without MPI.\n");
+}
+
 }  // namespace
 
 RECEPTUNE_CLI_COMMAND(bench_cmd_entry, "bench", "compare optimizers on a suite of problems under one budget",
-                      "usage: receptune bench SUITE [--jobs N] [--out DIR] [--resume] [--quiet]\n"
-                      "       receptune bench --summarize DIR\n\n"
-                      "Runs every cell x seed of SUITE (a TOML file, e.g. benchmarks/suites/quick.toml; format in\n"
-                      "framework/cli/bench_suite.hpp) with the suite's shared budget. The whole suite is validated\n"
-                      "first (problems, controllers, formulations, optimizers and their options, seeds); nothing runs\n"
-                      "if anything is wrong. Runs go to N threads (default: all cores; 1 per rank under MPI); each\n"
-                      "finished run is appended at once as one JSON line to DIR/runs.jsonl (DIR defaults to\n"
-                      "bench-SUITENAME). --resume continues a bench that was stopped: runs already recorded are\n"
-                      "skipped and a truncated last line is dropped. Built with MPI, `mpirun -np K receptune bench\n"
-                      "SUITE` spreads the runs over K ranks; rank 0 writes the same runs.jsonl.\n"
-                      "At the end, and with --summarize DIR from runs.jsonl alone: DIR/summary.md, DIR/summary.csv\n"
-                      "(success rate, best/median/worst verified value, evaluations and time to reach 1% of the best,\n"
-                      "published designs) and DIR/convergence-PROBLEM.svg.\n",
-                      bench_cmd);
+                      bench_help(), bench_cmd);
 
 }  // namespace receptune::cli

@@ -38,9 +38,14 @@ struct NyquistReport {
   double min_distance = 0.0;  ///< min_w |1 + L(jw)|
   double ms = 0.0;            ///< 1 / min_distance
   double w_min_distance = 0.0;
-  std::vector<double> gain_margins_db;        ///< ascending
+  /// -20 log10 |L(jw180)| at every crossing of the negative real axis, ascending (the first is
+  /// the gain margin). Neutral loops cross infinitely often; the sampled band is reported.
+  std::vector<double> gain_margins_db;
   std::vector<double> gain_margin_frequencies;
-  std::vector<double> phase_margins_deg;      ///< in order of frequency
+  /// At every unit-circle crossing, 180 + arg L(jw_c) wrapped to (-180, 180]: the phase lag
+  /// (positive) or lead (negative) that would move that point onto -1. Delayed loops cross the
+  /// unit circle several times; each crossing is reported, in order of frequency.
+  std::vector<double> phase_margins_deg;
   std::vector<double> phase_margin_frequencies;
   std::optional<double> high_frequency_gain;  ///< |L(j inf)|, neutral structures only
   double winding_residual = 0.0;  ///< distance of the total winding (in turns) from an integer

@@ -1,0 +1,79 @@
+// One IAE evaluation (exact delayed simulation over the problem's horizon, default accuracy) and
+// one closed-loop root computation per reference problem, at each published design's gains.
+// Run: build/benchmarks/bench_time_domain
+#include <benchmark/benchmark.h>
+
+#include <receptune/problem.hpp>
+#include <receptune/registry.hpp>
+#include <receptune/roots.hpp>
+#include <receptune/simulation.hpp>
+
+using namespace receptune;
+
+namespace {
+
+struct Case {
+  Problem problem;
+  std::shared_ptr<Loop> loop;
+  Eigen::VectorXd gains;
+};
+
+Case make(const std::string& problem, const PublishedDesign& d) {
+  Case c;
+  c.problem = load_problem(problem);
+  c.loop = std::make_shared<Loop>(c.problem.plant,
+                                  std::shared_ptr<const Controller>(controller_registry().create(d.controller)),
+                                  c.problem.delay);
+  c.gains = Eigen::Map<const Eigen::VectorXd>(d.gains.data(), static_cast<Eigen::Index>(d.gains.size()));
+  return c;
+}
+
+// The Simulator is built once (what an optimizer does); each iteration is one gain vector.
+// Horizon 100 s (the figure), default scenario of the structure.
+void BM_Iae(benchmark::State& state, std::string problem, PublishedDesign d) {
+  Case c = make(problem, d);
+  SimulationOptions o = simulation_options_for(c.problem, default_scenario(c.loop->controller()));
+  o.horizon = 100.0;
+  Simulator sim(*c.loop, o);
+  double iae = 0;
+  for (auto _ : state) {
+    iae = sim.simulate(c.gains).indices.iae;
+    benchmark::DoNotOptimize(iae);
+  }
+  state.counters["steps"] = static_cast<double>(sim.simulate(c.gains).steps);
+  state.counters["iae"] = iae;
+}
+
+void BM_Roots(benchmark::State& state, std::string problem, PublishedDesign d) {
+  Case c = make(problem, d);
+  double sa = 0;
+  int P = 0;
+  for (auto _ : state) {
+    const RootReport r = closed_loop_roots(*c.loop, c.gains);
+    sa = r.spectral_abscissa;
+    P = r.collocation_points;
+    benchmark::DoNotOptimize(sa);
+  }
+  state.counters["spectral_abscissa"] = sa;
+  state.counters["collocation_points"] = P;
+}
+
+const int registered = [] {
+  for (const std::string name : {"mass_spring_1dof", "three_dof_tau07", "two_dof_colocated_tau5", "two_dof_noncolocated_tau5",
+                                 "unstable_two_dof_tau05", "two_dof_tau5", "two_dof_tau05"}) {
+    const Problem p = load_problem(name);
+    std::map<std::string, bool> seen;  // first published design of each structure
+    for (const auto& d : p.published) {
+      if (seen[d.controller]) continue;
+      seen[d.controller] = true;
+      const std::string tag = name + "/" + d.controller + "/" + d.label;
+      benchmark::RegisterBenchmark(("BM_Iae/" + tag).c_str(), BM_Iae, name, d)->Unit(benchmark::kMicrosecond);
+      benchmark::RegisterBenchmark(("BM_Roots/" + tag).c_str(), BM_Roots, name, d)->Unit(benchmark::kMicrosecond);
+    }
+  }
+  return 0;
+}();
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,144 @@
+// `receptune simulate`: exact time-domain simulation of the delayed closed loop (method.md
+// section 6) and its performance indices; optionally the time series as CSV.
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include <receptune/simulation.hpp>
+
+namespace receptune::cli {
+namespace {
+
+void write_csv(const std::string& path, const TimeSeries& ts, int n) {
+  std::ofstream f(path);
+  if (!f) throw Error("cannot write " + path);
+  f << "t,r,y,e,u,w";
+  for (int i = 1; i <= n; ++i) f << ",x" << i;
+  for (int i = 1; i <= n; ++i) f << ",xdot" << i;
+  f << "\n" << std::setprecision(12);
+  for (size_t k = 0; k < ts.t.size(); ++k) {
+    f << ts.t[k] << ',' << ts.r[k] << ',' << ts.y[k] << ',' << ts.e[k] << ',' << ts.u[k] << ',' << ts.w[k];
+    for (int i = 0; i < n; ++i) f << ',' << ts.x[k][i];
+    for (int i = 0; i < n; ++i) f << ',' << ts.xdot[k][i];
+    f << '\n';
+  }
+  if (!f) throw Error("error while writing " + path);
+}
+
+int run_simulate(const std::vector<std::string>& argv) {
+  Args a = parse_args(argv,
+                      {"controller", "gains", "ms", "derivative-on", "horizon", "scenario", "csv", "steps-per-delay",
+                       "output-row", "record-every"},
+                      {"json"});
+  Setup s = make_setup(a);
+  const Eigen::VectorXd theta = gains_from_args(a, *s.loop);
+  const Scenario sc = a.has("scenario") ? scenario_from_string(*a.get("scenario")) : default_scenario(*s.controller);
+  SimulationOptions o = simulation_options_for(s.problem, sc);
+  o.derivative_on = derivative_on_from_args(a);
+  if (auto h = a.number("horizon")) {
+    if (!(*h > 0)) throw Error("--horizon must be > 0");
+    o.horizon = *h;
+  }
+  if (auto m = a.integer("steps-per-delay")) {
+    if (*m < 1 || *m > 1000000) throw Error("--steps-per-delay must be in 1..1000000");
+    o.steps_per_delay = static_cast<int>(*m);
+  }
+  if (auto row = a.get("output-row")) {
+    const std::vector<double> v = parse_number_list(*row, "--output-row");
+    o.output_row = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  }
+  const auto csv = a.get("csv");
+  o.record = csv.has_value();
+  if (auto e = a.integer("record-every")) {
+    if (*e < 1) throw Error("--record-every must be >= 1");
+    o.record_every = static_cast<int>(*e);
+  }
+  Simulator sim(*s.loop, o);
+  const SimulationResult res = sim.simulate(theta);
+  const TimeIndices& ix = res.indices;
+  const int n = s.problem.plant->dofs();
+  if (csv) write_csv(*csv, *res.series, n);
+
+  if (a.has("json")) {
+    nlohmann::json j;
+    j["problem"] = s.problem.name;
+    j["controller"] = s.controller->name();
+    j["parameter_names"] = s.loop->parameter_names();
+    j["gains"] = std::vector<double>(theta.data(), theta.data() + theta.size());
+    j["scenario"] = to_string(sc);
+    j["derivative_on"] = o.derivative_on == DerivativeOn::Error ? "error" : "measurement";
+    j["horizon"] = o.horizon;
+    j["step"] = res.step;
+    j["steps_per_delay"] = res.steps_per_delay;
+    j["iae"] = ix.iae;
+    j["ise"] = ix.ise;
+    j["itae"] = ix.itae;
+    j["itse"] = ix.itse;
+    j["overshoot"] = ix.overshoot;
+    j["settling_time"] = ix.settling_time;
+    j["settled"] = ix.settled;
+    j["peak_control"] = ix.peak_control;
+    j["peak_output"] = ix.peak_output;
+    j["final_value"] = ix.final_value;
+    j["steady_state_error"] = ix.steady_state_error;
+    j["impulsive_control"] = ix.impulsive_control;
+    j["diverged"] = ix.diverged;
+    j["stop_time"] = ix.stop_time;
+    if (csv) j["csv"] = *csv;
+    if (res.series) {
+      nlohmann::json imp = nlohmann::json::array();
+      for (const auto& i : res.series->impulses) imp.push_back({{"t", i.t}, {"delta", i.delta}, {"delta_prime", i.delta_prime}});
+      j["impulses"] = imp;
+    }
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << "problem " << s.problem.name << ", controller " << s.controller->name() << ", delay "
+            << s.problem.delay << " s\n"
+            << "scenario " << to_string(sc) << " over " << o.horizon << " s, derivative on "
+            << (o.derivative_on == DerivativeOn::Error ? "the error" : "the measurement") << ", step " << res.step
+            << " s";
+  if (res.steps_per_delay > 0) std::cout << " (" << res.steps_per_delay << " per delay)";
+  std::cout << "\n";
+  if (ix.diverged) {
+    std::cout << "DIVERGED at t = " << ix.stop_time << " s: every index is the penalty " << ix.iae << "\n";
+  } else {
+    const char* quantity = sc == Scenario::Tracking ? "e = r - y" : "y";
+    std::cout << std::setprecision(7) << "  IAE   " << ix.iae << "   (integrals of " << quantity << ")\n"
+              << "  ISE   " << ix.ise << "\n"
+              << "  ITAE  " << ix.itae << "\n"
+              << "  ITSE  " << ix.itse << "\n"
+              << "  overshoot      " << ix.overshoot << " %\n"
+              << "  settling (2%)  " << ix.settling_time << " s" << (ix.settled ? "" : "  (not settled within the horizon)")
+              << "\n"
+              << "  peak |u|       " << ix.peak_control << (ix.impulsive_control ? "  (plus reference impulses)" : "")
+              << "\n"
+              << "  peak |y - target| " << ix.peak_output << "\n"
+              << "  y(T) = " << ix.final_value << ", steady-state error " << ix.steady_state_error << "\n";
+  }
+  if (csv) std::cout << "time series written to " << *csv << " (" << res.series->t.size() << " rows)\n";
+  return 0;
+}
+
+}  // namespace
+RECEPTUNE_CLI_COMMAND(simulate_cmd, "simulate", "exact time-domain simulation with the delay (IAE, ISE, ...)",
+                      "usage: receptune simulate PROBLEM --controller NAME --gains v1,v2,...\n"
+                      "                          [--scenario tracking|regulation|load] [--horizon T]\n"
+                      "                          [--derivative-on measurement|error] [--csv out.csv]\n"
+                      "                          [--record-every K] [--steps-per-delay M] [--output-row l1,..,ln]\n"
+                      "                          [--json]\n\n"
+                      "Simulates the delayed closed loop exactly (matrix exponentials, the delay a whole\n"
+                      "number of steps, no Pade) and prints IAE, ISE, ITAE, ITSE, overshoot (%), 2% settling\n"
+                      "time, peak |u| and the final value.\n"
+                      "Scenarios: tracking (unit step r, x(0) = 0; default for PID/PIDA), regulation (r = 0 from\n"
+                      "the problem's x0, v0; default for RE/RD), load (unit step disturbance at the plant input,\n"
+                      "r = 0). The horizon defaults to the problem's tracking/regulation horizon.\n"
+                      "The output is y = l x (the problem's sensor) unless --output-row is given.\n"
+                      "--csv writes t,r,y,e,u,w,x1..xn,xdot1..xdotn (u: controller output, w = u(t - tau) + d:\n"
+                      "plant input). A diverging loop stops early and reports the documented penalty.\n",
+                      run_simulate);
+}  // namespace receptune::cli

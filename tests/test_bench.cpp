@@ -1,0 +1,413 @@
+// `receptune bench` end to end through the real binary (issue 5): the quick suite, records that
+// are the exact analysis of their gains, a summary that follows from the records, --jobs 1 ==
+// --jobs 2, a killed-then-resumed bench == an uninterrupted one, MPI ranks == threads, and
+// malformed suites rejected up front with one line and no runs.jsonl.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <receptune/loop.hpp>
+#include <receptune/problem.hpp>
+#include <receptune/registry.hpp>
+#include <receptune/verification.hpp>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace receptune;
+
+namespace {
+
+const std::string kBinary = RECEPTUNE_BINARY;
+const std::string kQuick = std::string(RECEPTUNE_SOURCE_DIR) + "/benchmarks/suites/quick.toml";
+// Fields that depend on the machine's speed (bench_run.cpp timing_fields()).
+const std::set<std::string> kTiming = {"wall_time_s", "search_wall_time_s", "run_wall_time_s", "finished_at"};
+// summary.csv columns that are timings.
+const std::set<std::string> kTimingColumns = {"median_time_to_target_s", "median_wall_time_s"};
+
+fs::path temp_root() {
+  static const fs::path root = [] {
+    fs::path p = fs::temp_directory_path() / ("receptune-test-bench-" + std::to_string(::getpid()));
+    fs::remove_all(p);
+    fs::create_directories(p);
+    return p;
+  }();
+  return root;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+struct Result {
+  int code = -1;
+  std::string err;
+};
+
+/// Runs `receptune ARGS` (with a 5-minute guard), stdout discarded, stderr captured.
+Result run(const std::string& args, const std::string& prefix = "") {
+  static int n = 0;
+  const fs::path err = temp_root() / ("stderr-" + std::to_string(++n) + ".txt");
+  const std::string cmd = prefix + "timeout 300 " + kBinary + " " + args + " >/dev/null 2>" + err.string();
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = slurp(err);
+  return r;
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  for (std::string l; std::getline(ss, l);) out.push_back(l);
+  return out;
+}
+
+/// runs.jsonl keyed by "cell#seed", timing fields removed.
+std::map<std::string, json> records(const fs::path& dir) {
+  std::map<std::string, json> out;
+  for (const auto& l : lines_of(slurp(dir / "runs.jsonl"))) {
+    json j = json::parse(l);
+    for (const auto& t : kTiming) j.erase(t);
+    const std::string key = j.at("cell").get<std::string>() + "#" + std::to_string(j.at("seed").get<long>());
+    EXPECT_FALSE(out.count(key)) << "run recorded twice: " << key;
+    out[key] = j;
+  }
+  return out;
+}
+
+/// summary.csv as rows of column -> text (no quoting needed: our fields hold no commas but the
+/// value definitions, which have none either).
+std::vector<std::map<std::string, std::string>> csv_rows(const fs::path& file, bool drop_timing) {
+  const auto ls = lines_of(slurp(file));
+  std::vector<std::map<std::string, std::string>> rows;
+  if (ls.empty()) return rows;
+  auto split = [](const std::string& l) {
+    std::vector<std::string> v;
+    std::stringstream ss(l);
+    for (std::string c; std::getline(ss, c, ',');) v.push_back(c);
+    if (!l.empty() && l.back() == ',') v.push_back("");
+    return v;
+  };
+  const auto head = split(ls[0]);
+  for (size_t i = 1; i < ls.size(); ++i) {
+    const auto cells = split(ls[i]);
+    EXPECT_EQ(cells.size(), head.size()) << ls[i];
+    std::map<std::string, std::string> row;
+    for (size_t c = 0; c < head.size() && c < cells.size(); ++c)
+      if (!drop_timing || !kTimingColumns.count(head[c])) row[head[c]] = cells[c];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+/// The uninterrupted reference bench of the quick suite on 2 threads, run once.
+const fs::path& reference_dir() {
+  static const fs::path dir = [] {
+    const fs::path d = temp_root() / "jobs2";
+    const Result r = run("bench " + kQuick + " --jobs 2 --out " + d.string());
+    EXPECT_EQ(r.code, 0) << r.err;
+    return d;
+  }();
+  return dir;
+}
+
+double h_of(double min_distance, double ms) { return (min_distance - 1.0 / ms) * (min_distance - 1.0 / ms); }
+
+/// The value summary.md defines (bench_summary.hpp) computed here from a record's figures.
+double value_of(const json& r) {
+  const std::string f = r.at("formulation");
+  if (f == "F1" || f == "F2") return h_of(r.at("min_distance"), r.at("ms_target"));
+  return r.at(r.at("objective").get<std::string>()).get<double>();
+}
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+TEST(Bench, QuickSuiteRecordsAreTheExactAnalysisOfTheirGains) {
+  const auto recs = records(reference_dir());
+  // 2 cells x 2 optimizers x seeds {1, 2}.
+  ASSERT_EQ(recs.size(), 8u);
+  for (const char* cell : {"mass_spring_1dof/RE/F1/ga", "mass_spring_1dof/RE/F1/pso",
+                           "two_dof_colocated_tau5/PID/F5-IAE/ga", "two_dof_colocated_tau5/PID/F5-IAE/pso"})
+    for (int seed : {1, 2}) EXPECT_TRUE(recs.count(std::string(cell) + "#" + std::to_string(seed))) << cell;
+
+  int successes = 0;
+  for (const auto& [key, r] : recs) {
+    SCOPED_TRACE(key);
+    ASSERT_FALSE(r.contains("error")) << r["error"];
+    // The shared budget: every run got 1500 evaluations, seeding included, and used no more.
+    EXPECT_EQ(r.at("budget").get<long>(), 1500);
+    EXPECT_LE(r.at("evaluations").get<long>(), 1500);
+    // Best-so-far history: evaluations increase, fitness never gets worse.
+    const auto& h = r.at("history");
+    ASSERT_FALSE(h.empty());
+    for (size_t i = 1; i < h.size(); ++i) {
+      EXPECT_GT(h[i][0].get<double>(), h[i - 1][0].get<double>());
+      EXPECT_LE(h[i][1].get<double>(), h[i - 1][1].get<double>());
+    }
+    // Re-verify the recorded gains here: the record's figures must be the exact analysis.
+    const Problem p = load_problem(r.at("problem"));
+    std::shared_ptr<const Controller> c(controller_registry().create(r.at("controller")));
+    const Loop loop(p.plant, c, p.delay);
+    std::vector<double> g = r.at("gains");
+    ASSERT_EQ(static_cast<int>(g.size()), loop.gains());
+    VerificationOptions vo;
+    vo.scenario = r.at("scenario");
+    vo.horizon = r.at("horizon").get<double>();
+    Problem target = p;
+    target.ms = r.at("ms_target");
+    const Verification v = verify(target, loop, Eigen::Map<Eigen::VectorXd>(g.data(), static_cast<Eigen::Index>(g.size())), vo);
+    EXPECT_EQ(v.nyquist.stable, r.at("stable").get<bool>());
+    EXPECT_NEAR(v.nyquist.min_distance, r.at("min_distance").get<double>(), 1e-9);
+    ASSERT_TRUE(v.indices);
+    EXPECT_NEAR(v.indices->iae, r.at("iae").get<double>(), 1e-9 * std::max(1.0, v.indices->iae));
+    if (r.at("success").get<bool>()) {
+      ++successes;
+      EXPECT_TRUE(v.nyquist.stable);
+      // Success = the formulation's constraint holds on the exact analysis.
+      if (r.at("formulation") == "F5") EXPECT_LE(v.nyquist.ms, target.ms * (1 + 1e-6));
+      if (r.at("formulation") == "F1")  // no real-axis crossing left of -1 + 1/Ms
+        for (double gm : v.nyquist.gain_margins_db) EXPECT_GE(gm, -20 * std::log10(1 - 1 / target.ms) - 1e-3);
+    }
+  }
+  EXPECT_GE(successes, 4);  // PSO and GA on these two cells find verified designs at this budget
+}
+
+TEST(Bench, SummaryFollowsFromTheRecords) {
+  const fs::path& dir = reference_dir();
+  const auto recs = records(dir);
+  const auto rows = csv_rows(dir / "summary.csv", false);
+  ASSERT_EQ(rows.size(), 4u);  // (problem, controller, formulation) x optimizer
+  for (const auto& row : rows) {
+    const std::string cell = row.at("problem") + "/" + row.at("controller") + "/" + row.at("formulation") + "/" +
+                             row.at("optimizer");
+    SCOPED_TRACE(cell);
+    std::vector<double> values;
+    int n = 0;
+    for (const auto& [key, r] : recs)
+      if (r.at("cell") == cell) {
+        ++n;
+        if (r.at("success").get<bool>()) values.push_back(value_of(r));
+      }
+    EXPECT_EQ(std::stoi(row.at("runs")), n);
+    EXPECT_EQ(std::stoi(row.at("successes")), static_cast<int>(values.size()));
+    if (values.empty()) continue;
+    // 10 significant digits in the CSV.
+    EXPECT_NEAR(std::stod(row.at("best")), *std::min_element(values.begin(), values.end()), 1e-9 * std::fabs(values[0]) + 1e-18);
+    EXPECT_NEAR(std::stod(row.at("worst")), *std::max_element(values.begin(), values.end()), 1e-9 * std::fabs(values[0]) + 1e-18);
+    EXPECT_NEAR(std::stod(row.at("median")), median_of(values), 1e-9 * std::fabs(values[0]) + 1e-18);
+    // f* = the best feasible (< 1e6) search value of any optimizer on the (problem, controller,
+    // formulation); a run reaches the target at its first history value <= f* + max(1% |f*|, 1e-8).
+    const std::string group = row.at("problem") + "/" + row.at("controller") + "/" + row.at("formulation") + "/";
+    double fstar = INFINITY;
+    for (const auto& [key, r] : recs)
+      if (r.at("cell").get<std::string>().rfind(group, 0) == 0)
+        for (const auto& e : r.at("history"))
+          if (e[1].get<double>() < 1e6) fstar = std::min(fstar, e[1].get<double>());
+    ASSERT_TRUE(std::isfinite(fstar));
+    EXPECT_NEAR(std::stod(row.at("target")), fstar, 1e-9 * std::fabs(fstar));
+    const double target = fstar + std::max(0.01 * std::fabs(fstar), 1e-8);
+    std::vector<double> to;
+    for (const auto& [key, r] : recs)
+      if (r.at("cell") == cell) {
+        double first = INFINITY;
+        for (const auto& e : r.at("history"))
+          if (e[1].get<double>() <= target) {
+            first = e[0].get<double>();
+            break;
+          }
+        to.push_back(first);
+      }
+    EXPECT_EQ(std::stoi(row.at("reached_target")), std::count_if(to.begin(), to.end(), [](double x) { return std::isfinite(x); }));
+    const double med_to = median_of(to);
+    if (std::isfinite(med_to)) EXPECT_DOUBLE_EQ(std::stod(row.at("median_evals_to_target")), med_to);
+    else EXPECT_EQ(row.at("median_evals_to_target"), "inf");
+  }
+
+  // Published RE designs of mass_spring_1dof (problems.md: both have achieved Ms close to 1.66):
+  // the row quotes the best one that meets F1's constraint, valued by h computed here.
+  const Problem p = load_problem("mass_spring_1dof");
+  std::shared_ptr<const Controller> re(controller_registry().create("RE"));
+  const Loop loop(p.plant, re, p.delay);
+  double best = INFINITY;
+  std::string best_label;
+  for (const auto& d : p.published) {
+    if (d.controller != "RE") continue;
+    std::vector<double> g = d.gains;
+    const Verification v = verify(p, loop, Eigen::Map<Eigen::VectorXd>(g.data(), static_cast<Eigen::Index>(g.size())));
+    EXPECT_NEAR(v.nyquist.ms, 1.66, 0.02) << d.label;
+    bool meets = v.nyquist.stable;
+    for (double gm : v.nyquist.gain_margins_db) meets = meets && gm >= -20 * std::log10(1 - 1 / 1.66) - 1e-3;
+    const double h = h_of(v.nyquist.min_distance, 1.66);
+    if (meets && h < best) {
+      best = h;
+      best_label = d.label;
+    }
+  }
+  ASSERT_FALSE(best_label.empty());
+  for (const auto& row : rows)
+    if (row.at("controller") == "RE") {
+      EXPECT_EQ(row.at("published_label"), best_label);
+      EXPECT_NEAR(std::stod(row.at("published_value")), best, 1e-8 * best);
+      EXPECT_EQ(row.at("published_feasible"), "true");
+    }
+
+  // Convergence pictures: one per problem, one line per optimizer.
+  for (const char* prob : {"mass_spring_1dof", "two_dof_colocated_tau5"}) {
+    const std::string svg = slurp(dir / ("convergence-" + std::string(prob) + ".svg"));
+    ASSERT_NE(svg.find("<svg"), std::string::npos) << prob;
+    EXPECT_NE(svg.find(">ga<"), std::string::npos) << prob;
+    EXPECT_NE(svg.find(">pso<"), std::string::npos) << prob;
+  }
+  const std::string md = slurp(dir / "summary.md");
+  EXPECT_NE(md.find("## mass_spring_1dof / RE / F1"), std::string::npos);
+  EXPECT_NE(md.find("## two_dof_colocated_tau5 / PID / F5-IAE"), std::string::npos);
+
+  // --summarize rebuilds the same files from runs.jsonl alone.
+  const fs::path copy = temp_root() / "summarize";
+  fs::create_directories(copy);
+  fs::copy_file(dir / "runs.jsonl", copy / "runs.jsonl");
+  const Result r = run("bench --summarize " + copy.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(slurp(copy / "summary.csv"), slurp(dir / "summary.csv"));
+  EXPECT_EQ(slurp(copy / "summary.md"), slurp(dir / "summary.md"));
+}
+
+TEST(Bench, OneThreadGivesTheSameRecordsAsTwo) {
+  const fs::path d = temp_root() / "jobs1";
+  const Result r = run("bench " + kQuick + " --jobs 1 --out " + d.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto a = records(reference_dir()), b = records(d);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [key, rec] : a) {
+    ASSERT_TRUE(b.count(key)) << key;
+    EXPECT_EQ(rec, b.at(key)) << key;
+  }
+  EXPECT_EQ(csv_rows(d / "summary.csv", true), csv_rows(reference_dir() / "summary.csv", true));
+}
+
+TEST(Bench, ResumeAfterAKillGivesTheSameSummary) {
+  const fs::path& ref = reference_dir();
+  const auto ref_lines = lines_of(slurp(ref / "runs.jsonl"));
+  ASSERT_EQ(ref_lines.size(), 8u);
+  // A kill while the 4th record was being written: 3 complete lines and half a line.
+  const fs::path d = temp_root() / "resumed";
+  fs::create_directories(d);
+  {
+    std::ofstream f(d / "runs.jsonl", std::ios::binary);
+    for (int i = 0; i < 3; ++i) f << ref_lines[static_cast<size_t>(i)] << "\n";
+    f << ref_lines[3].substr(0, ref_lines[3].size() / 2);
+  }
+  // Without --resume an existing runs.jsonl is refused.
+  const Result refused = run("bench " + kQuick + " --out " + d.string());
+  EXPECT_EQ(refused.code, 2);
+  EXPECT_NE(refused.err.find("--resume"), std::string::npos) << refused.err;
+
+  const Result r = run("bench " + kQuick + " --jobs 2 --resume --out " + d.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("5 to do"), std::string::npos) << r.err;  // the 3 complete runs are kept
+  const auto a = records(ref), b = records(d);
+  ASSERT_EQ(b.size(), 8u);
+  for (const auto& [key, rec] : a) EXPECT_EQ(rec, b.at(key)) << key;
+  EXPECT_EQ(csv_rows(d / "summary.csv", true), csv_rows(ref / "summary.csv", true));
+
+  // Resuming a finished bench runs nothing and leaves the file as it is.
+  const std::string before = slurp(d / "runs.jsonl");
+  const Result again = run("bench " + kQuick + " --resume --out " + d.string());
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.err.find("0 to do"), std::string::npos) << again.err;
+  EXPECT_EQ(slurp(d / "runs.jsonl"), before);
+}
+
+TEST(Bench, MpiRanksWriteTheSameRecordsAsThreads) {
+  std::string help;
+  {
+    const fs::path out = temp_root() / "help.txt";
+    (void)std::system((kBinary + " bench --help >" + out.string() + " 2>&1").c_str());
+    help = slurp(out);
+  }
+  if (help.find("with MPI.") == std::string::npos || std::system("command -v mpirun >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "receptune built without MPI, or no mpirun";
+  const fs::path d = temp_root() / "mpi";
+  const Result r = run("bench " + kQuick + " --out " + d.string(),
+                       "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 timeout 300 mpirun --oversubscribe -np 2 ");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("x 2 MPI ranks"), std::string::npos) << r.err;
+  const auto a = records(reference_dir()), b = records(d);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [key, rec] : a) EXPECT_EQ(rec, b.at(key)) << key;
+}
+
+TEST(Bench, MalformedSuitesFailUpFrontWithOneLine) {
+  const std::string ok_cell =
+      "[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RE\"\nformulation = \"F1\"\noptimizer = \"pso\"\n";
+  const std::string head = "seeds = [1]\n[budget]\nevaluations = 100\n";
+  struct Case {
+    std::string name, text, message;
+  };
+  const std::vector<Case> cases = {
+      {"unknown problem", head + "[[cells]]\nproblem = \"no_such_problem\"\ncontroller = \"RE\"\nformulation = \"F1\"\noptimizer = \"pso\"\n",
+       "cell no_such_problem/RE/F1/pso: cannot open problem file 'no_such_problem'"},
+      {"unknown controller", head + "[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"LQR\"\nformulation = \"F1\"\noptimizer = \"pso\"\n",
+       "unknown controller 'LQR'"},
+      {"unknown optimizer", head + "[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RE\"\nformulation = \"F1\"\noptimizer = \"annealing\"\n",
+       "unknown optimizer 'annealing'"},
+      {"unknown optimizer option",
+       head + "[optimizers]\npso2 = { optimizer = \"pso\", options = { swarm_size_typo = 30 } }\n" +
+           "[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RE\"\nformulation = \"F1\"\noptimizer = \"pso2\"\n",
+       "swarm_size_typo"},
+      {"bad optimizer option value",
+       head + "[optimizers]\nnl = { optimizer = \"nlopt\", options = { algorithm = \"GN_NOTHING\" } }\n" +
+           "[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RE\"\nformulation = \"F1\"\noptimizer = \"nl\"\n",
+       "GN_NOTHING"},
+      {"missing seeds", "[budget]\nevaluations = 100\n" + ok_cell, "no seeds"},
+      {"empty seeds", "seeds = []\n[budget]\nevaluations = 100\n" + ok_cell, "seeds is empty"},
+      {"bad formulation", head + "[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RE\"\nformulation = \"F9\"\noptimizer = \"pso\"\n",
+       "unknown formulation 'F9'"},
+      {"objective on F1", head + "[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RE\"\nformulation = \"F1-IAE\"\noptimizer = \"pso\"\n",
+       "takes no objective"},
+      {"missing budget", "seeds = [1]\n" + ok_cell, "missing [budget]"},
+      {"unknown design option", head + ok_cell + "options = { horizn = 5.0 }\n", "unknown design option 'horizn'"},
+      {"bad Ms", head + ok_cell + "options = { ms = 0.9 }\n", "Ms target must be a finite number > 1"},
+      {"budget per cell", head + ok_cell + "options = { budget = 50 }\n", "set by the suite"},
+      {"time objective on measured data",
+       head + "[[cells]]\nproblem = \"mass_spring_1dof_measured\"\ncontroller = \"PID\"\nformulation = \"F5-IAE\"\noptimizer = \"pso\"\n",
+       "measured FRF data"},
+      {"duplicate cell", head + ok_cell + ok_cell, "appears twice"},
+      {"TOML syntax", "seeds = [1,\n", "TOML syntax error"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const fs::path suite = temp_root() / "bad.toml";
+    const fs::path out = temp_root() / "bad-out";
+    fs::remove_all(out);
+    std::ofstream(suite) << c.text;
+    const Result r = run("bench " + suite.string() + " --out " + out.string());
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;  // one line, nothing ran
+    EXPECT_EQ(r.err.rfind("receptune: error: ", 0), 0u) << r.err;
+    EXPECT_FALSE(fs::exists(out / "runs.jsonl"));
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
