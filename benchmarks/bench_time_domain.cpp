@@ -46,16 +46,13 @@ void BM_Iae(benchmark::State& state, std::string problem, PublishedDesign d) {
 
 void BM_Roots(benchmark::State& state, std::string problem, PublishedDesign d) {
   Case c = make(problem, d);
-  double sa = 0;
-  int P = 0;
+  RootReport r;
   for (auto _ : state) {
-    const RootReport r = closed_loop_roots(*c.loop, c.gains);
-    sa = r.spectral_abscissa;
-    P = r.collocation_points;
-    benchmark::DoNotOptimize(sa);
+    r = closed_loop_roots(*c.loop, c.gains);
+    benchmark::DoNotOptimize(r.spectral_abscissa);
   }
-  state.counters["spectral_abscissa"] = sa;
-  state.counters["collocation_points"] = P;
+  state.counters["decay_rate"] = -r.spectral_abscissa;
+  state.counters["collocation_points"] = r.collocation_points;
 }
 
 const int registered = [] {

@@ -194,8 +194,8 @@ struct Callbacks {
   std::exception_ptr error;
 
   Callbacks(Tracker& t, Mode mo, bool g, int n_, int m_, double rho)
-      : tracker(t), mode(mo), gradient(g), n(n_), m(m_), penalty(rho), x(n_), grad(n_), c(m_),
-        jac(m_, n_) {}
+      : tracker(t), mode(mo), gradient(g), n(n_), m(m_), penalty(rho), x(Eigen::VectorXd::Zero(n_)),
+        grad(Eigen::VectorXd::Zero(n_)), c(Eigen::VectorXd::Zero(m_)), jac(Eigen::MatrixXd::Zero(m_, n_)) {}
 
   /// Evaluates x unless it is the cached point; false when the run must stop instead.
   bool evaluate(const double* xp) {
@@ -214,7 +214,8 @@ struct Callbacks {
                                    gradient && m > 0 ? &jac : nullptr);
       check_sizes();
     }
-    if (!std::isfinite(f) || (m > 0 && !c.allFinite()) || (gradient && !grad.allFinite()))
+    if (!std::isfinite(f) || (mode != Mode::Fitness && !c.allFinite()) ||
+        (gradient && !grad.allFinite()))
       throw Error("nlopt: the objective returned a non-finite value (a formulation bug)");
     if (mode == Mode::SmoothPenalty) {
       // f + rho * sum max(0, c_i)^2 and its exact gradient (C1 across c_i = 0).
@@ -382,7 +383,9 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
   evo::check_box(tracker, "nlopt");
   const Plan plan = make_plan(o, tracker.objective());
   const int n = tracker.dimension();
-  const int m = plan.handling == "none" ? 0 : tracker.objective().constraint_count();
+  // Constraint values are asked for only when NLopt gets them or the smooth penalty uses them.
+  const bool uses_c = plan.mode == Mode::Native || plan.mode == Mode::SmoothPenalty;
+  const int m = uses_c ? tracker.objective().constraint_count() : 0;
 
   OptPtr opt = make_opt(plan.algorithm, static_cast<unsigned>(n));
   if (!opt) throw Error("nlopt: cannot create " + plan.name + " for dimension " + std::to_string(n));

@@ -46,6 +46,16 @@ fs::path temp_root() {
   return root;
 }
 
+// The temporary folder goes when the test program ends.
+class RemoveTempRoot : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(temp_root(), ec);
+  }
+};
+const ::testing::Environment* const kCleanup = ::testing::AddGlobalTestEnvironment(new RemoveTempRoot);
+
 std::string slurp(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
   std::stringstream ss;
@@ -90,8 +100,8 @@ std::map<std::string, json> records(const fs::path& dir) {
   return out;
 }
 
-/// summary.csv as rows of column -> text (no quoting needed: our fields hold no commas but the
-/// value definitions, which have none either).
+/// summary.csv as rows of column -> text (no field of the quick suite's summary holds a comma,
+/// so no unquoting is needed).
 std::vector<std::map<std::string, std::string>> csv_rows(const fs::path& file, bool drop_timing) {
   const auto ls = lines_of(slurp(file));
   std::vector<std::map<std::string, std::string>> rows;

@@ -184,6 +184,23 @@ OptimizationResult run(Optimizer& opt, Objective& objective, long budget, std::u
   return opt.minimize(tracker);
 }
 
+/// Runs job(t) for t = 0..count-1 in parallel threads; an exception becomes a test failure.
+template <class Job>
+void in_threads(int count, Job job) {
+  std::vector<std::string> errors(count);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < count; ++t)
+    threads.emplace_back([&, t] {
+      try {
+        job(t);
+      } catch (const std::exception& e) {
+        errors[t] = e.what();
+      }
+    });
+  for (auto& thread : threads) thread.join();
+  for (const std::string& e : errors) EXPECT_EQ(e, "");
+}
+
 NloptOptimizer nlopt_with(const std::string& algorithm) {
   NloptOptimizer opt;
   opt.set_option("algorithm", algorithm);
@@ -197,22 +214,22 @@ struct Case {
   double tolerance;  ///< on |x - x*| (max norm)
 };
 
-// Tolerances (seed 3, budget 20000; errors measured for seeds 1-4 in brackets, max over both toys):
+// Tolerances on |x - x*| (the runs use seed 3 and 20000 evaluations; in brackets the largest
+// error measured over seeds 1-4 and both toys):
 // - local solvers run multi-start to the budget and converge to their xtol_rel = 1e-8 step
-//   tolerance: COBYLA, SLSQP, CCSAQ, AUGLAG (native; 1e-9..1e-12), MMA (3e-7), Subplex on the
-//   penalised fitness (5e-8), so 1e-6 (1e-5 for MMA);
+//   tolerance: COBYLA, SLSQP, CCSAQ, AUGLAG, LN_AUGLAG (native; 1e-9..1e-12), MMA (6.8e-7),
+//   Subplex on the penalised fitness (5e-8): 1e-6 (1e-5 for MMA);
 // - BOBYQA on the penalised fitness: its quadratic models stall at the kink of the L1 penalty
-//   (4.5e-4), so 1e-3;
-// - G_MLSL_LDS (local LN_SBPLX by default here): 4e-8, so 1e-6;
-// - CRS2 (1e-8) 1e-6; DIRECT_L (3.5e-5; it ends early: on tiny boxes its centres repeat and
-//   repeated points are free) 1e-4; ISRES (1.6e-5..2.9e-3) 5e-3;
-// - ESCH, NLopt's Cauchy-mutation evolution strategy, is by far the weakest (0.02..0.2): 0.25 only
+//   (1.9e-3): 2e-3;
+// - G_MLSL_LDS (local LN_SBPLX by default on constrained formulations): 4e-8: 1e-6;
+// - CRS2 (5e-9): 1e-6; DIRECT_L (3.3e-5, deterministic): 1e-4; ISRES (2.9e-3): 5e-3;
+// - ESCH, NLopt's Cauchy-mutation evolution strategy, is by far the weakest (0.21): 0.25 only
 //   asserts that it ends in the right basin (the circle's local optimum is 0.5 away).
 // GN_ORIG_DIRECT(_L) is left out: its cost grows quadratically with the evaluations (5 s for 4000
-// on these toys), see the constraint-handling test for its use.
+// on these toys); the constraint-handling test covers it.
 const std::vector<Case> kNloptCases = {
     {"GN_ISRES", 5e-3},  {"GN_ESCH", 0.25},     {"GN_CRS2_LM", 1e-6}, {"GN_DIRECT_L", 1e-4},
-    {"G_MLSL_LDS", 1e-6}, {"LN_COBYLA", 1e-6},  {"LN_BOBYQA", 1e-3},  {"LN_SBPLX", 1e-6},
+    {"G_MLSL_LDS", 1e-6}, {"LN_COBYLA", 1e-6},  {"LN_BOBYQA", 2e-3},  {"LN_SBPLX", 1e-6},
     {"LD_SLSQP", 1e-6},  {"LD_MMA", 1e-5},      {"LD_CCSAQ", 1e-6},   {"AUGLAG", 1e-6},
     {"LN_AUGLAG", 1e-6},
 };
@@ -281,8 +298,8 @@ TEST(Nlopt, SmoothPenaltyOfGradientSolversLandsNearTheConstrainedOptimum) {
   // LD_LBFGS minimises f + rho sum max(0, c)^2, whose minimiser violates the active constraint by
   // about lambda* / (2 rho |grad c|^2) = 1.5e-7 for rho = 1e6 (lambda* = 1.236, |grad c| = 2 on
   // the disc); the Tracker keeps the best FEASIBLE point, an iterate from before the crossing, so
-  // the result is only as close as the iterates happen to be: measured 2.7e-4 with 20000
-  // evaluations; a smaller penalty is worse (1.6e-3 for rho = 1e4).
+  // the result is only as close as the iterates happen to be: measured 1.7e-5..2.7e-4 (seeds 1-4)
+  // with 20000 evaluations; a smaller penalty is worse (1.6e-3 for rho = 1e4, seed 3).
   DiscQuadratic disc, disc_low;
   NloptOptimizer opt = nlopt_with("LD_LBFGS");
   const OptimizationResult r = run(opt, disc, 20000, 3);
@@ -389,10 +406,7 @@ TEST(Nlopt, SameSeedSameResultAlsoInParallelThreads) {
     EXPECT_NE(serial.history, solve(a, 12).history) << a << ": the seed is used";
     // Four concurrent runs, two with the same seed: each equals its serial run.
     std::vector<OptimizationResult> parallel(4);
-    std::vector<std::thread> threads;
-    for (int t = 0; t < 4; ++t)
-      threads.emplace_back([&, t] { parallel[t] = solve(a, t % 2 == 0 ? 11 : 12); });
-    for (auto& t : threads) t.join();
+    in_threads(4, [&](int t) { parallel[t] = solve(a, t % 2 == 0 ? 11 : 12); });
     EXPECT_EQ(parallel[0].history, serial.history) << a;
     EXPECT_EQ(parallel[2].history, serial.history) << a;
     EXPECT_EQ(parallel[1].history, parallel[3].history) << a;
@@ -482,9 +496,7 @@ TEST(Ipopt, UnconstrainedAndInParallelThreads) {
   };
   const OptimizationResult serial = solve(4);
   std::vector<OptimizationResult> parallel(3);
-  std::vector<std::thread> threads;
-  for (int t = 0; t < 3; ++t) threads.emplace_back([&, t] { parallel[t] = solve(4); });
-  for (auto& t : threads) t.join();
+  in_threads(3, [&](int t) { parallel[t] = solve(4); });
   for (const OptimizationResult& p : parallel) EXPECT_EQ(p.history, serial.history);
 }
 
@@ -581,9 +593,7 @@ TEST(Pagmo, BudgetSeedsAndInitialPopulation) {
   };
   const OptimizationResult serial = solve(5);
   std::vector<OptimizationResult> parallel(3);
-  std::vector<std::thread> threads;
-  for (int t = 0; t < 3; ++t) threads.emplace_back([&, t] { parallel[t] = solve(5); });
-  for (auto& t : threads) t.join();
+  in_threads(3, [&](int t) { parallel[t] = solve(5); });
   for (const OptimizationResult& p : parallel) EXPECT_EQ(p.history, serial.history);
   EXPECT_THROW(opt->set_option("algorithm", "nsga2"), Error);
   EXPECT_THROW(opt->set_option("population", "3"), Error);

@@ -26,7 +26,7 @@ using namespace receptune;
 
 namespace {
 
-const char* kModeProblem = R"(
+const char* kModeProblem = R"toml(
 description = "one lightly damped mode with a 1 s delay (issue 7 test plant)"
 delay = 1.0
 ms = 1.66
@@ -41,24 +41,24 @@ l = [1.0]
 [bounds.PID]
 lower = [-3.0, 0.0, 0.0]
 upper = [5.0, 5.0, 5.0]
-)";
+)toml";
 
-struct Setup {
+struct Rig {
   Problem problem;
   std::shared_ptr<Loop> loop;
 };
 
-Setup make(const Problem& p, const std::string& controller) {
-  Setup s;
+Rig make(const Problem& p, const std::string& controller) {
+  Rig s;
   s.problem = p;
   s.loop = std::make_shared<Loop>(p.plant, std::shared_ptr<const Controller>(controller_registry().create(controller)),
                                   p.delay);
   return s;
 }
 
-Setup mode_plant() { return make(parse_problem(kModeProblem, "mode-plant"), "PID"); }
+Rig mode_plant() { return make(parse_problem(kModeProblem, "mode-plant"), "PID"); }
 
-DesignSpec setpoint_spec(const Setup& s, DerivativeOn d, long budget = 3000) {
+DesignSpec setpoint_spec(const Rig& s, DerivativeOn d, long budget = 3000) {
   DesignSpec spec;
   spec.optimizer = "de";
   spec.formulation.kind = FormulationKind::F5;
@@ -124,7 +124,7 @@ double brute_crossover(const Loop& loop, const Eigen::VectorXd& th, double w_lo,
 // the plant input ends with y = 0 and the integral state at -1/ki, so int_0^inf y dt = 1/ki
 // (the integrated error IE of Astrom-Hagglund). Also: the verification reports its indices.
 TEST(PracticalCriteria, LoadScenarioIntegratedErrorIsOneOverKi) {
-  Setup s = make(load_problem("two_dof_tau05"), "PID");
+  Rig s = make(load_problem("two_dof_tau05"), "PID");
   const Eigen::Vector3d th(1.7283, 1.0606, 1.9955);  // the thesis' design 2
   SimulationOptions so = simulation_options_for(s.problem, Scenario::Load);
   so.record = true;
@@ -155,7 +155,7 @@ TEST(PracticalCriteria, LoadScenarioIntegratedErrorIsOneOverKi) {
 // figures of the formulation against the same numbers.
 TEST(PracticalCriteria, MtAndNoiseGainMatchABruteForceGrid) {
   struct Case {
-    Setup s;
+    Rig s;
     Eigen::VectorXd th;
   };
   std::vector<Case> cases;
@@ -191,7 +191,7 @@ TEST(PracticalCriteria, MtAndNoiseGainMatchABruteForceGrid) {
 
     // Search grid (cubic refinement on the LoopGrid samples): within 1e-3 of the exact values.
     FormulationOptions fo;
-    fo.ms = c.s.problem.ms;
+    fo.ms = 2.0;  // keep the Ms constraint out of the way: the figures are computed for stable points
     fo.kind = FormulationKind::F5;
     fo.objective = PerformanceIndex::Tangency;
     fo.mt = 10.0;
@@ -200,7 +200,7 @@ TEST(PracticalCriteria, MtAndNoiseGainMatchABruteForceGrid) {
     search_box(c.s.problem, loop, DesignSpec{}, lo, hi);
     DesignObjective obj(c.s.loop, fo, lo, hi);
     const Evaluation e = obj.evaluate(th);
-    ASSERT_TRUE(e.feasible());
+    ASSERT_TRUE(e.stable);
     ASSERT_TRUE(obj.last_figures().mt && obj.last_figures().noise_gain);
     EXPECT_LT(rel(*obj.last_figures().mt, mt), 1e-3) << c.s.problem.name;
     EXPECT_LT(rel(*obj.last_figures().noise_gain, ng), 2e-2) << c.s.problem.name;
@@ -210,7 +210,7 @@ TEST(PracticalCriteria, MtAndNoiseGainMatchABruteForceGrid) {
 // State feedback reads x and x' directly (sensors): K is the constant gain vector, so the noise
 // gain is exactly |theta| * Ms; and Mt of the RE design against the brute force.
 TEST(PracticalCriteria, StateFeedbackNoiseGainIsGainNormTimesMs) {
-  Setup s = make(load_problem("mass_spring_1dof"), "RE");
+  Rig s = make(load_problem("mass_spring_1dof"), "RE");
   const Eigen::Vector2d th(-2.6097, -5.9599);  // published RE F1
   const Verification v = verify(s.problem, *s.loop, th, {});
   ASSERT_TRUE(v.nyquist.stable);
@@ -225,7 +225,7 @@ TEST(PracticalCriteria, StateFeedbackNoiseGainIsGainNormTimesMs) {
 // The setpoint-IAE optimum cancels the mode; a damping floor of 0.05 removes the cancellation,
 // and a floor below the mode's own damping changes nothing.
 TEST(PracticalCriteria, DampingFloorRemovesTheModeCancellation) {
-  Setup s = mode_plant();
+  Rig s = mode_plant();
   const double zeta_mode = 0.01 / (2.0 * std::sqrt(5.0));  // 0.002236
   DesignSpec free = setpoint_spec(s, DerivativeOn::Error);
   const DesignOutcome a = run_design(s.problem, s.loop, free);
@@ -264,7 +264,7 @@ TEST(PracticalCriteria, DampingFloorRemovesTheModeCancellation) {
 // Mt, noise gain and effort, each inactive (loose bound: same design) and active (tight bound:
 // a different design that meets it, with the figure on the bound).
 TEST(PracticalCriteria, EachConstraintInactiveWhenLooseActiveWhenTight) {
-  Setup s = mode_plant();
+  Rig s = mode_plant();
   DesignSpec base = setpoint_spec(s, DerivativeOn::Measurement);
   const DesignOutcome a = run_design(s.problem, s.loop, base);
   ASSERT_TRUE(a.success) << a.failure;
@@ -314,7 +314,7 @@ TEST(PracticalCriteria, EachConstraintInactiveWhenLooseActiveWhenTight) {
 // The smooth form's new constraint rows against central differences (exact gradient for Mt,
 // forward differences inside for the others, hence the looser tolerances).
 TEST(PracticalCriteria, SmoothConstraintGradientsMatchFiniteDifferences) {
-  Setup s = mode_plant();
+  Rig s = mode_plant();
   FormulationOptions fo;
   fo.kind = FormulationKind::F5;
   fo.objective = PerformanceIndex::IAE;

@@ -284,10 +284,14 @@ Suite load_suite(const std::string& path) {
   return parse_suite(ss.str(), path, p.has_parent_path() ? p.parent_path().string() : ".");
 }
 
+std::string budget_text(const Suite& suite) {
+  return std::to_string(suite.budget.evaluations > 0 ? suite.budget.evaluations : kUnlimitedEvaluations);
+}
+
 DesignText run_design_text(const Problem& problem, const Suite& suite, const BenchCell& cell, std::uint64_t seed) {
   DesignText t = design_text_from_problem(problem);
   merge(t, cell.options);
-  t.values["budget"] = std::to_string(suite.budget.evaluations > 0 ? suite.budget.evaluations : kUnlimitedEvaluations);
+  t.values["budget"] = budget_text(suite);
   // Always set: a problem's own [design] time_limit must not leak into a bench run.
   t.values["time_limit"] = exact_number_text(suite.budget.time_limit_s);
   t.values["seed"] = std::to_string(seed);

@@ -79,6 +79,9 @@ void validate_suite(const Suite& suite);
 /// Every run of the suite, cell by cell, seeds in the order given.
 std::vector<BenchRun> expand_runs(const Suite& suite);
 
+/// The suite's evaluation budget as the design option text ("budget" of DesignText).
+std::string budget_text(const Suite& suite);
+
 /// The complete design options of one run: the problem's [design] table, then the cell's
 /// options, the shared budget and the seed (later wins). Exactly what `receptune design` would
 /// use with the same options on the command line.

@@ -77,7 +77,7 @@ History history_of(const nlohmann::json& r) {
   return h;
 }
 
-/// "chain_2" < "chain_10": digit runs compare as numbers.
+/// "chain_2" < "chain_10": digit runs compare as numbers; a strict weak order on distinct names.
 bool natural_less(const std::string& a, const std::string& b) {
   size_t i = 0, j = 0;
   while (i < a.size() && j < b.size()) {
@@ -98,7 +98,8 @@ bool natural_less(const std::string& a, const std::string& b) {
       ++j;
     }
   }
-  return a.size() - i < b.size() - j;
+  if (a.size() - i != b.size() - j) return a.size() - i < b.size() - j;
+  return a < b;  // equal as numbers ("5" and "05"): still distinct names
 }
 struct NaturalLess {
   bool operator()(const std::string& a, const std::string& b) const { return natural_less(a, b); }

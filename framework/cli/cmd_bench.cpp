@@ -98,18 +98,16 @@ int summarize_cmd(const std::string& dir) {
 /// Rank 0: the runs still to do, after checking what DIR/runs.jsonl already holds.
 std::vector<long> pending_runs(const Suite& suite, const std::vector<BenchRun>& runs, const RecordFile& existing) {
   std::set<std::string> done;
+  const std::string want = budget_text(suite);
   for (const auto& r : existing.records) {
     done.insert(record_key(r));
     // A resumed bench must not mix budgets.
-    const std::string cell = r.value("cell", std::string());
-    for (const auto& c : suite.cells)
-      if (c.id == cell && r.contains("design_text")) {
-        const auto& v = r["design_text"]["values"];
-        const std::string want = run_design_text(Problem{}, suite, c, 0).values.at("budget");
-        if (v.value("budget", want) != want)
-          throw Error("runs.jsonl was written with a budget of " + v.value("budget", std::string("?")) +
-                      " evaluations, this suite gives " + want + "; use another --out");
-      }
+    if (r.contains("design_text") && r["design_text"].contains("values")) {
+      const auto& v = r["design_text"]["values"];
+      if (v.value("budget", want) != want)
+        throw Error("runs.jsonl was written with a budget of " + v.value("budget", std::string("?")) +
+                    " evaluations, this suite gives " + want + "; use another --out");
+    }
   }
   std::vector<long> todo;
   for (size_t i = 0; i < runs.size(); ++i)

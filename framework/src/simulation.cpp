@@ -547,8 +547,6 @@ void Simulator::build_discretisation(const ControllerStateSpace& law) {
   cache_Bz_ = law.Bz;
   cache_Br_ = law.Br;
   have_disc_ = true;
-  X_.resize(N);
-  Xn_.resize(N);
 }
 
 SimulationResult Simulator::simulate(const Eigen::VectorXd& theta) {
@@ -590,7 +588,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law) {
   }
 
   // Initial state.
-  Eigen::VectorXd& X = X_;
+  Eigen::VectorXd X;
   X.setZero(N);
   if (opt_.scenario == Scenario::Regulation) {
     if (opt_.x0.size()) X.head(n) = opt_.x0;

@@ -162,20 +162,16 @@ class Simulator {
   long steps_ = 0;
   double compliance_ = 1.0;
 
-  // ---- discretisation cache (depends on A, Bz, Br of the law only, or on everything if tau = 0)
+  // ---- discretisation cache: depends on the law's (A, Bz, Br) only (tau > 0)
   bool have_disc_ = false;
   Eigen::MatrixXd cache_A_, cache_Bz_;
   Eigen::VectorXd cache_Br_;
-  Eigen::RowVectorXd cache_out_;  // tau = 0 only: closed-loop output map used to build it
-  double cache_J_ = 0.0, cache_Dr_ = 0.0;
   int N_ = 0;              // augmented state size 2n + nc
   Eigen::MatrixXd F_;      // N x N
   Eigen::VectorXd G_, E_;  // N
-  Eigen::MatrixXd Phi_;    // e^{F h} (tau > 0) or the closed-loop e^{Fcl h} (tau = 0)
-  Eigen::MatrixXd Gam_;    // N x 5: Hermite inputs w0, h w0', w1, h w1', then r (tau > 0)
-                           // tau = 0: column 0 = constant-input response (r and d combined)
-  // ---- work buffers
-  Eigen::VectorXd X_, Xn_;
+  Eigen::MatrixXd Phi_;    // e^{F h}
+  Eigen::MatrixXd Gam_;    // N x 5: responses to the Hermite inputs w0, h w0', w1, h w1', and to r
+  // ---- work buffers (sized once; reused by every run)
   std::vector<double> ring_;   // 4 per step: v_start, dv_start, v_end, dv_end
   std::vector<double> ytrace_;  // 4 per step: e0, de0, e1, de1 (for the settling post-pass)
 };
