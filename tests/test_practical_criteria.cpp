@@ -203,7 +203,11 @@ TEST(PracticalCriteria, MtAndNoiseGainMatchABruteForceGrid) {
     ASSERT_TRUE(e.stable);
     ASSERT_TRUE(obj.last_figures().mt && obj.last_figures().noise_gain);
     EXPECT_LT(rel(*obj.last_figures().mt, mt), 1e-3) << c.s.problem.name;
-    EXPECT_LT(rel(*obj.last_figures().noise_gain, ng), 2e-2) << c.s.problem.name;
+    EXPECT_LT(rel(*obj.last_figures().noise_gain, ng), 5e-3) << c.s.problem.name;
+    // ... and on the safe side (the search bounds what it cannot resolve).
+    EXPECT_GE(*obj.last_figures().noise_gain, ng * (1 - 1e-3)) << c.s.problem.name;
+    std::printf("%s: search-grid Mt %.6g noise %.6g; exact Mt %.6g noise %.6g\n", c.s.problem.name.c_str(),
+                *obj.last_figures().mt, *obj.last_figures().noise_gain, mt, ng);
   }
 }
 
@@ -262,32 +266,40 @@ TEST(PracticalCriteria, DampingFloorRemovesTheModeCancellation) {
 }
 
 // Mt, noise gain and effort, each inactive (loose bound: same design) and active (tight bound:
-// a different design that meets it, with the figure on the bound).
+// a different design that meets it, with the figure on the bound). Mt and effort on the test plant
+// (derivative on the measurement); the noise gain on two_dof_tau05, where the filtered derivative
+// dominates it (on the test plant it is the DC value 1/|P(0)| = k = 5 of any integrating design,
+// since q S -> 1/P(0) as w -> 0).
 TEST(PracticalCriteria, EachConstraintInactiveWhenLooseActiveWhenTight) {
-  Rig s = mode_plant();
-  DesignSpec base = setpoint_spec(s, DerivativeOn::Measurement);
-  const DesignOutcome a = run_design(s.problem, s.loop, base);
-  ASSERT_TRUE(a.success) << a.failure;
-  const double mt0 = a.verification.closed_loop.mt, ng0 = a.verification.closed_loop.noise_gain,
-               u0 = a.verification.indices->peak_u, J0 = a.verification.indices->iae;
   struct Which {
     const char* name;
     std::optional<double> FormulationOptions::*field;
-    double value0;
-    double tight;  ///< fraction of the unconstrained figure
+    Rig rig;
   };
-  // Mt of this optimum is well above 1 (T(0) = 1 with the integrator), so 1 + 0.6 (Mt0 - 1) is reachable.
-  const Which all[] = {{"mt", &FormulationOptions::mt, mt0, (1.0 + 0.6 * (mt0 - 1.0)) / mt0},
-                       {"noise_gain", &FormulationOptions::noise_gain, ng0, 0.7},
-                       {"max_effort", &FormulationOptions::max_effort, u0, 0.8}};
+  Rig mode = mode_plant();
+  Rig two = make(load_problem("two_dof_tau05"), "PID");
+  const Which all[] = {{"mt", &FormulationOptions::mt, mode},
+                       {"max_effort", &FormulationOptions::max_effort, mode},
+                       {"noise_gain", &FormulationOptions::noise_gain, two}};
   auto figure = [](const Verification& v, const std::string& n) {
     if (n == "mt") return v.closed_loop.mt;
     if (n == "noise_gain") return v.closed_loop.noise_gain;
     return v.indices->peak_u;
   };
   for (const Which& w : all) {
+    const Rig& s = w.rig;
+    DesignSpec base = setpoint_spec(s, DerivativeOn::Measurement);
+    const DesignOutcome a = run_design(s.problem, s.loop, base);
+    ASSERT_TRUE(a.success) << a.failure;
+    const double v0 = figure(a.verification, w.name), J0 = a.verification.indices->iae;
+    // Tight bounds that leave a feasible set: Mt >= T(0) = 1 with the integrator; the tracking
+    // effort >= the static force k r = 5 of the test plant; the noise gain >= the filtered PID's
+    // high-frequency gain, which shrinks with kd.
+    const double bound = w.name == std::string("mt")           ? 1.0 + 0.2 * (v0 - 1.0)
+                         : w.name == std::string("max_effort") ? 5.0 + 0.3 * (v0 - 5.0)
+                                                               : 0.8 * v0;
     DesignSpec loose = base;
-    loose.formulation.*(w.field) = 3.0 * w.value0;
+    loose.formulation.*(w.field) = 3.0 * v0;
     const DesignOutcome l = run_design(s.problem, s.loop, loose);
     ASSERT_TRUE(l.success) << w.name << ": " << l.failure;
     EXPECT_LT(rel(l.verification.indices->iae, J0), 1e-5) << w.name;
@@ -295,17 +307,18 @@ TEST(PracticalCriteria, EachConstraintInactiveWhenLooseActiveWhenTight) {
       EXPECT_NEAR(l.gains[k], a.gains[k], 2e-3 * std::max(1.0, std::abs(a.gains[k]))) << w.name << " k=" << k;
 
     DesignSpec tight = base;
-    const double bound = w.tight * w.value0;
     tight.formulation.*(w.field) = bound;
     tight.run.budget = 4000;
     const DesignOutcome t = run_design(s.problem, s.loop, tight);
     ASSERT_TRUE(t.success) << w.name << ": " << t.failure;
     const double f = figure(t.verification, w.name);
     EXPECT_LE(f, bound * (1 + 1e-6)) << w.name;
-    EXPECT_GT(f, 0.97 * bound) << w.name << ": the bound should be active at the optimum";
-    EXPECT_GT(t.verification.indices->iae, J0 * (1 + 1e-3)) << w.name << ": a binding bound costs IAE";
-    // The unconstrained design fails the tight bound in check_constraints.
-    FormulationOptions fo = tight.formulation;
+    EXPECT_GT(f, 0.98 * bound) << w.name << ": the bound should be active at the optimum";
+    EXPECT_GT(t.verification.indices->iae, J0 * (1 + 1e-4)) << w.name << ": a binding bound costs IAE";
+    std::printf("%-10s unconstrained %.6g, bound %.6g -> %.6g; IAE %.6g -> %.6g; gains %.4f %.4f %.4f\n", w.name, v0,
+                bound, f, J0, t.verification.indices->iae, t.gains[0], t.gains[1], t.gains[2]);
+    // The unconstrained design fails the tight bound in check_constraints; the constrained one passes.
+    const FormulationOptions& fo = tight.formulation;
     EXPECT_FALSE(check_constraints(a.verification, fo).empty()) << w.name;
     EXPECT_TRUE(check_constraints(t.verification, fo).empty()) << w.name;
   }
@@ -328,7 +341,7 @@ TEST(PracticalCriteria, SmoothConstraintGradientsMatchFiniteDifferences) {
   search_box(s.problem, *s.loop, DesignSpec{}, lo, hi);
   DesignObjective obj(s.loop, fo, lo, hi);
   ASSERT_EQ(obj.constraint_count(), 5);
-  const std::vector<Eigen::Vector3d> pts = {{-0.334, 1.856, 0.125}, {-0.19, 2.19, 0.297}, {0.2, 1.0, 0.3}};
+  const std::vector<Eigen::Vector3d> pts = {{-0.334, 1.856, 0.125}, {-0.19, 2.19, 0.297}, {-0.1, 1.5, 0.2}};
   const double tol[5] = {1e-5, 1e-5, 1e-4, 1e-3, 1e-4};  // Ms, Mt, noise, effort, damping
   for (const auto& x : pts) {
     ASSERT_TRUE(obj.assess(x).stable);

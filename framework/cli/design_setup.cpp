@@ -108,7 +108,12 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   j["optimizer"] = out.optimizer;
   j["optimizer_options"] = out.optimizer_options;
   j["formulation"] = to_string(spec.formulation.kind);
-  j["objective"] = to_string(spec.formulation.objective);
+  // The objective actually minimised: F1/F2 are tangency formulations whatever --objective says.
+  const FormulationKind k = spec.formulation.kind;
+  j["objective"] = k == FormulationKind::F1 ? "tangency"
+                   : k == FormulationKind::F2 ? "tangency+real-axis"
+                   : k == FormulationKind::F4 ? "alpha*tangency+(1-alpha)*" + to_string(spec.formulation.objective)
+                                              : to_string(spec.formulation.objective);
   j["design_scenario"] = to_string(spec.formulation.simulation.scenario);
   nlohmann::json cons = nlohmann::json::object();
   const FormulationOptions& f = spec.formulation;

@@ -116,14 +116,25 @@ void NoiseTransfer::set_gains(const Eigen::VectorXd& theta, double crossover) {
 }
 
 double NoiseTransfer::magnitude(double w) const {
+  return kind_ == Kind::Pid ? std::sqrt(magnitude_squared(w)) : magnitude_general(w);
+}
+
+double NoiseTransfer::magnitude_squared(double w) const {
+  if (kind_ != Kind::Pid) {
+    const double m = magnitude_general(w);
+    return m * m;
+  }
+  // q_f(jw) = kp + ki/(jw) + kd jw f + ka (jw)^2 f^2,  f = 1 / (1 + jw Tf)
+  const cplx s(0.0, w);
+  const cplx f = tf_ > 0 ? 1.0 / (1.0 + s * tf_) : cplx(1.0);
+  cplx q = kp_ + kd_ * s * f + ka_ * s * s * f * f;
+  if (ki_ != 0.0) q += cplx(0.0, -ki_ / w);
+  return std::norm(q);
+}
+
+double NoiseTransfer::magnitude_general(double w) const {
   switch (kind_) {
-    case Kind::Pid: {
-      const cplx s(0.0, w);
-      const cplx f = tf_ > 0 ? 1.0 / (1.0 + s * tf_) : cplx(1.0);
-      cplx q = kp_ + kd_ * s * f + ka_ * s * s * f * f;
-      if (ki_ != 0.0) q += ki_ / s;
-      return std::abs(q);
-    }
+    case Kind::Pid: return std::sqrt(magnitude_squared(w));
     case Kind::StateLaw: {
       if (A_.rows() == 0) return Dz_.norm();
       const Eigen::MatrixXcd R = cplx(0.0, w) * Eigen::MatrixXcd::Identity(A_.rows(), A_.cols()) - A_;
@@ -159,7 +170,7 @@ std::string NoiseTransfer::assumption() const {
 double sampled_crossover(const double* w, const cplx* L, long n) {
   if (n < 1) throw Error("gain crossover: empty grid");
   for (long i = n - 2; i >= 0; --i) {
-    const double a = std::abs(L[i]), b = std::abs(L[i + 1]);
+    const double a = std::norm(L[i]), b = std::norm(L[i + 1]);  // squared: no root per sample
     if ((a >= 1.0) != (b >= 1.0) && a > 0 && b > 0 && w[i] > 0) {
       // log|L| linear in log w between the samples
       const double t = std::log(a) / (std::log(a) - std::log(b));
@@ -168,7 +179,7 @@ double sampled_crossover(const double* w, const cplx* L, long n) {
   }
   long best = 0;
   for (long i = 1; i < n; ++i)
-    if (std::abs(L[i]) > std::abs(L[best])) best = i;
+    if (std::norm(L[i]) > std::norm(L[best])) best = i;
   // |L| >= 1 everywhere cannot happen for a strictly proper loop; then the top sample is used.
   return w[best] > 0 ? w[best] : (n > 1 ? w[1] : 1.0);
 }
@@ -183,50 +194,77 @@ GridClosedLoopGains::GridClosedLoopGains(std::vector<double> w, const std::vecto
 }
 
 // Max over the samples of g(L_i, w_i), then near every sample within 5 % of it the cubic through
-// four neighbouring samples is maximised by golden section on each adjacent interval.
+// four neighbouring samples is maximised by golden section on each adjacent interval. `g2` returns
+// the SQUARE of the quantity (no square root per sample: this runs once per candidate); each
+// sample's value is computed once into the work buffer.
 template <class G>
-double GridClosedLoopGains::refined_peak(const Eigen::VectorXcd& L, G&& g) const {
+double GridClosedLoopGains::refined_peak(const Eigen::VectorXcd& L, G&& g2) const {
   const Eigen::Index N = L.size();
+  work_.resize(static_cast<size_t>(N));
   double best = 0.0;
-  for (Eigen::Index i = 0; i < N; ++i) best = std::max(best, g(L[i], w_[static_cast<size_t>(i)]));
+  for (Eigen::Index i = 0; i < N; ++i) {
+    const double v = g2(L[i], w_[static_cast<size_t>(i)]);
+    work_[static_cast<size_t>(i)] = v;
+    best = std::max(best, v);
+  }
   if (!std::isfinite(best)) return best;
-  const double level = best / 1.05;
+  const double level = best / (1.05 * 1.05);
   double refined = best;
   for (Eigen::Index i = 1; i + 1 < N; ++i) {
-    const double gi = g(L[i], w_[static_cast<size_t>(i)]);
-    if (gi < level) continue;
-    if (gi < g(L[i - 1], w_[static_cast<size_t>(i - 1)]) || gi < g(L[i + 1], w_[static_cast<size_t>(i + 1)])) continue;
+    const double gi = work_[static_cast<size_t>(i)];
+    if (gi < level || gi < work_[static_cast<size_t>(i - 1)] || gi < work_[static_cast<size_t>(i + 1)]) continue;
     for (int side = -1; side <= 0; ++side) {
       const Eigen::Index j0 = i + side - 1;
       if (j0 < 0 || j0 + 3 >= N || !stencil_ok_[static_cast<size_t>(j0)]) continue;
       const double* ws = &w_[static_cast<size_t>(j0)];
       const cplx* Ls = &L[j0];
       double arg;
-      const double v = golden_max([&](double x) { return g(cubic_at(ws, Ls, x), x); }, w_[static_cast<size_t>(i + side)],
+      const double v = golden_max([&](double x) { return g2(cubic_at(ws, Ls, x), x); }, w_[static_cast<size_t>(i + side)],
                                   w_[static_cast<size_t>(i + side + 1)], arg);
       refined = std::max(refined, v);
     }
   }
-  return refined;
+  return std::sqrt(refined);
 }
 
 double GridClosedLoopGains::mt(const Eigen::VectorXcd& L, double high_frequency_gain) const {
-  double m = refined_peak(L, [](cplx l, double) { return t_mag(l); });
+  double m = refined_peak(L, [](cplx l, double) {
+    const double d = std::norm(1.0 + l);
+    return d > 0 ? std::norm(l) / d : kInf;
+  });
   if (neutral_ && high_frequency_gain > 0)
     m = std::max(m, high_frequency_gain < 1.0 ? high_frequency_gain / (1.0 - high_frequency_gain) : kInf);
   return m;
 }
 
-double GridClosedLoopGains::noise_gain(const Eigen::VectorXcd& L, const NoiseTransfer& K,
-                                       double high_frequency_gain) const {
-  double m = refined_peak(L, [&K](cplx l, double w) {
-    const double d = std::abs(1.0 + l);
-    return d > 0 ? K.magnitude(w) / d : kInf;
+// Beyond the grid the phase of L is not resolved: on [w_i, w_{i+1}] (grid top, tail samples,
+// then infinity) |K S| <= |K(w_{i+1})| / (1 - max(|L(w_i)|, |L(w_{i+1})|)), given |K| increasing
+// and |L| decreasing there (filtered PID and state laws above the loop's modes). Neutral loops:
+// |L| -> |J|, which bounds |L| from below, so the last term uses max(|L_end|, |J|).
+double GridClosedLoopGains::tail_bound(const Eigen::VectorXcd& L, const NoiseTransfer& K, double high_frequency_gain,
+                                       const Eigen::VectorXcd* L_tail, std::vector<double>* out) const {
+  double bound = 0.0;
+  double l_prev = std::abs(L[L.size() - 1]);
+  auto add = [&](double k, double l) {
+    const double m = std::max(l_prev, l);
+    const double b = m < 1.0 ? k / (1.0 - m) : kInf;
+    bound = std::max(bound, b);
+    if (out) out->push_back(b);
+    l_prev = l;
+  };
+  if (L_tail)
+    for (size_t i = 0; i < tail_.size(); ++i) add(K.magnitude(tail_[i]), std::abs((*L_tail)[static_cast<Eigen::Index>(i)]));
+  add(K.limit(), neutral_ ? std::max(l_prev, high_frequency_gain) : l_prev);
+  return bound;
+}
+
+double GridClosedLoopGains::noise_gain(const Eigen::VectorXcd& L, const NoiseTransfer& K, double high_frequency_gain,
+                                       const Eigen::VectorXcd* L_tail) const {
+  const double m = refined_peak(L, [&K](cplx l, double w) {
+    const double d = std::norm(1.0 + l);
+    return d > 0 ? K.magnitude_squared(w) / d : kInf;
   });
-  // Beyond the grid |L| keeps below its last sample (strictly proper) or |J| (neutral).
-  const double reach = neutral_ ? high_frequency_gain : std::abs(L[L.size() - 1]);
-  const double tail = reach < 1.0 ? K.limit() / (1.0 - reach) : kInf;
-  return std::max(m, tail);
+  return std::max(m, tail_bound(L, K, high_frequency_gain, L_tail, nullptr));
 }
 
 double GridClosedLoopGains::smooth_mt(const Eigen::VectorXcd& L, const Eigen::MatrixXcd& phi, double rho,
@@ -262,18 +300,18 @@ double GridClosedLoopGains::smooth_mt(const Eigen::VectorXcd& L, const Eigen::Ma
 }
 
 double GridClosedLoopGains::smooth_noise_gain(const Eigen::VectorXcd& L, const NoiseTransfer& K,
-                                              double high_frequency_gain, double rho) const {
+                                              double high_frequency_gain, double rho,
+                                              const Eigen::VectorXcd* L_tail) const {
   const Eigen::Index N = L.size();
-  std::vector<double> v(static_cast<size_t>(N) + 1);
+  std::vector<double> v(static_cast<size_t>(N));
   double vmax = -kInf;
   for (Eigen::Index i = 0; i < N; ++i) {
-    const double d = std::abs(1.0 + L[i]);
-    const double x = d > 0 ? K.magnitude(w_[static_cast<size_t>(i)]) / d : kInf;
-    v[static_cast<size_t>(i)] = x > 0 ? std::log(x) : -kInf;
+    const double d = std::norm(1.0 + L[i]);
+    v[static_cast<size_t>(i)] = d > 0 ? 0.5 * std::log(K.magnitude_squared(w_[static_cast<size_t>(i)]) / d) : kInf;
   }
-  const double reach = neutral_ ? high_frequency_gain : std::abs(L[N - 1]);
-  const double tail = reach < 1.0 ? K.limit() / (1.0 - reach) : kInf;
-  v[static_cast<size_t>(N)] = tail > 0 ? std::log(tail) : -kInf;
+  const size_t first_tail = v.size();
+  tail_bound(L, K, high_frequency_gain, L_tail, &v);
+  for (size_t i = first_tail; i < v.size(); ++i) v[i] = v[i] > 0 ? std::log(v[i]) : -kInf;
   for (double x : v) vmax = std::max(vmax, x);
   if (!std::isfinite(vmax)) return vmax > 0 ? 1e12 : 0.0;
   double S = 0.0;
@@ -345,7 +383,12 @@ ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::Vect
     }
   }
   NoiseTransfer K(loop, filter_factor);
-  K.set_gains(theta, out.crossover);
+  try {
+    K.set_gains(theta, out.crossover);
+  } catch (const Error& e) {
+    out.noise_assumption = std::string("noise gain not computed: ") + e.what();
+    return out;
+  }
   out.filter_time_constant = K.filter_time_constant();
   out.noise_assumption = K.assumption();
   std::vector<double> ww = w;

@@ -132,7 +132,26 @@ void DesignObjective::init_practical() {
   if (o_.noise_gain) {
     noise_ = std::make_unique<NoiseTransfer>(*loop_, o_.noise_filter);
     ws2_ = grid_->make_workspace();
+    // Three decades beyond the grid's top, 40 points per decade: the grid stops where |L| is small
+    // for every candidate, but the filtered controller's |K| still grows there.
+    if (grid_->linear() && loop_->plant().evaluates_off_axis()) {
+      const double top = grid_->frequencies().back();
+      std::vector<double> wt;
+      for (int k = 1; k <= 120; ++k) wt.push_back(top * std::pow(10.0, k / 40.0));
+      tail_phi_.resize(static_cast<Eigen::Index>(wt.size()), loop_->gains());
+      for (size_t i = 0; i < wt.size(); ++i)
+        tail_phi_.row(static_cast<Eigen::Index>(i)) = loop_->regressor(cplx(0.0, wt[i])).transpose();
+      tail_L_.resize(static_cast<Eigen::Index>(wt.size()));
+      cl_->set_tail(std::move(wt));
+    }
   }
+}
+
+const Eigen::VectorXcd* DesignObjective::tail_loop(const Eigen::VectorXd& x) {
+  if (tail_phi_.rows() == 0) return nullptr;
+  ws2_.theta = x.cast<cplx>();
+  tail_L_.noalias() = tail_phi_ * ws2_.theta;
+  return &tail_L_;
 }
 
 GridAssessment DesignObjective::assess(const Eigen::VectorXd& x) {
@@ -225,7 +244,7 @@ double DesignObjective::practical_violation(const Eigen::VectorXd& x, const Grid
   }
   if (o_.noise_gain) {
     noise_->set_gains(x, cl_->crossover(ws_.L));
-    const double g = cl_->noise_gain(ws_.L, *noise_, a.high_frequency_gain);
+    const double g = cl_->noise_gain(ws_.L, *noise_, a.high_frequency_gain, tail_loop(x));
     figures_.noise_gain = g;
     v += excess(g, *o_.noise_gain);
   }
@@ -261,7 +280,7 @@ double DesignObjective::smooth_noise_at(const Eigen::VectorXd& x, LoopGrid::Work
   GridAssessment a;
   grid_->assess(x, ws, a);
   noise_->set_gains(x, cl_->crossover(ws.L));
-  return cl_->smooth_noise_gain(ws.L, *noise_, a.high_frequency_gain, o_.softmin_rho);
+  return cl_->smooth_noise_gain(ws.L, *noise_, a.high_frequency_gain, o_.softmin_rho, tail_loop(x));
 }
 
 int DesignObjective::constraint_count() const {

@@ -18,8 +18,12 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   v.nyquist = analyze_nyquist(loop, theta, no);
   v.ms_target = problem.ms;
   v.ms_met = v.nyquist.stable && v.nyquist.ms <= problem.ms * (1.0 + 1e-6);
-  v.closed_loop = exact_closed_loop_gains(loop, theta, v.nyquist, options.noise_filter);
-  v.notes.push_back(v.closed_loop.noise_assumption);
+  try {
+    v.closed_loop = exact_closed_loop_gains(loop, theta, v.nyquist, options.noise_filter);
+    v.notes.push_back(v.closed_loop.noise_assumption);
+  } catch (const Error& e) {
+    v.notes.push_back(std::string("Mt and noise gain not computed: ") + e.what());
+  }
   if (!options.nyquist.keep_curve) {
     v.nyquist.w.clear();
     v.nyquist.curve.clear();

@@ -29,6 +29,7 @@
 // interpolant of L like the minimum distance in loop_grid.cpp; no plant evaluation), and exactly
 // for verification (every local maximum of the Nyquist report's curve refined by Brent's method on
 // the exact L, the tail beyond the curve sampled, and the w -> inf limits added).
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -48,6 +49,7 @@ class NoiseTransfer {
   /// used by the PID filter only (must then be finite and > 0).
   void set_gains(const Eigen::VectorXd& theta, double crossover);
   double magnitude(double w) const;
+  double magnitude_squared(double w) const;  ///< |K(jw)|^2 (no root: the PID hot path)
   /// lim_{w -> inf} |K(jw)|; +inf when K is improper (then the noise gain is unbounded).
   double limit() const { return limit_; }
   /// Tf of the PID filter (0 for the other kinds).
@@ -57,6 +59,7 @@ class NoiseTransfer {
   std::string assumption() const;
 
  private:
+  double magnitude_general(double w) const;
   const Loop* loop_;
   Kind kind_ = Kind::Transfer;
   double N_ = 10.0;
@@ -84,9 +87,16 @@ class GridClosedLoopGains {
   /// sup |L / (1 + L)| from the samples L (size of the grid), refined near the largest samples;
   /// for neutral loops at least |J| / (1 - |J|), J = high_frequency_gain (the tail's supremum).
   double mt(const Eigen::VectorXcd& L, double high_frequency_gain) const;
-  /// sup |K| / |1 + L|, refined likewise, and the tail beyond the grid (|K(inf)| / (1 - |L|) with
-  /// |L| the last sample's, or 1 - |J| for neutral loops). `K` must have been set for these gains.
-  double noise_gain(const Eigen::VectorXcd& L, const NoiseTransfer& K, double high_frequency_gain) const;
+  /// Frequencies beyond the grid where the caller also supplies L (tail_frequencies()), for the
+  /// noise gain: |K| may keep growing above the grid's top, which was chosen for |L| only.
+  void set_tail(std::vector<double> w_tail) { tail_ = std::move(w_tail); }
+  const std::vector<double>& tail_frequencies() const { return tail_; }
+  /// sup |K| / |1 + L|, refined likewise, plus a bound over the band beyond the grid: where L is
+  /// not resolved in phase, |K(w)| / (1 - |L(w)|) (|K| increasing, |L| decreasing there), on the
+  /// tail samples `L_tail` (at tail_frequencies(); nullptr: none) and up to w = inf with the last
+  /// |L| (or |J| for neutral loops). `K` must have been set for these gains.
+  double noise_gain(const Eigen::VectorXcd& L, const NoiseTransfer& K, double high_frequency_gain,
+                    const Eigen::VectorXcd* L_tail = nullptr) const;
   double crossover(const Eigen::VectorXcd& L) const { return sampled_crossover(w_.data(), L.data(), L.size()); }
 
   /// Smooth upper bound of mt() on the samples (log-sum-exp soft-max with sharpness rho, exact
@@ -94,27 +104,32 @@ class GridClosedLoopGains {
   double smooth_mt(const Eigen::VectorXcd& L, const Eigen::MatrixXcd& phi, double rho, Eigen::VectorXd* grad) const;
   /// Smooth upper bound of the sampled noise gain (soft-max of log |K S| with sharpness rho).
   double smooth_noise_gain(const Eigen::VectorXcd& L, const NoiseTransfer& K, double high_frequency_gain,
-                           double rho) const;
+                           double rho, const Eigen::VectorXcd* L_tail = nullptr) const;
 
   const std::vector<double>& frequencies() const { return w_; }
 
  private:
   template <class G>
   double refined_peak(const Eigen::VectorXcd& L, G&& g) const;
+  /// The bound beyond the grid (see noise_gain), each term appended to `out` when non-null.
+  double tail_bound(const Eigen::VectorXcd& L, const NoiseTransfer& K, double high_frequency_gain,
+                    const Eigen::VectorXcd* L_tail, std::vector<double>* out) const;
   std::vector<double> w_;
+  std::vector<double> tail_;
+  mutable std::vector<double> work_;  ///< per-sample values (one object per thread, like the objective)
   std::vector<char> stencil_ok_;  ///< stencil j..j+3 free of axis poles
   bool neutral_;
 };
 
-/// Exact figures of a verified design.
+/// Exact figures of a verified design (NaN: not computed; the reports print null).
 struct ExactClosedLoopGains {
-  double mt = 0.0;
-  double w_mt = 0.0;          ///< where (inf: the neutral tail)
-  double noise_gain = 0.0;    ///< +inf when K is improper
-  double w_noise_gain = 0.0;  ///< where (inf: the high-frequency limit)
-  double crossover = 0.0;     ///< highest gain-crossover frequency (rad/s)
+  double mt = std::numeric_limits<double>::quiet_NaN();
+  double w_mt = std::numeric_limits<double>::quiet_NaN();          ///< where (inf: the neutral tail)
+  double noise_gain = std::numeric_limits<double>::quiet_NaN();    ///< +inf when K is improper
+  double w_noise_gain = std::numeric_limits<double>::quiet_NaN();  ///< where (inf: the high-frequency limit)
+  double crossover = std::numeric_limits<double>::quiet_NaN();     ///< highest gain-crossover frequency (rad/s)
   double filter_time_constant = 0.0;
-  std::string noise_assumption;
+  std::string noise_assumption;  ///< or why the noise gain was not computed
 };
 
 /// From the exact Nyquist report (needs its curve: NyquistOptions::keep_curve) and the exact L.

@@ -35,10 +35,11 @@
 //   max_effort   peak |u| of the scenario <= max_effort; from the same simulation as J (a simulation
 //                                         is added when J needs none); forward differences shared with J
 //   min_damping  every reported closed-loop root (closed_loop_roots, the max_roots = 12 rightmost) has
-//                damping ratio >= min_damping. Exact but expensive (a Chebyshev eigenproblem + Newton,
-//                ~0.1-1 ms on the reference problems against ~10-50 us for a grid assessment), so the
-//                penalised form computes it only for candidates that meet every other constraint;
-//                the smooth form always (value + p forward differences).
+//                damping ratio >= min_damping. Exact but expensive (a Chebyshev eigenproblem + Newton:
+//                140-180 us on two_dof_tau05 / mass_spring_1dof PID, against 23-25 us for a grid
+//                assessment, 2-6 us more for Mt, ~15 us for the noise gain), so the penalised form
+//                computes it only for candidates that meet every other constraint; the smooth form
+//                always (value + p forward differences). See docs/practical-criteria.md.
 // The search bounds Mt and the noise gain with the same relative safety margin as Ms (ms_safety),
 // so the exact verification on a denser grid still meets them.
 #include <memory>
@@ -70,7 +71,9 @@ struct FormulationOptions {
   /// F5 keeps min|1+L| >= (1/Ms)(1 + ms_safety) on the search grid, so that the exact
   /// verification on a denser grid still meets the target.
   double ms_safety = 2e-4;
-  double softmin_rho = 400.0;       ///< sharpness of the smooth minimum (per unit distance)
+  /// Sharpness of the smooth minimum (per unit distance): its conservative bias is at most
+  /// ln(number of near-minimal samples) / rho, about 1e-3 at 2000.
+  double softmin_rho = 2000.0;
   SimulationOptions simulation;     ///< scenario, horizon, derivative on measurement/error
   // ---- optional practical constraints (issue 7); unset = not imposed ----
   std::optional<double> mt;           ///< bound on sup_w |L/(1+L)| (> 0)
@@ -130,6 +133,7 @@ class DesignObjective final : public Objective {
                              double violation_so_far);
   double min_damping_at(const Eigen::VectorXd& x) const;
   double smooth_noise_at(const Eigen::VectorXd& x, LoopGrid::Workspace& ws);
+  const Eigen::VectorXcd* tail_loop(const Eigen::VectorXd& x);
   void init_practical();
   std::shared_ptr<const Loop> loop_;
   FormulationOptions o_;
@@ -142,6 +146,8 @@ class DesignObjective final : public Objective {
   std::unique_ptr<GridClosedLoopGains> cl_;
   std::unique_ptr<NoiseTransfer> noise_;
   LoopGrid::Workspace ws2_;         ///< L at perturbed points (noise-gain differences)
+  Eigen::MatrixXcd tail_phi_;       ///< regressor beyond the grid's top (noise gain, linear loops)
+  Eigen::VectorXcd tail_L_;         ///< L there (preallocated)
   TimeIndices last_time_;           ///< indices of the last simulated evaluate()
   bool last_time_valid_ = false;
   PracticalFigures figures_;
