@@ -312,7 +312,13 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
     }
   }
 
-  std::ostringstream md, csv;
+  std::ostringstream md, body, csv;
+  // Per optimizer over every cell: runs, successes, runs that reached the 1% target, cells where
+  // its median value was the best (ties count for each).
+  struct Overall {
+    long runs = 0, successes = 0, reached = 0, best_cells = 0;
+  };
+  std::map<std::string, Overall, NaturalLess> overall;
   std::string suite_names;
   for (const auto& s : suites) suite_names += (suite_names.empty() ? "" : ", ") + s;
   md << "# Bench summary: " << suite_names << "\n\n"
@@ -364,19 +370,20 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
     }
     const double target = std::isfinite(fstar) ? fstar + std::max(0.01 * std::fabs(fstar), 1e-8) : kNaN;
 
-    md << "## " << g.problem << " / " << g.controller << " / " << g.formulation << "\n\n"
+    body << "## " << g.problem << " / " << g.controller << " / " << g.formulation << "\n\n"
        << "Value: " << definition << ". Target f* = " << table_number(fstar) << ".\n";
-    if (!note.empty()) md << "\n" << note << "\n";
+    if (!note.empty()) body << "\n" << note << "\n";
     if (!pub.empty()) {
-      md << "\nPublished designs (verified here):\n";
+      body << "\nPublished designs (verified here):\n";
       for (const auto& p : pub)
-        md << "- " << p.label << " " << gains_text(p.gains) << ": value " << table_number(p.value) << ", achieved Ms "
+        body << "- " << p.label << " " << gains_text(p.gains) << ": value " << table_number(p.value) << ", achieved Ms "
            << table_number(p.ms, 5) << (p.feasible ? ", meets the constraints" : ", does NOT meet them: " + p.why)
            << "\n";
     }
-    md << "\n| optimizer | success | best | median | worst | evals to 1% | time to 1% | median evals | median time |\n"
+    body << "\n| optimizer | success | best | median | worst | evals to 1% | time to 1% | median evals | median time |\n"
        << "|---|---|---|---|---|---|---|---|---|\n";
 
+    std::vector<std::pair<std::string, double>> row_medians;
     for (const auto& [o, row] : g.rows) {
       (void)o;
       std::vector<double> values, evals, walls, evals_to, times_to;
@@ -411,7 +418,12 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
       const double med = median(values);
       const double med_to = median(evals_to), med_time_to = median(times_to);
       const std::string reach = "(" + std::to_string(reached) + "/" + std::to_string(n) + ")";
-      md << "| " << row.optimizer << " | " << successes << "/" << n << " | " << table_number(best) << " | "
+      Overall& ov = overall[row.optimizer];
+      ov.runs += static_cast<long>(n);
+      ov.successes += successes;
+      ov.reached += reached;
+      if (!std::isnan(med)) row_medians.push_back({row.optimizer, med});
+      body << "| " << row.optimizer << " | " << successes << "/" << n << " | " << table_number(best) << " | "
          << table_number(med) << " | " << table_number(worst) << " | "
          << (std::isfinite(med_to) ? table_number(med_to) : std::string("not reached")) << " " << reach << " | "
          << (std::isfinite(med_time_to) ? duration_text(med_time_to) : std::string("-")) << " | "
@@ -429,10 +441,21 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
       pairs_of_problem[g.problem].insert({g.controller, g.formulation});
     }
     if (best_pub)
-      md << "| *published " << best_pub->label << "* | " << (best_pub->feasible ? "meets" : "fails") << " | "
+      body << "| *published " << best_pub->label << "* | " << (best_pub->feasible ? "meets" : "fails") << " | "
          << table_number(best_pub->value) << " | | | | | | |\n";
-    md << "\n";
+    body << "\n";
+    double best_median = kInf;
+    for (const auto& rm : row_medians) best_median = std::min(best_median, rm.second);
+    for (const auto& rm : row_medians)
+      if (rm.second == best_median) ++overall[rm.first].best_cells;
   }
+
+  md << "## Overall\n\n"
+     << "| optimizer | runs | success | reached 1% of f* | cells with the best median |\n|---|---|---|---|---|\n";
+  for (const auto& [name, ov] : overall)
+    md << "| " << name << " | " << ov.runs << " | " << ov.successes << " (" << table_number(100.0 * ov.successes / std::max(1L, ov.runs), 3)
+       << "%) | " << ov.reached << " | " << ov.best_cells << " of " << groups.size() << " |\n";
+  md << "\n" << body.str();
 
   std::ostringstream pictures;
   auto svg = [&](const std::string& name, const std::string& title, const std::vector<const Line*>& ls, bool full_label) {
