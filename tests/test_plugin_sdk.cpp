@@ -327,6 +327,32 @@ TEST_F(PluginSdk, OneCellBench) {
   EXPECT_TRUE(fs::exists(sdk->runs / "bench/summary.md"));
 }
 
+// A suite may name the plugins it needs (paths relative to the suite file); no --plugin needed.
+TEST_F(PluginSdk, SuiteNamesItsPlugins) {
+  const fs::path suite = sdk->runs / "suite_with_plugins.toml";
+  std::ofstream(suite) << "name = \"sdk_suite_plugins\"\nseeds = [2]\nplugins = [\"" << sdk->es().string()
+                       << "\", \"" << sdk->pidf().string() << "\"]\n[budget]\nevaluations = 300\n[[cells]]\n"
+                       << "problem = \"" << kProblem << "\"\ncontroller = \"PIDF\"\nformulation = \"F5-IAE\"\n"
+                       << "optimizer = \"one_plus_one_es\"\n";
+  Result r = sdk->receptune("bench " + quote(suite) + " --jobs 1 --out " + quote(sdk->runs / "bench_plugins"));
+  ASSERT_EQ(r.rc, 0) << r.out << r.err;
+  std::ifstream runs(sdk->runs / "bench_plugins/runs.jsonl");
+  std::string line;
+  ASSERT_TRUE(static_cast<bool>(std::getline(runs, line)));
+  const nlohmann::json j = nlohmann::json::parse(line);
+  EXPECT_EQ(j.value("controller", ""), "PIDF");
+  EXPECT_EQ(j.value("optimizer", ""), "one_plus_one_es");
+  // A suite naming a file that is not a plugin fails up front with one line.
+  const fs::path bad_suite = sdk->runs / "suite_bad_plugin.toml";
+  std::ofstream(bad_suite) << "seeds = [1]\nplugins = [\"" << suite.string() << "\"]\n[budget]\nevaluations = 10\n"
+                           << "[[cells]]\nproblem = \"" << kProblem << "\"\ncontroller = \"PID\"\n"
+                           << "formulation = \"F3\"\noptimizer = \"ga\"\n";
+  Result b = sdk->receptune("bench " + quote(bad_suite) + " --out " + quote(sdk->runs / "bench_bad_plugin"));
+  EXPECT_NE(b.rc, 0);
+  EXPECT_NE(b.err.find("plugins"), std::string::npos) << b.err;
+  EXPECT_FALSE(fs::exists(sdk->runs / "bench_bad_plugin/runs.jsonl"));
+}
+
 TEST_F(PluginSdk, BrokenPluginsAreRefusedWithOneLine) {
   expect_refused(plugin(bad("bad_abi")), "built for plugin ABI 999, this receptune has ABI " + std::to_string(kPluginAbiVersion));
   expect_refused(plugin(bad("bad_version")), "built against receptune 99.0.0");

@@ -1,5 +1,7 @@
 #include "bench_suite.hpp"
 
+#include <receptune/plugin_loader.hpp>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -152,7 +154,21 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
     throw Error(one_line(origin + ":" + std::to_string(where.line) + ":" + std::to_string(where.column) +
                          ": TOML syntax error: " + std::string(e.description())));
   }
-  rd.check_keys(root, {"name", "description", "seeds", "budget", "optimizers", "cells"}, "");
+  rd.check_keys(root, {"name", "description", "seeds", "budget", "optimizers", "cells", "plugins"}, "");
+  // Plugins named by the suite (paths relative to the suite file) are loaded before the cells
+  // are checked, so their controllers and optimizers can be used in them (issue 6).
+  if (const toml::node* pl = root.get("plugins")) {
+    const toml::array* arr = pl->as_array();
+    if (!arr) rd.fail("plugins", "must be an array of plugin library paths");
+    for (const toml::node& item : *arr) {
+      const std::string path = rd.string(item, "plugins", "plugin path");
+      try {
+        load_plugin(path, base_dir);
+      } catch (const Error& e) {
+        rd.fail("plugins", e.what());
+      }
+    }
+  }
   Suite s;
   s.path = origin;
   s.name = root.get("name") ? rd.string(*root.get("name"), "", "name") : fs::path(origin).stem().string();
@@ -306,8 +322,6 @@ void validate_suite(const Suite& suite) {
       if (it == problems.end()) it = problems.emplace(cell.problem, load_problem(cell.problem)).first;
       const Problem& p = it->second;
       std::shared_ptr<const Controller> ctrl(controller_registry().create(cell.controller));
-      if (!ctrl->linear_in_gains())
-        throw Error("controller " + ctrl->name() + " is not linear in its gains (the design formulations need a regressor)");
       auto loop = std::make_shared<Loop>(p.plant, ctrl, p.delay);
       const DesignSpec spec = make_design_spec(p, *loop, run_design_text(p, suite, cell, cell.seeds.front()));
       std::unique_ptr<Optimizer> opt = optimizer_registry().create(spec.optimizer);
