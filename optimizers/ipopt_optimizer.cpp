@@ -191,7 +191,16 @@ std::string status_text(Ipopt::ApplicationReturnStatus s) {
   }
 }
 
-void describe(IpoptOptions& o, evo::OptionTable& t) {
+
+std::mutex& ipopt_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+}  // namespace
+
+void IpoptOptions::describe(evo::OptionTable& t) {
+  IpoptOptions& o = *this;
   t.real("tol", o.tol, [](double v) { return v > 0.0; }, "a number > 0");
   t.integer("max_iter", o.max_iter, [](long v) { return v >= 1 && v <= 1000000000L; },
             "an integer >= 1");
@@ -207,29 +216,10 @@ void describe(IpoptOptions& o, evo::OptionTable& t) {
          "a number > 0");
 }
 
-std::mutex& ipopt_mutex() {
-  static std::mutex m;
-  return m;
-}
-
-}  // namespace
 
 std::string IpoptOptimizer::description() const {
   return "Ipopt interior point on the smooth constrained form, exact first derivatives, L-BFGS "
          "Hessian, multi-start from the initial population then random points";
-}
-
-void IpoptOptimizer::set_option(const std::string& key, const std::string& value) {
-  evo::OptionTable table("ipopt");
-  describe(options_, table);
-  table.set(key, value);
-}
-
-std::map<std::string, std::string> IpoptOptimizer::options() const {
-  IpoptOptions copy = options_;
-  evo::OptionTable table("ipopt");
-  describe(copy, table);
-  return table.values();
 }
 
 OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {

@@ -44,24 +44,23 @@ struct IpoptOptions {
   double constraint_margin = 0.0;     ///< asks c_i(x) <= -margin (a feasibility cushion)
   std::string derivative_test = "none";  ///< none | first-order
   double derivative_test_tol = 1e-4;  ///< relative error that the checker reports
+
+  /// Binds every field to its key and accepted range (set_option() and options() use it).
+  void describe(evo::OptionTable& table);
 };
 
-class IpoptOptimizer : public Optimizer {
+class IpoptOptimizer : public evo::TabledOptimizer<IpoptOptions> {
  public:
   std::string name() const override { return "ipopt"; }
   std::string description() const override;
-  void set_option(const std::string& key, const std::string& value) override;
-  std::map<std::string, std::string> options() const override;
   OptimizationResult minimize(Tracker& tracker) override;
   bool uses_gradients() const override { return true; }
   bool uses_constraints() const override { return true; }
-  const IpoptOptions& settings() const { return options_; }
 
   /// Errors reported by Ipopt's derivative checker in the last run (-1: the checker did not run).
   int derivative_errors() const { return derivative_errors_; }
 
  private:
-  IpoptOptions options_;
   int derivative_errors_ = -1;
 };
 

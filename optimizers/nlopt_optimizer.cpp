@@ -282,19 +282,6 @@ void set_tolerances(nlopt_opt opt, const NloptOptions& o) {
   nlopt_set_ftol_abs(opt, o.ftol_abs);
 }
 
-void describe(NloptOptions& o, evo::OptionTable& t) {
-  const auto nonnegative = [](double v) { return v >= 0.0; };
-  t.choice("constraints", o.constraints, {"auto", "native", "penalty"});
-  t.integer("restarts", o.restarts, [](long v) { return v >= -1; },
-            "an integer >= 0, or -1 (restart while the budget lasts)");
-  t.integer("population", o.population, [](long v) { return v >= 0 && v <= INT_MAX; },
-            "an integer >= 0 (0: NLopt's default)");
-  t.real("xtol_rel", o.xtol_rel, nonnegative, "a number >= 0");
-  t.real("ftol_rel", o.ftol_rel, nonnegative, "a number >= 0");
-  t.real("ftol_abs", o.ftol_abs, nonnegative, "a number >= 0");
-  t.real("constraint_tol", o.constraint_tol, nonnegative, "a number >= 0");
-  t.real("penalty", o.penalty, [](double v) { return v > 0.0; }, "a number > 0");
-}
 
 /// One run of a small stochastic NLopt search, returning the points it asked for. With
 /// `disturb`, a second thread reseeds NLopt's generator in the middle of the run.
@@ -330,6 +317,22 @@ std::mutex& global_rng_mutex() {
 
 }  // namespace
 
+void NloptOptions::describe(evo::OptionTable& t) {
+  NloptOptions& o = *this;
+  const auto nonnegative = [](double v) { return v >= 0.0; };
+  t.choice("constraints", o.constraints, {"auto", "native", "penalty"});
+  t.integer("restarts", o.restarts, [](long v) { return v >= -1; },
+            "an integer >= 0, or -1 (restart while the budget lasts)");
+  t.integer("population", o.population, [](long v) { return v >= 0 && v <= INT_MAX; },
+            "an integer >= 0 (0: NLopt's default)");
+  t.real("xtol_rel", o.xtol_rel, nonnegative, "a number >= 0");
+  t.real("ftol_rel", o.ftol_rel, nonnegative, "a number >= 0");
+  t.real("ftol_abs", o.ftol_abs, nonnegative, "a number >= 0");
+  t.real("constraint_tol", o.constraint_tol, nonnegative, "a number >= 0");
+  t.real("penalty", o.penalty, [](double v) { return v > 0.0; }, "a number > 0");
+}
+
+
 // ---------------------------------------------------------------- NloptOptimizer
 
 bool NloptOptimizer::rng_is_thread_local() {
@@ -351,16 +354,11 @@ void NloptOptimizer::set_option(const std::string& key, const std::string& value
     (key == "algorithm" ? options_.algorithm : options_.local_algorithm) = canonical;
     return;
   }
-  evo::OptionTable table("nlopt");
-  describe(options_, table);
-  table.set(key, value);
+  TabledOptimizer::set_option(key, value);
 }
 
 std::map<std::string, std::string> NloptOptimizer::options() const {
-  NloptOptions copy = options_;
-  evo::OptionTable table("nlopt");
-  describe(copy, table);
-  std::map<std::string, std::string> values = table.values();
+  std::map<std::string, std::string> values = TabledOptimizer::options();
   values["algorithm"] = options_.algorithm;
   values["local_algorithm"] = options_.local_algorithm;
   return values;

@@ -60,6 +60,9 @@ struct NloptOptions {
   double ftol_abs = 0.0;                 ///< absolute objective tolerance (0 disables)
   double constraint_tol = 0.0;           ///< NLopt's tolerance on c_i(x) <= 0 (native)
   double penalty = 1e6;                  ///< weight of the quadratic penalty (gradient, penalty)
+
+  /// Binds every field to its key and accepted range (set_option() and options() use it).
+  void describe(evo::OptionTable& table);
 };
 
 /// Multi-start points for the local solvers (nlopt, ipopt): RunOptions::initial_population first
@@ -83,7 +86,7 @@ class StartPoints {
   std::map<std::string, long> outcomes_;
 };
 
-class NloptOptimizer : public Optimizer {
+class NloptOptimizer : public evo::TabledOptimizer<NloptOptions> {
  public:
   std::string name() const override { return "nlopt"; }
   std::string description() const override;
@@ -92,7 +95,6 @@ class NloptOptimizer : public Optimizer {
   OptimizationResult minimize(Tracker& tracker) override;
   bool uses_gradients() const override;
   bool uses_constraints() const override { return options_.constraints != "penalty"; }
-  const NloptOptions& settings() const { return options_; }
 
   /// How the constraints of `objective` would be handled by the current algorithm: "native",
   /// "penalty" or "none" (the objective has no constraints). Throws Error as minimize() would
@@ -101,9 +103,6 @@ class NloptOptimizer : public Optimizer {
 
   /// True when NLopt's random generator is per thread (see the header comment); probed once.
   static bool rng_is_thread_local();
-
- private:
-  NloptOptions options_;
 };
 
 }  // namespace receptune

@@ -82,7 +82,19 @@ pagmo::algorithm make_algorithm(const PagmoOptions& o, unsigned gens, unsigned s
                                       1u, 7u, 100000u, 100000u, 0., false, seed));
 }
 
-void describe(PagmoOptions& o, evo::OptionTable& t) {
+
+void check_variant(const PagmoOptions& o) {
+  const std::string& a = o.algorithm;
+  const long limit = a == "de" ? 10 : a == "sade" ? 18 : (a == "pso" || a == "pso_gen") ? 6 : 0;
+  if (o.variant > limit)
+    throw Error("pagmo: option 'variant' = '" + std::to_string(o.variant) + "' is invalid for " + a +
+                (limit ? ": expected 1.." + std::to_string(limit) : ": it has no variants"));
+}
+
+}  // namespace
+
+void PagmoOptions::describe(evo::OptionTable& t) {
+  PagmoOptions& o = *this;
   const auto unit = [](double v) { return v >= 0.0 && v <= 1.0; };
   t.choice("algorithm", o.algorithm, kAlgorithms);
   t.integer("population", o.population, [](long v) { return v >= 8 && v <= 1000000; },
@@ -101,32 +113,10 @@ void describe(PagmoOptions& o, evo::OptionTable& t) {
   t.real("sigma0", o.sigma0, [](double v) { return v > 0.0 && v <= 1.0; }, "a number in (0, 1]");
 }
 
-void check_variant(const PagmoOptions& o) {
-  const std::string& a = o.algorithm;
-  const long limit = a == "de" ? 10 : a == "sade" ? 18 : (a == "pso" || a == "pso_gen") ? 6 : 0;
-  if (o.variant > limit)
-    throw Error("pagmo: option 'variant' = '" + std::to_string(o.variant) + "' is invalid for " + a +
-                (limit ? ": expected 1.." + std::to_string(limit) : ": it has no variants"));
-}
-
-}  // namespace
 
 std::string PagmoOptimizer::description() const {
   return "pagmo2 baselines (sga, pso, pso_gen, de, sade, de1220, cmaes, xnes, gaco) on the "
          "penalised fitness, same budget and evaluation count";
-}
-
-void PagmoOptimizer::set_option(const std::string& key, const std::string& value) {
-  evo::OptionTable table("pagmo");
-  describe(options_, table);
-  table.set(key, value);
-}
-
-std::map<std::string, std::string> PagmoOptimizer::options() const {
-  PagmoOptions copy = options_;
-  evo::OptionTable table("pagmo");
-  describe(copy, table);
-  return table.values();
 }
 
 OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {

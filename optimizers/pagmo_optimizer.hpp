@@ -39,19 +39,17 @@ struct PagmoOptions {
   double m = 0.02;          ///< sga mutation probability
   double omega = 0.7298;    ///< pso / pso_gen inertia (variant 5: constriction factor)
   double sigma0 = 0.5;      ///< cmaes initial step (fraction of the box)
+
+  /// Binds every field to its key and accepted range (set_option() and options() use it).
+  void describe(evo::OptionTable& table);
 };
 
-class PagmoOptimizer : public Optimizer {
+class PagmoOptimizer : public evo::TabledOptimizer<PagmoOptions> {
  public:
   std::string name() const override { return "pagmo"; }
   std::string description() const override;
-  void set_option(const std::string& key, const std::string& value) override;
-  std::map<std::string, std::string> options() const override;
   OptimizationResult minimize(Tracker& tracker) override;
-  const PagmoOptions& settings() const { return options_; }
 
- private:
-  PagmoOptions options_;
 };
 
 }  // namespace receptune

@@ -10,6 +10,8 @@
 #include <receptune/design.hpp>
 #include <receptune/registry.hpp>
 
+#include "test_support.hpp"
+
 using namespace receptune;
 
 namespace {
@@ -150,17 +152,11 @@ TEST(Design, SmoothGradientsMatchFiniteDifferences) {
       Eigen::MatrixXd jac;
       obj.evaluate_constrained(x, f, &g, cons, &jac);
       for (int k = 0; k < x.size(); ++k) {
-        const double h = 1e-6 * std::max(1.0, std::abs(x[k]));
-        Eigen::VectorXd xp = x, xm = x, cp, cm;
-        xp[k] += h;
-        xm[k] -= h;
-        double fp, fm;
-        obj.evaluate_constrained(xp, fp, nullptr, cp, nullptr);
-        obj.evaluate_constrained(xm, fm, nullptr, cm, nullptr);
-        // Central differences are O(h^2) ~ 1e-12 accurate; the soft-min is smooth at this scale.
-        EXPECT_NEAR(g[k], (fp - fm) / (2 * h), 1e-5 * std::max(1.0, std::abs(g[k]))) << c.problem << " k=" << k;
+        // The soft-min is smooth at the difference step's scale (test_support.hpp).
+        const testing_support::CentralDifference fd = testing_support::central_difference(obj, x, k);
+        EXPECT_NEAR(g[k], fd.value, 1e-5 * std::max(1.0, std::abs(g[k]))) << c.problem << " k=" << k;
         for (int i = 0; i < cons.size(); ++i)
-          EXPECT_NEAR(jac(i, k), (cp[i] - cm[i]) / (2 * h), 1e-5 * std::max(1.0, std::abs(jac(i, k))))
+          EXPECT_NEAR(jac(i, k), fd.constraints[i], 1e-5 * std::max(1.0, std::abs(jac(i, k))))
               << c.problem << " constraint " << i << " k=" << k;
       }
     }

@@ -3,18 +3,19 @@
 
 #include <cmath>
 #include <memory>
+#include <random>
 
+#include <receptune/loop_grid.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/nyquist.hpp>
 #include <receptune/registry.hpp>
 
+#include "test_support.hpp"
+
 using namespace receptune;
+using testing_support::ctrl;
 
 namespace {
-
-std::shared_ptr<const Controller> ctrl(const std::string& name) {
-  return std::shared_ptr<const Controller>(controller_registry().create(name));
-}
 
 std::shared_ptr<const Plant> plant(Eigen::MatrixXd M, Eigen::MatrixXd C, Eigen::MatrixXd K, Eigen::VectorXd b,
                                    Eigen::VectorXd l) {
@@ -157,6 +158,25 @@ TEST(Nyquist, AnalyticIndentationEqualsExplicitArc) {
   }
 }
 
+// A loop that is stable (0.5 / (s + 1), no delay) but whose L is NaN on a band, as bad data or an
+// unreported axis pole would make it: the verdict is "unstable" with the reason, never a winding
+// number rounded from NaN.
+TEST(Nyquist, NonFiniteLoopValueIsNeverAVerdict) {
+  LoopFunction f;
+  f.L = [](cplx s) {
+    const double w = s.imag();
+    return (w > 2.0 && w < 3.0) ? cplx(std::nan(""), 0.0) : 0.5 / (s + 1.0);
+  };
+  f.hint_frequencies = {1.0};
+  f.hint_bandwidths = {1.0};
+  const NyquistReport r = analyze_nyquist(f);
+  EXPECT_FALSE(r.stable);
+  EXPECT_NE(r.reason.find("not finite"), std::string::npos) << r.reason;
+  // The same loop without the NaN band is stable (the guard is what decides above).
+  f.L = [](cplx s) { return 0.5 / (s + 1.0); };
+  EXPECT_TRUE(analyze_nyquist(f).stable);
+}
+
 // First-order lag with delay under P control: L(s) = k e^{-s tau} / (T s + 1). Closed forms:
 // phase crossover atan(w T) + w tau = pi, GM = -20 log10(k / sqrt(1 + (w T)^2));
 // gain crossover w_c = sqrt(k^2 - 1) / T, PM = pi - atan(w_c T) - w_c tau; stable iff GM > 0.
@@ -228,8 +248,6 @@ TEST(Nyquist, IntegratorAtOriginIsIndented) {
 }
 
 // The precomputed-regressor fast path agrees with the exact analysis on random candidates.
-#include <random>
-#include <receptune/loop_grid.hpp>
 TEST(LoopGrid, AgreesWithExactAnalysis) {
   struct Case {
     std::shared_ptr<const Plant> p;

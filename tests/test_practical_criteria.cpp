@@ -22,6 +22,8 @@
 #include <receptune/registry.hpp>
 #include <receptune/roots.hpp>
 
+#include "test_support.hpp"
+
 using namespace receptune;
 
 namespace {
@@ -351,15 +353,9 @@ TEST(PracticalCriteria, SmoothConstraintGradientsMatchFiniteDifferences) {
     obj.evaluate_constrained(x, f, &g, c, &jac);
     ASSERT_EQ(c.size(), 5);
     for (int k = 0; k < 3; ++k) {
-      const double h = 1e-6 * std::max(1.0, std::abs(x[k]));
-      Eigen::VectorXd xp = x, xm = x, cp, cm;
-      xp[k] += h;
-      xm[k] -= h;
-      double fp, fm;
-      obj.evaluate_constrained(xp, fp, nullptr, cp, nullptr);
-      obj.evaluate_constrained(xm, fm, nullptr, cm, nullptr);
+      const testing_support::CentralDifference fd = testing_support::central_difference(obj, Eigen::VectorXd(x), k);
       for (int i = 0; i < 5; ++i)
-        EXPECT_NEAR(jac(i, k), (cp[i] - cm[i]) / (2 * h), tol[i] * std::max(1.0, std::abs(jac(i, k))))
+        EXPECT_NEAR(jac(i, k), fd.constraints[i], tol[i] * std::max(1.0, std::abs(jac(i, k))))
             << "constraint " << i << " k=" << k << " at " << x.transpose();
     }
     // The smooth Mt (soft-max of the samples) is close to the refined sampled one.

@@ -13,20 +13,13 @@
 #include <receptune/registry.hpp>
 #include <receptune/roots.hpp>
 
+#include "test_support.hpp"
+
 using namespace receptune;
+using testing_support::ctrl;
+using testing_support::vec;
 
 namespace {
-
-std::shared_ptr<const Controller> ctrl(const std::string& name) {
-  return std::shared_ptr<const Controller>(controller_registry().create(name));
-}
-
-Eigen::VectorXd vec(std::initializer_list<double> x) {
-  Eigen::VectorXd r(static_cast<Eigen::Index>(x.size()));
-  Eigen::Index i = 0;
-  for (double d : x) r[i++] = d;
-  return r;
-}
 
 std::shared_ptr<const MatrixPlant> two_dof(double c12, Eigen::Vector2d b, Eigen::Vector2d l) {
   Eigen::Matrix2d C, K;

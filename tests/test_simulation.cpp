@@ -15,20 +15,13 @@
 #include <receptune/roots.hpp>
 #include <receptune/simulation.hpp>
 
+#include "test_support.hpp"
+
 using namespace receptune;
+using testing_support::ctrl;
+using testing_support::vec;
 
 namespace {
-
-std::shared_ptr<const Controller> ctrl(const std::string& name) {
-  return std::shared_ptr<const Controller>(controller_registry().create(name));
-}
-
-Eigen::VectorXd vec(std::initializer_list<double> x) {
-  Eigen::VectorXd r(static_cast<Eigen::Index>(x.size()));
-  Eigen::Index i = 0;
-  for (double d : x) r[i++] = d;
-  return r;
-}
 
 Eigen::MatrixXd mat(int n, std::initializer_list<double> rows) {
   Eigen::MatrixXd A(n, n);

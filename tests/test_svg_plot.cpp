@@ -20,7 +20,10 @@
 #include <receptune/registry.hpp>
 #include <receptune/svg_plot.hpp>
 
+#include "test_support.hpp"
+
 using namespace receptune;
+using testing_support::ctrl;
 
 namespace {
 
@@ -262,10 +265,6 @@ bool is_nice_step(double step) {
   const double mag = std::pow(10.0, std::floor(std::log10(step) + 1e-9));
   const double m = step / mag;
   return std::fabs(m - 1) < 1e-9 || std::fabs(m - 2) < 1e-9 || std::fabs(m - 5) < 1e-9;
-}
-
-std::shared_ptr<const Controller> ctrl(const std::string& name) {
-  return std::shared_ptr<const Controller>(controller_registry().create(name));
 }
 
 }  // namespace

@@ -4,6 +4,8 @@ add_executable(receptune ${RECEPTUNE_CLI_SOURCES})
 target_link_libraries(receptune PRIVATE framework builtin_controllers builtin_optimizers nlohmann_json::nlohmann_json
                       tomlplusplus::tomlplusplus Threads::Threads)
 target_compile_options(receptune PRIVATE -Wall -Wextra)
+# The framework's internal headers (number_text.hpp, toml_input.hpp) are shared with the CLI.
+target_include_directories(receptune PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
 set_target_properties(receptune PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 # `receptune bench` over MPI ranks (issue 5) when an MPI is installed (Debian: libopenmpi-dev).

@@ -12,8 +12,7 @@
 #include <set>
 #include <sstream>
 
-#include <toml++/toml.h>
-
+#include "toml_input.hpp"  // framework/src: shared with the problem reader
 #include "bench_text.hpp"
 #include "cli.hpp"
 #include <receptune/design.hpp>
@@ -45,15 +44,7 @@ class SuiteReader {
   }
 
   void check_keys(const toml::table& t, const std::vector<std::string>& allowed, const std::string& where) const {
-    for (auto&& [key, node] : t) {
-      (void)node;
-      const std::string k(key.str());
-      if (std::find(allowed.begin(), allowed.end(), k) == allowed.end()) {
-        std::string list;
-        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-        fail(where, "unknown key '" + k + "' (allowed: " + list + ")");
-      }
-    }
+    if (const std::string bad = detail::unknown_key(t, allowed); !bad.empty()) fail(where, bad);
   }
 
   std::string string(const toml::node& n, const std::string& where, const std::string& what) const {
@@ -146,14 +137,7 @@ std::string problem_reference(const std::string& text, const std::string& base_d
 
 Suite parse_suite(const std::string& toml_text, const std::string& origin, const std::string& base_dir) {
   const SuiteReader rd(origin);
-  toml::table root;
-  try {
-    root = toml::parse(toml_text, origin);
-  } catch (const toml::parse_error& e) {
-    const auto& where = e.source().begin;
-    throw Error(one_line(origin + ":" + std::to_string(where.line) + ":" + std::to_string(where.column) +
-                         ": TOML syntax error: " + std::string(e.description())));
-  }
+  const toml::table root = detail::parse_toml(toml_text, origin);
   rd.check_keys(root, {"name", "description", "seeds", "budget", "optimizers", "cells", "plugins"}, "");
   // Plugins named by the suite (paths relative to the suite file) are loaded before the cells
   // are checked, so their controllers and optimizers can be used in them (issue 6).

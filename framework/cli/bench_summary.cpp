@@ -129,16 +129,6 @@ struct PublishedValue {
   std::string why;
 };
 
-VerificationOptions verification_options(const DesignSpec& spec) {
-  // As run_design verifies its winner (design.cpp): the formulation's scenario, horizon and
-  // derivative action.
-  VerificationOptions vo = spec.verification;
-  if (vo.scenario.empty()) vo.scenario = to_string(spec.formulation.simulation.scenario);
-  if (!vo.horizon) vo.horizon = spec.formulation.simulation.horizon;
-  vo.derivative_on = spec.formulation.simulation.derivative_on;
-  return vo;
-}
-
 DesignText text_from_record(const nlohmann::json& r) {
   DesignText t;
   const auto& dt = r.at("design_text");
@@ -161,16 +151,13 @@ std::vector<PublishedValue> published_values(const nlohmann::json& example, std:
     std::shared_ptr<const Controller> ctrl(controller_registry().create(ctrl_name));
     auto loop = std::make_shared<Loop>(problem.plant, ctrl, problem.delay);
     const DesignSpec spec = make_design_spec(problem, *loop, text_from_record(example));
-    Problem p = problem;
-    p.ms = spec.formulation.ms;
-    const VerificationOptions vo = verification_options(spec);
     for (const PublishedDesign* d : mine) {
       PublishedValue pv;
       pv.label = d->label;
       pv.gains = d->gains;
       const Eigen::VectorXd theta =
           Eigen::Map<const Eigen::VectorXd>(d->gains.data(), static_cast<Eigen::Index>(d->gains.size()));
-      const Verification v = verify(p, *loop, theta, vo);
+      const Verification v = verify_design(problem, *loop, spec, theta);
       nlohmann::json j = verification_json(v);
       j["formulation"] = to_string(spec.formulation.kind);
       j["objective"] = to_string(spec.formulation.objective);

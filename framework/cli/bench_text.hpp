@@ -2,12 +2,13 @@
 // Small text helpers of `receptune bench` (suite parsing, records, summaries).
 #include <string>
 
+#include "number_text.hpp"  // framework/src: shared with the framework's messages
+
 namespace receptune::cli {
 
-/// Newlines replaced by spaces: every Error message is one line.
-std::string one_line(std::string s);
+using detail::one_line;
 /// Shortest decimal text that reads back as exactly x (so option values survive a round trip).
-std::string exact_number_text(double x);
+inline std::string exact_number_text(double x) { return detail::exact_number(x); }
 /// x with `digits` significant digits for tables; "n/a" for NaN, "inf" for infinity.
 std::string table_number(double x, int digits = 6);
 /// Seconds as "12.3 s", "4m05s" or "2h03m".

@@ -9,39 +9,13 @@
 
 #include <receptune/error.hpp>
 
+#include "interval_search.hpp"
+
 namespace receptune {
 
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// Maximum of f over [a, b] by golden section (f unimodal there; 40 steps: 1e-8 relative width).
-template <class F>
-double golden_max(F&& f, double a, double b, double& arg) {
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  double x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = f(x1), f2 = f(x2);
-  for (int it = 0; it < 40; ++it) {
-    if (f1 > f2) {
-      b = x2; x2 = x1; f2 = f1; x1 = b - g * (b - a); f1 = f(x1);
-    } else {
-      a = x1; x1 = x2; f1 = f2; x2 = a + g * (b - a); f2 = f(x2);
-    }
-  }
-  arg = f1 > f2 ? x1 : x2;
-  return std::max(f1, f2);
-}
-
-// The cubic through (w[k], L[k]), k = 0..3, at x (Lagrange form).
-cplx cubic_at(const double* w, const cplx* L, double x) {
-  cplx acc = 0.0;
-  for (int k = 0; k < 4; ++k) {
-    double c = 1.0;
-    for (int m = 0; m < 4; ++m)
-      if (m != k) c *= (x - w[m]) / (w[k] - w[m]);
-    acc += c * L[k];
-  }
-  return acc;
-}
 
 double t_mag(cplx L) {
   const double d = std::abs(1.0 + L);
@@ -218,9 +192,8 @@ double GridClosedLoopGains::refined_peak(const Eigen::VectorXcd& L, G&& g2) cons
       if (j0 < 0 || j0 + 3 >= N || !stencil_ok_[static_cast<size_t>(j0)]) continue;
       const double* ws = &w_[static_cast<size_t>(j0)];
       const cplx* Ls = &L[j0];
-      double arg;
-      const double v = golden_max([&](double x) { return g2(cubic_at(ws, Ls, x), x); }, w_[static_cast<size_t>(i + side)],
-                                  w_[static_cast<size_t>(i + side + 1)], arg);
+      const double v = -detail::golden_section_min([&](double x) { return -g2(detail::cubic_through(ws, Ls, x), x); },
+                                                   w_[static_cast<size_t>(i + side)], w_[static_cast<size_t>(i + side + 1)]);
       refined = std::max(refined, v);
     }
   }

@@ -95,6 +95,18 @@ std::string check_constraints(const Verification& v, const FormulationOptions& f
   return "";
 }
 
+Verification verify_design(const Problem& problem, const Loop& loop, const DesignSpec& spec,
+                           const Eigen::VectorXd& theta) {
+  VerificationOptions vo = spec.verification;
+  if (vo.scenario.empty()) vo.scenario = to_string(spec.formulation.simulation.scenario);
+  if (!vo.horizon) vo.horizon = spec.formulation.simulation.horizon;
+  vo.derivative_on = spec.formulation.simulation.derivative_on;
+  vo.noise_filter = spec.formulation.noise_filter;
+  Problem p = problem;
+  p.ms = spec.formulation.ms;
+  return verify(p, loop, theta, vo);
+}
+
 DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loop, const DesignSpec& spec) {
   const auto t0 = std::chrono::steady_clock::now();
   DesignOutcome out;
@@ -141,14 +153,7 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   out.gains = out.search.best;
   out.search_belief = out.search.best_evaluation;
 
-  VerificationOptions vo = spec.verification;
-  if (vo.scenario.empty()) vo.scenario = to_string(spec.formulation.simulation.scenario);
-  if (!vo.horizon) vo.horizon = spec.formulation.simulation.horizon;
-  vo.derivative_on = spec.formulation.simulation.derivative_on;
-  vo.noise_filter = spec.formulation.noise_filter;
-  Problem p = problem;
-  p.ms = spec.formulation.ms;
-  out.verification = verify(p, *loop, out.gains, vo);
+  out.verification = verify_design(problem, *loop, spec, out.gains);
   out.failure = check_constraints(out.verification, spec.formulation);
   out.success = out.failure.empty();
   if (!out.success) out.failure = "no feasible design: " + out.failure;

@@ -8,6 +8,8 @@
 #include <receptune/matrix_plant.hpp>
 #include <receptune/roots.hpp>
 
+#include "interval_search.hpp"
+
 namespace receptune {
 
 namespace {
@@ -511,19 +513,10 @@ std::vector<Eigen::VectorXd> detuned_population(DesignObjective& objective, cons
     for (int j = m; j >= 1; --j) pop.push_back(clip(theta * (static_cast<double>(j) / m)));
   }
   // Stable points of a Halton sample of the box (deterministic).
-  static const int primes[] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71};
   const int p = objective.dimension();
   for (long i = 1; static_cast<int>(pop.size()) < count && i <= 40L * count; ++i) {
     Eigen::VectorXd x(p);
-    for (int k = 0; k < p; ++k) {
-      const int base = primes[k % 20];
-      double f = 1.0, r = 0.0;
-      for (long n = i; n > 0; n /= base) {
-        f /= base;
-        r += f * static_cast<double>(n % base);
-      }
-      x[k] = lo[k] + r * (hi[k] - lo[k]);
-    }
+    for (int k = 0; k < p; ++k) x[k] = lo[k] + detail::van_der_corput(i, detail::halton_base(k)) * (hi[k] - lo[k]);
     ++evaluations;
     if (objective.assess(x).stable) pop.push_back(x);
   }

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <receptune/error.hpp>
+
+#include "interval_search.hpp"
 
 namespace receptune {
 
@@ -31,29 +34,6 @@ bool rough(const Eigen::VectorXcd& a, const Eigen::VectorXcd& b, const Eigen::Ve
   return false;
 }
 
-// min over [a, b] of |1 + P(w)|, P the cubic through (w[k], L[k]), k = 0..3 (Lagrange form).
-double cubic_min_distance(const double* w, const cplx* L, double a, double b) {
-  auto P = [&](double x) {
-    cplx acc = 0.0;
-    for (int k = 0; k < 4; ++k) {
-      double c = 1.0;
-      for (int m = 0; m < 4; ++m)
-        if (m != k) c *= (x - w[m]) / (w[k] - w[m]);
-      acc += c * L[k];
-    }
-    return std::abs(1.0 + acc);
-  };
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  double x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = P(x1), f2 = P(x2);
-  for (int it = 0; it < 40; ++it) {
-    if (f1 < f2) {
-      b = x2; x2 = x1; f2 = f1; x1 = b - g * (b - a); f1 = P(x1);
-    } else {
-      a = x1; x1 = x2; f1 = f2; x2 = a + g * (b - a); f2 = P(x2);
-    }
-  }
-  return std::min(f1, f2);
-}
 }  // namespace
 
 LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) : loop_(std::move(loop)) {
@@ -76,18 +56,10 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
   std::vector<Eigen::VectorXd> probes_theta;
   if (!linear_) {
     probes_theta.push_back(0.5 * (o.lower + o.upper));
-    const int primes[] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29};
     for (int i = 1; i <= 4; ++i) {
       Eigen::VectorXd t(p_);
-      for (int k = 0; k < p_; ++k) {
-        const int base = primes[k % 10];
-        double f = 1.0, r = 0.0;
-        for (int n = i; n > 0; n /= base) {
-          f /= base;
-          r += f * (n % base);
-        }
-        t[k] = o.lower[k] + r * (o.upper[k] - o.lower[k]);
-      }
+      for (int k = 0; k < p_; ++k)
+        t[k] = o.lower[k] + detail::van_der_corput(i, detail::halton_base(k)) * (o.upper[k] - o.lower[k]);
       probes_theta.push_back(t);
     }
     for (auto& t : probes_theta) L.controller().validate(t);
@@ -299,8 +271,9 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
   }
   total += -2.0 * std::arg(1.0 + ws.L[N - 1]);
   const double turns = total / (2 * kPi);
-  out.encirclements_ccw = static_cast<int>(std::lround(turns));
-  out.winding_residual = std::abs(turns - out.encirclements_ccw);
+  // NaN gains or samples: no encirclement count (lround(NaN) is unspecified); unstable below.
+  out.encirclements_ccw = std::isfinite(turns) ? static_cast<int>(std::lround(turns)) : 0;
+  out.winding_residual = std::isfinite(turns) ? std::abs(turns - out.encirclements_ccw) : std::numeric_limits<double>::infinity();
   // The grid minimum overestimates min |1 + L| by O(h^2). Near each near-minimal sample, L is
   // interpolated by the cubic through four neighbouring samples (L is smooth on the resolved
   // grid, error O(h^4)) and |1 + L| minimised on it by golden section: no plant evaluation.
@@ -313,8 +286,11 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
       const Eigen::Index j0 = i + side - 1;  // stencil j0..j0+3 around the interval [i+side, i+side+1]
       if (j0 < 0 || j0 + 3 >= N) continue;
       if (crosses_indentation(j0, j0 + 3)) continue;
-      const double dv = cubic_min_distance(&w_[static_cast<size_t>(j0)], &ws.L[j0], w_[static_cast<size_t>(i + side)],
-                                           w_[static_cast<size_t>(i + side + 1)]);
+      const double* wj = &w_[static_cast<size_t>(j0)];
+      const cplx* Lj = &ws.L[j0];
+      const double dv = detail::golden_section_min(
+          [&](double x) { return std::abs(1.0 + detail::cubic_through(wj, Lj, x)); },
+          w_[static_cast<size_t>(i + side)], w_[static_cast<size_t>(i + side + 1)]);
       if (dv < dmin) {
         dmin = dv;
         imin = static_cast<int>(i);

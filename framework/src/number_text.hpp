@@ -1,5 +1,7 @@
 #pragma once
-// Internal (not installed): numbers as text for one-line error messages and option strings.
+// Internal (not installed; shared by the framework and its CLI): text for one-line error
+// messages and option strings.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -21,6 +23,13 @@ inline std::string short_number(double x) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.8g", x);
   return buf;
+}
+
+/// Newlines replaced by spaces: every Error message is one line.
+inline std::string one_line(std::string s) {
+  std::replace(s.begin(), s.end(), '\n', ' ');
+  std::replace(s.begin(), s.end(), '\r', ' ');
+  return s;
 }
 
 }  // namespace receptune::detail

@@ -12,6 +12,7 @@
 #include <boost/math/tools/minima.hpp>
 #include <boost/math/tools/roots.hpp>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include <receptune/error.hpp>
@@ -307,9 +308,16 @@ NyquistReport Analyzer::run() {
     r.warnings.push_back("|L| >= 1 beyond the sampled band: winding number not defined by the tail");
     total += -2.0 * std::arg(zW);
   }
+  // A non-finite sample (a pole on the axis that the plant did not report, or bad data) makes
+  // the winding number meaningless: say where, never round a NaN into an encirclement count.
+  double nonfinite_w = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& c : curves)
+    for (const Sample& smp : c)
+      if (std::isnan(nonfinite_w) && !finite(smp.L)) nonfinite_w = smp.w;
   const double turns = total / (2 * kPi);
-  r.encirclements_ccw = static_cast<int>(std::lround(turns));
-  r.winding_residual = std::abs(turns - r.encirclements_ccw);
+  const bool winding_defined = std::isfinite(turns) && std::isnan(nonfinite_w);
+  r.encirclements_ccw = winding_defined ? static_cast<int>(std::lround(turns)) : 0;
+  r.winding_residual = winding_defined ? std::abs(turns - r.encirclements_ccw) : std::numeric_limits<double>::infinity();
   r.closed_loop_rhp = r.rhp_poles - r.encirclements_ccw;
 
   // ---- minimum distance to -1 (refined) ----
@@ -394,7 +402,10 @@ NyquistReport Analyzer::run() {
   // ---- verdict ----
   r.stable = true;
   std::ostringstream why;
-  if (r.winding_residual > 0.05) {
+  if (!std::isnan(nonfinite_w)) {
+    r.stable = false;
+    why << "L(jw) is not finite at w = " << nonfinite_w << " rad/s: winding number undefined; ";
+  } else if (r.winding_residual > 0.05) {
     r.stable = false;
     why << "winding number not resolved (residual " << r.winding_residual << " turns); ";
   }

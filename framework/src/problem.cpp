@@ -10,14 +10,13 @@
 #include <set>
 #include <sstream>
 
-#include <toml++/toml.h>
-
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/measured_plant.hpp>
 #include <receptune/registry.hpp>
 
 #include "number_text.hpp"
+#include "toml_input.hpp"
 
 namespace receptune {
 
@@ -25,16 +24,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using detail::one_line;
 using detail::short_number;
 
 std::string upper(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::toupper(c); });
-  return s;
-}
-
-std::string one_line(std::string s) {
-  std::replace(s.begin(), s.end(), '\n', ' ');
-  std::replace(s.begin(), s.end(), '\r', ' ');
   return s;
 }
 
@@ -59,16 +53,8 @@ class Reader {
 
   [[noreturn]] void fail(const std::string& message) const { throw Error(one_line(origin_ + ": " + message)); }
 
-  void check_keys(const toml::table& t, std::initializer_list<const char*> allowed,
-                  const std::string& section) const {
-    for (auto&& [key, node] : t) {
-      (void)node;
-      if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key.str() == a; })) {
-        std::string list;
-        for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-        fail(section + "unknown key '" + std::string(key.str()) + "' (allowed: " + list + ")");
-      }
-    }
+  void check_keys(const toml::table& t, const std::vector<std::string>& allowed, const std::string& section) const {
+    if (const std::string bad = detail::unknown_key(t, allowed); !bad.empty()) fail(section + bad);
   }
 
   /// An integer or float, finite.
@@ -370,14 +356,7 @@ std::vector<std::string> search_dirs() {
 
 Problem parse_problem(const std::string& toml_text, const std::string& origin, const std::string& base_dir) {
   const Reader rd(origin);
-  toml::table root;
-  try {
-    root = toml::parse(toml_text, origin);
-  } catch (const toml::parse_error& e) {
-    const auto& where = e.source().begin;
-    throw Error(one_line(origin + ":" + std::to_string(where.line) + ":" + std::to_string(where.column) +
-                         ": TOML syntax error: " + std::string(e.description())));
-  }
+  const toml::table root = detail::parse_toml(toml_text, origin);
   rd.check_keys(root,
                 {"name", "description", "delay", "ms", "x0", "v0", "regulation_horizon", "tracking_horizon",
                  "plant", "published", "bounds", "design"},

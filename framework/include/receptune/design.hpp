@@ -49,6 +49,12 @@ void search_box(const Problem& problem, const Loop& loop, const DesignSpec& spec
 /// infeasible result is NOT an exception: success = false with the reason.
 DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loop, const DesignSpec& spec);
 
+/// The exact verification of `theta` as run_design verifies its winner: the formulation's Ms
+/// target, scenario, horizon, derivative action and noise filter (so that any other design, e.g.
+/// a published one in a bench summary, is judged by the same rules).
+Verification verify_design(const Problem& problem, const Loop& loop, const DesignSpec& spec,
+                           const Eigen::VectorXd& theta);
+
 /// Checks a verified design against its formulation's constraints (method.md section 5); returns
 /// "" when met, else the reason.
 std::string check_constraints(const Verification& v, const FormulationOptions& f);
