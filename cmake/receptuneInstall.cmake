@@ -32,6 +32,14 @@ install(TARGETS receptune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 file(RELATIVE_PATH _bin_to_lib ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR} ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR})
 set_property(TARGET receptune PROPERTY INSTALL_RPATH "$ORIGIN/${_bin_to_lib}")
 
+# The bundled problems and suites, so that `receptune analyze mass_spring_1dof ...` and
+# `receptune bench share/receptune/suites/quick.toml` work without the source tree (the library
+# finds share/receptune/problems relative to itself: framework/CMakeLists.txt).
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/benchmarks/problems/ DESTINATION ${CMAKE_INSTALL_DATADIR}/receptune/problems
+        FILES_MATCHING PATTERN "*.toml" PATTERN "*.csv")
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/benchmarks/suites/ DESTINATION ${CMAKE_INSTALL_DATADIR}/receptune/suites
+        FILES_MATCHING PATTERN "*.toml")
+
 install(EXPORT receptuneTargets NAMESPACE receptune:: FILE receptuneTargets.cmake
         DESTINATION ${RECEPTUNE_CMAKE_INSTALL_DIR})
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/receptuneConfig.cmake.in

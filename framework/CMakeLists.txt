@@ -12,5 +12,9 @@ if(TARGET tomlplusplus::tomlplusplus)
   target_link_libraries(framework PRIVATE tomlplusplus::tomlplusplus)
 endif()
 target_link_libraries(framework PRIVATE Boost::boost)
-# Fallback location of the bundled problems (benchmarks/problems) for a build-tree run.
-target_compile_definitions(framework PRIVATE RECEPTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Where the bundled problems (benchmarks/problems) are: installed, relative to the library
+# (cmake/receptuneInstall.cmake puts them there), else in the source tree for a build-tree run.
+include(GNUInstallDirs)
+file(RELATIVE_PATH RECEPTUNE_LIB_TO_PROBLEMS ${CMAKE_INSTALL_FULL_LIBDIR} ${CMAKE_INSTALL_FULL_DATADIR}/receptune/problems)
+target_compile_definitions(framework PRIVATE RECEPTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           RECEPTUNE_LIB_TO_PROBLEMS="${RECEPTUNE_LIB_TO_PROBLEMS}")

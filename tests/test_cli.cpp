@@ -4,9 +4,12 @@
 
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+
+#include <unistd.h>
 
 namespace {
 
@@ -16,8 +19,11 @@ struct Outcome {
 };
 
 Outcome run(const std::string& args) {
+  // Each test runs in its own process (gtest_discover_tests) and ctest -j runs them in parallel:
+  // the pid keeps their files apart.
   static int counter = 0;
-  const std::string base = ::testing::TempDir() + "/receptune_cli_" + std::to_string(counter++);
+  const std::string base =
+      ::testing::TempDir() + "/receptune_cli_" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
   const std::string cmd = "timeout 120 " + std::string(RECEPTUNE_BINARY) + " " + args + " > " + base + ".out 2> " + base + ".err";
   const int rc = std::system(cmd.c_str());
   auto slurp = [](const std::string& p) {
@@ -30,7 +36,7 @@ Outcome run(const std::string& args) {
 }
 
 std::string write_problem(const std::string& name, const std::string& text) {
-  const std::string p = ::testing::TempDir() + "/" + name + ".toml";
+  const std::string p = ::testing::TempDir() + "/" + name + "_" + std::to_string(::getpid()) + ".toml";
   std::ofstream(p) << text;
   return p;
 }
@@ -90,8 +96,55 @@ TEST(Cli, PluginsListsBuiltIns) {
     EXPECT_NE(r.out.find(std::string("  ") + n + "  "), std::string::npos) << n;
 }
 
+// --json: each structure's gains in --gains order (method.md section 2) and each optimizer's
+// options with the defaults its Options struct documents.
+TEST(Cli, PluginsJsonListsGainsAndOptionDefaults) {
+  Outcome r = run("plugins --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  std::map<std::string, nlohmann::json> c, o;
+  for (const auto& e : j.at("controllers")) c[e.at("name")] = e;
+  for (const auto& e : j.at("optimizers")) o[e.at("name")] = e;
+  EXPECT_EQ(c.at("PID").at("gains_for_2_dof"), nlohmann::json({"kp", "ki", "kd"}));
+  EXPECT_EQ(c.at("PIDA").at("gains_for_2_dof"), nlohmann::json({"kp", "ki", "kd", "ka"}));
+  EXPECT_EQ(c.at("RE").at("gains_for_2_dof"), nlohmann::json({"f1", "f2", "g1", "g2"}));
+  EXPECT_TRUE(c.at("RD").at("gains_per_dof").get<bool>());
+  EXPECT_FALSE(c.at("PID").at("gains_per_dof").get<bool>());
+  EXPECT_TRUE(c.at("RD").at("neutral").get<bool>());
+  EXPECT_FALSE(c.at("RE").at("neutral").get<bool>());
+  EXPECT_EQ(c.at("RE").at("feedback"), "state");
+  EXPECT_EQ(o.at("ga").at("options").at("population"), "100");  // the papers' GA population
+  EXPECT_EQ(o.at("nlopt").at("options").at("algorithm"), "GN_ISRES");
+  EXPECT_TRUE(o.at("ipopt").at("uses_gradients").get<bool>());
+  EXPECT_FALSE(o.at("pso").at("uses_gradients").get<bool>());
+}
+
+// Every reference problem of problems.md is listed by name with its size, delay and Ms target.
+TEST(Cli, ProblemsListsTheReferenceProblems) {
+  Outcome r = run("problems --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  std::map<std::string, nlohmann::json> p;
+  for (const auto& e : j.at("problems")) p[e.at("name")] = e;
+  const std::map<std::string, int> dofs = {{"mass_spring_1dof", 1}, {"three_dof_tau07", 3},
+                                           {"two_dof_colocated_tau5", 2}, {"two_dof_noncolocated_tau5", 2},
+                                           {"unstable_two_dof_tau05", 2}, {"two_dof_tau5", 2},
+                                           {"two_dof_tau05", 2}, {"chain_200", 200}};
+  for (const auto& [name, n] : dofs) {
+    ASSERT_TRUE(p.count(name)) << name;
+    EXPECT_FALSE(p[name].contains("error")) << p[name].dump();
+    EXPECT_EQ(p[name].at("dofs").get<int>(), n) << name;
+  }
+  EXPECT_DOUBLE_EQ(p["three_dof_tau07"].at("delay").get<double>(), 0.7);
+  EXPECT_DOUBLE_EQ(p["unstable_two_dof_tau05"].at("delay").get<double>(), 0.5);
+  EXPECT_FALSE(j.at("search_path").empty());
+  const Outcome bad = run("problems extra");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("problems takes no arguments"), std::string::npos) << bad.err;
+}
+
 TEST(Cli, HelpOnEveryCommand) {
-  for (const char* c : {"analyze", "design", "simulate", "plugins"}) {
+  for (const char* c : {"analyze", "design", "simulate", "bench", "plugins", "problems"}) {
     Outcome r = run(std::string(c) + " --help");
     EXPECT_EQ(r.code, 0) << c;
     EXPECT_NE(r.out.find("usage: receptune"), std::string::npos) << c;

@@ -220,6 +220,27 @@ TEST_F(PluginSdk, InstalledPackageIsFoundByTheOutsideProject) {
     version |= f == "receptuneConfigVersion.cmake";
   }
   EXPECT_TRUE(library && config && version);
+  // The bundled problems are installed, and the installed tool finds them there by name first
+  // (not in this source tree), so it works where the sources are gone.
+  EXPECT_TRUE(fs::exists(sdk->prefix / "share/receptune/problems/mass_spring_1dof.toml"));
+  EXPECT_TRUE(fs::exists(sdk->prefix / "share/receptune/problems/mass_spring_1dof_frf.csv"));
+  EXPECT_TRUE(fs::exists(sdk->prefix / "share/receptune/suites/quick.toml"));
+  {
+    const Result p = sdk->sh(quote(sdk->prefix / "bin/receptune") + " problems --json");
+    ASSERT_EQ(p.rc, 0) << p.err;
+    const auto j = nlohmann::json::parse(p.out);
+    const std::string installed = fs::canonical(sdk->prefix / "share/receptune/problems").string();
+    ASSERT_FALSE(j.at("search_path").empty());
+    EXPECT_EQ(j.at("search_path")[0].get<std::string>(), installed);
+    bool found = false;
+    for (const auto& e : j.at("problems"))
+      if (e.at("name") == "mass_spring_1dof_measured") {
+        found = true;
+        EXPECT_EQ(e.at("path").get<std::string>().rfind(installed, 0), 0u) << e.dump();
+        EXPECT_FALSE(e.contains("error")) << e.dump();  // its CSV was installed beside it
+      }
+    EXPECT_TRUE(found);
+  }
   // The example project found THIS prefix, not some other installed receptune.
   const auto cache = cmake_cache(sdk->examples / "CMakeCache.txt");
   ASSERT_TRUE(cache.count("receptune_DIR"));

@@ -1,5 +1,7 @@
 #include <receptune/problem.hpp>
 
+#include <dlfcn.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -348,7 +350,21 @@ std::vector<std::string> search_dirs() {
     while (std::getline(ss, d, ':'))
       if (!d.empty()) dirs.push_back(d);
   }
-  dirs.push_back(std::string(RECEPTUNE_SOURCE_DIR) + "/benchmarks/problems");
+  // The installed copy (cmake --install: <prefix>/share/receptune/problems), found from where
+  // this library is, so an installed tool works without the source tree.
+  Dl_info info;
+  if (dladdr(reinterpret_cast<void*>(&search_dirs), &info) && info.dli_fname) {
+    std::error_code ec;
+    const fs::path lib = fs::weakly_canonical(fs::path(info.dli_fname), ec);
+    const fs::path installed = (lib.parent_path() / RECEPTUNE_LIB_TO_PROBLEMS).lexically_normal();
+    if (!ec && fs::is_directory(installed, ec)) dirs.push_back(installed.string());
+  }
+  // The source tree this library was built from (a build-tree run).
+  const fs::path source = fs::path(RECEPTUNE_SOURCE_DIR) / "benchmarks" / "problems";
+  std::error_code ec;
+  if (fs::is_directory(source, ec) &&
+      std::find(dirs.begin(), dirs.end(), source.string()) == dirs.end())
+    dirs.push_back(source.string());
   return dirs;
 }
 
@@ -407,6 +423,8 @@ Problem parse_problem(const std::string& toml_text, const std::string& origin, c
   }
   return pr;
 }
+
+std::vector<std::string> problem_search_path() { return search_dirs(); }
 
 std::string find_bundled_problem(const std::string& name) {
   if (name.empty() || name.find('/') != std::string::npos) return "";

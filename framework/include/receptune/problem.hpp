@@ -50,6 +50,10 @@ Problem load_problem(const std::string& name_or_path);
 /// Parses problem text (for tests); `origin` names it in messages.
 Problem parse_problem(const std::string& toml_text, const std::string& origin,
                       const std::string& base_dir = ".");
+/// Where bundled problems are looked up by name, first match wins: the folders of
+/// RECEPTUNE_PROBLEM_PATH (colon-separated), the installed copy (<prefix>/share/receptune/problems,
+/// located from the library itself), then the source tree the library was built from.
+std::vector<std::string> problem_search_path();
 /// Where a bundled problem of that name would be, or "" when none.
 std::string find_bundled_problem(const std::string& name);
 /// Names of the bundled problems.
