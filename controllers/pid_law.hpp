@@ -24,7 +24,10 @@ class PidLaw : public Controller {
     return {"kp", "ki", "kd"};
   }
   Eigen::RowVectorXcd transfer(cplx s, const Eigen::VectorXd& t, int) const override {
-    cplx q = t[0] + t[1] / s + t[2] * s;
+    // ki = 0: no integrator (integrators() says so, and the Nyquist sweep then starts at s = 0,
+    // where ki/s would be 0 * inf = NaN).
+    cplx q = t[0] + t[2] * s;
+    if (t[1] != 0.0) q += t[1] / s;
     if (Acceleration) q += t[3] * s * s;
     Eigen::RowVectorXcd c(1);
     c(0) = -q;

@@ -349,6 +349,24 @@ TEST(Bench, ResumeAfterAKillGivesTheSameSummary) {
   EXPECT_EQ(slurp(d / "runs.jsonl"), before);
 }
 
+// --resume into a folder holding another suite's runs is refused (they would be summarised
+// together); nothing is run or written.
+TEST(Bench, ResumeRefusesAnotherSuitesRecords) {
+  const fs::path d = temp_root() / "other-suite";
+  fs::remove_all(d);
+  fs::create_directories(d);
+  fs::copy_file(reference_dir() / "runs.jsonl", d / "runs.jsonl");
+  const fs::path suite = temp_root() / "other.toml";
+  std::ofstream(suite) << "name = \"quick\"\nseeds = [1]\n[budget]\nevaluations = 1500\n"
+                          "[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RD\"\n"
+                          "formulation = \"F1\"\noptimizer = \"de\"\n";
+  const std::string before = slurp(d / "runs.jsonl");
+  const Result r = run("bench " + suite.string() + " --resume --out " + d.string());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("which this suite does not have"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(d / "runs.jsonl"), before);
+}
+
 TEST(Bench, MpiRanksWriteTheSameRecordsAsThreads) {
   std::string help;
   {
@@ -405,6 +423,10 @@ TEST(Bench, MalformedSuitesFailUpFrontWithOneLine) {
        "measured FRF data"},
       {"duplicate cell", head + ok_cell + ok_cell, "appears twice"},
       {"TOML syntax", "seeds = [1,\n", "TOML syntax error"},
+      {"label renames a built-in", head + "[optimizers]\nga = { optimizer = \"pso\" }\n" + ok_cell,
+       "the label 'ga' is the name of a registered optimizer but runs 'pso'"},
+      {"tracking for state feedback", head + ok_cell + "options = { scenario = \"tracking\" }\n",
+       "needs a reference input"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);

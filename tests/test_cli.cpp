@@ -2,6 +2,7 @@
 // non-zero exit code, never a crash or a hang; good input gives the documented JSON keys.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -141,6 +142,38 @@ TEST(Cli, ProblemsListsTheReferenceProblems) {
   const Outcome bad = run("problems extra");
   EXPECT_NE(bad.code, 0);
   EXPECT_NE(bad.err.find("problems takes no arguments"), std::string::npos) << bad.err;
+}
+
+// Design flags that would be ignored or mean nothing are refused with one line, before a search.
+TEST(Cli, DesignRefusesMeaninglessFlags) {
+  struct Case {
+    const char* args;
+    const char* message;
+  };
+  for (const Case& c : {
+           Case{"design mass_spring_1dof --controller RE --optimizer de --scenario tracking", "needs a reference input"},
+           Case{"design mass_spring_1dof --controller RE --optimizer de --formulation F1 --objective iae",
+                "takes no objective"},
+           Case{"design mass_spring_1dof --controller RE --optimizer de --formulation F2 --alpha 0.3",
+                "--alpha is the weight of F4"},
+           Case{"design mass_spring_1dof --controller RE --optimizer de --seed 1.5", "seed must be a whole number"},
+           Case{"design mass_spring_1dof --controller RE --optimizer de --seed -1", "seed must be a whole number"},
+           Case{"design mass_spring_1dof --controller RE --optimizer de --seed 18446744073709551616",
+                "seed must be a whole number"},
+           Case{"design mass_spring_1dof --controller RE --optimizer de --budget 1e3", "budget must be a positive whole"},
+           Case{"design mass_spring_1dof --controller RE --optimizer de --budget 99999999999999999999",
+                "budget must be a positive whole"},
+           Case{"simulate mass_spring_1dof --controller RE --gains -2.6097,-5.9599 --scenario tracking",
+                "needs a reference input"},
+       }) {
+    const std::string args = c.args;
+    const Outcome r = run(args.rfind("design", 0) == 0
+                              ? args + " --no-plots --out " + ::testing::TempDir() + "/receptune_refused"
+                              : args);
+    EXPECT_NE(r.code, 0) << c.args;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
 }
 
 TEST(Cli, HelpOnEveryCommand) {

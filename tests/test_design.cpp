@@ -3,6 +3,7 @@
 // smooth-form gradients match finite differences; an unreachable Ms target is reported as failed.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -144,7 +145,7 @@ TEST(Design, SmoothGradientsMatchFiniteDifferences) {
     search_box(s.problem, *s.loop, d, lo, hi);
     DesignObjective obj(s.loop, d.formulation, lo, hi);
     long ev = 0;
-    auto pts = detuned_population(obj, 0.5 * (lo + hi), 4, ev);
+    auto pts = detuned_population(obj, 0.5 * (lo + hi), 4, ev, 1000);
     ASSERT_FALSE(pts.empty()) << c.problem;
     for (const auto& x : pts) {
       double f;
@@ -181,4 +182,53 @@ TEST(Design, UnreachableMsTargetIsReportedAsInfeasible) {
   sj << js.rdbuf();
   EXPECT_NE(sj.str().find("\"success\": false"), std::string::npos);
   EXPECT_NE(sj.str().find("\"evaluations\": 1500"), std::string::npos);
+}
+
+// The detuned seeding counts against the budget and takes at most a quarter of it, so a small
+// budget is never overrun (164 seeding assessments used to be spent whatever the budget).
+TEST(Design, SeedingNeverOverrunsTheBudget) {
+  const Case0 s = setup("two_dof_tau05", "PID");
+  for (long budget : {1L, 4L, 50L, 100L, 1000L}) {
+    const DesignSpec d = spec_for(s, FormulationKind::F5, PerformanceIndex::IAE, "de", {}, budget, 1);
+    const DesignOutcome out = run_design(s.problem, s.loop, d);
+    EXPECT_LE(out.evaluations, budget) << budget;
+    EXPECT_LE(out.seeding_evaluations, budget / 4) << budget;
+  }
+}
+
+// The load-step figures of a verified design are those `analyze` prints for the same gains: the
+// design's (regulation, 5 s) horizon is not applied to the load scenario (it used to be).
+TEST(Design, VerifiedLoadFiguresMatchAnalyze) {
+  const Case0 s = setup("mass_spring_1dof", "RE");
+  const DesignSpec d = spec_for(s, FormulationKind::F5, PerformanceIndex::IAE, "de", {}, 100, 1);
+  ASSERT_DOUBLE_EQ(d.formulation.simulation.horizon, 5.0);
+  const Eigen::VectorXd theta = (Eigen::VectorXd(2) << -2.6097, -5.9599).finished();
+  const Verification designed = verify_design(s.problem, *s.loop, d, theta);
+  const Verification analyzed = verify(s.problem, *s.loop, theta, VerificationOptions{});
+  ASSERT_TRUE(designed.load && analyzed.load && designed.indices);
+  EXPECT_DOUBLE_EQ(designed.indices->horizon, 5.0);
+  EXPECT_DOUBLE_EQ(designed.load->horizon, analyzed.load->horizon);
+  EXPECT_DOUBLE_EQ(designed.load->iae, analyzed.load->iae);
+  EXPECT_DOUBLE_EQ(designed.load->itae, analyzed.load->itae);
+}
+
+// F2's defining equality is checked on the verified figures: the leftmost real-axis crossing
+// -10^(-GM/20) must be at -1 + 1/Ms within (difference)^2 <= tangency_tol (1e-5), as F3's h.
+TEST(Design, F2RequiresTheLeftmostCrossingOnTheCircle) {
+  FormulationOptions f;
+  f.kind = FormulationKind::F2;
+  f.ms = 2.0;  // crossing at -0.5, i.e. GM = 20 log10(2) = 6.0206 dB
+  Verification v;
+  v.nyquist.stable = true;
+  v.nyquist.gain_margins_db = {20.0 * std::log10(2.0)};
+  EXPECT_EQ(check_constraints(v, f), "");
+  v.nyquist.gain_margins_db = {20.0 * std::log10(1.0 / 0.498)};  // offset 0.002: 4e-6 <= 1e-5
+  EXPECT_EQ(check_constraints(v, f), "");
+  v.nyquist.gain_margins_db = {20.0 * std::log10(1.0 / 0.49)};   // offset 0.01: 1e-4 > 1e-5
+  EXPECT_NE(check_constraints(v, f).find("not at -1 + 1/Ms"), std::string::npos);
+  v.nyquist.gain_margins_db = {};
+  EXPECT_NE(check_constraints(v, f).find("does not cross"), std::string::npos);
+  f.kind = FormulationKind::F1;  // F1 has no equality: only no crossing left of the circle
+  v.nyquist.gain_margins_db = {20.0 * std::log10(1.0 / 0.3)};
+  EXPECT_EQ(check_constraints(v, f), "");
 }

@@ -9,11 +9,14 @@
 #include <receptune/matrix_plant.hpp>
 #include <receptune/nyquist.hpp>
 #include <receptune/registry.hpp>
+#include <receptune/roots.hpp>
+#include <receptune/problem.hpp>
 
 #include "test_support.hpp"
 
 using namespace receptune;
 using testing_support::ctrl;
+using testing_support::vec;
 
 namespace {
 
@@ -175,6 +178,36 @@ TEST(Nyquist, NonFiniteLoopValueIsNeverAVerdict) {
   // The same loop without the NaN band is stable (the guard is what decides above).
   f.L = [](cplx s) { return 0.5 / (s + 1.0); };
   EXPECT_TRUE(analyze_nyquist(f).stable);
+}
+
+// A structure written k1 + k2/s with k2 = 0 is 0 * inf = NaN at s = 0, where the sweep starts
+// (no integrator): L is continuous there, so the analysis takes the limit. An integrator that
+// the loop does not report is not continuous there and is never silently called stable.
+TEST(Nyquist, ZeroIntegralGainIsTheLimitAtTheOrigin) {
+  LoopFunction f;
+  f.L = [](cplx s) { return (0.5 + 0.0 / s) / (s + 1.0); };
+  f.hint_frequencies = {1.0};
+  f.hint_bandwidths = {1.0};
+  const NyquistReport r = analyze_nyquist(f);
+  EXPECT_TRUE(r.stable) << r.reason;
+  LoopFunction plain = f;
+  plain.L = [](cplx s) { return 0.5 / (s + 1.0); };
+  EXPECT_NEAR(r.ms, analyze_nyquist(plain).ms, 1e-9);
+  LoopFunction g = f;
+  g.L = [](cplx s) { return 0.5 / (s * (s + 1.0)); };  // integrator, poles_at_origin left at 0
+  EXPECT_FALSE(analyze_nyquist(g).stable);
+}
+
+// The PD case of the PID plugin on a reference problem: Nyquist and the closed-loop roots agree
+// that it is stable, with the figures of a vanishing ki.
+TEST(Nyquist, PidWithZeroKiAgreesWithRoots) {
+  const Problem pr = load_problem("two_dof_tau05");
+  const Loop loop(pr.plant, ctrl("PID"), pr.delay);
+  const NyquistReport r0 = analyze_nyquist(loop, vec({0.4941, 0.0, 1.3324}));
+  const NyquistReport r1 = analyze_nyquist(loop, vec({0.4941, 1e-12, 1.3324}));
+  EXPECT_TRUE(r0.stable) << r0.reason;
+  EXPECT_NEAR(r0.ms, r1.ms, 1e-9);
+  EXPECT_LT(closed_loop_roots(loop, vec({0.4941, 0.0, 1.3324})).spectral_abscissa, 0.0);
 }
 
 // First-order lag with delay under P control: L(s) = k e^{-s tau} / (T s + 1). Closed forms:

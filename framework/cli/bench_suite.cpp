@@ -31,11 +31,6 @@ namespace {
 // A wall-time-only budget still needs an evaluation count for the Tracker: "practically none".
 constexpr long kUnlimitedEvaluations = 1000000000000L;
 
-std::string upper(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  return s;
-}
-
 class SuiteReader {
  public:
   explicit SuiteReader(std::string origin) : origin_(std::move(origin)) {}
@@ -193,6 +188,11 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
       BenchOptimizer b;
       b.label = label;
       b.name = v->get("optimizer") ? rd.string(*v->get("optimizer"), where, "optimizer") : label;
+      // A label may re-option a registered optimizer under its own name, never rename another
+      // one to it: the summary would call PSO results "ga".
+      if (optimizer_registry().contains(label) && lower(b.name) != lower(label))
+        rd.fail(where, "the label '" + label + "' is the name of a registered optimizer but runs '" + b.name +
+                           "': choose another label");
       if (const toml::node* opts = v->get("options")) {
         const auto* ot = opts->as_table();
         if (!ot) rd.fail(where, "options must be a table of key = value");

@@ -42,11 +42,6 @@ std::string string_field(const nlohmann::json& r, const char* key) {
   return it != r.end() && it->is_string() ? it->get<std::string>() : "";
 }
 
-std::string lower(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
 /// Median with +inf allowed (a run that never got there); NaN for no values.
 double median(std::vector<double> v) {
   if (v.empty()) return kNaN;
@@ -263,7 +258,7 @@ std::string value_definition(const std::string& formulation, const std::string& 
   if (kind == "F1" || kind == "F2" || (kind == "F5" && objective == "tangency")) return std::string("verified ") + h;
   if (kind == "F4") return std::string("verified alpha h + (1 - alpha) IAE, ") + h;
   std::string J = objective == "tangency" || objective.empty() ? "iae" : objective;
-  for (auto& c : J) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  J = upper(J);
   return "verified " + J + " of the simulated response";
 }
 

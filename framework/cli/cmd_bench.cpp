@@ -109,6 +109,14 @@ std::vector<long> pending_runs(const Suite& suite, const std::vector<BenchRun>& 
                     " evaluations, this suite gives " + want + "; use another --out");
     }
   }
+  // Every recorded run must be one of this suite's (a suite may grow, e.g. more seeds, but a
+  // different suite's records would end up in this summary).
+  std::set<std::string> planned;
+  for (const auto& run : runs) planned.insert(run_key(suite.cells[run.cell].id, run.seed));
+  for (const std::string& k : done)
+    if (!planned.count(k))
+      throw Error("runs.jsonl holds the run '" + k + "', which this suite does not have (another suite's bench?); "
+                  "use another --out");
   std::vector<long> todo;
   for (size_t i = 0; i < runs.size(); ++i)
     if (!done.count(run_key(suite.cells[runs[i].cell].id, runs[i].seed))) todo.push_back(static_cast<long>(i));

@@ -98,6 +98,15 @@ int run_design_cmd(const std::vector<std::string>& argv) {
     cli.optimizer_options.push_back({"option." + kv.substr(0, eq), kv.substr(eq + 1)});
   }
   merge(text, cli);
+  // Flags that the chosen formulation would ignore are errors, as they are in a bench suite.
+  {
+    const auto f = text.values.find("formulation");
+    const FormulationKind kind = f == text.values.end() ? FormulationOptions{}.kind : formulation_from_string(f->second);
+    if (cli.values.count("objective") && (kind == FormulationKind::F1 || kind == FormulationKind::F2))
+      throw Error("--objective: " + to_string(kind) + " minimises the tangency measure h and takes no objective");
+    if (cli.values.count("alpha") && kind != FormulationKind::F4)
+      throw Error("--alpha is the weight of F4 (alpha h + (1 - alpha) IAE); " + to_string(kind) + " has none");
+  }
   DesignSpec spec = make_design_spec(s.problem, *s.loop, text);
   if (auto init = a.get("initial")) {
     std::vector<double> v = parse_number_list(*init, "--initial");

@@ -37,6 +37,7 @@ int run_simulate(const std::vector<std::string>& argv) {
   Setup s = make_setup(a);
   const Eigen::VectorXd theta = gains_from_args(a, *s.loop);
   const Scenario sc = a.has("scenario") ? scenario_from_string(*a.get("scenario")) : default_scenario(*s.controller);
+  check_scenario(*s.controller, sc);
   SimulationOptions o = simulation_options_for(s.problem, sc);
   o.derivative_on = derivative_on_from_args(a);
   if (auto h = a.number("horizon")) {

@@ -1,7 +1,12 @@
 #include "design_setup.hpp"
 
+#include <algorithm>
+#include <charconv>
+#include <limits>
+#include <optional>
 #include <set>
 
+#include "bench_text.hpp"
 #include "cli.hpp"
 #include "report.hpp"
 
@@ -31,6 +36,21 @@ DesignText design_text_from_problem(const Problem& problem) {
   return t;
 }
 
+namespace {
+
+// Exact whole-number parsing (seeds must not collide through a double, and 1e3 or 2.0 are not
+// evaluation counts): decimal digits only, no sign, in range of unsigned long long.
+std::optional<unsigned long long> parse_whole(const std::string& text) {
+  if (text.empty() || text.size() > 20 || !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return std::nullopt;
+  unsigned long long v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+  return v;
+}
+
+}  // namespace
+
 DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const DesignText& text) {
   for (const auto& [k, v] : text.values)
     if (!kKeys.count(k)) throw Error("unknown design option '" + k + "'");
@@ -48,6 +68,7 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
   if (auto v = get("alpha")) f.alpha = parse_number(*v, "alpha");
   if (auto v = get("tangency_tol")) f.tangency_tol = parse_number(*v, "tangency_tol");
   const Scenario sc = get("scenario") ? scenario_from_string(*get("scenario")) : default_scenario(loop.controller());
+  check_scenario(loop.controller(), sc);
   f.simulation = simulation_options_for(problem, sc);
   if (auto v = get("horizon")) f.simulation.horizon = parse_number(*v, "horizon");
   if (auto v = get("derivative_on")) {
@@ -69,28 +90,31 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
   if (auto v = get("noise_filter")) f.noise_filter = parse_number(*v, "noise_filter");
   f.validate();
   if (auto v = get("budget")) {
-    const double b = parse_number(*v, "budget");
-    if (b < 1 || b != std::floor(b)) throw Error("budget must be a positive whole number of evaluations");
-    s.run.budget = static_cast<long>(b);
+    const std::optional<unsigned long long> b = parse_whole(*v);
+    if (!b || *b < 1 || *b > static_cast<unsigned long long>(std::numeric_limits<long>::max()))
+      throw Error("budget must be a positive whole number of evaluations (got '" + *v + "')");
+    s.run.budget = static_cast<long>(*b);
   }
   if (auto v = get("time_limit")) {
     s.run.time_limit_s = parse_number(*v, "time_limit");
     if (s.run.time_limit_s < 0) throw Error("time_limit must be >= 0");
   }
   if (auto v = get("seed")) {
-    const double x = parse_number(*v, "seed");
-    if (x < 0 || x != std::floor(x)) throw Error("seed must be a non-negative integer");
-    s.run.seed = static_cast<std::uint64_t>(x);
+    const std::optional<unsigned long long> x = parse_whole(*v);
+    if (!x) throw Error("seed must be a whole number in [0, 2^64 - 1] (got '" + *v + "')");
+    s.run.seed = static_cast<std::uint64_t>(*x);
   }
-  if (auto v = get("seeds")) s.seeds = static_cast<int>(parse_number(*v, "seeds"));
+  if (auto v = get("seeds")) {
+    const std::optional<unsigned long long> x = parse_whole(*v);
+    if (!x || *x > 100000) throw Error("seeds must be a whole number in [0, 100000] (got '" + *v + "')");
+    s.seeds = static_cast<int>(*x);
+  }
   // Optimizer options: "name.key" applies to optimizer `name`, "option.key" to whichever runs.
-  std::string opt_lower = s.optimizer;
-  for (auto& ch : opt_lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  const std::string opt_lower = lower(s.optimizer);
   for (const auto& [k, v] : text.optimizer_options) {
     const auto dot = k.find('.');
-    std::string owner = dot == std::string::npos ? "option" : k.substr(0, dot);
+    const std::string owner = lower(dot == std::string::npos ? "option" : k.substr(0, dot));
     std::string key = dot == std::string::npos ? k : k.substr(dot + 1);
-    for (auto& ch : owner) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
     if (owner == "option" || owner == opt_lower) s.optimizer_options.push_back({key, v});
   }
   return s;
@@ -115,6 +139,8 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
                    : k == FormulationKind::F4 ? "alpha*tangency+(1-alpha)*" + to_string(spec.formulation.objective)
                                               : to_string(spec.formulation.objective);
   j["design_scenario"] = to_string(spec.formulation.simulation.scenario);
+  // Which derivative action the figures were computed with (analyze needs the same flag).
+  j["derivative_on"] = spec.formulation.simulation.derivative_on == DerivativeOn::Error ? "error" : "measurement";
   nlohmann::json cons = nlohmann::json::object();
   const FormulationOptions& f = spec.formulation;
   cons["ms"] = f.ms;

@@ -40,6 +40,7 @@ nlohmann::json verification_json(const Verification& v) {
   j["min_damping_ratio"] = v.roots ? number_or_null(v.roots->min_damping) : nlohmann::json(nullptr);
   if (v.load) {
     const auto& l = *v.load;
+    j["load_horizon"] = l.horizon;
     j["load_iae"] = l.iae;
     j["load_ise"] = l.ise;
     j["load_itae"] = l.itae;
@@ -121,7 +122,7 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   }
   if (v.load) {
     const auto& l = *v.load;
-    os << "load step (d = 1 at the plant input): IAE " << l.iae << ", ISE " << l.ise << ", ITAE " << l.itae
+    os << "load step (d = 1 at the plant input, T = " << l.horizon << " s): IAE " << l.iae << ", ISE " << l.ise << ", ITAE " << l.itae
        << ", ITSE " << l.itse << ", peak |y| " << l.peak << ", peak |u| " << l.peak_u
        << (l.diverged ? " [DIVERGED: penalty values]" : "") << "\n";
   }

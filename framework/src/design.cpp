@@ -49,6 +49,18 @@ std::string check_constraints(const Verification& v, const FormulationOptions& f
             << gm_min << " dB)";
         return why.str();
       }
+      if (f.kind == FormulationKind::F2) {
+        // F2's equality: the leftmost crossing -10^(-GM_min/20) is -1 + 1/Ms, to the tolerance
+        // that F3 gives the tangency, (crossing - (-1 + 1/Ms))^2 <= tangency_tol.
+        if (n.gain_margins_db.empty()) return "F2: the curve does not cross the negative real axis";
+        const double crossing = -std::pow(10.0, -n.gain_margins_db.front() / 20.0);
+        const double off = crossing - (-1.0 + target);
+        if (off * off > f.tangency_tol * 1.0001) {
+          why << "F2: the leftmost real-axis crossing " << crossing << " is not at -1 + 1/Ms = " << -1.0 + target
+              << " ((difference)^2 = " << off * off << " > " << f.tangency_tol << ")";
+          return why.str();
+        }
+      }
       break;
     }
     case FormulationKind::F3: {
@@ -130,8 +142,11 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   }
   RunOptions run = spec.run;
   long seeding = 0;
-  std::vector<Eigen::VectorXd> seeds =
-      detuned_population(objective, theta0, std::max(0, std::min<int>(spec.seeds, static_cast<int>(run.budget / 4))), seeding);
+  // At most a quarter of the budget goes to seeding, so the search always gets the rest and the
+  // total never exceeds the budget.
+  const long seeding_cap = run.budget / 4;
+  std::vector<Eigen::VectorXd> seeds = detuned_population(
+      objective, theta0, std::max(0, std::min<int>(spec.seeds, static_cast<int>(seeding_cap))), seeding, seeding_cap);
   out.seeding_evaluations = seeding;
   run.budget = std::max<long>(1, spec.run.budget - seeding);
   if (run.time_limit_s > 0) {

@@ -113,6 +113,7 @@ DesignObjective::DesignObjective(std::shared_ptr<const Loop> loop, FormulationOp
       throw Error("formulation " + to_string(o_.kind) + " with a time-domain objective needs a matrix plant "
                   "(measured FRF data cannot be simulated); use --objective tangency or F1/F2");
     if (!matrices) throw Error("max_effort needs a matrix plant (measured FRF data cannot be simulated)");
+    check_scenario(loop_->controller(), o_.simulation.scenario);
     sim_ = std::make_unique<Simulator>(*loop_, o_.simulation);
   }
   if (o_.min_damping && !matrices)
@@ -490,7 +491,8 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
 }
 
 std::vector<Eigen::VectorXd> detuned_population(DesignObjective& objective, const Eigen::VectorXd& theta0, int count,
-                                                long& evaluations, double shrink) {
+                                                long& evaluations, long max_evaluations, double shrink) {
+  const long cap = evaluations + std::max(0L, max_evaluations);
   std::vector<Eigen::VectorXd> pop;
   Eigen::VectorXd lo, hi;
   objective.bounds(lo, hi);
@@ -500,7 +502,7 @@ std::vector<Eigen::VectorXd> detuned_population(DesignObjective& objective, cons
   };
   Eigen::VectorXd theta = clip(theta0);
   bool stable = false;
-  for (int k = 0; k < 60 && count > 0; ++k) {
+  for (int k = 0; k < 60 && count > 0 && evaluations < cap; ++k) {
     ++evaluations;
     if (objective.assess(theta).stable) {
       stable = true;
@@ -514,7 +516,7 @@ std::vector<Eigen::VectorXd> detuned_population(DesignObjective& objective, cons
   }
   // Stable points of a Halton sample of the box (deterministic).
   const int p = objective.dimension();
-  for (long i = 1; static_cast<int>(pop.size()) < count && i <= 40L * count; ++i) {
+  for (long i = 1; static_cast<int>(pop.size()) < count && i <= 40L * count && evaluations < cap; ++i) {
     Eigen::VectorXd x(p);
     for (int k = 0; k < p; ++k) x[k] = lo[k] + detail::van_der_corput(i, detail::halton_base(k)) * (hi[k] - lo[k]);
     ++evaluations;

@@ -41,7 +41,18 @@ class Analyzer {
   NyquistReport run();
 
  private:
-  cplx L(double w) const { return f_.L(cplx(0.0, w)); }
+  cplx L(double w) const {
+    const cplx v = f_.L(cplx(0.0, w));
+    // At w = 0 (no pole there, or the sweep would start at eps), a structure written as
+    // k1 + k2/s gives 0 * inf = NaN when k2 = 0. L is continuous at 0 then: take the value an
+    // infinitesimal step up the axis, if L is continuous there (an unreported pole at the origin
+    // would double |L| from 2e-12 to 1e-12): otherwise the NaN stays and the verdict says so.
+    if (w == 0.0 && !finite(v)) {
+      const cplx a = f_.L(cplx(0.0, 1e-12)), b = f_.L(cplx(0.0, 2e-12));
+      if (finite(a) && finite(b) && std::abs(a - b) <= 1e-6 * (1.0 + std::abs(a))) return a;
+    }
+    return v;
+  }
   double mag(double w) const { return f_.magnitude ? f_.magnitude(w) : std::abs(L(w)); }
   bool needs_split(const Sample& a, const Sample& b) const;
   std::vector<Sample> sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped);

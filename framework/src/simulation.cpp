@@ -426,6 +426,12 @@ Scenario default_scenario(const Controller& controller) {
   return controller.feedback() == Feedback::Output ? Scenario::Tracking : Scenario::Regulation;
 }
 
+void check_scenario(const Controller& controller, Scenario scenario) {
+  if (scenario == Scenario::Tracking && controller.feedback() == Feedback::State)
+    throw Error("scenario 'tracking' needs a reference input, and " + controller.name() +
+                " (state feedback) has none: use 'regulation' (from the problem's x0) or 'load'");
+}
+
 SimulationOptions simulation_options_for(const Problem& problem, Scenario scenario) {
   SimulationOptions o;
   o.scenario = scenario;

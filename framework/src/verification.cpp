@@ -53,6 +53,7 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   }
   // Time-domain indices of the scenario.
   const Scenario sc = options.scenario.empty() ? default_scenario(loop.controller()) : scenario_from_string(options.scenario);
+  check_scenario(loop.controller(), sc);
   SimulationOptions so = simulation_options_for(problem, sc);
   so.derivative_on = options.derivative_on;
   if (options.horizon) so.horizon = *options.horizon;
@@ -73,9 +74,9 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   // The load scenario (issue 7), reported for every design.
   SimulationOptions lo = simulation_options_for(problem, Scenario::Load);
   lo.derivative_on = options.derivative_on;
-  if (options.horizon) lo.horizon = *options.horizon;
   const TimeIndices lt = sc == Scenario::Load ? res.indices : Simulator(loop, lo).simulate(theta).indices;
   Verification::LoadIndices li;
+  li.horizon = sc == Scenario::Load ? so.horizon : lo.horizon;
   li.iae = lt.iae;
   li.ise = lt.ise;
   li.itae = lt.itae;

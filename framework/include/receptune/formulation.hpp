@@ -5,7 +5,8 @@
 //
 //   h(theta) = (min_w |1 + L(jw)| - 1/Ms)^2                       (tangency)
 //   F1: objective h;         constraint: every real-axis crossing Re L >= -1 + 1/Ms
-//   F2: objective h + (x_left - (-1 + 1/Ms))^2 (leftmost crossing on the circle); F1's constraint
+//   F2: objective h + (x_left - (-1 + 1/Ms))^2 (leftmost crossing on the circle); F1's constraint;
+//       a verified F2 design has (x_left - (-1 + 1/Ms))^2 <= tangency_tol (check_constraints)
 //   F3: objective J (IAE);   constraint: h <= tangency_tol (1e-5)
 //   F4: objective alpha h + (1 - alpha) J
 //   F5: objective J in {iae, ise, itae, itse, tangency}; constraint min|1 + L| >= 1/Ms
@@ -66,7 +67,7 @@ struct FormulationOptions {
   FormulationKind kind = FormulationKind::F5;
   PerformanceIndex objective = PerformanceIndex::IAE;  ///< F5's J (F3/F4 use IAE unless changed)
   double ms = 2.0;                  ///< target Ms
-  double tangency_tol = 1e-5;       ///< F3's eps
+  double tangency_tol = 1e-5;       ///< F3's eps on h; also F2's on the crossing's offset squared
   double alpha = 0.5;               ///< F4's weight
   /// F5 keeps min|1+L| >= (1/Ms)(1 + ms_safety) on the search grid, so that the exact
   /// verification on a denser grid still meets the target.
@@ -157,8 +158,10 @@ class DesignObjective final : public Objective {
 /// stable on the grid (at most 60 times), then alpha_k * theta for alpha_k spread over (0, 1];
 /// completed by stable points of a low-discrepancy sample of the box (open-loop unstable plants,
 /// where zero gain is not stabilising). Returns at most `count` points; `evaluations` counts
-/// the grid assessments used.
+/// the grid assessments used, never more than `max_evaluations` (they count against the
+/// design's budget).
 std::vector<Eigen::VectorXd> detuned_population(DesignObjective& objective, const Eigen::VectorXd& theta0,
-                                                int count, long& evaluations, double shrink = 0.7);
+                                                int count, long& evaluations, long max_evaluations,
+                                                double shrink = 0.7);
 
 }  // namespace receptune

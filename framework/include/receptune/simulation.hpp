@@ -44,6 +44,9 @@ std::string to_string(Scenario s);
 Scenario scenario_from_string(const std::string& text);
 /// Tracking for output feedback (PID, PIDA), regulation for state feedback (RE, RD).
 Scenario default_scenario(const Controller& controller);
+/// Throws Error when `scenario` means nothing for the structure: state feedback (RE, RD) has
+/// no reference input, so a setpoint step would score every candidate alike.
+void check_scenario(const Controller& controller, Scenario scenario);
 
 struct SimulationOptions {
   Scenario scenario = Scenario::Tracking;

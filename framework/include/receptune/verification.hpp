@@ -18,7 +18,9 @@ namespace receptune {
 struct VerificationOptions {
   NyquistOptions nyquist;
   DerivativeOn derivative_on = DerivativeOn::Measurement;
-  std::optional<double> horizon;    ///< overrides the problem's horizon
+  /// Overrides the problem's horizon for `scenario` (the load indices reported beside it keep the
+  /// problem's load horizon unless `scenario` is load: one design, one set of load figures).
+  std::optional<double> horizon;
   std::string scenario;             ///< "" = the structure's default (tracking for output feedback)
   bool time_domain = true;          ///< simulate and compute roots when the plant allows it
   double noise_filter = 10.0;       ///< N of the PID derivative filter assumed by the noise gain
@@ -37,6 +39,7 @@ struct Verification {
   std::optional<Indices> indices;
   /// The load scenario (r = 0, unit step at the plant input), whatever the chosen scenario is.
   struct LoadIndices {
+    double horizon = 0;
     double iae = 0, ise = 0, itae = 0, itse = 0;
     double peak = 0;          ///< peak |y|
     double peak_u = 0;        ///< peak |u|
