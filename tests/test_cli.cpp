@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -174,6 +175,38 @@ TEST(Cli, DesignRefusesMeaninglessFlags) {
     EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << ": " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
+}
+
+// Measured data that stop below the resonance (the bundled FRF cut at w <= 1 rad/s, where
+// |L| = 0.25 for kp = 1): no verdict, never "stable, Ms met" from the extrapolated mass line.
+// The matrix plant says unstable for these gains.
+TEST(Cli, MeasuredBandThatStopsTooEarlyGivesNoVerdict) {
+  const std::string dir = ::testing::TempDir() + "/receptune_band_" + std::to_string(::getpid());
+  std::system(("mkdir -p " + dir).c_str());
+  std::ifstream in(std::string(RECEPTUNE_SOURCE_DIR) + "/benchmarks/problems/mass_spring_1dof_frf.csv");
+  std::ofstream csv(dir + "/lo.csv");
+  for (std::string line; std::getline(in, line);)
+    if (line.empty() || !std::isdigit(static_cast<unsigned char>(line[0])) || std::stod(line) <= 1.0) csv << line << "\n";
+  csv.close();
+  std::ofstream(dir + "/lo.toml") << "delay = 0.1\nms = 1.66\n[plant]\ntype = \"measured\"\nfrf = \"lo.csv\"\n"
+                                     "rhp_poles = 0\nl = [1.0]\n";
+  const Outcome r = run("analyze " + dir + "/lo.toml --controller PID --gains 1,0,0 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(j.at("stable").get<bool>());
+  const Outcome full = run("analyze mass_spring_1dof --controller PID --gains 1,0,0 --json");
+  EXPECT_FALSE(nlohmann::json::parse(full.out).at("stable").get<bool>());
+}
+
+// A singular M: the Nyquist verdict is given, the time domain is skipped with a note.
+TEST(Cli, SingularMassMatrixKeepsTheFrequencyDomainVerdict) {
+  const std::string p = write_problem("singM", "delay = 0.1\nms = 1.66\n[plant]\ntype = \"matrices\"\n"
+                                               "M = [[1.0, 0.0], [0.0, 0.0]]\nC = [[0.1, 0.0], [0.0, 1.0]]\n"
+                                               "K = [[5.0, -1.0], [-1.0, 3.0]]\nb = [1.0, 0.0]\nl = [1.0, 0.0]\n");
+  const Outcome r = run("analyze " + p + " --controller PID --gains 1,1,0.5");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("verdict:"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("time-domain indices not computed"), std::string::npos) << r.out;
 }
 
 TEST(Cli, HelpOnEveryCommand) {

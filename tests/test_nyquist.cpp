@@ -323,3 +323,48 @@ TEST(LoopGrid, AgreesWithExactAnalysis) {
     EXPECT_GT(compared, 40);
   }
 }
+
+// Neutral structure without a delay: L tends to the constant c = L(j inf) (no rotation), so the
+// |L(j inf)| < 1 rule of delayed neutral loops does not apply; only 1 + c = 0 is degenerate.
+// RD on the mass-spring, u = f x'' + g x': the closed loop is (1 - f) s^2 + (0.01 - g) s + 5.
+TEST(Nyquist, NeutralWithoutDelayUsesTheConstantLimit) {
+  const Loop loop(mass_spring(), ctrl("RD"), 0.0);
+  for (const Eigen::VectorXd& g : {vec({-5.0, -1.0}), vec({-1.5, 0.0}), vec({-2.0, 0.0})}) {
+    const NyquistReport r = analyze_nyquist(loop, g);
+    EXPECT_TRUE(r.stable) << g.transpose() << ": " << r.reason;
+    EXPECT_LT(closed_loop_roots(loop, g).spectral_abscissa, 0.0) << g.transpose();
+    // Independent dense scan of min |1 + L| (plus the limit |1 + c|, c = -f).
+    double dmin = std::abs(1.0 - g[0]);
+    for (int i = 1; i <= 200000; ++i) dmin = std::min(dmin, std::abs(1.0 + loop.L(cplx(0.0, 1e-3 * i), g)));
+    EXPECT_NEAR(r.min_distance, dmin, 1e-4) << g.transpose();
+  }
+  // f = 1: 1 + L(j inf) = 0, the s^2 coefficient vanishes.
+  EXPECT_FALSE(analyze_nyquist(loop, vec({1.0, -1.0})).stable);
+}
+
+// Delayed neutral loop with |L(j inf)| = 1.5 > 1: unstable, and the reported min |1 + L| is the
+// true one (dense scan; the rotating tail comes within |1.5 - 1| = 0.5), not a made-up 0.
+TEST(Nyquist, NeutralTailAboveOneReportsTheTrueDistance) {
+  const Loop loop(mass_spring(), ctrl("RD"), 0.1);
+  const Eigen::VectorXd g = vec({-1.5, 0.0});
+  const NyquistReport r = analyze_nyquist(loop, g);
+  EXPECT_FALSE(r.stable);
+  EXPECT_EQ(r.reason.find("passes through -1"), std::string::npos) << r.reason;
+  double dmin = 0.5;
+  for (int i = 1; i <= 200000; ++i) dmin = std::min(dmin, std::abs(1.0 + loop.L(cplx(0.0, 1e-4 * i), g)));
+  EXPECT_NEAR(r.min_distance, dmin, 1e-4);
+}
+
+// Loops that do not roll off within the band the delay lets us resolve (a singular M under state
+// feedback, absurd gains) end quickly and are never certified stable.
+TEST(Nyquist, LoopThatNeverRollsOffIsNotCertified) {
+  const auto singular = plant(Eigen::MatrixXd::Zero(1, 1), Eigen::MatrixXd::Constant(1, 1, 1.0),
+                              Eigen::MatrixXd::Constant(1, 1, 5.0), Eigen::VectorXd::Ones(1), Eigen::VectorXd::Ones(1));
+  const NyquistReport r = analyze_nyquist(Loop(singular, ctrl("RE"), 0.1), vec({1.0, 1.0}));
+  EXPECT_FALSE(r.stable);
+  EXPECT_NE(r.reason.find("not determined"), std::string::npos) << r.reason;
+  for (double k : {1e6, 1e300}) {
+    const NyquistReport h = analyze_nyquist(Loop(mass_spring(), ctrl("PID"), 0.1), vec({k, k, k}));
+    EXPECT_FALSE(h.stable) << k;
+  }
+}

@@ -190,10 +190,17 @@ double Analyzer::choose_upper_frequency(double scale, std::vector<std::string>& 
   if (f_.delay > 0) {
     const double per_rad = 1.0 / max_angle_;
     const double wcap = 0.5 * o_.max_points / (per_rad * f_.delay);
-    if (W > wcap && neutral) {
+    if (W > wcap) {
+      // Every loop, neutral or not: resolving the delay's rotation up to W would take more than
+      // max_points samples (a huge gain, a huge delay, a loop that never rolls off). The band
+      // stops at wcap; the tail bound below (tail_sup) then decides what may be concluded.
       std::ostringstream os;
-      os << "neutral tail truncated at w = " << wcap << " (|L| there within " << (sup[idx] - hf)
-         << " of its limit would need w = " << W << ")";
+      if (neutral)
+        os << "neutral tail truncated at w = " << wcap << " (|L| there within " << (sup[idx] - hf)
+           << " of its limit would need w = " << W << ")";
+      else
+        os << "band truncated at w = " << wcap << " (max_points " << o_.max_points << " with the delay " << f_.delay
+           << " s); |L| rolls off below " << o_.tail_level << " only at w = " << W;
       W = wcap;
       warnings.push_back(os.str());
     }
@@ -313,10 +320,15 @@ NyquistReport Analyzer::run() {
   // Closing: from +jW through the right half-plane to -jW. Beyond W, |L| < 1, so 1 + L stays in
   // the open right half-plane and the change is the difference of principal arguments.
   const cplx zW = 1.0 + curves.back().back().L;
-  if (tail_sup < 1.0) {
-    total += -2.0 * std::arg(zW);
+  // Without a delay a neutral L tends to a constant c = L(j inf): beyond W, 1 + L stays near
+  // 1 + c (the large arc maps to that point), so the closing change is 2 arg((1 + c) / zW), which
+  // is -2 arg(zW) when c = 0. With a delay the rotating tail needs |L| < 1 (checked in the verdict).
+  const bool constant_limit = f_.neutral && f_.delay == 0.0;
+  const cplx c_inf = constant_limit ? f_.L(cplx(0.0, 1e6 * std::max(W, 1.0))) : cplx(0.0);
+  if (constant_limit) {
+    total += 2.0 * std::arg((1.0 + c_inf) / zW);
   } else {
-    r.warnings.push_back("|L| >= 1 beyond the sampled band: winding number not defined by the tail");
+    if (tail_sup >= 1.0) r.warnings.push_back("|L| >= 1 beyond the sampled band: winding number not defined by the tail");
     total += -2.0 * std::arg(zW);
   }
   // A non-finite sample (a pole on the axis that the plant did not report, or bad data) makes
@@ -360,11 +372,21 @@ NyquistReport Analyzer::run() {
       }
     }
   }
-  if (f_.neutral && hf) {
-    // Over the tail the rotating e^{-jw tau} brings L as close to -|L| as we like: inf >= 1 - sup|L|.
-    const double tail_min = 1.0 - tail_sup;
+  const bool sampled_through_minus_one = best <= 1e-12;
+  if (constant_limit) {
+    // No rotation: the tail stays at 1 + c.
+    if (std::abs(1.0 + c_inf) < best) {
+      best = std::abs(1.0 + c_inf);
+      wbest = std::numeric_limits<double>::infinity();
+    }
+  } else if ((f_.neutral && hf) || tail_sup > o_.tail_level) {
+    // Over the unsampled tail the rotating e^{-jw tau} brings L as close to -|L| as we like, for
+    // every |L| between the limit |L(j inf)| and sup |L|: inf |1 + L| = distance of 1 from that
+    // range (conservative where the band stopped before the roll-off, exact in the neutral limit).
+    const double lo_m = f_.neutral && hf ? std::min(*hf, tail_sup) : 0.0, hi_m = tail_sup;
+    const double tail_min = (lo_m <= 1.0 && 1.0 <= hi_m) ? 0.0 : std::min(std::abs(1.0 - lo_m), std::abs(1.0 - hi_m));
     if (tail_min < best) {
-      best = std::max(tail_min, 0.0);
+      best = tail_min;
       wbest = std::numeric_limits<double>::infinity();
     }
   }
@@ -377,6 +399,17 @@ NyquistReport Analyzer::run() {
   auto im_at = [&](double w) { return L(w).imag(); };
   auto mag1_at = [&](double w) { return std::abs(L(w)) - 1.0; };
   boost::math::tools::eps_tolerance<double> tol(48);
+  // A bracketed root of g on [a, b] (ga, gb of opposite signs); if the solver gives up (values
+  // overflowing to inf at absurd gains), the midpoint: a margin frequency to the bracket's width.
+  auto bracketed_root = [&](auto&& g, double a, double b, double ga, double gb) {
+    try {
+      std::uintmax_t it = 60;
+      const auto root = boost::math::tools::toms748_solve(g, a, b, ga, gb, tol, it);
+      return 0.5 * (root.first + root.second);
+    } catch (const std::exception&) {
+      return 0.5 * (a + b);
+    }
+  };
   for (const auto& c : curves) {
     if (&c == &curves.front() && c.front().w == 0.0 && c.front().L.real() < 0 &&
         std::abs(c.front().L.imag()) <= 1e-12 * std::abs(c.front().L))
@@ -386,17 +419,13 @@ NyquistReport Analyzer::run() {
       if (p.w == 0.0) continue;
       const double ip = p.L.imag(), iq = q.L.imag();
       if ((ip < 0) != (iq < 0) && (p.L.real() < 0 || q.L.real() < 0)) {
-        std::uintmax_t it = 60;
-        auto root = boost::math::tools::toms748_solve(im_at, p.w, q.w, ip, iq, tol, it);
-        const double w = 0.5 * (root.first + root.second);
+        const double w = bracketed_root(im_at, p.w, q.w, ip, iq);
         const cplx Lw = L(w);
         if (Lw.real() < 0) gms.push_back({-20 * std::log10(std::abs(Lw)), w});
       }
       const double mp = std::abs(p.L) - 1.0, mq = std::abs(q.L) - 1.0;
       if ((mp < 0) != (mq < 0)) {
-        std::uintmax_t it = 60;
-        auto root = boost::math::tools::toms748_solve(mag1_at, p.w, q.w, mp, mq, tol, it);
-        const double w = 0.5 * (root.first + root.second);
+        const double w = bracketed_root(mag1_at, p.w, q.w, mp, mq);
         double pm = 180.0 + std::arg(L(w)) * 180.0 / kPi;
         if (pm > 180.0) pm -= 360.0;
         r.phase_margins_deg.push_back(pm);
@@ -420,16 +449,35 @@ NyquistReport Analyzer::run() {
     r.stable = false;
     why << "winding number not resolved (residual " << r.winding_residual << " turns); ";
   }
-  if (f_.neutral && hf && *hf >= 1.0) {
+  if (constant_limit) {
+    // Without a delay only 1 + L(inf) = 0 is degenerate (a closed-loop root at infinity).
+    if (std::abs(1.0 + c_inf) <= 1e-12) {
+      r.stable = false;
+      why << "1 + L(j inf) = 0 without a delay (closed-loop root at infinity); ";
+    }
+  } else if (f_.neutral && hf && *hf >= 1.0) {
     r.stable = false;
     why << "neutral loop with |L(j inf)| = " << *hf << " >= 1 (infinitely many roots near or right of the axis); ";
+  } else if (tail_sup >= 1.0) {
+    // |L| does not fall below 1 within the band that could be resolved: the winding beyond it
+    // is unknown (with a delay, no roll-off means infinitely many roots near the axis).
+    r.stable = false;
+    why << "|L| >= 1 beyond the resolved band (w > " << W << "): the winding number is not determined; ";
+  }
+  if (!f_.neutral && std::isfinite(f_.band_hi) && std::abs(L(f_.band_hi)) > 0.1) {
+    // Measured data that stops before the loop has rolled off by 20 dB: beyond the band the
+    // curve could still reach the Ms circle or encircle -1, so no verdict is given. (A neutral
+    // loop tends to its |L(j inf)| instead, which the neutral rule above judges.)
+    r.stable = false;
+    why << "|L| = " << std::abs(L(f_.band_hi)) << " > 0.1 at the top of the measured band (w = " << f_.band_hi
+        << "): the data stop before the loop rolls off, no verdict; ";
   }
   if (r.encirclements_ccw != r.rhp_poles) {
     r.stable = false;
     why << "N_ccw = " << r.encirclements_ccw << " but P = " << r.rhp_poles << ": Z = " << r.closed_loop_rhp
         << " closed-loop poles in the right half-plane; ";
   }
-  if (best <= 1e-12) {
+  if (sampled_through_minus_one) {
     r.stable = false;
     why << "the curve passes through -1 (closed-loop pole on the imaginary axis); ";
   }

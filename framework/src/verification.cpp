@@ -9,9 +9,54 @@
 
 namespace receptune {
 
+namespace {
+
+// The scenario's indices and the load-step indices, by exact simulation (method.md section 6).
+void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
+                     const VerificationOptions& options, Verification& v) {
+  const Scenario sc = options.scenario.empty() ? default_scenario(loop.controller()) : scenario_from_string(options.scenario);
+  SimulationOptions so = simulation_options_for(problem, sc);
+  so.derivative_on = options.derivative_on;
+  if (options.horizon) so.horizon = *options.horizon;
+  Simulator sim(loop, so);
+  const SimulationResult res = sim.simulate(theta);
+  Verification::Indices ix;
+  ix.scenario = to_string(sc);
+  ix.horizon = so.horizon;
+  ix.iae = res.indices.iae;
+  ix.ise = res.indices.ise;
+  ix.itae = res.indices.itae;
+  ix.itse = res.indices.itse;
+  ix.overshoot = res.indices.overshoot;
+  ix.settling_time = res.indices.settling_time;
+  ix.peak_u = res.indices.peak_control;
+  ix.diverged = res.indices.diverged;
+  v.indices = ix;
+  // The load scenario (issue 7), reported for every design.
+  SimulationOptions lo = simulation_options_for(problem, Scenario::Load);
+  lo.derivative_on = options.derivative_on;
+  const TimeIndices lt = sc == Scenario::Load ? res.indices : Simulator(loop, lo).simulate(theta).indices;
+  Verification::LoadIndices li;
+  li.horizon = sc == Scenario::Load ? so.horizon : lo.horizon;
+  li.iae = lt.iae;
+  li.ise = lt.ise;
+  li.itae = lt.itae;
+  li.itse = lt.itse;
+  li.peak = lt.peak_output;
+  li.peak_u = lt.peak_control;
+  li.settling_time = lt.settling_time;
+  li.diverged = lt.diverged;
+  v.load = li;
+  }
+
+}  // namespace
+
 Verification verify(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
                     const VerificationOptions& options) {
   loop.check_gains(theta);
+  // A bad scenario name, or one that means nothing for the structure, is an error for every plant.
+  check_scenario(loop.controller(), options.scenario.empty() ? default_scenario(loop.controller())
+                                                            : scenario_from_string(options.scenario));
   Verification v;
   NyquistOptions no = options.nyquist;
   no.keep_curve = true;  // Mt and the noise gain are refined from the curve
@@ -51,41 +96,13 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   } catch (const Error& e) {
     v.notes.push_back(std::string("closed-loop roots not computed: ") + e.what());
   }
-  // Time-domain indices of the scenario.
-  const Scenario sc = options.scenario.empty() ? default_scenario(loop.controller()) : scenario_from_string(options.scenario);
-  check_scenario(loop.controller(), sc);
-  SimulationOptions so = simulation_options_for(problem, sc);
-  so.derivative_on = options.derivative_on;
-  if (options.horizon) so.horizon = *options.horizon;
-  Simulator sim(loop, so);
-  const SimulationResult res = sim.simulate(theta);
-  Verification::Indices ix;
-  ix.scenario = to_string(sc);
-  ix.horizon = so.horizon;
-  ix.iae = res.indices.iae;
-  ix.ise = res.indices.ise;
-  ix.itae = res.indices.itae;
-  ix.itse = res.indices.itse;
-  ix.overshoot = res.indices.overshoot;
-  ix.settling_time = res.indices.settling_time;
-  ix.peak_u = res.indices.peak_control;
-  ix.diverged = res.indices.diverged;
-  v.indices = ix;
-  // The load scenario (issue 7), reported for every design.
-  SimulationOptions lo = simulation_options_for(problem, Scenario::Load);
-  lo.derivative_on = options.derivative_on;
-  const TimeIndices lt = sc == Scenario::Load ? res.indices : Simulator(loop, lo).simulate(theta).indices;
-  Verification::LoadIndices li;
-  li.horizon = sc == Scenario::Load ? so.horizon : lo.horizon;
-  li.iae = lt.iae;
-  li.ise = lt.ise;
-  li.itae = lt.itae;
-  li.itse = lt.itse;
-  li.peak = lt.peak_output;
-  li.peak_u = lt.peak_control;
-  li.settling_time = lt.settling_time;
-  li.diverged = lt.diverged;
-  v.load = li;
+  // Time-domain indices of the scenario (a plant the simulator cannot take, e.g. a singular M,
+  // keeps its frequency-domain verdict with a note).
+  try {
+    add_time_domain(problem, loop, theta, options, v);
+  } catch (const Error& e) {
+    v.notes.push_back(std::string("time-domain indices not computed: ") + e.what());
+  }
   return v;
 }
 
