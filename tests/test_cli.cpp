@@ -209,6 +209,23 @@ TEST(Cli, SingularMassMatrixKeepsTheFrequencyDomainVerdict) {
   EXPECT_NE(r.out.find("time-domain indices not computed"), std::string::npos) << r.out;
 }
 
+// An unstable loop whose growth is too slow to diverge within the horizon (RD, |L(j inf)| = 1,
+// spectral abscissa ~0.15) gets the documented penalty, not a good-looking IAE; a problem
+// without x0 has no regulation scenario.
+TEST(Cli, UnstableLoopIndicesAreThePenalty) {
+  const Outcome r = run("analyze mass_spring_1dof --controller RD --gains -1,-4 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(j.at("stable").get<bool>());
+  EXPECT_DOUBLE_EQ(j.at("iae").get<double>(), 1e6);
+  EXPECT_DOUBLE_EQ(j.at("load_iae").get<double>(), 1e6);
+  const std::string p = write_problem("nox0", "delay = 0.1\nms = 1.66\n[plant]\ntype = \"matrices\"\n"
+                                              "M = [[1.0]]\nC = [[0.01]]\nK = [[5.0]]\nb = [1.0]\nl = [1.0]\n");
+  const Outcome s = run("simulate " + p + " --controller RE --gains -2.6097,-5.9599");
+  EXPECT_NE(s.code, 0);
+  EXPECT_NE(s.err.find("regulation from x0 = v0 = 0"), std::string::npos) << s.err;
+}
+
 TEST(Cli, HelpOnEveryCommand) {
   for (const char* c : {"analyze", "design", "simulate", "bench", "plugins", "problems"}) {
     Outcome r = run(std::string(c) + " --help");

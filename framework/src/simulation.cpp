@@ -483,6 +483,12 @@ Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller>
   if (!(opt_.settling_band > 0 && opt_.settling_band < 1)) throw Error("simulation: settling_band must be in (0, 1)");
   if (opt_.record_every < 1) throw Error("simulation: record_every must be >= 1");
   if (!controller_) throw Error("simulation without a controller");
+  // Regulation from rest at zero scores every candidate 0: a problem without x0/v0 has no
+  // regulation scenario (docs/problem-format.md).
+  const bool at_rest = (opt_.x0.size() == 0 || opt_.x0.isZero(0.0)) && (opt_.v0.size() == 0 || opt_.v0.isZero(0.0));
+  if (opt_.scenario == Scenario::Regulation && at_rest)
+    throw Error("regulation from x0 = v0 = 0 scores every design 0: set x0 (or v0) in the problem file, or use "
+                "the load scenario");
 
   Minv_ = checked_inverse(d_.M);
   Ap_ = Eigen::MatrixXd::Zero(2 * n, 2 * n);

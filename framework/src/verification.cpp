@@ -103,6 +103,22 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   } catch (const Error& e) {
     v.notes.push_back(std::string("time-domain indices not computed: ") + e.what());
   }
+  // A loop the exact analysis finds unstable may grow too slowly to diverge within the horizon;
+  // its indices are then the documented penalty (as a diverged simulation's at t = T), never
+  // figures that look like a good design.
+  if (!v.nyquist.stable) {
+    const double penalty = SimulationOptions{}.divergence_penalty;
+    auto penalise = [&](double& iae, double& ise, double& itae, double& itse, bool& diverged) {
+      if (diverged) return;
+      iae = ise = itae = itse = penalty;
+      diverged = true;
+    };
+    if (v.indices) penalise(v.indices->iae, v.indices->ise, v.indices->itae, v.indices->itse, v.indices->diverged);
+    if (v.load) penalise(v.load->iae, v.load->ise, v.load->itae, v.load->itse, v.load->diverged);
+    if (v.indices || v.load)
+      v.notes.push_back("unstable closed loop: the time-domain indices are the divergence penalty " +
+                        std::to_string(penalty));
+  }
   return v;
 }
 
