@@ -226,6 +226,19 @@ TEST(Cli, UnstableLoopIndicesAreThePenalty) {
   EXPECT_NE(s.err.find("regulation from x0 = v0 = 0"), std::string::npos) << s.err;
 }
 
+// Measured data: no simulation and no roots, but the same keys, null.
+TEST(Cli, MeasuredPlantJsonHasTheSameKeysAsNull) {
+  const Outcome r = run("analyze mass_spring_1dof_measured --controller PID --gains 1.416,1.5225,0.8718 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* k : {"iae", "ise", "itae", "itse", "overshoot", "settling_time", "dominant_poles",
+                        "spectral_abscissa", "load_iae", "min_damping_ratio"}) {
+    ASSERT_TRUE(j.contains(k)) << k;
+    EXPECT_TRUE(j.at(k).is_null()) << k;
+  }
+  EXPECT_TRUE(j.at("stable").get<bool>());
+}
+
 TEST(Cli, HelpOnEveryCommand) {
   for (const char* c : {"analyze", "design", "simulate", "bench", "plugins", "problems"}) {
     Outcome r = run(std::string(c) + " --help");

@@ -139,7 +139,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
     if (spec.formulation.kind == FormulationKind::F5) std::cout << " (" << to_string(spec.formulation.objective) << ")";
     std::cout << ", Ms target " << spec.formulation.ms << "\n";
     std::cout << "search: " << out.evaluations << " evaluations (" << out.seeding_evaluations << " for the detuned seeds), "
-              << out.wall_time_s << " s; stopped: " << out.search.stop_reason << "\n";
+              << out.wall_time_s << " s of wall time (search and verification); stopped: " << out.search.stop_reason << "\n";
     std::cout << "verified by the exact analysis:\n";
     print_verification(std::cout, out.verification, s.loop->parameter_names(), out.gains);
     std::cout << (out.success ? "RESULT: verified design" : "RESULT: " + out.failure) << "\n";
@@ -166,7 +166,10 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "h <= 1e-5 (the papers' GA), F4 alpha*h + (1-alpha)*IAE, F5 minimise the objective subject to\n"
                       "min|1+L| >= 1/Ms (default). Defaults come from the problem's [design] table; the command line\n"
                       "wins. The winner is re-checked by the exact analysis; a design that fails its constraints is\n"
-                      "reported as 'no feasible design' with exit code 1.\n"
+                      "reported as 'no feasible design' with exit code 1. --budget counts every candidate\n"
+                      "assessment, the detuned seeding included (at most a quarter of it); --time-limit bounds the\n"
+                      "seeding and the search, not the problem set-up and the final verification (seconds for\n"
+                      "chain_200, whose exact closed-loop roots dominate).\n"
                       "Practical constraints, each optional, together with Ms (docs/practical-criteria.md):\n"
                       "--mt: sup|L/(1+L)| <= VALUE; --min-damping: every reported rightmost closed-loop root\n"
                       "has damping ratio >= ZETA (exact roots; costly, checked last); --max-effort: peak |u| of\n"

@@ -55,7 +55,7 @@ int run_simulate(const std::vector<std::string>& argv) {
   const auto csv = a.get("csv");
   o.record = csv.has_value();
   if (auto e = a.integer("record-every")) {
-    if (*e < 1) throw Error("--record-every must be >= 1");
+    if (*e < 1 || *e > 1000000000L) throw Error("--record-every must be an integer in [1, 1e9]");
     o.record_every = static_cast<int>(*e);
   }
   Simulator sim(*s.loop, o);

@@ -38,6 +38,13 @@ nlohmann::json verification_json(const Verification& v) {
   j["noise_filter_time_constant"] = g.filter_time_constant;
   j["gain_crossover_frequency"] = number_or_null(g.crossover);
   j["min_damping_ratio"] = v.roots ? number_or_null(v.roots->min_damping) : nlohmann::json(nullptr);
+  // Keys whose figure was not computed (measured data: no simulation, no roots) are null, so that
+  // every record has the same keys.
+  for (const char* k : {"load_horizon", "load_iae", "load_ise", "load_itae", "load_itse", "load_peak", "load_peak_u",
+                        "load_settling_time", "load_diverged", "scenario", "horizon", "iae", "ise", "itae", "itse",
+                        "overshoot", "settling_time", "peak_u", "diverged", "dominant_poles", "damping_ratios",
+                        "spectral_abscissa", "essential_spectrum_abscissa", "roots_stable"})
+    j[k] = nullptr;
   if (v.load) {
     const auto& l = *v.load;
     j["load_horizon"] = l.horizon;
@@ -129,7 +136,7 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   if (v.roots) {
     os << "min damping ratio:  " << v.roots->min_damping << " (over the " << v.roots->dominant.size()
        << " rightmost roots)\n";
-    os << "rightmost roots:   ";
+    os << (v.roots->dominant.size() > 4 ? "rightmost roots (first 4):" : "rightmost roots:   ");
     for (size_t k = 0; k < v.roots->dominant.size() && k < 4; ++k)
       os << " " << v.roots->dominant[k].real() << (v.roots->dominant[k].imag() >= 0 ? "+" : "") << v.roots->dominant[k].imag()
          << "j (zeta " << v.roots->damping[k] << ")";
