@@ -82,6 +82,13 @@ TEST(Cli, AnalyzeJsonHasTheDocumentedKeys) {
   auto gm = j["gain_margins_db"].get<std::vector<double>>();
   EXPECT_TRUE(std::is_sorted(gm.begin(), gm.end()));
   EXPECT_LT(j["spectral_abscissa"].get<double>(), 0.0);
+  EXPECT_GT(j["gain_crossover_frequency"].get<double>(), 0.0);
+  // |L| never crosses 1: no gain crossover (null), no phase margin.
+  const Outcome z = run("analyze two_dof_tau05 --controller PID --gains 0,0,0 --json");
+  ASSERT_EQ(z.code, 0) << z.err;
+  const auto jz = nlohmann::json::parse(z.out);
+  EXPECT_TRUE(jz["gain_crossover_frequency"].is_null());
+  EXPECT_TRUE(jz["phase_margins_deg"].empty());
 }
 
 TEST(Cli, NeutralStructureReportsItsHighFrequencyGain) {

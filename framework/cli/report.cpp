@@ -36,7 +36,9 @@ nlohmann::json verification_json(const Verification& v) {
   j["w_noise_gain"] = number_or_null(g.w_noise_gain);
   j["noise_gain_assumption"] = g.noise_assumption;
   j["noise_filter_time_constant"] = g.filter_time_constant;
-  j["gain_crossover_frequency"] = number_or_null(g.crossover);
+  // Null when |L| never crosses 1 (no phase margin): g.crossover is then only where the PID
+  // noise filter is placed (the frequency of the largest |L|, closed_loop_gains.hpp).
+  j["gain_crossover_frequency"] = n.phase_margins_deg.empty() ? nlohmann::json(nullptr) : number_or_null(g.crossover);
   j["min_damping_ratio"] = v.roots ? number_or_null(v.roots->min_damping) : nlohmann::json(nullptr);
   // Keys whose figure was not computed (measured data: no simulation, no roots) are null, so that
   // every record has the same keys.
@@ -125,7 +127,8 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
     os << "; noise gain " << g.noise_gain;
     if (std::isfinite(g.w_noise_gain)) os << " at w = " << g.w_noise_gain << " rad/s";
     else os << " (high-frequency limit)";
-    os << "; gain crossover " << g.crossover << " rad/s\n";
+    if (n.phase_margins_deg.empty()) os << "; no gain crossover\n";
+    else os << "; gain crossover " << g.crossover << " rad/s\n";
   }
   if (v.load) {
     const auto& l = *v.load;
