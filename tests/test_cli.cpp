@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <unistd.h>
 
@@ -244,6 +245,36 @@ TEST(Cli, MeasuredPlantJsonHasTheSameKeysAsNull) {
     EXPECT_TRUE(j.at(k).is_null()) << k;
   }
   EXPECT_TRUE(j.at("stable").get<bool>());
+}
+
+// design writes its pictures: Nyquist, poles, the design scenario's response and the other
+// practical view (load step; for a load design the setpoint step or the regulation from x0).
+TEST(Cli, DesignWritesItsPictures) {
+  struct Case {
+    const char* args;
+    std::vector<const char*> files;
+  };
+  const std::vector<Case> cases = {
+      {"mass_spring_1dof --controller RE --optimizer de", {"nyquist.svg", "poles.svg", "response.svg", "response_load.svg"}},
+      {"mass_spring_1dof --controller RE --optimizer de --scenario load", {"response.svg", "response_regulation.svg"}},
+      {"two_dof_tau05 --controller PID --optimizer de --scenario load", {"response.svg", "response_tracking.svg"}},
+  };
+  int k = 0;
+  for (const Case& c : cases) {
+    const std::string dir = ::testing::TempDir() + "/receptune_pics_" + std::to_string(::getpid()) + "_" + std::to_string(k++);
+    const Outcome r = run(std::string("design ") + c.args + " --budget 300 --quiet --out " + dir);
+    ASSERT_NE(r.code, 2) << c.args << ": " << r.err;  // 0 (verified) or 1 (no feasible design)
+    for (const char* f : c.files) {
+      std::ifstream in(dir + "/" + f);
+      std::stringstream ss;
+      ss << in.rdbuf();
+      const std::string svg = ss.str();
+      EXPECT_NE(svg.find("<svg"), std::string::npos) << c.args << ": " << f;
+      EXPECT_NE(svg.find("</svg>"), std::string::npos) << c.args << ": " << f;
+      for (const char* bad : {"\"nan", "\"-nan", "\"inf", "\"-inf", " nan", ",nan"})  // no non-finite coordinate
+        EXPECT_EQ(svg.find(bad), std::string::npos) << c.args << ": " << f << " has " << bad;
+    }
+  }
 }
 
 TEST(Cli, HelpOnEveryCommand) {

@@ -58,8 +58,18 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
       other.scenario = Scenario::Load;
       response(dir / "response_load.svg", other, "Load step at the plant input");
     } else if (loop.controller().feedback() == Feedback::Output) {
-      other.scenario = Scenario::Tracking;
+      other = simulation_options_for(problem, Scenario::Tracking);
+      other.derivative_on = so.derivative_on;
       response(dir / "response_tracking.svg", other, "Setpoint step");
+    } else if (problem.x0.size() || problem.v0.size()) {
+      // A load-optimised state-feedback design: its regulation from the problem's x0.
+      other = simulation_options_for(problem, Scenario::Regulation);
+      other.derivative_on = so.derivative_on;
+      try {
+        response(dir / "response_regulation.svg", other, "Regulation from x0");
+      } catch (const Error&) {
+        // x0 = v0 = 0: no regulation scenario to draw
+      }
     }
   }
 }
@@ -177,7 +187,7 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "noise to u (PID/PIDA: derivative filtered at Tf = 1/(N wc), N = --noise-filter, 10).\n"
                       "--scenario load: unit step disturbance at the plant input (r = 0), e.g. with --objective iae.\n"
                       "Writes DIR/result.json, DIR/nyquist.svg, DIR/response.svg, DIR/poles.svg, and\n"
-                      "DIR/response_load.svg (or response_tracking.svg for a load design)\n"
+                      "DIR/response_load.svg (for a load design: response_tracking.svg, or response_regulation.svg for RE/RD)\n"
                       "(DIR defaults to design-PROBLEM-CONTROLLER-OPTIMIZER).\n",
                       run_design_cmd);
 }  // namespace receptune::cli
