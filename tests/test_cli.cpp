@@ -174,6 +174,7 @@ TEST(Cli, DesignRefusesMeaninglessFlags) {
                 "budget must be a positive whole"},
            Case{"simulate mass_spring_1dof --controller RE --gains -2.6097,-5.9599 --scenario tracking",
                 "needs a reference input"},
+           Case{"--plugin plugins", "option --plugin needs the path of a shared library"},
        }) {
     const std::string args = c.args;
     const Outcome r = run(args.rfind("design", 0) == 0

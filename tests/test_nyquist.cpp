@@ -368,3 +368,38 @@ TEST(Nyquist, LoopThatNeverRollsOffIsNotCertified) {
     EXPECT_FALSE(h.stable) << k;
   }
 }
+
+// A (plugin) controller whose transfer() has the wrong size is refused with an Error naming it,
+// never indexed out of bounds (state feedback needs 1 x n, output feedback 1 x 1).
+namespace {
+class WrongSizeController final : public Controller {
+ public:
+  explicit WrongSizeController(Feedback f, int size) : f_(f), size_(size) {}
+  std::string name() const override { return "WRONG"; }
+  std::string description() const override { return "test"; }
+  Feedback feedback() const override { return f_; }
+  std::vector<std::string> parameter_names(int) const override { return {"k"}; }
+  Eigen::RowVectorXcd transfer(cplx, const Eigen::VectorXd& t, int) const override {
+    return Eigen::RowVectorXcd::Constant(size_, cplx(t[0], 0.0));
+  }
+  ControllerStateSpace time_law(const Plant&, const Eigen::VectorXd&, DerivativeOn) const override {
+    throw Error("no time law");
+  }
+
+ private:
+  Feedback f_;
+  int size_;
+};
+}  // namespace
+
+TEST(Nyquist, ControllerTransferOfTheWrongSizeIsAnError) {
+  for (auto [f, size] : {std::pair{Feedback::Output, 0}, std::pair{Feedback::Output, 3}, std::pair{Feedback::State, 2}}) {
+    const Loop loop(mass_spring(), std::make_shared<WrongSizeController>(f, size), 0.1);
+    try {
+      analyze_nyquist(loop, vec({0.5}));
+      ADD_FAILURE() << "no error for size " << size;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("controller WRONG: transfer() returned"), std::string::npos) << e.what();
+    }
+  }
+}

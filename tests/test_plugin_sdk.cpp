@@ -112,6 +112,25 @@ find_package(receptune REQUIRED)
 receptune_add_plugin(bad_abi SOURCES bad_abi.cpp)
 receptune_add_plugin(bad_version SOURCES bad_version.cpp)
 receptune_add_plugin(clash SOURCES clash.cpp)
+receptune_add_plugin(static_reg SOURCES static_reg.cpp)
+)";
+// Uses the built-ins' static registration macro with a taken name: must be refused with a line,
+// not abort in a static constructor; nothing stays registered.
+const char* const kStaticReg = R"(#include <receptune/plugin.hpp>
+#include <receptune/registry.hpp>
+namespace {
+class Dummy final : public receptune::Optimizer {
+ public:
+  std::string name() const override { return "pso"; }
+  std::string description() const override { return "test"; }
+  void set_option(const std::string&, const std::string&) override {}
+  std::map<std::string, std::string> options() const override { return {}; }
+  receptune::OptimizationResult minimize(receptune::Tracker& t) override { return t.result("none"); }
+};
+}  // namespace
+RECEPTUNE_REGISTER_OPTIMIZER(Dummy, "pso", "clashes with the built-in pso, statically");
+RECEPTUNE_REGISTER_OPTIMIZER(Dummy, "sdk_test_static_fresh", "a fresh name, statically");
+RECEPTUNE_PLUGIN(registrar) { (void)registrar; }
 )";
 // Hand-written entry points: a plugin of another ABI generation.
 const char* const kBadAbi = R"(extern "C" int receptune_plugin_abi_version() { return 999; }
@@ -168,6 +187,7 @@ class PluginSdk : public ::testing::Test {
     write_if_changed(sdk->bad / "src/bad_abi.cpp", kBadAbi);
     write_if_changed(sdk->bad / "src/bad_version.cpp", kBadVersion);
     write_if_changed(sdk->bad / "src/clash.cpp", kClash);
+    write_if_changed(sdk->bad / "src/static_reg.cpp", kStaticReg);
     struct Project {
       fs::path source, binary;
     };
@@ -378,6 +398,12 @@ TEST_F(PluginSdk, BrokenPluginsAreRefusedWithOneLine) {
   expect_refused(plugin(bad("bad_abi")), "built for plugin ABI 999, this receptune has ABI " + std::to_string(kPluginAbiVersion));
   expect_refused(plugin(bad("bad_version")), "built against receptune 99.0.0");
   expect_refused(plugin(bad("clash")), "optimizer 'pso' is already registered (by built-in)");
+  expect_refused(plugin(bad("static_reg")), "registers 'pso' with RECEPTUNE_REGISTER_CONTROLLER/OPTIMIZER");
+  {
+    const Result after = sdk->receptune(plugin(bad("static_reg")) + " plugins");
+    EXPECT_EQ(after.rc, 2);  // refused again, and no crash at exit
+    EXPECT_EQ(after.out.find("sdk_test_static_fresh"), std::string::npos);
+  }
   // Another plugin's name: the same library under a second file name.
   const fs::path copy = sdk->runs / "libpidf_copy.so";
   fs::copy_file(sdk->pidf(), copy, fs::copy_options::overwrite_existing);

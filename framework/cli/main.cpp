@@ -24,7 +24,12 @@ int main(int argc, char** argv) {
     size_t i = 0;
     while (i < args.size() && (args[i] == "--plugin" || args[i].rfind("--plugin=", 0) == 0)) {
       if (args[i] == "--plugin") {
-        if (i + 1 >= args.size()) throw Error("option --plugin needs a path");
+        // A command name or an option after --plugin means the path was forgotten.
+        if (i + 1 >= args.size() ||
+            (!args[i + 1].empty() && (args[i + 1][0] == '-' || (args[i + 1].find('/') == std::string::npos &&
+                                                               args[i + 1].find(".so") == std::string::npos))))
+          throw Error("option --plugin needs the path of a shared library (e.g. --plugin ./libx.so), got '" +
+                      (i + 1 < args.size() ? args[i + 1] : std::string()) + "'");
         plugins.push_back(args[i + 1]);
         i += 2;
       } else {

@@ -116,7 +116,7 @@ double NoiseTransfer::magnitude_general(double w) const {
       return K.norm();
     }
     case Kind::Transfer:
-      return loop_->controller().transfer(cplx(0.0, w), theta_, loop_->plant().dofs()).norm();
+      return loop_->controller_transfer(cplx(0.0, w), theta_).norm();
   }
   return 0.0;
 }

@@ -29,9 +29,19 @@ void Loop::check_gains(const Eigen::VectorXd& theta) const {
   controller_->validate(theta);
 }
 
-cplx Loop::L_undelayed(cplx s, const Eigen::VectorXd& theta) const {
+Eigen::RowVectorXcd Loop::controller_transfer(cplx s, const Eigen::VectorXd& theta) const {
   const int n = plant_->dofs();
   Eigen::RowVectorXcd c = controller_->transfer(s, theta, n);
+  const Eigen::Index want = controller_->feedback() == Feedback::State ? n : 1;
+  if (c.size() != want)
+    throw Error("controller " + controller_->name() + ": transfer() returned " + std::to_string(c.size()) +
+                " entries, expected " + std::to_string(want) +
+                (want == 1 ? " (output feedback: C(s) is 1 x 1)" : " (state feedback: C(s) is 1 x n, n = DOFs)"));
+  return c;
+}
+
+cplx Loop::L_undelayed(cplx s, const Eigen::VectorXd& theta) const {
+  Eigen::RowVectorXcd c = controller_transfer(s, theta);
   if (controller_->feedback() == Feedback::State) return -(c * plant_->receptance_column(s))(0);
   return -c(0) * plant_->output_receptance(s);
 }
@@ -43,7 +53,6 @@ cplx Loop::L(cplx s, const Eigen::VectorXd& theta) const {
 Eigen::VectorXcd Loop::regressor(cplx s) const {
   if (!controller_->linear_in_gains())
     throw Error("controller " + controller_->name() + " is not linear in its gains: no regressor");
-  const int n = plant_->dofs();
   Eigen::VectorXcd phi(p_);
   const cplx delay = std::exp(-s * tau_);
   Eigen::VectorXd e = Eigen::VectorXd::Zero(p_);
@@ -52,14 +61,14 @@ Eigen::VectorXcd Loop::regressor(cplx s) const {
     for (int k = 0; k < p_; ++k) {
       e.setZero();
       e[k] = 1.0;
-      phi[k] = -(controller_->transfer(s, e, n) * hb)(0) * delay;
+      phi[k] = -(controller_transfer(s, e) * hb)(0) * delay;
     }
   } else {
     const cplx h = plant_->output_receptance(s);
     for (int k = 0; k < p_; ++k) {
       e.setZero();
       e[k] = 1.0;
-      phi[k] = -controller_->transfer(s, e, n)(0) * h * delay;
+      phi[k] = -controller_transfer(s, e)(0) * h * delay;
     }
   }
   return phi;

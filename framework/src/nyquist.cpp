@@ -545,8 +545,8 @@ LoopFunction make_loop_function(const Loop& loop, const Eigen::VectorXd& theta) 
     const cplx edge = loop.L_undelayed(cplx(0, we), theta);
     if (output) {
       // Plant part held (below) or continued as a mass line 1/w^2 (above); controller exact.
-      const cplx c_edge = loop.controller().transfer(cplx(0, we), theta, n)(0);
-      const cplx c_here = loop.controller().transfer(s, theta, n)(0);
+      const cplx c_edge = loop.controller_transfer(cplx(0, we), theta)(0);
+      const cplx c_here = loop.controller_transfer(s, theta)(0);
       const double plant_scale = w < lo ? 1.0 : (hi * hi) / (w * w);
       return c_edge == cplx(0.0) ? cplx(0.0) : edge / c_edge * c_here * plant_scale;
     }

@@ -6,7 +6,8 @@
 //   4. the ABI number matches (an int returned by a C function: safe to call whatever the ABI);
 //   5. the framework version's major.minor matches (the C++ interfaces may change between minors);
 //   6. the registration runs; a name clash (Registry::add throws) removes what was added.
-// The library's own static constructors run inside dlopen (step 2) and cannot be guarded.
+// The library's own static constructors run inside dlopen (step 2); the registries' static
+// registration macros are not honoured there (the plugin is refused, nothing is registered).
 #include <receptune/plugin_loader.hpp>
 
 #include <dlfcn.h>
@@ -82,8 +83,20 @@ void load_plugin(const std::string& path, const std::string& relative_to) {
 #endif
 
   dlerror();  // clear a stale message
+  // Static registration inside dlopen (RECEPTUNE_REGISTER_*, meant for built-ins) is recorded
+  // instead of performed (registry.hpp), then refused below.
+  detail::refused_static_registrations().clear();
+  detail::opening_plugin() = true;
   void* h = dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL);
+  detail::opening_plugin() = false;
   if (!h) throw Error(what + ": cannot be loaded (" + dl_error() + ")");
+  if (!detail::refused_static_registrations().empty()) {
+    const std::string name = detail::refused_static_registrations().front();
+    detail::refused_static_registrations().clear();
+    dlclose(h);
+    throw Error(what + ": registers '" + name + "' with RECEPTUNE_REGISTER_CONTROLLER/OPTIMIZER (static "
+                "registration of the built-ins); a plugin registers in RECEPTUNE_PLUGIN(registrar) { ... }");
+  }
   using AbiFn = int (*)();
   using VersionFn = const char* (*)();
   using RegFn = void (*)(PluginRegistrar*);

@@ -59,4 +59,15 @@ Registry<Optimizer>& optimizer_registry() {
   return r;
 }
 
+namespace detail {
+bool& opening_plugin() {
+  static bool opening = false;
+  return opening;
+}
+std::vector<std::string>& refused_static_registrations() {
+  static std::vector<std::string> names;
+  return names;
+}
+}  // namespace detail
+
 }  // namespace receptune

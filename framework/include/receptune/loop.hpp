@@ -25,6 +25,9 @@ class Loop {
   /// Throws Error if theta has the wrong size, is not finite, or the controller rejects it.
   void check_gains(const Eigen::VectorXd& theta) const;
 
+  /// C(s; theta) of the controller, checked: 1 x 1 for output feedback, 1 x n for state feedback
+  /// (a plugin returning another size is refused with an Error naming it, never indexed blindly).
+  Eigen::RowVectorXcd controller_transfer(cplx s, const Eigen::VectorXd& theta) const;
   /// The exact loop gain at complex s (off the axis only for plants that allow it).
   cplx L(cplx s, const Eigen::VectorXd& theta) const;
   /// The loop without the delay factor: L(s) e^{s tau}. Its magnitude on the axis equals |L|.

@@ -47,9 +47,20 @@ Registry<Controller>& controller_registry();
 Registry<Optimizer>& optimizer_registry();
 
 namespace detail {
+/// True while the plugin loader opens a library. Static registration (the built-ins' macros
+/// below) is then not performed but recorded, so the loader can refuse the plugin with a message
+/// instead of an exception escaping a static constructor (terminate) or an entry left pointing
+/// into a library that is unloaded.
+bool& opening_plugin();
+std::vector<std::string>& refused_static_registrations();
+
 struct AutoRegister {
   template <class Reg, class F>
   AutoRegister(Reg& reg, const char* name, const char* description, F make) {
+    if (opening_plugin()) {
+      refused_static_registrations().push_back(name);
+      return;
+    }
     reg.add(name, description, make);
   }
 };
