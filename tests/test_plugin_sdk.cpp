@@ -114,21 +114,23 @@ receptune_add_plugin(bad_version SOURCES bad_version.cpp)
 receptune_add_plugin(clash SOURCES clash.cpp)
 receptune_add_plugin(static_reg SOURCES static_reg.cpp)
 )";
-// Uses the built-ins' static registration macro with a taken name: must be refused with a line,
-// not abort in a static constructor; nothing stays registered.
-const char* const kStaticReg = R"(#include <receptune/plugin.hpp>
+// The do-nothing optimizer of the refused test plugins below (never run: they are refused).
+const std::string kDummyOptimizer = R"(#include <receptune/plugin.hpp>
 #include <receptune/registry.hpp>
 namespace {
 class Dummy final : public receptune::Optimizer {
  public:
-  std::string name() const override { return "pso"; }
+  std::string name() const override { return "sdk_test_dummy"; }
   std::string description() const override { return "test"; }
   void set_option(const std::string&, const std::string&) override {}
   std::map<std::string, std::string> options() const override { return {}; }
   receptune::OptimizationResult minimize(receptune::Tracker& t) override { return t.result("none"); }
 };
 }  // namespace
-RECEPTUNE_REGISTER_OPTIMIZER(Dummy, "pso", "clashes with the built-in pso, statically");
+)";
+// Uses the built-ins' static registration macro with a taken name: must be refused with a line,
+// not abort in a static constructor; nothing stays registered.
+const std::string kStaticReg = kDummyOptimizer + R"(RECEPTUNE_REGISTER_OPTIMIZER(Dummy, "pso", "clashes with the built-in pso, statically");
 RECEPTUNE_REGISTER_OPTIMIZER(Dummy, "sdk_test_static_fresh", "a fresh name, statically");
 RECEPTUNE_PLUGIN(registrar) { (void)registrar; }
 )";
@@ -144,18 +146,7 @@ extern "C" const char* receptune_plugin_framework_version() { return "99.0.0"; }
 extern "C" void receptune_plugin_register(void*) {}
 )";
 // Registers a fresh name, then one taken by a built-in: the loader must refuse it and roll back.
-const char* const kClash = R"(#include <receptune/plugin.hpp>
-namespace {
-class Dummy final : public receptune::Optimizer {
- public:
-  std::string name() const override { return "sdk_test_fresh"; }
-  std::string description() const override { return "test"; }
-  void set_option(const std::string&, const std::string&) override {}
-  std::map<std::string, std::string> options() const override { return {}; }
-  receptune::OptimizationResult minimize(receptune::Tracker& t) override { return t.result("none"); }
-};
-}  // namespace
-RECEPTUNE_PLUGIN(registrar) {
+const std::string kClash = kDummyOptimizer + R"(RECEPTUNE_PLUGIN(registrar) {
   registrar.add_optimizer<Dummy>("sdk_test_fresh", "registered before the clash");
   registrar.add_optimizer<Dummy>("pso", "clashes with the built-in pso");
 }

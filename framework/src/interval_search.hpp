@@ -23,9 +23,9 @@ inline std::complex<double> cubic_through(const double* w, const std::complex<do
 }
 
 /// Golden-section search for the minimum of f over [a, b] (f unimodal there). 40 steps shrink
-/// the bracket by 0.618^40 ~ 4e-9 of its width. Returns min f; `arg` (if given) gets its abscissa.
+/// the bracket by 0.618^40 ~ 4e-9 of its width. Returns min f.
 template <class F>
-double golden_section_min(F&& f, double a, double b, double* arg = nullptr) {
+double golden_section_min(F&& f, double a, double b) {
   const double g = 0.5 * (std::sqrt(5.0) - 1.0);
   double x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = f(x1), f2 = f(x2);
   for (int it = 0; it < 40; ++it) {
@@ -35,7 +35,6 @@ double golden_section_min(F&& f, double a, double b, double* arg = nullptr) {
       a = x1; x1 = x2; f1 = f2; x2 = a + g * (b - a); f2 = f(x2);
     }
   }
-  if (arg) *arg = f1 < f2 ? x1 : x2;
   return std::min(f1, f2);
 }
 

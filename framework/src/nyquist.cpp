@@ -464,12 +464,13 @@ NyquistReport Analyzer::run() {
     r.stable = false;
     why << "|L| >= 1 beyond the resolved band (w > " << W << "): the winding number is not determined; ";
   }
-  if (!f_.neutral && std::isfinite(f_.band_hi) && std::abs(L(f_.band_hi)) > 0.1) {
+  const double top_gain = std::isfinite(f_.band_hi) ? std::abs(L(f_.band_hi)) : 0.0;
+  if (!f_.neutral && top_gain > 0.1) {
     // Measured data that stops before the loop has rolled off by 20 dB: beyond the band the
     // curve could still reach the Ms circle or encircle -1, so no verdict is given. (A neutral
     // loop tends to its |L(j inf)| instead, which the neutral rule above judges.)
     r.stable = false;
-    why << "|L| = " << std::abs(L(f_.band_hi)) << " > 0.1 at the top of the measured band (w = " << f_.band_hi
+    why << "|L| = " << top_gain << " > 0.1 at the top of the measured band (w = " << f_.band_hi
         << "): the data stop before the loop rolls off, no verdict; ";
   }
   if (r.encirclements_ccw != r.rhp_poles) {
@@ -535,9 +536,8 @@ LoopFunction make_loop_function(const Loop& loop, const Eigen::VectorXd& theta) 
   // Measured data: outside the band the plant is held (below) or extrapolated as a mass line
   // (above); the report says so. Matrix plants are exact everywhere.
   const bool output = loop.controller().feedback() == Feedback::Output;
-  const int n = plant.dofs();
   const double hf_power = loop.controller().neutral() ? 0.0 : 1.0;
-  auto plant_point = [&loop, theta, lo, hi, measured, output, n, hf_power](cplx s) -> cplx {
+  auto plant_point = [&loop, theta, lo, hi, measured, output, hf_power](cplx s) -> cplx {
     if (!measured) return loop.L_undelayed(s, theta);
     const double w = s.imag();
     if (w >= lo && w <= hi) return loop.L_undelayed(s, theta);
