@@ -61,14 +61,14 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
       other = simulation_options_for(problem, Scenario::Tracking);
       other.derivative_on = so.derivative_on;
       response(dir / "response_tracking.svg", other, "Setpoint step");
-    } else if (problem.x0.size() || problem.v0.size()) {
+    } else {
       // A load-optimised state-feedback design: its regulation from the problem's x0.
       other = simulation_options_for(problem, Scenario::Regulation);
       other.derivative_on = so.derivative_on;
       try {
         response(dir / "response_regulation.svg", other, "Regulation from x0");
       } catch (const Error&) {
-        // x0 = v0 = 0: no regulation scenario to draw
+        // x0 = v0 = 0 (the simulator refuses it): no regulation scenario to draw
       }
     }
   }

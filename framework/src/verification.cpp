@@ -12,9 +12,8 @@ namespace receptune {
 namespace {
 
 // The scenario's indices and the load-step indices, by exact simulation (method.md section 6).
-void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
+void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta, Scenario sc,
                      const VerificationOptions& options, Verification& v) {
-  const Scenario sc = options.scenario.empty() ? default_scenario(loop.controller()) : scenario_from_string(options.scenario);
   SimulationOptions so = simulation_options_for(problem, sc);
   so.derivative_on = options.derivative_on;
   if (options.horizon) so.horizon = *options.horizon;
@@ -55,8 +54,8 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
                     const VerificationOptions& options) {
   loop.check_gains(theta);
   // A bad scenario name, or one that means nothing for the structure, is an error for every plant.
-  check_scenario(loop.controller(), options.scenario.empty() ? default_scenario(loop.controller())
-                                                            : scenario_from_string(options.scenario));
+  const Scenario sc = options.scenario.empty() ? default_scenario(loop.controller()) : scenario_from_string(options.scenario);
+  check_scenario(loop.controller(), sc);
   Verification v;
   NyquistOptions no = options.nyquist;
   no.keep_curve = true;  // Mt and the noise gain are refined from the curve
@@ -99,7 +98,7 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   // Time-domain indices of the scenario (a plant the simulator cannot take, e.g. a singular M,
   // keeps its frequency-domain verdict with a note).
   try {
-    add_time_domain(problem, loop, theta, options, v);
+    add_time_domain(problem, loop, theta, sc, options, v);
   } catch (const Error& e) {
     v.notes.push_back(std::string("time-domain indices not computed: ") + e.what());
   }
