@@ -321,3 +321,25 @@ TEST(Cli, BadInputsGetOneClearLine) {
                "population");
   expect_error(run("design mass_spring_1dof --controller PID --optimizer ga --formulation F9"), "unknown formulation");
 }
+
+// analyze reports the delay margin (docs/method.md section 3), text and JSON. The RE F1 design of
+// mass_spring_1dof crosses |L| = 1 once; DM = PM / wc with both taken from the same JSON record.
+TEST(Cli, AnalyzeReportsTheDelayMargin) {
+  const Outcome r = run("analyze mass_spring_1dof --controller RE --gains -2.6097,-5.9599 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j.at("delay_margin").is_number());
+  const auto& pm = j.at("phase_margins_deg");
+  const auto& wc = j.at("phase_margin_frequencies");
+  ASSERT_EQ(pm.size(), 1u);
+  EXPECT_NEAR(j.at("delay_margin").get<double>(), pm[0].get<double>() * 3.14159265358979323846 / 180.0 / wc[0].get<double>(),
+              1e-12);
+  EXPECT_DOUBLE_EQ(j.at("delay_margin_frequency").get<double>(), wc[0].get<double>());
+  const Outcome t = run("analyze mass_spring_1dof --controller RE --gains -2.6097,-5.9599");
+  ASSERT_EQ(t.code, 0) << t.err;
+  EXPECT_NE(t.out.find("delay margin:"), std::string::npos) << t.out;
+  // Tiny gains: |L| < 1 everywhere, the margin is infinite (null in JSON, inf in text).
+  const Outcome z = run("analyze mass_spring_1dof --controller RE --gains -0.001,-0.001 --json");
+  ASSERT_EQ(z.code, 0) << z.err;
+  EXPECT_TRUE(nlohmann::json::parse(z.out).at("delay_margin").is_null());
+}

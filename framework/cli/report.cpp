@@ -3,6 +3,8 @@
 #include <cmath>
 #include <iomanip>
 
+#include <receptune/margins.hpp>
+
 namespace receptune::cli {
 
 nlohmann::json number_or_null(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
@@ -23,6 +25,11 @@ nlohmann::json verification_json(const Verification& v) {
   j["gain_margin_frequencies"] = n.gain_margin_frequencies;
   j["phase_margins_deg"] = n.phase_margins_deg;
   j["phase_margin_frequencies"] = n.phase_margin_frequencies;
+  // The extra input delay the loop tolerates (docs/method.md section 3); null when |L| < 1 at
+  // every frequency (no gain crossover: the margin is infinite).
+  const DelayMargin dm = delay_margin(n);
+  j["delay_margin"] = number_or_null(dm.margin);
+  j["delay_margin_frequency"] = number_or_null(dm.frequency);
   j["high_frequency_gain"] = n.high_frequency_gain ? nlohmann::json(*n.high_frequency_gain) : nlohmann::json(nullptr);
   j["grid_points"] = n.grid_points;
   j["winding_residual"] = n.winding_residual;
@@ -113,6 +120,12 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   for (size_t i = 0; i < n.phase_margins_deg.size() && i < 8; ++i)
     os << " " << n.phase_margins_deg[i] << " @" << n.phase_margin_frequencies[i];
   os << "\n";
+  {
+    const DelayMargin dm = delay_margin(n);
+    os << "delay margin:       ";
+    if (std::isfinite(dm.margin)) os << dm.margin << " s (extra input delay; crossover at w = " << dm.frequency << " rad/s)\n";
+    else os << "inf (|L| < 1 at every frequency)\n";
+  }
   if (n.high_frequency_gain) os << "|L(j inf)|:         " << *n.high_frequency_gain << " (neutral structure)\n";
   if (v.indices) {
     const auto& i = *v.indices;
