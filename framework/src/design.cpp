@@ -42,25 +42,8 @@ std::string check_constraints(const Verification& v, const FormulationOptions& f
   switch (f.kind) {
     case FormulationKind::F1:
     case FormulationKind::F2: {
-      // Re L >= -1 + 1/Ms at every crossing <=> every gain margin >= -20 log10(1 - 1/Ms).
-      const double gm_min = -20.0 * std::log10(1.0 - target);
-      if (!n.gain_margins_db.empty() && n.gain_margins_db.front() < gm_min - 1e-3) {
-        why << "a real-axis crossing lies left of -1 + 1/Ms (gain margin " << n.gain_margins_db.front() << " dB < "
-            << gm_min << " dB)";
-        return why.str();
-      }
-      if (f.kind == FormulationKind::F2) {
-        // F2's equality: the leftmost crossing -10^(-GM_min/20) is -1 + 1/Ms, to the tolerance
-        // that F3 gives the tangency, (crossing - (-1 + 1/Ms))^2 <= tangency_tol.
-        if (n.gain_margins_db.empty()) return "F2: the curve does not cross the negative real axis";
-        const double crossing = -std::pow(10.0, -n.gain_margins_db.front() / 20.0);
-        const double off = crossing - (-1.0 + target);
-        if (off * off > f.tangency_tol * 1.0001) {
-          why << "F2: the leftmost real-axis crossing " << crossing << " is not at -1 + 1/Ms = " << -1.0 + target
-              << " ((difference)^2 = " << off * off << " > " << f.tangency_tol << ")";
-          return why.str();
-        }
-      }
+      const std::string rule = real_axis_rule_failure(n, f);
+      if (!rule.empty()) return rule;
       break;
     }
     case FormulationKind::F3: {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <sstream>
 
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
@@ -73,6 +74,65 @@ void FormulationOptions::validate() const {
 
 int FormulationOptions::practical_count() const {
   return (mt ? 1 : 0) + (noise_gain ? 1 : 0) + (max_effort ? 1 : 0) + (min_damping ? 1 : 0);
+}
+
+double rule_crossing(double leftmost, double nearest_to_minus_one, int rhp_poles) {
+  return rhp_poles > 0 ? nearest_to_minus_one : leftmost;
+}
+
+double real_axis_violation(double x, double ms, int rhp_poles, double margin) {
+  if (!std::isfinite(x)) return 0.0;
+  const double r = (1.0 / ms) * (1.0 + margin);
+  if (rhp_poles > 0) return std::max(0.0, r - std::abs(x + 1.0));
+  return std::max(0.0, -1.0 + r - x);
+}
+
+double real_axis_offset(double x, double ms, int rhp_poles) {
+  if (!std::isfinite(x)) return 1.0;
+  return rhp_poles > 0 ? std::abs(x + 1.0) - 1.0 / ms : x - (-1.0 + 1.0 / ms);
+}
+
+std::string real_axis_rule_failure(const NyquistReport& n, const FormulationOptions& f) {
+  std::ostringstream why;
+  const double target = 1.0 / f.ms;
+  const int P = n.rhp_poles;
+  // Crossings of the negative real axis, x = -10^(-GM/20) for every reported gain margin.
+  std::vector<double> xs;
+  for (double db : n.gain_margins_db) xs.push_back(-std::pow(10.0, -db / 20.0));
+  if (P == 0) {
+    // Re L >= -1 + 1/Ms at every crossing <=> every gain margin >= -20 log10(1 - 1/Ms).
+    const double gm_min = -20.0 * std::log10(1.0 - target);
+    if (!n.gain_margins_db.empty() && n.gain_margins_db.front() < gm_min - 1e-3) {
+      why << "a real-axis crossing lies left of -1 + 1/Ms (gain margin " << n.gain_margins_db.front() << " dB < "
+          << gm_min << " dB)";
+      return why.str();
+    }
+  } else {
+    // Slack 1e-4 on |x + 1|, about the 1e-3 dB the P = 0 rule allows on the gain margin.
+    for (double x : xs)
+      if (real_axis_violation(x, f.ms, P) > 1e-4) {
+        why << "a real-axis crossing at " << x << " lies inside the Ms disc (|Re L + 1| = " << std::abs(x + 1.0)
+            << " < 1/Ms = " << target << ")";
+        return why.str();
+      }
+  }
+  if (f.kind != FormulationKind::F2) return "";
+  if (xs.empty()) return "F2: the curve does not cross the negative real axis";
+  double x = xs.front();  // leftmost (gain margins ascend)
+  if (P > 0)
+    for (double c : xs)
+      if (std::abs(c + 1.0) < std::abs(x + 1.0)) x = c;
+  const double off = real_axis_offset(x, f.ms, P);
+  if (off * off > f.tangency_tol * 1.0001) {
+    if (P == 0)
+      why << "F2: the leftmost real-axis crossing " << x << " is not at -1 + 1/Ms = " << -1.0 + target;
+    else
+      why << "F2: the real-axis crossing nearest to -1, " << x << ", is not on the Ms circle (|Re L + 1| = "
+          << std::abs(x + 1.0) << ", 1/Ms = " << target << ")";
+    why << " ((difference)^2 = " << off * off << " > " << f.tangency_tol << ")";
+    return why.str();
+  }
+  return "";
 }
 
 bool DesignObjective::objective_is_time() const {
@@ -180,9 +240,11 @@ Evaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
   const double target = 1.0 / o_.ms;
   const double d = a.min_distance;
   e.tangency = (d - target) * (d - target);
-  const double left_target = -1.0 + target;
-  const double left_violation =
-      std::isfinite(a.leftmost_real_crossing) ? std::max(0.0, left_target - a.leftmost_real_crossing) : 0.0;
+  // F1/F2's real-axis rule (rule_crossing): the safety margin only where P > 0, whose
+  // crossings F2 drives onto the circle from either side; P = 0 keeps the published rule.
+  const int P = loop_->plant().poles().rhp_count;
+  const double crossing = rule_crossing(a.leftmost_real_crossing, a.nearest_real_crossing, P);
+  const double left_violation = real_axis_violation(crossing, o_.ms, P, P > 0 ? o_.ms_safety : 0.0);
   // Time-domain indices only for stable candidates (an unstable one is ranked by its penalty).
   const bool sim = needs_simulation() && e.stable;
   last_time_valid_ = sim;
@@ -194,9 +256,12 @@ Evaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
       e.violation = left_violation;
       break;
     case FormulationKind::F2: {
-      const double off = std::isfinite(a.leftmost_real_crossing) ? a.leftmost_real_crossing - left_target : 1.0;
+      // The equality is a constraint, |offset| <= sqrt(tangency_tol) (what check_constraints
+      // verifies), kept to 90 % of that band on the grid; the offset also stays in the objective
+      // so that the search is drawn onto the circle from anywhere.
+      const double off = real_axis_offset(crossing, o_.ms, P);
       e.objective = e.tangency + off * off;
-      e.violation = left_violation;
+      e.violation = left_violation + std::max(0.0, std::abs(off) - 0.9 * std::sqrt(o_.tangency_tol));
       break;
     }
     case FormulationKind::F3:

@@ -236,6 +236,7 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
   }
   const Eigen::Index N = ws.L.size();
   double total = 0.0, dmin = std::numeric_limits<double>::infinity(), left = std::numeric_limits<double>::infinity();
+  double nearest = std::numeric_limits<double>::infinity();  // crossing nearest to -1
   int imin = -1;
   size_t seg = 0;
   for (Eigen::Index i = 0; i < N; ++i) {
@@ -256,9 +257,11 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
       const double t = Li.imag() / (Li.imag() - Lj.imag());
       const double re = Li.real() + t * (Lj.real() - Li.real());
       if (re < left) left = re;
+      if (std::abs(re + 1.0) < std::abs(nearest + 1.0)) nearest = re;
     }
   }
   if (w_.front() == 0.0 && ws.L[0].real() < left) left = ws.L[0].real();
+  if (w_.front() == 0.0 && std::abs(ws.L[0].real() + 1.0) < std::abs(nearest + 1.0)) nearest = ws.L[0].real();
   for (size_t k = 0; k < indentations_.size(); ++k) {
     const Indentation& ind = indentations_[k];
     const cplx after = ws.L[ind.after];
@@ -307,6 +310,7 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
   out.min_distance = dmin;
   out.argmin = imin;
   out.leftmost_real_crossing = left;
+  out.nearest_real_crossing = nearest;
   out.stable = out.encirclements_ccw == rhp_ && out.winding_residual < 0.05 && out.high_frequency_gain < 1.0 &&
                dmin > 1e-12;
 }

@@ -4,9 +4,11 @@
 // for the frequency-domain part and a reusable Simulator for the time-domain indices.
 //
 //   h(theta) = (min_w |1 + L(jw)| - 1/Ms)^2                       (tangency)
-//   F1: objective h;         constraint: every real-axis crossing Re L >= -1 + 1/Ms
-//   F2: objective h + (x_left - (-1 + 1/Ms))^2 (leftmost crossing on the circle); F1's constraint;
-//       a verified F2 design has (x_left - (-1 + 1/Ms))^2 <= tangency_tol (check_constraints)
+//   F1: objective h;         constraint: the real-axis rule (rule_crossing below): P = 0 every
+//       crossing Re L >= -1 + 1/Ms; P > 0 every crossing outside the Ms disc, |Re L + 1| >= 1/Ms
+//   F2: objective h + off^2, off = the rule's crossing's distance from the circle
+//       (real_axis_offset); constraints: F1's and off^2 <= tangency_tol (kept to |off| <=
+//       0.9 sqrt(tangency_tol) on the grid), which check_constraints verifies exactly
 //   F3: objective J (IAE);   constraint: h <= tangency_tol (1e-5)
 //   F4: objective alpha h + (1 - alpha) J
 //   F5: objective J in {iae, ise, itae, itse, tangency}; constraint min|1 + L| >= 1/Ms
@@ -153,6 +155,25 @@ class DesignObjective final : public Objective {
   bool last_time_valid_ = false;
   PracticalFigures figures_;
 };
+
+/// F1/F2's real-axis rule (method.md section 5), for a plant with P = `rhp_poles` open-loop
+/// right-half-plane poles. It concerns one crossing of the real axis, x = Re L where Im L = 0:
+/// the leftmost when P = 0, the one nearest to -1 when P > 0 (rule_crossing picks it).
+///   P = 0: every crossing right of the Ms disc,  x >= -1 + 1/Ms;
+///   P > 0: every crossing outside the Ms disc, |x + 1| >= 1/Ms (the curve must cross left of -1
+///          to encircle it P times; N = -P is the stability constraint);
+///   F2 also: the crossing on the circle, x = -1 + 1/Ms (P = 0), |x + 1| = 1/Ms (P > 0).
+double rule_crossing(double leftmost, double nearest_to_minus_one, int rhp_poles);
+/// How far x breaks F1's rule (0 when met); `margin` widens the forbidden region relatively
+/// (the search's safety, FormulationOptions::ms_safety; 0 for the verification).
+double real_axis_violation(double x, double ms, int rhp_poles, double margin = 0.0);
+/// F2's equality residual: x - (-1 + 1/Ms) (P = 0), |x + 1| - 1/Ms (P > 0); 1 when x is +inf
+/// (no crossing).
+double real_axis_offset(double x, double ms, int rhp_poles);
+/// The exact check of F1/F2's rule on a verified curve (every crossing of the negative real axis
+/// the analysis reports); "" when met, else the reason in words. F2's equality is met when
+/// offset^2 <= tangency_tol (the tolerance F3 gives the tangency).
+std::string real_axis_rule_failure(const NyquistReport& n, const FormulationOptions& f);
 
 /// Initial population by detuning (method.md section 5): from theta0, shrink by `shrink` until
 /// stable on the grid (at most 60 times), then alpha_k * theta for alpha_k spread over (0, 1];

@@ -31,6 +31,9 @@ struct GridAssessment {
   /// Most negative real part among the crossings of the real axis (sign changes of Im L with
   /// Re L < 0), +inf when none. Used by F1/F2 (method.md section 5).
   double leftmost_real_crossing = 0.0;
+  /// Re L at the crossing of the real axis nearest to -1 (smallest |Re L + 1|), +inf when none.
+  /// Used by F1/F2 for open-loop unstable plants (method.md section 5).
+  double nearest_real_crossing = 0.0;
 };
 
 class LoopGrid {

@@ -1,0 +1,135 @@
+// The search sees what the verification sees: F1/F2's real-axis rule for open-loop unstable
+// plants (docs/method.md section 5), with designs verified on the two open-loop unstable
+// reference problems.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <receptune/design.hpp>
+#include <receptune/registry.hpp>
+#include <receptune/verification.hpp>
+
+#include "test_support.hpp"
+
+using namespace receptune;
+using receptune::testing_support::ctrl;
+using receptune::testing_support::vec;
+
+namespace {
+
+struct Case {
+  Problem problem;
+  std::shared_ptr<Loop> loop;
+};
+
+Case setup(const std::string& problem, const std::string& controller) {
+  Case s;
+  s.problem = load_problem(problem);
+  s.loop = std::make_shared<Loop>(s.problem.plant, ctrl(controller), s.problem.delay);
+  return s;
+}
+
+DesignSpec spec_for(const Case& s, FormulationKind kind, const std::string& optimizer, long budget,
+                    std::uint64_t seed) {
+  DesignSpec d;
+  d.optimizer = optimizer;
+  d.formulation.kind = kind;
+  d.formulation.ms = s.problem.ms;
+  d.formulation.simulation = simulation_options_for(s.problem, default_scenario(s.loop->controller()));
+  d.run.budget = budget;
+  d.run.seed = seed;
+  return d;
+}
+
+// Crossings of the negative real axis from the verified gain margins, x = -10^(-GM/20).
+std::vector<double> crossings(const NyquistReport& n) {
+  std::vector<double> xs;
+  for (double db : n.gain_margins_db) xs.push_back(-std::pow(10.0, -db / 20.0));
+  return xs;
+}
+
+}  // namespace
+
+// The rule's arithmetic, Ms = 2 (disc of radius 0.5 around -1).
+TEST(RealAxisRule, DiscForUnstablePlantsHalfPlaneOtherwise) {
+  // P = 0: every crossing right of -0.5.
+  EXPECT_DOUBLE_EQ(real_axis_violation(-0.4, 2.0, 0), 0.0);
+  EXPECT_NEAR(real_axis_violation(-0.6, 2.0, 0), 0.1, 1e-15);
+  EXPECT_NEAR(real_axis_violation(-1.6, 2.0, 0), 1.1, 1e-15);  // left of -1: forbidden when P = 0
+  // P > 0: outside the disc |x + 1| >= 0.5, on either side of -1.
+  EXPECT_DOUBLE_EQ(real_axis_violation(-0.4, 2.0, 1), 0.0);
+  EXPECT_DOUBLE_EQ(real_axis_violation(-1.6, 2.0, 1), 0.0);
+  EXPECT_NEAR(real_axis_violation(-1.4, 2.0, 1), 0.1, 1e-15);
+  EXPECT_NEAR(real_axis_violation(-0.6, 2.0, 1), 0.1, 1e-15);
+  EXPECT_DOUBLE_EQ(real_axis_violation(INFINITY, 2.0, 1), 0.0);  // no crossing
+  // The safety margin widens the forbidden region relatively: radius 0.5 (1 + 0.01) = 0.505.
+  EXPECT_NEAR(real_axis_violation(-1.5, 2.0, 1, 0.01), 0.005, 1e-12);
+  // F2's offset: distance of the rule's crossing from the circle, signed for P = 0.
+  EXPECT_NEAR(real_axis_offset(-0.45, 2.0, 0), 0.05, 1e-15);
+  EXPECT_NEAR(real_axis_offset(-1.7, 2.0, 2), 0.2, 1e-15);
+  EXPECT_NEAR(real_axis_offset(-0.45, 2.0, 2), 0.05, 1e-15);
+  // Which crossing: the leftmost (P = 0), the one nearest to -1 (P > 0).
+  EXPECT_EQ(rule_crossing(-3.0, -0.4, 0), -3.0);
+  EXPECT_EQ(rule_crossing(-3.0, -0.4, 1), -0.4);
+}
+
+// F2 for P > 0: the equality on the crossing nearest to -1, to the stated tolerance
+// (difference^2 <= tangency_tol = 1e-5).
+TEST(RealAxisRule, F2EqualityOnTheCrossingNearestToMinusOne) {
+  FormulationOptions f;
+  f.kind = FormulationKind::F2;
+  f.ms = 2.0;
+  NyquistReport n;
+  n.stable = true;
+  n.rhp_poles = 1;
+  auto db = [](double x) { return -20.0 * std::log10(-x); };
+  n.gain_margins_db = {db(-8.0), db(-0.499)};  // ascending dB: leftmost first; offset 0.001
+  EXPECT_EQ(real_axis_rule_failure(n, f), "");
+  n.gain_margins_db = {db(-8.0), db(-0.49)};  // offset 0.01: 1e-4 > 1e-5
+  EXPECT_NE(real_axis_rule_failure(n, f).find("nearest to -1"), std::string::npos);
+  n.gain_margins_db = {db(-1.4), db(-0.3)};  // -1.4 is inside the disc
+  EXPECT_NE(real_axis_rule_failure(n, f).find("inside the Ms disc"), std::string::npos);
+  f.kind = FormulationKind::F1;
+  n.gain_margins_db = {db(-8.0), db(-0.3)};
+  EXPECT_EQ(real_axis_rule_failure(n, f), "");
+  n.rhp_poles = 0;  // the same curve with P = 0 breaks the half-plane rule
+  EXPECT_NE(real_axis_rule_failure(n, f).find("left of -1 + 1/Ms"), std::string::npos);
+}
+
+// The problem's own published F3 design (problems.md) crosses at -9.46 (left of -1, as P = 2
+// requires) and at -0.367 (|x + 1| = 0.633 >= 1/1.6667 = 0.6): F1's rule for P > 0 accepts it.
+TEST(RealAxisRule, PublishedUnstableDesignMeetsTheDiscRule) {
+  Case s = setup("unstable_two_dof_tau05", "PID");
+  const Verification v = verify(s.problem, *s.loop, vec({-4.4787, -3.3738, -11.1194}));
+  ASSERT_TRUE(v.nyquist.stable);
+  FormulationOptions f;
+  f.kind = FormulationKind::F1;
+  f.ms = s.problem.ms;
+  EXPECT_EQ(real_axis_rule_failure(v.nyquist, f), "");
+  ASSERT_FALSE(v.nyquist.gain_margins_db.empty());
+  EXPECT_LT(crossings(v.nyquist).front(), -1.0 - 1.0 / f.ms);
+}
+
+// F1 and F2 give verified designs on both open-loop unstable problems; every crossing of the
+// verified curve lies outside the Ms disc (slack 1e-4, the verification's) and one lies left of
+// -1 - 1/Ms (the curve encircles -1 P times counter-clockwise).
+TEST(RealAxisRule, F1AndF2DesignOpenLoopUnstablePlants) {
+  for (const char* problem : {"unstable_1dof_tau015", "unstable_two_dof_tau05"}) {
+    Case s = setup(problem, "PID");
+    for (FormulationKind kind : {FormulationKind::F1, FormulationKind::F2}) {
+      SCOPED_TRACE(std::string(problem) + " " + to_string(kind));
+      const DesignOutcome out = run_design(s.problem, s.loop, spec_for(s, kind, "de", 4000, 1));
+      ASSERT_TRUE(out.success) << out.failure;
+      const NyquistReport& n = out.verification.nyquist;
+      EXPECT_EQ(n.encirclements_ccw, n.rhp_poles);
+      EXPECT_GT(n.rhp_poles, 0);
+      const double r = 1.0 / s.problem.ms;
+      bool left = false;
+      for (double x : crossings(n)) {
+        EXPECT_GE(std::abs(x + 1.0), r - 1e-4) << "crossing " << x;
+        left = left || x < -1.0 - r;
+      }
+      EXPECT_TRUE(left);
+    }
+  }
+}
