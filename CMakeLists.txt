@@ -37,5 +37,5 @@ if(RECEPTUNE_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
 
-# Install: library, public headers, CLI and the CMake package for out-of-tree plugins (issue 6).
+# Install: library, public headers, CLI and the CMake package for out-of-tree plugins.
 include(cmake/receptuneInstall.cmake)

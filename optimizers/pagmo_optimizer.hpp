@@ -1,7 +1,7 @@
 #pragma once
 // "pagmo": the population-based algorithms of pagmo2 (Biscani & Izzo, JOSS 5(53) 2020; Debian's
 // libpagmo-dev 2.18), as established baselines for our own ga / pso / de under the same budget
-// and the same evaluation count (issue 5). Registered only when built with pagmo
+// and the same evaluation count. Registered only when built with pagmo
 // (RECEPTUNE_HAVE_PAGMO).
 //
 // algorithm: sga | pso | pso_gen | de | sade | de1220 | cmaes | xnes | gaco (pagmo's defaults

@@ -1,4 +1,4 @@
-// `receptune bench` end to end through the real binary (issue 5): the quick suite, records that
+// `receptune bench` end to end through the real binary: the quick suite, records that
 // are the exact analysis of their gains, a summary that follows from the records, --jobs 1 ==
 // --jobs 2, a killed-then-resumed bench == an uninterrupted one, MPI ranks == threads, and
 // malformed suites rejected up front with one line and no runs.jsonl.

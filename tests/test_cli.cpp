@@ -1,4 +1,4 @@
-// The command line as a user meets it (issue 2): bad input gets one clear error line and a
+// The command line as a user meets it: bad input gets one clear error line and a
 // non-zero exit code, never a crash or a hang; good input gives the documented JSON keys.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// `design` end to end in-process (issue 4): every optimizer plugin gives a verified design on an
+// `design` end to end in-process: every optimizer plugin gives a verified design on an
 // RE/RD and a PID reference problem with a fixed seed; the same seed gives the same gains; the
 // smooth-form gradients match finite differences; an unreachable Ms target is reported as failed.
 #include <gtest/gtest.h>

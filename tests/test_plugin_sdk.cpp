@@ -1,4 +1,4 @@
-// Plugin SDK end to end (issue 6, docs/plugins.md): the framework of THIS build tree is installed
+// Plugin SDK end to end (docs/plugins.md): the framework of THIS build tree is installed
 // to a prefix, plugins/examples is configured and built against it as a separate CMake project
 // (exactly as a user would), plus a small generated project of broken plugins; then the
 // `receptune` tool and the in-process loader use them.

@@ -1,4 +1,4 @@
-// Practical design criteria (issue 7): the load scenario, Mt, the noise gain, the closed-loop
+// Practical design criteria: the load scenario, Mt, the noise gain, the closed-loop
 // damping floor and the effort bound, each checked against an independent computation or an
 // analytic fact, and each shown both inactive (a loose bound leaves the design alone) and active
 // (a tight bound changes it and the verified design meets it).
@@ -29,7 +29,7 @@ using namespace receptune;
 namespace {
 
 const char* kModeProblem = R"toml(
-description = "one lightly damped mode with a 1 s delay (issue 7 test plant)"
+description = "one lightly damped mode with a 1 s delay (test plant)"
 delay = 1.0
 ms = 1.66
 tracking_horizon = 60.0

@@ -348,7 +348,7 @@ TEST(SimulationRefinement, HalvingTheStepChangesIaeBelow1e4OnReferenceProblems) 
 }
 
 // Integral action: a stable PID loop has no steady-state error, for the step reference and for a
-// step load disturbance (issue 7); the Sherman-Morrison static gain says so exactly, here we check
+// step load disturbance; the Sherman-Morrison static gain says so exactly, here we check
 // the simulated y(T) after the transients (decay rate from the dominant root).
 TEST(SimulationSteadyState, StablePidHasNoSteadyStateError) {
   double tau;

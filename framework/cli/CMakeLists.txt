@@ -8,7 +8,7 @@ target_compile_options(receptune PRIVATE -Wall -Wextra)
 target_include_directories(receptune PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
 set_target_properties(receptune PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
-# `receptune bench` over MPI ranks (issue 5) when an MPI is installed (Debian: libopenmpi-dev).
+# `receptune bench` over MPI ranks when an MPI is installed (Debian: libopenmpi-dev).
 find_package(MPI COMPONENTS CXX QUIET)
 if(MPI_CXX_FOUND)
   target_compile_definitions(receptune PRIVATE RECEPTUNE_HAVE_MPI)

@@ -1,5 +1,5 @@
 #pragma once
-// `mpirun -np K receptune bench SUITE` (issue 5): rank r runs pending runs r, r + K, r + 2K, ...
+// `mpirun -np K receptune bench SUITE`: rank r runs pending runs r, r + K, r + 2K, ...
 // and sends each finished record to rank 0, which writes runs.jsonl exactly as a threaded run
 // does. Only the main thread of each rank calls MPI (MPI_THREAD_FUNNELED); worker threads hand
 // their records over through a queue. Without RECEPTUNE_HAVE_MPI, or when not started by an MPI

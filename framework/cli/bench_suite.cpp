@@ -135,7 +135,7 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
   const toml::table root = detail::parse_toml(toml_text, origin);
   rd.check_keys(root, {"name", "description", "seeds", "budget", "optimizers", "cells", "plugins"}, "");
   // Plugins named by the suite (paths relative to the suite file) are loaded before the cells
-  // are checked, so their controllers and optimizers can be used in them (issue 6).
+  // are checked, so their controllers and optimizers can be used in them.
   if (const toml::node* pl = root.get("plugins")) {
     const toml::array* arr = pl->as_array();
     if (!arr) rd.fail("plugins", "must be an array of plugin library paths");

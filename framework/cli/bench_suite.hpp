@@ -1,5 +1,5 @@
 #pragma once
-// `receptune bench` suites (issue 5): a TOML file listing cells - problem x controller x
+// `receptune bench` suites: a TOML file listing cells - problem x controller x
 // formulation x optimizer (with its options) x seeds - and ONE budget shared by every run, so
 // that every optimizer gets the same number of evaluations and/or the same wall time.
 //

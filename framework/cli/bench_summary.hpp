@@ -1,5 +1,5 @@
 #pragma once
-// The results of a bench (issue 5), rebuilt from runs.jsonl alone: DIR/summary.md,
+// The results of a bench, rebuilt from runs.jsonl alone: DIR/summary.md,
 // DIR/summary.csv and DIR/convergence-<problem>.svg. Definitions (also printed in summary.md):
 //
 // - success: the record's `success` - the winner, re-checked by the exact analysis, is stable and

@@ -1,4 +1,4 @@
-// `receptune bench`: every optimizer on the same problems, formulations and budget (issue 5).
+// `receptune bench`: every optimizer on the same problems, formulations and budget.
 // A suite (bench_suite.hpp) is validated completely before the first run starts; runs then go
 // to N worker threads (and, built with MPI, to K ranks), each building its own problem, loop and
 // objective, so a run's record depends on its cell and seed only. Records are appended to

@@ -51,7 +51,7 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
     };
     const SimulationOptions& so = spec.formulation.simulation;
     response(dir / "response.svg", so, "Response");
-    // The other practical view (issue 7): the load-disturbance response of every design, and the
+    // The other practical view: the load-disturbance response of every design, and the
     // setpoint response of a load-optimised output-feedback design.
     SimulationOptions other = so;
     if (so.scenario != Scenario::Load) {

@@ -76,7 +76,7 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
     else if (*v == "error") f.simulation.derivative_on = DerivativeOn::Error;
     else throw Error("derivative_on must be 'measurement' or 'error' (got '" + *v + "')");
   }
-  // Practical constraints (issue 7); "none" or "" leaves one unset (overrides a problem-file value).
+  // Practical constraints; "none" or "" leaves one unset (overrides a problem-file value).
   auto bound = [&](const char* key, std::optional<double>& target) {
     if (auto v = get(key)) {
       if (v->empty() || *v == "none") target.reset();

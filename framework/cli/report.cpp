@@ -35,7 +35,7 @@ nlohmann::json verification_json(const Verification& v) {
   j["winding_residual"] = n.winding_residual;
   j["reason"] = n.reason;
   j["warnings"] = n.warnings;
-  // Closed-loop gains beyond Ms (issue 7).
+  // Closed-loop gains beyond Ms.
   const ExactClosedLoopGains& g = v.closed_loop;
   j["mt"] = number_or_null(g.mt);
   j["w_mt"] = number_or_null(g.w_mt);

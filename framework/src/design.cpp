@@ -62,7 +62,7 @@ std::string check_constraints(const Verification& v, const FormulationOptions& f
       }
       break;
   }
-  // Practical constraints (issue 7), on the exact figures, same 1e-6 relative slack as Ms.
+  // Practical constraints, on the exact figures, same 1e-6 relative slack as Ms.
   const ExactClosedLoopGains& g = v.closed_loop;
   if (f.mt && !(g.mt <= *f.mt * (1.0 + 1e-6))) {
     why << "achieved Mt " << g.mt << " exceeds the bound " << *f.mt;

@@ -1,4 +1,4 @@
-// Plugin loading (issue 6). Every way a file can fail to be a usable plugin ends in one Error line
+// Plugin loading. Every way a file can fail to be a usable plugin ends in one Error line
 // naming the file; nothing of a refused plugin stays registered. Checks, cheapest and safest first:
 //   1. the file exists, is not a folder, and starts with an ELF header (a text file, a CSV...);
 //   2. dlopen succeeds (RTLD_NOW: unresolved symbols are reported here, not at first call);

@@ -31,7 +31,7 @@ void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::Vect
   ix.peak_u = res.indices.peak_control;
   ix.diverged = res.indices.diverged;
   v.indices = ix;
-  // The load scenario (issue 7), reported for every design.
+  // The load scenario, reported for every design.
   SimulationOptions lo = simulation_options_for(problem, Scenario::Load);
   lo.derivative_on = options.derivative_on;
   const TimeIndices lt = sc == Scenario::Load ? res.indices : Simulator(loop, lo).simulate(theta).indices;

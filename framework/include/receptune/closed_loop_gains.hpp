@@ -1,5 +1,5 @@
 #pragma once
-// Closed-loop gains beyond the Ms circle (issue 7; the robustness and noise measures of
+// Closed-loop gains beyond the Ms circle (the robustness and noise measures of
 // Astrom-Hagglund's MIGO and Garpinger-Hagglund's software-based PID design):
 //
 //   Mt         = sup_w |T(jw)|,         T = L / (1 + L)   (complementary sensitivity peak)

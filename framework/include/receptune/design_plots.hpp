@@ -1,6 +1,6 @@
 #pragma once
-// The pictures of a design (issue 4: nyquist.svg, response.svg, poles.svg) and of a benchmark
-// (issue 5: convergence-<problem>.svg), built on svg_plot.hpp. Each returns a complete SVG 1.1
+// The pictures of a design (nyquist.svg, response.svg, poles.svg) and of a benchmark
+// (convergence-<problem>.svg), built on svg_plot.hpp. Each returns a complete SVG 1.1
 // document as a string; the caller writes it to a file.
 #include <complex>
 #include <optional>

@@ -28,7 +28,7 @@
 // the tangency objective aims at), and for neutral structures c_2 = |L(j inf)| - (1 - 1/Ms).
 // Time-domain objectives get forward-difference gradients (p extra simulations; documented cost).
 //
-// Practical constraints (issue 7), optional, usable with every formulation (meant for F5), each
+// Practical constraints, optional, usable with every formulation (meant for F5), each
 // added to Evaluation::violation (relative to its bound) and, in the smooth form, as one more
 // c_i <= 0 after the ones above, in this order:
 //   mt           sup |L/(1+L)| <= mt      grid peak refined on the cubic of L (closed_loop_gains.hpp);
@@ -78,7 +78,7 @@ struct FormulationOptions {
   /// ln(number of near-minimal samples) / rho, about 1e-3 at 2000.
   double softmin_rho = 2000.0;
   SimulationOptions simulation;     ///< scenario, horizon, derivative on measurement/error
-  // ---- optional practical constraints (issue 7); unset = not imposed ----
+  // ---- optional practical constraints; unset = not imposed ----
   std::optional<double> mt;           ///< bound on sup_w |L/(1+L)| (> 0)
   std::optional<double> min_damping;  ///< floor on the damping ratio of the rightmost roots, in [0, 1)
   std::optional<double> max_effort;   ///< bound on the scenario's peak |u| (> 0)

@@ -36,7 +36,7 @@ namespace receptune {
 /// tracking:   unit step r(t) = 1 (t >= 0), x(0) = x'(0) = 0, indices of e = r - y.
 /// regulation: r = 0, x(0) = x0, x'(0) = v0, indices of y (e = -y).
 /// load:       r = 0, x(0) = x'(0) = 0, a unit step disturbance d(t) = 1 added to the plant input
-///             after the delay (w = v(t - tau) + d), indices of y (issue 7).
+///             after the delay (w = v(t - tau) + d), indices of y.
 enum class Scenario { Tracking, Regulation, Load };
 
 std::string to_string(Scenario s);

@@ -1,7 +1,7 @@
 #pragma once
-// A small, dependency-free 2-D plotting module that writes self-contained SVG 1.1 (issue 4,
-// "CLI and pictures"; issue 5, convergence plots). It knows nothing about control: Nyquist, time
-// responses, root maps and convergence curves are built from it in design_plots.hpp.
+// A small, dependency-free 2-D plotting module that writes self-contained SVG 1.1. It
+// knows nothing about control: Nyquist, time responses, root maps
+// and convergence curves are built from it in design_plots.hpp.
 //
 // What it guarantees, because the data it is fed are hostile (a PID Nyquist curve goes to
 // infinity as w -> 0, an unstable response grows to 1e30):

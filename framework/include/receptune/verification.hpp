@@ -3,7 +3,7 @@
 // Nyquist verdict on a fresh adaptive grid (method.md section 3), Mt and the noise gain refined on
 // the exact L (closed_loop_gains.hpp), and - where the plant has matrices - the closed-loop roots
 // (with the smallest damping ratio among them), the time-domain indices of the chosen scenario and
-// those of the load scenario (unit step disturbance at the plant input, issue 7). Every figure
+// those of the load scenario (unit step disturbance at the plant input). Every figure
 // receptune prints comes from here, never from an optimizer's belief.
 #include <optional>
 #include <string>
