@@ -27,6 +27,8 @@ add_subdirectory(framework)
 # translation unit is linked (a static archive would drop them).
 add_subdirectory(controllers)
 add_subdirectory(optimizers)
+# The bench library (suites, runs, records, statistics; framework/bench), then the tool.
+add_subdirectory(framework/bench)
 add_subdirectory(framework/cli)
 
 if(RECEPTUNE_BUILD_TESTS)

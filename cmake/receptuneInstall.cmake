@@ -27,6 +27,10 @@ install(TARGETS framework EXPORT receptuneTargets
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/framework/include/receptune DESTINATION include
         FILES_MATCHING PATTERN "*.hpp")
 
+# The bench library the tool links (not part of the exported package: its interface uses
+# nlohmann_json, which the package does not require).
+install(TARGETS receptune_bench LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
 # The command-line tool, finding libreceptune.so next to it after installation.
 install(TARGETS receptune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 file(RELATIVE_PATH _bin_to_lib ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR} ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR})

@@ -71,18 +71,6 @@ Args parse_args(const std::vector<std::string>& argv, const std::set<std::string
   return a;
 }
 
-double parse_number(const std::string& text, const std::string& what) {
-  errno = 0;
-  char* end = nullptr;
-  const char* b = text.c_str();
-  while (*b == ' ') ++b;
-  double x = std::strtod(b, &end);
-  while (end && *end == ' ') ++end;
-  if (end == b || *end != '\0') throw Error(what + ": '" + text + "' is not a number");
-  if (!std::isfinite(x)) throw Error(what + ": '" + text + "' is not a finite number");
-  return x;
-}
-
 std::vector<double> parse_number_list(const std::string& text, const std::string& what) {
   std::vector<double> out;
   std::string item;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include <receptune/bench/text.hpp>
 #include <receptune/controller.hpp>
 #include <receptune/error.hpp>
 #include <receptune/loop.hpp>
@@ -38,7 +39,7 @@ Args parse_args(const std::vector<std::string>& argv, const std::set<std::string
 
 /// "1.5,-2,3e-1" -> numbers; throws Error on empty items, junk or non-finite values.
 std::vector<double> parse_number_list(const std::string& text, const std::string& what);
-double parse_number(const std::string& text, const std::string& what);
+using bench::parse_number;  // receptune/bench/text.hpp
 
 /// Problem + controller + loop from PROBLEM (positional 0) and --controller.
 struct Setup {

@@ -1,35 +1,14 @@
 #pragma once
-// Shared by `design` and `bench`: DesignSpec from the problem's [design] table and options,
-// and the JSON record of a finished design.
-#include <map>
-#include <string>
-
-#include <nlohmann/json.hpp>
-#include <receptune/design.hpp>
+// The design options as text and the design record, for `design` and `bench`: they live in the
+// bench library (receptune/bench/design_text.hpp) so that the Python module uses the same ones.
+#include <receptune/bench/design_text.hpp>
 
 namespace receptune::cli {
 
-/// Options a design takes, as text (from the problem's [design] table, a suite cell or the CLI).
-/// Keys: optimizer, formulation, objective, ms, alpha, tangency_tol, scenario, horizon,
-/// derivative_on, budget, time_limit, seed, seeds, the practical constraints mt, min_damping,
-/// max_effort, noise_gain (a number, or "none") and noise_filter (N of the PID filter the noise
-/// gain assumes), and "<optimizer>.<key>" / "option.<key>" for optimizer hyperparameters.
-/// Unknown keys are an Error.
-struct DesignText {
-  std::map<std::string, std::string> values;
-  std::vector<std::pair<std::string, std::string>> optimizer_options;
-};
-
-/// Merges `over` into `base` (later wins).
-void merge(DesignText& base, const DesignText& over);
-/// From the problem's [design] table.
-DesignText design_text_from_problem(const Problem& problem);
-/// Builds the spec; throws Error on bad values (names the key).
-DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const DesignText& text);
-
-/// The record of a design: analyze's keys plus gains, parameter_names, optimizer, options,
-/// evaluations, wall_time_s, history, success, failure.
-nlohmann::json design_json(const Problem& problem, const Loop& loop, const DesignSpec& spec,
-                           const DesignOutcome& out);
+using bench::design_json;
+using bench::design_text_from_problem;
+using bench::DesignText;
+using bench::make_design_spec;
+using bench::merge;
 
 }  // namespace receptune::cli

@@ -1,17 +1,17 @@
 #pragma once
-// JSON and human renderings of a verified analysis, shared by analyze, design and bench, so that
-// result.json and `analyze --json` have the same keys by construction.
-#include <nlohmann/json.hpp>
+// Human rendering of a verified analysis for analyze and design; the JSON rendering
+// (verification_json) is the library's (receptune/bench/design_text.hpp), so that result.json,
+// `analyze --json` and bench records have the same keys by construction.
 #include <ostream>
 
+#include <receptune/bench/design_text.hpp>
 #include <receptune/verification.hpp>
 
 namespace receptune::cli {
 
-nlohmann::json verification_json(const Verification& v);
+using bench::number_or_null;
+using bench::verification_json;
 void print_verification(std::ostream& os, const Verification& v, const std::vector<std::string>& names,
                         const Eigen::VectorXd& gains);
-/// JSON number or null for non-finite values (JSON has no inf).
-nlohmann::json number_or_null(double x);
 
 }  // namespace receptune::cli

@@ -1,4 +1,4 @@
-#include "bench_summary.hpp"
+#include <receptune/bench/summary.hpp>
 
 #include <algorithm>
 #include <cctype>
@@ -13,16 +13,15 @@
 #include <sstream>
 #include <tuple>
 
-#include "bench_run.hpp"
-#include "bench_text.hpp"
-#include "design_setup.hpp"
-#include "report.hpp"
+#include <receptune/bench/runner.hpp>
+#include <receptune/bench/text.hpp>
+#include <receptune/bench/design_text.hpp>
 #include <receptune/design.hpp>
 #include <receptune/design_plots.hpp>
 #include <receptune/registry.hpp>
 #include <receptune/simulation.hpp>
 
-namespace receptune::cli {
+namespace receptune::bench {
 
 namespace fs = std::filesystem;
 
@@ -215,12 +214,6 @@ std::string csv_field(const std::string& s) {
   std::string q = "\"";
   for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
   return q + "\"";
-}
-
-std::string safe_file_part(std::string s) {
-  for (auto& c : s)
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '_';
-  return s;
 }
 
 void write_text(const fs::path& p, const std::string& text) {
@@ -479,4 +472,4 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
   return files;
 }
 
-}  // namespace receptune::cli
+}  // namespace receptune::bench

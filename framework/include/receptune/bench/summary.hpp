@@ -28,7 +28,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace receptune::cli {
+namespace receptune::bench {
 
 /// The verified value of a record as defined above; NaN when the record lacks the figures.
 double record_value(const nlohmann::json& record);
@@ -39,4 +39,4 @@ std::string value_definition(const std::string& formulation, const std::string& 
 /// written. Duplicate records (same cell and seed) count once.
 std::vector<std::string> write_summary(const std::vector<nlohmann::json>& records, const std::string& dir);
 
-}  // namespace receptune::cli
+}  // namespace receptune::bench

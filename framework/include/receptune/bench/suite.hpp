@@ -26,9 +26,9 @@
 #include <utility>
 #include <vector>
 
-#include "design_setup.hpp"
+#include <receptune/bench/design_text.hpp>
 
-namespace receptune::cli {
+namespace receptune::bench {
 
 /// An optimizer as the suite names it: a label, the registry name and its options (in order).
 struct BenchOptimizer {
@@ -87,4 +87,4 @@ std::string budget_text(const Suite& suite);
 /// use with the same options on the command line.
 DesignText run_design_text(const Problem& problem, const Suite& suite, const BenchCell& cell, std::uint64_t seed);
 
-}  // namespace receptune::cli
+}  // namespace receptune::bench

@@ -1,4 +1,4 @@
-#include "bench_mpi.hpp"
+#include <receptune/bench/mpi.hpp>
 
 #include <cstdlib>
 
@@ -8,7 +8,7 @@
 #include <mpi.h>
 #endif
 
-namespace receptune::cli {
+namespace receptune::bench {
 
 #ifdef RECEPTUNE_HAVE_MPI
 
@@ -102,4 +102,4 @@ void MpiSession::abort(int code) const { std::exit(code); }
 
 #endif
 
-}  // namespace receptune::cli
+}  // namespace receptune::bench

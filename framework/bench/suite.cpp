@@ -1,4 +1,4 @@
-#include "bench_suite.hpp"
+#include <receptune/bench/suite.hpp>
 
 #include <receptune/plugin_loader.hpp>
 
@@ -13,14 +13,14 @@
 #include <sstream>
 
 #include "toml_input.hpp"  // framework/src: shared with the problem reader
-#include "bench_text.hpp"
-#include "cli.hpp"
+#include <receptune/bench/text.hpp>
+#include <receptune/error.hpp>
 #include <receptune/design.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/registry.hpp>
 #include <receptune/simulation.hpp>
 
-namespace receptune::cli {
+namespace receptune::bench {
 
 namespace fs = std::filesystem;
 
@@ -338,4 +338,4 @@ std::vector<BenchRun> expand_runs(const Suite& suite) {
   return runs;
 }
 
-}  // namespace receptune::cli
+}  // namespace receptune::bench

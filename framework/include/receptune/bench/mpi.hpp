@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-namespace receptune::cli {
+namespace receptune::bench {
 
 class MpiSession {
  public:
@@ -42,4 +42,4 @@ class MpiSession {
 /// True when built with MPI support.
 bool mpi_available();
 
-}  // namespace receptune::cli
+}  // namespace receptune::bench

@@ -1,12 +1,40 @@
-#include "bench_text.hpp"
+#include <receptune/bench/text.hpp>
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cerrno>
 
-namespace receptune::cli {
+#include <receptune/error.hpp>
+
+#include "number_text.hpp"  // framework/src: shared with the framework's messages
+
+namespace receptune::bench {
+
+std::string one_line(std::string s) { return detail::one_line(std::move(s)); }
+
+std::string exact_number_text(double x) { return detail::exact_number(x); }
+
+double parse_number(const std::string& text, const std::string& what) {
+  errno = 0;
+  char* end = nullptr;
+  const char* b = text.c_str();
+  while (*b == ' ') ++b;
+  double x = std::strtod(b, &end);
+  while (end && *end == ' ') ++end;
+  if (end == b || *end != '\0') throw Error(what + ": '" + text + "' is not a number");
+  if (!std::isfinite(x)) throw Error(what + ": '" + text + "' is not a finite number");
+  return x;
+}
+
+std::string safe_file_part(std::string s) {
+  for (auto& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '_';
+  if (s.empty() || s.find_first_not_of('.') == std::string::npos) s = std::string(std::max<size_t>(s.size(), 1), '_');
+  return s;
+}
 
 std::string lower(std::string s) {
   for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -41,4 +69,4 @@ std::string duration_text(double seconds) {
   return buf;
 }
 
-}  // namespace receptune::cli
+}  // namespace receptune::bench

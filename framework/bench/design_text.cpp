@@ -1,16 +1,17 @@
-#include "design_setup.hpp"
+#include <receptune/bench/design_text.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <charconv>
 #include <limits>
 #include <optional>
 #include <set>
 
-#include "bench_text.hpp"
-#include "cli.hpp"
-#include "report.hpp"
+#include <receptune/bench/text.hpp>
+#include <receptune/error.hpp>
+#include <receptune/margins.hpp>
 
-namespace receptune::cli {
+namespace receptune::bench {
 
 namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
@@ -120,6 +121,92 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
   return s;
 }
 
+nlohmann::json number_or_null(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
+
+nlohmann::json verification_json(const Verification& v) {
+  const NyquistReport& n = v.nyquist;
+  nlohmann::json j;
+  j["stable"] = n.stable;
+  j["open_loop_rhp_poles"] = n.rhp_poles;
+  j["encirclements_ccw"] = n.encirclements_ccw;
+  j["closed_loop_rhp_poles"] = n.closed_loop_rhp;
+  j["ms"] = number_or_null(n.ms);
+  j["ms_target"] = v.ms_target;
+  j["ms_met"] = v.ms_met;
+  j["min_distance"] = n.min_distance;
+  j["w_min_distance"] = number_or_null(n.w_min_distance);
+  j["gain_margins_db"] = n.gain_margins_db;
+  j["gain_margin_frequencies"] = n.gain_margin_frequencies;
+  j["phase_margins_deg"] = n.phase_margins_deg;
+  j["phase_margin_frequencies"] = n.phase_margin_frequencies;
+  // The extra input delay the loop tolerates (docs/method.md section 3); null when |L| < 1 at
+  // every frequency (no gain crossover: the margin is infinite).
+  const DelayMargin dm = delay_margin(n);
+  j["delay_margin"] = number_or_null(dm.margin);
+  j["delay_margin_frequency"] = number_or_null(dm.frequency);
+  j["high_frequency_gain"] = n.high_frequency_gain ? nlohmann::json(*n.high_frequency_gain) : nlohmann::json(nullptr);
+  j["grid_points"] = n.grid_points;
+  j["winding_residual"] = n.winding_residual;
+  j["reason"] = n.reason;
+  j["warnings"] = n.warnings;
+  // Closed-loop gains beyond Ms.
+  const ExactClosedLoopGains& g = v.closed_loop;
+  j["mt"] = number_or_null(g.mt);
+  j["w_mt"] = number_or_null(g.w_mt);
+  j["noise_gain"] = number_or_null(g.noise_gain);
+  j["w_noise_gain"] = number_or_null(g.w_noise_gain);
+  j["noise_gain_assumption"] = g.noise_assumption;
+  j["noise_filter_time_constant"] = g.filter_time_constant;
+  // Null when |L| never crosses 1 (no phase margin): g.crossover is then only where the PID
+  // noise filter is placed (the frequency of the largest |L|, closed_loop_gains.hpp).
+  j["gain_crossover_frequency"] = n.phase_margins_deg.empty() ? nlohmann::json(nullptr) : number_or_null(g.crossover);
+  j["min_damping_ratio"] = v.roots ? number_or_null(v.roots->min_damping) : nlohmann::json(nullptr);
+  // Keys whose figure was not computed (measured data: no simulation, no roots) are null, so that
+  // every record has the same keys.
+  for (const char* k : {"load_horizon", "load_iae", "load_ise", "load_itae", "load_itse", "load_peak", "load_peak_u",
+                        "load_settling_time", "load_diverged", "scenario", "horizon", "iae", "ise", "itae", "itse",
+                        "overshoot", "settling_time", "peak_u", "diverged", "dominant_poles", "damping_ratios",
+                        "spectral_abscissa", "essential_spectrum_abscissa", "roots_stable"})
+    j[k] = nullptr;
+  if (v.load) {
+    const auto& l = *v.load;
+    j["load_horizon"] = l.horizon;
+    j["load_iae"] = l.iae;
+    j["load_ise"] = l.ise;
+    j["load_itae"] = l.itae;
+    j["load_itse"] = l.itse;
+    j["load_peak"] = l.peak;
+    j["load_peak_u"] = l.peak_u;
+    j["load_settling_time"] = number_or_null(l.settling_time);
+    j["load_diverged"] = l.diverged;
+  }
+  if (v.indices) {
+    const auto& i = *v.indices;
+    j["scenario"] = i.scenario;
+    j["horizon"] = i.horizon;
+    j["iae"] = i.iae;
+    j["ise"] = i.ise;
+    j["itae"] = i.itae;
+    j["itse"] = i.itse;
+    j["overshoot"] = i.overshoot;
+    j["settling_time"] = number_or_null(i.settling_time);
+    j["peak_u"] = i.peak_u;
+    j["diverged"] = i.diverged;
+  }
+  if (v.roots) {
+    nlohmann::json dp = nlohmann::json::array();
+    for (const auto& p : v.roots->dominant) dp.push_back({p.real(), p.imag()});
+    j["dominant_poles"] = dp;
+    j["damping_ratios"] = v.roots->damping;
+    j["spectral_abscissa"] = v.roots->spectral_abscissa;
+    j["essential_spectrum_abscissa"] =
+        v.roots->essential_abscissa ? number_or_null(*v.roots->essential_abscissa) : nlohmann::json(nullptr);
+    j["roots_stable"] = v.roots->stable;
+  }
+  j["notes"] = v.notes;
+  return j;
+}
+
 nlohmann::json design_json(const Problem& problem, const Loop& loop, const DesignSpec& spec,
                            const DesignOutcome& out) {
   nlohmann::json j = verification_json(out.verification);
@@ -169,4 +256,4 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   return j;
 }
 
-}  // namespace receptune::cli
+}  // namespace receptune::bench

@@ -1,0 +1,20 @@
+# The bench library (receptune_bench): suites, runs, records, statistics, summaries and pictures,
+# plus the design options as text and the JSON records of designs that `receptune design` shares.
+# The `receptune` tool and the Python module call it; its headers are receptune/bench/*.hpp.
+file(GLOB RECEPTUNE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(receptune_bench SHARED ${RECEPTUNE_BENCH_SOURCES})
+add_library(receptune::bench ALIAS receptune_bench)
+set_target_properties(receptune_bench PROPERTIES VERSION ${PROJECT_VERSION})
+target_link_libraries(receptune_bench PUBLIC framework nlohmann_json::nlohmann_json
+                      PRIVATE tomlplusplus::tomlplusplus Threads::Threads)
+target_compile_options(receptune_bench PRIVATE -Wall -Wextra)
+# The framework's internal headers (number_text.hpp, toml_input.hpp) are shared with the bench.
+target_include_directories(receptune_bench PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
+
+# Bench runs over MPI ranks when an MPI is installed (Debian: libopenmpi-dev).
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND)
+  target_compile_definitions(receptune_bench PRIVATE RECEPTUNE_HAVE_MPI)
+  target_link_libraries(receptune_bench PRIVATE MPI::MPI_CXX)
+  message(STATUS "receptune bench: built with MPI")
+endif()

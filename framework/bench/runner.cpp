@@ -1,0 +1,292 @@
+#include <receptune/bench/runner.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <deque>
+#include <exception>
+#include <set>
+#include <thread>
+#include <ctime>
+#include <filesystem>
+#include <memory>
+
+#include <receptune/bench/mpi.hpp>
+#include <receptune/bench/summary.hpp>
+#include <receptune/bench/text.hpp>
+#include <receptune/design.hpp>
+#include <receptune/registry.hpp>
+
+namespace receptune::bench {
+
+const std::vector<std::string>& timing_fields() {
+  static const std::vector<std::string> f = {"wall_time_s", "search_wall_time_s", "run_wall_time_s", "finished_at"};
+  return f;
+}
+
+namespace {
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+nlohmann::json text_json(const DesignText& t) {
+  nlohmann::json opts = nlohmann::json::array();
+  for (const auto& [k, v] : t.optimizer_options) opts.push_back({k, v});
+  return {{"values", t.values}, {"optimizer_options", opts}};
+}
+
+}  // namespace
+
+nlohmann::json execute_run(const Suite& suite, const BenchCell& cell, std::uint64_t seed) {
+  const auto t0 = std::chrono::steady_clock::now();
+  nlohmann::json j;
+  DesignText text;
+  try {
+    const Problem problem = load_problem(cell.problem);
+    std::shared_ptr<const Controller> controller(controller_registry().create(cell.controller));
+    auto loop = std::make_shared<Loop>(problem.plant, controller, problem.delay);
+    text = run_design_text(problem, suite, cell, seed);
+    const DesignSpec spec = make_design_spec(problem, *loop, text);
+    const DesignOutcome out = run_design(problem, loop, spec);
+    j = design_json(problem, *loop, spec, out);
+    j["search_wall_time_s"] = out.search.wall_time_s;
+    j["alpha"] = spec.formulation.alpha;
+    j["tangency_tol"] = spec.formulation.tangency_tol;
+  } catch (const std::exception& e) {
+    j = nlohmann::json::object();
+    j["problem"] = cell.problem_name;
+    j["controller"] = cell.controller;
+    j["optimizer"] = cell.optimizer.name;
+    j["seed"] = seed;
+    j["success"] = false;
+    j["error"] = one_line(e.what());
+    j["failure"] = "error: " + one_line(e.what());
+  }
+  j["suite"] = suite.name;
+  j["cell"] = cell.id;
+  j["formulation_label"] = cell.formulation;
+  j["optimizer_label"] = cell.optimizer.label;
+  j["problem_ref"] = cell.problem;
+  j["design_text"] = text_json(text);
+  j["run_wall_time_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  j["finished_at"] = utc_now();
+  return j;
+}
+
+std::vector<long> pending_runs(const Suite& suite, const std::vector<BenchRun>& runs, const RecordFile& existing) {
+  std::set<std::string> done;
+  const std::string want = budget_text(suite);
+  for (const auto& r : existing.records) {
+    done.insert(record_key(r));
+    // A resumed bench must not mix budgets.
+    if (r.contains("design_text") && r["design_text"].contains("values")) {
+      const auto& v = r["design_text"]["values"];
+      if (v.value("budget", want) != want)
+        throw Error("runs.jsonl was written with a budget of " + v.value("budget", std::string("?")) +
+                    " evaluations, this suite gives " + want + "; use another --out");
+    }
+  }
+  // Every recorded run must be one of this suite's (a suite may grow, e.g. more seeds, but a
+  // different suite's records would end up in this summary).
+  std::set<std::string> planned;
+  for (const auto& run : runs) planned.insert(run_key(suite.cells[run.cell].id, run.seed));
+  for (const std::string& k : done)
+    if (!planned.count(k))
+      throw Error("runs.jsonl holds the run '" + k + "', which this suite does not have (another suite's bench?); "
+                  "use another --out");
+  std::vector<long> todo;
+  for (size_t i = 0; i < runs.size(); ++i)
+    if (!done.count(run_key(suite.cells[runs[i].cell].id, runs[i].seed))) todo.push_back(static_cast<long>(i));
+  return todo;
+}
+
+std::string default_out_dir(const Suite& suite) { return "bench-" + safe_file_part(suite.name); }
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// Runs `mine` (indices into `runs`) on `jobs` threads; records go to `deliver`. The calling
+/// thread meanwhile does the MPI traffic (rank 0 receives and writes, the others send) and ticks.
+void run_pending(const Suite& suite, const std::vector<BenchRun>& runs, const std::vector<long>& mine, long jobs,
+                 const MpiSession& mpi, RecordWriter* writer, BenchObserver& observer) {
+  const bool root = mpi.rank() == 0;
+  std::mutex queue_mutex, observer_mutex;
+  std::deque<std::string> outbox;  // finished records waiting to be sent (ranks > 0)
+  std::atomic<size_t> next{0};
+  std::atomic<size_t> workers_left{0};
+  std::atomic<bool> stop{false};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto record_done = [&](const std::string& line, const nlohmann::json& rec) {
+    writer->write(line);
+    std::lock_guard<std::mutex> lock(observer_mutex);
+    observer.finished(rec);
+  };
+  auto worker = [&] {
+    try {
+      for (size_t i = next++; i < mine.size() && !stop; i = next++) {
+        const BenchRun& run = runs[static_cast<size_t>(mine[i])];
+        const nlohmann::json rec = execute_run(suite, suite.cells[run.cell], run.seed);
+        if (root) {
+          record_done(rec.dump(), rec);
+        } else {
+          std::lock_guard<std::mutex> lock(queue_mutex);
+          outbox.push_back(rec.dump());
+        }
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(failure_mutex);
+      if (!failure) failure = std::current_exception();
+      stop = true;
+    }
+    --workers_left;
+  };
+  const size_t nthreads = std::min<size_t>(static_cast<size_t>(jobs), std::max<size_t>(1, mine.size()));
+  std::vector<std::thread> threads;
+  workers_left = nthreads;
+  for (size_t t = 0; t < nthreads; ++t) threads.emplace_back(worker);
+
+  int ranks_running = mpi.size() - 1;
+  bool sent_done = false;
+  auto last_tick = Clock::now();
+  for (;;) {
+    bool busy = false;
+    if (mpi.active() && root) {
+      std::string msg;
+      for (MpiSession::Message m; (m = mpi.poll(msg)) != MpiSession::Message::None;) {
+        busy = true;
+        if (m == MpiSession::Message::Done) {
+          --ranks_running;
+        } else {
+          try {
+            record_done(msg, nlohmann::json::parse(msg));
+          } catch (const std::exception& e) {
+            std::fprintf(stderr, "receptune: error: %s\n", one_line(e.what()).c_str());
+            mpi.abort(2);
+          }
+        }
+      }
+    } else if (mpi.active()) {
+      std::deque<std::string> send;
+      {
+        std::lock_guard<std::mutex> lock(queue_mutex);
+        send.swap(outbox);
+      }
+      for (const auto& line : send) mpi.send_record(line);
+      if (workers_left == 0 && send.empty() && !sent_done) {
+        std::lock_guard<std::mutex> lock(queue_mutex);
+        if (outbox.empty()) {
+          mpi.send_done();
+          sent_done = true;
+        }
+      }
+    }
+    const bool local_done = workers_left == 0;
+    if (local_done && (!mpi.active() || (root ? ranks_running == 0 : sent_done))) break;
+    if (root && Clock::now() - last_tick > std::chrono::milliseconds(500)) {
+      std::lock_guard<std::mutex> lock(observer_mutex);
+      observer.tick();
+      last_tick = Clock::now();
+    }
+    if (!busy) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  for (auto& t : threads) t.join();
+  if (failure) {
+    if (mpi.active()) {
+      try {
+        std::rethrow_exception(failure);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "receptune: error: %s\n", one_line(e.what()).c_str());
+      }
+      mpi.abort(2);
+    }
+    std::rethrow_exception(failure);
+  }
+}
+
+}  // namespace
+
+BenchOutcome run_bench(const std::string& suite_path, const BenchOptions& options, BenchObserver& observer) {
+  namespace fs = std::filesystem;
+  const auto start = Clock::now();
+  MpiSession mpi;
+  const bool root = mpi.rank() == 0;
+  BenchOutcome outcome;
+  outcome.root = root;
+  long jobs = options.jobs;
+  if (jobs < 0 || jobs > 1024) throw Error("jobs must be between 1 and 1024");
+  if (jobs == 0) jobs = mpi.active() ? 1 : std::max(1L, static_cast<long>(std::thread::hardware_concurrency()));
+
+  // Everything is checked before any run starts; under MPI every rank checks (same input).
+  Suite suite;
+  std::string error;
+  try {
+    suite = load_suite(suite_path);
+    validate_suite(suite);
+  } catch (const Error& e) {
+    error = e.what();
+  }
+  if (!mpi.all_ok(error.empty())) {
+    if (root) throw Error(error.empty() ? "the suite failed to validate on another MPI rank" : error);
+    outcome.failed_elsewhere = true;
+    return outcome;
+  }
+  const std::vector<BenchRun> runs = expand_runs(suite);
+  const fs::path dir(options.out_dir.empty() ? default_out_dir(suite) : options.out_dir);
+  const std::string jsonl = (dir / "runs.jsonl").string();
+
+  // Rank 0 takes the folder (the lock on runs.jsonl), decides what is left to do and tells the
+  // others.
+  std::vector<long> todo;
+  std::unique_ptr<RecordWriter> writer;
+  bool abort = false;
+  if (root) {
+    try {
+      std::error_code ec;
+      if (fs::exists(fs::symlink_status(jsonl, ec)) && !options.resume)
+        throw Error("'" + jsonl + "' exists: use --resume to continue that bench, or another --out");
+      fs::create_directories(dir, ec);
+      if (ec) throw Error("cannot create output folder '" + dir.string() + "': " + ec.message());
+      writer = std::make_unique<RecordWriter>(jsonl);
+      todo = pending_runs(suite, runs, writer->existing());
+    } catch (const Error&) {
+      abort = true;
+      mpi.broadcast(todo, abort);
+      throw;
+    }
+  }
+  mpi.broadcast(todo, abort);
+  if (abort) {
+    outcome.failed_elsewhere = true;
+    return outcome;
+  }
+
+  std::vector<long> mine;
+  for (size_t i = static_cast<size_t>(mpi.rank()); i < todo.size(); i += static_cast<size_t>(mpi.size()))
+    mine.push_back(todo[i]);
+  if (root) {
+    if (writer->existing().truncated_tail) observer.note("dropping the truncated last line of " + jsonl);
+    writer->drop_truncated_tail();
+    observer.planned({suite.name, jsonl, runs.size(), suite.cells.size(), todo.size(), jobs, mpi.size()});
+  }
+  run_pending(suite, runs, mine, jobs, mpi, writer.get(), observer);
+  outcome.runs_this_session = mine.size();
+  if (!root) return outcome;
+  writer.reset();
+
+  const RecordFile all = read_records(jsonl);
+  outcome.runs_this_session = todo.size();
+  outcome.records = all.records.size();
+  outcome.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  outcome.files = write_summary(all.records, dir.string());
+  return outcome;
+}
+
+}  // namespace receptune::bench
