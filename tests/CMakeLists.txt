@@ -5,7 +5,7 @@ file(GLOB RECEPTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/t
 foreach(src ${RECEPTUNE_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE framework builtin_controllers builtin_optimizers
+  target_link_libraries(${name} PRIVATE framework receptune_bench builtin_controllers builtin_optimizers
                         nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     RECEPTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -3,7 +3,10 @@
 // --jobs 2, a killed-then-resumed bench == an uninterrupted one, MPI ranks == threads, and
 // malformed suites rejected up front with one line and no runs.jsonl.
 #include <gtest/gtest.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -18,6 +21,11 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <receptune/bench/records.hpp>
+#include <receptune/bench/runner.hpp>
+#include <receptune/bench/suite.hpp>
+#include <receptune/bench/text.hpp>
+#include <receptune/error.hpp>
 #include <receptune/loop.hpp>
 #include <receptune/problem.hpp>
 #include <receptune/registry.hpp>
@@ -442,4 +450,92 @@ TEST(Bench, MalformedSuitesFailUpFrontWithOneLine) {
     EXPECT_FALSE(fs::exists(out / "runs.jsonl"));
     EXPECT_FALSE(fs::exists(out));
   }
+}
+
+// --- Hostile record files and folders -----------------------------------------------------
+
+/// The text of the Error `f` throws ("" when it throws none).
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const receptune::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// runs.jsonl as a symlink to /dev/full (reads without end) or a FIFO (blocks): refused before
+// anything is read, by the library and by `bench --resume`, with one line.
+TEST(BenchRecords, NonRegularRecordFilesAreRefusedBeforeReading) {
+  const fs::path d = temp_root() / "devfull";
+  fs::remove_all(d);
+  fs::create_directories(d);
+  fs::create_symlink("/dev/full", d / "runs.jsonl");
+  EXPECT_NE(error_of([&] { bench::read_records((d / "runs.jsonl").string()); }).find("is not a regular file"),
+            std::string::npos);
+  const Result r = run("bench " + kQuick + " --resume --out " + d.string());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("is not a regular file"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  const Result s = run("bench --summarize " + d.string());
+  EXPECT_EQ(s.code, 2) << s.err;
+  EXPECT_NE(s.err.find("is not a regular file"), std::string::npos) << s.err;
+
+  const fs::path fifo = temp_root() / "fifo-runs.jsonl";
+  fs::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(error_of([&] { bench::read_records(fifo.string()); }).find("is not a regular file"), std::string::npos);
+  EXPECT_NE(error_of([&] { bench::RecordWriter w(fifo.string()); }).find("is not a regular file"), std::string::npos);
+}
+
+// A bench holding runs.jsonl (here: this test, through the same advisory lock) makes a second
+// `bench --resume` on the folder refuse at once with one line, running nothing.
+TEST(BenchRecords, SecondBenchOnOneFolderRefuses) {
+  const fs::path d = temp_root() / "locked";
+  fs::remove_all(d);
+  fs::create_directories(d);
+  const std::string jsonl = (d / "runs.jsonl").string();
+  {
+    std::ofstream(jsonl) << "";
+  }
+  bench::RecordWriter first(jsonl);
+  EXPECT_NE(error_of([&] { bench::RecordWriter second(jsonl); }).find("another bench is writing"), std::string::npos);
+  const Result r = run("bench " + kQuick + " --resume --out " + d.string());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("another bench is writing"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(slurp(jsonl), "");  // nothing was run or written
+}
+
+// A record cut by a kill, then blank lines, is a truncated tail (dropped, the run redone), not a
+// corrupt line in the middle; a bad line with a record after it still is.
+TEST(BenchRecords, TruncatedLastRecordBeforeBlankLinesIsATail) {
+  const fs::path p = temp_root() / "tail.jsonl";
+  const std::string a = R"({"cell":"p/RE/F1/de","seed":1})", b = R"({"cell":"p/RE/F1/de","seed":2})";
+  std::ofstream(p, std::ios::binary) << a << "\n" << b << "\n" << b.substr(0, 12) << "\n\n  \n";
+  const bench::RecordFile rf = bench::read_records(p.string());
+  EXPECT_EQ(rf.records.size(), 2u);
+  EXPECT_TRUE(rf.truncated_tail);
+  EXPECT_EQ(rf.valid_bytes, a.size() + b.size() + 2);
+
+  std::ofstream(p, std::ios::binary) << a << "\n" << b.substr(0, 12) << "\n\n" << b << "\n";
+  EXPECT_NE(error_of([&] { bench::read_records(p.string()); }).find(":2: not a bench record (corrupt line in the middle"),
+            std::string::npos);
+}
+
+// A suite named "../../../x" must not put the default output folder outside the working
+// directory: names used in paths are made safe.
+TEST(BenchRecords, SuiteNamesCannotEscapeTheOutputFolder) {
+  const std::string text = "name = \"../../../x\"\nseeds = [1]\n[budget]\nevaluations = 10\n"
+                           "[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RE\"\nformulation = \"F1\"\n"
+                           "optimizer = \"de\"\n";
+  const bench::Suite s = bench::parse_suite(text, "escape.toml", ".");
+  const std::string dir = bench::default_out_dir(s);
+  EXPECT_EQ(dir, "bench-.._.._.._x");
+  EXPECT_EQ(fs::path(dir).lexically_normal().begin()->string(), dir);  // one path part, no '..'
+  EXPECT_EQ(bench::safe_file_part(".."), "__");
+  EXPECT_EQ(bench::safe_file_part("."), "_");
+  EXPECT_EQ(bench::safe_file_part(""), "_");
+  EXPECT_EQ(bench::safe_file_part("a/b\\c"), "a_b_c");
 }
