@@ -256,7 +256,8 @@ TEST(Cli, DesignWritesItsPictures) {
     std::vector<const char*> files;
   };
   const std::vector<Case> cases = {
-      {"mass_spring_1dof --controller RE --optimizer de", {"nyquist.svg", "poles.svg", "response.svg", "response_load.svg"}},
+      {"mass_spring_1dof --controller RE --optimizer de",
+       {"nyquist.svg", "bode.svg", "sensitivity.svg", "poles.svg", "response.svg", "response_load.svg"}},
       {"mass_spring_1dof --controller RE --optimizer de --scenario load", {"response.svg", "response_regulation.svg"}},
       {"two_dof_tau05 --controller PID --optimizer de --scenario load", {"response.svg", "response_tracking.svg"}},
   };
@@ -279,7 +280,7 @@ TEST(Cli, DesignWritesItsPictures) {
 }
 
 TEST(Cli, HelpOnEveryCommand) {
-  for (const char* c : {"analyze", "design", "simulate", "bench", "plugins", "problems"}) {
+  for (const char* c : {"analyze", "design", "simulate", "bench", "plugins", "problems", "export"}) {
     Outcome r = run(std::string(c) + " --help");
     EXPECT_EQ(r.code, 0) << c;
     EXPECT_NE(r.out.find("usage: receptune"), std::string::npos) << c;
@@ -342,4 +343,19 @@ TEST(Cli, AnalyzeReportsTheDelayMargin) {
   const Outcome z = run("analyze mass_spring_1dof --controller RE --gains -0.001,-0.001 --json");
   ASSERT_EQ(z.code, 0) << z.err;
   EXPECT_TRUE(nlohmann::json::parse(z.out).at("delay_margin").is_null());
+}
+
+// analyze --plots DIR writes the same set of pictures as design, for the gains given.
+TEST(Cli, AnalyzeWritesPlots) {
+  const std::string dir = ::testing::TempDir() + "/receptune_analyze_plots_" + std::to_string(::getpid());
+  const Outcome r = run("analyze two_dof_colocated_tau5 --controller PID --gains 0.5710,0.2829,0.4713 --plots " + dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* f : {"nyquist.svg", "bode.svg", "sensitivity.svg", "poles.svg", "response.svg", "response_load.svg"}) {
+    std::ifstream in(dir + "/" + f);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    EXPECT_NE(ss.str().find("</svg>"), std::string::npos) << f;
+  }
+  expect_error(run("analyze two_dof_colocated_tau5 --controller PID --gains 0.5710,0.2829,0.4713 --plots /proc/no/such"),
+               "cannot create the plots folder");
 }

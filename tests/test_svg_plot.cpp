@@ -557,3 +557,38 @@ TEST(DesignPlots, ConvergenceUsesLogScaleOnlyBeyondTwoDecades) {
   EXPECT_NE(wide.find(">pso</text>"), std::string::npos);
   EXPECT_THROW(convergence_svg("c", {"x"}, {}), Error);
 }
+
+// Bode and sensitivity pictures of the published PID of two_dof_colocated_tau5: the crossovers and
+// the peaks they mark are the analysis' own numbers.
+TEST(DesignPlots, BodeAndSensitivityCarryTheAnalysisFigures) {
+  Eigen::Matrix2d M = Eigen::Matrix2d::Identity(), C, K;
+  C << 1, -1, -1, 1;
+  K << 3, -2, -2, 3;
+  auto plant = std::make_shared<MatrixPlant>(MatrixPlantData{M, C, K, Eigen::Vector2d(1, 0), Eigen::Vector2d(1, 0)});
+  Loop loop(plant, ctrl("PID"), 5.0);
+  Eigen::VectorXd theta(3);
+  theta << 0.5710, 0.2829, 0.4713;
+  const NyquistReport r = analyze_nyquist(loop, theta);
+  ASSERT_TRUE(r.stable);
+  ASSERT_FALSE(r.phase_margins_deg.empty());
+  const std::string b = bode_svg(r, "bode");
+  expect_well_formed(b, "bode");
+  expect_no_nan_inf(b, "bode");
+  expect_inside_view_box(b, "bode");
+  EXPECT_LT(b.size(), 400'000u) << "curve of " << r.w.size() << " points not thinned";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "gain crossover ω = %.4g rad/s", r.phase_margin_frequencies.front());
+  EXPECT_NE(b.find(buf), std::string::npos);
+  std::snprintf(buf, sizeof buf, "PM %.3g°", r.phase_margins_deg.front());
+  EXPECT_NE(b.find(buf), std::string::npos);
+  const std::string s = sensitivity_svg(r, 2.0, 1.5, "sens");
+  expect_well_formed(s, "sens");
+  expect_no_nan_inf(s, "sens");
+  expect_inside_view_box(s, "sens");
+  std::snprintf(buf, sizeof buf, "achieved Ms = %.4g", r.ms);
+  EXPECT_NE(s.find(buf), std::string::npos);
+  EXPECT_NE(s.find("Mt = 1.5"), std::string::npos);
+  NyquistReport empty;
+  EXPECT_THROW(bode_svg(empty, "x"), Error);
+  EXPECT_THROW(sensitivity_svg(empty, 2.0, 1.0, "x"), Error);
+}

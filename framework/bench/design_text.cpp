@@ -211,6 +211,7 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
                            const DesignOutcome& out) {
   nlohmann::json j = verification_json(out.verification);
   j["problem"] = problem.name;
+  j["problem_path"] = problem.source_path;  // what `receptune export` reloads
   j["controller"] = loop.controller().name();
   j["parameter_names"] = loop.parameter_names();
   j["gains"] = std::vector<double>(out.gains.data(), out.gains.data() + out.gains.size());

@@ -1,5 +1,9 @@
 // `receptune analyze`: the exact verified analysis of one gain vector.
+#include <filesystem>
+#include <fstream>
 #include <iostream>
+
+#include <receptune/report_pictures.hpp>
 
 #include "cli.hpp"
 #include "report.hpp"
@@ -7,8 +11,30 @@
 namespace receptune::cli {
 namespace {
 
+// `--plots DIR`: the pictures `design` writes, for the gains at hand (report_pictures.hpp).
+void write_analysis_pictures(const std::string& dir, const Setup& s, const Eigen::VectorXd& theta, const Verification& v,
+                             const VerificationOptions& vo, bool full_horizon) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw Error("cannot create the plots folder '" + dir + "': " + ec.message());
+  PictureOptions po;
+  po.ms_target = s.problem.ms;
+  const Scenario sc = vo.scenario.empty() ? default_scenario(*s.controller) : scenario_from_string(vo.scenario);
+  po.scenario = simulation_options_for(s.problem, sc);
+  po.scenario.derivative_on = vo.derivative_on;
+  if (vo.horizon) po.scenario.horizon = *vo.horizon;
+  po.full_horizon = full_horizon;
+  po.title = s.problem.name + " / " + s.controller->name();
+  for (const Picture& pic : verification_pictures(s.problem, *s.loop, theta, v, po)) {
+    std::ofstream f(std::filesystem::path(dir) / pic.file);
+    if (!f) throw Error("cannot write '" + (std::filesystem::path(dir) / pic.file).string() + "'");
+    f << pic.svg;
+  }
+}
+
 int run_analyze(const std::vector<std::string>& argv) {
-  Args a = parse_args(argv, {"controller", "gains", "ms", "derivative-on", "horizon", "scenario", "noise-filter"}, {"json"});
+  Args a = parse_args(argv, {"controller", "gains", "ms", "derivative-on", "horizon", "scenario", "noise-filter", "plots"},
+                      {"json", "full-horizon"});
   Setup s = make_setup(a);
   Eigen::VectorXd theta = gains_from_args(a, *s.loop);
   VerificationOptions vo;
@@ -22,7 +48,9 @@ int run_analyze(const std::vector<std::string>& argv) {
     if (!(*nf > 1.0)) throw Error("--noise-filter must be > 1");
     vo.noise_filter = *nf;
   }
+  if (a.has("plots")) vo.nyquist.keep_curve = true;
   Verification v = verify(s.problem, *s.loop, theta, vo);
+  if (auto dir = a.get("plots")) write_analysis_pictures(*dir, s, theta, v, vo, a.has("full-horizon"));
   if (a.has("json")) {
     nlohmann::json j = verification_json(v);
     j["problem"] = s.problem.name;
@@ -42,13 +70,16 @@ int run_analyze(const std::vector<std::string>& argv) {
 RECEPTUNE_CLI_COMMAND(analyze_cmd, "analyze", "exact Nyquist / roots / time-domain check of given gains",
                       "usage: receptune analyze PROBLEM --controller NAME --gains v1,v2,... [--ms VALUE]\n"
                       "                         [--derivative-on measurement|error] [--horizon T]\n"
-                      "                         [--scenario tracking|regulation|load] [--noise-filter N] [--json]\n\n"
+                      "                         [--scenario tracking|regulation|load] [--noise-filter N] [--json]\n"
+                      "                         [--plots DIR [--full-horizon]]\n\n"
                       "PROBLEM is a problem file or a bundled problem's name (see benchmarks/problems).\n"
                       "Gains are in the controller's parameter order (`receptune plugins`).\n"
                       "Prints the Nyquist verdict (N = -P), the achieved Ms, all gain and phase margins,\n"
                       "Mt = sup|L/(1+L)| and the noise gain sup|K S| (PID: derivative filtered at Tf = 1/(N wc),\n"
                       "N = --noise-filter, default 10, wc = gain crossover), and, for matrix plants, the\n"
                       "closed-loop roots (smallest damping ratio), the time-domain indices of the scenario and\n"
-                      "those of a unit load step at the plant input (load_*).\n",
+                      "those of a unit load step at the plant input (load_*), and the delay margin (extra input delay\n"
+                      "the loop tolerates). --plots DIR writes the pictures `design` writes (nyquist, bode,\n"
+                      "sensitivity, poles, responses) for these gains.\n",
                       run_analyze);
 }  // namespace receptune::cli

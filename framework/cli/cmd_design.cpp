@@ -7,9 +7,7 @@
 #include "cli.hpp"
 #include "design_setup.hpp"
 #include "report.hpp"
-#include <receptune/design_plots.hpp>
-#include <receptune/matrix_plant.hpp>
-#include <receptune/simulation.hpp>
+#include <receptune/report_pictures.hpp>
 
 namespace receptune::cli {
 namespace {
@@ -21,57 +19,14 @@ void write_file(const std::filesystem::path& p, const std::string& text) {
 }
 
 void write_pictures(const std::filesystem::path& dir, const Problem& problem, const Loop& loop,
-                    const DesignSpec& spec, const DesignOutcome& out) {
-  const std::string title = problem.name + " / " + loop.controller().name() + " / " + out.optimizer;
-  write_file(dir / "nyquist.svg", nyquist_svg(out.verification.nyquist, spec.formulation.ms, "Nyquist: " + title));
-  if (out.verification.roots)
-    write_file(dir / "poles.svg",
-               poles_svg(out.verification.roots->dominant, out.verification.roots->essential_abscissa,
-                         "Rightmost closed-loop roots: " + title));
-  if (dynamic_cast<const MatrixPlant*>(&loop.plant())) {
-    auto response = [&](const std::filesystem::path& file, SimulationOptions so, const std::string& what) {
-      so.record = true;
-      so.record_every = 1;
-      Simulator sim(loop, so);
-      SimulationResult res = sim.simulate(out.gains);
-      if (!res.series) return;
-      const TimeSeries& ts = *res.series;
-      // Thin the series to at most ~4000 points for the picture.
-      const size_t stride = std::max<size_t>(1, ts.t.size() / 4000);
-      std::vector<double> t, y, u, r;
-      for (size_t i = 0; i < ts.t.size(); i += stride) {
-        t.push_back(ts.t[i]);
-        y.push_back(ts.y[i]);
-        u.push_back(ts.u[i]);
-        r.push_back(ts.r[i]);
-      }
-      const bool tracking = so.scenario == Scenario::Tracking;
-      write_file(file, response_svg(t, {y}, {"y (" + to_string(so.scenario) + ")"}, u, tracking ? &r : nullptr,
-                                    what + ": " + title));
-    };
-    const SimulationOptions& so = spec.formulation.simulation;
-    response(dir / "response.svg", so, "Response");
-    // The other practical view: the load-disturbance response of every design, and the
-    // setpoint response of a load-optimised output-feedback design.
-    SimulationOptions other = so;
-    if (so.scenario != Scenario::Load) {
-      other.scenario = Scenario::Load;
-      response(dir / "response_load.svg", other, "Load step at the plant input");
-    } else if (loop.controller().feedback() == Feedback::Output) {
-      other = simulation_options_for(problem, Scenario::Tracking);
-      other.derivative_on = so.derivative_on;
-      response(dir / "response_tracking.svg", other, "Setpoint step");
-    } else {
-      // A load-optimised state-feedback design: its regulation from the problem's x0.
-      other = simulation_options_for(problem, Scenario::Regulation);
-      other.derivative_on = so.derivative_on;
-      try {
-        response(dir / "response_regulation.svg", other, "Regulation from x0");
-      } catch (const Error&) {
-        // x0 = v0 = 0 (the simulator refuses it): no regulation scenario to draw
-      }
-    }
-  }
+                    const DesignSpec& spec, const DesignOutcome& out, bool full_horizon) {
+  PictureOptions po;
+  po.ms_target = spec.formulation.ms;
+  po.scenario = spec.formulation.simulation;
+  po.full_horizon = full_horizon;
+  po.title = problem.name + " / " + loop.controller().name() + " / " + out.optimizer;
+  for (const Picture& pic : verification_pictures(problem, loop, out.gains, out.verification, po))
+    write_file(dir / pic.file, pic.svg);
 }
 
 int run_design_cmd(const std::vector<std::string>& argv) {
@@ -79,7 +34,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
                       {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "seed",
                        "budget", "time-limit", "out", "option", "scenario", "horizon", "initial", "alpha", "mt",
                        "min-damping", "max-effort", "noise-gain", "noise-filter"},
-                      {"json", "no-plots", "quiet"});
+                      {"json", "no-plots", "quiet", "full-horizon"});
   Setup s = make_setup(a);
   DesignText text = design_text_from_problem(s.problem);
   DesignText cli;
@@ -139,7 +94,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   if (ec) throw Error("cannot create output folder '" + dir_name + "': " + ec.message());
   nlohmann::json j = design_json(s.problem, *s.loop, spec, out);
   write_file(dir / "result.json", j.dump(2) + "\n");
-  if (!a.has("no-plots")) write_pictures(dir, s.problem, *s.loop, spec, out);
+  if (!a.has("no-plots")) write_pictures(dir, s.problem, *s.loop, spec, out, a.has("full-horizon"));
 
   if (a.has("json")) {
     std::cout << j.dump(2) << "\n";
@@ -171,7 +126,8 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "         [--horizon T] [--seed N] [--budget EVALS] [--time-limit S]\n"
                       "         [--mt VALUE] [--min-damping ZETA] [--max-effort U] [--noise-gain VALUE]\n"
                       "         [--noise-filter N]\n"
-                      "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n\n"
+                      "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n"
+                      "         [--full-horizon]\n\n"
                       "Formulations (method.md section 5): F1 tangency, F2 tangency on the real axis, F3 IAE with\n"
                       "h <= 1e-5 (the papers' GA), F4 alpha*h + (1-alpha)*IAE, F5 minimise the objective subject to\n"
                       "min|1+L| >= 1/Ms (default). Defaults come from the problem's [design] table; the command line\n"
@@ -186,8 +142,9 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "the scenario <= U; --noise-gain: sup|K S| <= VALUE, K = controller from measurement\n"
                       "noise to u (PID/PIDA: derivative filtered at Tf = 1/(N wc), N = --noise-filter, 10).\n"
                       "--scenario load: unit step disturbance at the plant input (r = 0), e.g. with --objective iae.\n"
-                      "Writes DIR/result.json, DIR/nyquist.svg, DIR/response.svg, DIR/poles.svg, and\n"
-                      "DIR/response_load.svg (for a load design: response_tracking.svg, or response_regulation.svg for RE/RD)\n"
+                      "Writes DIR/result.json, DIR/nyquist.svg, DIR/bode.svg, DIR/sensitivity.svg, DIR/response.svg,\n"
+                      "DIR/poles.svg, and DIR/response_load.svg (for a load design: response_tracking.svg, or\n"
+                      "response_regulation.svg for RE/RD); responses end where they have settled (--full-horizon: all)\n"
                       "(DIR defaults to design-PROBLEM-CONTROLLER-OPTIMIZER).\n",
                       run_design_cmd);
 }  // namespace receptune::cli

@@ -19,6 +19,7 @@ using svg::MarkerShape;
 using svg::MarkerStyle;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kPi = 3.14159265358979323846;
 
 std::string fmt(const char* format, double x) {
   char buf[64];
@@ -39,7 +40,199 @@ std::optional<cplx> curve_at(const NyquistReport& r, double w) {
   return r.curve[i - 1] + t * (r.curve[i] - r.curve[i - 1]);
 }
 
+/// Indices of the curve to draw: every point when short, else about `target` points evenly spaced
+/// in log w, always keeping the first and last point.
+std::vector<std::size_t> thinned_indices(const std::vector<double>& w, std::size_t target) {
+  std::vector<std::size_t> idx;
+  const std::size_t n = w.size();
+  if (n <= target) {
+    for (std::size_t i = 0; i < n; ++i) idx.push_back(i);
+    return idx;
+  }
+  const double lo = std::log(std::max(w.front(), 1e-300)), hi = std::log(std::max(w.back(), 1e-300));
+  const double step = (hi - lo) / static_cast<double>(target);
+  double next = lo;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double lw = std::log(std::max(w[i], 1e-300));
+    if (i == 0 || i + 1 == n || lw >= next) {
+      idx.push_back(i);
+      next = lw + step;
+    }
+  }
+  return idx;
+}
+
+void check_curve(const NyquistReport& r, const char* what) {
+  if (r.w.size() != r.curve.size()) throw Error(std::string(what) + ": the report's grid and curve differ in length");
+  if (r.w.empty()) throw Error(std::string(what) + ": the report has no curve (analyse with keep_curve)");
+}
+
+/// The analysis grid without w = 0 (a log axis cannot show it).
+std::size_t first_positive(const NyquistReport& r) {
+  std::size_t i = 0;
+  while (i < r.w.size() && !(r.w[i] > 0.0)) ++i;
+  return i;
+}
+
+double db(double x) { return 20.0 * std::log10(x); }
+
+/// Frequency window of the Bode and sensitivity pictures: from a decade and a half below the first
+/// feature (gain crossover, phase crossover, closest approach to -1) to a few times the frequency
+/// where |L| has fallen below -40 dB for good (the delay's phase spin beyond it says nothing new).
+std::pair<double, double> frequency_window(const NyquistReport& r) {
+  const std::size_t i0 = first_positive(r);
+  const double w_first = r.w[std::min(i0, r.w.size() - 1)], w_last = r.w.back();
+  double f_lo = std::numeric_limits<double>::infinity(), f_hi = 0.0;
+  auto feature = [&](double w) {
+    if (std::isfinite(w) && w > 0) f_lo = std::min(f_lo, w), f_hi = std::max(f_hi, w);
+  };
+  for (double w : r.phase_margin_frequencies) feature(w);
+  if (!r.gain_margin_frequencies.empty()) feature(r.gain_margin_frequencies.front());
+  feature(r.w_min_distance);
+  double loud = 0.0;  // last frequency with |L| >= 0.01
+  for (std::size_t i = i0; i < r.w.size(); ++i)
+    if (std::abs(r.curve[i]) >= 0.01) loud = r.w[i];
+  const double lo = std::isfinite(f_lo) ? std::max(w_first, 0.03 * f_lo) : w_first;
+  double hi = std::max(3.0 * loud, 3.0 * f_hi);
+  if (!(hi > lo) || hi > w_last) hi = w_last;
+  return {lo, hi};
+}
+
 }  // namespace
+
+std::string bode_svg(const NyquistReport& r, const std::string& title) {
+  check_curve(r, "bode plot");
+  // Continuous phase on the full grid (successive points differ by a few degrees, nyquist.cpp),
+  // started in (-360, 0]; the jump over an indentation (undamped mode) is the pole's -180 degrees.
+  const std::size_t n = r.w.size(), i0 = first_positive(r);
+  std::vector<double> phase(n, kNaN);
+  double prev = kNaN;
+  for (std::size_t i = i0; i < n; ++i) {
+    const double a = std::arg(r.curve[i]) * 180.0 / kPi;
+    if (!std::isfinite(a)) continue;
+    if (!std::isfinite(prev)) {
+      phase[i] = a > 0 ? a - 360.0 : a;
+    } else {
+      phase[i] = prev + std::remainder(a - prev, 360.0);
+    }
+    prev = phase[i];
+  }
+  const auto [wlo, whi] = frequency_window(r);
+  std::vector<double> w, mag, ph;
+  for (std::size_t i : thinned_indices(r.w, 4000)) {
+    if (i < i0 || r.w[i] < wlo || r.w[i] > whi) continue;
+    w.push_back(r.w[i]);
+    mag.push_back(db(std::abs(r.curve[i])));
+    ph.push_back(phase[i]);
+  }
+  // Phase of each crossover read from the continuous phase at the nearest grid point.
+  auto phase_at = [&](double wq) {
+    const auto it = std::lower_bound(r.w.begin(), r.w.end(), wq);
+    std::size_t i = static_cast<std::size_t>(it - r.w.begin());
+    if (i >= n) i = n - 1;
+    if (i > i0 && std::fabs(r.w[i - 1] - wq) < std::fabs(r.w[i] - wq)) --i;
+    const double a = std::arg(curve_at(r, wq).value_or(r.curve[i])) * 180.0 / kPi;
+    // the continuous branch nearest to the grid's
+    return std::isfinite(phase[i]) ? phase[i] + std::remainder(a - phase[i], 360.0) : a;
+  };
+
+  svg::Figure fig(2, 1, 860, 330);
+  fig.set_title(title);
+  std::string sub = r.stable ? "stable" : "UNSTABLE";
+  if (!r.phase_margins_deg.empty())
+    sub += ", gain crossover ω = " + fmt("%.4g", r.phase_margin_frequencies.front()) + " rad/s (PM " +
+           fmt("%.3g", r.phase_margins_deg.front()) + "°)";
+  if (!r.gain_margins_db.empty()) sub += ", GM = " + fmt("%.3g", r.gain_margins_db.front()) + " dB";
+  fig.set_subtitle(sub);
+  svg::Plot& top = fig.panel(0, 0);
+  svg::Plot& bottom = fig.panel(1, 0);
+  for (svg::Plot* p : {&top, &bottom}) {
+    p->set_log_x(true);
+    p->set_x_range(w.front(), w.back());
+  }
+  top.set_y_label("|L(jω)| [dB]");
+  bottom.set_y_label("arg L(jω) [deg]");
+  bottom.set_x_label("ω [rad/s]");
+  // Magnitude window: the region from -60 dB to the largest finite resonance, clipped at +/-120 dB
+  // (an integrator or an undamped mode runs off to infinity).
+  double mlo = 0.0, mhi = 0.0;
+  for (double m : mag)
+    if (std::isfinite(m)) mlo = std::min(mlo, std::max(m, -120.0)), mhi = std::max(mhi, std::min(m, 120.0));
+  top.set_y_range(std::max(mlo, -80.0) - 5.0, mhi + 5.0);
+  top.add_hline(0.0, LineStyle{"#888888", 1.0, "3 3", 1.0}, "0 dB");
+  top.add_line(w, mag, LineStyle{"#1f77b4", 1.7, "", 1.0}, "|L|");
+  bottom.add_line(w, ph, LineStyle{"#1f77b4", 1.7, "", 1.0}, "arg L");
+  // Phase window: down to the phase a little beyond the last crossover marked (a long delay spins
+  // the phase by thousands of degrees where |L| is already negligible).
+  double f_hi = 0.0;
+  for (std::size_t k = 0; k < r.phase_margin_frequencies.size() && k < 12; ++k) f_hi = std::max(f_hi, r.phase_margin_frequencies[k]);
+  for (std::size_t k = 0; k < r.gain_margin_frequencies.size() && k < 6; ++k) f_hi = std::max(f_hi, r.gain_margin_frequencies[k]);
+  double plo = std::numeric_limits<double>::infinity(), phi = -plo;
+  for (std::size_t i = 0; i < ph.size(); ++i)
+    if (std::isfinite(ph[i]) && (f_hi <= 0.0 || w[i] <= 1.5 * f_hi)) plo = std::min(plo, ph[i]), phi = std::max(phi, ph[i]);
+  if (plo < phi) bottom.set_y_range(plo - 60.0, phi + 60.0);
+  // -180 degrees and its 360-degree repeats, the highest few (where the crossovers that matter are).
+  const double k_top = std::floor((phi + 180.0) / 360.0);
+  for (double k = k_top; k >= std::ceil((plo + 180.0) / 360.0) && k > k_top - 4; --k)
+    bottom.add_hline(-180.0 + 360.0 * k, LineStyle{"#888888", 1.0, "3 3", 1.0}, k == k_top ? "-180° (mod 360°)" : "");
+  const LineStyle gc{"#2ca02c", 1.2, "5 3", 1.0};
+  for (std::size_t k = 0; k < r.phase_margin_frequencies.size() && k < 12; ++k) {
+    const double wc = r.phase_margin_frequencies[k];
+    const std::string label = k == 0 ? "gain crossover (PM)" : "";
+    top.add_vline(wc, gc, label);
+    bottom.add_vline(wc, gc);
+    top.add_markers({wc}, {0.0}, MarkerStyle{MarkerShape::circle, "#2ca02c", 8.0, 2.0, true});
+    bottom.add_markers({wc}, {phase_at(wc)}, MarkerStyle{MarkerShape::circle, "#2ca02c", 8.0, 2.0, true});
+    bottom.add_text(wc, phase_at(wc), "PM " + fmt("%.3g", r.phase_margins_deg[k]) + "°", "#2ca02c", svg::TextAnchor::start, 5, -6, 10);
+  }
+  for (std::size_t k = 0; k < r.gain_margin_frequencies.size() && k < 6; ++k) {
+    const double w180 = r.gain_margin_frequencies[k];
+    if (!(w180 > wlo) || w180 > whi) continue;
+    const double m = -r.gain_margins_db[k];
+    top.add_markers({w180}, {m}, MarkerStyle{MarkerShape::square, "#d62728", 8.0, 2.0, false},
+                    k == 0 ? "phase crossover (GM)" : "");
+    if (k < 1) top.add_text(w180, m, "GM " + fmt("%.3g", r.gain_margins_db[k]) + " dB", "#d62728", svg::TextAnchor::start, 6, 12, 10);
+    bottom.add_markers({w180}, {phase_at(w180)}, MarkerStyle{MarkerShape::square, "#d62728", 8.0, 2.0, false});
+  }
+  return fig.svg();
+}
+
+std::string sensitivity_svg(const NyquistReport& r, double ms_target, double mt, const std::string& title) {
+  check_curve(r, "sensitivity plot");
+  const std::size_t i0 = first_positive(r);
+  const auto [wlo, whi] = frequency_window(r);
+  std::vector<double> w, S, T;
+  for (std::size_t i : thinned_indices(r.w, 4000)) {
+    if (i < i0 || r.w[i] < wlo || r.w[i] > whi) continue;
+    const cplx L = r.curve[i];
+    w.push_back(r.w[i]);
+    S.push_back(db(1.0 / std::abs(1.0 + L)));
+    T.push_back(db(std::abs(L / (1.0 + L))));
+  }
+  svg::Plot p;
+  p.set_title(title);
+  p.set_log_x(true);
+  p.set_x_range(w.front(), w.back());
+  p.set_x_label("ω [rad/s]");
+  p.set_y_label("magnitude [dB]");
+  double hi = 0.0;
+  for (double v : S)
+    if (std::isfinite(v)) hi = std::max(hi, std::min(v, 60.0));
+  for (double v : T)
+    if (std::isfinite(v)) hi = std::max(hi, std::min(v, 60.0));
+  if (std::isfinite(r.ms)) hi = std::max(hi, std::min(db(r.ms), 60.0));
+  p.set_y_range(-60.0, hi + 6.0);
+  p.add_line(w, S, LineStyle{"#1f77b4", 1.7, "", 1.0}, "|S| = |1/(1+L)|");
+  p.add_line(w, T, LineStyle{"#ff7f0e", 1.7, "", 1.0}, "|T| = |L/(1+L)|");
+  if (std::isfinite(r.ms) && r.ms > 0)
+    p.add_hline(db(r.ms), LineStyle{"#1f77b4", 1.1, "6 3", 1.0}, "achieved Ms = " + fmt("%.4g", r.ms) + " (" + fmt("%.3g", db(r.ms)) + " dB)");
+  if (std::isfinite(ms_target) && ms_target > 1.0)
+    p.add_hline(db(ms_target), LineStyle{"#d62728", 1.1, "2 3", 1.0}, "target Ms = " + fmt("%.4g", ms_target));
+  if (std::isfinite(mt) && mt > 0)
+    p.add_hline(db(mt), LineStyle{"#ff7f0e", 1.1, "6 3", 1.0}, "Mt = " + fmt("%.4g", mt) + " (" + fmt("%.3g", db(mt)) + " dB)");
+  p.set_legend(svg::LegendPlace::bottom_right);
+  return svg::to_svg(p, 860, 480);
+}
 
 std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::string& title) {
   if (r.w.size() != r.curve.size())
@@ -147,13 +340,13 @@ std::string response_svg(const std::vector<double>& t, const std::vector<std::ve
   svg::Figure fig(2, 1, 860, 330);
   fig.set_title(title);
   svg::Plot& top = fig.panel(0, 0);
-  top.set_y_label("output");
+  top.set_y_label("y [units of x]");
   if (reference) top.add_line(t, *reference, LineStyle{"#000000", 1.2, "6 4", 0.8}, "reference");
   for (std::size_t i = 0; i < outputs.size(); ++i)
     top.add_line(t, outputs[i], LineStyle{svg::palette(i), 1.7, "", 1.0}, output_labels[i]);
   svg::Plot& bottom = fig.panel(1, 0);
   bottom.set_x_label("t [s]");
-  bottom.set_y_label("control u");
+  bottom.set_y_label("u [units of the force b u]");
   bottom.add_line(t, u, LineStyle{"#9467bd", 1.5, "", 1.0}, "u(t)");
   // Same time axis on both panels, so that features line up.
   double t0 = std::numeric_limits<double>::infinity(), t1 = -t0;

@@ -22,6 +22,18 @@ namespace receptune {
 /// ms_target <= 1 or not finite: the achieved r.ms is used for the circle (if finite > 1).
 std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::string& title);
 
+/// Bode diagram of L(jw) from the report's curve (needs NyquistOptions::keep_curve): |L| in dB
+/// above, the continuous (unwrapped) phase in degrees below, on one logarithmic frequency axis
+/// "ω [rad/s]". Every gain crossover (|L| = 1, r.phase_margin_frequencies) is a vertical line with
+/// its phase margin; every phase crossover (arg L = -180 mod 360, r.gain_margin_frequencies) a
+/// marker with its gain margin. Long curves are thinned for the picture, never the crossovers.
+std::string bode_svg(const NyquistReport& r, const std::string& title);
+
+/// |S| = |1/(1 + L)| and |T| = |L/(1 + L)| in dB against frequency (log axis) from the report's
+/// curve, with horizontal lines at the achieved Ms (r.ms), the target Ms (when finite > 1) and the
+/// achieved Mt (when finite), each labelled with its value.
+std::string sensitivity_svg(const NyquistReport& r, double ms_target, double mt, const std::string& title);
+
 /// Two stacked panels on the same time axis "t [s]": the outputs (one line each, labelled;
 /// plus the reference dashed, if given) above, the control effort u below. Every vector must have
 /// t.size() entries; outputs.size() == output_labels.size().
