@@ -12,8 +12,8 @@ void DeOptions::describe(evo::OptionTable& t) {
   DeOptions& o = *this;
   const auto unit = [](double v) { return v >= 0.0 && v <= 1.0; };
   t.choice("variant", o.variant, {"rand1bin", "jde"});
-  t.integer("population", o.population, [](long v) { return v == 0 || v >= 4; },
-            "0 (10 * dimension in [20, 100]) or an integer >= 4");
+  t.integer("population", o.population, [](long v) { return v == 0 || (v >= 4 && v <= evo::kMaxPopulation); },
+            "0 (10 * dimension in [20, 100]) or an integer in [4, 1000000]");
   t.real("F", o.F, [](double v) { return v > 0.0 && v <= 2.0; }, "a number in (0, 2]");
   t.real("CR", o.CR, unit, "a number in [0, 1]");
   t.choice("repair", o.repair, {"bounce", "midpoint"});
@@ -43,7 +43,6 @@ std::string DifferentialEvolution::description() const { return kDescription; }
 
 OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
   const DeOptions& o = options_;
-  evo::check_box(tracker, "de");
   evo::Random random(tracker.options().seed);
   const int dim = tracker.dimension();
   const int n = o.population_for(dim);
@@ -55,14 +54,14 @@ OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
   std::vector<Eigen::VectorXd> x;
   std::vector<Evaluation> e;
   if (!evo::evaluate_initial(tracker, random, n, "de", x, e))
-    return tracker.result(evo::exhausted_reason(tracker));
+    return tracker.exhausted();
   std::vector<double> F(n, o.F), CR(n, o.CR);  // per individual (constant for rand1bin)
 
   std::vector<Eigen::VectorXd> trial(n, Eigen::VectorXd(dim));
   std::vector<double> trial_F(n), trial_CR(n);
   evo::StallCounter stall(o.stall_generations, o.stall_tol);
   for (;;) {
-    if (stall.update(e[evo::best_index(e)])) return tracker.result(stall.reason());
+    if (stall.update(e[evo::best_index(e)])) return tracker.result(stall.reason(), RunStatus::stalled);
 
     // Build every trial from the current generation.
     for (int i = 0; i < n; ++i) {
@@ -95,7 +94,7 @@ OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
     }
     // Evaluate and select.
     for (int i = 0; i < n; ++i) {
-      if (tracker.done()) return tracker.result(evo::exhausted_reason(tracker));
+      if (tracker.done()) return tracker.exhausted();
       const Evaluation te = evo::evaluate(tracker, trial[i]);
       if (!evo::deb_better(e[i], te)) {
         std::swap(x[i], trial[i]);

@@ -14,41 +14,6 @@
 namespace receptune {
 namespace evo {
 
-// ---------------------------------------------------------------- Random
-
-double Random::normal() {
-  if (has_spare_) {
-    has_spare_ = false;
-    return spare_;
-  }
-  const double u1 = 1.0 - uniform();  // (0, 1]: log is finite
-  const double u2 = uniform();
-  const double radius = std::sqrt(-2.0 * std::log(u1));
-  const double angle = 6.283185307179586476925 * u2;
-  spare_ = radius * std::sin(angle);
-  has_spare_ = true;
-  return radius * std::cos(angle);
-}
-
-std::size_t Random::index(std::size_t n) {
-  const std::uint64_t range = static_cast<std::uint64_t>(n);
-  const std::uint64_t limit = UINT64_MAX - UINT64_MAX % range;  // multiple of range
-  std::uint64_t draw = engine_();
-  while (draw >= limit) draw = engine_();
-  return static_cast<std::size_t>(draw % range);
-}
-
-// ---------------------------------------------------------------- Deb's rules
-
-bool deb_better(const Evaluation& a, const Evaluation& b) {
-  const bool fa = a.feasible(), fb = b.feasible();
-  if (fa != fb) return fa;
-  if (fa) return a.fitness < b.fitness;
-  if (a.stable != b.stable) return a.stable;
-  if (a.violation != b.violation) return a.violation < b.violation;
-  return a.fitness < b.fitness;
-}
-
 // ---------------------------------------------------------------- OptionTable
 
 std::string format_number(double v) {
@@ -140,29 +105,6 @@ std::map<std::string, std::string> OptionTable::values() const {
 
 // ---------------------------------------------------------------- population helpers
 
-Evaluation evaluate(Tracker& tracker, const Eigen::VectorXd& x) {
-  Evaluation e = tracker.evaluate(x);
-  const double worst = std::numeric_limits<double>::max();
-  for (double* field : {&e.fitness, &e.tangency, &e.objective, &e.violation})
-    if (!std::isfinite(*field)) *field = worst;
-  return e;
-}
-
-void check_box(const Tracker& tracker, const std::string& optimizer) {
-  const Eigen::VectorXd& lo = tracker.lower();
-  const Eigen::VectorXd& hi = tracker.upper();
-  if (tracker.dimension() < 1 || lo.size() != tracker.dimension() ||
-      hi.size() != tracker.dimension())
-    throw Error(optimizer + ": the objective's box does not match its dimension " +
-                std::to_string(tracker.dimension()));
-  for (Eigen::Index i = 0; i < lo.size(); ++i) {
-    if (!std::isfinite(lo[i]) || !std::isfinite(hi[i]) || lo[i] > hi[i])
-      throw Error(optimizer + ": bound " + std::to_string(i) + " of the box is [" +
-                  format_number(lo[i]) + ", " + format_number(hi[i]) +
-                  "]; a finite box with lower <= upper is required");
-  }
-}
-
 std::vector<Eigen::VectorXd> initial_points(const Tracker& tracker, Random& random, int count,
                                             const std::string& optimizer) {
   const auto& seeds = tracker.options().initial_population;
@@ -174,6 +116,8 @@ std::vector<Eigen::VectorXd> initial_points(const Tracker& tracker, Random& rand
       throw Error(optimizer + ": initial population point " + std::to_string(k) + " has " +
                   std::to_string(seeds[k].size()) + " components, the problem has " +
                   std::to_string(dim));
+    if (!seeds[k].allFinite())
+      throw Error(optimizer + ": initial population point " + std::to_string(k) + " is not finite");
     points.push_back(tracker.clip(seeds[k]));
   }
   while (static_cast<int>(points.size()) < count) {
@@ -202,11 +146,6 @@ int best_index(const std::vector<Evaluation>& e) {
   return best;
 }
 
-std::string exhausted_reason(const Tracker& tracker) {
-  return tracker.evaluations() >= tracker.options().budget ? "evaluation budget exhausted"
-                                                           : "time limit reached";
-}
-
 std::string StallCounter::reason() const {
   return "no improvement in " + std::to_string(generations_) + " generations";
 }
@@ -219,7 +158,7 @@ bool StallCounter::update(const Evaluation& best) {
     return false;
   }
   bool improved = false;
-  if (best.feasible() != reference_.feasible() || best.stable != reference_.stable) {
+  if (best.feasible() != reference_.feasible()) {
     improved = deb_better(best, reference_);
   } else {
     const double now = best.feasible() ? best.fitness : best.violation;
@@ -240,12 +179,14 @@ bool StallCounter::update(const Evaluation& best) {
 
 void GaOptions::describe(evo::OptionTable& t) {
   GaOptions& o = *this;
-  const auto positive = [](long v) { return v >= 1; };
   const auto unit = [](double v) { return v >= 0.0 && v <= 1.0; };
-  t.integer("population", o.population, [](long v) { return v >= 2; }, "an integer >= 2");
-  t.integer("elite_count", o.elite_count, [](long v) { return v >= 0; }, "an integer >= 0");
+  t.integer("population", o.population, [](long v) { return v >= 2 && v <= evo::kMaxPopulation; },
+            "an integer in [2, 1000000]");
+  t.integer("elite_count", o.elite_count, [](long v) { return v >= 0 && v <= evo::kMaxPopulation; },
+            "an integer in [0, 1000000]");
   t.choice("selection", o.selection, {"tournament", "rank"});
-  t.integer("tournament_size", o.tournament_size, positive, "an integer >= 1");
+  t.integer("tournament_size", o.tournament_size, [](long v) { return v >= 1 && v <= evo::kMaxPopulation; },
+            "an integer in [1, 1000000]");
   t.real("rank_pressure", o.rank_pressure, [](double v) { return v >= 1.0 && v <= 2.0; },
          "a number in [1, 2]");
   t.choice("crossover", o.crossover, {"blx", "arithmetic"});
@@ -257,39 +198,16 @@ void GaOptions::describe(evo::OptionTable& t) {
          "a number in [0, 10] (fraction of the box width)");
   t.real("mutation_decay", o.mutation_decay, [](double v) { return v > 0.0 && v <= 1.0; },
          "a number in (0, 1]");
-  t.choice("ranking", o.ranking, {"auto", "lexicographic", "fitness", "feasibility"});
-  t.real("h_tol", o.h_tol, [](double v) { return v >= 0.0; }, "a number >= 0");
+  t.choice("feasible_stop", o.feasible_stop, {"off", "on"});
   t.integer("min_generations", o.min_generations, [](long v) { return v >= 0; },
             "an integer >= 0");
-  t.integer("variance_window", o.variance_window, [](long v) { return v >= 2; },
-            "an integer >= 2");
+  t.integer("variance_window", o.variance_window, [](long v) { return v >= 2 && v <= evo::kMaxPopulation; },
+            "an integer in [2, 1000000]");
   t.real("variance_tol", o.variance_tol, [](double v) { return v >= 0.0; },
          "a number >= 0 (0 disables the variance stop)");
 }
 
 namespace {
-
-/// Orders evaluations for selection and elitism in the chosen `ranking` (see ga.hpp).
-struct GaRanking {
-  enum class Mode { lexicographic, fitness, feasibility } mode;
-  double h_tol;
-
-  bool operator()(const Evaluation& a, const Evaluation& b) const {
-    switch (mode) {
-      case Mode::fitness:
-        return a.fitness < b.fitness;
-      case Mode::feasibility:
-        return evo::deb_better(a, b);
-      case Mode::lexicographic:
-        break;
-    }
-    if (a.stable != b.stable) return a.stable;
-    const double ha = std::max(a.tangency, h_tol), hb = std::max(b.tangency, h_tol);
-    if (ha != hb) return ha < hb;
-    if (a.objective != b.objective) return a.objective < b.objective;
-    return a.fitness < b.fitness;
-  }
-};
 
 /// Sample variance (n - 1) of [first, last), n >= 2.
 double sample_variance(std::vector<double>::const_iterator first,
@@ -315,7 +233,7 @@ void GaOptions::validate() const {
 namespace {
 const char* const kDescription =
     "genetic algorithm of the PID/IAE paper: elitism, BLX-alpha crossover, gaussian "
-    "mutation, lexicographic F3 ranking, h <= 1e-5 / variance stops";
+    "mutation, feasibility-first ranking, feasible / variance stops";
 }  // namespace
 
 std::string GeneticAlgorithm::description() const { return kDescription; }
@@ -323,25 +241,17 @@ std::string GeneticAlgorithm::description() const { return kDescription; }
 OptimizationResult GeneticAlgorithm::minimize(Tracker& tracker) {
   const GaOptions& o = options_;
   o.validate();
-  evo::check_box(tracker, "ga");
   evo::Random random(tracker.options().seed);
   const int n = static_cast<int>(o.population);
   const int elites = static_cast<int>(o.elite_count);
   const int dim = tracker.dimension();
   const Eigen::VectorXd width = tracker.upper() - tracker.lower();
-  const std::string ranking = o.ranking != "auto"                           ? o.ranking
-                              : tracker.objective().tangency_constrained() ? "lexicographic"
-                                                                           : "feasibility";
-  const GaRanking ranks_before{ranking == "fitness"       ? GaRanking::Mode::fitness
-                               : ranking == "feasibility" ? GaRanking::Mode::feasibility
-                                                          : GaRanking::Mode::lexicographic,
-                               o.h_tol};
-  const bool lexicographic = ranking == "lexicographic";
+  const bool feasible_stop = o.feasible_stop == "on";
 
   std::vector<Eigen::VectorXd> x;
   std::vector<Evaluation> e;
   if (!evo::evaluate_initial(tracker, random, n, "ga", x, e))
-    return tracker.result(evo::exhausted_reason(tracker));
+    return tracker.exhausted();
 
   std::vector<Eigen::VectorXd> next_x(n, Eigen::VectorXd(dim));
   std::vector<Evaluation> next_e(n);
@@ -374,24 +284,24 @@ OptimizationResult GeneticAlgorithm::minimize(Tracker& tracker) {
   for (long generation = 0;; ++generation) {
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(),
-                     [&](int a, int b) { return ranks_before(e[a], e[b]); });
+                     [&](int a, int b) { return better(e[a], e[b]); });
     for (int r = 0; r < n; ++r) rank_of[order[r]] = r;
 
     // Stopping rules (a) and (b) on the best of this generation.
     const Evaluation& best = e[order[0]];
-    if (lexicographic && generation >= o.min_generations && best.stable &&
-        best.tangency <= o.h_tol)
-      return tracker.result("best is stable with h <= h_tol after " + std::to_string(generation) +
-                            " generations");
+    if (feasible_stop && generation >= o.min_generations && best.feasible())
+      return tracker.result("best is feasible after " + std::to_string(generation) + " generations",
+                            RunStatus::converged);
     best_history.push_back(best.fitness);
     if (o.variance_tol > 0.0 && generation >= o.min_generations &&
-        static_cast<long>(best_history.size()) >= o.variance_window && best.stable) {
+        static_cast<long>(best_history.size()) >= o.variance_window && best.feasible()) {
       if (sample_variance(best_history.end() - o.variance_window, best_history.end()) <
           o.variance_tol)
         return tracker.result("variance of the best fitness over the last " +
                               std::to_string(o.variance_window) + " generations below " +
                               evo::format_number(o.variance_tol) + " after " +
-                              std::to_string(generation) + " generations");
+                              std::to_string(generation) + " generations",
+                              RunStatus::stalled);
     }
 
     // Next generation: elites, then children.
@@ -422,7 +332,7 @@ OptimizationResult GeneticAlgorithm::minimize(Tracker& tracker) {
         if (random.chance(o.mutation_rate)) child[j] += sigma_factor * width[j] * random.normal();
         child[j] = std::min(std::max(child[j], tracker.lower()[j]), tracker.upper()[j]);
       }
-      if (tracker.done()) return tracker.result(evo::exhausted_reason(tracker));
+      if (tracker.done()) return tracker.exhausted();
       next_e[k] = evo::evaluate(tracker, child);
     }
     std::swap(x, next_x);

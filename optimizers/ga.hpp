@@ -16,33 +16,20 @@
 //     the budget), clipped into the box.
 //   So generation g has used population + g * (population - elite_count) evaluations.
 //
-// Ranking (option `ranking`):
-//   auto (default): lexicographic when Objective::tangency_constrained() (F3), else feasibility;
-//   lexicographic (the papers' F3 GA): stable before unstable, then by the tangency h
-//     with every h <= h_tol counting as equal (F3 asks h <= eps, not h minimal), then by the
-//     objective (IAE), then by fitness;
-//   fitness: by Evaluation::fitness alone (the thesis' weighted F4 with its penalties);
-//   feasibility: Deb's rules (feasible before infeasible; among feasible lower fitness; among
-//     infeasible lower violation). This is the right choice for F4/F5, where the constraints
-//     (stability, the Ms circle) are explicit and the fitness is the performance index.
+// Ranking: the gate's one rule (optimizer.hpp: feasible first, then lower violation, then lower
+//   f). For F3 (formulation.hpp: c = [instability, h - eps]) this is the papers' lexicographic
+//   order: stable before unstable, then h with every h <= eps equal, then the IAE.
 //
 // Stopping rules, checked after every generation (the first that holds ends the run):
-//   (a) ranking = lexicographic only: the best is stable with h <= h_tol and at least
-//       min_generations generations ran (the F3 GA's rule);
+//   (a) option feasible_stop = on (the F3 GA's rule, off by default): the best is feasible and
+//       at least min_generations generations ran;
 //   (b) the sample variance (n - 1) of the best's fitness over the last variance_window
 //       generations (generation 0 included) is below variance_tol (the thesis' rule), the best
-//       is stable and at least min_generations generations ran (our additions: a population
-//       stagnating among unstable candidates has not converged to a design, and the F3 run
-//       must not end before its 20 generations on a stagnation of the penalised fitness);
-//   (c) the evaluation budget or the time limit (Tracker::done(); checked before every
-//       evaluation, so the budget is never exceeded and a generation may be cut short).
-//
-// The returned design is the Tracker's best (feasible first, then fitness), as for every
-// optimizer. In lexicographic mode the formulation should make the two agree among feasible
-// points, e.g. F3: violation = max(0, h - eps) (+ instability), fitness = IAE + penalties.
-// Note that the 20-generation F3 stop is crude: on the F3-like toy of the tests the IAE-like
-// objective at the stop is 1e-4 .. 1 above the constrained optimum (seeds 1..10), while 200
-// generations reach 1e-4 on every seed; raise min_generations when the IAE matters.
+//       is feasible and at least min_generations generations ran (a population stagnating
+//       among infeasible candidates has not converged to a design);
+//   (c) the evaluation budget or the time limit (the gate refuses past them; a generation may
+//       be cut short).
+// The returned design is the gate's best, as for every optimizer.
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -52,36 +39,20 @@
 
 #include <Eigen/Dense>
 #include <receptune/optimizer.hpp>
+#include <receptune/sdk/random.hpp>
 
 namespace receptune {
 namespace evo {
 
-/// Portable random numbers: std::mt19937_64 is fully specified by the standard, its
-/// distributions are not (libstdc++ and libc++ differ), so uniform/normal/index are ours and a
-/// seed gives the same stream on every platform.
-class Random {
- public:
-  explicit Random(std::uint64_t seed) : engine_(seed) {}
-  /// Uniform in [0, 1), 53 random bits.
-  double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
-  double uniform(double a, double b) { return a + (b - a) * uniform(); }
-  /// Standard normal (Box-Muller; the second value of each pair is kept for the next call).
-  double normal();
-  /// Uniform integer in [0, n), unbiased (rejection of the incomplete top range). n >= 1.
-  std::size_t index(std::size_t n);
-  bool chance(double p) { return uniform() < p; }
+/// Portable random numbers (the SDK's, receptune/sdk/random.hpp).
+using Random = sdk::Random;
 
- private:
-  std::mt19937_64 engine_;
-  bool has_spare_ = false;
-  double spare_ = 0.0;
-};
+/// Upper bound of every size option (populations, swarms, windows): a bigger one is refused
+/// with a one-line error instead of an allocation failure.
+constexpr long kMaxPopulation = 1000000;
 
-/// Deb's feasibility rules (Deb 2000), the ranking used by pso and de and by ga in
-/// `ranking = feasibility`: feasible before infeasible; among feasible, lower fitness; among
-/// infeasible, stable before unstable (so that a formulation need not fold the Nyquist verdict
-/// into `violation`), then lower violation, then lower fitness.
-bool deb_better(const Evaluation& a, const Evaluation& b);
+/// The project's one ranking rule (optimizer.hpp: feasible, violation, f), under its old name.
+inline bool deb_better(const Evaluation& a, const Evaluation& b) { return better(a, b); }
 
 /// Hyperparameters as text: each optimizer lists its fields once (key, reference, check) and gets
 /// set_option() and options() from the table. Messages name the optimizer, the key and the value.
@@ -112,9 +83,8 @@ class OptionTable {
   std::vector<Entry> entries_;
 };
 
-/// tracker.evaluate(x) with any non-finite field replaced by the worst value (DBL_MAX), so that a
-/// formulation breaking the finite-Evaluation contract ranks last instead of corrupting a sort.
-Evaluation evaluate(Tracker& tracker, const Eigen::VectorXd& x);
+/// tracker.evaluate(x) (the gate guarantees finite fields; kept for the optimizers' call sites).
+inline Evaluation evaluate(Tracker& tracker, const Eigen::VectorXd& x) { return tracker.evaluate(x); }
 
 /// An optimizer whose hyperparameters live in an `Options` struct with a member
 /// `void describe(OptionTable&)` listing every field: set_option() and options() come from it.
@@ -138,9 +108,6 @@ class TabledOptimizer : public Optimizer {
   Options options_;
 };
 
-/// Throws Error unless the tracker's box is finite with lower <= upper and dimension >= 1.
-void check_box(const Tracker& tracker, const std::string& optimizer);
-
 /// `count` starting points: the RunOptions::initial_population points first (clipped into the
 /// box; extra ones beyond `count` are ignored), then uniform draws in the box. Throws Error for a
 /// seed of the wrong dimension.
@@ -151,7 +118,7 @@ std::vector<Eigen::VectorXd> initial_points(const Tracker& tracker, Random& rand
 std::string format_number(double v);
 
 /// Fills x with initial_points() and e with their evaluations; false when the tracker ran out
-/// first (the caller then returns tracker.result(exhausted_reason(tracker))).
+/// first (the caller then returns tracker.exhausted()).
 bool evaluate_initial(Tracker& tracker, Random& random, int count, const std::string& optimizer,
                       std::vector<Eigen::VectorXd>& x, std::vector<Evaluation>& e);
 
@@ -159,7 +126,9 @@ bool evaluate_initial(Tracker& tracker, Random& random, int count, const std::st
 int best_index(const std::vector<Evaluation>& e);
 
 /// "evaluation budget exhausted" or "time limit reached", whichever made tracker.done() true.
-std::string exhausted_reason(const Tracker& tracker);
+inline std::string exhausted_reason(const Tracker& tracker) {
+  return tracker.evaluations() >= tracker.options().budget ? "evaluation budget exhausted" : "time limit reached";
+}
 
 /// Optional stop of pso/de: no improvement of the best (Deb's rules, by more than
 /// tol * (1 + |value|) in fitness, or in violation while infeasible) in `generations` successive
@@ -197,10 +166,7 @@ struct GaOptions {
   double mutation_rate = 0.2;            ///< per-gene probability of a gaussian mutation
   double mutation_scale = 0.1;           ///< initial sigma as a fraction of the box width
   double mutation_decay = 0.97;          ///< sigma is multiplied by this every generation
-  /// auto (default: lexicographic when the objective is tangency-constrained, i.e. F3, else
-  /// feasibility) | lexicographic | fitness | feasibility
-  std::string ranking = "auto";
-  double h_tol = 1e-5;                   ///< stop (a) and the lexicographic tangency threshold
+  std::string feasible_stop = "off";     ///< on | off: stop (a)
   long min_generations = 20;             ///< stop (a)
   long variance_window = 10;             ///< stop (b): generations in the window (>= 2)
   double variance_tol = 1e-7;            ///< stop (b); 0 disables it
@@ -215,6 +181,7 @@ class GeneticAlgorithm : public evo::TabledOptimizer<GaOptions> {
  public:
   std::string name() const override { return "ga"; }
   std::string description() const override;
+  void validate(const Objective&) const override { options_.validate(); }
   OptimizationResult minimize(Tracker& tracker) override;
 };
 

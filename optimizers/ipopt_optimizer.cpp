@@ -114,12 +114,16 @@ class TrackedNlp : public Ipopt::TNLP {
     try {
       x_ = point;
       cached_ = false;
-      tracker_.evaluate_constrained(x_, f_, &grad_, c_, m_ > 0 ? &jac_ : nullptr);
+      tracker_.evaluate_model(x_, smooth_, &derivatives_);
+      f_ = smooth_.f;
+      c_ = smooth_.c_ineq;
+      grad_ = derivatives_.grad_f;
+      jac_ = derivatives_.jac_ineq;
       if (c_.size() != m_ || grad_.size() != n_ || (m_ > 0 && (jac_.rows() != m_ || jac_.cols() != n_)))
-        throw Error("ipopt: evaluate_constrained returned arrays of the wrong size (" +
-                    std::to_string(c_.size()) + " constraints for " + std::to_string(m_) + ")");
+        throw ObjectiveFault("ipopt: the smooth model returned arrays of the wrong size (" +
+                             std::to_string(c_.size()) + " constraints for " + std::to_string(m_) + ")");
       if (!std::isfinite(f_) || !c_.allFinite() || !grad_.allFinite() || !jac_.allFinite())
-        throw Error("ipopt: the objective returned a non-finite value (a formulation bug)");
+        throw ObjectiveFault("ipopt: the smooth model returned a non-finite value");
       cached_ = true;
       return true;
     } catch (...) {
@@ -138,6 +142,8 @@ class TrackedNlp : public Ipopt::TNLP {
   double f_ = 0.0;
   Eigen::VectorXd grad_, c_;
   Eigen::MatrixXd jac_;
+  Fitness smooth_;
+  ModelDerivatives derivatives_;
   std::exception_ptr error_;
 };
 
@@ -217,6 +223,11 @@ void IpoptOptions::describe(evo::OptionTable& t) {
 }
 
 
+void IpoptOptimizer::validate(const Objective& problem) const {
+  if ((problem.has_model() ? problem.model_equality_count() : problem.equality_count()) > 0)
+    throw Error("ipopt: equality constraints are not supported by this plugin yet");
+}
+
 std::string IpoptOptimizer::description() const {
   return "Ipopt interior point on the smooth constrained form, exact first derivatives, L-BFGS "
          "Hessian, multi-start from the initial population then random points";
@@ -224,11 +235,8 @@ std::string IpoptOptimizer::description() const {
 
 OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
   const IpoptOptions& o = options_;
-  evo::check_box(tracker, "ipopt");
-  if (!tracker.objective().has_gradient())
-    throw Error("ipopt needs exact gradients; this formulation has none (use nlopt with an LN_ or "
-                "GN_ algorithm, or a metaheuristic)");
-  const int m = tracker.objective().constraint_count();
+  validate(tracker.problem());
+  const int m = tracker.model_inequality_count();
   derivative_errors_ = -1;
 
   std::lock_guard<std::mutex> lock(ipopt_mutex());  // see the header: MUMPS is not thread-safe
@@ -255,9 +263,11 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
 
   StartPoints starts(tracker, tracker.options().seed, "ipopt");
   std::string last = "not started";
+  RunStatus run_status = RunStatus::finished;
   for (;;) {
     if (tracker.done()) {
       last = evo::exhausted_reason(tracker);
+      run_status = tracker.exhausted().status;
       break;
     }
     const long started = starts.used();
@@ -273,6 +283,10 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
       throw Error("ipopt: " + status_text(status));
     const bool cut = nlp->stopped() || status == Ipopt::User_Requested_Stop;
     last = cut ? evo::exhausted_reason(tracker) : status_text(status);
+    run_status = cut ? tracker.exhausted().status
+                 : (status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level)
+                     ? RunStatus::converged
+                     : RunStatus::finished;
     if (!cut) starts.finished(last);
     if (started == 0 && o.derivative_test != "none") derivative_errors_ = checker_errors(journal->text());
     if (tracker.evaluations() == before) break;  // a start that evaluates nothing: no progress
@@ -282,7 +296,7 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
     reason += derivative_errors_ < 0 ? ", derivative checker did not report"
                                      : ", derivative checker: " +
                                            std::to_string(derivative_errors_) + " error(s)";
-  return tracker.result(reason);
+  return tracker.result(reason, run_status);
 }
 
 RECEPTUNE_REGISTER_OPTIMIZER(IpoptOptimizer, "ipopt",

@@ -5,14 +5,14 @@
 //   minimise f(x)  subject to  c_i(x) <= 0 (Ipopt's g(x) in [-inf, -constraint_margin]),
 //                              lower <= x <= upper (the Tracker's box),
 //
-// with f, c and their exact first derivatives from Objective::evaluate_constrained (required:
-// Objective::has_gradient()), and a limited-memory (L-BFGS) Hessian of the Lagrangian, so no
+// with f, c and their first derivatives from the problem's smooth model through the gate
+// (Tracker::evaluate_model: analytic when the problem has them, else forward differences that
+// the gate counts), and a limited-memory (L-BFGS) Hessian of the Lagrangian, so no
 // second derivatives are needed (method.md section 5: F5 with the Ms circle sampled on the grid,
 // |1 + L(jw_i)|^2 >= 1/Ms^2, is smooth in the gains because L is linear in them).
 //
 // Multi-start: from every RunOptions::initial_population point (the framework's detuned or
-// metaheuristic seeds), or the box centre when there is none, then from uniform random points of
-// the box (seeded), while the budget lasts and `restarts` allows. The Tracker keeps the best point
+// metaheuristic seeds), then from uniform random points of the box drawn from the seed, while the budget lasts and `restarts` allows. The Tracker keeps the best point
 // seen over all starts (feasible first), so an Ipopt run that ends at a local or infeasible point
 // costs budget but cannot spoil the result.
 // Evaluation counting: Ipopt asks for f, grad f, g and the Jacobian in separate calls; the last
@@ -53,6 +53,7 @@ class IpoptOptimizer : public evo::TabledOptimizer<IpoptOptions> {
  public:
   std::string name() const override { return "ipopt"; }
   std::string description() const override;
+  void validate(const Objective& problem) const override;
   OptimizationResult minimize(Tracker& tracker) override;
   bool uses_gradients() const override { return true; }
   bool uses_constraints() const override { return true; }

@@ -27,7 +27,6 @@ StartPoints::StartPoints(const Tracker& tracker, std::uint64_t seed, const std::
 Eigen::VectorXd StartPoints::next() {
   const long k = used_++;
   if (k < static_cast<long>(seeds_.size())) return seeds_[k];
-  if (k == 0) return 0.5 * (tracker_.lower() + tracker_.upper());
   Eigen::VectorXd x(tracker_.dimension());
   for (int j = 0; j < x.size(); ++j) x[j] = random_.uniform(tracker_.lower()[j], tracker_.upper()[j]);
   return x;
@@ -119,12 +118,19 @@ struct Plan {
 ///   quadratic models stall 3e-3 away, SLSQP on the smooth quadratic penalty ends infeasible);
 /// - *MLSL* unconstrained: LD_SLSQP with gradients, else LN_BOBYQA.
 /// GN_MLSL* is derivative-free and GD_MLSL* gradient-based by name.
+/// A gradient solver makes sense: the problem has a smooth model (its gradient analytic or by
+/// the gate's counted differences) or analytic derivatives.
+bool smooth_model(const Objective& objective) { return objective.has_model() || objective.has_analytic_gradient(); }
+int model_constraints(const Objective& objective) {
+  return objective.has_model() ? objective.model_inequality_count() : objective.inequality_count();
+}
+
 std::string auto_local(const std::string& name, const Objective& objective) {
   const bool gradient = name.rfind("GN_", 0) == 0   ? false
                         : name.rfind("GD_", 0) == 0 ? true
-                                                    : objective.has_gradient();
+                                                    : smooth_model(objective);
   if (name.find("AUGLAG") != std::string::npos) return gradient ? "LD_SLSQP" : "LN_BOBYQA";
-  if (objective.constraint_count() > 0 && name.rfind("GD_", 0) != 0) return "LN_SBPLX";
+  if (model_constraints(objective) > 0 && name.rfind("GD_", 0) != 0) return "LN_SBPLX";
   return gradient ? "LD_SLSQP" : "LN_BOBYQA";
 }
 
@@ -148,12 +154,11 @@ Plan make_plan(const NloptOptions& o, const Objective& objective) {
       throw Error("nlopt: local_algorithm " + p.local_name + " itself needs a local algorithm");
     p.gradient = p.gradient || named_gradient(p.local_name);
   }
-  if (p.gradient && !objective.has_gradient())
-    throw Error("nlopt: " + p.name + (p.has_local ? " with " + p.local_name : std::string()) +
-                " needs gradients; this formulation has none (use an LN_ or GN_ algorithm)");
+  if ((objective.has_model() ? objective.model_equality_count() : objective.equality_count()) > 0)
+    throw Error("nlopt: equality constraints are not supported by this plugin yet");
 
   const unsigned n = static_cast<unsigned>(std::max(1, objective.dimension()));
-  if (objective.constraint_count() == 0) {
+  if (model_constraints(objective) == 0) {
     p.handling = "none";
   } else if (o.constraints == "penalty") {
     p.handling = "penalty";
@@ -190,6 +195,8 @@ struct Callbacks {
   double f = 0.0;
   Eigen::VectorXd grad, c;
   Eigen::MatrixXd jac;
+  Fitness smooth;
+  ModelDerivatives derivatives;
   double last_returned = 0.0;
   std::exception_ptr error;
 
@@ -210,13 +217,18 @@ struct Callbacks {
     if (mode == Mode::Fitness) {
       f = tracker.evaluate(x).fitness;
     } else {
-      tracker.evaluate_constrained(x, f, gradient ? &grad : nullptr, c,
-                                   gradient && m > 0 ? &jac : nullptr);
+      tracker.evaluate_model(x, smooth, gradient ? &derivatives : nullptr);
+      f = smooth.f;
+      c = smooth.c_ineq;
+      if (gradient) {
+        grad = derivatives.grad_f;
+        jac = derivatives.jac_ineq;
+      }
       check_sizes();
     }
     if (!std::isfinite(f) || (mode != Mode::Fitness && !c.allFinite()) ||
         (gradient && !grad.allFinite()))
-      throw Error("nlopt: the objective returned a non-finite value (a formulation bug)");
+      throw ObjectiveFault("the objective's smooth model returned a non-finite value at a point");
     if (mode == Mode::SmoothPenalty) {
       // f + rho * sum max(0, c_i)^2 and its exact gradient (C1 across c_i = 0).
       for (int i = 0; i < m; ++i) {
@@ -233,7 +245,7 @@ struct Callbacks {
     const int expected_c = mode == Mode::Smooth ? static_cast<int>(c.size()) : m;
     if (c.size() != expected_c || (gradient && grad.size() != n) ||
         (gradient && m > 0 && (jac.rows() != m || jac.cols() != n)))
-      throw Error("nlopt: evaluate_constrained returned arrays of the wrong size (" +
+      throw ObjectiveFault("nlopt: the smooth model returned arrays of the wrong size (" +
                   std::to_string(c.size()) + " constraints for " + std::to_string(m) + ")");
   }
 
@@ -323,8 +335,8 @@ void NloptOptions::describe(evo::OptionTable& t) {
   t.choice("constraints", o.constraints, {"auto", "native", "penalty"});
   t.integer("restarts", o.restarts, [](long v) { return v >= -1; },
             "an integer >= 0, or -1 (restart while the budget lasts)");
-  t.integer("population", o.population, [](long v) { return v >= 0 && v <= INT_MAX; },
-            "an integer >= 0 (0: NLopt's default)");
+  t.integer("population", o.population, [](long v) { return v >= 0 && v <= evo::kMaxPopulation; },
+            "an integer in [0, 1000000] (0: NLopt's default)");
   t.real("xtol_rel", o.xtol_rel, nonnegative, "a number >= 0");
   t.real("ftol_rel", o.ftol_rel, nonnegative, "a number >= 0");
   t.real("ftol_abs", o.ftol_abs, nonnegative, "a number >= 0");
@@ -372,18 +384,19 @@ bool NloptOptimizer::uses_gradients() const {
          named_gradient(options_.local_algorithm);
 }
 
+void NloptOptimizer::validate(const Objective& problem) const { make_plan(options_, problem); }
+
 std::string NloptOptimizer::constraint_handling(const Objective& objective) const {
   return make_plan(options_, objective).handling;
 }
 
 OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
   const NloptOptions& o = options_;
-  evo::check_box(tracker, "nlopt");
-  const Plan plan = make_plan(o, tracker.objective());
+  const Plan plan = make_plan(o, tracker.problem());
   const int n = tracker.dimension();
   // Constraint values are asked for only when NLopt gets them or the smooth penalty uses them.
   const bool uses_c = plan.mode == Mode::Native || plan.mode == Mode::SmoothPenalty;
-  const int m = uses_c ? tracker.objective().constraint_count() : 0;
+  const int m = uses_c ? tracker.model_inequality_count() : 0;
 
   OptPtr opt = make_opt(plan.algorithm, static_cast<unsigned>(n));
   if (!opt) throw Error("nlopt: cannot create " + plan.name + " for dimension " + std::to_string(n));
@@ -419,9 +432,11 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
                       (plan.handling == "none" ? std::string("no constraints")
                                                : plan.handling + " constraints");
   std::string last = "not started";
+  RunStatus status = RunStatus::finished;
   for (;;) {
     if (tracker.done()) {
       last = evo::exhausted_reason(tracker);
+      status = tracker.exhausted().status;
       break;
     }
     const long started = starts.used();
@@ -442,10 +457,14 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
       throw Error("nlopt " + plan.name + ": " + (message ? message : nlopt_result_to_string(r)));
     }
     last = r == NLOPT_FORCED_STOP ? evo::exhausted_reason(tracker) : nlopt_result_to_string(r);
+    status = r == NLOPT_FORCED_STOP ? tracker.exhausted().status
+             : (r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED || r == NLOPT_SUCCESS || r == NLOPT_STOPVAL_REACHED)
+                 ? RunStatus::converged
+                 : RunStatus::finished;
     if (r != NLOPT_FORCED_STOP) starts.finished(last);
     if (tracker.evaluations() == before) break;  // a start that evaluates nothing: no progress
   }
-  return tracker.result(label + ", " + starts.summary() + ": " + last);
+  return tracker.result(label + ", " + starts.summary() + ": " + last, status);
 }
 
 RECEPTUNE_REGISTER_OPTIMIZER(NloptOptimizer, "nlopt",

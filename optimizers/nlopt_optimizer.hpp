@@ -23,8 +23,9 @@
 //   auto    - (default) native when NLopt accepts it, else penalty.
 //   With no constraints in the formulation both are the same: f (gradient-based: with grad f from
 //   evaluate_constrained) or the fitness (derivative-free).
-// Gradient-based algorithms (LD_*, GD_*, or a gradient-based local_algorithm) need
-//   Objective::has_gradient(); otherwise minimize() throws Error naming the algorithm.
+// Gradient-based algorithms (LD_*, GD_*, or a gradient-based local_algorithm) get the model's
+//   gradient from the gate (Tracker::evaluate_model): analytic when the problem has one, else
+//   forward differences the gate counts (1 + dimension evaluations per gradient point).
 // Starts: local algorithms (L*, and AUGLAG with a local solver) start from the first
 //   RunOptions::initial_population point (else the box centre) and, while the budget lasts and
 //   `restarts` allows, again from the next initial points, then from uniform random points of
@@ -66,7 +67,8 @@ struct NloptOptions {
 };
 
 /// Multi-start points for the local solvers (nlopt, ipopt): RunOptions::initial_population first
-/// (clipped into the box), or the box centre when there is none, then uniform points of the box.
+/// (clipped into the box), then uniform points of the box drawn from the run's seed (so that
+/// two seeds start from two different points even without an initial population).
 /// Also tallies how the starts ended, for the stop reason.
 class StartPoints {
  public:
@@ -92,6 +94,7 @@ class NloptOptimizer : public evo::TabledOptimizer<NloptOptions> {
   std::string description() const override;
   void set_option(const std::string& key, const std::string& value) override;
   std::map<std::string, std::string> options() const override;
+  void validate(const Objective& problem) const override;
   OptimizationResult minimize(Tracker& tracker) override;
   bool uses_gradients() const override;
   bool uses_constraints() const override { return options_.constraints != "penalty"; }

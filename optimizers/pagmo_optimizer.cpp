@@ -28,14 +28,11 @@ namespace receptune {
 namespace {
 
 /// Thrown by the bridge once the Tracker is done; ends pagmo's evolve() at once.
-struct BudgetExhausted {};
-
 /// The formulation as a pagmo user-defined problem: penalised fitness through the Tracker.
 struct TrackedProblem {
   Tracker* tracker = nullptr;  // pagmo copies the problem; all copies share the Tracker
 
   pagmo::vector_double fitness(const pagmo::vector_double& x) const {
-    if (tracker->done()) throw BudgetExhausted{};
     const Eigen::Map<const Eigen::VectorXd> point(x.data(), static_cast<Eigen::Index>(x.size()));
     return {tracker->evaluate(point).fitness};
   }
@@ -83,7 +80,10 @@ pagmo::algorithm make_algorithm(const PagmoOptions& o, unsigned gens, unsigned s
 }
 
 
-void check_variant(const PagmoOptions& o) {
+}  // namespace
+
+void PagmoOptions::validate() const {
+  const PagmoOptions& o = *this;
   const std::string& a = o.algorithm;
   const long limit = a == "de" ? 10 : a == "sade" ? 18 : (a == "pso" || a == "pso_gen") ? 6 : 0;
   if (o.variant > limit)
@@ -91,7 +91,6 @@ void check_variant(const PagmoOptions& o) {
                 (limit ? ": expected 1.." + std::to_string(limit) : ": it has no variants"));
 }
 
-}  // namespace
 
 void PagmoOptions::describe(evo::OptionTable& t) {
   PagmoOptions& o = *this;
@@ -121,15 +120,14 @@ std::string PagmoOptimizer::description() const {
 
 OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
   const PagmoOptions& o = options_;
-  evo::check_box(tracker, "pagmo");
-  check_variant(o);
+  o.validate();
   const int pop_size = static_cast<int>(o.population);
   const std::uint64_t seed = tracker.options().seed;
   const std::vector<Eigen::VectorXd>& seeds = tracker.options().initial_population;
   for (std::size_t k = 0; k < seeds.size(); ++k)
-    if (seeds[k].size() != tracker.dimension())
+    if (seeds[k].size() != tracker.dimension() || !seeds[k].allFinite())
       throw Error("pagmo: initial population point " + std::to_string(k) + " has " +
-                  std::to_string(seeds[k].size()) + " components, the problem has " +
+                  std::to_string(seeds[k].size()) + " components or is not finite, the problem has " +
                   std::to_string(tracker.dimension()));
 
   TrackedProblem bridge;
@@ -140,7 +138,7 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
   long runs = 0;
   try {
     for (;;) {
-      if (tracker.done()) throw BudgetExhausted{};
+      if (tracker.done()) throw StopRequest{tracker.exhausted().status};
       if (runs > 0 && o.restarts >= 0 && runs > o.restarts) break;
       ++runs;
       // 32-bit seeds for pagmo, different for every restart.
@@ -168,10 +166,11 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
       last = tracker.done() ? evo::exhausted_reason(tracker) : "converged (pagmo's ftol / xtol)";
       if (tracker.evaluations() == before) break;  // nothing evaluated: no progress
     }
-  } catch (const BudgetExhausted&) {
+  } catch (const StopRequest&) {  // from the gate, through pagmo
     last = evo::exhausted_reason(tracker);
   }
-  return tracker.result(label + ", " + std::to_string(runs) + (runs == 1 ? " run: " : " runs: ") + last);
+  return tracker.result(label + ", " + std::to_string(runs) + (runs == 1 ? " run: " : " runs: ") + last,
+                        tracker.done() ? tracker.exhausted().status : RunStatus::converged);
 }
 
 RECEPTUNE_REGISTER_OPTIMIZER(PagmoOptimizer, "pagmo",

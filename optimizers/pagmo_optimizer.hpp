@@ -42,12 +42,15 @@ struct PagmoOptions {
 
   /// Binds every field to its key and accepted range (set_option() and options() use it).
   void describe(evo::OptionTable& table);
+  /// Cross-field checks (variant against algorithm); throws Error.
+  void validate() const;
 };
 
 class PagmoOptimizer : public evo::TabledOptimizer<PagmoOptions> {
  public:
   std::string name() const override { return "pagmo"; }
   std::string description() const override;
+  void validate(const Objective&) const override { options_.validate(); }
   OptimizationResult minimize(Tracker& tracker) override;
 
 };

@@ -11,9 +11,11 @@ namespace receptune {
 void PsoOptions::describe(evo::OptionTable& t) {
   PsoOptions& o = *this;
   const auto positive = [](double v) { return v > 0.0; };
-  t.integer("swarm_size", o.swarm_size, [](long v) { return v >= 2; }, "an integer >= 2");
+  t.integer("swarm_size", o.swarm_size, [](long v) { return v >= 2 && v <= evo::kMaxPopulation; },
+            "an integer in [2, 1000000]");
   t.choice("topology", o.topology, {"gbest", "lbest"});
-  t.integer("neighbours", o.neighbours, [](long v) { return v >= 1; }, "an integer >= 1");
+  t.integer("neighbours", o.neighbours, [](long v) { return v >= 1 && v <= evo::kMaxPopulation; },
+            "an integer in [1, 1000000]");
   t.real("chi", o.chi, [](double v) { return v > 0.0 && v <= 1.0; }, "a number in (0, 1]");
   t.real("c1", o.c1, positive, "a number > 0");
   t.real("c2", o.c2, positive, "a number > 0");
@@ -42,7 +44,6 @@ std::string ParticleSwarm::description() const { return kDescription; }
 OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
   const PsoOptions& o = options_;
   o.validate();
-  evo::check_box(tracker, "pso");
   evo::Random random(tracker.options().seed);
   const int n = static_cast<int>(o.swarm_size);
   const int dim = tracker.dimension();
@@ -53,7 +54,7 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
   std::vector<Eigen::VectorXd> x;  // positions
   std::vector<Evaluation> pe;      // evaluations of the personal bests
   if (!evo::evaluate_initial(tracker, random, n, "pso", x, pe))
-    return tracker.result(evo::exhausted_reason(tracker));
+    return tracker.exhausted();
   std::vector<Eigen::VectorXd> p = x;  // personal bests
   std::vector<Eigen::VectorXd> v(n, Eigen::VectorXd(dim));
   for (int i = 0; i < n; ++i)
@@ -64,7 +65,7 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
   for (;;) {
     // Neighbourhood bests from the personal bests (gbest: one for everybody).
     const int global = evo::best_index(pe);
-    if (stall.update(pe[global])) return tracker.result(stall.reason());
+    if (stall.update(pe[global])) return tracker.result(stall.reason(), RunStatus::stalled);
     for (int i = 0; i < n; ++i) {
       if (o.topology == "gbest") {
         guide[i] = global;
@@ -95,7 +96,7 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
       }
     }
     for (int i = 0; i < n; ++i) {
-      if (tracker.done()) return tracker.result(evo::exhausted_reason(tracker));
+      if (tracker.done()) return tracker.exhausted();
       const Evaluation e = evo::evaluate(tracker, x[i]);
       if (!evo::deb_better(pe[i], e)) {
         pe[i] = e;

@@ -42,6 +42,7 @@ class ParticleSwarm : public evo::TabledOptimizer<PsoOptions> {
  public:
   std::string name() const override { return "pso"; }
   std::string description() const override;
+  void validate(const Objective&) const override { options_.validate(); }
   OptimizationResult minimize(Tracker& tracker) override;
 };
 

@@ -101,6 +101,8 @@ std::map<std::string, json> records(const fs::path& dir) {
   for (const auto& l : lines_of(slurp(dir / "runs.jsonl"))) {
     json j = json::parse(l);
     for (const auto& t : kTiming) j.erase(t);
+    if (j.contains("cost"))  // the cost record's times depend on the machine too
+      for (const char* t : {"cpu_seconds", "wall_seconds"}) j["cost"].erase(t);
     const std::string key = j.at("cell").get<std::string>() + "#" + std::to_string(j.at("seed").get<long>());
     EXPECT_FALSE(out.count(key)) << "run recorded twice: " << key;
     out[key] = j;

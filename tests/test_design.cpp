@@ -144,8 +144,10 @@ TEST(Design, SmoothGradientsMatchFiniteDifferences) {
     Eigen::VectorXd lo, hi;
     search_box(s.problem, *s.loop, d, lo, hi);
     DesignObjective obj(s.loop, d.formulation, lo, hi);
-    long ev = 0;
-    auto pts = detuned_population(obj, 0.5 * (lo + hi), 4, ev, 1000);
+    RunOptions ro;
+    ro.budget = 1000;
+    Tracker gate(obj, ro);
+    auto pts = detuned_population(gate, 0.5 * (lo + hi), 4, 1000);
     ASSERT_FALSE(pts.empty()) << c.problem;
     for (const auto& x : pts) {
       double f;

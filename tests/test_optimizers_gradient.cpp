@@ -52,33 +52,26 @@ class Toy : public Objective {
   virtual double f(const VectorXd& x, VectorXd* grad) const = 0;
   virtual void c(const VectorXd& x, VectorXd& c, MatrixXd* jac) const = 0;
 
-  bool has_gradient() const override { return gradients; }
-  Evaluation evaluate(const VectorXd& x) override {
+  virtual int constraint_count() const { return 0; }
+  int inequality_count() const override { return constraint_count(); }
+  bool has_analytic_gradient() const override { return gradients; }
+  double penalised_fitness(double fx, double violation) const override { return fx + rho * violation; }
+  void fitness(const VectorXd& x, Fitness& out) override {
     ++penalised_calls;
-    return assess(x);
+    out.f = f(x, nullptr);
+    c(x, out.c_ineq, nullptr);
+    out.c_eq.resize(0);
   }
-  void evaluate_constrained(const VectorXd& x, double& fx, VectorXd* grad, VectorXd& cx,
-                            MatrixXd* jac) override {
+  // The model is the exact fitness itself (has_model() is false), with exact derivatives.
+  void model(const VectorXd& x, Fitness& exact, Fitness& smooth, ModelDerivatives* d) override {
     ++constrained_calls;
-    fx = f(x, gradients ? grad : nullptr);
-    c(x, cx, gradients ? jac : nullptr);
-    last_ = assess(x);
+    exact.f = f(x, d ? &d->grad_f : nullptr);
+    c(x, exact.c_ineq, d ? &d->jac_ineq : nullptr);
+    exact.c_eq.resize(0);
+    if (d) d->jac_eq.resize(0, x.size());
+    smooth = exact;
   }
-  Evaluation last_evaluation() const override { return last_; }
   long calls() const { return penalised_calls + constrained_calls; }
-
- private:
-  Evaluation assess(const VectorXd& x) const {
-    VectorXd cx;
-    c(x, cx, nullptr);
-    Evaluation e;
-    e.stable = true;
-    e.objective = f(x, nullptr);
-    e.violation = cx.cwiseMax(0.0).sum();
-    e.fitness = e.objective + rho * e.violation;
-    return e;
-  }
-  Evaluation last_;
 };
 
 class DiscQuadratic : public Toy {
@@ -181,7 +174,7 @@ OptimizationResult run(Optimizer& opt, Objective& objective, long budget, std::u
   options.seed = seed;
   options.initial_population = std::move(initial);
   Tracker tracker(objective, options);
-  return opt.minimize(tracker);
+  return run_optimizer(opt, tracker);
 }
 
 /// Runs job(t) for t = 0..count-1 in parallel threads; an exception becomes a test failure.
@@ -246,7 +239,7 @@ void expect_optimum(const Case& c, long budget) {
   EXPECT_LE(error.lpNorm<Eigen::Infinity>(), c.tolerance)
       << "best " << r.best.transpose();
   // f(x) - f* <= |grad f| |dx| + O(dx^2) with |grad f| <= 3 here.
-  EXPECT_NEAR(r.best_evaluation.objective, Problem::optimal_value(), 3.0 * c.tolerance);
+  EXPECT_NEAR(r.best_evaluation.f, Problem::optimal_value(), 3.0 * c.tolerance);
   EXPECT_LE(r.evaluations, budget);
   EXPECT_EQ(problem.calls(), r.evaluations) << "every objective call is counted exactly once";
 }
@@ -307,23 +300,37 @@ TEST(Nlopt, SmoothPenaltyOfGradientSolversLandsNearTheConstrainedOptimum) {
   EXPECT_LT((r.best - DiscQuadratic::optimum()).norm(), 1e-3) << r.best.transpose();
   opt.set_option("penalty", "1e4");
   const OptimizationResult low = run(opt, disc_low, 20000, 3);
-  EXPECT_GT(low.best_evaluation.objective, r.best_evaluation.objective);
+  EXPECT_GT(low.best_evaluation.f, r.best_evaluation.f);
 }
 
-TEST(Nlopt, GradientAlgorithmsNeedGradients) {
+TEST(Nlopt, GradientAlgorithmsWithoutAnalyticGradientsPayForTheDifferences) {
+  // No analytic gradient: the gate differentiates the model forward (h = 1e-6 max(1, |x_k|)) and
+  // counts every perturbation, so a gradient point costs 1 + n = 3 evaluations and the objective
+  // sees exactly as many calls as the budget counts. SLSQP still reaches the disc optimum: the
+  // forward-difference error of grad f and grad c is O(h) = 1e-6 here (second derivatives 2),
+  // which moves the KKT point by about as much: 1e-5 allows for it.
+  for (const std::string a : {"LD_SLSQP", "LD_MMA"}) {
+    DiscQuadratic disc;
+    disc.gradients = false;
+    NloptOptimizer opt = nlopt_with(a);
+    const OptimizationResult r = run(opt, disc, 3000, 3);
+    SCOPED_TRACE(a + ": " + r.stop_reason);
+    EXPECT_EQ(disc.calls(), r.evaluations);
+    EXPECT_LE(r.evaluations, 3000);
+    EXPECT_GT(r.cost.gradient_evaluations, 0);
+    EXPECT_GE(r.evaluations, 3 * r.cost.gradient_evaluations) << "every gradient costs 1 + n";
+    EXPECT_TRUE(r.best_evaluation.feasible());
+    EXPECT_LT((r.best - DiscQuadratic::optimum()).lpNorm<Eigen::Infinity>(), 1e-5) << r.best.transpose();
+  }
+  // With analytic gradients a gradient point costs one evaluation.
+  DiscQuadratic exact;
+  NloptOptimizer slsqp = nlopt_with("LD_SLSQP");
+  const OptimizationResult r = run(slsqp, exact, 3000, 3);
+  EXPECT_EQ(exact.calls(), r.evaluations);
+  EXPECT_LT(r.evaluations, 3 * r.cost.gradient_evaluations);
+  // MLSL picks its local solver by what the formulation offers: derivative-free here.
   DiscQuadratic disc;
   disc.gradients = false;
-  for (const std::string a : {"LD_SLSQP", "LD_MMA", "GD_STOGO"}) {
-    NloptOptimizer opt = nlopt_with(a);
-    try {
-      run(opt, disc, 100);
-      ADD_FAILURE() << a << " ran without gradients";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(a + " needs gradients"), std::string::npos) << e.what();
-    }
-  }
-  EXPECT_EQ(disc.calls(), 0);
-  // MLSL picks its local solver by what the formulation offers: derivative-free here.
   NloptOptimizer mlsl = nlopt_with("G_MLSL_LDS");
   EXPECT_NO_THROW(run(mlsl, disc, 200));
   EXPECT_GT(disc.calls(), 0);
@@ -385,7 +392,7 @@ TEST(Nlopt, LocalAlgorithmsMultiStartFromTheInitialPopulation) {
   const std::vector<VectorXd> seeds = {v2(0.9, 0.9), v2(0.0, 0.0)};
   const OptimizationResult r1 = run(opt, one, 5000, 1, seeds);
   EXPECT_NEAR(r1.best[0], 0.75, 1e-5) << r1.stop_reason;
-  EXPECT_NEAR(r1.best_evaluation.objective, 0.245, 1e-5);
+  EXPECT_NEAR(r1.best_evaluation.f, 0.245, 1e-5);
   opt.set_option("restarts", "1");
   const OptimizationResult r2 = run(opt, two, 5000, 1, seeds);
   EXPECT_NEAR(r2.best[0], 0.25, 1e-5) << r2.stop_reason;
@@ -440,7 +447,7 @@ TEST(Ipopt, ConvergesToTheKnownOptima) {
     SCOPED_TRACE(r.stop_reason);
     EXPECT_TRUE(r.best_evaluation.feasible());
     EXPECT_LT((r.best - MsCircle::optimum()).lpNorm<Eigen::Infinity>(), 1e-6);
-    EXPECT_NEAR(r.best_evaluation.objective, MsCircle::optimal_value(), 1e-6);
+    EXPECT_NEAR(r.best_evaluation.f, MsCircle::optimal_value(), 1e-6);
     EXPECT_EQ(r.evaluations, 300);
     EXPECT_EQ(circle.calls(), 300);
   }
@@ -462,11 +469,19 @@ TEST(Ipopt, DerivativeCheckerCatchesAWrongGradient) {
   EXPECT_EQ(opt.derivative_errors(), -1);
 }
 
-TEST(Ipopt, NeedsGradientsRespectsTheBudgetAndIsDeterministic) {
+TEST(Ipopt, DifferencedGradientsRespectTheBudgetAndIsDeterministic) {
+  // Without analytic gradients the gate's counted forward differences feed Ipopt (1e-5: as for
+  // SLSQP above, the O(h) = 1e-6 gradient error moves the solution by about as much).
   DiscQuadratic no_gradients;
   no_gradients.gradients = false;
   IpoptOptimizer opt;
-  EXPECT_THROW(run(opt, no_gradients, 100), Error);
+  {
+    IpoptOptimizer once;
+    once.set_option("restarts", "0");
+    const OptimizationResult r = run(once, no_gradients, 2000);
+    EXPECT_EQ(no_gradients.calls(), r.evaluations) << r.stop_reason;
+    EXPECT_LT((r.best - DiscQuadratic::optimum()).lpNorm<Eigen::Infinity>(), 1e-5) << r.stop_reason;
+  }
   for (const long budget : {1L, 5L, 133L}) {
     MsCircle circle;
     const OptimizationResult r = run(opt, circle, budget, 9);
@@ -516,7 +531,7 @@ TEST(AllThree, StopOnTheTimeLimit) {
     options.budget = 1000000000L;
     options.time_limit_s = 0.1;
     Tracker tracker(circle, options);
-    const OptimizationResult r = opt->minimize(tracker);
+    const OptimizationResult r = run_optimizer(*opt, tracker);
     EXPECT_NE(r.stop_reason.find("time limit reached"), std::string::npos) << r.stop_reason;
     EXPECT_LT(r.evaluations, options.budget);
     EXPECT_EQ(circle.calls(), r.evaluations);

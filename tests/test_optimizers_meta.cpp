@@ -26,6 +26,18 @@ namespace {
 
 // ------------------------------------------------------------------ toy objectives
 
+/// A toy's figures in the old terms of the tests: J, a "stability" verdict, the tangency h and a
+/// violation; the problem view (objective.hpp) gets c_ineq = [instability (1e4 when "unstable",
+/// more than any violation here), violation], so the gate's one ranking rule (feasible,
+/// violation, f) orders them as Deb's rules with stability first.
+struct ToyValue {
+  double objective = 0.0;
+  bool stable = true;
+  double tangency = 1.0;
+  double violation = 0.0;
+  bool feasible() const { return stable && violation <= 0.0; }
+};
+
 /// Counts calls and remembers the points, so tests can check what the optimizer really asked;
 /// records the first call that was feasible, and the first that was feasible with objective <=
 /// target (the evaluations an optimizer needed to reach a tolerance).
@@ -38,19 +50,23 @@ class ToyObjective : public Objective {
     lower = lower_;
     upper = upper_;
   }
-  Evaluation evaluate(const Eigen::VectorXd& x) override {
+  int inequality_count() const override { return 2; }
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
     ++calls;
     if (keep_points) points.push_back(x);
     for (Eigen::Index i = 0; i < x.size(); ++i) {
       if (x[i] < lower_[i] || x[i] > upper_[i]) ++outside_box;
     }
-    const Evaluation e = value(x);
+    const ToyValue e = value(x);
     if (e.feasible() && first_feasible_call == 0) first_feasible_call = calls;
     if (e.feasible() && e.objective <= target && first_reaching_call == 0)
       first_reaching_call = calls;
-    return e;
+    out.f = e.objective;
+    out.c_ineq.resize(2);
+    out.c_ineq << (e.stable ? 0.0 : 1e4), e.violation;
+    out.c_eq.resize(0);
   }
-  virtual Evaluation value(const Eigen::VectorXd& x) = 0;
+  virtual ToyValue value(const Eigen::VectorXd& x) = 0;
 
   long calls = 0;
   long outside_box = 0;
@@ -65,13 +81,9 @@ class ToyObjective : public Objective {
 };
 
 /// An unconstrained index J: stable, away from the circle (h = 1), no violation.
-Evaluation unconstrained(double f) {
-  Evaluation e;
-  e.fitness = f;
+ToyValue unconstrained(double f) {
+  ToyValue e;
   e.objective = f;
-  e.stable = true;
-  e.tangency = 1.0;
-  e.violation = 0.0;
   return e;
 }
 
@@ -81,7 +93,7 @@ class Sphere : public ToyObjective {
   Sphere()
       : ToyObjective(Eigen::VectorXd::Constant(5, -5.0), Eigen::VectorXd::Constant(5, 5.0)),
         centre((Eigen::VectorXd(5) << 1.0, -2.0, 0.5, 3.0, -1.0).finished()) {}
-  Evaluation value(const Eigen::VectorXd& x) override {
+  ToyValue value(const Eigen::VectorXd& x) override {
     return unconstrained((x - centre).squaredNorm());
   }
   Eigen::VectorXd centre;
@@ -94,7 +106,7 @@ class ShiftedRastrigin : public ToyObjective {
   ShiftedRastrigin()
       : ToyObjective(Eigen::VectorXd::Constant(4, -5.12), Eigen::VectorXd::Constant(4, 5.12)),
         shift((Eigen::VectorXd(4) << 1.3, -0.7, 2.1, -2.4).finished()) {}
-  Evaluation value(const Eigen::VectorXd& x) override {
+  ToyValue value(const Eigen::VectorXd& x) override {
     double f = 10.0 * x.size();
     for (Eigen::Index i = 0; i < x.size(); ++i) {
       const double z = x[i] - shift[i];
@@ -111,8 +123,8 @@ class DiscConstrained : public ToyObjective {
  public:
   DiscConstrained()
       : ToyObjective(Eigen::VectorXd::Constant(2, -3.0), Eigen::VectorXd::Constant(2, 3.0)) {}
-  Evaluation value(const Eigen::VectorXd& x) override {
-    Evaluation e = unconstrained(std::pow(x[0] - 2.0, 2) + std::pow(x[1] - 1.0, 2));
+  ToyValue value(const Eigen::VectorXd& x) override {
+    ToyValue e = unconstrained(std::pow(x[0] - 2.0, 2) + std::pow(x[1] - 1.0, 2));
     e.violation = std::max(0.0, x.norm() - 1.0);
     return e;
   }
@@ -131,15 +143,13 @@ class TangencyToy : public ToyObjective {
   double eps = default_eps;  ///< the F3 threshold on h (the GA's h_tol must match)
   TangencyToy()
       : ToyObjective(Eigen::VectorXd::Constant(2, -2.0), Eigen::VectorXd::Constant(2, 2.0)) {}
-  bool tangency_constrained() const override { return true; }  // F3-like: the GA's auto ranking is lexicographic
-  Evaluation value(const Eigen::VectorXd& x) override {
+  ToyValue value(const Eigen::VectorXd& x) override {
     const Eigen::Vector2d c(0.5, 0.5), q(2.0, -1.0);
-    Evaluation e;
+    ToyValue e;
     e.stable = x[0] <= 1.5;
     e.tangency = std::pow((x - c).norm() - 0.6, 2);
     e.objective = (x - q).squaredNorm();
     e.violation = std::max(0.0, e.tangency - eps);
-    e.fitness = e.objective + 1e3 * e.violation + (e.stable ? 0.0 : 1e4);
     return e;
   }
   static double optimum() {
@@ -152,13 +162,13 @@ class TangencyToy : public ToyObjective {
 class Flat : public ToyObjective {
  public:
   Flat() : ToyObjective(Eigen::VectorXd::Constant(3, -1.0), Eigen::VectorXd::Constant(3, 1.0)) {}
-  Evaluation value(const Eigen::VectorXd&) override { return unconstrained(1.0); }
+  ToyValue value(const Eigen::VectorXd&) override { return unconstrained(1.0); }
 };
 
 /// The sphere, made slow (about 1 ms per evaluation) for the time-limit test.
 class SlowSphere : public Sphere {
  public:
-  Evaluation value(const Eigen::VectorXd& x) override {
+  ToyValue value(const Eigen::VectorXd& x) override {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
     return Sphere::value(x);
   }
@@ -182,7 +192,7 @@ OptimizationResult run(Optimizer& optimizer, Objective& objective, long budget,
   options.time_limit_s = time_limit;
   options.initial_population = std::move(initial);
   Tracker tracker(objective, options);
-  return optimizer.minimize(tracker);
+  return run_optimizer(optimizer, tracker);
 }
 
 /// Best-so-far fitness after `evaluations` evaluations, from the history.
@@ -202,10 +212,10 @@ double sample_variance(const std::vector<double>& v) {
 
 const std::vector<std::string> kOptimizers = {"ga", "pso", "de"};
 
-/// Per optimizer, options that make it solve the unconstrained toys (the GA ranks by fitness and
-/// its variance stop is disabled, so the budget is the only stop).
+/// Per optimizer, options that make the budget the only stop on the unconstrained toys (the GA's
+/// variance stop is disabled).
 std::vector<std::pair<std::string, std::string>> plain(const std::string& name) {
-  if (name == "ga") return {{"ranking", "fitness"}, {"variance_tol", "0"}};
+  if (name == "ga") return {{"variance_tol", "0"}};
   return {};
 }
 
@@ -235,7 +245,7 @@ void expect_converges(double optimum, long budget, const Case& c, const std::str
       ++successes;
       reached.push_back(toy.first_reaching_call);
       EXPECT_TRUE(r.best_evaluation.feasible()) << what << " " << c.optimizer;
-      EXPECT_LE(r.best_evaluation.objective, optimum + c.tolerance) << what << " " << c.optimizer;
+      EXPECT_LE(r.best_evaluation.f, optimum + c.tolerance) << what << " " << c.optimizer;
     }
   }
   std::sort(reached.begin(), reached.end());
@@ -269,7 +279,7 @@ TEST(MetaheuristicsConverge, ShiftedRastrigin) {
 
 TEST(MetaheuristicsConverge, ConstrainedDiscWithDebRules) {
   for (const Case& c :
-       {Case{"ga", {{"ranking", "feasibility"}, {"variance_tol", "0"}}, 1e-4, 10},
+       {Case{"ga", {{"variance_tol", "0"}}, 1e-4, 10},
         Case{"pso", {}, 1e-6, 7}, Case{"pso", {{"topology", "lbest"}}, 1e-6, 5},
         Case{"de", {}, 1e-6, 8}, Case{"de", {{"repair", "midpoint"}}, 1e-6, 10},
         Case{"de", {{"variant", "jde"}}, 1e-6, 10}})
@@ -283,8 +293,8 @@ TEST(MetaheuristicsConverge, ConstrainedDiscWithDebRules) {
 
 TEST(MetaheuristicsConverge, ThinFeasibleAnnulusOfTheF3Toy) {
   // The F3-like toy: feasible only within sqrt(1e-5) of a circle, the shape of every F3 design
-  // (curve tangent to the Ms circle). The GA ranks lexicographically (run long: no early stop);
-  // pso/de use Deb's rules on the same Evaluation.
+  // (curve tangent to the Ms circle). Every optimizer ranks by the gate's one rule (run long: no
+  // early stop), which on these constraints is the papers' lexicographic order.
   for (const Case& c :
        {Case{"ga", {{"min_generations", "200"}, {"variance_tol", "0"}}, 1e-4, 10},
         Case{"pso", {}, 1e-4, 10}, Case{"de", {}, 1e-4, 2},
@@ -304,35 +314,36 @@ long ga_generation_of(long call, long population = 100, long elites = 5) {
 }
 
 TEST(GeneticAlgorithm, TangencyStopAfterTwentyGenerations) {
-  // Lexicographic (F3) ranking: the run ends at the first generation >= 20 whose best is stable
-  // with h <= 1e-5, i.e. at max(20, generation of the first feasible evaluation).
+  // The F3 GA's stop (feasible_stop = on): the run ends at the first generation >= 20 whose best
+  // is feasible (stable with h <= 1e-5), i.e. at max(20, generation of the first feasible evaluation).
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     TangencyToy toy;
-    auto ga = make("ga");
+    auto ga = make("ga", {{"feasible_stop", "on"}});
     const OptimizationResult r = run(*ga, toy, 100000, seed);
     ASSERT_GT(toy.first_feasible_call, 0);
     const long expected = std::max(20L, ga_generation_of(toy.first_feasible_call));
     EXPECT_EQ(r.evaluations, ga_evaluations(expected)) << r.stop_reason;
-    EXPECT_NE(r.stop_reason.find("h <= h_tol"), std::string::npos) << r.stop_reason;
-    EXPECT_TRUE(r.best_evaluation.stable);
-    EXPECT_LE(r.best_evaluation.tangency, toy.eps);
+    EXPECT_NE(r.stop_reason.find("best is feasible"), std::string::npos) << r.stop_reason;
+    EXPECT_EQ(r.status, RunStatus::converged);
+    EXPECT_TRUE(toy.value(r.best).stable);
+    EXPECT_LE(toy.value(r.best).tangency, toy.eps);
   }
   // A larger min_generations moves the stop accordingly.
   TangencyToy toy;
-  auto ga = make("ga", {{"min_generations", "35"}});
+  auto ga = make("ga", {{"min_generations", "35"}, {"feasible_stop", "on"}});
   EXPECT_EQ(run(*ga, toy, 100000, 1).evaluations, ga_evaluations(35));
   // A band 1e-5 wide (h <= 1e-10) is found only after generation 20: the stop follows it.
   bool found_late = false;
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     TangencyToy thin;
     thin.eps = 1e-10;
-    auto ga_thin = make("ga", {{"h_tol", "1e-10"}, {"variance_tol", "0"}});
+    auto ga_thin = make("ga", {{"feasible_stop", "on"}, {"variance_tol", "0"}});
     const OptimizationResult r = run(*ga_thin, thin, 100000, seed);
     ASSERT_GT(thin.first_feasible_call, 0);
     const long generation = ga_generation_of(thin.first_feasible_call);
     found_late = found_late || generation > 20;
     EXPECT_EQ(r.evaluations, ga_evaluations(std::max(20L, generation))) << r.stop_reason;
-    EXPECT_LE(r.best_evaluation.tangency, 1e-10);
+    EXPECT_LE(thin.value(r.best).tangency, 1e-10);
   }
   EXPECT_TRUE(found_late) << "no seed exercised a stop after generation 20";
 }
@@ -354,11 +365,10 @@ TEST(GeneticAlgorithm, VarianceStopOnAFlatLandscape) {
 }
 
 TEST(GeneticAlgorithm, VarianceStopFiresAtTheFirstQuietWindow) {
-  // Ranking by fitness with elitism: the GA's best is the best-so-far, whose history the tracker
-  // records. Rebuild the best per generation from it and check the stop came at the first
+  // Elitism: the GA's best is the best-so-far, whose history the tracker records. Rebuild the best per generation from it and check the stop came at the first
   // generation >= 20 whose last-10 window has sample variance < 1e-7.
   Sphere sphere;
-  auto ga = make("ga", {{"ranking", "fitness"}});
+  auto ga = make("ga");
   const OptimizationResult r = run(*ga, sphere, 100000, 11);
   ASSERT_NE(r.stop_reason.find("variance"), std::string::npos) << r.stop_reason;
   ASSERT_EQ((r.evaluations - 100) % 95, 0) << "stopped inside a generation";
@@ -371,7 +381,7 @@ TEST(GeneticAlgorithm, VarianceStopFiresAtTheFirstQuietWindow) {
   EXPECT_LT(window_variance(last), 1e-7);
   ASSERT_GE(last, 20);
   for (long g = 20; g < last; ++g) EXPECT_GE(window_variance(g), 1e-7) << "generation " << g;
-  std::cout << "[figure] sphere-5d ga fitness ranking: variance stop after " << last
+  std::cout << "[figure] sphere-5d ga: variance stop after " << last
             << " generations, " << r.evaluations << " evaluations, f = "
             << r.best_evaluation.fitness << "\n";
 }
@@ -443,8 +453,7 @@ TEST(MetaheuristicsContract, TimeLimitIsRespected) {
 TEST(MetaheuristicsContract, OptionsAreListedAndChecked) {
   auto ga = make("ga");
   EXPECT_EQ(ga->options().at("population"), "100");
-  EXPECT_EQ(ga->options().at("h_tol"), "1e-05");
-  EXPECT_EQ(ga->options().at("ranking"), "auto");
+  EXPECT_EQ(ga->options().at("feasible_stop"), "off");
   EXPECT_EQ(ga->options().at("variance_tol"), "1e-07");
   EXPECT_EQ(ga->options().at("min_generations"), "20");
   auto pso = make("pso");
@@ -467,8 +476,11 @@ TEST(MetaheuristicsContract, OptionsAreListedAndChecked) {
     }
   }
   const std::vector<std::tuple<std::string, std::string, std::string>> bad = {
-      {"ga", "population", "abc"},   {"ga", "population", "1"},     {"ga", "ranking", "best"},
-      {"ga", "h_tol", "nan"},        {"ga", "mutation_rate", "1.5"}, {"pso", "topology", "star"},
+      {"ga", "population", "abc"},   {"ga", "population", "1"},     {"ga", "feasible_stop", "best"},
+      {"ga", "variance_tol", "nan"}, {"ga", "mutation_rate", "1.5"}, {"pso", "topology", "star"},
+      // sizes are range-checked (a population of 1e9 is a one-line error, not an allocation failure)
+      {"ga", "population", "1000000000"}, {"ga", "elite_count", "1000000000"},
+      {"pso", "swarm_size", "1000000000"}, {"de", "population", "1000000000"},
       {"pso", "chi", "0"},           {"pso", "swarm_size", "3.5"},  {"de", "CR", "-0.1"},
       {"de", "population", "3"},     {"de", "variant", "shade"},    {"de", "F", "1e400"}};
   for (const auto& [name, key, value] : bad) {

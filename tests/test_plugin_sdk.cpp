@@ -480,11 +480,8 @@ class Sphere : public Objective {
     lower = Eigen::VectorXd::Constant(3, -5.0);
     upper = Eigen::VectorXd::Constant(3, 5.0);
   }
-  Evaluation evaluate(const Eigen::VectorXd& x) override {
-    Evaluation e;
-    e.fitness = e.objective = (x - Eigen::Vector3d(1.0, -2.0, 0.5)).squaredNorm();
-    e.stable = true;
-    return e;
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
+    out.f = (x - Eigen::Vector3d(1.0, -2.0, 0.5)).squaredNorm();
   }
 };
 
@@ -498,7 +495,7 @@ TEST_F(PluginSdk, EsPluginGoesThroughTheTrackerAndConverges) {
     ro.budget = 3000;
     ro.seed = seed;
     Tracker tracker(sphere, ro);
-    OptimizationResult r = opt->minimize(tracker);
+    OptimizationResult r = run_optimizer(*opt, tracker);
     EXPECT_EQ(r.evaluations, tracker.evaluations());
     EXPECT_LE(r.evaluations, ro.budget);
     return r;

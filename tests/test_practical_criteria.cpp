@@ -201,7 +201,7 @@ TEST(PracticalCriteria, MtAndNoiseGainMatchABruteForceGrid) {
     Eigen::VectorXd lo, hi;
     search_box(c.s.problem, loop, DesignSpec{}, lo, hi);
     DesignObjective obj(c.s.loop, fo, lo, hi);
-    const Evaluation e = obj.evaluate(th);
+    const DesignEvaluation e = obj.evaluate(th);
     ASSERT_TRUE(e.stable);
     ASSERT_TRUE(obj.last_figures().mt && obj.last_figures().noise_gain);
     EXPECT_LT(rel(*obj.last_figures().mt, mt), 1e-3) << c.s.problem.name;

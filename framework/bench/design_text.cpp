@@ -16,7 +16,7 @@ namespace receptune::bench {
 namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
                                      "scenario", "horizon", "derivative_on", "budget", "time_limit", "seed",
-                                     "seeds", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter"};
+                                     "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter"};
 }
 
 void merge(DesignText& base, const DesignText& over) {
@@ -109,6 +109,10 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
     const std::optional<unsigned long long> x = parse_whole(*v);
     if (!x || *x > 100000) throw Error("seeds must be a whole number in [0, 100000] (got '" + *v + "')");
     s.seeds = static_cast<int>(*x);
+  }
+  if (auto v = get("seeding")) {
+    if (*v != "detuned" && *v != "none") throw Error("seeding must be 'detuned' or 'none' (got '" + *v + "')");
+    s.seeding = *v;
   }
   // Optimizer options: "name.key" applies to optimizer `name`, "option.key" to whichever runs.
   const std::string opt_lower = lower(s.optimizer);
@@ -242,10 +246,19 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   j["budget"] = spec.run.budget;
   j["evaluations"] = out.evaluations;
   j["seeding_evaluations"] = out.seeding_evaluations;
+  j["seeding"] = spec.seeding;
   j["wall_time_s"] = out.wall_time_s;
   j["stop_reason"] = out.search.stop_reason;
+  j["status"] = to_string(out.search.status);
+  const Cost& c = out.search.cost;
+  j["cost"] = {{"evaluations", c.evaluations},
+               {"assessments", c.assessments},
+               {"simulations", c.simulations},
+               {"gradient_evaluations", c.gradient_evaluations},
+               {"cpu_seconds", c.cpu_seconds},
+               {"wall_seconds", c.wall_seconds}};
   nlohmann::json h = nlohmann::json::array();
-  for (const auto& [e, f] : out.search.history) h.push_back({e + out.seeding_evaluations, f});
+  for (const auto& [e, f] : out.search.history) h.push_back({e, f});  // the gate counts the seeding too
   j["history"] = h;
   j["search_belief"] = {{"fitness", out.search_belief.fitness},
                         {"objective", out.search_belief.objective},

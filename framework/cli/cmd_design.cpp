@@ -32,7 +32,7 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
 int run_design_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
                       {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "seed",
-                       "budget", "time-limit", "out", "option", "scenario", "horizon", "initial", "alpha", "mt",
+                       "budget", "time-limit", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
                        "min-damping", "max-effort", "noise-gain", "noise-filter"},
                       {"json", "no-plots", "quiet", "full-horizon"});
   Setup s = make_setup(a);
@@ -46,6 +46,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   put("objective", "objective");
   put("ms", "ms");
   put("seed", "seed");
+  put("seeding", "seeding");
   put("budget", "budget");
   put("time-limit", "time_limit");
   put("scenario", "scenario");
@@ -105,6 +106,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
     std::cout << ", Ms target " << spec.formulation.ms << "\n";
     std::cout << "search: " << out.evaluations << " evaluations (" << out.seeding_evaluations << " for the detuned seeds), "
               << out.wall_time_s << " s of wall time (search and verification); stopped: " << out.search.stop_reason << "\n";
+    std::cout << "search report: " << brief_report(out.search) << "\n";
     std::cout << "verified by the exact analysis:\n";
     print_verification(std::cout, out.verification, s.loop->parameter_names(), out.gains);
     std::cout << (out.success ? "RESULT: verified design" : "RESULT: " + out.failure) << "\n";
@@ -123,7 +125,7 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "usage: receptune design PROBLEM --controller NAME --optimizer NAME [--formulation F1..F5]\n"
                       "         [--objective iae|ise|itae|itse|tangency] [--ms VALUE] [--alpha A]\n"
                       "         [--derivative-on measurement|error] [--scenario tracking|regulation|load]\n"
-                      "         [--horizon T] [--seed N] [--budget EVALS] [--time-limit S]\n"
+                      "         [--horizon T] [--seed N] [--seeding detuned|none] [--budget EVALS] [--time-limit S]\n"
                       "         [--mt VALUE] [--min-damping ZETA] [--max-effort U] [--noise-gain VALUE]\n"
                       "         [--noise-filter N]\n"
                       "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n"
@@ -132,8 +134,11 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "h <= 1e-5 (the papers' GA), F4 alpha*h + (1-alpha)*IAE, F5 minimise the objective subject to\n"
                       "min|1+L| >= 1/Ms (default). Defaults come from the problem's [design] table; the command line\n"
                       "wins. The winner is re-checked by the exact analysis; a design that fails its constraints is\n"
-                      "reported as 'no feasible design' with exit code 1. --budget counts every candidate\n"
-                      "assessment, the detuned seeding included (at most a quarter of it); --time-limit bounds the\n"
+                      "reported as 'no feasible design' with exit code 1. --budget is a hard cap on the evaluations\n"
+                      "one gate counts: every point where the objective or the constraints are computed, the\n"
+                      "detuned seeding (at most a quarter of it) and every finite-difference perturbation\n"
+                      "included (result.json: object cost). --seeding none starts the optimizer from its own\n"
+                      "points (detuned: factors drawn from --seed). --time-limit bounds the\n"
                       "seeding and the search, not the problem set-up and the final verification (seconds for\n"
                       "chain_200, whose exact closed-loop roots dominate).\n"
                       "Practical constraints, each optional, together with Ms (docs/practical-criteria.md):\n"

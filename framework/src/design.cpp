@@ -110,51 +110,78 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   out.optimizer = opt->name();
   out.optimizer_options = opt->options();
   if (spec.run.budget <= 0) throw Error("evaluation budget must be > 0");
+  if (spec.seeding != "detuned" && spec.seeding != "none")
+    throw Error("seeding must be 'detuned' or 'none' (got '" + spec.seeding + "')");
   search_box(problem, *loop, spec, out.lower, out.upper);
-
-  DesignObjective objective(loop, spec.formulation, out.lower, out.upper);
-  // Detuned seeds (method.md section 5). Their grid assessments count against the budget.
-  Eigen::VectorXd theta0;
+  auto outside = [&](const Eigen::VectorXd& x) {
+    for (Eigen::Index k = 0; k < x.size(); ++k)
+      if (!(x[k] >= out.lower[k] && x[k] <= out.upper[k])) return k;
+    return Eigen::Index{-1};
+  };
   if (spec.initial) {
     loop->check_gains(*spec.initial);
-    theta0 = *spec.initial;
-  } else {
-    theta0 = 0.5 * (out.lower + out.upper);
-    for (Eigen::Index k = 0; k < theta0.size(); ++k)
-      if (theta0[k] == 0.0) theta0[k] = 0.5 * out.upper[k] + 0.25 * out.lower[k];
+    if (const Eigen::Index k = outside(*spec.initial); k >= 0)
+      throw Error("initial gain " + std::to_string(k + 1) + " = " + std::to_string((*spec.initial)[k]) +
+                  " lies outside the search box [" + std::to_string(out.lower[k]) + ", " +
+                  std::to_string(out.upper[k]) + "]");
   }
-  RunOptions run = spec.run;
-  long seeding = 0;
-  // At most a quarter of the budget goes to seeding, so the search always gets the rest and the
-  // total never exceeds the budget.
-  const long seeding_cap = run.budget / 4;
-  std::vector<Eigen::VectorXd> seeds = detuned_population(
-      objective, theta0, std::max(0, std::min<int>(spec.seeds, static_cast<int>(seeding_cap))), seeding, seeding_cap);
-  out.seeding_evaluations = seeding;
-  run.budget = std::max<long>(1, spec.run.budget - seeding);
-  if (run.time_limit_s > 0) {
-    const double used = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    run.time_limit_s = std::max(1e-3, run.time_limit_s - used);
-  }
-  for (auto& s : spec.run.initial_population) seeds.insert(seeds.begin(), s);
-  run.initial_population = seeds;
+  for (const Eigen::VectorXd& s : spec.run.initial_population)
+    if (s.size() != loop->gains() || outside(s) >= 0)
+      throw Error("an initial population point has the wrong size or lies outside the search box");
 
-  Tracker tracker(objective, run);
-  out.search = opt->minimize(tracker);
-  out.evaluations = seeding + out.search.evaluations;
+  DesignObjective objective(loop, spec.formulation, out.lower, out.upper);
+  opt->validate(objective);  // every option checked before the first evaluation
+
+  // One gate for the seeding and the search: the budget counts both.
+  Tracker gate(objective, spec.run);
+  std::vector<Eigen::VectorXd> seeds;
+  if (spec.seeding == "detuned") {
+    // Detuned seeds (method.md section 5), at most a quarter of the budget, factors from the seed.
+    Eigen::VectorXd theta0;
+    if (spec.initial) {
+      theta0 = *spec.initial;
+    } else {
+      theta0 = 0.5 * (out.lower + out.upper);
+      for (Eigen::Index k = 0; k < theta0.size(); ++k)
+        if (theta0[k] == 0.0) theta0[k] = 0.5 * out.upper[k] + 0.25 * out.lower[k];
+    }
+    const long seeding_cap = spec.run.budget / 4;
+    try {
+      seeds = detuned_population(gate, theta0, std::max(0, std::min<int>(spec.seeds, static_cast<int>(seeding_cap))),
+                                 seeding_cap, spec.run.seed);
+    } catch (const StopRequest&) {  // the time limit ended the seeding: search with what we have
+    }
+  } else if (spec.initial) {
+    seeds.push_back(*spec.initial);
+  }
+  out.seeding_evaluations = gate.evaluations();
+  seeds.insert(seeds.begin(), spec.run.initial_population.begin(), spec.run.initial_population.end());
+  // The optimizer sees the seeds as its initial population (RunOptions is read through the gate).
+  RunOptions run = spec.run;
+  run.initial_population = seeds;
+  gate.set_initial_population(std::move(run.initial_population));
+
+  out.search = run_optimizer(*opt, gate);
+  out.evaluations = out.search.evaluations;
   if (out.search.best.size() != loop->gains()) {
     out.success = false;
-    out.failure = "the optimizer returned no candidate";
+    out.failure = "the optimizer returned no candidate (" + out.search.stop_reason + ")";
     out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return out;
   }
   out.gains = out.search.best;
-  out.search_belief = out.search.best_evaluation;
+  // Reporting, not search (like the verification): not counted against the budget.
+  out.search_belief = objective.evaluate(out.gains);
 
   out.verification = verify_design(problem, *loop, spec, out.gains);
   out.failure = check_constraints(out.verification, spec.formulation);
-  out.success = out.failure.empty();
-  if (!out.success) out.failure = "no feasible design: " + out.failure;
+  const bool failed =
+      out.search.status == RunStatus::optimizer_failed || out.search.status == RunStatus::objective_failed;
+  out.success = out.failure.empty() && !failed;
+  if (!out.failure.empty()) out.failure = "no feasible design: " + out.failure;
+  if (failed)
+    out.failure = "the search failed (" + out.search.stop_reason + "); best point found verified" +
+                  (out.failure.empty() ? std::string(" and meets the constraints") : ", " + out.failure);
   out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }

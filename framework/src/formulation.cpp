@@ -8,6 +8,7 @@
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/roots.hpp>
+#include <receptune/sdk/random.hpp>
 
 #include "interval_search.hpp"
 
@@ -220,6 +221,7 @@ const Eigen::VectorXcd* DesignObjective::tail_loop(const Eigen::VectorXd& x) {
 GridAssessment DesignObjective::assess(const Eigen::VectorXd& x) {
   GridAssessment a;
   grid_->assess(x, ws_, a);
+  ++work_.assessments;
   return a;
 }
 
@@ -232,10 +234,11 @@ double DesignObjective::pick_index(const TimeIndices& t) const {
   }
 }
 
-Evaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
+DesignEvaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
   GridAssessment a;
   grid_->assess(x, ws_, a);
-  Evaluation e;
+  ++work_.assessments;
+  DesignEvaluation e;
   e.stable = a.stable;
   const double target = 1.0 / o_.ms;
   const double d = a.min_distance;
@@ -248,12 +251,15 @@ Evaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
   // Time-domain indices only for stable candidates (an unstable one is ranked by its penalty).
   const bool sim = needs_simulation() && e.stable;
   last_time_valid_ = sim;
-  if (sim) last_time_ = sim_->simulate(x).indices;
+  if (sim) {
+    last_time_ = sim_->simulate(x).indices;
+    ++work_.simulations;
+  }
   const double J = sim && objective_is_time() ? pick_index(last_time_) : 0.0;
   switch (o_.kind) {
     case FormulationKind::F1:
       e.objective = e.tangency;
-      e.violation = left_violation;
+      e.constraint = left_violation;
       break;
     case FormulationKind::F2: {
       // The equality is a constraint, |offset| <= sqrt(tangency_tol) (what check_constraints
@@ -261,29 +267,36 @@ Evaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
       // so that the search is drawn onto the circle from anywhere.
       const double off = real_axis_offset(crossing, o_.ms, P);
       e.objective = e.tangency + off * off;
-      e.violation = left_violation + std::max(0.0, std::abs(off) - 0.9 * std::sqrt(o_.tangency_tol));
+      e.constraint = left_violation + std::max(0.0, std::abs(off) - 0.9 * std::sqrt(o_.tangency_tol));
       break;
     }
     case FormulationKind::F3:
       e.objective = J;
-      e.violation = std::max(0.0, e.tangency - o_.tangency_tol);
+      e.constraint = e.tangency - o_.tangency_tol;
       break;
     case FormulationKind::F4:
       e.objective = o_.alpha * e.tangency + (1.0 - o_.alpha) * J;
-      e.violation = 0.0;
+      e.constraint = 0.0;
       break;
     case FormulationKind::F5:
       e.objective = o_.objective == PerformanceIndex::Tangency ? e.tangency : J;
-      e.violation = std::max(0.0, target * (1.0 + o_.ms_safety) - d);
+      e.constraint = target * (1.0 + o_.ms_safety) - d;
       break;
   }
+  if (!std::isfinite(e.constraint)) e.constraint = 1.0;
+  e.violation = std::max(0.0, e.constraint);
   if (!std::isfinite(e.objective)) e.objective = kInfeasible;
   figures_ = PracticalFigures{};
-  if (e.stable) e.violation += practical_violation(x, a, sim ? &last_time_ : nullptr, e.violation);
+  if (e.stable) {
+    e.practical = practical_violation(x, a, sim ? &last_time_ : nullptr, e.violation);
+    e.violation += e.practical;
+  }
   if (!e.stable) {
     const int z = loop_->plant().poles().rhp_count - a.encirclements_ccw;
-    e.fitness = kUnstable * (1.0 + std::abs(z)) + kInfeasible * std::min(1.0, a.winding_residual) +
-                kInfeasible * std::min(a.high_frequency_gain, 10.0);
+    const double residual = std::min(1.0, a.winding_residual) + std::min(a.high_frequency_gain, 10.0);
+    e.fitness = kUnstable * (1.0 + std::abs(z)) + kInfeasible * residual;
+    // c_0 (formulation.hpp): the same order as the penalty, >= 1e4.
+    e.instability = 1e4 * (1.0 + std::abs(z)) + 10.0 * (std::isfinite(residual) ? residual : 11.0);
     e.objective = objective_is_time() ? e.fitness : e.objective;
   } else if (e.violation > 0.0) {
     e.fitness = kInfeasible * (1.0 + e.violation);
@@ -347,6 +360,7 @@ double DesignObjective::min_damping_at(const Eigen::VectorXd& x) const {
 double DesignObjective::smooth_noise_at(const Eigen::VectorXd& x, LoopGrid::Workspace& ws) {
   GridAssessment a;
   grid_->assess(x, ws, a);
+  ++work_.assessments;
   noise_->set_gains(x, cl_->crossover(ws.L));
   return cl_->smooth_noise_gain(ws.L, *noise_, a.high_frequency_gain, o_.softmin_rho, tail_loop(x));
 }
@@ -393,7 +407,7 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
   if (!grid_->linear() && (grad_f || jac)) {
     // No regressor: forward differences of the smooth values (p extra assessments).
     evaluate_constrained(x, f, nullptr, c, nullptr);
-    const Evaluation e0 = last_;
+    const DesignEvaluation e0 = last_;
     const PracticalFigures f0 = figures_;
     if (grad_f) grad_f->resize(p);
     if (jac) jac->resize(c.size(), p);
@@ -412,7 +426,7 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
     figures_ = f0;
     return;
   }
-  Evaluation e = evaluate(x);  // also leaves L(jw_i) for x in ws_.L and the indices in last_time_
+  DesignEvaluation e = evaluate(x);  // also leaves L(jw_i) for x in ws_.L and the indices in last_time_
   const PracticalFigures figures_x = figures_;
   Eigen::VectorXd gd(p);
   const double ds = smooth_distance(x, &gd);
@@ -439,6 +453,7 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
       hk[static_cast<size_t>(k)] = 1e-4 * std::max(1.0, std::abs(x[k]));
       y[k] += hk[static_cast<size_t>(k)];
       tk[static_cast<size_t>(k)] = sim_->simulate(y).indices;
+      ++work_.simulations;
     }
   }
   // d(index)/d(theta) by the forward differences above.
@@ -555,37 +570,86 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
   figures_ = figures_x;
 }
 
-std::vector<Eigen::VectorXd> detuned_population(DesignObjective& objective, const Eigen::VectorXd& theta0, int count,
-                                                long& evaluations, long max_evaluations, double shrink) {
-  const long cap = evaluations + std::max(0L, max_evaluations);
+int DesignObjective::inequality_count() const {
+  return 1 + (o_.kind == FormulationKind::F4 ? 0 : 1) + (o_.practical_count() > 0 ? 1 : 0);
+}
+
+void DesignObjective::to_fitness(const DesignEvaluation& e, Fitness& out) const {
+  out.f = e.objective;
+  out.c_ineq.resize(inequality_count());
+  int i = 0;
+  out.c_ineq[i++] = e.instability;
+  if (o_.kind != FormulationKind::F4) out.c_ineq[i++] = e.constraint;
+  if (o_.practical_count() > 0) out.c_ineq[i++] = e.practical;
+  out.c_eq.resize(0);
+}
+
+void DesignObjective::fitness(const Eigen::VectorXd& x, Fitness& out) { to_fitness(evaluate(x), out); }
+
+bool DesignObjective::has_analytic_gradient() const {
+  return grid_->linear() && !objective_is_time() && o_.kind != FormulationKind::F2 && !o_.noise_gain &&
+         !o_.max_effort && !o_.min_damping;
+}
+
+void DesignObjective::model(const Eigen::VectorXd& x, Fitness& exact, Fitness& smooth, ModelDerivatives* d) {
+  const bool grad = d && has_analytic_gradient();
+  if (grad) {
+    evaluate_constrained(x, smooth.f, &d->grad_f, smooth.c_ineq, &d->jac_ineq);
+    d->jac_eq.resize(0, dimension());
+  } else {
+    evaluate_constrained(x, smooth.f, nullptr, smooth.c_ineq, nullptr);
+  }
+  smooth.c_eq.resize(0);
+  to_fitness(last_, exact);
+}
+
+std::vector<Eigen::VectorXd> detuned_population(Tracker& gate, const Eigen::VectorXd& theta0, int count,
+                                                long max_evaluations, std::uint64_t seed, double shrink) {
+  const long cap = gate.evaluations() + std::max(0L, max_evaluations);
   std::vector<Eigen::VectorXd> pop;
-  Eigen::VectorXd lo, hi;
-  objective.bounds(lo, hi);
+  const Eigen::VectorXd& lo = gate.lower();
+  const Eigen::VectorXd& hi = gate.upper();
   auto clip = [&](Eigen::VectorXd t) {
     for (Eigen::Index k = 0; k < t.size(); ++k) t[k] = std::min(std::max(t[k], lo[k]), hi[k]);
     return t;
   };
+  // Stable on the grid: c_0 (instability) is 0 (formulation.hpp).
+  auto stable = [&](const Eigen::VectorXd& x) {
+    gate.evaluate(x);
+    return gate.last_fitness().c_ineq.size() > 0 && gate.last_fitness().c_ineq[0] <= 0.0;
+  };
+  sdk::Random random(sdk::derive_seed(seed, 0x5eed));
   Eigen::VectorXd theta = clip(theta0);
-  bool stable = false;
-  for (int k = 0; k < 60 && count > 0 && evaluations < cap; ++k) {
-    ++evaluations;
-    if (objective.assess(theta).stable) {
-      stable = true;
+  bool found = false;
+  for (int k = 0; k < 60 && count > 0 && gate.evaluations() < cap && !gate.done(); ++k) {
+    if (stable(theta)) {
+      found = true;
       break;
     }
     theta = clip(theta * shrink);
   }
-  if (stable) {
+  if (found) {
     const int m = std::max(1, count / 2);
-    for (int j = m; j >= 1; --j) pop.push_back(clip(theta * (static_cast<double>(j) / m)));
+    for (int j = m; j >= 1; --j) {
+      // seed 0: alpha = j / m; otherwise stratified uniform in ((j - 1) / m, j / m].
+      const double alpha = seed == 0 ? static_cast<double>(j) / m : (j - random.uniform()) / m;
+      pop.push_back(clip(theta * alpha));
+    }
   }
-  // Stable points of a Halton sample of the box (deterministic).
-  const int p = objective.dimension();
-  for (long i = 1; static_cast<int>(pop.size()) < count && i <= 40L * count && evaluations < cap; ++i) {
+  // Stable points of a Halton sample of the box (seeded Cranley-Patterson shift when seed != 0).
+  const int p = gate.dimension();
+  Eigen::VectorXd shift = Eigen::VectorXd::Zero(p);
+  if (seed != 0)
+    for (int k = 0; k < p; ++k) shift[k] = random.uniform();
+  for (long i = 1; static_cast<int>(pop.size()) < count && i <= 40L * count && gate.evaluations() < cap && !gate.done();
+       ++i) {
     Eigen::VectorXd x(p);
-    for (int k = 0; k < p; ++k) x[k] = lo[k] + detail::van_der_corput(i, detail::halton_base(k)) * (hi[k] - lo[k]);
-    ++evaluations;
-    if (objective.assess(x).stable) pop.push_back(x);
+    for (int k = 0; k < p; ++k) {
+      double u = detail::van_der_corput(i, detail::halton_base(k)) + shift[k];
+      u -= std::floor(u);
+      x[k] = lo[k] + u * (hi[k] - lo[k]);
+    }
+    if (stable(x)) pop.push_back(x);
   }
   return pop;
 }

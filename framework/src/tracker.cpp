@@ -1,20 +1,67 @@
+// The gate (optimizer.hpp): counting, refusal, distrust, best-so-far, cost, reports.
 #include <receptune/optimizer.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <sstream>
 
 namespace receptune {
 
+namespace {
+
+double thread_cpu_seconds() {
+  timespec ts{};
+  if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0) return 0.0;
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+std::string number(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.10g", v);
+  return buffer;
+}
+
+}  // namespace
+
+std::string to_string(RunStatus s) {
+  switch (s) {
+    case RunStatus::budget_exhausted: return "budget_exhausted";
+    case RunStatus::time_limit: return "time_limit";
+    case RunStatus::converged: return "converged";
+    case RunStatus::stalled: return "stalled";
+    case RunStatus::finished: return "finished";
+    case RunStatus::optimizer_failed: return "optimizer_failed";
+    case RunStatus::objective_failed: return "objective_failed";
+  }
+  return "finished";
+}
+
 bool better(const Evaluation& a, const Evaluation& b) {
-  // A non-finite fitness ranks last (a broken evaluation must never stay "best").
-  if (!std::isfinite(b.fitness) && std::isfinite(a.fitness)) return true;
-  if (!std::isfinite(a.fitness)) return false;
   if (a.feasible() != b.feasible()) return a.feasible();
-  return a.fitness < b.fitness;
+  if (!a.feasible() && a.violation != b.violation) return a.violation < b.violation;
+  return a.f < b.f;
 }
 
 Tracker::Tracker(Objective& objective, const RunOptions& options)
     : objective_(objective), options_(options) {
+  dimension_ = objective_.dimension();
   objective_.bounds(lower_, upper_);
+  if (dimension_ < 1 || lower_.size() != dimension_ || upper_.size() != dimension_)
+    throw Error("the problem's box has " + std::to_string(lower_.size()) + "/" + std::to_string(upper_.size()) +
+                " bounds for dimension " + std::to_string(dimension_));
+  for (int i = 0; i < dimension_; ++i)
+    if (!std::isfinite(lower_[i]) || !std::isfinite(upper_[i]) || !(lower_[i] <= upper_[i]))
+      throw Error("bound " + std::to_string(i) + " of the problem's box is [" + number(lower_[i]) + ", " +
+                  number(upper_[i]) + "]; a finite box with lower <= upper is required");
+  m_ineq_ = objective_.inequality_count();
+  m_eq_ = objective_.equality_count();
+  tol_ = objective_.constraint_tolerance();
+  if (m_ineq_ < 0 || m_eq_ < 0 || !(tol_ >= 0.0) || !std::isfinite(tol_))
+    throw Error("the problem declares negative constraint counts or a bad constraint tolerance");
+  work0_ = objective_.work();
+  cpu0_ = thread_cpu_seconds();
   start_ = std::chrono::steady_clock::now();
   last_progress_ = start_;
 }
@@ -29,21 +76,52 @@ bool Tracker::done() const {
   return false;
 }
 
+void Tracker::refuse_if_done(long needed) const {
+  if (evaluations_ + needed > options_.budget) throw StopRequest{RunStatus::budget_exhausted};
+  if (options_.time_limit_s > 0.0 && elapsed() >= options_.time_limit_s) throw StopRequest{RunStatus::time_limit};
+}
+
 Eigen::VectorXd Tracker::clip(const Eigen::VectorXd& x) const {
   Eigen::VectorXd y = x;
-  for (Eigen::Index i = 0; i < y.size(); ++i) {
+  for (Eigen::Index i = 0; i < y.size() && i < lower_.size(); ++i) {
     if (!std::isfinite(y[i])) y[i] = 0.5 * (lower_[i] + upper_[i]);
     y[i] = std::min(std::max(y[i], lower_[i]), upper_[i]);
   }
   return y;
 }
 
-void Tracker::record(const Eigen::VectorXd& x, const Evaluation& e) {
+void Tracker::check_point(const Eigen::VectorXd& x) const {
+  if (x.size() != dimension_)
+    throw OptimizerFault("asked for a point with " + std::to_string(x.size()) + " coordinates; the problem has " +
+                         std::to_string(dimension_));
+  for (Eigen::Index i = 0; i < x.size(); ++i)
+    if (!std::isfinite(x[i]))
+      throw OptimizerFault("asked for a point whose coordinate " + std::to_string(i) + " is " + number(x[i]));
+}
+
+Evaluation Tracker::judge(const Fitness& fx) const {
+  Evaluation e;
+  if (!std::isfinite(fx.f) || !fx.c_ineq.allFinite() || !fx.c_eq.allFinite()) return e;  // not computable
+  double v = 0.0;
+  for (Eigen::Index i = 0; i < fx.c_ineq.size(); ++i) v += std::max(0.0, fx.c_ineq[i] - tol_);
+  for (Eigen::Index i = 0; i < fx.c_eq.size(); ++i) v += std::max(0.0, std::abs(fx.c_eq[i]) - tol_);
+  if (!std::isfinite(v)) return e;
+  e.f = fx.f;
+  e.violation = v;
+  const double penalised = v <= 0.0 ? fx.f : objective_.penalised_fitness(fx.f, v);
+  e.fitness = std::isfinite(penalised) ? penalised : std::numeric_limits<double>::max();
+  return e;
+}
+
+void Tracker::record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e) {
   ++evaluations_;
+  if (e.feasible()) ++feasible_points_;
+  last_fitness_ = fx;
   if (!has_best_ || better(e, best_)) {
     has_best_ = true;
     best_ = e;
     best_x_ = x;
+    best_fitness_ = fx;
     history_.emplace_back(evaluations_, e.fitness);
   }
   if (options_.progress) {
@@ -55,29 +133,198 @@ void Tracker::record(const Eigen::VectorXd& x, const Evaluation& e) {
   }
 }
 
-Evaluation Tracker::evaluate(const Eigen::VectorXd& x) {
-  Eigen::VectorXd y = clip(x);
-  Evaluation e = objective_.evaluate(y);
-  record(y, e);
+// Exact fitness of an in-box point, checked and recorded (the count includes it).
+Evaluation Tracker::exact(const Eigen::VectorXd& y) {
+  Fitness fx;
+  try {
+    objective_.fitness(y, fx);
+  } catch (const std::exception& ex) {
+    throw ObjectiveFault(std::string("the objective failed: ") + ex.what());
+  } catch (...) {
+    throw ObjectiveFault("the objective threw a non-standard exception");
+  }
+  if (fx.c_ineq.size() != m_ineq_ || fx.c_eq.size() != m_eq_)
+    throw ObjectiveFault("the objective returned " + std::to_string(fx.c_ineq.size()) + " inequality and " +
+                         std::to_string(fx.c_eq.size()) + " equality values; it declares " +
+                         std::to_string(m_ineq_) + " and " + std::to_string(m_eq_));
+  const Evaluation e = judge(fx);
+  record(y, fx, e);
   return e;
 }
 
-void Tracker::evaluate_constrained(const Eigen::VectorXd& x, double& f, Eigen::VectorXd* grad_f,
-                                   Eigen::VectorXd& c, Eigen::MatrixXd* jac) {
-  Eigen::VectorXd y = clip(x);
-  objective_.evaluate_constrained(y, f, grad_f, c, jac);
-  record(y, objective_.last_evaluation());
+Evaluation Tracker::evaluate(const Eigen::VectorXd& x) {
+  check_point(x);
+  refuse_if_done(1);
+  return exact(clip(x));
 }
 
-OptimizationResult Tracker::result(const std::string& stop_reason) const {
+void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::vector<Evaluation>& out) {
+  for (const Eigen::VectorXd& x : X) check_point(x);
+  out.resize(X.size());
+  for (std::size_t i = 0; i < X.size(); ++i) {
+    refuse_if_done(1);
+    out[i] = exact(clip(X[i]));
+  }
+}
+
+Evaluation Tracker::evaluate_model(const Eigen::VectorXd& x, Fitness& smooth, ModelDerivatives* derivatives) {
+  check_point(x);
+  const bool analytic = objective_.has_analytic_gradient();
+  refuse_if_done(derivatives && !analytic ? 1 + dimension_ : 1);
+  const Eigen::VectorXd y = clip(x);
+  const int mi = model_inequality_count(), me = model_equality_count();
+  auto call = [&](const Eigen::VectorXd& z, Fitness& model, ModelDerivatives* d) {
+    Fitness fx;
+    try {
+      objective_.model(z, fx, model, d);
+    } catch (const std::exception& ex) {
+      throw ObjectiveFault(std::string("the objective's model failed: ") + ex.what());
+    } catch (...) {
+      throw ObjectiveFault("the objective's model threw a non-standard exception");
+    }
+    if (fx.c_ineq.size() != m_ineq_ || fx.c_eq.size() != m_eq_ || model.c_ineq.size() != mi ||
+        model.c_eq.size() != me)
+      throw ObjectiveFault("the objective's model returned arrays of the wrong size (" +
+                           std::to_string(model.c_ineq.size()) + " model inequalities for " + std::to_string(mi) + ")");
+    const Evaluation e = judge(fx);
+    record(z, fx, e);
+    return e;
+  };
+  const Evaluation e = call(y, smooth, analytic ? derivatives : nullptr);
+  if (!derivatives) return e;
+  ++gradients_;
+  const int n = dimension_;
+  if (analytic) {
+    const ModelDerivatives& d = *derivatives;
+    if (d.grad_f.size() != n || d.jac_ineq.rows() != mi || d.jac_eq.rows() != me ||
+        (mi > 0 && d.jac_ineq.cols() != n) || (me > 0 && d.jac_eq.cols() != n))
+      throw ObjectiveFault("the objective's analytic derivatives have the wrong size");
+    return e;
+  }
+  // Forward differences, every perturbation counted (refuse_if_done reserved them above).
+  ModelDerivatives& d = *derivatives;
+  d.grad_f.resize(n);
+  d.jac_ineq.resize(mi, n);
+  d.jac_eq.resize(me, n);
+  const double step = objective_.finite_difference_step();
+  Fitness mk;
+  Eigen::VectorXd z = y;
+  for (int k = 0; k < n; ++k) {
+    const double h = step * std::max(1.0, std::abs(y[k]));
+    z[k] = y[k] + h <= upper_[k] ? y[k] + h : y[k] - h;
+    const double dz = z[k] - y[k];
+    call(z, mk, nullptr);
+    d.grad_f[k] = (mk.f - smooth.f) / dz;
+    if (mi > 0) d.jac_ineq.col(k) = (mk.c_ineq - smooth.c_ineq) / dz;
+    if (me > 0) d.jac_eq.col(k) = (mk.c_eq - smooth.c_eq) / dz;
+    z[k] = y[k];
+  }
+  return e;
+}
+
+Cost Tracker::cost() const {
+  Cost c;
+  c.evaluations = evaluations_;
+  const WorkCount w = objective_.work();
+  c.assessments = w.assessments - work0_.assessments;
+  c.simulations = w.simulations - work0_.simulations;
+  c.gradient_evaluations = gradients_;
+  c.cpu_seconds = std::max(0.0, thread_cpu_seconds() - cpu0_);
+  c.wall_seconds = elapsed();
+  return c;
+}
+
+OptimizationResult Tracker::result(const std::string& stop_reason, RunStatus status) const {
   OptimizationResult r;
   r.best = best_x_;
   r.best_evaluation = best_;
+  r.best_fitness = best_fitness_;
   r.evaluations = evaluations_;
+  r.feasible_points = feasible_points_;
   r.wall_time_s = elapsed();
   r.history = history_;
+  r.status = status;
   r.stop_reason = stop_reason;
+  r.cost = cost();
   return r;
+}
+
+OptimizationResult Tracker::exhausted() const {
+  return evaluations_ >= options_.budget ? result("evaluation budget exhausted", RunStatus::budget_exhausted)
+                                         : result("time limit reached", RunStatus::time_limit);
+}
+
+OptimizationResult run_optimizer(Optimizer& optimizer, Tracker& tracker) {
+  const std::string who = "optimizer " + optimizer.name();
+  std::string failure;
+  RunStatus failed = RunStatus::optimizer_failed;
+  OptimizationResult r;
+  try {
+    r = optimizer.minimize(tracker);
+    if (r.best.size() != tracker.dimension() && tracker.has_best()) {
+      failure = who + " returned a best point with " + std::to_string(r.best.size()) + " coordinates (the problem has " +
+                std::to_string(tracker.dimension()) + ")";
+    } else if (r.best.size() == tracker.dimension() &&
+               (!r.best.allFinite() || (r.best.array() < tracker.lower().array()).any() ||
+                (r.best.array() > tracker.upper().array()).any())) {
+      failure = who + " returned a best point outside the box";
+    }
+  } catch (const StopRequest& s) {
+    r = s.status == RunStatus::time_limit ? tracker.result("time limit reached", RunStatus::time_limit)
+                                          : tracker.result("evaluation budget exhausted", RunStatus::budget_exhausted);
+  } catch (const ObjectiveFault& e) {
+    failure = e.what();
+    failed = RunStatus::objective_failed;
+  } catch (const OptimizerFault& e) {
+    failure = who + " " + e.what();
+  } catch (const std::exception& e) {
+    if (tracker.evaluations() == 0 && dynamic_cast<const Error*>(&e)) throw;  // a set-up error
+    failure = who + " failed: " + e.what();
+  } catch (...) {
+    failure = who + " failed: it threw a non-standard exception";
+  }
+  if (!failure.empty()) {
+    if (tracker.evaluations() == 0 && failed == RunStatus::optimizer_failed && !tracker.has_best()) throw Error(failure);
+    return tracker.result(failure, failed);
+  }
+  return tracker.result(r.stop_reason, r.status);
+}
+
+std::string brief_report(const OptimizationResult& r) {
+  std::ostringstream os;
+  os << to_string(r.status) << " after " << r.evaluations << " evaluations";
+  if (r.best.size() > 0)
+    os << "; best f " << number(r.best_evaluation.f) << (r.best_evaluation.feasible() ? " (feasible)" : " (infeasible, violation " + number(r.best_evaluation.violation) + ")");
+  else
+    os << "; no point evaluated";
+  return os.str();
+}
+
+std::string full_report(const OptimizationResult& r) {
+  std::ostringstream os;
+  os << "status: " << to_string(r.status) << " (" << r.stop_reason << ")\n";
+  os << "best point:";
+  for (Eigen::Index i = 0; i < r.best.size(); ++i) os << " " << number(r.best[i]);
+  os << "\n";
+  os << "best f: " << number(r.best_evaluation.f) << ", violation " << number(r.best_evaluation.violation)
+     << (r.best_evaluation.feasible() ? " (feasible)" : " (infeasible)") << "\n";
+  if (r.best_fitness.c_ineq.size() > 0) {
+    os << "c_ineq:";
+    for (Eigen::Index i = 0; i < r.best_fitness.c_ineq.size(); ++i) os << " " << number(r.best_fitness.c_ineq[i]);
+    os << "\n";
+  }
+  if (r.best_fitness.c_eq.size() > 0) {
+    os << "c_eq:";
+    for (Eigen::Index i = 0; i < r.best_fitness.c_eq.size(); ++i) os << " " << number(r.best_fitness.c_eq[i]);
+    os << "\n";
+  }
+  os << "feasible points: " << r.feasible_points << " of " << r.evaluations << "; improvements: " << r.history.size()
+     << "\n";
+  const Cost& c = r.cost;
+  os << "cost: " << c.evaluations << " evaluations, " << c.assessments << " assessments, " << c.simulations
+     << " simulations, " << c.gradient_evaluations << " gradients, " << number(c.cpu_seconds) << " s CPU, "
+     << number(c.wall_seconds) << " s wall\n";
+  return os.str();
 }
 
 }  // namespace receptune

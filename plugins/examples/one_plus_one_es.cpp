@@ -6,10 +6,10 @@
 // (it counts, enforces the budget and keeps the best); the seed fixes the whole run.
 #include <algorithm>
 #include <cmath>
-#include <random>
 #include <sstream>
 
 #include <receptune/plugin.hpp>
+#include <receptune/sdk/random.hpp>
 
 namespace {
 
@@ -40,9 +40,7 @@ class OnePlusOneEs final : public Optimizer {
     const Eigen::VectorXd& hi = tracker.upper();
     if (!lo.allFinite() || !hi.allFinite()) throw Error("one_plus_one_es: needs a finite search box");
     const int n = tracker.dimension();
-    std::mt19937_64 rng(tracker.options().seed);
-    std::normal_distribution<double> gauss(0.0, 1.0);
-    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    sdk::Random rng(tracker.options().seed);  // portable: same stream on every platform
 
     // Parent: the best of the starting points (the design's detuned seeds), else a random point.
     Eigen::VectorXd x;
@@ -56,7 +54,7 @@ class OnePlusOneEs final : public Optimizer {
     if (x.size() == 0) {
       if (tracker.done()) return tracker.result("no budget");
       x.resize(n);
-      for (int i = 0; i < n; ++i) x[i] = lo[i] + unit(rng) * (hi[i] - lo[i]);
+      for (int i = 0; i < n; ++i) x[i] = lo[i] + rng.uniform() * (hi[i] - lo[i]);
       ex = tracker.evaluate(x);
     }
 
@@ -65,7 +63,7 @@ class OnePlusOneEs final : public Optimizer {
     Eigen::VectorXd y(n);
     while (!tracker.done()) {
       if (sigma < sigma_min_) return tracker.result("step size below sigma_min");
-      for (int i = 0; i < n; ++i) y[i] = std::clamp(x[i] + sigma * (hi[i] - lo[i]) * gauss(rng), lo[i], hi[i]);
+      for (int i = 0; i < n; ++i) y[i] = std::clamp(x[i] + sigma * (hi[i] - lo[i]) * rng.normal(), lo[i], hi[i]);
       const Evaluation ey = tracker.evaluate(y);
       sigma *= std::exp(better(ey, ex) ? 1.0 / d : -0.25 / d);
       if (!better(ex, ey)) x = y, ex = ey;  // accept ties: lets the search drift across plateaus

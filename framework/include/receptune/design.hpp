@@ -23,6 +23,9 @@ struct DesignSpec {
   std::optional<Eigen::VectorXd> initial;    ///< first gain vector for detuning (default: see design.cpp)
   Eigen::VectorXd lower, upper;              ///< search box; empty: the problem's, else the controller's default
   int seeds = 20;                            ///< size of the detuned initial population
+  /// "detuned" (default: method.md section 5, factors drawn from the run's seed) or "none" (no
+  /// seeding: pure optimizer comparisons, the optimizer starts from its own points).
+  std::string seeding = "detuned";
   VerificationOptions verification;
 };
 
@@ -31,11 +34,11 @@ struct DesignOutcome {
   std::map<std::string, std::string> optimizer_options;  ///< every hyperparameter, as run
   Eigen::VectorXd gains;
   Eigen::VectorXd lower, upper;
-  OptimizationResult search;
+  OptimizationResult search;  ///< the gate's record of seeding + search (status, cost, history)
   long seeding_evaluations = 0;
-  long evaluations = 0;       ///< seeding + search
+  long evaluations = 0;       ///< seeding + search (= search.cost.evaluations <= budget)
   double wall_time_s = 0.0;   ///< seeding + search + verification
-  Evaluation search_belief;   ///< what the search thought of the winner (grid)
+  DesignEvaluation search_belief;  ///< what the search grid says of the winner
   Verification verification;  ///< what the exact analysis says
   bool success = false;
   std::string failure;        ///< why not, in words
@@ -45,8 +48,11 @@ struct DesignOutcome {
 void search_box(const Problem& problem, const Loop& loop, const DesignSpec& spec, Eigen::VectorXd& lower,
                 Eigen::VectorXd& upper);
 
-/// Runs a design. Throws Error for bad set-ups (unknown optimizer/option, bad box); an
-/// infeasible result is NOT an exception: success = false with the reason.
+/// Runs a design: one gate (optimizer.hpp) counts the seeding and the search against
+/// spec.run.budget. Throws Error for bad set-ups (unknown optimizer/option, options that do not
+/// fit the problem, bad box, an initial point outside the box), always before the first
+/// evaluation; an infeasible result or a failed optimizer is NOT an exception: success = false
+/// with the reason (search.status says which), and the best point found is still verified.
 DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loop, const DesignSpec& spec);
 
 /// The exact verification of `theta` as run_design verifies its winner: the formulation's Ms

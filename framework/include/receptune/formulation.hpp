@@ -14,7 +14,25 @@
 //   F5: objective J in {iae, ise, itae, itse, tangency}; constraint min|1 + L| >= 1/Ms
 // All: stability (N = -P, plus |L(j inf)| < 1 for neutral structures) is a hard constraint.
 //
-// Penalised fitness (Evaluation::fitness, for metaheuristics), always finite:
+// What optimizers see (objective.hpp, the problem view): fitness(x) = {f, c_ineq}, constraint
+// tolerance 0 (the margins are inside c), c_ineq in this order:
+//   c_0  instability: 0 when stable on the grid, else 1e4 (1 + |Z|) + 10 (min(1, winding
+//        residual) + min(|L(j inf)|, 10)) >= 1e4, more than any stable point's other violations
+//        can add up to, so that the one ranking rule (feasible, violation, f) puts every stable
+//        candidate before every unstable one;
+//   c_1  the formulation's constraint (<= 0 when met; absent for F4): F1 the real-axis rule's
+//        violation (>= 0), F2 that plus the excess of |crossing offset| over 0.9 sqrt(tangency_tol)
+//        (>= 0), F3 h - tangency_tol, F5 (1/Ms)(1 + ms_safety) - min|1 + L| (signed);
+//   c_2  the practical constraints' total relative excess (>= 0; present when any is set).
+// f is the objective J (or h); for unstable candidates of time-domain objectives (J not
+// simulated) the penalised fitness below. F3's "stable, h <= eps, then IAE" is therefore just
+// constraints plus the objective under the gate's ranking rule (optimizer.hpp).
+// The smooth model (model(), for gradient solvers) is evaluate_constrained below; its gradient
+// is analytic only for frequency-domain objectives on a regressor grid without the noise-gain,
+// effort and damping constraints (has_analytic_gradient()); otherwise the gate differentiates
+// it and counts every perturbation.
+//
+// Penalised fitness (DesignEvaluation::fitness, diagnostics and tests), always finite:
 //   feasible:              the objective
 //   stable, infeasible:    1e6 * (1 + violation)
 //   unstable:              1e9 * (1 + |Z|) + 1e6 * (winding residual)   (Z = P - N_ccw)
@@ -45,6 +63,8 @@
 //                always (value + p forward differences). See docs/practical-criteria.md.
 // The search bounds Mt and the noise gain with the same relative safety margin as Ms (ms_safety),
 // so the exact verification on a denser grid still meets them.
+#include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -52,6 +72,7 @@
 #include <receptune/closed_loop_gains.hpp>
 #include <receptune/loop_grid.hpp>
 #include <receptune/objective.hpp>
+#include <receptune/optimizer.hpp>
 #include <receptune/problem.hpp>
 #include <receptune/simulation.hpp>
 
@@ -96,6 +117,20 @@ struct PracticalFigures {
   std::optional<double> mt, noise_gain, peak_u, min_damping;
 };
 
+/// One candidate's figures on the search grid (the formulation's own view; optimizers see the
+/// domain-free Fitness of objective.hpp). Every field is finite.
+struct DesignEvaluation {
+  double fitness = std::numeric_limits<double>::max();  ///< penalised scalar, lower is better
+  bool stable = false;        ///< Nyquist verdict on the search grid
+  double instability = 0.0;   ///< c_0 above (0 when stable)
+  double constraint = 0.0;    ///< c_1 above, signed (0 for F4)
+  double practical = 0.0;     ///< c_2 above (practical constraints' total excess)
+  double tangency = 0.0;      ///< h = (min|1+L| - 1/Ms)^2 (method.md section 5)
+  double objective = 0.0;     ///< the formulation's objective J (IAE, ..., or h)
+  double violation = 0.0;     ///< total constraint violation, 0 when every constraint holds
+  bool feasible() const { return stable && violation <= 0.0; }
+};
+
 class DesignObjective final : public Objective {
  public:
   /// `lower`/`upper`: the search box. Throws Error for a non-linear controller (no regressor)
@@ -110,13 +145,32 @@ class DesignObjective final : public Objective {
     lower = lower_;
     upper = upper_;
   }
-  Evaluation evaluate(const Eigen::VectorXd& x) override;
-  int constraint_count() const override;
-  bool has_gradient() const override { return true; }
+  // ---- the problem view (objective.hpp) ----
+  int inequality_count() const override;
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override;
+  ThreadSafety thread_safety() const override { return ThreadSafety::clone; }
+  std::unique_ptr<Objective> clone() const override { return std::make_unique<DesignObjective>(*this); }
+  bool has_model() const override { return true; }
+  int model_inequality_count() const override { return constraint_count(); }
+  bool has_analytic_gradient() const override;
+  void model(const Eigen::VectorXd& x, Fitness& exact, Fitness& smooth, ModelDerivatives* derivatives) override;
+  double finite_difference_step() const override { return needs_simulation() ? 1e-4 : 1e-6; }
+  WorkCount work() const override { return work_; }
+  /// The Fitness of a DesignEvaluation (the layout above).
+  void to_fitness(const DesignEvaluation& e, Fitness& out) const;
+
+  // ---- the formulation's own view ----
+  /// Penalised evaluation with every figure (the problem view's fitness() is built from it).
+  DesignEvaluation evaluate(const Eigen::VectorXd& x);
+  /// Number of constraints of the smooth form (evaluate_constrained).
+  int constraint_count() const;
+  /// Smooth objective f and constraints c (size constraint_count()), with derivatives when the
+  /// pointers are non-null (grad_f: dimension(); jac: constraint_count() x dimension()); the
+  /// time-domain parts by forward differences here (p extra simulations: the problem view's
+  /// model() never asks for them, the gate differentiates and counts instead).
   void evaluate_constrained(const Eigen::VectorXd& x, double& f, Eigen::VectorXd* grad_f, Eigen::VectorXd& c,
-                            Eigen::MatrixXd* jac) override;
-  Evaluation last_evaluation() const override { return last_; }
-  bool tangency_constrained() const override { return o_.kind == FormulationKind::F3; }
+                            Eigen::MatrixXd* jac);
+  DesignEvaluation last_evaluation() const { return last_; }
 
   const FormulationOptions& options() const { return o_; }
   const LoopGrid& grid() const { return *grid_; }
@@ -144,7 +198,8 @@ class DesignObjective final : public Objective {
   std::shared_ptr<const LoopGrid> grid_;
   LoopGrid::Workspace ws_;
   std::unique_ptr<Simulator> sim_;
-  Evaluation last_;
+  DesignEvaluation last_;
+  WorkCount work_;
   // practical constraints
   std::unique_ptr<GridClosedLoopGains> cl_;
   std::unique_ptr<NoiseTransfer> noise_;
@@ -176,13 +231,15 @@ double real_axis_offset(double x, double ms, int rhp_poles);
 std::string real_axis_rule_failure(const NyquistReport& n, const FormulationOptions& f);
 
 /// Initial population by detuning (method.md section 5): from theta0, shrink by `shrink` until
-/// stable on the grid (at most 60 times), then alpha_k * theta for alpha_k spread over (0, 1];
+/// stable on the grid (at most 60 times), then alpha_k * theta for factors alpha_k in (0, 1];
 /// completed by stable points of a low-discrepancy sample of the box (open-loop unstable plants,
-/// where zero gain is not stabilising). Returns at most `count` points; `evaluations` counts
-/// the grid assessments used, never more than `max_evaluations` (they count against the
-/// design's budget).
-std::vector<Eigen::VectorXd> detuned_population(DesignObjective& objective, const Eigen::VectorXd& theta0,
-                                                int count, long& evaluations, long max_evaluations,
+/// where zero gain is not stabilising). With seed != 0 the factors are drawn from the seed
+/// (stratified: alpha_k uniform in ((k-1)/m, k/m]) and the Halton sample is scrambled by a
+/// seeded offset, so two seeds give two seed sets; seed 0 gives the fixed set alpha_k = k/m.
+/// Every point is evaluated through the gate (it counts against the design's budget and joins
+/// its best-so-far); at most `max_evaluations` are used. Returns at most `count` points.
+std::vector<Eigen::VectorXd> detuned_population(Tracker& gate, const Eigen::VectorXd& theta0, int count,
+                                                long max_evaluations, std::uint64_t seed = 0,
                                                 double shrink = 0.7);
 
 }  // namespace receptune

@@ -1,20 +1,79 @@
 #pragma once
-// Search strategies are plugins behind this interface (OR-Tools style: one abstract backend, each
-// in its own file; pagmo style: every hyperparameter and the seed set before the run).
-// Fair comparison is built in: an optimizer never calls the Objective directly but goes through
-// the Tracker, which counts evaluations the same way for everybody, enforces the budget and the
-// wall-time limit, and records the best-so-far history.
+// Search strategies are plugins behind the Optimizer interface (pagmo style: every
+// hyperparameter and the seed set before the run; Ceres style: options validated before the
+// first evaluation, a typed status, a brief and a full report).
+//
+// Fairness is built in: an optimizer never calls the Objective (objective.hpp) itself but goes
+// through the Tracker, the one gate every evaluation passes:
+//   - it COUNTS every point at which the objective or the constraints are computed: evaluate()
+//     and each point of evaluate_batch() count 1, evaluate_model() counts 1 plus, when the
+//     model's gradient is not analytic, 1 per forward-difference perturbation (dimension() more);
+//     the count is atomic, so threads share one budget;
+//   - it REFUSES past the budget or the time limit: the call throws StopRequest (deliberately
+//     not a std::exception, so a plugin's catch (std::exception&) does not swallow it), which
+//     run_optimizer() turns into a clean end of the run. An optimizer may also poll done() and
+//     return on its own;
+//   - it DISTRUSTS the optimizer: a point of the wrong size or with a NaN / inf coordinate ends
+//     the run with status optimizer_failed; coordinates outside the box are clipped into it
+//     (the clipped point is the one evaluated and recorded);
+//   - it records the feasibility of every point, the best-so-far by ONE rule (better():
+//     feasible first, then lower total violation, then lower f) and the history of improvements.
+// The design's result is always the gate's best, never what the optimizer says it found.
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <map>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include <receptune/error.hpp>
 #include <receptune/objective.hpp>
 
 namespace receptune {
+
+/// What the gate makes of one point (domain-free).
+///   violation = sum_i max(0, c_ineq_i - tol) + sum_j max(0, |c_eq_j| - tol), 0 when feasible;
+///   fitness   = f when feasible, else Objective::penalised_fitness(f, violation) (default
+///               kPenalty (1 + violation)): one scalar for optimizers that cannot take
+///               constraints (meaningful when feasible |f| < kPenalty, as for every formulation here).
+/// A point whose f or c is not finite (or whose objective threw) is "not computable": f,
+/// violation and fitness are all DBL_MAX (finite, ranked last).
+struct Evaluation {
+  double f = std::numeric_limits<double>::max();
+  double violation = std::numeric_limits<double>::max();
+  double fitness = std::numeric_limits<double>::max();
+  bool feasible() const { return violation <= 0.0; }
+};
+constexpr double kPenalty = 1e6;
+
+/// The one ranking rule of the project: feasible before infeasible; among infeasible, lower
+/// violation; then lower f. Strict (irreflexive): equal points are not better than each other.
+bool better(const Evaluation& a, const Evaluation& b);
+
+/// Why a run ended.
+enum class RunStatus {
+  budget_exhausted,  ///< the evaluation budget is used up
+  time_limit,        ///< the wall-time limit was reached
+  converged,         ///< the optimizer's own convergence test (local tolerances, ...)
+  stalled,           ///< no progress by the optimizer's stagnation / collapse rule
+  finished,          ///< the optimizer ended for another reason of its own (see the message)
+  optimizer_failed,  ///< the optimizer threw, returned an error status or misbehaved
+  objective_failed,  ///< the objective threw or returned arrays of the wrong size
+};
+std::string to_string(RunStatus s);
+
+/// Every cost a run caused (result.json / design --json / bench records: object `cost`).
+struct Cost {
+  long evaluations = 0;           ///< what the budget counts (points, perturbations included)
+  long assessments = 0;           ///< Nyquist grid assessments (Objective::work())
+  long simulations = 0;           ///< time-domain simulations (Objective::work())
+  long gradient_evaluations = 0;  ///< model gradients asked for (analytic or by differences)
+  double cpu_seconds = 0.0;       ///< CPU time of the run's threads (not wall)
+  double wall_seconds = 0.0;
+};
 
 struct Progress {
   long evaluations = 0;
@@ -25,7 +84,7 @@ struct Progress {
 };
 
 struct RunOptions {
-  long budget = 20000;            ///< evaluations (every point evaluated counts one)
+  long budget = 20000;            ///< evaluations, as the gate counts them (seeding included)
   double time_limit_s = 0.0;      ///< 0: no limit
   std::uint64_t seed = 1;
   std::vector<Eigen::VectorXd> initial_population;  ///< optional starting points (inside the box)
@@ -33,55 +92,102 @@ struct RunOptions {
 };
 
 struct OptimizationResult {
-  Eigen::VectorXd best;
+  Eigen::VectorXd best;            ///< the gate's best point (empty when nothing was evaluated)
   Evaluation best_evaluation;
+  Fitness best_fitness;            ///< the exact values at `best`
   long evaluations = 0;
+  long feasible_points = 0;        ///< evaluated points that were feasible
   double wall_time_s = 0.0;
   /// (evaluations, best fitness so far) at every improvement.
   std::vector<std::pair<long, double>> history;
-  std::string stop_reason;
+  RunStatus status = RunStatus::finished;
+  std::string stop_reason;         ///< the status in words
+  Cost cost;
 };
 
-/// Ranking used for "best so far": feasible before infeasible, then lower fitness.
-bool better(const Evaluation& a, const Evaluation& b);
+/// Thrown by the gate when the budget or the time limit refuses an evaluation.
+struct StopRequest {
+  RunStatus status;
+};
+/// The optimizer broke the contract (a point of the wrong size, NaN coordinates, ...).
+class OptimizerFault : public Error {
+ public:
+  using Error::Error;
+};
+/// The objective threw or returned inconsistent arrays.
+class ObjectiveFault : public Error {
+ public:
+  using Error::Error;
+};
 
 class Tracker {
  public:
+  /// Throws Error for a box that does not match the dimension or is not finite with lower < upper.
   Tracker(Objective& objective, const RunOptions& options);
-  int dimension() const { return objective_.dimension(); }
+  int dimension() const { return dimension_; }
   const Eigen::VectorXd& lower() const { return lower_; }
   const Eigen::VectorXd& upper() const { return upper_; }
-  Objective& objective() { return objective_; }
+  /// The problem's capabilities (counts, model, thread safety): read-only, never evaluate through it.
+  const Objective& problem() const { return objective_; }
 
-  /// Counted penalised evaluation. Points outside the box are clipped into it first.
+  /// Counted exact evaluation of one point.
   Evaluation evaluate(const Eigen::VectorXd& x);
-  /// Counted constrained evaluation (see Objective::evaluate_constrained).
-  void evaluate_constrained(const Eigen::VectorXd& x, double& f, Eigen::VectorXd* grad_f,
-                            Eigen::VectorXd& c, Eigen::MatrixXd* jac);
-  /// True once the budget or the time limit is used up: the optimizer must return promptly.
+  /// Counted exact evaluation of many points, in order (as many as the budget allows; if it cuts
+  /// the batch short, the evaluated ones are recorded and StopRequest is thrown).
+  void evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::vector<Evaluation>& out);
+  /// Counted evaluation of the smooth model (Objective::model) at x: `smooth` gets the model's
+  /// values; with `derivatives`, also its derivatives (analytic, or forward differences that the
+  /// gate computes and counts). The exact fitness at x is recorded as by evaluate().
+  /// Refuses (StopRequest) unless the whole request (1, or 1 + dimension()) fits the budget.
+  Evaluation evaluate_model(const Eigen::VectorXd& x, Fitness& smooth, ModelDerivatives* derivatives);
+  int model_inequality_count() const { return objective_.has_model() ? objective_.model_inequality_count() : objective_.inequality_count(); }
+  int model_equality_count() const { return objective_.has_model() ? objective_.model_equality_count() : objective_.equality_count(); }
+  /// Evaluations one model gradient costs beyond its point (0 analytic, else dimension()).
+  long gradient_cost() const { return objective_.has_analytic_gradient() ? 0 : dimension_; }
+  /// The exact values of the last point evaluated (domain callers, e.g. seeding, read them).
+  const Fitness& last_fitness() const { return last_fitness_; }
+
+  /// True once the budget or the time limit is used up: the optimizer should return promptly.
   bool done() const;
   long evaluations() const { return evaluations_; }
   long remaining() const { return options_.budget - evaluations_; }
   double elapsed() const;
   const RunOptions& options() const { return options_; }
+  /// Replaces the starting points handed to the optimizer (run_design: the detuned seeds).
+  void set_initial_population(std::vector<Eigen::VectorXd> points) { options_.initial_population = std::move(points); }
   const Eigen::VectorXd& best() const { return best_x_; }
   const Evaluation& best_evaluation() const { return best_; }
   bool has_best() const { return has_best_; }
-  /// Builds the result (best, evaluations, history, wall time) with the optimizer's stop reason.
-  OptimizationResult result(const std::string& stop_reason) const;
-  /// Clip x into the box.
+  /// The result so far (the gate's best, history and cost) with a status and its message.
+  OptimizationResult result(const std::string& stop_reason, RunStatus status = RunStatus::finished) const;
+  /// "evaluation budget exhausted" / "time limit reached" result, whichever made done() true.
+  OptimizationResult exhausted() const;
+  /// Clip x into the box (NaN coordinates become the box centre).
   Eigen::VectorXd clip(const Eigen::VectorXd& x) const;
+  Cost cost() const;
 
  private:
-  void record(const Eigen::VectorXd& x, const Evaluation& e);
+  void check_point(const Eigen::VectorXd& x) const;
+  void refuse_if_done(long needed) const;
+  Evaluation judge(const Fitness& fx) const;
+  Evaluation exact(const Eigen::VectorXd& y);
+  void record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e);
   Objective& objective_;
   RunOptions options_;
+  int dimension_ = 0;
+  int m_ineq_ = 0, m_eq_ = 0;
+  double tol_ = 0.0;
   Eigen::VectorXd lower_, upper_;
   long evaluations_ = 0;
+  long feasible_points_ = 0;
+  long gradients_ = 0;
   bool has_best_ = false;
   Eigen::VectorXd best_x_;
   Evaluation best_;
+  Fitness best_fitness_, last_fitness_;
   std::vector<std::pair<long, double>> history_;
+  WorkCount work0_;
+  double cpu0_ = 0.0;
   std::chrono::steady_clock::time_point start_;
   mutable std::chrono::steady_clock::time_point last_progress_;
 };
@@ -96,11 +202,30 @@ class Optimizer {
   virtual void set_option(const std::string& key, const std::string& value) = 0;
   /// Every hyperparameter with its current value (for reports and bench records).
   virtual std::map<std::string, std::string> options() const = 0;
-  /// Runs the search. Must return once tracker.done(); must be deterministic for a given seed.
+  /// Every check of the options, cross-field ones included, against this problem (its dimension,
+  /// constraints, model); throws Error naming the defect. run_design calls it before the first
+  /// evaluation (seeding included), so a bad set-up never costs a search.
+  virtual void validate(const Objective& problem) const { (void)problem; }
+  /// Runs the search through the gate. Must be deterministic for a given seed. It may return
+  /// once done() or let the gate's StopRequest end it.
   virtual OptimizationResult minimize(Tracker& tracker) = 0;
-  /// Capabilities (safe defaults): uses exact gradients / explicit constraints when available.
+  /// Capabilities (safe defaults): uses model gradients / explicit constraints.
   virtual bool uses_gradients() const { return false; }
   virtual bool uses_constraints() const { return false; }
 };
+
+/// Runs optimizer.minimize(tracker) and makes its end clean whatever happens: a StopRequest
+/// becomes budget_exhausted / time_limit, an ObjectiveFault objective_failed, any other
+/// exception (of any type) or a returned best point that is of the wrong size or outside the box
+/// optimizer_failed, the failure named in the message. The result is always the gate's: best
+/// point, evaluations, history, cost. An Error thrown before the first evaluation is a set-up
+/// error and propagates.
+OptimizationResult run_optimizer(Optimizer& optimizer, Tracker& tracker);
+
+/// One line: status, evaluations, best f and feasibility (Ceres' BriefReport).
+std::string brief_report(const OptimizationResult& r);
+/// Several lines: status and message, best point and its exact values, the cost record
+/// (Ceres' FullReport).
+std::string full_report(const OptimizationResult& r);
 
 }  // namespace receptune
