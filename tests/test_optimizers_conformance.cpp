@@ -1,0 +1,143 @@
+// Conformance of every optimizer configuration with the gate's contract (optimizer.hpp). The
+// configurations come from the registry (every registered optimizer with its defaults) and from
+// the optimizer variants of benchmarks/suites/papers.toml, so a new optimizer or a new suite
+// variant gets these tests without editing any list here. Small toys and budgets keep it fast.
+// Checked for each: the budget is never exceeded (counted by the objective itself, independently
+// of the gate), the same seed gives the same run, two seeds give two runs, no point outside the
+// box reaches the objective, and an objective that throws (a std::exception or an int) or
+// returns NaN ends the run cleanly with the best point kept.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <receptune/bench/suite.hpp>
+#include <receptune/optimizer.hpp>
+#include <receptune/registry.hpp>
+
+namespace receptune {
+namespace {
+
+/// min |x - c|^2 s.t. x0 + x1 + x2 <= 1 on [-2, 2]^3, c = (0.9, 0.4, -0.3) (the constraint is
+/// active at the optimum). Counts its own calls and the points outside the box; optional faults.
+class CountingToy : public Objective {
+ public:
+  enum class Fault { none, throws_error, throws_int, nan_half };
+  explicit CountingToy(Fault fault = Fault::none, long fault_at = 50) : fault_(fault), fault_at_(fault_at) {}
+  int dimension() const override { return 3; }
+  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    lower = Eigen::VectorXd::Constant(3, -2.0);
+    upper = Eigen::VectorXd::Constant(3, 2.0);
+  }
+  int inequality_count() const override { return 1; }
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
+    ++calls;
+    for (Eigen::Index i = 0; i < x.size(); ++i)
+      if (!(x[i] >= -2.0 && x[i] <= 2.0)) ++outside;
+    if (calls >= fault_at_ && fault_ == Fault::throws_error) throw std::runtime_error("toy failure");
+    if (calls >= fault_at_ && fault_ == Fault::throws_int) throw 42;
+    out.f = (x - Eigen::Vector3d(0.9, 0.4, -0.3)).squaredNorm();
+    out.c_ineq.resize(1);
+    out.c_ineq[0] = x.sum() - 1.0;
+    if (fault_ == Fault::nan_half && calls % 2 == 0) out.f = std::numeric_limits<double>::quiet_NaN();
+  }
+  long calls = 0;
+  long outside = 0;
+
+ private:
+  Fault fault_;
+  long fault_at_;
+};
+
+struct Config {
+  std::string label, name;
+  std::vector<std::pair<std::string, std::string>> options;
+};
+
+std::vector<Config> configurations() {
+  std::vector<Config> out;
+  std::set<std::string> seen;
+  auto add = [&](Config c) {
+    std::string key = c.name;
+    for (const auto& [k, v] : c.options) key += " " + k + "=" + v;
+    if (seen.insert(key).second) out.push_back(std::move(c));
+  };
+  for (const auto& e : optimizer_registry().entries()) add({e.name, e.name, {}});
+  const bench::Suite papers = bench::load_suite(std::string(RECEPTUNE_SOURCE_DIR) + "/benchmarks/suites/papers.toml");
+  for (const auto& cell : papers.cells) add({cell.optimizer.label, cell.optimizer.name, cell.optimizer.options});
+  return out;
+}
+
+OptimizationResult solve(const Config& c, Objective& objective, long budget, std::uint64_t seed) {
+  std::unique_ptr<Optimizer> opt = optimizer_registry().create(c.name);
+  for (const auto& [k, v] : c.options) opt->set_option(k, v);
+  RunOptions ro;
+  ro.budget = budget;
+  ro.seed = seed;
+  opt->validate(objective);
+  Tracker gate(objective, ro);
+  return run_optimizer(*opt, gate);
+}
+
+bool in_box(const Eigen::VectorXd& x) { return x.size() == 3 && (x.array().abs() <= 2.0).all(); }
+
+class Conformance : public ::testing::TestWithParam<Config> {};
+
+TEST_P(Conformance, NeverExceedsTheBudgetCountedIndependently) {
+  for (const long budget : {1L, 37L, 200L}) {
+    CountingToy toy;
+    const OptimizationResult r = solve(GetParam(), toy, budget, 1);
+    EXPECT_LE(toy.calls, budget) << r.stop_reason;
+    EXPECT_EQ(toy.calls, r.evaluations) << "the gate counted what the objective saw";
+    EXPECT_EQ(r.cost.evaluations, r.evaluations);
+    EXPECT_EQ(toy.outside, 0) << "a point outside the box reached the objective";
+    if (r.evaluations > 0) EXPECT_TRUE(in_box(r.best));
+    EXPECT_NE(r.status, RunStatus::optimizer_failed) << r.stop_reason;
+  }
+}
+
+TEST_P(Conformance, SameSeedSameRunOtherSeedOtherRun) {
+  CountingToy a, b, c;
+  const OptimizationResult ra = solve(GetParam(), a, 300, 7);
+  const OptimizationResult rb = solve(GetParam(), b, 300, 7);
+  const OptimizationResult rc = solve(GetParam(), c, 300, 8);
+  EXPECT_EQ(ra.best, rb.best);
+  EXPECT_EQ(ra.history, rb.history);
+  EXPECT_EQ(ra.evaluations, rb.evaluations);
+  EXPECT_TRUE(ra.best != rc.best || ra.history != rc.history) << "seeds 7 and 8 gave the same run";
+}
+
+TEST_P(Conformance, SurvivesAThrowingObjectiveAndKeepsTheBest) {
+  for (const CountingToy::Fault fault : {CountingToy::Fault::throws_error, CountingToy::Fault::throws_int}) {
+    CountingToy toy(fault, 30);
+    const OptimizationResult r = solve(GetParam(), toy, 300, 1);
+    EXPECT_EQ(r.status, RunStatus::objective_failed) << r.stop_reason;
+    EXPECT_EQ(r.evaluations, 29) << "every point before the failure was recorded, none after";
+    EXPECT_TRUE(in_box(r.best)) << "the best point found before the failure is kept";
+    EXPECT_TRUE(std::isfinite(r.best_evaluation.f));
+  }
+}
+
+TEST_P(Conformance, SurvivesNanValues) {
+  CountingToy toy(CountingToy::Fault::nan_half);
+  const OptimizationResult r = solve(GetParam(), toy, 200, 1);
+  EXPECT_LE(toy.calls, 200);
+  EXPECT_NE(r.status, RunStatus::optimizer_failed) << r.stop_reason;
+  ASSERT_TRUE(in_box(r.best));
+  EXPECT_TRUE(std::isfinite(r.best_evaluation.f)) << "a NaN point never becomes the best";
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryOptimizer, Conformance, ::testing::ValuesIn(configurations()),
+                         [](const ::testing::TestParamInfo<Config>& info) {
+                           std::string s = info.param.label;
+                           for (char& ch : s)
+                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           return s;
+                         });
+
+}  // namespace
+}  // namespace receptune
