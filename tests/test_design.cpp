@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <sys/wait.h>
 
 #include <receptune/design.hpp>
 #include <receptune/registry.hpp>
@@ -234,3 +235,25 @@ TEST(Design, F2RequiresTheLeftmostCrossingOnTheCircle) {
   v.nyquist.gain_margins_db = {20.0 * std::log10(1.0 / 0.3)};
   EXPECT_EQ(check_constraints(v, f), "");
 }
+
+namespace {
+// Hostile set-ups end in one clear line before any search: an --initial point outside the search
+// box, and a population no machine can hold (range-checked instead of std::bad_alloc).
+TEST(Design, InitialOutsideTheBoxAndHugePopulationsAreOneLineErrors) {
+  const std::string err = ::testing::TempDir() + "/receptune_initial_err.txt";
+  const std::string base = std::string(RECEPTUNE_BINARY) + " design mass_spring_1dof --controller RE --no-plots --out " +
+                           ::testing::TempDir() + "/receptune_initial";
+  for (const std::string& args : {std::string(" --initial 100,100"), std::string(" --option population=1000000000")}) {
+    const int status = std::system((base + args + " >/dev/null 2>" + err).c_str());
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_NE(WEXITSTATUS(status), 0) << args;
+    std::ifstream f(err);
+    std::string line, rest;
+    std::getline(f, line);
+    EXPECT_FALSE(std::getline(f, rest)) << "more than one line: " << rest;
+    EXPECT_NE(line.find(args.find("initial") != std::string::npos ? "outside the search box" : "population"),
+              std::string::npos)
+        << line;
+  }
+}
+}  // namespace
