@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include <receptune/bench/requests.hpp>
 #include <receptune/registry.hpp>
 
 namespace receptune::cli {
@@ -93,10 +94,7 @@ Setup make_setup(const Args& args) {
   s.problem = load_problem(args.positional[0]);
   s.controller = std::shared_ptr<const Controller>(controller_registry().create(*name));
   s.loop = std::make_shared<Loop>(s.problem.plant, s.controller, s.problem.delay);
-  if (auto ms = args.number("ms")) {
-    if (*ms <= 1.0) throw Error("--ms must be > 1 (got " + std::to_string(*ms) + ")");
-    s.problem.ms = *ms;
-  }
+  bench::apply_ms_target(s.problem, args.number("ms"));
   return s;
 }
 
@@ -110,10 +108,7 @@ Eigen::VectorXd gains_from_args(const Args& args, const Loop& loop) {
 }
 
 DerivativeOn derivative_on_from_args(const Args& args) {
-  std::string v = args.get_or("derivative-on", "measurement");
-  if (v == "measurement") return DerivativeOn::Measurement;
-  if (v == "error") return DerivativeOn::Error;
-  throw Error("--derivative-on must be 'measurement' or 'error' (got '" + v + "')");
+  return bench::derivative_on_from_string(args.get_or("derivative-on", "measurement"));
 }
 
 std::vector<Command>& commands() {

@@ -7,6 +7,7 @@
 
 #include "cli.hpp"
 #include "report.hpp"
+#include <receptune/bench/requests.hpp>
 
 namespace receptune::cli {
 namespace {
@@ -37,27 +38,17 @@ int run_analyze(const std::vector<std::string>& argv) {
                       {"json", "full-horizon"});
   Setup s = make_setup(a);
   Eigen::VectorXd theta = gains_from_args(a, *s.loop);
-  VerificationOptions vo;
-  vo.derivative_on = derivative_on_from_args(a);
-  if (auto h = a.number("horizon")) {
-    if (*h <= 0) throw Error("--horizon must be > 0");
-    vo.horizon = *h;
-  }
-  vo.scenario = a.get_or("scenario", "");
-  if (auto nf = a.number("noise-filter")) {
-    if (!(*nf > 1.0)) throw Error("--noise-filter must be > 1");
-    vo.noise_filter = *nf;
-  }
+  bench::AnalysisRequest r;
+  r.derivative_on = a.get_or("derivative-on", "measurement");
+  r.horizon = a.number("horizon");
+  r.scenario = a.get_or("scenario", "");
+  r.noise_filter = a.number("noise-filter");
+  VerificationOptions vo = bench::verification_options(r);
   if (a.has("plots")) vo.nyquist.keep_curve = true;
   Verification v = verify(s.problem, *s.loop, theta, vo);
   if (auto dir = a.get("plots")) write_analysis_pictures(*dir, s, theta, v, vo, a.has("full-horizon"));
   if (a.has("json")) {
-    nlohmann::json j = verification_json(v);
-    j["problem"] = s.problem.name;
-    j["controller"] = s.controller->name();
-    j["parameter_names"] = s.loop->parameter_names();
-    j["gains"] = std::vector<double>(theta.data(), theta.data() + theta.size());
-    std::cout << j.dump(2) << "\n";
+    std::cout << bench::analysis_json(s.problem, *s.loop, theta, v).dump(2) << "\n";
   } else {
     std::cout << "problem " << s.problem.name << ", controller " << s.controller->name() << ", delay "
               << s.problem.delay << " s\n";

@@ -6,6 +6,7 @@
 
 #include "cli.hpp"
 #include "design_setup.hpp"
+#include <receptune/bench/requests.hpp>
 #include "report.hpp"
 #include <receptune/report_pictures.hpp>
 
@@ -36,7 +37,6 @@ int run_design_cmd(const std::vector<std::string>& argv) {
                        "min-damping", "max-effort", "noise-gain", "noise-filter"},
                       {"json", "no-plots", "quiet", "full-horizon"});
   Setup s = make_setup(a);
-  DesignText text = design_text_from_problem(s.problem);
   DesignText cli;
   auto put = [&](const char* opt, const char* key) {
     if (auto v = a.get(opt)) cli.values[key] = *v;
@@ -63,17 +63,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
     if (eq == std::string::npos || eq == 0) throw Error("--option expects key=value (got '" + kv + "')");
     cli.optimizer_options.push_back({"option." + kv.substr(0, eq), kv.substr(eq + 1)});
   }
-  merge(text, cli);
-  // Flags that the chosen formulation would ignore are errors, as they are in a bench suite.
-  {
-    const auto f = text.values.find("formulation");
-    const FormulationKind kind = f == text.values.end() ? FormulationOptions{}.kind : formulation_from_string(f->second);
-    if (cli.values.count("objective") && (kind == FormulationKind::F1 || kind == FormulationKind::F2))
-      throw Error("--objective: " + to_string(kind) + " minimises the tangency measure h and takes no objective");
-    if (cli.values.count("alpha") && kind != FormulationKind::F4)
-      throw Error("--alpha is the weight of F4 (alpha h + (1 - alpha) IAE); " + to_string(kind) + " has none");
-  }
-  DesignSpec spec = make_design_spec(s.problem, *s.loop, text);
+  DesignSpec spec = bench::design_spec_with_overrides(s.problem, *s.loop, cli);
   if (auto init = a.get("initial")) {
     std::vector<double> v = parse_number_list(*init, "--initial");
     spec.initial = Eigen::Map<Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));

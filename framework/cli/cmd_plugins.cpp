@@ -2,27 +2,14 @@
 // (with their options and defaults), built-in or loaded from plugin libraries.
 #include <iostream>
 
-#include <nlohmann/json.hpp>
-
 #include "cli.hpp"
-#include <receptune/controller.hpp>
-#include <receptune/optimizer.hpp>
+#include <receptune/bench/requests.hpp>
 #include <receptune/plugin_loader.hpp>
-#include <receptune/registry.hpp>
 
 namespace receptune::cli {
 namespace {
 
-// Gains of a structure in the order --gains takes them, shown for a 2-DOF plant, and whether
-// their number grows with the DOF count (RE/RD: f1..fn, g1..gn).
-struct GainList {
-  std::vector<std::string> two_dof;
-  bool per_dof;
-};
-
-GainList gain_list(const Controller& c) {
-  return {c.parameter_names(2), c.parameter_names(2).size() != c.parameter_names(1).size()};
-}
+using bench::plugins_json;
 
 std::string joined(const std::vector<std::string>& v) {
   std::string s;
@@ -33,29 +20,7 @@ std::string joined(const std::vector<std::string>& v) {
 int run_plugins(const std::vector<std::string>& argv) {
   Args a = parse_args(argv, {}, {"json"});
   if (!a.positional.empty()) throw Error("plugins takes no arguments");
-  nlohmann::json out = {{"controllers", nlohmann::json::array()}, {"optimizers", nlohmann::json::array()}};
-  for (const auto& e : controller_registry().entries()) {
-    const std::unique_ptr<Controller> c = e.make();
-    const GainList g = gain_list(*c);
-    out["controllers"].push_back({{"name", e.name},
-                                  {"description", e.description},
-                                  {"origin", e.origin},
-                                  {"feedback", c->feedback() == Feedback::State ? "state" : "output"},
-                                  {"gains_for_2_dof", g.two_dof},
-                                  {"gains_per_dof", g.per_dof},
-                                  {"linear_in_gains", c->linear_in_gains()},
-                                  {"neutral", c->neutral()}});
-  }
-  for (const auto& e : optimizer_registry().entries()) {
-    const std::unique_ptr<Optimizer> o = e.make();
-    out["optimizers"].push_back({{"name", e.name},
-                                 {"description", e.description},
-                                 {"origin", e.origin},
-                                 {"uses_gradients", o->uses_gradients()},
-                                 {"uses_constraints", o->uses_constraints()},
-                                 {"options", o->options()}});
-  }
-  out["plugin_libraries"] = loaded_plugins();
+  const nlohmann::json out = plugins_json();
   if (a.has("json")) {
     std::cout << out.dump(2) << "\n";
     return 0;

@@ -5,10 +5,8 @@
 #include <iomanip>
 #include <iostream>
 
-#include <nlohmann/json.hpp>
-
 #include "cli.hpp"
-#include <receptune/simulation.hpp>
+#include <receptune/bench/requests.hpp>
 
 namespace receptune::cli {
 namespace {
@@ -36,28 +34,20 @@ int run_simulate(const std::vector<std::string>& argv) {
                       {"json"});
   Setup s = make_setup(a);
   const Eigen::VectorXd theta = gains_from_args(a, *s.loop);
-  const Scenario sc = a.has("scenario") ? scenario_from_string(*a.get("scenario")) : default_scenario(*s.controller);
-  check_scenario(*s.controller, sc);
-  SimulationOptions o = simulation_options_for(s.problem, sc);
-  o.derivative_on = derivative_on_from_args(a);
-  if (auto h = a.number("horizon")) {
-    if (!(*h > 0)) throw Error("--horizon must be > 0");
-    o.horizon = *h;
-  }
-  if (auto m = a.integer("steps-per-delay")) {
-    if (*m < 1 || *m > 1000000) throw Error("--steps-per-delay must be in 1..1000000");
-    o.steps_per_delay = static_cast<int>(*m);
-  }
+  bench::SimulationRequest r;
+  r.scenario = a.get_or("scenario", "");
+  r.derivative_on = a.get_or("derivative-on", "measurement");
+  r.horizon = a.number("horizon");
+  r.steps_per_delay = a.integer("steps-per-delay");
   if (auto row = a.get("output-row")) {
     const std::vector<double> v = parse_number_list(*row, "--output-row");
-    o.output_row = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+    r.output_row = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
   }
   const auto csv = a.get("csv");
-  o.record = csv.has_value();
-  if (auto e = a.integer("record-every")) {
-    if (*e < 1 || *e > 1000000000L) throw Error("--record-every must be an integer in [1, 1e9]");
-    o.record_every = static_cast<int>(*e);
-  }
+  r.record = csv.has_value();
+  r.record_every = a.integer("record-every");
+  const SimulationOptions o = bench::simulation_options(s.problem, *s.controller, r);
+  const Scenario sc = o.scenario;
   Simulator sim(*s.loop, o);
   const SimulationResult res = sim.simulate(theta);
   const TimeIndices& ix = res.indices;
@@ -65,36 +55,8 @@ int run_simulate(const std::vector<std::string>& argv) {
   if (csv) write_csv(*csv, *res.series, n);
 
   if (a.has("json")) {
-    nlohmann::json j;
-    j["problem"] = s.problem.name;
-    j["controller"] = s.controller->name();
-    j["parameter_names"] = s.loop->parameter_names();
-    j["gains"] = std::vector<double>(theta.data(), theta.data() + theta.size());
-    j["scenario"] = to_string(sc);
-    j["derivative_on"] = o.derivative_on == DerivativeOn::Error ? "error" : "measurement";
-    j["horizon"] = o.horizon;
-    j["step"] = res.step;
-    j["steps_per_delay"] = res.steps_per_delay;
-    j["iae"] = ix.iae;
-    j["ise"] = ix.ise;
-    j["itae"] = ix.itae;
-    j["itse"] = ix.itse;
-    j["overshoot"] = ix.overshoot;
-    j["settling_time"] = ix.settling_time;
-    j["settled"] = ix.settled;
-    j["peak_control"] = ix.peak_control;
-    j["peak_output"] = ix.peak_output;
-    j["final_value"] = ix.final_value;
-    j["steady_state_error"] = ix.steady_state_error;
-    j["impulsive_control"] = ix.impulsive_control;
-    j["diverged"] = ix.diverged;
-    j["stop_time"] = ix.stop_time;
+    nlohmann::json j = bench::simulation_json(s.problem, *s.loop, theta, o, res);
     if (csv) j["csv"] = *csv;
-    if (res.series) {
-      nlohmann::json imp = nlohmann::json::array();
-      for (const auto& i : res.series->impulses) imp.push_back({{"t", i.t}, {"delta", i.delta}, {"delta_prime", i.delta_prime}});
-      j["impulses"] = imp;
-    }
     std::cout << j.dump(2) << "\n";
     return 0;
   }

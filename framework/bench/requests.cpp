@@ -1,0 +1,148 @@
+#include <receptune/bench/requests.hpp>
+
+#include <receptune/controller.hpp>
+#include <receptune/error.hpp>
+#include <receptune/optimizer.hpp>
+#include <receptune/plugin_loader.hpp>
+#include <receptune/registry.hpp>
+
+namespace receptune::bench {
+
+DerivativeOn derivative_on_from_string(const std::string& v) {
+  if (v == "measurement") return DerivativeOn::Measurement;
+  if (v == "error") return DerivativeOn::Error;
+  throw Error("--derivative-on must be 'measurement' or 'error' (got '" + v + "')");
+}
+
+void apply_ms_target(Problem& problem, std::optional<double> ms) {
+  if (!ms) return;
+  if (!(*ms > 1.0)) throw Error("--ms must be > 1 (got " + std::to_string(*ms) + ")");
+  problem.ms = *ms;
+}
+
+VerificationOptions verification_options(const AnalysisRequest& r) {
+  VerificationOptions vo;
+  vo.derivative_on = derivative_on_from_string(r.derivative_on);
+  if (r.horizon) {
+    if (!(*r.horizon > 0)) throw Error("--horizon must be > 0");
+    vo.horizon = *r.horizon;
+  }
+  vo.scenario = r.scenario;
+  if (r.noise_filter) {
+    if (!(*r.noise_filter > 1.0)) throw Error("--noise-filter must be > 1");
+    vo.noise_filter = *r.noise_filter;
+  }
+  return vo;
+}
+
+namespace {
+nlohmann::json gains_record(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta) {
+  return {{"problem", problem.name},
+          {"controller", loop.controller().name()},
+          {"parameter_names", loop.parameter_names()},
+          {"gains", std::vector<double>(theta.data(), theta.data() + theta.size())}};
+}
+}  // namespace
+
+nlohmann::json analysis_json(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
+                             const Verification& v) {
+  nlohmann::json j = verification_json(v);
+  j.update(gains_record(problem, loop, theta));
+  return j;
+}
+
+SimulationOptions simulation_options(const Problem& problem, const Controller& controller, const SimulationRequest& r) {
+  const Scenario sc = !r.scenario.empty() ? scenario_from_string(r.scenario) : default_scenario(controller);
+  check_scenario(controller, sc);
+  SimulationOptions o = simulation_options_for(problem, sc);
+  o.derivative_on = derivative_on_from_string(r.derivative_on);
+  if (r.horizon) {
+    if (!(*r.horizon > 0)) throw Error("--horizon must be > 0");
+    o.horizon = *r.horizon;
+  }
+  if (r.steps_per_delay) {
+    if (*r.steps_per_delay < 1 || *r.steps_per_delay > 1000000) throw Error("--steps-per-delay must be in 1..1000000");
+    o.steps_per_delay = static_cast<int>(*r.steps_per_delay);
+  }
+  if (r.output_row) o.output_row = *r.output_row;
+  o.record = r.record;
+  if (r.record_every) {
+    if (*r.record_every < 1 || *r.record_every > 1000000000L) throw Error("--record-every must be an integer in [1, 1e9]");
+    o.record_every = static_cast<int>(*r.record_every);
+  }
+  return o;
+}
+
+nlohmann::json simulation_json(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
+                               const SimulationOptions& o, const SimulationResult& res) {
+  const TimeIndices& ix = res.indices;
+  nlohmann::json j = gains_record(problem, loop, theta);
+  j["scenario"] = to_string(o.scenario);
+  j["derivative_on"] = o.derivative_on == DerivativeOn::Error ? "error" : "measurement";
+  j["horizon"] = o.horizon;
+  j["step"] = res.step;
+  j["steps_per_delay"] = res.steps_per_delay;
+  j["iae"] = ix.iae;
+  j["ise"] = ix.ise;
+  j["itae"] = ix.itae;
+  j["itse"] = ix.itse;
+  j["overshoot"] = ix.overshoot;
+  j["settling_time"] = ix.settling_time;
+  j["settled"] = ix.settled;
+  j["peak_control"] = ix.peak_control;
+  j["peak_output"] = ix.peak_output;
+  j["final_value"] = ix.final_value;
+  j["steady_state_error"] = ix.steady_state_error;
+  j["impulsive_control"] = ix.impulsive_control;
+  j["diverged"] = ix.diverged;
+  j["stop_time"] = ix.stop_time;
+  if (res.series) {
+    nlohmann::json imp = nlohmann::json::array();
+    for (const auto& i : res.series->impulses) imp.push_back({{"t", i.t}, {"delta", i.delta}, {"delta_prime", i.delta_prime}});
+    j["impulses"] = imp;
+  }
+  return j;
+}
+
+DesignSpec design_spec_with_overrides(const Problem& problem, const Loop& loop, const DesignText& overrides) {
+  DesignText text = design_text_from_problem(problem);
+  merge(text, overrides);
+  const auto f = text.values.find("formulation");
+  const FormulationKind kind = f == text.values.end() ? FormulationOptions{}.kind : formulation_from_string(f->second);
+  if (overrides.values.count("objective") && (kind == FormulationKind::F1 || kind == FormulationKind::F2))
+    throw Error("--objective: " + to_string(kind) + " minimises the tangency measure h and takes no objective");
+  if (overrides.values.count("alpha") && kind != FormulationKind::F4)
+    throw Error("--alpha is the weight of F4 (alpha h + (1 - alpha) IAE); " + to_string(kind) + " has none");
+  return make_design_spec(problem, loop, text);
+}
+
+nlohmann::json plugins_json() {
+  nlohmann::json out = {{"controllers", nlohmann::json::array()}, {"optimizers", nlohmann::json::array()}};
+  for (const auto& e : controller_registry().entries()) {
+    const std::unique_ptr<Controller> c = e.make();
+    // Gains in the order --gains takes them, shown for a 2-DOF plant, and whether their number
+    // grows with the DOF count (RE/RD: f1..fn, g1..gn).
+    const std::vector<std::string> two_dof = c->parameter_names(2);
+    out["controllers"].push_back({{"name", e.name},
+                                  {"description", e.description},
+                                  {"origin", e.origin},
+                                  {"feedback", c->feedback() == Feedback::State ? "state" : "output"},
+                                  {"gains_for_2_dof", two_dof},
+                                  {"gains_per_dof", two_dof.size() != c->parameter_names(1).size()},
+                                  {"linear_in_gains", c->linear_in_gains()},
+                                  {"neutral", c->neutral()}});
+  }
+  for (const auto& e : optimizer_registry().entries()) {
+    const std::unique_ptr<Optimizer> o = e.make();
+    out["optimizers"].push_back({{"name", e.name},
+                                 {"description", e.description},
+                                 {"origin", e.origin},
+                                 {"uses_gradients", o->uses_gradients()},
+                                 {"uses_constraints", o->uses_constraints()},
+                                 {"options", o->options()}});
+  }
+  out["plugin_libraries"] = loaded_plugins();
+  return out;
+}
+
+}  // namespace receptune::bench

@@ -1,0 +1,65 @@
+# The `receptune` Python module (docs/python.md): a pybind11 extension `receptune._receptune`
+# plus the pure-Python package around it. Built when Python 3 (interpreter and development
+# files) and pybind11 are found; -DRECEPTUNE_BUILD_PYTHON=OFF turns it off.
+#
+# Which Python: Debian's /usr/bin/python3 when it exists (that is the interpreter the Debian
+# packages python3-dev, python3-pybind11, python3-numpy and python3-pytest belong to, and the one a
+# pyenv or conda python earlier on PATH would hide); -DPython_EXECUTABLE=/path/to/python3 chooses
+# another one (it then needs numpy, and pytest for the tests).
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter the receptune module is built for")
+endif()
+find_package(Python 3.8 COMPONENTS Interpreter Development.Module)
+if(Python_FOUND)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.6 CONFIG QUIET)
+endif()
+if(NOT Python_FOUND OR NOT pybind11_FOUND)
+  message(STATUS "receptune Python module: not built (needs Python 3 development files and pybind11; "
+                 "Debian: python3-dev python3-pybind11 pybind11-dev)")
+  return()
+endif()
+message(STATUS "receptune Python module: built for ${Python_EXECUTABLE} (Python ${Python_VERSION})")
+
+# The package in the build tree: PYTHONPATH=<build>/python makes `import receptune` work.
+set(RECEPTUNE_PYTHON_BUILD_DIR ${PROJECT_BINARY_DIR}/python/receptune)
+pybind11_add_module(_receptune MODULE src/module.cpp)
+target_link_libraries(_receptune PRIVATE framework receptune_bench builtin_controllers builtin_optimizers nlohmann_json::nlohmann_json)
+target_include_directories(_receptune PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
+target_compile_options(_receptune PRIVATE -Wall -Wextra)
+set_target_properties(_receptune PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${RECEPTUNE_PYTHON_BUILD_DIR})
+set(RECEPTUNE_PYTHON_FILES __init__.py __init__.pyi py.typed)
+foreach(f ${RECEPTUNE_PYTHON_FILES})
+  configure_file(receptune/${f} ${RECEPTUNE_PYTHON_BUILD_DIR}/${f} COPYONLY)
+endforeach()
+
+# Installed into <prefix>/<RECEPTUNE_PYTHON_INSTALL_DIR>/receptune, finding libreceptune.so in
+# <prefix>/lib through its RPATH: PYTHONPATH=<prefix>/lib/python3.X/site-packages python3 -c "import receptune".
+include(GNUInstallDirs)
+set(RECEPTUNE_PYTHON_INSTALL_DIR "${CMAKE_INSTALL_LIBDIR}/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/site-packages"
+    CACHE STRING "Where cmake --install puts the receptune Python package (relative to the prefix)")
+file(RELATIVE_PATH _py_to_lib ${CMAKE_INSTALL_PREFIX}/${RECEPTUNE_PYTHON_INSTALL_DIR}/receptune
+     ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR})
+set_property(TARGET _receptune PROPERTY INSTALL_RPATH "$ORIGIN/${_py_to_lib}")
+install(TARGETS _receptune LIBRARY DESTINATION ${RECEPTUNE_PYTHON_INSTALL_DIR}/receptune)
+foreach(f ${RECEPTUNE_PYTHON_FILES})
+  install(FILES receptune/${f} DESTINATION ${RECEPTUNE_PYTHON_INSTALL_DIR}/receptune)
+endforeach()
+
+# pytest suites (tests/python), run by ctest with the build-tree package on PYTHONPATH.
+if(RECEPTUNE_BUILD_TESTS)
+  execute_process(COMMAND ${Python_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE _pytest_missing
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(_pytest_missing)
+    message(STATUS "receptune Python tests: not run (${Python_EXECUTABLE} lacks pytest or numpy; Debian: python3-pytest python3-numpy)")
+  else()
+    file(GLOB RECEPTUNE_PYTHON_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/python/test_*.py)
+    foreach(t ${RECEPTUNE_PYTHON_TESTS})
+      get_filename_component(name ${t} NAME_WE)
+      add_test(NAME python_${name}
+               COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t})
+      set_tests_properties(python_${name} PROPERTIES TIMEOUT 300
+        ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${PROJECT_BINARY_DIR}/python;RECEPTUNE_BINARY=$<TARGET_FILE:receptune>;RECEPTUNE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+    endforeach()
+  endif()
+endif()

@@ -1,0 +1,467 @@
+// The `receptune._receptune` extension (docs/python.md): the library's analysis, simulation and
+// design behind Python functions. The JSON records are built by the same library functions as the
+// CLI's --json output (receptune/bench/requests.hpp, receptune/bench/design_text.hpp), so the dicts
+// have the CLI's keys by construction. Every receptune::Error reaches Python as receptune.Error (a
+// ValueError) with the CLI's one-line message; long computations run without the GIL.
+#include <pybind11/complex.h>
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <receptune/bench/design_text.hpp>
+#include <receptune/bench/requests.hpp>
+#include <receptune/matrix_plant.hpp>
+#include <receptune/plugin_loader.hpp>
+#include <receptune/registry.hpp>
+
+#include "number_text.hpp"
+
+namespace py = pybind11;
+using namespace receptune;
+using namespace receptune::bench;
+
+namespace {
+
+// ---------------------------------------------------------------- JSON -> Python
+// Non-finite numbers become None, as they do in the CLI's JSON text (JSON has no inf/NaN).
+py::object to_python(const nlohmann::json& j) {
+  switch (j.type()) {
+    case nlohmann::json::value_t::null: return py::none();
+    case nlohmann::json::value_t::boolean: return py::bool_(j.get<bool>());
+    case nlohmann::json::value_t::number_integer: return py::int_(j.get<long long>());
+    case nlohmann::json::value_t::number_unsigned: return py::int_(j.get<unsigned long long>());
+    case nlohmann::json::value_t::number_float: {
+      const double x = j.get<double>();
+      return std::isfinite(x) ? py::object(py::float_(x)) : py::object(py::none());
+    }
+    case nlohmann::json::value_t::string: return py::str(j.get<std::string>());
+    case nlohmann::json::value_t::array: {
+      py::list l;
+      for (const auto& e : j) l.append(to_python(e));
+      return std::move(l);
+    }
+    case nlohmann::json::value_t::object: {
+      py::dict d;
+      for (const auto& [k, v] : j.items()) d[py::str(k)] = to_python(v);
+      return std::move(d);
+    }
+    default: return py::none();
+  }
+}
+
+py::array_t<double> to_numpy(const Eigen::VectorXd& v) {
+  py::array_t<double> a(v.size());
+  std::copy(v.data(), v.data() + v.size(), a.mutable_data());
+  return a;
+}
+py::array_t<double> to_numpy(const std::vector<double>& v) {
+  py::array_t<double> a(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+py::array_t<double> to_numpy(const Eigen::MatrixXd& m) {
+  py::array_t<double> a({m.rows(), m.cols()});
+  auto r = a.mutable_unchecked<2>();
+  for (Eigen::Index i = 0; i < m.rows(); ++i)
+    for (Eigen::Index k = 0; k < m.cols(); ++k) r(i, k) = m(i, k);
+  return a;
+}
+py::array_t<double> rows_to_numpy(const std::vector<Eigen::VectorXd>& rows, int n) {
+  py::array_t<double> a({static_cast<py::ssize_t>(rows.size()), static_cast<py::ssize_t>(n)});
+  auto r = a.mutable_unchecked<2>();
+  for (size_t i = 0; i < rows.size(); ++i)
+    for (int k = 0; k < n; ++k) r(static_cast<py::ssize_t>(i), k) = rows[i][k];
+  return a;
+}
+
+// ---------------------------------------------------------------- Python -> C++
+// A 1-D array of finite or non-finite floats from any sequence; wrong shapes are an Error.
+Eigen::VectorXd vector_from(const py::handle& obj, const std::string& what) {
+  if (obj.is_none()) throw Error(what + ": expected a sequence of numbers, got None");
+  if (py::isinstance<py::str>(obj) || py::isinstance<py::bytes>(obj))
+    throw Error(what + ": expected a sequence of numbers, got a string");
+  // Lists and tuples are read without numpy (so that analyze works where numpy is missing).
+  if (py::isinstance<py::list>(obj) || py::isinstance<py::tuple>(obj)) {
+    const py::sequence seq = py::reinterpret_borrow<py::sequence>(obj);
+    Eigen::VectorXd v(static_cast<Eigen::Index>(seq.size()));
+    for (size_t i = 0; i < seq.size(); ++i) {
+      const py::object e = seq[i];
+      if (py::isinstance<py::float_>(e) || py::isinstance<py::int_>(e)) {
+        if (py::isinstance<py::bool_>(e)) throw Error(what + ": entry " + std::to_string(i + 1) + " is a bool, not a number");
+        v[static_cast<Eigen::Index>(i)] = e.cast<double>();
+      } else if (py::isinstance<py::list>(e) || py::isinstance<py::tuple>(e)) {
+        throw Error(what + ": expected a 1-D sequence of numbers, got a nested sequence");
+      } else if (py::hasattr(e, "__float__") && !py::isinstance<py::str>(e)) {
+        v[static_cast<Eigen::Index>(i)] = py::float_(e).cast<double>();  // numpy scalars
+      } else {
+        throw Error(what + ": entry " + std::to_string(i + 1) + " is not a number");
+      }
+    }
+    return v;
+  }
+  py::array_t<double, py::array::c_style | py::array::forcecast> a;
+  try {
+    a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(obj);
+  } catch (const py::error_already_set&) {
+  }
+  if (!a) {
+    PyErr_Clear();
+    throw Error(what + ": expected a sequence of numbers");
+  }
+  if (a.ndim() == 0) throw Error(what + ": expected a 1-D sequence of numbers, got a scalar");
+  if (a.ndim() != 1) throw Error(what + ": expected a 1-D sequence of numbers, got an array of " + std::to_string(a.ndim()) + " dimensions");
+  Eigen::VectorXd v(a.shape(0));
+  std::copy(a.data(), a.data() + a.shape(0), v.data());
+  return v;
+}
+
+Eigen::VectorXd finite_vector_from(const py::handle& obj, const std::string& what) {
+  Eigen::VectorXd v = vector_from(obj, what);
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i])) throw Error(what + ": entry " + std::to_string(i + 1) + " is not a finite number");
+  return v;
+}
+
+std::optional<double> optional_number(const py::object& o, const std::string& what) {
+  if (o.is_none()) return std::nullopt;
+  if (py::isinstance<py::bool_>(o) || !(py::isinstance<py::float_>(o) || py::isinstance<py::int_>(o)))
+    throw Error(what + ": expected a number");
+  const double x = o.cast<double>();
+  if (!std::isfinite(x)) throw Error(what + ": '" + py::str(o).cast<std::string>() + "' is not a finite number");
+  return x;
+}
+
+std::optional<long> optional_integer(const py::object& o, const std::string& what) {
+  if (o.is_none()) return std::nullopt;
+  if (py::isinstance<py::bool_>(o) || !py::isinstance<py::int_>(o)) throw Error(what + ": expected an integer");
+  try {
+    return o.cast<long>();
+  } catch (const py::cast_error&) {
+    throw Error(what + ": '" + py::str(o).cast<std::string>() + "' is out of range");
+  }
+}
+
+// A Python value as the text a design option takes (the same text the CLI would pass).
+std::string option_text(const py::handle& v, const std::string& key) {
+  if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
+  if (py::isinstance<py::int_>(v)) return py::str(v).cast<std::string>();
+  if (py::isinstance<py::float_>(v)) {
+    const double x = v.cast<double>();
+    if (!std::isfinite(x)) throw Error(key + ": '" + py::str(v).cast<std::string>() + "' is not a finite number");
+    return receptune::detail::exact_number(x);
+  }
+  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+  throw Error(key + ": expected a number or a string, got " + py::str(v.get_type().attr("__name__")).cast<std::string>());
+}
+
+// ---------------------------------------------------------------- the problem
+// A loaded problem, shared (immutable) between the Python object and every computation.
+struct PyProblem {
+  std::shared_ptr<const Problem> p;
+};
+
+std::shared_ptr<const Problem> problem_from(const py::object& o) {
+  if (py::isinstance<PyProblem>(o)) return o.cast<const PyProblem&>().p;
+  if (py::isinstance<py::str>(o)) return std::make_shared<const Problem>(load_problem(o.cast<std::string>()));
+  if (py::hasattr(o, "__fspath__")) return std::make_shared<const Problem>(load_problem(py::str(o).cast<std::string>()));
+  throw Error("problem: expected a receptune.Problem, a bundled problem's name or a problem file's path");
+}
+
+const MatrixPlant* matrix_plant(const Problem& p) { return dynamic_cast<const MatrixPlant*>(p.plant.get()); }
+
+py::object matrix_or_none(const Problem& p, Eigen::MatrixXd MatrixPlantData::*field) {
+  const MatrixPlant* mp = matrix_plant(p);
+  if (!mp) return py::none();
+  return to_numpy(mp->data().*field);
+}
+py::object vector_or_none(const Problem& p, Eigen::VectorXd MatrixPlantData::*field) {
+  const MatrixPlant* mp = matrix_plant(p);
+  if (!mp) return py::none();
+  return to_numpy(mp->data().*field);
+}
+
+// Frequencies from a scalar or a 1-D sequence: (values, was_scalar).
+std::pair<Eigen::VectorXd, bool> frequencies_from(const py::object& w) {
+  if (py::isinstance<py::float_>(w) || py::isinstance<py::int_>(w)) {
+    Eigen::VectorXd v(1);
+    v[0] = w.cast<double>();
+    if (!std::isfinite(v[0])) throw Error("w: frequencies must be finite");
+    return {v, true};
+  }
+  Eigen::VectorXd v = vector_from(w, "w");
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i])) throw Error("w: frequencies must be finite (entry " + std::to_string(i + 1) + ")");
+  return {v, false};
+}
+
+// ---------------------------------------------------------------- loops
+struct Setup {
+  Problem problem;  // a copy: the Ms target may be overridden per call
+  std::shared_ptr<const Controller> controller;
+  std::shared_ptr<Loop> loop;
+};
+
+Setup make_setup(const py::object& problem, const std::string& controller, std::optional<double> ms = std::nullopt) {
+  Setup s;
+  s.problem = *problem_from(problem);
+  s.controller = std::shared_ptr<const Controller>(controller_registry().create(controller));
+  s.loop = std::make_shared<Loop>(s.problem.plant, s.controller, s.problem.delay);
+  apply_ms_target(s.problem, ms);
+  return s;
+}
+
+Eigen::VectorXd gains_from(const py::object& gains, const Loop& loop) {
+  Eigen::VectorXd theta = vector_from(gains, "gains");
+  loop.check_gains(theta);
+  return theta;
+}
+
+// ---------------------------------------------------------------- API
+py::dict analyze(const py::object& problem, const std::string& controller, const py::object& gains,
+                 const py::object& ms, const std::string& derivative_on, const py::object& horizon,
+                 const py::object& scenario, const py::object& noise_filter) {
+  Setup s = make_setup(problem, controller, optional_number(ms, "ms"));
+  const Eigen::VectorXd theta = gains_from(gains, *s.loop);
+  AnalysisRequest r;
+  r.derivative_on = derivative_on;
+  r.horizon = optional_number(horizon, "horizon");
+  r.scenario = scenario.is_none() ? "" : scenario.cast<std::string>();
+  r.noise_filter = optional_number(noise_filter, "noise_filter");
+  const VerificationOptions vo = verification_options(r);
+  nlohmann::json j;
+  {
+    py::gil_scoped_release release;
+    j = analysis_json(s.problem, *s.loop, theta, verify(s.problem, *s.loop, theta, vo));
+  }
+  return to_python(j);
+}
+
+py::object loop_frequency_response(const py::object& problem, const std::string& controller,
+                                                          const py::object& gains, const py::object& w) {
+  Setup s = make_setup(problem, controller);
+  const Eigen::VectorXd theta = gains_from(gains, *s.loop);
+  const auto [freq, scalar] = frequencies_from(w);
+  py::array_t<std::complex<double>> out(freq.size());
+  std::complex<double>* o = out.mutable_data();
+  {
+    py::gil_scoped_release release;
+    for (Eigen::Index i = 0; i < freq.size(); ++i) o[i] = s.loop->L(cplx(0.0, freq[i]), theta);
+  }
+  if (scalar) return py::cast(o[0]);
+  return std::move(out);
+}
+
+py::dict simulate(const py::object& problem, const std::string& controller, const py::object& gains,
+                  const py::object& scenario, const py::object& horizon, const std::string& derivative_on,
+                  const py::object& steps_per_delay, const py::object& output_row, const py::object& record_every) {
+  Setup s = make_setup(problem, controller);
+  const Eigen::VectorXd theta = gains_from(gains, *s.loop);
+  SimulationRequest r;
+  r.scenario = scenario.is_none() ? "" : scenario.cast<std::string>();
+  r.derivative_on = derivative_on;
+  r.horizon = optional_number(horizon, "horizon");
+  r.steps_per_delay = optional_integer(steps_per_delay, "steps_per_delay");
+  if (!output_row.is_none()) r.output_row = finite_vector_from(output_row, "output_row");
+  r.record = true;
+  r.record_every = optional_integer(record_every, "record_every");
+  const SimulationOptions o = simulation_options(s.problem, *s.controller, r);
+  SimulationResult res;
+  nlohmann::json j;
+  {
+    py::gil_scoped_release release;
+    Simulator sim(*s.loop, o);
+    res = sim.simulate(theta);
+    j = simulation_json(s.problem, *s.loop, theta, o, res);
+  }
+  py::dict d = to_python(j);
+  if (res.series) {
+    const TimeSeries& ts = *res.series;
+    const int n = s.problem.plant->dofs();
+    d["t"] = to_numpy(ts.t);
+    d["r"] = to_numpy(ts.r);
+    d["y"] = to_numpy(ts.y);
+    d["e"] = to_numpy(ts.e);
+    d["u"] = to_numpy(ts.u);
+    d["w"] = to_numpy(ts.w);
+    d["x"] = rows_to_numpy(ts.x, n);
+    d["xdot"] = rows_to_numpy(ts.xdot, n);
+  }
+  return d;
+}
+
+py::dict design(const py::object& problem, const std::string& controller, const py::object& optimizer,
+                const py::object& formulation, const py::object& objective, const py::object& ms,
+                const py::object& seed, const py::object& budget, const py::object& initial,
+                const py::dict& optimizer_options, const py::dict& options) {
+  Setup s = make_setup(problem, controller);
+  DesignText over;
+  auto put = [&](const char* key, const py::handle& v) {
+    if (!v.is_none()) over.values[key] = option_text(v, key);
+  };
+  put("optimizer", optimizer);
+  put("formulation", formulation);
+  put("objective", objective);
+  put("ms", ms);
+  put("seed", seed);
+  put("budget", budget);
+  for (const auto& [k, v] : options) put(py::str(k).cast<std::string>().c_str(), v);
+  for (const auto& [k, v] : optimizer_options) {
+    const std::string key = py::str(k).cast<std::string>();
+    over.optimizer_options.push_back({"option." + key, option_text(v, key)});
+  }
+  DesignSpec spec = design_spec_with_overrides(s.problem, *s.loop, over);
+  if (!initial.is_none()) spec.initial = finite_vector_from(initial, "initial");
+  nlohmann::json j;
+  {
+    py::gil_scoped_release release;
+    const DesignOutcome out = run_design(s.problem, s.loop, spec);
+    j = design_json(s.problem, *s.loop, spec, out);
+  }
+  py::dict d = to_python(j);
+  for (const char* k : {"gains", "lower", "upper"}) d[k] = to_numpy(finite_vector_from(d[k], k));
+  return d;
+}
+
+py::list controllers(const py::object& problem) {
+  const nlohmann::json all = plugins_json();
+  py::list out;
+  for (const auto& c : all["controllers"]) {
+    py::dict d = to_python(c);
+    const std::string name = c["name"].get<std::string>();
+    std::shared_ptr<const Controller> ctrl(controller_registry().create(name));
+    if (problem.is_none()) {
+      Eigen::VectorXd lo, hi;
+      ctrl->default_bounds(2, lo, hi);
+      d["parameters"] = c["gains_for_2_dof"].get<std::vector<std::string>>();
+      d["lower"] = to_numpy(lo);
+      d["upper"] = to_numpy(hi);
+    } else {
+      const std::shared_ptr<const Problem> p = problem_from(problem);
+      try {
+        auto loop = std::make_shared<Loop>(p->plant, ctrl, p->delay);
+        Eigen::VectorXd lo, hi;
+        search_box(*p, *loop, DesignSpec{}, lo, hi);
+        d["parameters"] = loop->parameter_names();
+        d["lower"] = to_numpy(lo);
+        d["upper"] = to_numpy(hi);
+      } catch (const Error& e) {
+        d["parameters"] = py::none();  // the structure does not fit this plant (RE/RD on measured data)
+        d["lower"] = py::none();
+        d["upper"] = py::none();
+        d["unavailable"] = e.what();
+      }
+    }
+    out.append(d);
+  }
+  return out;
+}
+
+py::list optimizers() { return to_python(plugins_json()["optimizers"]); }
+
+}  // namespace
+
+PYBIND11_MODULE(_receptune, m) {
+  m.doc() = "receptune: robust delayed-feedback controllers from receptances (C++ core).";
+  static py::exception<Error> error(m, "Error", PyExc_ValueError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const Error& e) {
+      error(receptune::detail::one_line(e.what()).c_str());
+    }
+  });
+  m.attr("__version__") = RECEPTUNE_VERSION_STRING;
+
+  py::class_<PyProblem>(m, "Problem", "A design problem loaded from a TOML file (docs/problem-format.md).")
+      .def_property_readonly("name", [](const PyProblem& p) { return p.p->name; })
+      .def_property_readonly("description", [](const PyProblem& p) { return p.p->description; })
+      .def_property_readonly("source_path", [](const PyProblem& p) { return p.p->source_path; })
+      .def_property_readonly("n", [](const PyProblem& p) { return p.p->plant->dofs(); }, "degrees of freedom")
+      .def_property_readonly("delay", [](const PyProblem& p) { return p.p->delay; }, "tau (s)")
+      .def_property_readonly("ms", [](const PyProblem& p) { return p.p->ms; }, "robustness target Ms")
+      .def_property_readonly("M", [](const PyProblem& p) { return matrix_or_none(*p.p, &MatrixPlantData::M); })
+      .def_property_readonly("C", [](const PyProblem& p) { return matrix_or_none(*p.p, &MatrixPlantData::C); })
+      .def_property_readonly("K", [](const PyProblem& p) { return matrix_or_none(*p.p, &MatrixPlantData::K); })
+      .def_property_readonly("b", [](const PyProblem& p) { return vector_or_none(*p.p, &MatrixPlantData::b); })
+      .def_property_readonly("l", [](const PyProblem& p) { return vector_or_none(*p.p, &MatrixPlantData::l); })
+      .def_property_readonly("x0", [](const PyProblem& p) { return to_numpy(p.p->x0); })
+      .def_property_readonly("v0", [](const PyProblem& p) { return to_numpy(p.p->v0); })
+      .def_property_readonly("is_measured", [](const PyProblem& p) { return matrix_plant(*p.p) == nullptr; })
+      .def_property_readonly("published",
+                             [](const PyProblem& p) {
+                               py::list l;
+                               for (const auto& d : p.p->published) {
+                                 py::dict e;
+                                 e["controller"] = d.controller;
+                                 e["label"] = d.label;
+                                 e["gains"] = to_numpy(d.gains);
+                                 e["gain_margin_db"] = d.gain_margin_db ? py::object(py::float_(*d.gain_margin_db)) : py::none();
+                                 l.append(e);
+                               }
+                               return l;
+                             })
+      .def("receptance",
+           [](const PyProblem& p, const py::object& w) -> py::object {
+             const auto [freq, scalar] = frequencies_from(w);
+             const int n = p.p->plant->dofs();
+             py::array_t<std::complex<double>> out({static_cast<py::ssize_t>(freq.size()), static_cast<py::ssize_t>(n)});
+             auto r = out.mutable_unchecked<2>();
+             {
+               py::gil_scoped_release release;
+               for (Eigen::Index i = 0; i < freq.size(); ++i) {
+                 const Eigen::VectorXcd h = p.p->plant->receptance_column(cplx(0.0, freq[i]));
+                 for (int k = 0; k < n; ++k) r(i, k) = h[k];
+               }
+             }
+             if (scalar) return out[py::int_(0)];
+             return std::move(out);
+           },
+           py::arg("w"))
+      .def("output_receptance",
+           [](const PyProblem& p, const py::object& w) -> py::object {
+             const auto [freq, scalar] = frequencies_from(w);
+             py::array_t<std::complex<double>> out(freq.size());
+             std::complex<double>* o = out.mutable_data();
+             {
+               py::gil_scoped_release release;
+               for (Eigen::Index i = 0; i < freq.size(); ++i) o[i] = p.p->plant->output_receptance(cplx(0.0, freq[i]));
+             }
+             if (scalar) return py::cast(o[0]);
+             return std::move(out);
+           },
+           py::arg("w"))
+      .def("__repr__", [](const PyProblem& p) {
+        return "<receptune.Problem '" + p.p->name + "': " + std::to_string(p.p->plant->dofs()) + " DOF, delay " +
+               receptune::detail::exact_number(p.p->delay) + " s, Ms " + receptune::detail::exact_number(p.p->ms) + ">";
+      });
+
+  m.def("load_problem", [](const py::object& name_or_path) { return PyProblem{problem_from(name_or_path)}; },
+        py::arg("name_or_path"));
+  m.def("problems", []() { return bundled_problem_names(); });
+  m.def("load_plugin", [](const std::string& path) { load_plugin(path); }, py::arg("path"));
+  m.def("loaded_plugins", []() { return loaded_plugins(); });
+  m.def("controllers", &controllers, py::arg("problem") = py::none());
+  m.def("optimizers", &optimizers);
+  m.def("analyze", &analyze, py::arg("problem"), py::arg("controller"), py::arg("gains"), py::kw_only(),
+        py::arg("ms") = py::none(), py::arg("derivative_on") = "measurement", py::arg("horizon") = py::none(),
+        py::arg("scenario") = py::none(), py::arg("noise_filter") = py::none());
+  m.def("loop_frequency_response", &loop_frequency_response, py::arg("problem"), py::arg("controller"),
+        py::arg("gains"), py::arg("w"));
+  m.def("simulate", &simulate, py::arg("problem"), py::arg("controller"), py::arg("gains"),
+        py::arg("scenario") = py::none(), py::arg("horizon") = py::none(), py::kw_only(),
+        py::arg("derivative_on") = "measurement", py::arg("steps_per_delay") = py::none(),
+        py::arg("output_row") = py::none(), py::arg("record_every") = py::none());
+  m.def("design", &design, py::arg("problem"), py::arg("controller"), py::arg("optimizer") = py::none(),
+        py::arg("formulation") = py::none(), py::arg("objective") = py::none(), py::arg("ms") = py::none(),
+        py::arg("seed") = py::none(), py::arg("budget") = py::none(), py::arg("initial") = py::none(),
+        py::arg("optimizer_options") = py::dict(), py::arg("options") = py::dict());
+
+  // The CLI loads RECEPTUNE_PLUGIN_PATH at start; so does the module at import.
+  load_plugins_from_environment();
+}

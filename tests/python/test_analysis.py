@@ -1,0 +1,98 @@
+"""analyze, loop_frequency_response, simulate and the problem view through Python."""
+import math
+
+import numpy as np
+import pytest
+
+import receptune
+from conftest import assert_same_record, cli_json
+
+
+@pytest.fixture(scope="module")
+def mass_spring():
+    return receptune.load_problem("mass_spring_1dof")
+
+
+def test_problem_view(mass_spring):
+    p = mass_spring
+    assert p.name == "mass_spring_1dof" and p.n == 1
+    assert p.delay == pytest.approx(0.1, abs=0.0)
+    # The file's matrices: M = 1, C = 0.05 (lightly damped), K = 5, b = l = 1.
+    assert p.M.shape == (1, 1) and p.K[0, 0] == 5.0 and p.b.tolist() == [1.0] and p.l.tolist() == [1.0]
+    # receptance(w) is H(jw) b = 1 / (K - w^2 M + j w C): exact to rounding.
+    for w in (0.0, 1.0, 3.7):
+        h = 1.0 / (p.K[0, 0] - w * w * p.M[0, 0] + 1j * w * p.C[0, 0])
+        assert p.receptance(w)[0] == pytest.approx(h, rel=1e-12)
+    assert p.receptance([0.5, 1.0, 2.0]).shape == (3, 1)
+
+
+@pytest.mark.parametrize("label_index", range(4))
+def test_published_margins_of_mass_spring_1dof(mass_spring, label_index):
+    """The papers' four designs (RE F1/F2, RD F1/F2): gain margins 14.3 / 10.2 / 44.7 / 8.0 dB,
+    read from the problem file as published, and Ms close to 1.66."""
+    d = [x for x in mass_spring.published if x["gain_margin_db"] is not None][label_index]
+    r = receptune.analyze(mass_spring, d["controller"], d["gains"])
+    assert r["stable"] and r["open_loop_rhp_poles"] == 0 and r["encirclements_ccw"] == 0
+    # Published to 0.1 dB (one decimal): the first (smallest-frequency) margin within that rounding.
+    assert r["gain_margins_db"][0] == pytest.approx(d["gain_margin_db"], abs=0.1)
+    # "All four have achieved Ms close to 1.66": within 0.02, as tests/test_nyquist.cpp.
+    assert r["ms"] == pytest.approx(1.66, abs=0.02)
+
+
+def test_published_margin_values(mass_spring):
+    got = [d["gain_margin_db"] for d in mass_spring.published if d["gain_margin_db"] is not None]
+    assert got == [14.3, 10.2, 44.7, 8.0]
+
+
+@pytest.mark.parametrize("args", [
+    ("mass_spring_1dof", "RE", [-2.6097, -5.9599], {}),
+    ("unstable_two_dof_tau05", "PID", [-4.4787, -3.3738, -11.1194], {}),
+    ("two_dof_tau05", "PID", [1.7283, 1.0606, 1.9955], {"scenario": "load", "noise_filter": 8.0}),
+])
+def test_analyze_matches_cli_json(cli, args):
+    problem, ctrl, gains, opts = args
+    flags = []
+    if "scenario" in opts:
+        flags += ["--scenario", opts["scenario"]]
+    if "noise_filter" in opts:
+        flags += ["--noise-filter", repr(opts["noise_filter"])]
+    c = cli_json(cli("analyze", problem, "--controller", ctrl, "--gains", ",".join(map(repr, gains)), "--json", *flags))
+    py = receptune.analyze(problem, ctrl, np.array(gains), **opts)
+    assert_same_record(c, py)
+
+
+def test_loop_frequency_response_is_the_loop_gain(mass_spring):
+    """RE: L(s) = -(f s + g) H(s) e^{-s tau} (docs/method.md section 2), evaluated by hand."""
+    f, g = -2.6097, -5.9599
+    w = np.array([0.1, 1.0, 2.2, 10.0])
+    L = receptune.loop_frequency_response(mass_spring, "RE", [f, g], w)
+    s = 1j * w
+    H = 1.0 / (mass_spring.M[0, 0] * s**2 + mass_spring.C[0, 0] * s + mass_spring.K[0, 0])
+    assert np.allclose(L, -(f * s + g) * H * np.exp(-s * mass_spring.delay), rtol=1e-12, atol=0)
+    assert isinstance(receptune.loop_frequency_response(mass_spring, "RE", [f, g], 1.0), complex)
+
+
+def test_simulate_matches_cli_json_and_series(cli, tmp_path):
+    gains = [1.7283, 1.0606, 1.9955]
+    csv = tmp_path / "step.csv"
+    c = cli_json(cli("simulate", "two_dof_tau05", "--controller", "PID", "--gains", ",".join(map(repr, gains)),
+                     "--csv", str(csv), "--json"))
+    py = receptune.simulate("two_dof_tau05", "PID", gains)
+    series = {k: py.pop(k) for k in ("t", "r", "y", "e", "u", "w", "x", "xdot")}
+    assert_same_record(c, py, ignore=("csv",))
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert rows.shape[0] == series["t"].size
+    # The CSV has 12 significant digits: the arrays agree to that.
+    for col, key in enumerate(("t", "r", "y", "e", "u", "w")):
+        assert np.allclose(rows[:, col], series[key], rtol=1e-11, atol=1e-12)
+    # IAE is the integral of |e| over the horizon: the trapezoid rule on the recorded series agrees
+    # to the series' resolution (the simulator integrates its Hermite interpolant exactly).
+    iae = np.trapz(np.abs(series["e"]), series["t"])
+    assert iae == pytest.approx(py["iae"], rel=2e-3)
+
+
+def test_simulate_record_every_thins_the_series():
+    full = receptune.simulate("mass_spring_1dof", "RE", [-2.6097, -5.9599])
+    thin = receptune.simulate("mass_spring_1dof", "RE", [-2.6097, -5.9599], record_every=10)
+    assert thin["t"].size < full["t"].size / 5 and thin["iae"] == full["iae"]
+    assert full["x"].shape == (full["t"].size, 1)
