@@ -13,6 +13,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -21,8 +22,10 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <receptune/bench/provenance.hpp>
 #include <receptune/bench/records.hpp>
 #include <receptune/bench/runner.hpp>
+#include <receptune/bench/statistics.hpp>
 #include <receptune/bench/suite.hpp>
 #include <receptune/bench/text.hpp>
 #include <receptune/error.hpp>
@@ -39,8 +42,8 @@ namespace {
 
 const std::string kBinary = RECEPTUNE_BINARY;
 const std::string kQuick = std::string(RECEPTUNE_SOURCE_DIR) + "/benchmarks/suites/quick.toml";
-// Fields that depend on the machine's speed (bench_run.cpp timing_fields()).
-const std::set<std::string> kTiming = {"wall_time_s", "search_wall_time_s", "run_wall_time_s", "finished_at"};
+// Fields that depend on the machine, its speed and the thread count (runner.hpp timing_fields()).
+const std::set<std::string> kTiming(bench::timing_fields().begin(), bench::timing_fields().end());
 // summary.csv columns that are timings.
 const std::set<std::string> kTimingColumns = {"median_time_to_target_s", "median_wall_time_s"};
 
@@ -540,4 +543,194 @@ TEST(BenchRecords, SuiteNamesCannotEscapeTheOutputFolder) {
   EXPECT_EQ(bench::safe_file_part("."), "_");
   EXPECT_EQ(bench::safe_file_part(""), "_");
   EXPECT_EQ(bench::safe_file_part("a/b\\c"), "a_b_c");
+}
+
+// --- Provenance and integrity ---------------------------------------------------------------
+
+// FIPS 180-4 example messages (and the empty string), digests as published with the standard.
+TEST(BenchProvenance, Sha256OfKnownMessages) {
+  EXPECT_EQ(bench::sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(bench::sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(bench::sha256_hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  EXPECT_EQ(bench::sha256_hex(std::string(1000000, 'a')),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST(BenchProvenance, EveryRecordCarriesItsConfigurationAndHowItWasMade) {
+  const auto lines = lines_of(slurp(reference_dir() / "runs.jsonl"));
+  ASSERT_EQ(lines.size(), 8u);
+  for (const auto& l : lines) {
+    const json r = json::parse(l);
+    SCOPED_TRACE(r.at("cell").get<std::string>());
+    const json& c = r.at("config");
+    EXPECT_EQ(r.at("config_hash"), bench::sha256_hex(c.dump()));
+    EXPECT_EQ(c.at("cell"), r.at("cell"));
+    EXPECT_EQ(c.at("seed"), r.at("seed"));
+    EXPECT_EQ(c.at("restarts"), "none");
+    EXPECT_EQ(c.at("budget"), std::to_string(r.at("budget").get<long>()));
+    EXPECT_EQ(c.at("problem_sha256").get<std::string>().size(), 64u);
+    // Every option of the optimizer, the defaults the suite does not set included.
+    EXPECT_GE(c.at("optimizer_options").size(), 2u) << c.dump();
+    EXPECT_EQ(r.at("receptune_version"), bench::receptune_version());
+    EXPECT_FALSE(r.at("git_commit").get<std::string>().empty());
+    EXPECT_EQ(r.at("host"), bench::host_name());
+    EXPECT_EQ(r.at("threads"), 2);
+    const double cpu = r.at("cpu_seconds"), wall = r.at("wall_seconds");
+    EXPECT_TRUE(std::isfinite(cpu) && cpu > 0) << cpu;
+    // A run is one thread: its CPU time cannot exceed its wall time (5 ms of clock granularity).
+    EXPECT_LE(cpu, wall + 5e-3);
+  }
+}
+
+namespace {
+
+/// A two-cell suite of one nlopt variant whose algorithm and budget are parameters (fast: 1-DOF).
+fs::path small_suite(const std::string& name, const std::string& algorithm, int budget, const std::string& seeds) {
+  const fs::path p = temp_root() / (name + ".toml");
+  std::ofstream(p) << "name = \"" << name << "\"\nseeds = " << seeds << "\n[budget]\nevaluations = " << budget
+                   << "\n[optimizers]\nnl = { optimizer = \"nlopt\", options = { algorithm = \"" << algorithm
+                   << "\" } }\n[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RE\"\n"
+                      "formulations = [\"F1\", \"F2\"]\noptimizer = \"nl\"\n";
+  return p;
+}
+
+}  // namespace
+
+// --resume after changing one optimizer option refuses with one line naming it; nothing runs.
+TEST(BenchProvenance, ResumeRefusesAChangedOptimizerOption) {
+  const fs::path d = temp_root() / "changed-option";
+  fs::remove_all(d);
+  const Result a = run("bench " + small_suite("opt", "LN_COBYLA", 120, "[1]").string() + " --jobs 2 --out " + d.string());
+  ASSERT_EQ(a.code, 0) << a.err;
+  const std::string before = slurp(d / "runs.jsonl");
+  const Result b = run("bench " + small_suite("opt", "LN_NELDERMEAD", 120, "[1, 2]").string() + " --resume --out " +
+                       d.string());
+  EXPECT_EQ(b.code, 2) << b.err;
+  EXPECT_EQ(std::count(b.err.begin(), b.err.end(), '\n'), 1) << b.err;
+  EXPECT_NE(b.err.find("config.optimizer_options.algorithm: \"LN_COBYLA\" vs \"LN_NELDERMEAD\""), std::string::npos)
+      << b.err;
+  EXPECT_EQ(slurp(d / "runs.jsonl"), before);
+  // The same suite with one more seed resumes.
+  const Result c = run("bench " + small_suite("opt", "LN_COBYLA", 120, "[1, 2]").string() + " --resume --out " +
+                       d.string());
+  EXPECT_EQ(c.code, 0) << c.err;
+  EXPECT_NE(c.err.find("2 to do"), std::string::npos) << c.err;
+}
+
+// --summarize over folders of two budgets refuses with one line; folders of one configuration
+// merge; the same folder twice (every run duplicated) is refused.
+TEST(BenchProvenance, SummarizeMergesOneConfigurationOnly) {
+  const fs::path a = temp_root() / "merge-a", b = temp_root() / "merge-b", c = temp_root() / "merge-c";
+  for (const auto& d : {a, b, c}) fs::remove_all(d);
+  ASSERT_EQ(run("bench " + small_suite("merge", "LN_COBYLA", 120, "[1]").string() + " --out " + a.string()).code, 0);
+  ASSERT_EQ(run("bench " + small_suite("merge", "LN_COBYLA", 120, "[2]").string() + " --out " + b.string()).code, 0);
+  ASSERT_EQ(run("bench " + small_suite("merge", "LN_COBYLA", 100, "[3]").string() + " --out " + c.string()).code, 0);
+
+  const fs::path out = temp_root() / "merged";
+  const Result ok = run("bench --summarize " + a.string() + " " + b.string() + " --out " + out.string());
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  EXPECT_NE(slurp(out / "summary.md").find("4 runs in 2"), std::string::npos) << slurp(out / "summary.md");
+
+  const Result budgets = run("bench --summarize " + a.string() + " " + c.string() + " --out " + out.string());
+  EXPECT_EQ(budgets.code, 2) << budgets.err;
+  EXPECT_EQ(std::count(budgets.err.begin(), budgets.err.end(), '\n'), 1) << budgets.err;
+  EXPECT_NE(budgets.err.find("differ in budget: \"120\" vs \"100\""), std::string::npos) << budgets.err;
+
+  const Result twice = run("bench --summarize " + a.string() + " " + a.string() + " --out " + out.string());
+  EXPECT_EQ(twice.code, 2) << twice.err;
+  EXPECT_NE(twice.err.find("is recorded twice"), std::string::npos) << twice.err;
+
+  // A record whose configuration was edited no longer matches its hash.
+  auto ls = lines_of(slurp(a / "runs.jsonl"));
+  ASSERT_FALSE(ls.empty());
+  json first = json::parse(ls[0]);
+  first["config"]["optimizer_options"]["algorithm"] = "LN_BOBYQA";
+  ls[0] = first.dump();
+  {
+    std::ofstream f(a / "runs.jsonl", std::ios::binary);
+    for (const auto& l : ls) f << l << "\n";
+  }
+  const Result edited = run("bench --summarize " + a.string());
+  EXPECT_EQ(edited.code, 2) << edited.err;
+  EXPECT_NE(edited.err.find("config_hash does not match"), std::string::npos) << edited.err;
+}
+
+// --- Statistics (reference values from scipy 1.10.1, Debian python3-scipy) -------------------
+
+// scipy.stats.binomtest(k, n).proportion_ci(0.95, method="wilson"); 1e-12: closed form, only
+// rounding differs.
+TEST(BenchStatistics, WilsonIntervalMatchesScipy) {
+  const auto a = bench::wilson_interval(2, 6);
+  EXPECT_NEAR(a.lo, 0.09677141110578047, 1e-12);
+  EXPECT_NEAR(a.hi, 0.700006684861608, 1e-12);
+  const auto b = bench::wilson_interval(10, 10);
+  EXPECT_NEAR(b.lo, 0.7224672001371109, 1e-12);
+  EXPECT_DOUBLE_EQ(b.hi, 1.0);
+  const auto c = bench::wilson_interval(0, 0);
+  EXPECT_EQ(c.lo, 0.0);
+  EXPECT_EQ(c.hi, 1.0);
+}
+
+TEST(BenchStatistics, MannWhitneyMatchesScipy) {
+  // scipy.stats.mannwhitneyu(x, y, method="exact"): U = 2, p = 0.017316017316017316 (= 8/462).
+  const auto e = bench::mann_whitney_u({1.1, 2.3, 0.7, 4.5, 3.2}, {5.1, 6.0, 2.9, 7.4, 5.5, 8.8});
+  EXPECT_TRUE(e.exact);
+  EXPECT_DOUBLE_EQ(e.u, 2.0);
+  EXPECT_NEAR(e.p, 0.017316017316017316, 1e-14);
+  // Ties and failures (+inf, ranked worst, 1e300 in scipy): the exact permutation p-value,
+  // scipy.stats.permutation_test(U, permutation_type="independent", n_resamples=inf) = 0.26406926406926406.
+  const double inf = std::numeric_limits<double>::infinity();
+  const auto t = bench::mann_whitney_u({1, 2, 2, 3, inf}, {2, 3, 3, 4, inf, inf});
+  EXPECT_TRUE(t.exact);
+  EXPECT_DOUBLE_EQ(t.u, 8.0);
+  EXPECT_NEAR(t.p, 0.26406926406926406, 1e-12);
+  // 25 vs 27 values with ties: normal approximation, tie and continuity corrections,
+  // scipy.stats.mannwhitneyu(a, b, method="asymptotic"): U = 183, p = 0.004717415044961979.
+  const std::vector<double> a = {0.0, 0.3, -0.3, -0.9, -0.5, -1.0, 0.1, 1.3, -0.5, -0.6, 0.5, 0.4, 0.1,
+                                 -0.9, -0.0, 0.7, -1.3, -0.5, -1.9, -1.3, -1.8, -0.2, -1.3, 0.3, 0.2};
+  const std::vector<double> b = {0.4, -1.9, 0.1, 0.6, 0.7, -0.9, 0.1, -0.4, -0.2, 1.7, -0.2, 0.6, 1.5, 0.0,
+                                 0.5, 0.7, 0.7, -0.6, 0.7, 2.0, -0.9, 1.5, 0.7, -0.0, 2.6, 1.4, -0.6};
+  const auto z = bench::mann_whitney_u(a, b);
+  EXPECT_FALSE(z.exact);
+  EXPECT_DOUBLE_EQ(z.u, 183.0);
+  EXPECT_NEAR(z.p, 0.004717415044961979, 1e-12);
+}
+
+// Hand-derived: Holm multiplies the k-th smallest of m p-values by (m - k + 1), then makes the
+// sequence monotone: sorted 0.005, 0.01, 0.03, 0.04 -> 0.02, 0.03, 0.06, max(0.04, 0.06).
+TEST(BenchStatistics, HolmAndA12ByHand) {
+  const auto adj = bench::holm_adjust({0.01, 0.04, 0.03, 0.005});
+  ASSERT_EQ(adj.size(), 4u);
+  EXPECT_DOUBLE_EQ(adj[0], 0.03);
+  EXPECT_DOUBLE_EQ(adj[1], 0.06);
+  EXPECT_DOUBLE_EQ(adj[2], 0.06);
+  EXPECT_DOUBLE_EQ(adj[3], 0.02);
+  EXPECT_DOUBLE_EQ(bench::holm_adjust({0.5, 0.9})[1], 1.0);
+  // A12 of lower-is-better x = {1, 2}, y = {2, 3}: pairs (1,2) (1,3) (2,3) won, (2,2) tied: 3.5/4.
+  EXPECT_DOUBLE_EQ(bench::vargha_delaney_a12({1, 2}, {2, 3}), 0.875);
+  // Values within 1e-6 of the first of their run are ties; failures stay failures.
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<double> all = {1.0, 1.0000005, 1.000002, 5.0, inf};
+  const auto t = bench::tie_within({1.0000005, 1.000002, inf}, all, 1e-6);
+  EXPECT_EQ(t[0], 1.0);
+  EXPECT_EQ(t[1], 1.000002);
+  EXPECT_TRUE(std::isinf(t[2]));
+}
+
+// COCO's ERT by hand: runs reaching the target at 100 and 300 evaluations and one of 1000
+// evaluations that never does: (100 + 1000 + 300) / 2 successes = 700.
+TEST(BenchStatistics, ExpectedRunningTimeByHand) {
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_DOUBLE_EQ(bench::expected_running_time({100, inf, 300}, {1000, 1000, 1000}), 700.0);
+  EXPECT_TRUE(std::isinf(bench::expected_running_time({inf, inf}, {10, 10})));
+  // Every run reaching it at 50: every resample's ERT is 50.
+  const auto b = bench::bootstrap_ert({50, 50, 50}, {80, 90, 100});
+  EXPECT_DOUBLE_EQ(b.lo, 50.0);
+  EXPECT_DOUBLE_EQ(b.hi, 50.0);
+  // The interval lies within the range that resamples can give: [100 (all successes), inf).
+  const auto c = bench::bootstrap_ert({100, inf, 300, 200}, {1000, 1000, 1000, 1000});
+  EXPECT_GE(c.lo, 100.0);
+  EXPECT_LE(c.lo, bench::expected_running_time({100, inf, 300, 200}, {1000, 1000, 1000, 1000}));
+  EXPECT_GT(c.hi, bench::expected_running_time({100, inf, 300, 200}, {1000, 1000, 1000, 1000}));
 }

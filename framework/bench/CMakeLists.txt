@@ -18,3 +18,14 @@ if(MPI_CXX_FOUND)
   target_link_libraries(receptune_bench PRIVATE MPI::MPI_CXX)
   message(STATUS "receptune bench: built with MPI")
 endif()
+
+# receptune_version() and git_commit() (provenance.hpp) for every record: the commit is read at
+# every build, the generated source rewritten only when it changes.
+set(RECEPTUNE_BUILD_INFO ${CMAKE_CURRENT_BINARY_DIR}/build_info.cpp)
+add_custom_target(receptune_build_info
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${RECEPTUNE_BUILD_INFO} -DVERSION=${PROJECT_VERSION}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/build_info.cmake
+  BYPRODUCTS ${RECEPTUNE_BUILD_INFO}
+  COMMENT "receptune: git commit for bench records")
+target_sources(receptune_bench PRIVATE ${RECEPTUNE_BUILD_INFO})
+add_dependencies(receptune_bench receptune_build_info)

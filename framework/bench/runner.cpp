@@ -5,13 +5,17 @@
 #include <chrono>
 #include <deque>
 #include <exception>
+#include <map>
 #include <set>
 #include <thread>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <memory>
+#include <sstream>
 
 #include <receptune/bench/mpi.hpp>
+#include <receptune/bench/provenance.hpp>
 #include <receptune/bench/summary.hpp>
 #include <receptune/bench/text.hpp>
 #include <receptune/design.hpp>
@@ -20,7 +24,8 @@
 namespace receptune::bench {
 
 const std::vector<std::string>& timing_fields() {
-  static const std::vector<std::string> f = {"wall_time_s", "search_wall_time_s", "run_wall_time_s", "finished_at"};
+  static const std::vector<std::string> f = {"wall_time_s", "search_wall_time_s", "run_wall_time_s", "finished_at",
+                                             "cpu_seconds", "wall_seconds", "host", "threads"};
   return f;
 }
 
@@ -41,16 +46,52 @@ nlohmann::json text_json(const DesignText& t) {
   return {{"values", t.values}, {"optimizer_options", opts}};
 }
 
+std::string file_text(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw Error("cannot read '" + path + "' to hash it");
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
 }  // namespace
+
+nlohmann::json cell_config(const Suite& suite, const BenchCell& cell, const Problem& problem, const Loop& loop) {
+  DesignText text = run_design_text(problem, suite, cell, 0);
+  text.values.erase("seed");
+  const DesignSpec spec = make_design_spec(problem, loop, text);
+  std::unique_ptr<Optimizer> opt = optimizer_registry().create(spec.optimizer);
+  for (const auto& [k, v] : spec.optimizer_options) opt->set_option(k, v);
+  nlohmann::json c = nlohmann::json::object();
+  c["problem"] = cell.problem_name;
+  c["problem_sha256"] = sha256_hex(file_text(problem.source_path));
+  c["cell"] = cell.id;
+  c["controller"] = cell.controller;
+  c["formulation"] = cell.formulation;
+  c["optimizer"] = spec.optimizer;
+  c["optimizer_options"] = opt->options();  // every option, defaults filled in
+  c["design"] = text.values;                 // every design option (seeding, Ms, scenario, ...)
+  c["budget"] = text.values.at("budget");
+  c["time_limit"] = text.values.at("time_limit");
+  c["restarts"] = suite.restarts;
+  return c;
+}
+
+nlohmann::json run_config(nlohmann::json cell_config, std::uint64_t seed) {
+  cell_config["seed"] = seed;
+  return cell_config;
+}
 
 nlohmann::json execute_run(const Suite& suite, const BenchCell& cell, std::uint64_t seed) {
   const auto t0 = std::chrono::steady_clock::now();
-  nlohmann::json j;
+  const double cpu0 = thread_cpu_seconds();
+  nlohmann::json j, config;
   DesignText text;
   try {
     const Problem problem = load_problem(cell.problem);
     std::shared_ptr<const Controller> controller(controller_registry().create(cell.controller));
     auto loop = std::make_shared<Loop>(problem.plant, controller, problem.delay);
+    config = run_config(cell_config(suite, cell, problem, *loop), seed);
     text = run_design_text(problem, suite, cell, seed);
     const DesignSpec spec = make_design_spec(problem, *loop, text);
     const DesignOutcome out = run_design(problem, loop, spec);
@@ -74,32 +115,57 @@ nlohmann::json execute_run(const Suite& suite, const BenchCell& cell, std::uint6
   j["optimizer_label"] = cell.optimizer.label;
   j["problem_ref"] = cell.problem;
   j["design_text"] = text_json(text);
-  j["run_wall_time_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (config.is_null()) config = {{"cell", cell.id}, {"seed", seed}, {"unavailable", j.value("error", "")}};
+  j["config"] = config;
+  j["config_hash"] = sha256_hex(config.dump());
+  j["restarts"] = suite.restarts;
+  j["receptune_version"] = receptune_version();
+  j["git_commit"] = git_commit();
+  j["host"] = host_name();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // CPU time of this thread: the optimizers here run single-threaded inside a run.
+  j["cpu_seconds"] = thread_cpu_seconds() - cpu0;
+  j["wall_seconds"] = wall;
+  j["run_wall_time_s"] = wall;
   j["finished_at"] = utc_now();
   return j;
 }
 
 std::vector<long> pending_runs(const Suite& suite, const std::vector<BenchRun>& runs, const RecordFile& existing) {
-  std::set<std::string> done;
-  const std::string want = budget_text(suite);
-  for (const auto& r : existing.records) {
-    done.insert(record_key(r));
-    // A resumed bench must not mix budgets.
-    if (r.contains("design_text") && r["design_text"].contains("values")) {
-      const auto& v = r["design_text"]["values"];
-      if (v.value("budget", want) != want)
-        throw Error("runs.jsonl was written with a budget of " + v.value("budget", std::string("?")) +
-                    " evaluations, this suite gives " + want + "; use another --out");
-    }
-  }
   // Every recorded run must be one of this suite's (a suite may grow, e.g. more seeds, but a
-  // different suite's records would end up in this summary).
-  std::set<std::string> planned;
-  for (const auto& run : runs) planned.insert(run_key(suite.cells[run.cell].id, run.seed));
-  for (const std::string& k : done)
-    if (!planned.count(k))
+  // different suite's records would end up in this summary), made with the same configuration
+  // and by the same receptune.
+  std::map<std::string, const BenchRun*> planned;
+  for (const auto& run : runs) planned[run_key(suite.cells[run.cell].id, run.seed)] = &run;
+  std::map<size_t, nlohmann::json> cell_configs;  // by cell index, computed when first needed
+  std::set<std::string> done;
+  for (const auto& r : existing.records) {
+    const std::string k = record_key(r);
+    done.insert(k);
+    auto p = planned.find(k);
+    if (p == planned.end())
       throw Error("runs.jsonl holds the run '" + k + "', which this suite does not have (another suite's bench?); "
                   "use another --out");
+    if (!r.contains("config") || !r.contains("config_hash"))
+      throw Error("runs.jsonl: run " + k + " has no config (written by an older receptune); use another --out");
+    if (r.value("git_commit", "") != git_commit() || r.value("receptune_version", "") != receptune_version())
+      throw Error("runs.jsonl: run " + k + " was made by receptune " + r.value("receptune_version", "?") + " at commit " +
+                  r.value("git_commit", "?") + ", this is " + receptune_version() + " at " + git_commit() +
+                  "; use another --out");
+    const size_t c = p->second->cell;
+    auto it = cell_configs.find(c);
+    if (it == cell_configs.end()) {
+      const BenchCell& cell = suite.cells[c];
+      const Problem problem = load_problem(cell.problem);
+      std::shared_ptr<const Controller> ctrl(controller_registry().create(cell.controller));
+      const Loop loop(problem.plant, ctrl, problem.delay);
+      it = cell_configs.emplace(c, cell_config(suite, cell, problem, loop)).first;
+    }
+    const nlohmann::json want = run_config(it->second, p->second->seed);
+    if (const std::string d = first_difference(r["config"], want, "config"); !d.empty())
+      throw Error("runs.jsonl: run " + k + " was made with another configuration than this suite gives (" + d +
+                  "); use another --out");
+  }
   std::vector<long> todo;
   for (size_t i = 0; i < runs.size(); ++i)
     if (!done.count(run_key(suite.cells[runs[i].cell].id, runs[i].seed))) todo.push_back(static_cast<long>(i));
@@ -133,7 +199,8 @@ void run_pending(const Suite& suite, const std::vector<BenchRun>& runs, const st
     try {
       for (size_t i = next++; i < mine.size() && !stop; i = next++) {
         const BenchRun& run = runs[static_cast<size_t>(mine[i])];
-        const nlohmann::json rec = execute_run(suite, suite.cells[run.cell], run.seed);
+        nlohmann::json rec = execute_run(suite, suite.cells[run.cell], run.seed);
+        rec["threads"] = jobs;
         if (root) {
           record_done(rec.dump(), rec);
         } else {
@@ -285,8 +352,35 @@ BenchOutcome run_bench(const std::string& suite_path, const BenchOptions& option
   outcome.runs_this_session = todo.size();
   outcome.records = all.records.size();
   outcome.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  check_records_agree(all.records, std::vector<std::string>(all.records.size(), jsonl));
   outcome.files = write_summary(all.records, dir.string());
   return outcome;
+}
+
+std::vector<std::string> summarize_folders(const std::vector<std::string>& dirs, const std::string& out_dir,
+                                           BenchObserver& observer) {
+  namespace fs = std::filesystem;
+  if (dirs.empty()) throw Error("no folder to summarize");
+  std::vector<nlohmann::json> records;
+  std::vector<std::string> origins;
+  for (const std::string& d : dirs) {
+    const std::string path = (fs::path(d) / "runs.jsonl").string();
+    std::error_code ec;
+    if (!fs::exists(fs::symlink_status(path, ec))) throw Error("no '" + path + "' to summarize");
+    RecordFile rf = read_records(path);
+    if (rf.records.empty()) throw Error("'" + path + "' holds no complete records");
+    if (rf.truncated_tail) observer.note("ignoring the truncated last line of " + path);
+    for (auto& r : rf.records) {
+      records.push_back(std::move(r));
+      origins.push_back(path);
+    }
+  }
+  check_records_agree(records, origins);
+  const std::string out = out_dir.empty() ? dirs.front() : out_dir;
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) throw Error("cannot create output folder '" + out + "': " + ec.message());
+  return write_summary(records, out);
 }
 
 }  // namespace receptune::bench

@@ -133,7 +133,7 @@ std::string problem_reference(const std::string& text, const std::string& base_d
 Suite parse_suite(const std::string& toml_text, const std::string& origin, const std::string& base_dir) {
   const SuiteReader rd(origin);
   const toml::table root = detail::parse_toml(toml_text, origin);
-  rd.check_keys(root, {"name", "description", "seeds", "budget", "optimizers", "cells", "plugins"}, "");
+  rd.check_keys(root, {"name", "description", "seeds", "restarts", "budget", "optimizers", "cells", "plugins"}, "");
   // Plugins named by the suite (paths relative to the suite file) are loaded before the cells
   // are checked, so their controllers and optimizers can be used in them.
   if (const toml::node* pl = root.get("plugins")) {
@@ -152,6 +152,14 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
   s.path = origin;
   s.name = root.get("name") ? rd.string(*root.get("name"), "", "name") : fs::path(origin).stem().string();
   if (const toml::node* d = root.get("description")) s.description = rd.string(*d, "", "description");
+
+  if (const toml::node* r = root.get("restarts")) {
+    s.restarts = rd.string(*r, "", "restarts");
+    if (s.restarts == "until-budget")
+      rd.fail("", "restarts = \"until-budget\" is not available yet (the optimizers have no restart loop); "
+                  "use restarts = \"none\"");
+    if (s.restarts != "none") rd.fail("", "restarts must be \"none\" or \"until-budget\" (got \"" + s.restarts + "\")");
+  }
 
   // The one budget every run gets.
   const toml::table* budget = root.get("budget") ? root.get("budget")->as_table() : nullptr;

@@ -13,7 +13,8 @@
 #include <sstream>
 #include <tuple>
 
-#include <receptune/bench/runner.hpp>
+#include <receptune/bench/records.hpp>
+#include <receptune/bench/statistics.hpp>
 #include <receptune/bench/text.hpp>
 #include <receptune/bench/design_text.hpp>
 #include <receptune/design.hpp>
@@ -227,6 +228,77 @@ std::string gains_text(const std::vector<double>& g) {
   return s + ")";
 }
 
+
+/// The tie tolerance of a cell's values: the formulation's tangency tolerance for h-type values
+/// (F1, F2, F5-tangency), else 1e-6 relative to the smallest finite magnitude (at least 1e-300).
+double tie_tolerance(const nlohmann::json& example, const std::vector<double>& values) {
+  const std::string form = string_field(example, "formulation"), obj = string_field(example, "objective");
+  const bool h_type = form == "F1" || form == "F2" || (form == "F5" && obj == "tangency");
+  const double tol = number_field(example, "tangency_tol");
+  if (h_type && std::isfinite(tol) && tol > 0) return tol;
+  double scale = kInf;
+  for (double v : values)
+    if (std::isfinite(v)) scale = std::min(scale, std::fabs(v));
+  return std::isfinite(scale) ? std::max(1e-6 * scale, 1e-300) : 0.0;
+}
+
+/// Appends the pairwise test table of one cell to `body`; returns per optimizer the pairs it won
+/// and lost (significant after Holm).
+template <class Rows>
+std::map<std::string, std::pair<long, long>> pairwise_section(const Rows& rows, std::ostringstream& body) {
+  std::map<std::string, std::pair<long, long>> out;
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> finals;
+  std::vector<double> pooled;
+  const nlohmann::json* example = nullptr;
+  for (const auto& [o, row] : rows) {
+    names.push_back(row.optimizer);
+    std::vector<double> v;
+    for (const auto* r : row.runs) {
+      const double x = r->value("success", false) ? record_value(*r) : kInf;
+      v.push_back(std::isnan(x) ? kInf : x);  // failures ranked worst
+      if (!example) example = r;
+    }
+    pooled.insert(pooled.end(), v.begin(), v.end());
+    finals.push_back(std::move(v));
+    out[row.optimizer] = {0, 0};
+  }
+  if (names.size() < 2 || !example) return out;
+  const double tol = tie_tolerance(*example, pooled);
+  for (auto& v : finals) v = tie_within(v, pooled, tol);
+  struct Pair {
+    size_t a, b;
+    MannWhitney test;
+    double a12;
+  };
+  std::vector<Pair> pairs;
+  std::vector<double> p;
+  for (size_t a = 0; a < names.size(); ++a)
+    for (size_t b = a + 1; b < names.size(); ++b) {
+      pairs.push_back({a, b, mann_whitney_u(finals[a], finals[b]), vargha_delaney_a12(finals[a], finals[b])});
+      p.push_back(pairs.back().test.p);
+    }
+  const std::vector<double> adj = holm_adjust(p);
+  body << "Pairwise (Mann-Whitney U on verified final values, failures worst, ties within "
+       << table_number(tol, 3) << "; Holm over " << pairs.size() << " pairs):\n\n"
+       << "| A | B | U | p | p (Holm) | A12 | verdict |\n|---|---|---|---|---|---|---|\n";
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    const Pair& q = pairs[i];
+    std::string verdict = "no significant difference";
+    if (adj[i] < 0.05 && q.a12 != 0.5) {
+      const bool a_wins = q.a12 > 0.5;
+      verdict = (a_wins ? names[q.a] : names[q.b]) + " better";
+      ++(a_wins ? out[names[q.a]].first : out[names[q.b]].first);
+      ++(a_wins ? out[names[q.b]].second : out[names[q.a]].second);
+    }
+    body << "| " << names[q.a] << " | " << names[q.b] << " | " << table_number(q.test.u) << " | "
+         << table_number(q.test.p, 3) << (q.test.exact ? " (exact)" : "") << " | " << table_number(adj[i], 3) << " | "
+         << table_number(q.a12, 3) << " | " << verdict << " |\n";
+  }
+  body << "\n";
+  return out;
+}
+
 }  // namespace
 
 double record_value(const nlohmann::json& r) {
@@ -288,10 +360,10 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
   }
 
   std::ostringstream md, body, csv;
-  // Per optimizer over every cell: runs, successes, runs that reached the 1% target, cells where
-  // its median value was the best (ties count for each).
+  // Per optimizer over every cell: runs, successes, runs that reached the 1% target, pairwise
+  // comparisons won and lost (significant after Holm, pairwise_section).
   struct Overall {
-    long runs = 0, successes = 0, reached = 0, best_cells = 0;
+    long runs = 0, successes = 0, reached = 0, wins = 0, losses = 0;
   };
   std::map<std::string, Overall, NaturalLess> overall;
   std::string suite_names;
@@ -303,7 +375,12 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
   md << ". Rebuilt from runs.jsonl alone by `receptune bench --summarize DIR`.\n\n"
      << "How to read it:\n"
      << "- **success**: the winner, re-checked by the exact analysis (Nyquist on a fresh grid, roots, "
-        "simulation), is stable and meets the formulation's constraints.\n"
+        "simulation), is stable and meets the formulation's constraints; [lo, hi] is the Wilson 95% interval of "
+        "the success rate.\n"
+     << "- **pairwise**: per cell, a two-sided Mann-Whitney U test of every pair of optimizers on the verified "
+        "final values, failed runs ranked worst (tied with each other), values within the tie tolerance counted "
+        "equal; p-values Holm-corrected over the cell's pairs; A12 = P(a run of A beats one of B) + P(tie)/2. "
+        "\"A better\" only where the Holm-corrected p < 0.05.\n"
      << "- **best / median / worst**: the verified value of the successful runs (defined per cell below; "
         "h = (min|1+L| - 1/Ms)^2 from the verified minimum distance and the Ms target).\n"
      << "- **to 1%**: evaluations (and estimated wall time) until the search's best-so-far penalised fitness "
@@ -313,7 +390,8 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
      << "- **published**: the problem file's published gains for the controller, verified the same way; the best "
         "one meeting the constraints is quoted.\n\n";
 
-  csv << "problem,controller,formulation,optimizer,runs,successes,success_rate,value_definition,best,median,worst,"
+  csv << "problem,controller,formulation,optimizer,runs,successes,success_rate,success_ci_low,success_ci_high,"
+         "value_definition,best,median,worst,"
          "target,reached_target,median_evals_to_target,median_time_to_target_s,median_evaluations,"
          "median_wall_time_s,published_label,published_value,published_feasible\n";
 
@@ -355,10 +433,9 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
            << table_number(p.ms, 5) << (p.feasible ? ", meets the constraints" : ", does NOT meet them: " + p.why)
            << "\n";
     }
-    body << "\n| optimizer | success | best | median | worst | evals to 1% | time to 1% | median evals | median time |\n"
+    body << "\n| optimizer | success [Wilson 95%] | best | median | worst | evals to 1% | time to 1% | median evals | median time |\n"
        << "|---|---|---|---|---|---|---|---|---|\n";
 
-    std::vector<std::pair<std::string, double>> row_medians;
     for (const auto& [o, row] : g.rows) {
       (void)o;
       std::vector<double> values, evals, walls, evals_to, times_to;
@@ -393,12 +470,13 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
       const double med = median(values);
       const double med_to = median(evals_to), med_time_to = median(times_to);
       const std::string reach = "(" + std::to_string(reached) + "/" + std::to_string(n) + ")";
+      const Interval ci = wilson_interval(successes, static_cast<long>(n));
       Overall& ov = overall[row.optimizer];
       ov.runs += static_cast<long>(n);
       ov.successes += successes;
       ov.reached += reached;
-      if (!std::isnan(med)) row_medians.push_back({row.optimizer, med});
-      body << "| " << row.optimizer << " | " << successes << "/" << n << " | " << table_number(best) << " | "
+      body << "| " << row.optimizer << " | " << successes << "/" << n << " [" << table_number(100 * ci.lo, 3) << "%, "
+           << table_number(100 * ci.hi, 3) << "%] | " << table_number(best) << " | "
          << table_number(med) << " | " << table_number(worst) << " | "
          << (std::isfinite(med_to) ? table_number(med_to) : std::string("not reached")) << " " << reach << " | "
          << (std::isfinite(med_time_to) ? duration_text(med_time_to) : std::string("-")) << " | "
@@ -406,6 +484,7 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
       csv << csv_field(g.problem) << "," << csv_field(g.controller) << "," << csv_field(g.formulation) << ","
           << csv_field(row.optimizer) << "," << n << "," << successes << ","
           << table_number(n ? static_cast<double>(successes) / static_cast<double>(n) : kNaN, 6) << ","
+          << table_number(ci.lo, 6) << "," << table_number(ci.hi, 6) << ","
           << csv_field(definition) << "," << table_number(best, 10) << "," << table_number(med, 10) << ","
           << table_number(worst, 10) << "," << table_number(fstar, 10) << "," << reached << ","
           << table_number(med_to, 10) << "," << table_number(med_time_to, 6) << "," << table_number(median(evals), 10)
@@ -419,17 +498,21 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
       body << "| *published " << best_pub->label << "* | " << (best_pub->feasible ? "meets" : "fails") << " | "
          << table_number(best_pub->value) << " | | | | | | |\n";
     body << "\n";
-    double best_median = kInf;
-    for (const auto& rm : row_medians) best_median = std::min(best_median, rm.second);
-    for (const auto& rm : row_medians)
-      if (rm.second == best_median) ++overall[rm.first].best_cells;
+    for (const auto& [name, won] : pairwise_section(g.rows, body)) {
+      overall[name].wins += won.first;
+      overall[name].losses += won.second;
+    }
   }
 
   md << "## Overall\n\n"
-     << "| optimizer | runs | success | reached 1% of f* | cells with the best median |\n|---|---|---|---|---|\n";
-  for (const auto& [name, ov] : overall)
-    md << "| " << name << " | " << ov.runs << " | " << ov.successes << " (" << table_number(100.0 * ov.successes / std::max(1L, ov.runs), 3)
-       << "%) | " << ov.reached << " | " << ov.best_cells << " of " << groups.size() << " |\n";
+     << "| optimizer | runs | success | reached 1% of f* | significantly better / worse (pairs, Holm) |\n"
+        "|---|---|---|---|---|\n";
+  for (const auto& [name, ov] : overall) {
+    const Interval ci = wilson_interval(ov.successes, ov.runs);
+    md << "| " << name << " | " << ov.runs << " | " << ov.successes << " ("
+       << table_number(100.0 * ov.successes / std::max(1L, ov.runs), 3) << "% [" << table_number(100 * ci.lo, 3) << "%, "
+       << table_number(100 * ci.hi, 3) << "%]) | " << ov.reached << " | " << ov.wins << " / " << ov.losses << " |\n";
+  }
   md << "\n" << body.str();
 
   std::ostringstream pictures;

@@ -39,7 +39,7 @@ class ProgressReport : public bench::BenchObserver {
               << " thread(s)" << (p.ranks > 1 ? " x " + std::to_string(p.ranks) + " MPI ranks" : "") << " -> "
               << p.records_path << "\n";
   }
-  void note(const std::string& message) override { std::cerr << "bench: " << message << "\n"; }
+  void note(const std::string& message) override { std::cerr << "bench: " << message << "\n"; }  // even if quiet
   void finished(const nlohmann::json& r) override {
     std::lock_guard<std::mutex> lock(mutex_);
     ++done_;
@@ -88,21 +88,19 @@ class ProgressReport : public bench::BenchObserver {
   Clock::time_point start_;
 };
 
-int summarize_cmd(const std::string& dir) {
-  const std::string path = (fs::path(dir) / "runs.jsonl").string();
-  if (!fs::exists(path)) throw Error("no '" + path + "' to summarize");
-  const bench::RecordFile rf = bench::read_records(path);
-  if (rf.records.empty()) throw Error("'" + path + "' holds no complete records");
-  if (rf.truncated_tail) std::cerr << "bench: ignoring the truncated last line of " << path << "\n";
-  for (const auto& f : bench::write_summary(rf.records, dir)) std::cout << "written: " << f << "\n";
-  return 0;
-}
-
 int bench_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv, {"jobs", "out", "summarize"}, {"resume", "quiet"});
   if (auto dir = a.get("summarize")) {
-    if (!a.positional.empty()) throw Error("--summarize DIR takes no SUITE (it reads DIR/runs.jsonl alone)");
-    return summarize_cmd(*dir);
+    // --summarize DIR1 [DIR2 ...]: the other folders come as positionals.
+    std::vector<std::string> dirs = {*dir};
+    for (const auto& p : a.positional) {
+      if (fs::path(p).extension() == ".toml")
+        throw Error("--summarize DIR ... takes folders, not a SUITE (it reads DIR/runs.jsonl alone)");
+      dirs.push_back(p);
+    }
+    ProgressReport quiet(false, true);
+    for (const auto& f : bench::summarize_folders(dirs, a.get_or("out", ""), quiet)) std::cout << "written: " << f << "\n";
+    return 0;
   }
   if (a.positional.empty()) throw Error("missing SUITE (a suite file, e.g. benchmarks/suites/quick.toml)");
   if (a.positional.size() > 1) throw Error("unexpected argument '" + a.positional[1] + "'");
@@ -127,7 +125,7 @@ int bench_cmd(const std::vector<std::string>& argv) {
 std::string bench_help() {
   return std::string(
              "usage: receptune bench SUITE [--jobs N] [--out DIR] [--resume] [--quiet]\n"
-             "       receptune bench --summarize DIR\n\n"
+             "       receptune bench --summarize DIR [DIR2 ...] [--out DIR]\n\n"
              "Runs every cell x seed of SUITE (a TOML file, e.g. benchmarks/suites/quick.toml; format in\n"
              "receptune/bench/suite.hpp) with the suite's shared budget. The whole suite is validated\n"
              "first (problems, controllers, formulations, optimizers and their options, seeds); nothing runs\n"

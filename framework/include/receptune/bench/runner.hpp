@@ -6,7 +6,9 @@
 // A record is design_json (design_text.hpp: the same keys as `receptune design`'s result.json)
 // plus:  suite, cell (the cell id), formulation_label ("F5-IAE"), optimizer_label, problem_ref
 // (what was loaded), design_text (every design option the run used, so --summarize can rebuild
-// the spec), alpha and tangency_tol (F4/F3 parameters), and the timing fields below. A run that
+// the spec), alpha and tangency_tol (F4/F3 parameters), the provenance (config, config_hash,
+// restarts, receptune_version, git_commit, host, threads, cpu_seconds, wall_seconds:
+// provenance.hpp) and the timing fields below. A run that
 // throws (a set-up the up-front validation could not foresee) is recorded too, with
 // success = false and "error", so that it is counted and not retried forever by --resume.
 #include <cstdint>
@@ -16,6 +18,8 @@
 #include <nlohmann/json.hpp>
 
 #include <receptune/bench/records.hpp>
+#include <receptune/loop.hpp>
+#include <receptune/problem.hpp>
 #include <receptune/bench/suite.hpp>
 
 namespace receptune::bench {
@@ -24,11 +28,17 @@ namespace receptune::bench {
 /// suite and the seed (with an evaluation budget) and identical for any --jobs or rank count.
 const std::vector<std::string>& timing_fields();
 
+/// The configuration of a cell's runs (provenance.hpp): everything that determines a run but the
+/// seed; run_config adds the seed. Loads nothing: `problem` and `loop` are the cell's.
+nlohmann::json cell_config(const Suite& suite, const BenchCell& cell, const Problem& problem, const Loop& loop);
+nlohmann::json run_config(nlohmann::json cell_config, std::uint64_t seed);
+
 /// Runs one (cell, seed) with its own problem, controller, loop and objective; thread-safe.
 nlohmann::json execute_run(const Suite& suite, const BenchCell& cell, std::uint64_t seed);
 
-/// The runs of `runs` that `existing` does not hold yet (indices into `runs`); throws Error when
-/// the records were written for another suite or budget.
+/// The runs of `runs` that `existing` does not hold yet (indices into `runs`); throws Error (one
+/// line naming the first difference) when a record is not one of the suite's runs, was made
+/// with another configuration (config, provenance.hpp) or by another receptune version or commit.
 std::vector<long> pending_runs(const Suite& suite, const std::vector<BenchRun>& runs, const RecordFile& existing);
 
 /// The default output folder of a suite: "bench-" + the suite's name made safe for a path.
@@ -68,5 +78,11 @@ struct BenchOutcome {
 /// Loads and validates the suite (nothing runs if anything is wrong), runs what DIR/runs.jsonl
 /// does not hold yet and writes the summary. Throws Error with one line.
 BenchOutcome run_bench(const std::string& suite_path, const BenchOptions& options, BenchObserver& observer);
+
+/// `--summarize DIR1 DIR2 ...`: the records of every folder's runs.jsonl (MPI ranks, pieces of
+/// one bench run on several machines), checked to agree (check_records_agree: one configuration,
+/// no run twice), summarised into `out_dir` ("" = the first folder). Returns the files written.
+std::vector<std::string> summarize_folders(const std::vector<std::string>& dirs, const std::string& out_dir,
+                                           BenchObserver& observer);
 
 }  // namespace receptune::bench

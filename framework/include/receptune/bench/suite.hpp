@@ -6,6 +6,7 @@
 //   name = "quick"                       # optional, default: the file's stem
 //   description = "..."                  # optional
 //   seeds = [1, 2]                       # default seeds of every [[cells]] entry
+//   restarts = "none"                    # optional restart policy of every optimizer (see Suite)
 //   [budget]
 //   evaluations = 1000                   # per run, seeding included (DesignSpec::run.budget)
 //   time_limit_s = 0                     # per run, 0 = none; a wall-time budget makes results machine-dependent
@@ -56,6 +57,10 @@ struct BenchBudget {
 struct Suite {
   std::string name, description, path;
   BenchBudget budget;
+  /// Restart policy of every optimizer, recorded in each record: "none" = one optimizer run per
+  /// (cell, seed) within the budget. ("until-budget", restarting a converged optimizer until the
+  /// budget is spent, is refused until the optimizers' restart loop exists.)
+  std::string restarts = "none";
   std::vector<BenchCell> cells;
 };
 
