@@ -734,3 +734,30 @@ TEST(BenchStatistics, ExpectedRunningTimeByHand) {
   EXPECT_LE(c.lo, bench::expected_running_time({100, inf, 300, 200}, {1000, 1000, 1000, 1000}));
   EXPECT_GT(c.hi, bench::expected_running_time({100, inf, 300, 200}, {1000, 1000, 1000, 1000}));
 }
+
+// improvements.csv has one row per history entry of every record, in the record's own numbers.
+TEST(BenchExports, ImprovementsCsvIsEveryHistoryEntry) {
+  const fs::path& dir = reference_dir();
+  const auto rows = csv_rows(dir / "improvements.csv", false);
+  size_t expected = 0;
+  std::map<std::string, json> by_key;
+  for (const auto& l : lines_of(slurp(dir / "runs.jsonl"))) {
+    const json r = json::parse(l);
+    expected += r.at("history").size();
+    by_key[r.at("cell").get<std::string>() + "#" + std::to_string(r.at("seed").get<long>())] = r;
+  }
+  ASSERT_EQ(rows.size(), expected);
+  ASSERT_GT(expected, 8u);
+  std::map<std::string, size_t> seen;
+  for (const auto& row : rows) {
+    const std::string key = row.at("cell") + "#" + row.at("seed");
+    ASSERT_TRUE(by_key.count(key)) << key;
+    const json& r = by_key[key];
+    const json& h = r.at("history").at(seen[key]++);
+    EXPECT_EQ(std::stod(row.at("evaluation")), h.at(0).get<double>());
+    EXPECT_EQ(std::stod(row.at("best_f")), h.at(1).get<double>());  // exact round-trip text
+    EXPECT_EQ(row.at("feasible"), h.at(1).get<double>() < 1e6 ? "true" : "false");
+    EXPECT_EQ(row.at("verified"), r.at("success").get<bool>() ? "true" : "false");
+    EXPECT_EQ(row.at("optimizer"), r.at("optimizer_label").get<std::string>());
+  }
+}

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <tuple>
 
+#include <receptune/bench/exports.hpp>
 #include <receptune/bench/records.hpp>
 #include <receptune/bench/statistics.hpp>
 #include <receptune/bench/text.hpp>
@@ -210,12 +211,6 @@ std::vector<std::pair<double, double>> median_curve(const std::vector<const nloh
   return out;
 }
 
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
 
 void write_text(const fs::path& p, const std::string& text) {
   std::ofstream f(p);
@@ -552,6 +547,7 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
   write_text(dir / "summary.md", md.str());
   write_text(dir / "summary.csv", csv.str());
   files.insert(files.begin(), {(dir / "summary.md").string(), (dir / "summary.csv").string()});
+  files.push_back(write_improvements_csv(records, dir.string()));
   return files;
 }
 

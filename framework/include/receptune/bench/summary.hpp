@@ -35,7 +35,7 @@ double record_value(const nlohmann::json& record);
 /// The definition in words, for a formulation label's kind and objective.
 std::string value_definition(const std::string& formulation, const std::string& objective);
 
-/// Writes summary.md, summary.csv and the convergence pictures into `dir`; returns the files
+/// Writes summary.md, summary.csv, the convergence pictures and improvements.csv (exports.hpp) into `dir`; returns the files
 /// written. Duplicate records (same cell and seed) count once.
 std::vector<std::string> write_summary(const std::vector<nlohmann::json>& records, const std::string& dir);
 

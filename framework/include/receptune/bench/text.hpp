@@ -16,6 +16,8 @@ std::string lower(std::string s);
 std::string upper(std::string s);
 /// x with `digits` significant digits for tables; "n/a" for NaN, "inf" for infinity.
 std::string table_number(double x, int digits = 6);
+/// A CSV field: quoted (inner quotes doubled) when it holds a comma, quote or newline.
+std::string csv_field(const std::string& s);
 /// Seconds as "12.3 s", "4m05s" or "2h03m".
 std::string duration_text(double seconds);
 /// A name made safe as one part of a file name: every character other than [A-Za-z0-9._-] becomes
