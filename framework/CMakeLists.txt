@@ -18,3 +18,12 @@ include(GNUInstallDirs)
 file(RELATIVE_PATH RECEPTUNE_LIB_TO_PROBLEMS ${CMAKE_INSTALL_FULL_LIBDIR} ${CMAKE_INSTALL_FULL_DATADIR}/receptune/problems)
 target_compile_definitions(framework PRIVATE RECEPTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            RECEPTUNE_LIB_TO_PROBLEMS="${RECEPTUNE_LIB_TO_PROBLEMS}")
+# The assessment kernel (loop_grid.cpp) vectorises its reductions (min, counts) with
+# `#pragma omp simd` (-fopenmp-simd: the pragmas only, no OpenMP runtime); -fno-trapping-math lets
+# it compute the crossing division on every lane, -ffp-contract=off keeps its AVX2 and baseline
+# versions bit-identical (loop_grid.cpp). Without the flags the loops stay correct, only scalar.
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-fopenmp-simd RECEPTUNE_HAVE_OPENMP_SIMD)
+if(RECEPTUNE_HAVE_OPENMP_SIMD)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/loop_grid.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-trapping-math;-ffp-contract=off")
+endif()

@@ -205,13 +205,25 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
   if (!linear_) return;  // no regressor: assess() evaluates L itself
   phi_.resize(static_cast<Eigen::Index>(rows.size()), p_);
   for (size_t i = 0; i < rows.size(); ++i) phi_.row(static_cast<Eigen::Index>(i)) = rows[i].transpose();
+  const size_t N = rows.size();
+  phi_re_.resize(N * static_cast<size_t>(p_));
+  phi_im_.resize(N * static_cast<size_t>(p_));
+  for (int k = 0; k < p_; ++k)
+    for (size_t i = 0; i < N; ++i) {
+      phi_re_[static_cast<size_t>(k) * N + i] = rows[i][k].real();
+      phi_im_[static_cast<size_t>(k) * N + i] = rows[i][k].imag();
+    }
   phi_probe_.resize(static_cast<Eigen::Index>(probes.size()), p_);
   for (size_t i = 0; i < probes.size(); ++i) phi_probe_.row(static_cast<Eigen::Index>(i)) = probes[i].transpose();
 }
 
 LoopGrid::Workspace LoopGrid::make_workspace() const {
   Workspace ws;
-  ws.L.resize(static_cast<Eigen::Index>(w_.size()));
+  const Eigen::Index N = static_cast<Eigen::Index>(w_.size());
+  ws.L.resize(N);
+  ws.re.resize(N);
+  ws.im.resize(N);
+  ws.d2.resize(N);
   ws.theta.resize(p_);
   return ws;
 }
@@ -222,46 +234,245 @@ bool LoopGrid::crosses_indentation(Eigen::Index first, Eigen::Index last) const 
   return false;
 }
 
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// The three grid passes below are written for the auto-vectoriser: `omp simd` reductions
+// (-fopenmp-simd, min and sums that may be reordered: exact here, every sum is of small whole
+// numbers and min is order-free), counts and selections in doubles (same lane width as the data),
+// and -fno-trapping-math (loop_grid.cpp only) so the crossing division may be computed on every
+// lane. With GCC on x86-64 each pass is also compiled for AVX2 and picked at load time;
+// -ffp-contract=off keeps both versions bit-identical (no fused multiply-add in either).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__)
+#define RECEPTUNE_SIMD_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define RECEPTUNE_SIMD_CLONES
+#endif
+
+// |1 + L|^2 from Re L, Im L, the interleaved complex copy, their minimum and the number of
+// non-finite samples (a NaN is ignored by the min reduction, so it is counted apart).
+RECEPTUNE_SIMD_CLONES
+double squared_distances(const double* re, const double* im, int N, double* d2, double* L, double& dmin) {
+  double bad = 0.0, m = kInf;
+#pragma omp simd reduction(min : m) reduction(+ : bad)
+  for (int i = 0; i < N; ++i) {
+    const double x = 1.0 + re[i], d = x * x + im[i] * im[i];
+    d2[i] = d;
+    L[2 * i] = re[i];
+    L[2 * i + 1] = im[i];
+    m = std::min(m, d);
+    bad += d < kInf ? 0.0 : 1.0;
+  }
+  dmin = m;
+  return bad;
+}
+
+// Pass 1 of the assessment: L = phi theta (theta real, phi by columns), then as
+// squared_distances, fused. P > 0 fixes the number of gains at compile time (the loop over the
+// gains unrolls); P = 0 reads it at run time.
+template <int P>
+RECEPTUNE_SIMD_CLONES double loop_values(const double* pr, const double* pi, const double* theta, int N, int p,
+                                         double* re, double* im, double* d2, double* L, double& dmin) {
+  if constexpr (P == 0) {
+    for (int i = 0; i < N; ++i) re[i] = im[i] = 0.0;
+    for (int k = 0; k < p; ++k) {
+      const double tk = theta[k];
+      const double *ck = pr + static_cast<long>(k) * N, *sk = pi + static_cast<long>(k) * N;
+#pragma omp simd
+      for (int i = 0; i < N; ++i) {
+        re[i] += ck[i] * tk;
+        im[i] += sk[i] * tk;
+      }
+    }
+    return squared_distances(re, im, N, d2, L, dmin);
+  } else {
+    double t[P];
+    for (int k = 0; k < P; ++k) t[k] = theta[k];
+    double bad = 0.0, m = kInf;
+#pragma omp simd reduction(min : m) reduction(+ : bad)
+    for (int i = 0; i < N; ++i) {
+      double a = 0.0, b = 0.0;
+      for (int k = 0; k < P; ++k) {
+        a += pr[k * N + i] * t[k];
+        b += pi[k * N + i] * t[k];
+      }
+      const double x = 1.0 + a, d = x * x + b * b;
+      re[i] = a;
+      im[i] = b;
+      d2[i] = d;
+      L[2 * i] = a;
+      L[2 * i + 1] = b;
+      m = std::min(m, d);
+      bad += d < kInf ? 0.0 : 1.0;
+    }
+    dmin = m;
+    return bad;
+  }
+}
+
+// Steps i -> i + 1 (first <= i < last) of one segment, z = 1 + L:
+//  - cuts: chords crossing the negative real axis of z, +1 downwards (Im from >= 0 to < 0, a
+//    counter-clockwise passage), -1 upwards. A chord z_i z_{i+1} crossing Im = 0 (a = Im z_i,
+//    b = Im z_{i+1} of opposite signs) meets it at Re = c / (a - b), c = a Re z_{i+1} - b Re z_i;
+//  - ambiguous: crossings within 1e-9 of the origin relative to the real parts (rounding of c is
+//    ~1e-16 of that scale, so every other sign is certain);
+//  - left: the leftmost crossing Re L (linear interpolation of Re L at Im L = 0); right_of and
+//    left_of: the crossings closest to -1 on its right (>= -1) and on its left (< -1).
+struct StepScan {
+  double cuts = 0.0, ambiguous = 0.0;
+  double left = kInf, right_of = kInf, left_of = -kInf;
+};
+
+RECEPTUNE_SIMD_CLONES
+StepScan scan_steps(const double* re, const double* im, int first, int last) {
+  constexpr double kAmbiguous = 1e-9;
+  double cuts = 0.0, ambiguous = 0.0, left = kInf, right_of = kInf, left_of = -kInf;
+#pragma omp simd reduction(+ : cuts, ambiguous) reduction(min : left, right_of) reduction(max : left_of)
+  for (int i = first; i < last; ++i) {
+    const double a = im[i], b = im[i + 1];
+    const double x0 = 1.0 + re[i], x1 = 1.0 + re[i + 1];
+    const bool s = (a < 0) != (b < 0);
+    const double dab = a - b;
+    const double c = a * x1 - b * x0;  // (a - b) Re z at the crossing; a - b has the sign of a
+    const double cut = a >= 0 ? (c < 0 ? 1.0 : 0.0) : (c > 0 ? -1.0 : 0.0);
+    cuts += s ? cut : 0.0;
+    ambiguous += s && std::abs(c) <= kAmbiguous * std::abs(dab) * (std::abs(x0) + std::abs(x1)) ? 1.0 : 0.0;
+    const double x = re[i] + (a / dab) * (re[i + 1] - re[i]);
+    left = std::min(left, s ? x : kInf);
+    right_of = std::min(right_of, s && x >= -1.0 ? x : kInf);
+    left_of = std::max(left_of, s && x < -1.0 ? x : -kInf);
+  }
+  return {cuts, ambiguous, left, right_of, left_of};
+}
+
+// Principal argument of z = 1 + L in (-pi, pi], with Im = -0 on the upper side (the side the
+// crossing count puts it on).
+double arg_of(double re, double im) { return std::atan2(im == 0.0 ? 0.0 : im, 1.0 + re); }
+
+double angle_sum(const double* re, const double* im, int first, int last) {
+  double total = 0.0;
+  for (int i = first; i < last; ++i) total += step_angle(cplx(1.0 + re[i], im[i]), cplx(1.0 + re[i + 1], im[i + 1]));
+  return total;
+}
+
+// min over u in [0, 1] of |q(u)|, q the cubic through (u_k, z_k), k = 0..3, with u_1 = 0 and
+// u_2 = 1 (the interval between the two middle samples). q is expanded in monomials, and the
+// minimum of |q|^2 found from g = Re(conj(q) q') by Newton steps safeguarded by bisection of the
+// bracket g(lo) < 0 < g(hi). Without that bracket |q|^2 has no interior minimum (it is
+// unimodal on a resolved grid) and the smaller end value is returned.
+double cubic_min_modulus(const double u[4], const cplx z[4]) {
+  cplx f[4] = {z[0], z[1], z[2], z[3]};  // Newton divided differences
+  for (int j = 1; j < 4; ++j)
+    for (int k = 3; k >= j; --k) f[k] = (f[k] - f[k - 1]) / (u[k] - u[k - j]);
+  cplx c[4] = {f[3], 0.0, 0.0, 0.0};  // monomial coefficients
+  for (int j = 2, deg = 0; j >= 0; --j, ++deg) {
+    for (int m = deg + 1; m >= 1; --m) c[m] = c[m - 1] - u[j] * c[m];
+    c[0] = f[j] - u[j] * c[0];
+  }
+  auto q = [&](double x) { return c[0] + x * (c[1] + x * (c[2] + x * c[3])); };
+  auto dq = [&](double x) { return c[1] + x * (2.0 * c[2] + x * 3.0 * c[3]); };
+  const double end = std::min(std::abs(c[0]), std::abs(c[0] + c[1] + c[2] + c[3]));
+  auto g = [&](double x) { return (std::conj(q(x)) * dq(x)).real(); };
+  if (!(g(0.0) < 0.0 && g(1.0) > 0.0)) return end;
+  double lo = 0.0, hi = 1.0, x = 0.5;
+  for (int it = 0; it < 60; ++it) {
+    const cplx qx = q(x), dx = dq(x), ddx = 2.0 * c[2] + 6.0 * c[3] * x;
+    const double gx = (std::conj(qx) * dx).real(), dgx = std::norm(dx) + (std::conj(qx) * ddx).real();
+    if (gx < 0.0) lo = x; else hi = x;
+    double xn = dgx > 0.0 ? x - gx / dgx : 0.5 * (lo + hi);
+    if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
+    const bool done = std::abs(xn - x) <= 1e-14 || hi - lo <= 1e-14;
+    x = xn;
+    if (done) break;
+  }
+  return std::min(end, std::abs(q(x)));
+}
+
+}  // namespace
+
+double polyline_turns(const double* re, const double* im, int first, int last) {
+  const StepScan s = scan_steps(re, im, first, last);
+  const double angle = s.ambiguous > 0.0 ? angle_sum(re, im, first, last)
+                                   : arg_of(re[last], im[last]) - arg_of(re[first], im[first]) + 2 * kPi * s.cuts;
+  return angle / (2 * kPi);
+}
+
+// The grid minimum overestimates min |1 + L| by O(h^2). Around a near-minimal sample i, L is
+// interpolated by the cubic through four neighbouring samples on each adjacent interval (L is
+// smooth on the resolved grid, error O(h^4)) and |1 + L| minimised on it: no plant evaluation.
+double LoopGrid::refine_min(const Workspace& ws, int i, double dmin) const {
+  const int N = size();
+  for (int side = -1; side <= 0; ++side) {
+    const int j0 = i + side - 1;  // stencil j0..j0+3 around the interval [i+side, i+side+1]
+    if (j0 < 0 || j0 + 3 >= N) continue;
+    if (crosses_indentation(j0, j0 + 3)) continue;
+    const double wa = w_[static_cast<size_t>(j0 + 1)], width = w_[static_cast<size_t>(j0 + 2)] - wa;
+    double u[4];
+    cplx z[4];
+    for (int k = 0; k < 4; ++k) {
+      u[k] = (w_[static_cast<size_t>(j0 + k)] - wa) / width;
+      z[k] = 1.0 + ws.L[j0 + k];
+    }
+    dmin = std::min(dmin, cubic_min_modulus(u, z));
+  }
+  return dmin;
+}
+
 void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessment& out) const {
   ws.theta = theta.cast<cplx>();  // preallocated: no allocation
+  const int N = size();
+  double* re = ws.re.data();
+  double* im = ws.im.data();
+  double* Lri = reinterpret_cast<double*>(ws.L.data());  // std::complex is layout-compatible with double[2]
+  double d2min = kInf;
+  double bad = 0.0;
   if (linear_) {
-    ws.L.noalias() = phi_ * ws.theta;
+    const double *pr = phi_re_.data(), *pi = phi_im_.data(), *t = theta.data();
+    switch (p_) {
+      case 1: bad = loop_values<1>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
+      case 2: bad = loop_values<2>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
+      case 3: bad = loop_values<3>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
+      case 4: bad = loop_values<4>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
+      case 5: bad = loop_values<5>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
+      case 6: bad = loop_values<6>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
+      default: bad = loop_values<0>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
+    }
   } else {
     const Loop& L = *loop_;
     const double lo = L.plant().min_frequency(), hi = L.plant().max_frequency();
-    for (size_t i = 0; i < w_.size(); ++i) {
-      const double wc = std::min(std::max(w_[i], lo), hi);
-      ws.L[static_cast<Eigen::Index>(i)] = L.L(cplx(0.0, wc), theta) * std::exp(cplx(0.0, -(w_[i] - wc) * L.delay()));
+    for (int i = 0; i < N; ++i) {
+      const double wc = std::min(std::max(w_[static_cast<size_t>(i)], lo), hi);
+      const cplx Li = L.L(cplx(0.0, wc), theta) * std::exp(cplx(0.0, -(w_[static_cast<size_t>(i)] - wc) * L.delay()));
+      re[i] = Li.real();
+      im[i] = Li.imag();
     }
+    bad = squared_distances(re, im, N, ws.d2.data(), Lri, d2min);
   }
-  const Eigen::Index N = ws.L.size();
-  double total = 0.0, dmin = std::numeric_limits<double>::infinity(), left = std::numeric_limits<double>::infinity();
-  double nearest = std::numeric_limits<double>::infinity();  // crossing nearest to -1
-  int imin = -1;
-  size_t seg = 0;
-  for (Eigen::Index i = 0; i < N; ++i) {
-    const cplx Li = ws.L[i];
-    const double d = std::abs(1.0 + Li);
-    if (d < dmin) {
-      dmin = d;
-      imin = static_cast<int>(i);
+  // Winding: per segment, the turns between its ends (2x: the mirror image w < 0 too), the
+  // indentations, and the closing arc at infinity, -2 arg(1 + L(jW)). The end of the last
+  // segment and the closing arc cancel exactly.
+  double total = 0.0, left = kInf, right_of = kInf, left_of = -kInf;
+  int first = 0;
+  for (size_t sg = 0; sg < segment_end_.size(); ++sg) {
+    const int last = segment_end_[sg];
+    const StepScan s = scan_steps(re, im, first, last);
+    left = std::min(left, s.left);
+    right_of = std::min(right_of, s.right_of);
+    left_of = std::max(left_of, s.left_of);
+    if (s.ambiguous > 0.0) {
+      total += 2.0 * angle_sum(re, im, first, last);
+      if (sg + 1 == segment_end_.size()) total -= 2.0 * arg_of(re[last], im[last]);
+    } else {
+      total += 2.0 * (2 * kPi * s.cuts - arg_of(re[first], im[first]));
+      if (sg + 1 < segment_end_.size()) total += 2.0 * arg_of(re[last], im[last]);
     }
-    if (i == segment_end_[seg]) {
-      ++seg;
-      continue;  // no step across an indentation
-    }
-    const cplx Lj = ws.L[i + 1];
-    total += 2.0 * step_angle(1.0 + Li, 1.0 + Lj);
-    if ((Li.imag() < 0) != (Lj.imag() < 0)) {
-      // crossing of the real axis: linear interpolation of Re L at Im L = 0
-      const double t = Li.imag() / (Li.imag() - Lj.imag());
-      const double re = Li.real() + t * (Lj.real() - Li.real());
-      if (re < left) left = re;
-      if (std::abs(re + 1.0) < std::abs(nearest + 1.0)) nearest = re;
-    }
+    first = last + 1;
   }
-  if (w_.front() == 0.0 && ws.L[0].real() < left) left = ws.L[0].real();
-  if (w_.front() == 0.0 && std::abs(ws.L[0].real() + 1.0) < std::abs(nearest + 1.0)) nearest = ws.L[0].real();
+  // Crossing nearest to -1: the nearer of the closest ones on each side (+inf when none).
+  double nearest = std::abs(left_of + 1.0) < std::abs(right_of + 1.0) ? left_of : right_of;
+  if (w_.front() == 0.0 && re[0] < left) left = re[0];
+  if (w_.front() == 0.0 && std::abs(re[0] + 1.0) < std::abs(nearest + 1.0)) nearest = re[0];
   for (size_t k = 0; k < indentations_.size(); ++k) {
     const Indentation& ind = indentations_[k];
     const cplx after = ws.L[ind.after];
@@ -272,34 +483,33 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
     const double weight = ind.before < 0 ? 1.0 : 2.0;  // poles at +-j w0 are both indented
     total += weight * indentation_winding(1.0 + before, 1.0 + after, order);
   }
-  total += -2.0 * std::arg(1.0 + ws.L[N - 1]);
-  const double turns = total / (2 * kPi);
+  const double turns = bad > 0.0 ? std::numeric_limits<double>::quiet_NaN() : total / (2 * kPi);
   // NaN gains or samples: no encirclement count (lround(NaN) is unspecified); unstable below.
   out.encirclements_ccw = std::isfinite(turns) ? static_cast<int>(std::lround(turns)) : 0;
   out.winding_residual = std::isfinite(turns) ? std::abs(turns - out.encirclements_ccw) : std::numeric_limits<double>::infinity();
-  // The grid minimum overestimates min |1 + L| by O(h^2). Near each near-minimal sample, L is
-  // interpolated by the cubic through four neighbouring samples (L is smooth on the resolved
-  // grid, error O(h^4)) and |1 + L| minimised on it by golden section: no plant evaluation.
-  const double dgrid = dmin;
-  for (Eigen::Index i = 1; i + 1 < N; ++i) {
-    const double d1 = std::abs(1.0 + ws.L[i]);
-    if (d1 > 1.05 * dgrid) continue;
-    if (d1 > std::abs(1.0 + ws.L[i - 1]) || d1 > std::abs(1.0 + ws.L[i + 1])) continue;
-    for (int side = -1; side <= 0; ++side) {
-      const Eigen::Index j0 = i + side - 1;  // stencil j0..j0+3 around the interval [i+side, i+side+1]
-      if (j0 < 0 || j0 + 3 >= N) continue;
-      if (crosses_indentation(j0, j0 + 3)) continue;
-      const double* wj = &w_[static_cast<size_t>(j0)];
-      const cplx* Lj = &ws.L[j0];
-      const double dv = detail::golden_section_min(
-          [&](double x) { return std::abs(1.0 + detail::cubic_through(wj, Lj, x)); },
-          w_[static_cast<size_t>(i + side)], w_[static_cast<size_t>(i + side + 1)]);
+  // Minimum: the first grid minimum, then the refinement around every local grid minimum within
+  // 5% of it (in squared distances: 1.05^2). Blocks of 8 samples are skipped by one vectorisable
+  // test when none is below the threshold (almost all of them).
+  const double* d2 = ws.d2.data();
+  const double threshold = 1.1025 * d2min, dgrid = std::sqrt(d2min);
+  double dmin = dgrid;
+  int igrid = -1, irefined = -1;
+  for (int b = 0; b < N; b += 8) {
+    const int e = std::min(N, b + 8);
+    bool hit = false;
+    for (int i = b; i < e; ++i) hit |= d2[i] <= threshold;
+    if (!hit) continue;
+    for (int i = b; i < e; ++i) {
+      if (igrid < 0 && d2[i] == d2min) igrid = i;
+      if (i == 0 || i + 1 == N || d2[i] > threshold || d2[i] > d2[i - 1] || d2[i] > d2[i + 1]) continue;
+      const double dv = refine_min(ws, i, dgrid);
       if (dv < dmin) {
         dmin = dv;
-        imin = static_cast<int>(i);
+        irefined = i;
       }
     }
   }
+  int imin = irefined >= 0 ? irefined : igrid;
   out.high_frequency_gain = !neutral_ ? 0.0
                             : linear_ ? std::abs(phi_inf_.dot(ws.theta))
                                       : loop_->high_frequency_gain(theta).value_or(0.0);

@@ -3,9 +3,14 @@
 // the regressor phi(jw_i) is computed once per problem on a fixed grid, and assessing a candidate
 // costs one complex mat-vec and one pass over the grid (no allocation, reusable Workspace).
 // The grid is refined until every regressor component is smooth (angle and relative-magnitude
-// steps below NyquistOptions thresholds), with exact extra points around the indentations; the
-// winding number then follows from the same formulas as the exact analysis (nyquist.hpp).
-// Search results are always re-checked by the exact analysis (verification.hpp).
+// steps below NyquistOptions thresholds), with exact extra points around the indentations.
+// The assessment kernel needs no transcendental function per point: the regressor is stored as
+// structure of arrays (real and imaginary parts, one column per gain) so the mat-vec and the
+// squared distances |1 + L|^2 vectorise; the winding number of each segment is the change of the
+// principal argument between its ends plus one turn per chord that crosses the negative real axis
+// of 1 + L (see polyline_turns); only the minimum's neighbourhood is refined (cubic
+// interpolation, safeguarded Newton). Indentations use the same formulas as the exact analysis
+// (nyquist.hpp). Search results are always re-checked by the exact analysis (verification.hpp).
 #include <vector>
 
 #include <receptune/loop.hpp>
@@ -54,10 +59,15 @@ class LoopGrid {
   /// Limit of phi(jw) e^{jw tau} as w -> inf (neutral loops; zero otherwise).
   const Eigen::VectorXcd& high_frequency_regressor() const { return phi_inf_; }
 
+  /// Last grid index of each segment (segments are separated by indentations: no step of the
+  /// winding count joins two segments).
+  const std::vector<int>& segment_ends() const { return segment_end_; }
+
   /// Per-thread scratch space (sized once).
   struct Workspace {
     Eigen::VectorXcd L;
     Eigen::VectorXcd theta;
+    Eigen::VectorXd re, im, d2;  ///< Re L, Im L and |1 + L|^2 on the grid (structure of arrays)
   };
   Workspace make_workspace() const;
 
@@ -77,11 +87,21 @@ class LoopGrid {
   std::vector<Indentation> indentations_;
   bool origin_indentation_ = false;
   Eigen::MatrixXcd phi_, phi_probe_;
+  std::vector<double> phi_re_, phi_im_;  ///< phi_ by columns: entry (i, k) at k * size() + i
+  double refine_min(const Workspace& ws, int i, double dmin) const;
   Eigen::VectorXcd phi_inf_;
   bool neutral_ = false;
   bool linear_ = true;
   std::vector<double> probe_w_;  ///< frequencies of the indentation probes (non-linear path)
   int rhp_ = 0;
 };
+
+/// Net turns of z = 1 + L around the origin along the polyline z_first, ..., z_last (the grid
+/// values re + 1, im between indices first and last of one segment): the principal arguments of
+/// the ends plus one turn per chord crossing the negative real axis (downwards +1, upwards -1).
+/// Equal to the sum of the principal step angles arg(z_{i+1} / z_i) whenever no chord passes
+/// within rounding of the origin; where one does (an ambiguous half-turn step), the segment
+/// falls back to that sum.
+double polyline_turns(const double* re, const double* im, int first, int last);
 
 }  // namespace receptune
