@@ -47,6 +47,9 @@ void BM_GridAssessment(benchmark::State& state, std::string problem, std::string
     benchmark::DoNotOptimize(a.min_distance);
   }
   state.counters["grid_points"] = grid.size();
+  // Time per grid point (the counter is inverted: seconds per point).
+  state.counters["per_point"] = benchmark::Counter(grid.size(), benchmark::Counter::kIsIterationInvariantRate |
+                                                                      benchmark::Counter::kInvert);
 }
 
 void BM_ExactNyquist(benchmark::State& state, std::string problem, std::string controller) {
@@ -76,6 +79,7 @@ RECEPTUNE_BENCH_PAIR(unstable_two_dof_tau05, PID);
 RECEPTUNE_BENCH_PAIR(two_dof_tau5, PID);
 RECEPTUNE_BENCH_PAIR(two_dof_tau05, PID);
 RECEPTUNE_BENCH_PAIR(two_dof_tau05, PIDA);
+RECEPTUNE_BENCH_PAIR(unstable_1dof_tau015, PID);
 
 }  // namespace
 

@@ -88,7 +88,7 @@ TEST(LoopGridKernel, SameWindingAsTheAngleSumOnEveryReferenceProblem) {
                         {"three_dof_tau07", "RD"},          {"two_dof_colocated_tau5", "PID"},
                         {"two_dof_noncolocated_tau5", "PID"}, {"unstable_two_dof_tau05", "PID"},
                         {"two_dof_tau5", "PID"},            {"two_dof_tau05", "PID"},
-                        {"two_dof_tau05", "PIDA"}};
+                        {"two_dof_tau05", "PIDA"},          {"unstable_1dof_tau015", "PID"}};
   std::mt19937_64 rng(11);
   long vectors = 0, encircling = 0, exact_compared = 0;
   for (const Pair& pr : pairs) {
@@ -143,7 +143,7 @@ TEST(LoopGridKernel, SameWindingAsTheAngleSumOnEveryReferenceProblem) {
       }
     }
   }
-  EXPECT_EQ(vectors, 7700);
+  EXPECT_EQ(vectors, 8400);
   EXPECT_GT(encircling, 500);  // the comparison covers curves that do encircle -1
   EXPECT_GT(exact_compared, 250);
 }
