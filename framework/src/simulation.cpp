@@ -116,6 +116,16 @@ struct Accumulator {
   double emin = std::numeric_limits<double>::infinity();
   double vmax = 0;  // max |v|
 
+  /// The running value of one integral index (non-decreasing over the run).
+  double value(IndexCutoff::Index index) const {
+    switch (index) {
+      case IndexCutoff::Index::ISE: return ise;
+      case IndexCutoff::Index::ITAE: return itae;
+      case IndexCutoff::Index::ITSE: return itse;
+      default: return iae;
+    }
+  }
+
   /// Adds step [t0, t0 + h * se] of e(t0 + h s) = p(s).
   void add(const Cubic& p, double t0, double h, double se) {
     // Fast path (almost every step): on a full step the Bernstein coefficients of p' = b, b + c,
@@ -237,6 +247,7 @@ struct LoopState {
   double* trace = nullptr;  // 4 per step: e, e' at the start and at the end
   TimeSeries* ts = nullptr;
   int record_every = 1;
+  const IndexCutoff* cutoff = nullptr;  // optional early exit
   // state in/out
   Eigen::VectorXd X;
   double vimp1 = 0, vimp2 = 0;  // pending impulse of v (delta, delta') at the last multiple of tau
@@ -244,7 +255,7 @@ struct LoopState {
   // results
   Accumulator acc;
   long k = 0;
-  bool diverged = false;
+  bool diverged = false, cut_off = false;
   double t_stop = 0;
   double v_s = 0, dv_s = 0, v_e = 0, dv_e = 0, w0 = 0, dw0 = 0, w1 = 0, dw1 = 0;
   Eigen::VectorXd X_last_start;
@@ -253,7 +264,10 @@ struct LoopState {
 /// The time loop, with the state size NS fixed at compile time for the common small loops
 /// (Eigen then unrolls and vectorises the two small products per step) or Eigen::Dynamic.
 ///   X_{k+1} = Phi X_k + Gam u_k,  u_k = [w0, h w0', w1, h w1', r]  (tau > 0)  or  [1, 0, 0, 0, 0].
-template <int NS>
+/// Delayed (tau > 0) and Record (time series kept) are template flags, and the last, possibly
+/// partial step is peeled off: the other steps run with se = 1 folded into the index kernel.
+/// The optional cut-off (LoopState::cutoff) is tested every kChunk steps, off the step itself.
+template <int NS, bool Delayed, bool Record>
 void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd& Gam_d, const Eigen::MatrixXd& R_d) {
   using Vec = Eigen::Matrix<double, NS, 1>;
   const Eigen::Matrix<double, NS, NS> Phi = Phi_d;
@@ -262,17 +276,16 @@ void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd
   const int n = L.n;
   Vec X = L.X, Xn = L.X;
   Eigen::Matrix<double, 5, 1> u = Eigen::Matrix<double, 5, 1>::Zero();
+  if constexpr (!Delayed) u[0] = 1.0;
   const double h = L.h, J = L.J, Dr = L.Dr, r = L.r, dist = L.dist, HG = L.HG, HE = L.HE;
-  Eigen::Vector4d& q = L.q;
-  Accumulator& acc = L.acc;
-  long slot = 0;  // k mod m, without a division per step
-  long k = 0;
-  for (; k < L.steps; ++k, slot = (slot + 1 == L.m ? 0 : slot + 1)) {
+  Eigen::Vector4d q = L.q;
+  Accumulator acc = L.acc;
+  double v_s = 0, dv_s = 0, v_e = 0, dv_e = 0, w0 = 0;
+  // One step k (slot = k mod m) over the fraction se of [t_k, t_k + h]; false when it diverged.
+  auto step = [&](long k, long slot, double se) __attribute__((always_inline)) {
     const double tk = k * h;
-    const double se = (k == L.steps - 1) ? std::min(1.0, (L.T - tk) / h) : 1.0;
     double* rs = nullptr;
-    double v_s, dv_s, w0;
-    if (L.delayed) {
+    if constexpr (Delayed) {
       rs = L.ring + 4 * slot;
       if (slot == 0 && k > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
         // w carries the impulse v had one delay ago: exact state jump, new impulse of v.
@@ -282,7 +295,7 @@ void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd
         L.vimp1 = HG * c2 + J * c1;
         L.vimp2 = J * c2;
         if (std::abs(L.vimp1) < 1e-300 && std::abs(L.vimp2) < 1e-300) L.vimp1 = L.vimp2 = 0.0;
-        if (L.ts && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) L.ts->impulses.push_back({tk, L.vimp1, L.vimp2});
+        if (Record && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) L.ts->impulses.push_back({tk, L.vimp1, L.vimp2});
       }
       // The delayed controller output over this step: v on the step m steps earlier (zero history).
       w0 = rs[0] + dist;
@@ -296,10 +309,9 @@ void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd
       v_s = q[0] + L.cv0;
       dv_s = q[1] + L.cdv0;
       w0 = v_s + dist;
-      u[0] = 1.0;
     }
     const double y_s = q[2], dy_s = q[3];
-    if (L.ts) {
+    if constexpr (Record) {
       if (k % L.record_every == 0) record_sample(*L.ts, n, tk, r, y_s, v_s, w0, X);
       if (k == L.steps - 1) L.X_last_start = X;
     }
@@ -307,8 +319,7 @@ void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd
     Xn.noalias() += Gam * u;
     X = Xn;
     q.noalias() = R * X;
-    double v_e, dv_e;
-    if (L.delayed) {
+    if constexpr (Delayed) {
       v_e = q[0] + J * L.w1 + Dr * r;
       dv_e = q[1] + HG * L.w1 + HE * r + J * L.dw1;
       rs[0] = v_s;  // this slot is read again m steps later
@@ -326,22 +337,55 @@ void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd
     tr[3] = -q[3];
     acc.add(hermite(tr[0], tr[1], tr[2], tr[3], h), tk, h, se);
     acc.add_control(v_s, dv_s, v_e, dv_e, h, se);
-    L.v_s = v_s;
-    L.dv_s = dv_s;
-    L.v_e = v_e;
-    L.dv_e = dv_e;
-    L.w0 = w0;
     // Divergence: the plant state (displacements, velocities) beyond the bound, or non-finite.
     double pm = 0.0;
     for (int i = 0; i < 2 * n; ++i) pm = std::max(pm, std::abs(X[i]));
     if (!(pm <= L.bound) || !std::isfinite(v_e)) {
       L.diverged = true;
       L.t_stop = std::min(L.T, tk + h);
-      break;
+      return false;
+    }
+    return true;
+  };
+  constexpr long kChunk = 64;
+  const long last = L.steps - 1;
+  long k = 0, slot = 0;
+  bool running = true;
+  while (running && k < last) {
+    const long end = std::min(last, k + kChunk);
+    for (; k < end; ++k, slot = (slot + 1 == L.m ? 0 : slot + 1))
+      if (!step(k, slot, 1.0)) {
+        running = false;
+        break;
+      }
+    if (running && L.cutoff && acc.value(L.cutoff->index) > L.cutoff->bound) {
+      L.cut_off = true;
+      running = false;
     }
   }
+  if (running && step(k, slot, std::min(1.0, (L.T - k * h) / h))) ++k;
   L.k = k;
   L.X = X;
+  L.q = q;
+  L.acc = acc;
+  L.v_s = v_s;
+  L.dv_s = dv_s;
+  L.v_e = v_e;
+  L.dv_e = dv_e;
+  L.w0 = w0;
+}
+
+// The hot path (delayed loop, no time series) gets the fixed state sizes; recording runs (for
+// pictures) and undelayed loops are rare and share the dynamic-size loop (compile time).
+template <int NS>
+void time_loop_of_size(LoopState& L, const Eigen::MatrixXd& Phi, const Eigen::MatrixXd& Gam, const Eigen::MatrixXd& R) {
+  constexpr int D = Eigen::Dynamic;
+  if (L.ts)
+    L.delayed ? time_loop<D, true, true>(L, Phi, Gam, R) : time_loop<D, false, true>(L, Phi, Gam, R);
+  else if (!L.delayed)
+    time_loop<D, false, false>(L, Phi, Gam, R);
+  else
+    time_loop<NS, true, false>(L, Phi, Gam, R);
 }
 
 Eigen::MatrixXd checked_inverse(const Eigen::MatrixXd& M) {
@@ -565,16 +609,21 @@ SimulationResult Simulator::simulate(const Eigen::VectorXd& theta) {
   return simulate(controller_->time_law(*plant_, theta, opt_.derivative_on));
 }
 
-SimulationResult Simulator::simulate(const ControllerStateSpace& law) {
+SimulationResult Simulator::simulate(const Eigen::VectorXd& theta, const IndexCutoff& cutoff) {
+  if (!(cutoff.bound >= 0.0)) throw Error("simulation: the cut-off bound must be a number >= 0");
+  return simulate(controller_->time_law(*plant_, theta, opt_.derivative_on), &cutoff);
+}
+
+SimulationResult Simulator::simulate(const ControllerStateSpace& law, const IndexCutoff* cutoff) {
   check_time_law(law, n_);
   const Eigen::Index nc = law.A.rows();
   const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == law.A && cache_Bz_ == law.Bz &&
                     cache_Br_ == law.Br;
   if (!same) build_discretisation(law);
-  return run(law);
+  return run(law, cutoff);
 }
 
-SimulationResult Simulator::run(const ControllerStateSpace& law) {
+SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCutoff* cutoff) {
   const int n = n_, N = N_;
   const double h = h_, T = opt_.horizon;
   const bool tracking = opt_.scenario == Scenario::Tracking;
@@ -688,19 +737,22 @@ SimulationResult Simulator::run(const ControllerStateSpace& law) {
   L.trace = ytrace_.data();
   L.ts = ts;
   L.record_every = opt_.record_every;
+  // A cut-off is only a proof when every value the run could still report exceeds the bound:
+  // the index itself (non-decreasing) and the divergence penalty (>= divergence_penalty).
+  L.cutoff = cutoff && cutoff->bound < opt_.divergence_penalty ? cutoff : nullptr;
   L.X = X;
   L.q = R * X;
   L.t_stop = T;
   const double e_first = r - L.q[2];
   switch (N) {
-    case 2: time_loop<2>(L, Phi, Gam, R); break;
-    case 3: time_loop<3>(L, Phi, Gam, R); break;
-    case 4: time_loop<4>(L, Phi, Gam, R); break;
-    case 5: time_loop<5>(L, Phi, Gam, R); break;
-    case 6: time_loop<6>(L, Phi, Gam, R); break;
-    case 7: time_loop<7>(L, Phi, Gam, R); break;
-    case 8: time_loop<8>(L, Phi, Gam, R); break;
-    default: time_loop<Eigen::Dynamic>(L, Phi, Gam, R); break;
+    case 2: time_loop_of_size<2>(L, Phi, Gam, R); break;
+    case 3: time_loop_of_size<3>(L, Phi, Gam, R); break;
+    case 4: time_loop_of_size<4>(L, Phi, Gam, R); break;
+    case 5: time_loop_of_size<5>(L, Phi, Gam, R); break;
+    case 6: time_loop_of_size<6>(L, Phi, Gam, R); break;
+    case 7: time_loop_of_size<7>(L, Phi, Gam, R); break;
+    case 8: time_loop_of_size<8>(L, Phi, Gam, R); break;
+    default: time_loop_of_size<Eigen::Dynamic>(L, Phi, Gam, R); break;
   }
   X = L.X;
   const Accumulator& acc = L.acc;
@@ -708,8 +760,18 @@ SimulationResult Simulator::run(const ControllerStateSpace& law) {
   const double v_s = L.v_s, dv_s = L.dv_s, v_e = L.v_e, dv_e = L.dv_e;
   const double w0 = L.w0, dw0 = L.dw0, w1 = L.w1, dw1 = L.dw1;
   const Eigen::VectorXd& X_last_start = L.X_last_start;
-  res.steps = L.diverged ? L.k + 1 : steps_;
+  res.steps = L.diverged ? L.k + 1 : L.cut_off ? L.k : steps_;
   if (L.diverged) return fail(L.t_stop);
+  if (L.cut_off) {
+    // Worse than the bound: the integrals so far (lower bounds of the run's), nothing else.
+    res.cut_off = true;
+    ix.iae = acc.iae;
+    ix.ise = acc.ise;
+    ix.itae = acc.itae;
+    ix.itse = acc.itse;
+    ix.stop_time = L.k * h;
+    return res;
+  }
 
   // Final values at T (the last step may end past T).
   const long last = steps_ - 1;
@@ -750,6 +812,12 @@ SimulationResult Simulator::run(const ControllerStateSpace& law) {
     ix.settled = true;
     for (long j = last; j >= 0; --j) {
       const double* tr = trace + 4 * j;
+      // |e| <= the largest Bezier control point of the step's cubic (convex hull): when that is
+      // inside the band, so is the whole step (nearly every step of a settled response).
+      const double third = h / 3.0;
+      if (std::max(std::max(std::abs(tr[0]), std::abs(tr[2])),
+                   std::max(std::abs(tr[0] + third * tr[1]), std::abs(tr[2] - third * tr[3]))) <= band)
+        continue;
       const double sej = j == last ? se_last : 1.0;
       const Cubic c = hermite(tr[0], tr[1], tr[2], tr[3], h);
       double pts[4];

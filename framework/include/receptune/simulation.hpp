@@ -118,7 +118,22 @@ struct TimeSeries {
   std::vector<Impulse> impulses;
 };
 
+/// Optional early exit of a run (Simulator::simulate with a cut-off; off by default): the run
+/// stops as soon as the chosen integral index, which never decreases along the run, exceeds
+/// `bound`, i.e. once the candidate is provably worse than it (e.g. an optimizer's incumbent).
+/// Bounds at or above SimulationOptions::divergence_penalty are ignored (a diverging run reports
+/// the penalty, which could then be smaller). A run that completes is the same, bit for bit, as
+/// without the cut-off.
+struct IndexCutoff {
+  enum class Index { IAE, ISE, ITAE, ITSE };
+  Index index = Index::IAE;
+  double bound = 0.0;
+};
+
 struct SimulationResult {
+  /// True when the run stopped at a cut-off: then only iae/ise/itae/itse are set, to their values
+  /// at indices.stop_time (lower bounds of the full run's, the chosen one above the bound).
+  bool cut_off = false;
   TimeIndices indices;
   std::optional<TimeSeries> series;
   double step = 0.0;       ///< h (s)
@@ -137,8 +152,10 @@ class Simulator {
 
   /// One run at gains theta (theta is passed to Controller::time_law).
   SimulationResult simulate(const Eigen::VectorXd& theta);
+  /// One run that stops early once the candidate is provably worse than `cutoff` (IndexCutoff).
+  SimulationResult simulate(const Eigen::VectorXd& theta, const IndexCutoff& cutoff);
   /// One run with a time law given directly (tests, structures outside the registry).
-  SimulationResult simulate(const ControllerStateSpace& law);
+  SimulationResult simulate(const ControllerStateSpace& law, const IndexCutoff* cutoff = nullptr);
 
   const SimulationOptions& options() const { return opt_; }
   double step() const { return h_; }
@@ -146,7 +163,7 @@ class Simulator {
 
  private:
   void build_discretisation(const ControllerStateSpace& law);
-  SimulationResult run(const ControllerStateSpace& law);
+  SimulationResult run(const ControllerStateSpace& law, const IndexCutoff* cutoff);
 
   MatrixPlantData d_;
   std::shared_ptr<const Controller> controller_;
