@@ -16,7 +16,8 @@ namespace receptune::bench {
 namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
                                      "scenario", "horizon", "derivative_on", "budget", "time_limit", "seed",
-                                     "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter"};
+                                     "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter",
+                                     "saturation", "anti_windup"};
 }
 
 void merge(DesignText& base, const DesignText& over) {
@@ -71,6 +72,10 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
   const Scenario sc = get("scenario") ? scenario_from_string(*get("scenario")) : default_scenario(loop.controller());
   check_scenario(loop.controller(), sc);
   f.simulation = simulation_options_for(problem, sc);
+  {
+    auto opt = [&](const char* k) { return get(k) ? std::optional<std::string>(*get(k)) : std::nullopt; };
+    f.simulation.saturation = saturation_from_text(opt("saturation"), opt("anti_windup"));
+  }
   if (auto v = get("horizon")) f.simulation.horizon = parse_number(*v, "horizon");
   if (auto v = get("derivative_on")) {
     if (*v == "measurement") f.simulation.derivative_on = DerivativeOn::Measurement;
@@ -241,6 +246,10 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   if (f.max_effort) cons["max_effort"] = *f.max_effort;
   if (f.noise_gain) cons["noise_gain"] = *f.noise_gain;
   j["constraints"] = cons;
+  const Saturation& sat = spec.formulation.simulation.saturation;
+  if (sat.active())
+    j["saturation"] = {{"lo", sat.lo}, {"hi", sat.hi}, {"anti_windup", to_string(sat.anti_windup)},
+                       {"tracking_time", sat.tracking_time > 0 ? nlohmann::json(sat.tracking_time) : nlohmann::json(nullptr)}};
   j["noise_filter"] = f.noise_filter;
   j["seed"] = spec.run.seed;
   j["budget"] = spec.run.budget;

@@ -23,6 +23,7 @@ void write_analysis_pictures(const std::string& dir, const Setup& s, const Eigen
   const Scenario sc = vo.scenario.empty() ? default_scenario(*s.controller) : scenario_from_string(vo.scenario);
   po.scenario = simulation_options_for(s.problem, sc);
   po.scenario.derivative_on = vo.derivative_on;
+  po.scenario.saturation = vo.saturation;
   if (vo.horizon) po.scenario.horizon = *vo.horizon;
   po.full_horizon = full_horizon;
   po.title = s.problem.name + " / " + s.controller->name();
@@ -34,7 +35,8 @@ void write_analysis_pictures(const std::string& dir, const Setup& s, const Eigen
 }
 
 int run_analyze(const std::vector<std::string>& argv) {
-  Args a = parse_args(argv, {"controller", "gains", "ms", "derivative-on", "horizon", "scenario", "noise-filter", "plots"},
+  Args a = parse_args(argv, {"controller", "gains", "ms", "derivative-on", "horizon", "scenario", "noise-filter", "plots",
+                       "saturation", "anti-windup"},
                       {"json", "full-horizon"});
   Setup s = make_setup(a);
   Eigen::VectorXd theta = gains_from_args(a, *s.loop);
@@ -44,6 +46,7 @@ int run_analyze(const std::vector<std::string>& argv) {
   r.scenario = a.get_or("scenario", "");
   r.noise_filter = a.number("noise-filter");
   VerificationOptions vo = bench::verification_options(r);
+  vo.saturation = saturation_from_args(a);
   if (a.has("plots")) vo.nyquist.keep_curve = true;
   Verification v = verify(s.problem, *s.loop, theta, vo);
   if (auto dir = a.get("plots")) write_analysis_pictures(*dir, s, theta, v, vo, a.has("full-horizon"));
@@ -62,7 +65,7 @@ RECEPTUNE_CLI_COMMAND(analyze_cmd, "analyze", "exact Nyquist / roots / time-doma
                       "usage: receptune analyze PROBLEM --controller NAME --gains v1,v2,... [--ms VALUE]\n"
                       "                         [--derivative-on measurement|error] [--horizon T]\n"
                       "                         [--scenario tracking|regulation|load] [--noise-filter N] [--json]\n"
-                      "                         [--plots DIR [--full-horizon]]\n\n"
+                      "                         [--plots DIR [--full-horizon]] [--saturation U|lo,hi [--anti-windup MODE]]\n\n"
                       "PROBLEM is a problem file or a bundled problem's name (see benchmarks/problems).\n"
                       "Gains are in the controller's parameter order (`receptune plugins`).\n"
                       "Prints the Nyquist verdict (N = -P), the achieved Ms, all gain and phase margins,\n"

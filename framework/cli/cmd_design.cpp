@@ -34,7 +34,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
                       {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "seed",
                        "budget", "time-limit", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
-                       "min-damping", "max-effort", "noise-gain", "noise-filter"},
+                       "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup"},
                       {"json", "no-plots", "quiet", "full-horizon"});
   Setup s = make_setup(a);
   DesignText cli;
@@ -58,6 +58,8 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   put("max-effort", "max_effort");
   put("noise-gain", "noise_gain");
   put("noise-filter", "noise_filter");
+  put("saturation", "saturation");
+  put("anti-windup", "anti_windup");
   for (const auto& kv : a.all("option")) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos || eq == 0) throw Error("--option expects key=value (got '" + kv + "')");
@@ -119,7 +121,7 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "         [--mt VALUE] [--min-damping ZETA] [--max-effort U] [--noise-gain VALUE]\n"
                       "         [--noise-filter N]\n"
                       "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n"
-                      "         [--full-horizon]\n\n"
+                      "         [--full-horizon] [--saturation U|lo,hi [--anti-windup none|clamping|back-calculation[:Tt]]]\n\n"
                       "Formulations (method.md section 5): F1 tangency, F2 tangency on the real axis, F3 IAE with\n"
                       "h <= 1e-5 (the papers' GA), F4 alpha*h + (1-alpha)*IAE, F5 minimise the objective subject to\n"
                       "min|1+L| >= 1/Ms (default). Defaults come from the problem's [design] table; the command line\n"
@@ -137,6 +139,8 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "the scenario <= U; --noise-gain: sup|K S| <= VALUE, K = controller from measurement\n"
                       "noise to u (PID/PIDA: derivative filtered at Tf = 1/(N wc), N = --noise-filter, 10).\n"
                       "--scenario load: unit step disturbance at the plant input (r = 0), e.g. with --objective iae.\n"
+                      "--saturation: every time-domain index (objective, max_effort, verification) is that of the\n"
+                      "loop with a saturated actuator and the chosen anti-windup (docs/method.md section 6).\n"
                       "Writes DIR/result.json, DIR/nyquist.svg, DIR/bode.svg, DIR/sensitivity.svg, DIR/response.svg,\n"
                       "DIR/poles.svg, and DIR/response_load.svg (for a load design: response_tracking.svg, or\n"
                       "response_regulation.svg for RE/RD); responses end where they have settled (--full-horizon: all)\n"

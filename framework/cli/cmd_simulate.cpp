@@ -30,7 +30,7 @@ void write_csv(const std::string& path, const TimeSeries& ts, int n) {
 int run_simulate(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
                       {"controller", "gains", "ms", "derivative-on", "horizon", "scenario", "csv", "steps-per-delay",
-                       "output-row", "record-every"},
+                       "output-row", "record-every", "saturation", "anti-windup"},
                       {"json"});
   Setup s = make_setup(a);
   const Eigen::VectorXd theta = gains_from_args(a, *s.loop);
@@ -46,7 +46,8 @@ int run_simulate(const std::vector<std::string>& argv) {
   const auto csv = a.get("csv");
   r.record = csv.has_value();
   r.record_every = a.integer("record-every");
-  const SimulationOptions o = bench::simulation_options(s.problem, *s.controller, r);
+  SimulationOptions o = bench::simulation_options(s.problem, *s.controller, r);
+  o.saturation = saturation_from_args(a);
   const Scenario sc = o.scenario;
   Simulator sim(*s.loop, o);
   const SimulationResult res = sim.simulate(theta);
@@ -93,6 +94,7 @@ RECEPTUNE_CLI_COMMAND(simulate_cmd, "simulate", "exact time-domain simulation wi
                       "                          [--scenario tracking|regulation|load] [--horizon T]\n"
                       "                          [--derivative-on measurement|error] [--csv out.csv]\n"
                       "                          [--record-every K] [--steps-per-delay M] [--output-row l1,..,ln]\n"
+                      "                          [--saturation U|lo,hi [--anti-windup none|clamping|back-calculation[:Tt]]]\n"
                       "                          [--json]\n\n"
                       "Simulates the delayed closed loop exactly (matrix exponentials, the delay a whole\n"
                       "number of steps, no Pade) and prints IAE, ISE, ITAE, ITSE, overshoot (%), 2% settling\n"
@@ -102,6 +104,9 @@ RECEPTUNE_CLI_COMMAND(simulate_cmd, "simulate", "exact time-domain simulation wi
                       "r = 0). The horizon defaults to the problem's tracking/regulation horizon.\n"
                       "The output is y = l x (the problem's sensor) unless --output-row is given.\n"
                       "--csv writes t,r,y,e,u,w,x1..xn,xdot1..xdotn (u: controller output, w = u(t - tau) + d:\n"
-                      "plant input). A diverging loop stops early and reports the documented penalty.\n",
+                      "plant input). A diverging loop stops early and reports the documented penalty.\n"
+                      "--saturation limits the actuator, w = sat(u(t - tau)) + d, simulated by a separate RK4 path\n"
+                      "with the anti-windup of the integrator (docs/method.md section 6); peak |u| is then the\n"
+                      "applied control.\n",
                       run_simulate);
 }  // namespace receptune::cli

@@ -39,6 +39,19 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
     os << "delay margin:       ";
     if (std::isfinite(dm.margin)) os << dm.margin << " s (extra input delay; crossover at w = " << dm.frequency << " rad/s)\n";
     else os << "inf (|L| < 1 at every frequency)\n";
+    // The same margins as ratios, in order of frequency: a gain factor for each phase crossover
+    // (10^(GM/20): the gain may grow by it, or must shrink below 1), the delay for each gain crossover.
+    const std::vector<MarginPoint> m = margins_by_frequency(n);
+    if (!m.empty()) {
+      os << "margins by frequency:";
+      for (std::size_t i = 0; i < m.size() && i < 8; ++i) {
+        os << (i ? ";" : "") << " w = " << m[i].frequency << ": ";
+        if (m[i].kind == MarginPoint::Kind::Gain) os << "gain x" << m[i].ratio;
+        else os << "phase " << m[i].value << " deg = delay " << m[i].ratio << " s";
+      }
+      if (m.size() > 8) os << "; ... (" << m.size() << " in all)";
+      os << "\n";
+    }
   }
   if (n.high_frequency_gain) os << "|L(j inf)|:         " << *n.high_frequency_gain << " (neutral structure)\n";
   if (v.indices) {

@@ -359,32 +359,12 @@ std::string response_svg(const std::vector<double>& t, const std::vector<std::ve
   return fig.svg();
 }
 
-std::string poles_svg(const std::vector<std::complex<double>>& roots, std::optional<double> essential_abscissa,
-                      const std::string& title) {
-  std::vector<double> re, im;
-  double xlo = 0.0, xhi = 0.0, ymax = 0.0;
-  for (const auto& s : roots) {
-    if (!std::isfinite(s.real()) || !std::isfinite(s.imag())) continue;
-    re.push_back(s.real());
-    im.push_back(s.imag());
-    if (s.imag() != 0.0) {
-      re.push_back(s.real());
-      im.push_back(-s.imag());
-    }
-    xlo = std::min(xlo, s.real());
-    xhi = std::max(xhi, s.real());
-    ymax = std::max(ymax, std::fabs(s.imag()));
-  }
-  const bool ess = essential_abscissa && std::isfinite(*essential_abscissa);
-  if (ess) xlo = std::min(xlo, *essential_abscissa), xhi = std::max(xhi, *essential_abscissa);
-  // Window: all roots, the imaginary axis and the essential abscissa, with a margin; a span never
-  // degenerate (a single real root, or none).
-  double span = std::max({xhi - xlo, 0.05 * ymax, 1e-3});
-  const double x0 = xlo - 0.12 * span, x1 = xhi + 0.12 * span;
-  const double Y = ymax > 0.0 ? 1.12 * ymax : std::max(1.0, 0.5 * (x1 - x0));
+namespace {
 
-  svg::Plot p;
-  p.set_title(title);
+/// One root map: closed-loop roots 'x' (both of each pair), open-loop poles 'o', damping rays, the
+/// imaginary axis and the essential abscissa, in the window [x0, x1] x [-Y, Y].
+void fill_root_map(svg::Plot& p, const std::vector<std::complex<double>>& roots, std::optional<double> ess,
+                   const std::vector<std::complex<double>>& open_loop, double x0, double x1, double Y) {
   p.set_x_label("Re s");
   p.set_y_label("Im s");
   p.set_x_range(x0, x1);
@@ -406,11 +386,83 @@ std::string poles_svg(const std::vector<std::complex<double>>& roots, std::optio
   }
   p.add_hline(0.0, LineStyle{"#b0b0b0", 1.0, "", 1.0});
   p.add_vline(0.0, LineStyle{"#333333", 2.0, "", 1.0}, "imaginary axis");
-  if (ess)
-    p.add_vline(*essential_abscissa, LineStyle{"#ff7f0e", 1.6, "7 4", 1.0},
-                "essential spectrum, Re s = " + fmt("%.4g", *essential_abscissa));
+  if (ess && std::isfinite(*ess))
+    p.add_vline(*ess, LineStyle{"#ff7f0e", 1.6, "7 4", 1.0}, "essential spectrum, Re s = " + fmt("%.4g", *ess));
+  auto both = [](const std::vector<std::complex<double>>& z, std::vector<double>& re, std::vector<double>& im) {
+    for (const auto& s : z) {
+      if (!std::isfinite(s.real()) || !std::isfinite(s.imag())) continue;
+      re.push_back(s.real());
+      im.push_back(s.imag());
+      if (s.imag() != 0.0) {
+        re.push_back(s.real());
+        im.push_back(-s.imag());
+      }
+    }
+  };
+  std::vector<double> ore, oim, re, im;
+  both(open_loop, ore, oim);
+  both(roots, re, im);
+  if (!ore.empty()) p.add_markers(ore, oim, MarkerStyle{MarkerShape::circle, "#1f77b4", 9.0, 1.6, false}, "open-loop poles");
   p.add_markers(re, im, MarkerStyle{MarkerShape::cross, "#d62728", 10.0, 2.0, false}, "closed-loop roots");
-  return svg::to_svg(p, 760, 560);
+}
+
+/// Window holding the points (and the imaginary axis), with a margin; never degenerate.
+void window_of(const std::vector<std::complex<double>>& pts, std::optional<double> ess, double& x0, double& x1,
+               double& Y) {
+  double xlo = 0.0, xhi = 0.0, ymax = 0.0;
+  for (const auto& s : pts) {
+    if (!std::isfinite(s.real()) || !std::isfinite(s.imag())) continue;
+    xlo = std::min(xlo, s.real());
+    xhi = std::max(xhi, s.real());
+    ymax = std::max(ymax, std::fabs(s.imag()));
+  }
+  if (ess && std::isfinite(*ess)) xlo = std::min(xlo, *ess), xhi = std::max(xhi, *ess);
+  const double span = std::max({xhi - xlo, 0.05 * ymax, 1e-3});
+  x0 = xlo - 0.12 * span;
+  x1 = xhi + 0.12 * span;
+  Y = ymax > 0.0 ? 1.12 * ymax : std::max(1.0, 0.5 * (x1 - x0));
+}
+
+}  // namespace
+
+std::string poles_svg(const std::vector<std::complex<double>>& roots, std::optional<double> essential_abscissa,
+                      const std::string& title, const std::vector<std::complex<double>>& open_loop) {
+  double x0, x1, Y;
+  std::vector<std::complex<double>> all = roots;
+  all.insert(all.end(), open_loop.begin(), open_loop.end());
+  window_of(all, essential_abscissa, x0, x1, Y);
+  if (open_loop.empty()) {
+    svg::Plot p;
+    p.set_title(title);
+    fill_root_map(p, roots, essential_abscissa, open_loop, x0, x1, Y);
+    return svg::to_svg(p, 760, 560);
+  }
+  // Second panel: the structural modes, i.e. the band |Im s| <= 1.3 max |Im| of the open-loop
+  // poles, with every root and pole inside that band (a fast controller root or a far delay root
+  // would otherwise squeeze the modes onto the origin).
+  double wmax = 0.0;
+  for (const auto& s : open_loop)
+    if (std::isfinite(s.imag())) wmax = std::max(wmax, std::fabs(s.imag()));
+  if (wmax == 0.0)
+    for (const auto& s : open_loop)
+      if (std::isfinite(s.real())) wmax = std::max(wmax, std::fabs(s.real()));
+  std::vector<std::complex<double>> near;
+  for (const auto& s : all)
+    if (std::fabs(s.imag()) <= 1.3 * wmax && std::fabs(s.real()) <= 3.0 * std::max(wmax, 1e-9)) near.push_back(s);
+  double zx0, zx1, zY;
+  window_of(near, std::nullopt, zx0, zx1, zY);
+  zY = std::max(zY, 1.3 * wmax);
+  svg::Figure fig(1, 2, 560, 540);
+  fig.set_title(title);
+  fig.set_subtitle("x: closed-loop roots, o: open-loop poles");
+  svg::Plot& a = fig.panel(0, 0);
+  a.set_title("all reported roots");
+  fill_root_map(a, roots, essential_abscissa, open_loop, x0, x1, Y);
+  svg::Plot& b = fig.panel(0, 1);
+  b.set_title("structural modes (|Im s| <= " + fmt("%.3g", 1.3 * wmax) + ")");
+  const bool ess_in = essential_abscissa && *essential_abscissa >= zx0 && *essential_abscissa <= zx1;
+  fill_root_map(b, roots, ess_in ? essential_abscissa : std::nullopt, open_loop, zx0, zx1, zY);
+  return fig.svg();
 }
 
 std::string convergence_svg(const std::string& title, const std::vector<std::string>& labels,

@@ -57,7 +57,7 @@ std::vector<Picture> verification_pictures(const Problem& problem, const Loop& l
   out.push_back({"sensitivity.svg", sensitivity_svg(v.nyquist, o.ms_target, v.closed_loop.mt, "Sensitivities: " + title)});
   if (v.roots)
     out.push_back({"poles.svg", poles_svg(v.roots->dominant, v.roots->essential_abscissa,
-                                          "Rightmost closed-loop roots: " + title)});
+                                          "Rightmost closed-loop roots: " + title, loop.plant().poles().all)});
   if (!dynamic_cast<const MatrixPlant*>(&loop.plant())) return out;
   auto response = [&](const std::string& file, const SimulationOptions& so, const std::string& what) {
     std::string svg;

@@ -49,6 +49,8 @@
 
 #include <receptune/error.hpp>
 
+#include "saturated_simulation.hpp"
+
 namespace receptune {
 
 namespace {
@@ -616,6 +618,7 @@ SimulationResult Simulator::simulate(const Eigen::VectorXd& theta, const IndexCu
 
 SimulationResult Simulator::simulate(const ControllerStateSpace& law, const IndexCutoff* cutoff) {
   check_time_law(law, n_);
+  if (opt_.saturation.active()) return simulate_saturated(d_, law, tau_, opt_, out_);  // nonlinear path
   const Eigen::Index nc = law.A.rows();
   const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == law.A && cache_Bz_ == law.Bz &&
                     cache_Br_ == law.Br;

@@ -16,6 +16,7 @@ void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::Vect
                      const VerificationOptions& options, Verification& v) {
   SimulationOptions so = simulation_options_for(problem, sc);
   so.derivative_on = options.derivative_on;
+  so.saturation = options.saturation;
   if (options.horizon) so.horizon = *options.horizon;
   Simulator sim(loop, so);
   const SimulationResult res = sim.simulate(theta);
@@ -34,6 +35,7 @@ void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::Vect
   // The load scenario, reported for every design.
   SimulationOptions lo = simulation_options_for(problem, Scenario::Load);
   lo.derivative_on = options.derivative_on;
+  lo.saturation = options.saturation;
   const TimeIndices lt = sc == Scenario::Load ? res.indices : Simulator(loop, lo).simulate(theta).indices;
   Verification::LoadIndices li;
   li.horizon = sc == Scenario::Load ? so.horizon : lo.horizon;

@@ -46,8 +46,10 @@ std::string response_svg(const std::vector<double>& t, const std::vector<std::ve
 /// The imaginary axis is highlighted, the essential-spectrum abscissa (neutral structures) is a
 /// vertical dashed line when given, and light rays through the origin mark damping ratios 0.05,
 /// 0.1 and 0.3.
+/// With `open_loop` poles (plant modes) they are drawn as 'o', and a second panel zooms on the
+/// structural modes: the band |Im s| <= 1.3 max |Im| of the open-loop poles.
 std::string poles_svg(const std::vector<std::complex<double>>& roots, std::optional<double> essential_abscissa,
-                      const std::string& title);
+                      const std::string& title, const std::vector<std::complex<double>>& open_loop = {});
 
 /// Best-so-far objective against evaluations, one stepped line per optimizer (labels[i] names
 /// series[i]; each series is (evaluations, best-so-far) pairs in increasing evaluations). The y axis

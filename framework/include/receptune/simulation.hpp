@@ -30,6 +30,7 @@
 #include <receptune/loop.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/problem.hpp>
+#include <receptune/saturation.hpp>
 
 namespace receptune {
 
@@ -56,6 +57,10 @@ struct SimulationOptions {
   Eigen::VectorXd x0, v0;
   /// Regulated/measured output y = output_row . x (size n). Empty: the plant's sensor row l.
   Eigen::VectorXd output_row;
+  /// Actuator limits and anti-windup (saturation.hpp). Inactive by default: the loop is linear and
+  /// the exact kernel below is used; active, the saturated path (saturated_simulation.cpp). Then
+  /// TimeIndices::peak_control is the peak of the applied (saturated) control.
+  Saturation saturation;
   double reference = 1.0;    ///< step height of r (tracking)
   double disturbance = 1.0;  ///< step height of d (load)
 

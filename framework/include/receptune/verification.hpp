@@ -12,6 +12,7 @@
 #include <receptune/loop.hpp>
 #include <receptune/nyquist.hpp>
 #include <receptune/problem.hpp>
+#include <receptune/saturation.hpp>
 
 namespace receptune {
 
@@ -24,6 +25,8 @@ struct VerificationOptions {
   std::string scenario;             ///< "" = the structure's default (tracking for output feedback)
   bool time_domain = true;          ///< simulate and compute roots when the plant allows it
   double noise_filter = 10.0;       ///< N of the PID derivative filter assumed by the noise gain
+  /// Actuator saturation and anti-windup of the time-domain indices (scenario and load).
+  Saturation saturation;
 };
 
 struct Verification {
