@@ -302,6 +302,18 @@ TEST_F(PluginSdk, PidfWithATinyFilterHasThePidVerdictAndMs) {
   EXPECT_NE(r.err.find("Tf must be > 0"), std::string::npos) << r.err;
 }
 
+// The non-linear PIDF structure on measured data: design's grid extends the data below the band
+// as analyze does (plant held, controller exact), instead of failing outside the band.
+TEST_F(PluginSdk, PidfDesignsOnMeasuredDataAsAnalyzeChecksIt) {
+  Result r = sdk->receptune(plugin(sdk->pidf()) + " design mass_spring_1dof_measured --controller PIDF --optimizer de"
+                            " --formulation F5 --objective tangency --budget 1500 --seed 1 --no-plots --json --out " +
+                            quote(sdk->runs / "pidf_measured"));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_LE(j["ms"].get<double>(), 1.66 * (1 + 1e-6));
+}
+
 TEST_F(PluginSdk, DesignWithTheEsPluginIsVerifiedAndSeedDeterministic) {
   auto design = [](const std::string& plugins, const std::string& controller, const std::string& optimizer,
                    const std::string& seed, const std::string& out) {

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include <receptune/design.hpp>
+#include <receptune/loop_grid.hpp>
 #include <receptune/registry.hpp>
 #include <receptune/verification.hpp>
 
@@ -132,4 +133,38 @@ TEST(RealAxisRule, F1AndF2DesignOpenLoopUnstablePlants) {
       EXPECT_TRUE(left);
     }
   }
+}
+
+// The bundled unstable 1-DOF problem: s^2 + 0.2 s - 4 = 0 gives s = -0.1 +- sqrt(4.01), one root in
+// the right half-plane (P = 1).
+TEST(RealAxisRule, UnstableOneDofProblemHasOneRightHalfPlanePole) {
+  const Problem p = load_problem("unstable_1dof_tau015");
+  EXPECT_EQ(p.plant->poles().rhp_count, 1);
+  double largest = -1e9;
+  for (const cplx& z : p.plant->poles().all) largest = std::max(largest, z.real());
+  EXPECT_NEAR(largest, -0.1 + std::sqrt(4.01), 1e-9);  // eigenvalue solver, far below 1e-9
+  EXPECT_DOUBLE_EQ(p.delay, 0.15);
+}
+
+// Measured data below their band: the grid extends the loop as the exact analysis does (plant held
+// at the band edge, controller exact), so the search's stability verdict agrees with the
+// verification also for a negative integral gain, whose integrator half-turn passes left of -1.
+TEST(MeasuredSearch, GridVerdictAgreesWithTheExactAnalysisBelowTheBand) {
+  Case s = setup("mass_spring_1dof_measured", "PID");
+  LoopGridOptions go;
+  go.lower = vec({-10.0, -10.0, -10.0});
+  go.upper = vec({10.0, 10.0, 10.0});
+  const LoopGrid grid(s.loop, go);
+  LoopGrid::Workspace ws = grid.make_workspace();
+  int disagree = 0, unstable = 0;
+  for (const Eigen::VectorXd& theta : {vec({1.0, -1.0, 0.5}), vec({2.0, -0.5, 3.0}), vec({1.0, 1.0, 0.5}),
+                                       vec({0.5, -2.0, 1.0}), vec({2.25, 10.8, 5.1})}) {
+    GridAssessment a;
+    grid.assess(theta, ws, a);
+    const NyquistReport n = analyze_nyquist(*s.loop, theta);
+    disagree += a.stable != n.stable || a.encirclements_ccw != n.encirclements_ccw;
+    unstable += !n.stable;
+  }
+  EXPECT_EQ(disagree, 0);
+  EXPECT_GT(unstable, 0);  // the sample does contain unstable loops
 }

@@ -34,6 +34,23 @@ bool rough(const Eigen::VectorXcd& a, const Eigen::VectorXcd& b, const Eigen::Ve
   return false;
 }
 
+// L at w for measured data, extended beyond the band as the exact analysis extends it
+// (make_loop_function, nyquist.cpp): below the band an output-feedback loop keeps its plant part
+// at the band edge and its controller exact (an integrator still grows like 1/w, which the origin
+// indentation's order relies on); otherwise the loop is held at the edge. The delay is exact.
+cplx extended_L(const Loop& loop, double w, const Eigen::VectorXd& theta) {
+  const double lo = loop.plant().min_frequency(), hi = loop.plant().max_frequency();
+  const double wc = std::min(std::max(w, lo), hi);
+  cplx v = loop.L(cplx(0.0, wc), theta);
+  if (wc == w) return v;
+  v *= std::exp(cplx(0.0, -(w - wc) * loop.delay()));
+  if (w < lo && loop.controller().feedback() == Feedback::Output) {
+    const cplx c_edge = loop.controller_transfer(cplx(0.0, wc), theta)(0);
+    v = c_edge == cplx(0.0) ? cplx(0.0) : v / c_edge * loop.controller_transfer(cplx(0.0, w), theta)(0);
+  }
+  return v;
+}
+
 }  // namespace
 
 LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) : loop_(std::move(loop)) {
@@ -71,9 +88,12 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
     return r;
   };
   auto phi_at = [&](double w) {
-    const double wc = std::min(std::max(w, lo_band), hi_band);  // measured data: hold at the band edges
-    Eigen::VectorXcd r = raw_at(cplx(0.0, wc));
-    if (wc != w) r *= std::exp(cplx(0.0, -(w - wc) * tau));
+    const double wc = std::min(std::max(w, lo_band), hi_band);
+    if (wc == w) return raw_at(cplx(0.0, w));
+    // Measured data beyond the band: as the exact analysis (extended_L), component by component.
+    Eigen::VectorXcd r(linear_ ? p_ : static_cast<Eigen::Index>(probes_theta.size()));
+    for (Eigen::Index k = 0; k < r.size(); ++k)
+      r[k] = extended_L(L, w, linear_ ? Eigen::VectorXd(Eigen::VectorXd::Unit(p_, k)) : probes_theta[static_cast<size_t>(k)]);
     return r;
   };
 
@@ -439,11 +459,8 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
       default: bad = loop_values<0>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
     }
   } else {
-    const Loop& L = *loop_;
-    const double lo = L.plant().min_frequency(), hi = L.plant().max_frequency();
     for (int i = 0; i < N; ++i) {
-      const double wc = std::min(std::max(w_[static_cast<size_t>(i)], lo), hi);
-      const cplx Li = L.L(cplx(0.0, wc), theta) * std::exp(cplx(0.0, -(w_[static_cast<size_t>(i)] - wc) * L.delay()));
+      const cplx Li = extended_L(*loop_, w_[static_cast<size_t>(i)], theta);
       re[i] = Li.real();
       im[i] = Li.imag();
     }
@@ -478,7 +495,7 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
     const cplx after = ws.L[ind.after];
     const cplx before = ind.before < 0 ? std::conj(after) : ws.L[ind.before];
     const cplx probe = linear_ ? phi_probe_.row(ind.order_probe).transpose().cwiseProduct(ws.theta).sum()
-                               : loop_->L(cplx(0.0, probe_w_[static_cast<size_t>(ind.order_probe)]), theta);
+                               : extended_L(*loop_, probe_w_[static_cast<size_t>(ind.order_probe)], theta);
     const int order = local_pole_order(std::abs(after), std::abs(probe));
     const double weight = ind.before < 0 ? 1.0 : 2.0;  // poles at +-j w0 are both indented
     total += weight * indentation_winding(1.0 + before, 1.0 + after, order);
