@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <unistd.h>
 
 #include <receptune/design.hpp>
 #include <receptune/loop_grid.hpp>
@@ -167,4 +170,103 @@ TEST(MeasuredSearch, GridVerdictAgreesWithTheExactAnalysisBelowTheBand) {
   }
   EXPECT_EQ(disagree, 0);
   EXPECT_GT(unstable, 0);  // the sample does contain unstable loops
+}
+
+namespace {
+
+// A measured problem from H(jw) = 1/(-w^2 + c jw + k) sampled on [0.01, w_top] (400 log-spaced
+// points), with the given P, in a fresh temporary folder.
+Case measured_case(double c, double k, double w_top, int rhp, const std::string& extra = "") {
+  const std::string dir = ::testing::TempDir() + "/search_rules_" + std::to_string(::getpid()) + "_" +
+                          std::to_string(static_cast<int>(1000 * w_top)) + "_" + std::to_string(rhp);
+  std::system(("mkdir -p '" + dir + "'").c_str());
+  std::ofstream csv(dir + "/h.csv");
+  csv.precision(17);
+  csv << "w,re,im\n";
+  for (int i = 0; i < 400; ++i) {
+    const double w = 0.01 * std::pow(w_top / 0.01, i / 399.0);
+    const cplx h = 1.0 / cplx(k - w * w, c * w);
+    csv << w << "," << h.real() << "," << h.imag() << "\n";
+  }
+  csv.close();
+  Case s;
+  s.problem = parse_problem("delay = 0.1\nms = 1.66\n[plant]\ntype = \"measured\"\nfrf = \"h.csv\"\nrhp_poles = " +
+                                std::to_string(rhp) + "\nl = [1.0]\n" + extra,
+                            "band.toml", dir);
+  s.loop = std::make_shared<Loop>(s.problem.plant, ctrl("PID"), s.problem.delay);
+  return s;
+}
+
+}  // namespace
+
+// min |a^T theta| over a box: cases worked by hand, and never above a dense sample of the box.
+TEST(MeasuredSearch, SmallestModulusOverABoxIsExact) {
+  // a = (1, j), box [1, 2] x [-1, 1]: the image is the rectangle [1, 2] x [-1, 1], nearest point 1.
+  Eigen::VectorXcd a(2);
+  a << 1.0, cplx(0.0, 1.0);
+  EXPECT_NEAR(min_modulus_over_box(a, vec({1.0, -1.0}), vec({2.0, 1.0})), 1.0, 1e-14);
+  // a = (1, -1), box [0, 1]^2: theta = (t, t) reaches 0.
+  a << 1.0, -1.0;
+  EXPECT_NEAR(min_modulus_over_box(a, vec({0.0, 0.0}), vec({1.0, 1.0})), 0.0, 1e-14);
+  // Collinear generators (a degenerate zonotope, a segment [2, 4] on the real axis).
+  a << 1.0, 1.0;
+  EXPECT_NEAR(min_modulus_over_box(a, vec({1.0, 1.0}), vec({2.0, 2.0})), 2.0, 1e-14);
+  // Three generators in general position against a 41^3 sample: the exact minimum is at most the
+  // sampled one and within its resolution (steps of 1/40 of each side move a^T theta by < 0.1).
+  Eigen::VectorXcd b(3);
+  b << cplx(1.0, 0.5), cplx(-0.3, 2.0), cplx(0.7, -1.1);
+  const Eigen::VectorXd lo = vec({0.5, 0.2, -1.0}), hi = vec({2.0, 1.5, 1.0});
+  double sampled = 1e300;
+  for (int i = 0; i <= 40; ++i)
+    for (int j = 0; j <= 40; ++j)
+      for (int k = 0; k <= 40; ++k) {
+        const Eigen::VectorXd t = lo + (hi - lo).cwiseProduct(vec({i / 40.0, j / 40.0, k / 40.0}));
+        sampled = std::min(sampled, std::abs(cplx((b.transpose() * t.cast<cplx>())(0))));
+      }
+  const double exact = min_modulus_over_box(b, lo, hi);
+  EXPECT_LE(exact, sampled + 1e-12);
+  EXPECT_GT(exact, sampled - 0.1);
+}
+
+// Data that stop at 0.998 rad/s, below the resonance (|H| = 1/(5 - w^2) = 0.2498 there): with
+// kp >= 1 in the box, |L| >= kp |H| >= 0.2498 > 0.1 at the band top for every candidate (the
+// integral and derivative terms are in quadrature with kp), so design refuses before any
+// evaluation and says why; with the default box (low gains allowed) it designs a certified loop.
+TEST(MeasuredSearch, BandThatStopsTooEarlyIsRefusedBeforeTheSearch) {
+  Case s = measured_case(0.01, 5.0, 0.998466, 0, "[bounds.PID]\nlower = [1.0, 0.0, 0.0]\nupper = [10.0, 15.0, 10.0]\n");
+  DesignSpec d = spec_for(s, FormulationKind::F5, "de", 2000, 1);
+  d.formulation.objective = PerformanceIndex::Tangency;
+  try {
+    run_design(s.problem, s.loop, d);
+    ADD_FAILURE() << "design was not refused";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("no gain vector in the search box can be certified"), std::string::npos) << what;
+    EXPECT_NE(what.find("0.2498"), std::string::npos) << what;
+  }
+  // analyze says "not certified" (not "unstable") for such a loop.
+  const Verification v = verify(s.problem, *s.loop, vec({1.0, 0.0, 0.0}));
+  EXPECT_FALSE(v.nyquist.certified);
+  EXPECT_FALSE(v.nyquist.stable);
+  // The problem's own box left to the default: the search keeps |L| <= 0.1 at the top.
+  Case t = measured_case(0.01, 5.0, 0.998466, 0);
+  DesignSpec dt = spec_for(t, FormulationKind::F5, "de", 3000, 1);
+  dt.formulation.objective = PerformanceIndex::Tangency;
+  const DesignOutcome out = run_design(t.problem, t.loop, dt);
+  EXPECT_TRUE(out.success) << out.failure;
+  EXPECT_TRUE(out.verification.nyquist.certified);
+}
+
+// Data of the unstable plant x'' + 0.2 x' - 4 x (one RHP pole) declared with P = 0: a stabilising
+// PID encircles -1 once counter-clockwise, Z = P - N_ccw = -1 is impossible, and the error names P.
+TEST(MeasuredSearch, PriorContradictedByTheDataNamesP) {
+  Case s = measured_case(0.2, -4.0, 1000.0, 0);
+  try {
+    verify(s.problem, *s.loop, vec({7.42872, 1.60146, 3.58293}));
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("rhp_poles is likely wrong"), std::string::npos) << e.what();
+  }
+  Case ok = measured_case(0.2, -4.0, 1000.0, 1);
+  EXPECT_TRUE(verify(ok.problem, *ok.loop, vec({7.42872, 1.60146, 3.58293})).nyquist.stable);
 }

@@ -136,6 +136,7 @@ nlohmann::json verification_json(const Verification& v) {
   const NyquistReport& n = v.nyquist;
   nlohmann::json j;
   j["stable"] = n.stable;
+  j["certified"] = n.certified;
   j["open_loop_rhp_poles"] = n.rhp_poles;
   j["encirclements_ccw"] = n.encirclements_ccw;
   j["closed_loop_rhp_poles"] = n.closed_loop_rhp;

@@ -14,8 +14,9 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   os << "gains:";
   for (Eigen::Index i = 0; i < gains.size(); ++i) os << " " << names[static_cast<size_t>(i)] << "=" << gains[i];
   os << "\n";
-  os << "verdict:            " << (n.stable ? "STABLE" : "UNSTABLE");
-  if (!n.stable) os << " (" << n.reason << ")";
+  if (n.stable) os << "verdict:            STABLE";
+  else if (!n.certified) os << "verdict:            not certified: " << n.reason;
+  else os << "verdict:            UNSTABLE (" << n.reason << ")";
   os << "\n";
   os << "open-loop RHP poles: P = " << n.rhp_poles << "; counter-clockwise encirclements of -1: " << n.encirclements_ccw
      << "\n";

@@ -34,7 +34,7 @@ void search_box(const Problem& problem, const Loop& loop, const DesignSpec& spec
 std::string check_constraints(const Verification& v, const FormulationOptions& f) {
   const NyquistReport& n = v.nyquist;
   std::ostringstream why;
-  if (!n.stable) return "unstable closed loop (" + n.reason + ")";
+  if (!n.stable) return (n.certified ? "unstable closed loop (" : "not certified (") + n.reason + ")";
   if (v.roots && !v.roots->stable)
     return "the closed-loop roots are not all in the left half-plane (spectral abscissa " +
            std::to_string(v.roots->spectral_abscissa) + ")";

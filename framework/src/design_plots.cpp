@@ -288,7 +288,7 @@ std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::str
 
   svg::Figure fig(1, 2, 540, 520);
   fig.set_title(title);
-  std::string sub = r.stable ? "stable" : "UNSTABLE";
+  std::string sub = r.stable ? "stable" : !r.certified ? "not certified (measured band too short)" : "UNSTABLE";
   sub += ": P = " + std::to_string(r.rhp_poles) + ", ccw encirclements = " + std::to_string(r.encirclements_ccw);
   if (std::isfinite(r.ms)) sub += ", achieved Ms = " + fmt("%.4g", r.ms);
   if (!r.gain_margins_db.empty()) sub += ", GM = " + fmt("%.3g", r.gain_margins_db.front()) + " dB";

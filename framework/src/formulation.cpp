@@ -180,6 +180,80 @@ DesignObjective::DesignObjective(std::shared_ptr<const Loop> loop, FormulationOp
   if (o_.min_damping && !matrices)
     throw Error("min_damping needs a matrix plant (closed-loop roots need M, C, K, not measured data)");
   init_practical();
+  init_band_top();
+}
+
+double min_modulus_over_box(const Eigen::VectorXcd& a, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper) {
+  // Zonotope c + sum t_k g_k, t_k in [-1, 1]; generators turned into the upper half-plane and
+  // sorted by angle give its vertices, counter-clockwise.
+  cplx c = 0.0;
+  std::vector<cplx> g;
+  for (Eigen::Index k = 0; k < a.size(); ++k) {
+    c += a[k] * 0.5 * (lower[k] + upper[k]);
+    cplx gk = a[k] * 0.5 * (upper[k] - lower[k]);
+    if (gk.imag() < 0 || (gk.imag() == 0 && gk.real() < 0)) gk = -gk;
+    if (gk != cplx(0.0)) g.push_back(gk);
+  }
+  if (g.empty()) return std::abs(c);
+  std::sort(g.begin(), g.end(), [](cplx x, cplx y) { return std::arg(x) < std::arg(y); });
+  std::vector<cplx> v;
+  cplx z = c;
+  for (const cplx& gk : g) z -= gk;
+  for (const cplx& gk : g) v.push_back(z), z += 2.0 * gk;
+  for (const cplx& gk : g) v.push_back(z), z -= 2.0 * gk;
+  auto cross = [](cplx x, cplx y) { return x.real() * y.imag() - x.imag() * y.real(); };
+  double area = 0.0;
+  bool inside = true;
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < v.size(); ++i) {
+    const cplx p = v[i], q = v[(i + 1) % v.size()], e = q - p;
+    area += cross(p, q);
+    inside = inside && cross(e, -p) >= 0.0;
+    const double len2 = std::norm(e);
+    const double t = len2 > 0 ? std::clamp(-(p.real() * e.real() + p.imag() * e.imag()) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, std::abs(p + t * e));
+  }
+  return inside && area > 0.0 ? 0.0 : best;
+}
+
+void DesignObjective::init_band_top() {
+  const Plant& plant = loop_->plant();
+  if (plant.evaluates_off_axis() || loop_->controller().neutral() || !std::isfinite(plant.max_frequency())) return;
+  band_top_ = plant.max_frequency();
+  const cplx s(0.0, band_top_);
+  double least = std::numeric_limits<double>::infinity();
+  std::string how;
+  if (grid_->linear()) {
+    phi_top_ = loop_->regressor(s);
+    least = min_modulus_over_box(phi_top_, lower_, upper_);
+    how = "the smallest over the box";
+  } else {
+    const int p = dimension();
+    for (long i = 0; i <= 256 && least > kCertifiableTopGain; ++i) {
+      Eigen::VectorXd x(p);
+      for (int k = 0; k < p; ++k)
+        x[k] = i == 0 ? 0.5 * (lower_[k] + upper_[k])
+                      : lower_[k] + detail::van_der_corput(i, detail::halton_base(k)) * (upper_[k] - lower_[k]);
+      least = std::min(least, std::abs(loop_->L(s, x)));
+    }
+    how = "the smallest at 257 sampled points of the box";
+  }
+  if (least > kCertifiableTopGain) {
+    std::ostringstream os;
+    os << "no gain vector in the search box can be certified on these data: |L| at the top of the measured band (w = "
+       << band_top_ << " rad/s) is at least " << least << " (" << how << ") > " << kCertifiableTopGain
+       << ", where the data stop before the loop rolls off (docs/problem-format.md); measure to higher frequency "
+          "or let the box reach smaller gains";
+    throw Error(os.str());
+  }
+}
+
+double DesignObjective::band_top_violation(const Eigen::VectorXd& x) const {
+  if (band_top_ <= 0.0) return 0.0;
+  const cplx L = grid_->linear() ? cplx(phi_top_.transpose() * x.cast<cplx>()) : loop_->L(cplx(0.0, band_top_), x);
+  // The same safety as Ms (ms_safety): a candidate on the limit is not left to rounding.
+  const double bound = kCertifiableTopGain * (1.0 - o_.ms_safety);
+  return std::max(0.0, std::abs(L) - bound) / kCertifiableTopGain;
 }
 
 DesignObjective::DesignObjective(const DesignObjective& other)
@@ -187,6 +261,8 @@ DesignObjective::DesignObjective(const DesignObjective& other)
       grid_(other.grid_), ws_(other.grid_->make_workspace()), last_(other.last_) {
   if (other.sim_) sim_ = std::make_unique<Simulator>(*other.sim_);
   init_practical();
+  band_top_ = other.band_top_;
+  phi_top_ = other.phi_top_;
 }
 
 void DesignObjective::init_practical() {
@@ -286,6 +362,7 @@ DesignEvaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
   if (!std::isfinite(e.constraint)) e.constraint = 1.0;
   e.violation = std::max(0.0, e.constraint);
   if (!std::isfinite(e.objective)) e.objective = kInfeasible;
+  e.violation += band_top_violation(x);
   figures_ = PracticalFigures{};
   if (e.stable) {
     e.practical = practical_violation(x, a, sim ? &last_time_ : nullptr, e.violation);

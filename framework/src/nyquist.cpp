@@ -465,12 +465,13 @@ NyquistReport Analyzer::run() {
     why << "|L| >= 1 beyond the resolved band (w > " << W << "): the winding number is not determined; ";
   }
   const double top_gain = std::isfinite(f_.band_hi) ? std::abs(L(f_.band_hi)) : 0.0;
-  if (!f_.neutral && top_gain > 0.1) {
+  if (!f_.neutral && top_gain > kCertifiableTopGain) {
     // Measured data that stops before the loop has rolled off by 20 dB: beyond the band the
     // curve could still reach the Ms circle or encircle -1, so no verdict is given. (A neutral
     // loop tends to its |L(j inf)| instead, which the neutral rule above judges.)
     r.stable = false;
-    why << "|L| = " << top_gain << " > 0.1 at the top of the measured band (w = " << f_.band_hi
+    r.certified = false;
+    why << "|L| = " << top_gain << " > " << kCertifiableTopGain << " at the top of the measured band (w = " << f_.band_hi
         << "): the data stop before the loop rolls off, no verdict; ";
   }
   if (r.encirclements_ccw != r.rhp_poles) {

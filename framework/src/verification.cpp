@@ -62,6 +62,15 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   NyquistOptions no = options.nyquist;
   no.keep_curve = true;  // Mt and the noise gain are refined from the curve
   v.nyquist = analyze_nyquist(loop, theta, no);
+  // More counter-clockwise encirclements than open-loop RHP poles (Z = P - N_ccw < 0) is
+  // impossible: for measured data, whose P the user supplies, the given P is the likely culprit.
+  if (!loop.plant().evaluates_off_axis() && v.nyquist.certified && v.nyquist.closed_loop_rhp < 0)
+    throw Error("the data encircle -1 " + std::to_string(v.nyquist.encirclements_ccw) +
+                " times counter-clockwise, more than the P = " + std::to_string(v.nyquist.rhp_poles) +
+                " open-loop right-half-plane poles given (Z = P - N_ccw = " +
+                std::to_string(v.nyquist.closed_loop_rhp) +
+                " is impossible): the problem's rhp_poles is likely wrong (the data say at least " +
+                std::to_string(v.nyquist.encirclements_ccw) + ")");
   v.ms_target = problem.ms;
   v.ms_met = v.nyquist.stable && v.nyquist.ms <= problem.ms * (1.0 + 1e-6);
   try {

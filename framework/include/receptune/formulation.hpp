@@ -13,6 +13,10 @@
 //   F4: objective alpha h + (1 - alpha) J
 //   F5: objective J in {iae, ise, itae, itse, tangency}; constraint min|1 + L| >= 1/Ms
 // All: stability (N = -P, plus |L(j inf)| < 1 for neutral structures) is a hard constraint.
+// Measured plants (strictly proper structures): |L| <= 0.1 at the top of the band (else the
+// verification gives no verdict) adds (|L_top| - 0.1) / 0.1 to the violation; a box in which no
+// candidate meets it is refused by the constructor (exact for linear structures, 256 sampled
+// points otherwise), before any evaluation. Not in the smooth form's constraints.
 //
 // What optimizers see (objective.hpp, the problem view): fitness(x) = {f, c_ineq}, constraint
 // tolerance 0 (the margins are inside c), c_ineq in this order:
@@ -192,6 +196,8 @@ class DesignObjective final : public Objective {
   double smooth_noise_at(const Eigen::VectorXd& x, LoopGrid::Workspace& ws);
   const Eigen::VectorXcd* tail_loop(const Eigen::VectorXd& x);
   void init_practical();
+  void init_band_top();
+  double band_top_violation(const Eigen::VectorXd& x) const;
   std::shared_ptr<const Loop> loop_;
   FormulationOptions o_;
   Eigen::VectorXd lower_, upper_;
@@ -209,7 +215,15 @@ class DesignObjective final : public Objective {
   TimeIndices last_time_;           ///< indices of the last simulated evaluate()
   bool last_time_valid_ = false;
   PracticalFigures figures_;
+  // Measured data: |L| at the top of the band must be <= kCertifiableTopGain (docs/problem-format.md)
+  double band_top_ = 0.0;           ///< 0: not a measured plant (or a neutral structure)
+  Eigen::VectorXcd phi_top_;        ///< regressor there (linear structures)
 };
+
+/// min |a^T theta| over the box lower <= theta <= upper, exactly: the image of the box under
+/// theta -> a^T theta is a zonotope in the complex plane, whose distance to 0 is computed from its
+/// vertices.
+double min_modulus_over_box(const Eigen::VectorXcd& a, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper);
 
 /// F1/F2's real-axis rule (method.md section 5), for a plant with P = `rhp_poles` open-loop
 /// right-half-plane poles. It concerns one crossing of the real axis, x = Re L where Im L = 0:

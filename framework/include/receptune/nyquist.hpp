@@ -30,8 +30,16 @@ struct NyquistOptions {
   bool keep_curve = true;
 };
 
+/// Measured data give a verdict only where the loop has rolled off at the top of the band,
+/// |L(j w_top)| <= kCertifiableTopGain (non-neutral loops); the design search applies the same
+/// rule to every candidate (formulation.hpp).
+inline constexpr double kCertifiableTopGain = 0.1;
+
 struct NyquistReport {
   bool stable = false;
+  /// False when measured data cannot decide: the band stops where |L| > 0.1 (the curve beyond it
+  /// is unknown). `stable` is then false too and `reason` says why ("not certified").
+  bool certified = true;
   int rhp_poles = 0;          ///< P
   int encirclements_ccw = 0;  ///< counter-clockwise encirclements of -1 (= P - Z)
   int closed_loop_rhp = 0;    ///< Z = P - encirclements_ccw (when the neutral condition holds)
