@@ -4,7 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
+#include <cstdio>
 #include <cstdlib>
+#include <sstream>
+#include <sys/wait.h>
 #include <fstream>
 #include <unistd.h>
 
@@ -12,6 +16,7 @@
 #include <receptune/loop_grid.hpp>
 #include <receptune/registry.hpp>
 #include <receptune/verification.hpp>
+#include <nlohmann/json.hpp>
 
 #include "test_support.hpp"
 
@@ -269,4 +274,95 @@ TEST(MeasuredSearch, PriorContradictedByTheDataNamesP) {
   }
   Case ok = measured_case(0.2, -4.0, 1000.0, 1);
   EXPECT_TRUE(verify(ok.problem, *ok.loop, vec({7.42872, 1.60146, 3.58293})).nyquist.stable);
+}
+
+// ---- honest wording (the figures under their own names) ----
+
+namespace {
+
+struct CliRun {
+  int code = -1;
+  std::string out;
+};
+
+CliRun run_cli(const std::string& args) {
+  CliRun r;
+  FILE* p = popen((std::string(RECEPTUNE_BINARY) + " " + args + " 2>/dev/null").c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+}  // namespace
+
+// F5 constrains Ms; F1/F2 minimise h and say so; F3 constrains h to its tolerance.
+TEST(Wording, MsRequirementFollowsTheFormulation) {
+  NyquistReport n;
+  n.stable = true;
+  n.min_distance = 0.57;  // 1/Ms = 0.6: h = 9e-4, Ms = 1.754
+  n.ms = 1.0 / 0.57;
+  FormulationOptions f;
+  f.ms = 1.0 / 0.6;
+  f.kind = FormulationKind::F2;
+  MsRequirement r = ms_requirement(n, f);
+  EXPECT_FALSE(r.constraint);
+  EXPECT_FALSE(r.met);
+  EXPECT_NE(r.text.find("not a constraint"), std::string::npos) << r.text;
+  EXPECT_NE(r.text.find("(difference)^2 <= 1e-05"), std::string::npos) << r.text;
+  f.kind = FormulationKind::F5;
+  r = ms_requirement(n, f);
+  EXPECT_TRUE(r.constraint);
+  EXPECT_FALSE(r.met);
+  // On the circle to sqrt(1e-5) = 3.2e-3: F3 met although Ms exceeds the target by 0.3 %.
+  n.min_distance = 0.598;
+  n.ms = 1.0 / 0.598;
+  f.kind = FormulationKind::F3;
+  r = ms_requirement(n, f);
+  EXPECT_TRUE(r.constraint);
+  EXPECT_TRUE(r.met);
+  f.kind = FormulationKind::F5;
+  EXPECT_FALSE(ms_requirement(n, f).met);
+}
+
+// simulate --json: max |e| is peak_error, max |y| is peak_y (a unit step from y(0) = 0: max y is
+// 1 + overshoot/100, max |e| = 1 at t = 0); RE has no derivative action to name.
+TEST(Wording, SimulateNamesEachPeakForWhatItIs) {
+  const CliRun pid = run_cli("simulate two_dof_tau05 --controller PID --gains 1.7283,1.0606,1.9955 --json");
+  ASSERT_EQ(pid.code, 0);
+  const auto j = nlohmann::json::parse(pid.out);
+  EXPECT_FALSE(j.contains("peak_output"));
+  EXPECT_NEAR(j.at("peak_error").get<double>(), 1.0, 1e-9);
+  const double os = j.at("overshoot").get<double>();
+  ASSERT_GT(os, 0.0);
+  EXPECT_NEAR(j.at("peak_y").get<double>(), 1.0 + os / 100.0, 1e-9);
+  const CliRun re = run_cli("simulate mass_spring_1dof --controller RE --gains -2.6097,-5.9599 --json");
+  ASSERT_EQ(re.code, 0);
+  EXPECT_TRUE(nlohmann::json::parse(re.out).at("derivative_on").is_null());
+  const CliRun text = run_cli("simulate mass_spring_1dof --controller RE --gains -2.6097,-5.9599");
+  EXPECT_EQ(text.out.find("derivative"), std::string::npos) << text.out;
+}
+
+// A response still outside its 2 % band at T is "not settled" (settling_time null, settled
+// false), never a settling time equal to the horizon; the crossings are listed by frequency.
+TEST(Wording, NotSettledAndCrossingsByFrequency) {
+  const CliRun r = run_cli("analyze two_dof_tau05 --controller PID --gains 1.7283,1.0606,1.9955 --horizon 2 --json");
+  ASSERT_EQ(r.code, 0);
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(j.at("settled").get<bool>());
+  EXPECT_TRUE(j.at("settling_time").is_null());
+  const CliRun t = run_cli("analyze unstable_two_dof_tau05 --controller PID --gains -4.4787,-3.3738,-11.1194");
+  const auto at = t.out.find("crossings (dB @ rad/s, by frequency):");
+  ASSERT_NE(at, std::string::npos) << t.out;
+  std::istringstream line(t.out.substr(at + 37, t.out.find('\n', at) - at - 37));
+  std::vector<double> w;
+  for (std::string db, f; line >> db >> f && f[0] == '@';) w.push_back(std::stod(f.substr(1)));
+  ASSERT_GE(w.size(), 3u);
+  EXPECT_TRUE(std::is_sorted(w.begin(), w.end()));
+  // The unstable RD loop: the indices are said to be penalties.
+  const CliRun u = run_cli("analyze mass_spring_1dof --controller RD --gains -1,-4");
+  EXPECT_NE(u.out.find("the indices are penalties"), std::string::npos) << u.out;
+  EXPECT_EQ(u.out.find("overshoot 0"), std::string::npos) << u.out;
 }

@@ -174,8 +174,8 @@ nlohmann::json verification_json(const Verification& v) {
   // Keys whose figure was not computed (measured data: no simulation, no roots) are null, so that
   // every record has the same keys.
   for (const char* k : {"load_horizon", "load_iae", "load_ise", "load_itae", "load_itse", "load_peak", "load_peak_u",
-                        "load_settling_time", "load_diverged", "scenario", "horizon", "iae", "ise", "itae", "itse",
-                        "overshoot", "settling_time", "peak_u", "diverged", "dominant_poles", "damping_ratios",
+                        "load_settling_time", "load_settled", "load_diverged", "scenario", "horizon", "iae", "ise", "itae", "itse",
+                        "overshoot", "settling_time", "settled", "peak_u", "diverged", "dominant_poles", "damping_ratios",
                         "spectral_abscissa", "essential_spectrum_abscissa", "roots_stable"})
     j[k] = nullptr;
   if (v.load) {
@@ -187,7 +187,8 @@ nlohmann::json verification_json(const Verification& v) {
     j["load_itse"] = l.itse;
     j["load_peak"] = l.peak;
     j["load_peak_u"] = l.peak_u;
-    j["load_settling_time"] = number_or_null(l.settling_time);
+    j["load_settling_time"] = l.settled ? number_or_null(l.settling_time) : nlohmann::json(nullptr);
+    j["load_settled"] = l.settled;
     j["load_diverged"] = l.diverged;
   }
   if (v.indices) {
@@ -198,9 +199,10 @@ nlohmann::json verification_json(const Verification& v) {
     j["ise"] = i.ise;
     j["itae"] = i.itae;
     j["itse"] = i.itse;
-    j["overshoot"] = i.overshoot;
-    j["settling_time"] = number_or_null(i.settling_time);
-    j["peak_u"] = i.peak_u;
+    j["overshoot"] = i.diverged ? nlohmann::json(nullptr) : nlohmann::json(i.overshoot);
+    j["settling_time"] = i.settled ? number_or_null(i.settling_time) : nlohmann::json(nullptr);
+    j["settled"] = i.settled;
+    j["peak_u"] = i.diverged ? nlohmann::json(nullptr) : nlohmann::json(i.peak_u);
     j["diverged"] = i.diverged;
   }
   if (v.roots) {
@@ -230,6 +232,14 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   j["optimizer"] = out.optimizer;
   j["optimizer_options"] = out.optimizer_options;
   j["formulation"] = to_string(spec.formulation.kind);
+  // The Ms target as this formulation judges it (ms_requirement): ms_met to its tolerance, whether
+  // it is a constraint (F3, F5) or the objective (F1, F2, F4); ms_within_target is the plain
+  // comparison Ms <= target (1e-6 relative slack). success implies ms_met when ms_constraint.
+  const MsRequirement req = ms_requirement(out.verification.nyquist, spec.formulation);
+  j["ms_within_target"] = out.verification.ms_met;
+  j["ms_met"] = req.met;
+  j["ms_constraint"] = req.constraint;
+  j["ms_status"] = req.text;
   // The objective actually minimised: F1/F2 are tangency formulations whatever --objective says.
   const FormulationKind k = spec.formulation.kind;
   j["objective"] = k == FormulationKind::F1 ? "tangency"

@@ -78,7 +78,11 @@ nlohmann::json simulation_json(const Problem& problem, const Loop& loop, const E
   const TimeIndices& ix = res.indices;
   nlohmann::json j = gains_record(problem, loop, theta);
   j["scenario"] = to_string(o.scenario);
-  j["derivative_on"] = o.derivative_on == DerivativeOn::Error ? "error" : "measurement";
+  // Only output feedback has a derivative on the error or on the measurement (RE/RD: none).
+  if (loop.controller().feedback() == Feedback::Output)
+    j["derivative_on"] = o.derivative_on == DerivativeOn::Error ? "error" : "measurement";
+  else
+    j["derivative_on"] = nullptr;
   j["horizon"] = o.horizon;
   j["step"] = res.step;
   j["steps_per_delay"] = res.steps_per_delay;
@@ -90,7 +94,9 @@ nlohmann::json simulation_json(const Problem& problem, const Loop& loop, const E
   j["settling_time"] = ix.settling_time;
   j["settled"] = ix.settled;
   j["peak_control"] = ix.peak_control;
-  j["peak_output"] = ix.peak_output;
+  // max |y - target| (tracking: max |e|) and max |y|, each under its own name.
+  j["peak_error"] = ix.peak_output;
+  j["peak_y"] = ix.peak_y;
   j["final_value"] = ix.final_value;
   j["steady_state_error"] = ix.steady_state_error;
   j["impulsive_control"] = ix.impulsive_control;

@@ -100,8 +100,12 @@ int run_design_cmd(const std::vector<std::string>& argv) {
               << out.wall_time_s << " s of wall time (search and verification); stopped: " << out.search.stop_reason << "\n";
     std::cout << "search report: " << brief_report(out.search) << "\n";
     std::cout << "verified by the exact analysis:\n";
-    print_verification(std::cout, out.verification, s.loop->parameter_names(), out.gains);
-    std::cout << (out.success ? "RESULT: verified design" : "RESULT: " + out.failure) << "\n";
+    const MsRequirement req = ms_requirement(out.verification.nyquist, spec.formulation);
+    print_verification(std::cout, out.verification, s.loop->parameter_names(), out.gains, req.text);
+    std::cout << (out.success ? "RESULT: verified design" : "RESULT: " + out.failure);
+    if (out.success && !req.met)
+      std::cout << " (" << to_string(spec.formulation.kind) << "'s constraints are met; its Ms target is not reached, see above)";
+    std::cout << "\n";
     std::cout << "written: " << (dir / "result.json").string() << (a.has("no-plots") ? "" : " and the SVG pictures")
               << "\n";
   }

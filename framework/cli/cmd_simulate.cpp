@@ -53,6 +53,7 @@ int run_simulate(const std::vector<std::string>& argv) {
   const SimulationResult res = sim.simulate(theta);
   const TimeIndices& ix = res.indices;
   const int n = s.problem.plant->dofs();
+  const bool output = s.controller->feedback() == Feedback::Output;
   if (csv) write_csv(*csv, *res.series, n);
 
   if (a.has("json")) {
@@ -63,9 +64,9 @@ int run_simulate(const std::vector<std::string>& argv) {
   }
   std::cout << "problem " << s.problem.name << ", controller " << s.controller->name() << ", delay "
             << s.problem.delay << " s\n"
-            << "scenario " << to_string(sc) << " over " << o.horizon << " s, derivative on "
-            << (o.derivative_on == DerivativeOn::Error ? "the error" : "the measurement") << ", step " << res.step
-            << " s";
+            << "scenario " << to_string(sc) << " over " << o.horizon << " s";
+  if (output) std::cout << ", derivative on " << (o.derivative_on == DerivativeOn::Error ? "the error" : "the measurement");
+  std::cout << ", step " << res.step << " s";
   if (res.steps_per_delay > 0) std::cout << " (" << res.steps_per_delay << " per delay)";
   std::cout << "\n";
   if (ix.diverged) {
@@ -77,11 +78,12 @@ int run_simulate(const std::vector<std::string>& argv) {
               << "  ITAE  " << ix.itae << "\n"
               << "  ITSE  " << ix.itse << "\n"
               << "  overshoot      " << ix.overshoot << " %\n"
-              << "  settling (2%)  " << ix.settling_time << " s" << (ix.settled ? "" : "  (not settled within the horizon)")
+              << "  settling (2%)  " << (ix.settled ? std::to_string(ix.settling_time) + " s" : "not settled within the horizon")
               << "\n"
               << "  peak |u|       " << ix.peak_control << (ix.impulsive_control ? "  (plus reference impulses)" : "")
               << "\n"
-              << "  peak |y - target| " << ix.peak_output << "\n"
+              << "  peak |y - target| " << ix.peak_output << (sc == Scenario::Tracking ? " (max |e|)" : "") << "\n"
+              << "  peak |y|       " << ix.peak_y << "\n"
               << "  y(T) = " << ix.final_value << ", steady-state error " << ix.steady_state_error << "\n";
   }
   if (csv) std::cout << "time series written to " << *csv << " (" << res.series->t.size() << " rows)\n";

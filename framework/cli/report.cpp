@@ -1,14 +1,25 @@
 #include "report.hpp"
 
 #include <cmath>
+#include <algorithm>
 #include <iomanip>
+#include <sstream>
 
 #include <receptune/margins.hpp>
 
 namespace receptune::cli {
 
+namespace {
+std::string settling_text(bool settled, double t, double horizon) {
+  std::ostringstream os;
+  os.precision(6);
+  if (settled) os << "settling (2%) " << t << " s";
+  else os << "not settled within T = " << horizon << " s";
+  return os.str();
+}
+}  // namespace
 void print_verification(std::ostream& os, const Verification& v, const std::vector<std::string>& names,
-                        const Eigen::VectorXd& gains) {
+                        const Eigen::VectorXd& gains, const std::string& ms_status) {
   const NyquistReport& n = v.nyquist;
   os << std::setprecision(6);
   os << "gains:";
@@ -20,16 +31,28 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   os << "\n";
   os << "open-loop RHP poles: P = " << n.rhp_poles << "; counter-clockwise encirclements of -1: " << n.encirclements_ccw
      << "\n";
-  os << "achieved Ms:        " << n.ms << " (target " << v.ms_target << ", " << (v.ms_met ? "met" : "NOT met")
-     << "); min |1+L| = " << n.min_distance;
+  os << "achieved Ms:        " << n.ms << " (target " << v.ms_target << ", ";
+  if (ms_status.empty()) os << (v.ms_met ? "met" : "NOT met") << ", 1e-6 relative slack";
+  else os << ms_status;
+  os << "); min |1+L| = " << n.min_distance;
   if (std::isfinite(n.w_min_distance)) os << " at w = " << n.w_min_distance << " rad/s";
   os << "\n";
-  os << "gain margins (dB): ";
+  // The gain margin (smallest) first, then every crossing of the negative real axis by frequency.
+  os << "gain margin:       ";
   if (n.gain_margins_db.empty()) os << " none (no crossing of the negative real axis)";
-  for (size_t i = 0; i < n.gain_margins_db.size() && i < 8; ++i)
-    os << " " << n.gain_margins_db[i] << " @" << n.gain_margin_frequencies[i];
-  if (n.gain_margins_db.size() > 8) os << " ... (" << n.gain_margins_db.size() << " crossings)";
+  else os << " " << n.gain_margins_db.front() << " dB at w = " << n.gain_margin_frequencies.front() << " rad/s";
   os << "\n";
+  if (!n.gain_margins_db.empty()) {
+    std::vector<size_t> order(n.gain_margins_db.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(),
+              [&](size_t a, size_t b) { return n.gain_margin_frequencies[a] < n.gain_margin_frequencies[b]; });
+    os << "crossings (dB @ rad/s, by frequency):";
+    for (size_t i = 0; i < order.size() && i < 8; ++i)
+      os << " " << n.gain_margins_db[order[i]] << " @" << n.gain_margin_frequencies[order[i]];
+    if (order.size() > 8) os << " ... (" << order.size() << " crossings)";
+    os << "\n";
+  }
   os << "phase margins (deg):";
   if (n.phase_margins_deg.empty()) os << " none (|L| never crosses 1)";
   for (size_t i = 0; i < n.phase_margins_deg.size() && i < 8; ++i)
@@ -57,9 +80,14 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   if (n.high_frequency_gain) os << "|L(j inf)|:         " << *n.high_frequency_gain << " (neutral structure)\n";
   if (v.indices) {
     const auto& i = *v.indices;
-    os << "time domain (" << i.scenario << ", T = " << i.horizon << " s): IAE " << i.iae << ", ISE " << i.ise
-       << ", ITAE " << i.itae << ", ITSE " << i.itse << ", overshoot " << i.overshoot << ", settling "
-       << i.settling_time << " s, peak |u| " << i.peak_u << (i.diverged ? " [DIVERGED: penalty values]" : "") << "\n";
+    os << "time domain (" << i.scenario << ", T = " << i.horizon << " s): ";
+    if (i.diverged)
+      os << "unstable or diverging closed loop: the indices are penalties, IAE " << i.iae << ", ISE " << i.ise
+         << ", ITAE " << i.itae << ", ITSE " << i.itse << " (no overshoot, settling or peak |u| is meaningful)\n";
+    else
+      os << "IAE " << i.iae << ", ISE " << i.ise << ", ITAE " << i.itae << ", ITSE " << i.itse << ", overshoot "
+         << i.overshoot << " %, " << settling_text(i.settled, i.settling_time, i.horizon) << ", peak |u| " << i.peak_u
+         << "\n";
   }
   {
     const ExactClosedLoopGains& g = v.closed_loop;
@@ -73,9 +101,13 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   }
   if (v.load) {
     const auto& l = *v.load;
-    os << "load step (d = 1 at the plant input, T = " << l.horizon << " s): IAE " << l.iae << ", ISE " << l.ise << ", ITAE " << l.itae
-       << ", ITSE " << l.itse << ", peak |y| " << l.peak << ", peak |u| " << l.peak_u
-       << (l.diverged ? " [DIVERGED: penalty values]" : "") << "\n";
+    os << "load step (d = 1 at the plant input, T = " << l.horizon << " s): ";
+    if (l.diverged)
+      os << "unstable or diverging closed loop: the indices are penalties, IAE " << l.iae << ", ISE " << l.ise
+         << ", ITAE " << l.itae << ", ITSE " << l.itse << "\n";
+    else
+      os << "IAE " << l.iae << ", ISE " << l.ise << ", ITAE " << l.itae << ", ITSE " << l.itse << ", peak |y| " << l.peak
+         << ", peak |u| " << l.peak_u << ", " << settling_text(l.settled, l.settling_time, l.horizon) << "\n";
   }
   if (v.roots) {
     os << "min damping ratio:  " << v.roots->min_damping << " (over the " << v.roots->dominant.size()

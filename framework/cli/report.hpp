@@ -11,7 +11,9 @@ namespace receptune::cli {
 
 using bench::number_or_null;
 using bench::verification_json;
+/// `ms_status`: how the design's formulation judged the Ms target (ms_requirement); empty: the
+/// plain comparison with the target (1e-6 relative slack), as analyze prints it.
 void print_verification(std::ostream& os, const Verification& v, const std::vector<std::string>& names,
-                        const Eigen::VectorXd& gains);
+                        const Eigen::VectorXd& gains, const std::string& ms_status = "");
 
 }  // namespace receptune::cli

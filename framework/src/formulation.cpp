@@ -93,6 +93,42 @@ double real_axis_offset(double x, double ms, int rhp_poles) {
   return rhp_poles > 0 ? std::abs(x + 1.0) - 1.0 / ms : x - (-1.0 + 1.0 / ms);
 }
 
+MsRequirement ms_requirement(const NyquistReport& n, const FormulationOptions& f) {
+  MsRequirement r;
+  std::ostringstream os;
+  os.precision(6);
+  const double h = (n.min_distance - 1.0 / f.ms) * (n.min_distance - 1.0 / f.ms);
+  const std::string name = to_string(f.kind);
+  if (!n.stable) {
+    r.constraint = f.kind == FormulationKind::F3 || f.kind == FormulationKind::F5;
+    r.text = "NOT met (the closed loop is not verified stable)";
+    return r;
+  }
+  switch (f.kind) {
+    case FormulationKind::F5:
+      r.constraint = true;
+      r.met = n.ms <= f.ms * (1.0 + 1e-6);
+      os << (r.met ? "met" : "NOT met") << " (F5 constraint Ms <= target, 1e-6 relative slack)";
+      break;
+    case FormulationKind::F3:
+      r.constraint = true;
+      r.met = h <= f.tangency_tol * 1.0001;
+      os << (r.met ? "met" : "NOT met") << " (F3 constraint: tangency h = " << h << (r.met ? " <= " : " > ")
+         << f.tangency_tol << ", i.e. min|1+L| within " << std::sqrt(f.tangency_tol) << " of 1/Ms)";
+      break;
+    default:
+      r.met = h <= f.tangency_tol * 1.0001;
+      os << (r.met ? "reached" : "not reached") << " (" << name << " minimises the tangency h = " << h
+         << (r.met ? " <= " : " > ") << f.tangency_tol << "; Ms is its objective, not a constraint";
+      if (f.kind == FormulationKind::F2)
+        os << "; its real-axis equality is a constraint, to (difference)^2 <= " << f.tangency_tol;
+      os << ")";
+      break;
+  }
+  r.text = os.str();
+  return r;
+}
+
 std::string real_axis_rule_failure(const NyquistReport& n, const FormulationOptions& f) {
   std::ostringstream why;
   const double target = 1.0 / f.ms;

@@ -668,7 +668,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   auto fail = [&](double t_stop) {
     const double pen = opt_.divergence_penalty * (1.0 + std::max(0.0, T - t_stop));
     ix.iae = ix.ise = ix.itae = ix.itse = pen;
-    ix.overshoot = ix.settling_time = ix.peak_control = ix.peak_output = pen;
+    ix.overshoot = ix.settling_time = ix.peak_control = ix.peak_output = ix.peak_y = pen;
     ix.final_value = ix.steady_state_error = pen;
     ix.settled = false;
     ix.diverged = true;
@@ -794,6 +794,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   // Deviation dev = y - y_target = -e.
   const double devmax = -acc.emin, devmin = -acc.emax;
   ix.peak_output = std::max(std::abs(devmax), std::abs(devmin));
+  ix.peak_y = std::max(std::abs(y_target + devmax), std::abs(y_target + devmin));
   {
     const double dev0 = -e_first;
     double sigma, norm;

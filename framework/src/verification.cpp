@@ -29,6 +29,7 @@ void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::Vect
   ix.itse = res.indices.itse;
   ix.overshoot = res.indices.overshoot;
   ix.settling_time = res.indices.settling_time;
+  ix.settled = res.indices.settled;
   ix.peak_u = res.indices.peak_control;
   ix.diverged = res.indices.diverged;
   v.indices = ix;
@@ -46,6 +47,7 @@ void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::Vect
   li.peak = lt.peak_output;
   li.peak_u = lt.peak_control;
   li.settling_time = lt.settling_time;
+  li.settled = lt.settled;
   li.diverged = lt.diverged;
   v.load = li;
   }

@@ -244,6 +244,18 @@ double real_axis_offset(double x, double ms, int rhp_poles);
 /// offset^2 <= tangency_tol (the tolerance F3 gives the tangency).
 std::string real_axis_rule_failure(const NyquistReport& n, const FormulationOptions& f);
 
+/// How a formulation treats the Ms target, judged on a verified curve (method.md section 5):
+/// F5 constrains Ms <= target (1e-6 relative slack); F3 constrains the tangency h <= tangency_tol;
+/// F1/F2 minimise h (tangency is their objective, not a constraint) and F4 weighs it. `met` is to
+/// the formulation's tolerance: h <= tangency_tol for F1..F4. A design may succeed with
+/// `met == false` only when `constraint == false`; `text` says which case it is, in words.
+struct MsRequirement {
+  bool constraint = false;
+  bool met = false;
+  std::string text;
+};
+MsRequirement ms_requirement(const NyquistReport& n, const FormulationOptions& f);
+
 /// Initial population by detuning (method.md section 5): from theta0, shrink by `shrink` until
 /// stable on the grid (at most 60 times), then alpha_k * theta for factors alpha_k in (0, 1];
 /// completed by stable points of a low-discrepancy sample of the box (open-loop unstable plants,

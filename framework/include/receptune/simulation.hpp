@@ -103,7 +103,8 @@ struct TimeIndices {
   double settling_time = 0.0;
   bool settled = false;
   double peak_control = 0.0;  ///< max |v(t)| over [0, T], the regular part (impulses excluded)
-  double peak_output = 0.0;   ///< max |y - y_target| over [0, T]
+  double peak_output = 0.0;   ///< max |y - y_target| over [0, T] (tracking: max |e|)
+  double peak_y = 0.0;        ///< max |y| over [0, T]
   double final_value = 0.0;   ///< y(T)
   double steady_state_error = 0.0;  ///< y_target - y(T) (r - y(T) for tracking, -y(T) otherwise)
   /// True when the control contains impulses (derivative/acceleration on the error, tracking).

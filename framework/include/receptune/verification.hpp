@@ -37,7 +37,8 @@ struct Verification {
   struct Indices {
     std::string scenario;
     double horizon = 0, iae = 0, ise = 0, itae = 0, itse = 0, overshoot = 0, settling_time = 0, peak_u = 0;
-    bool diverged = false;
+    bool settled = false;     ///< false: still outside the 2 % band at T (settling_time is then T)
+    bool diverged = false;    ///< true also for a loop the exact analysis finds unstable (penalties)
   };
   std::optional<Indices> indices;
   /// The load scenario (r = 0, unit step at the plant input), whatever the chosen scenario is.
@@ -47,6 +48,7 @@ struct Verification {
     double peak = 0;          ///< peak |y|
     double peak_u = 0;        ///< peak |u|
     double settling_time = 0; ///< 2 % of the peak |y|
+    bool settled = false;
     bool diverged = false;
   };
   std::optional<LoadIndices> load;
