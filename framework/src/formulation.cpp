@@ -398,7 +398,8 @@ DesignEvaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
   if (!std::isfinite(e.constraint)) e.constraint = 1.0;
   e.violation = std::max(0.0, e.constraint);
   if (!std::isfinite(e.objective)) e.objective = kInfeasible;
-  e.violation += band_top_violation(x);
+  e.band_top = band_top_violation(x);
+  e.violation += e.band_top;
   figures_ = PracticalFigures{};
   if (e.stable) {
     e.practical = practical_violation(x, a, sim ? &last_time_ : nullptr, e.violation);
@@ -684,7 +685,7 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
 }
 
 int DesignObjective::inequality_count() const {
-  return 1 + (o_.kind == FormulationKind::F4 ? 0 : 1) + (o_.practical_count() > 0 ? 1 : 0);
+  return 1 + (o_.kind == FormulationKind::F4 ? 0 : 1) + (o_.practical_count() > 0 ? 1 : 0) + (band_top_ > 0.0 ? 1 : 0);
 }
 
 void DesignObjective::to_fitness(const DesignEvaluation& e, Fitness& out) const {
@@ -694,6 +695,7 @@ void DesignObjective::to_fitness(const DesignEvaluation& e, Fitness& out) const 
   out.c_ineq[i++] = e.instability;
   if (o_.kind != FormulationKind::F4) out.c_ineq[i++] = e.constraint;
   if (o_.practical_count() > 0) out.c_ineq[i++] = e.practical;
+  if (band_top_ > 0.0) out.c_ineq[i++] = e.band_top;
   out.c_eq.resize(0);
 }
 

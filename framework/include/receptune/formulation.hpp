@@ -27,7 +27,9 @@
 //   c_1  the formulation's constraint (<= 0 when met; absent for F4): F1 the real-axis rule's
 //        violation (>= 0), F2 that plus the excess of |crossing offset| over 0.9 sqrt(tangency_tol)
 //        (>= 0), F3 h - tangency_tol, F5 (1/Ms)(1 + ms_safety) - min|1 + L| (signed);
-//   c_2  the practical constraints' total relative excess (>= 0; present when any is set).
+//   c_2  the practical constraints' total relative excess (>= 0; present when any is set);
+//   c_3  measured data, strictly proper loops: the band-top rule's excess (|L_top| - 0.1) / 0.1
+//        (>= 0; present for such plants, docs/problem-format.md).
 // f is the objective J (or h); for unstable candidates of time-domain objectives (J not
 // simulated) the penalised fitness below. F3's "stable, h <= eps, then IAE" is therefore just
 // constraints plus the objective under the gate's ranking rule (optimizer.hpp).
@@ -127,6 +129,7 @@ struct DesignEvaluation {
   double fitness = std::numeric_limits<double>::max();  ///< penalised scalar, lower is better
   bool stable = false;        ///< Nyquist verdict on the search grid
   double instability = 0.0;   ///< c_0 above (0 when stable)
+  double band_top = 0.0;      ///< measured data: (|L_top| - 0.1) / 0.1 when > 0 (last c, see band_top_violation)
   double constraint = 0.0;    ///< c_1 above, signed (0 for F4)
   double practical = 0.0;     ///< c_2 above (practical constraints' total excess)
   double tangency = 0.0;      ///< h = (min|1+L| - 1/Ms)^2 (method.md section 5)
