@@ -32,6 +32,7 @@ VerificationOptions verification_options(const AnalysisRequest& r) {
     if (!(*r.noise_filter > 1.0)) throw Error("--noise-filter must be > 1");
     vo.noise_filter = *r.noise_filter;
   }
+  vo.saturation = saturation_from_text(r.saturation, r.anti_windup);
   return vo;
 }
 
@@ -70,6 +71,7 @@ SimulationOptions simulation_options(const Problem& problem, const Controller& c
     if (*r.record_every < 1 || *r.record_every > 1000000000L) throw Error("--record-every must be an integer in [1, 1e9]");
     o.record_every = static_cast<int>(*r.record_every);
   }
+  o.saturation = saturation_from_text(r.saturation, r.anti_windup);
   return o;
 }
 

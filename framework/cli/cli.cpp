@@ -107,10 +107,6 @@ Eigen::VectorXd gains_from_args(const Args& args, const Loop& loop) {
   return theta;
 }
 
-Saturation saturation_from_args(const Args& args) {
-  return saturation_from_text(args.get("saturation"), args.get("anti-windup"));
-}
-
 DerivativeOn derivative_on_from_args(const Args& args) {
   return bench::derivative_on_from_string(args.get_or("derivative-on", "measurement"));
 }

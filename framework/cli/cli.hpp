@@ -52,10 +52,6 @@ Setup make_setup(const Args& args);
 /// --gains parsed and checked against the controller (count, finiteness, admissibility).
 Eigen::VectorXd gains_from_args(const Args& args, const Loop& loop);
 DerivativeOn derivative_on_from_args(const Args& args);
-/// --saturation U|lo,hi and --anti-windup none|clamping|back-calculation[:Tt] (saturation.hpp);
-/// inactive when --saturation is absent (then --anti-windup is an error).
-Saturation saturation_from_args(const Args& args);
-
 
 struct Command {
   std::string name;

@@ -45,8 +45,9 @@ int run_analyze(const std::vector<std::string>& argv) {
   r.horizon = a.number("horizon");
   r.scenario = a.get_or("scenario", "");
   r.noise_filter = a.number("noise-filter");
+  r.saturation = a.get("saturation");
+  r.anti_windup = a.get("anti-windup");
   VerificationOptions vo = bench::verification_options(r);
-  vo.saturation = saturation_from_args(a);
   if (a.has("plots")) vo.nyquist.keep_curve = true;
   Verification v = verify(s.problem, *s.loop, theta, vo);
   if (auto dir = a.get("plots")) write_analysis_pictures(*dir, s, theta, v, vo, a.has("full-horizon"));

@@ -46,8 +46,9 @@ int run_simulate(const std::vector<std::string>& argv) {
   const auto csv = a.get("csv");
   r.record = csv.has_value();
   r.record_every = a.integer("record-every");
-  SimulationOptions o = bench::simulation_options(s.problem, *s.controller, r);
-  o.saturation = saturation_from_args(a);
+  r.saturation = a.get("saturation");
+  r.anti_windup = a.get("anti-windup");
+  const SimulationOptions o = bench::simulation_options(s.problem, *s.controller, r);
   const Scenario sc = o.scenario;
   Simulator sim(*s.loop, o);
   const SimulationResult res = sim.simulate(theta);

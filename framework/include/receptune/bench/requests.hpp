@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 #include <receptune/bench/design_text.hpp>
+#include <receptune/saturation.hpp>
 #include <receptune/simulation.hpp>
 #include <receptune/verification.hpp>
 
@@ -23,6 +24,7 @@ struct AnalysisRequest {
   std::optional<double> horizon;       ///< > 0
   std::string scenario;                ///< "" = the structure's default
   std::optional<double> noise_filter;  ///< > 1
+  std::optional<std::string> saturation, anti_windup;  ///< as --saturation / --anti-windup
 };
 /// Checks the request with the CLI's messages.
 VerificationOptions verification_options(const AnalysisRequest& request);
@@ -39,6 +41,7 @@ struct SimulationRequest {
   std::optional<Eigen::VectorXd> output_row;
   bool record = false;                   ///< keep the time series
   std::optional<long> record_every;      ///< 1..1e9
+  std::optional<std::string> saturation, anti_windup;  ///< as --saturation / --anti-windup
 };
 /// Checks the request with the CLI's messages.
 SimulationOptions simulation_options(const Problem& problem, const Controller& controller,
