@@ -25,6 +25,8 @@ from . import _receptune as _core
 
 __all__ = [
     "Error",
+    "bench",
+    "bench_records",
     "Problem",
     "analyze",
     "controllers",
@@ -85,3 +87,27 @@ def design(problem, controller, optimizer=None, formulation=None, objective=None
     """
     return _core.design(problem, controller, optimizer, formulation, objective, ms, seed, budget, initial,
                         dict(optimizer_options or {}), dict(options))
+
+
+def bench(suite_path, out_dir=None, *, jobs=0, resume=False, progress=None):
+    """Runs a bench suite (``receptune bench SUITE --out DIR --jobs N [--resume]``).
+
+    Every (cell, seed) run is appended to ``DIR/runs.jsonl`` as it finishes and the summary
+    (``summary.md``, ``summary.csv``, pictures) is rebuilt; ``out_dir=None`` is the CLI's default
+    folder.  ``jobs`` is the number of worker threads (0: all cores).  ``progress(record)``, when
+    given, is called with each finished record (a dict).  Returns ``runs_this_session``,
+    ``records``, ``wall_seconds`` and the summary's ``files``.  Runs without the GIL.
+    """
+    return _core.bench(str(suite_path), None if out_dir is None else str(out_dir), jobs=jobs, resume=resume,
+                       progress=progress)
+
+
+def bench_records(out_dir):
+    """The records of ``DIR/runs.jsonl`` (the keys of ``result.json`` plus the bench's), as a
+    pandas DataFrame when pandas can be imported, else as a list of dicts."""
+    records = _core.bench_records(str(out_dir))
+    try:
+        import pandas
+    except ImportError:
+        return records
+    return pandas.DataFrame.from_records(records)

@@ -1,6 +1,6 @@
 # Type stubs of the receptune Python module (docs/python.md).
 from os import PathLike
-from typing import Any, Dict, List, Optional, Sequence, Union, overload
+from typing import Any, Callable, Dict, List, Optional, Sequence, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -76,3 +76,7 @@ def design(problem: ProblemLike, controller: str, optimizer: Optional[str] = ...
            budget: Optional[int] = ..., *, initial: Optional[ArrayLike] = ...,
            optimizer_options: Optional[Dict[str, Union[str, float, int]]] = ...,
            **options: Union[str, float, int, None]) -> Dict[str, Any]: ...
+def bench(suite_path: Union[str, PathLike], out_dir: Optional[Union[str, PathLike]] = ..., *, jobs: int = ...,
+          resume: bool = ..., progress: Optional[Callable[[Dict[str, Any]], None]] = ...) -> Dict[str, Any]: ...
+def bench_records(out_dir: Union[str, PathLike]) -> Any:
+    """A pandas DataFrame when pandas is importable, else List[Dict[str, Any]]."""

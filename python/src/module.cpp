@@ -10,12 +10,15 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <receptune/bench/design_text.hpp>
+#include <receptune/bench/records.hpp>
 #include <receptune/bench/requests.hpp>
+#include <receptune/bench/runner.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/plugin_loader.hpp>
 #include <receptune/registry.hpp>
@@ -364,6 +367,70 @@ py::list controllers(const py::object& problem) {
 
 py::list optimizers() { return to_python(plugins_json()["optimizers"]); }
 
+// The bench's observer for Python: each finished record goes to `progress(record)` (optional),
+// called with the GIL re-acquired; an exception it raises stops nothing (the runs go on) but is
+// re-raised once run_bench returns.
+class PyBenchObserver : public BenchObserver {
+ public:
+  explicit PyBenchObserver(py::object progress) : progress_(std::move(progress)) {}
+  void finished(const nlohmann::json& record) override {
+    if (progress_.is_none() || failed_) return;
+    py::gil_scoped_acquire gil;
+    try {
+      progress_(to_python(record));
+    } catch (py::error_already_set& e) {
+      failed_ = true;
+      error_ = std::move(e);
+    }
+  }
+  void rethrow() {
+    if (failed_) throw error_;
+  }
+  ~PyBenchObserver() override {
+    py::gil_scoped_acquire gil;
+    progress_ = py::none();
+    error_ = py::error_already_set();
+  }
+
+ private:
+  py::object progress_;
+  bool failed_ = false;
+  py::error_already_set error_;
+};
+
+py::dict bench(const std::string& suite_path, const py::object& out_dir, long jobs, bool resume,
+               const py::object& progress) {
+  if (jobs < 0) throw Error("jobs must be >= 0 (0 = all cores)");
+  BenchOptions o;
+  o.out_dir = out_dir.is_none() ? "" : py::str(out_dir).cast<std::string>();
+  o.jobs = jobs;
+  o.resume = resume;
+  PyBenchObserver observer(progress);
+  BenchOutcome out;
+  {
+    py::gil_scoped_release release;
+    out = run_bench(suite_path, o, observer);
+  }
+  observer.rethrow();
+  py::dict d;
+  d["runs_this_session"] = out.runs_this_session;
+  d["records"] = out.records;
+  d["wall_seconds"] = out.wall_seconds;
+  d["files"] = out.files;
+  return d;
+}
+
+py::list bench_records(const std::string& out_dir) {
+  RecordFile f;
+  {
+    py::gil_scoped_release release;
+    f = read_records((std::filesystem::path(out_dir) / "runs.jsonl").string());
+  }
+  py::list l;
+  for (const auto& r : f.records) l.append(to_python(r));
+  return l;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_receptune, m) {
@@ -461,6 +528,10 @@ PYBIND11_MODULE(_receptune, m) {
         py::arg("formulation") = py::none(), py::arg("objective") = py::none(), py::arg("ms") = py::none(),
         py::arg("seed") = py::none(), py::arg("budget") = py::none(), py::arg("initial") = py::none(),
         py::arg("optimizer_options") = py::dict(), py::arg("options") = py::dict());
+
+  m.def("bench", &bench, py::arg("suite_path"), py::arg("out_dir") = py::none(), py::kw_only(), py::arg("jobs") = 0,
+        py::arg("resume") = false, py::arg("progress") = py::none());
+  m.def("bench_records", &bench_records, py::arg("out_dir"));
 
   // The CLI loads RECEPTUNE_PLUGIN_PATH at start; so does the module at import.
   load_plugins_from_environment();
