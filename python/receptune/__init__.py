@@ -89,13 +89,14 @@ def design(problem, controller, optimizer=None, formulation=None, objective=None
                         dict(optimizer_options or {}), dict(options))
 
 
-def bench(suite_path, out_dir=None, *, jobs=0, resume=False, progress=None):
+def bench(suite_path, out_dir=None, *, jobs=None, resume=False, progress=None):
     """Runs a bench suite (``receptune bench SUITE --out DIR --jobs N [--resume]``).
 
     Every (cell, seed) run is appended to ``DIR/runs.jsonl`` as it finishes and the summary
     (``summary.md``, ``summary.csv``, pictures) is rebuilt; ``out_dir=None`` is the CLI's default
-    folder.  ``jobs`` is the number of worker threads (0: all cores).  ``progress(record)``, when
-    given, is called with each finished record (a dict).  Returns ``runs_this_session``,
+    folder.  ``jobs`` is the number of worker threads (None: all cores).  ``progress(record)``, when
+    given, is called with each finished record (a dict); an exception it raises stops the bench
+    and reaches the caller as itself (the records written so far stay; ``resume=True`` goes on).  Returns ``runs_this_session``,
     ``records``, ``wall_seconds`` and the summary's ``files``.  Runs without the GIL.
     """
     return _core.bench(str(suite_path), None if out_dir is None else str(out_dir), jobs=jobs, resume=resume,

@@ -368,42 +368,38 @@ py::list controllers(const py::object& problem) {
 py::list optimizers() { return to_python(plugins_json()["optimizers"]); }
 
 // The bench's observer for Python: each finished record goes to `progress(record)` (optional),
-// called with the GIL re-acquired; an exception it raises stops nothing (the runs go on) but is
-// re-raised once run_bench returns.
+// called from a worker thread with the GIL re-acquired. An exception the callback raises stops the
+// bench as a failing run does (the records written so far stay; `resume=True` continues): it
+// propagates as the pybind11 error_already_set that holds the Python exception (its type, value
+// and traceback, fetched under the GIL), run_bench rethrows it on the calling thread, and pybind11
+// restores it there, so the caller gets the callback's own exception.
 class PyBenchObserver : public BenchObserver {
  public:
   explicit PyBenchObserver(py::object progress) : progress_(std::move(progress)) {}
   void finished(const nlohmann::json& record) override {
-    if (progress_.is_none() || failed_) return;
+    if (progress_.is_none() || failed_) return;  // after a failure, the runs still finishing are not reported
     py::gil_scoped_acquire gil;
     try {
       progress_(to_python(record));
-    } catch (py::error_already_set& e) {
+    } catch (...) {
       failed_ = true;
-      error_ = std::move(e);
+      throw;
     }
-  }
-  void rethrow() {
-    if (failed_) throw error_;
-  }
-  ~PyBenchObserver() override {
-    py::gil_scoped_acquire gil;
-    progress_ = py::none();
-    error_ = py::error_already_set();
   }
 
  private:
-  py::object progress_;
-  bool failed_ = false;
-  py::error_already_set error_;
+  py::object progress_;  // destroyed by bench() with the GIL held
+  bool failed_ = false;  // finished() is called one at a time (runner.hpp)
 };
 
-py::dict bench(const std::string& suite_path, const py::object& out_dir, long jobs, bool resume,
+py::dict bench_suite(const std::string& suite_path, const py::object& out_dir, const py::object& jobs, bool resume,
                const py::object& progress) {
-  if (jobs < 0) throw Error("jobs must be >= 0 (0 = all cores)");
   BenchOptions o;
   o.out_dir = out_dir.is_none() ? "" : py::str(out_dir).cast<std::string>();
-  o.jobs = jobs;
+  if (const auto j = optional_integer(jobs, "jobs")) {  // None: all cores, as the CLI without --jobs
+    if (*j < 1 || *j > 1024) throw Error("jobs must be between 1 and 1024");
+    o.jobs = *j;
+  }
   o.resume = resume;
   PyBenchObserver observer(progress);
   BenchOutcome out;
@@ -411,7 +407,6 @@ py::dict bench(const std::string& suite_path, const py::object& out_dir, long jo
     py::gil_scoped_release release;
     out = run_bench(suite_path, o, observer);
   }
-  observer.rethrow();
   py::dict d;
   d["runs_this_session"] = out.runs_this_session;
   d["records"] = out.records;
@@ -529,7 +524,7 @@ PYBIND11_MODULE(_receptune, m) {
         py::arg("seed") = py::none(), py::arg("budget") = py::none(), py::arg("initial") = py::none(),
         py::arg("optimizer_options") = py::dict(), py::arg("options") = py::dict());
 
-  m.def("bench", &bench, py::arg("suite_path"), py::arg("out_dir") = py::none(), py::kw_only(), py::arg("jobs") = 0,
+  m.def("bench", &bench_suite, py::arg("suite_path"), py::arg("out_dir") = py::none(), py::kw_only(), py::arg("jobs") = py::none(),
         py::arg("resume") = false, py::arg("progress") = py::none());
   m.def("bench_records", &bench_records, py::arg("out_dir"));
 
