@@ -59,6 +59,7 @@ OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
 
   std::vector<Eigen::VectorXd> trial(n, Eigen::VectorXd(dim));
   std::vector<double> trial_F(n), trial_CR(n);
+  std::vector<Evaluation> te(n);
   evo::StallCounter stall(o.stall_generations, o.stall_tol);
   for (;;) {
     if (stall.update(e[evo::best_index(e)])) return tracker.result(stall.reason(), RunStatus::stalled);
@@ -93,12 +94,12 @@ OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
       }
     }
     // Evaluate and select.
+    if (tracker.done()) return tracker.exhausted();
+    tracker.evaluate_batch(trial, te);  // the trials as one batch
     for (int i = 0; i < n; ++i) {
-      if (tracker.done()) return tracker.exhausted();
-      const Evaluation te = evo::evaluate(tracker, trial[i]);
-      if (!evo::deb_better(e[i], te)) {
+      if (!evo::deb_better(e[i], te[i])) {
         std::swap(x[i], trial[i]);
-        e[i] = te;
+        e[i] = te[i];
         F[i] = trial_F[i];
         CR[i] = trial_CR[i];
       }

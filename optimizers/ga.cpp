@@ -132,10 +132,8 @@ bool evaluate_initial(Tracker& tracker, Random& random, int count, const std::st
                       std::vector<Eigen::VectorXd>& x, std::vector<Evaluation>& e) {
   x = initial_points(tracker, random, count, optimizer);
   e.assign(count, Evaluation{});
-  for (int i = 0; i < count; ++i) {
-    if (tracker.done()) return false;
-    e[i] = evaluate(tracker, x[i]);
-  }
+  if (tracker.done()) return false;
+  tracker.evaluate_batch(x, e);  // one batch (threads); StopRequest when the budget cuts it
   return true;
 }
 
@@ -332,9 +330,10 @@ OptimizationResult GeneticAlgorithm::minimize(Tracker& tracker) {
         if (random.chance(o.mutation_rate)) child[j] += sigma_factor * width[j] * random.normal();
         child[j] = std::min(std::max(child[j], tracker.lower()[j]), tracker.upper()[j]);
       }
-      if (tracker.done()) return tracker.exhausted();
-      next_e[k] = evo::evaluate(tracker, child);
     }
+    // The children as one batch (evaluation draws no random numbers: the same run as one by one).
+    if (tracker.done()) return tracker.exhausted();
+    tracker.evaluate_batch(next_x, elites, n - elites, next_e);
     std::swap(x, next_x);
     std::swap(e, next_e);
   }

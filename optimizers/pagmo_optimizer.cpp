@@ -3,6 +3,8 @@
 #ifdef RECEPTUNE_HAVE_PAGMO
 
 #include <pagmo/algorithm.hpp>
+#include <pagmo/batch_evaluators/member_bfe.hpp>
+#include <pagmo/bfe.hpp>
 #include <pagmo/algorithms/cmaes.hpp>
 #include <pagmo/algorithms/de.hpp>
 #include <pagmo/algorithms/de1220.hpp>
@@ -31,10 +33,26 @@ namespace {
 /// The formulation as a pagmo user-defined problem: penalised fitness through the Tracker.
 struct TrackedProblem {
   Tracker* tracker = nullptr;  // pagmo copies the problem; all copies share the Tracker
+  mutable std::vector<Eigen::VectorXd> points;   // batch buffers (reused)
+  mutable std::vector<Evaluation> evaluations;
 
   pagmo::vector_double fitness(const pagmo::vector_double& x) const {
     const Eigen::Map<const Eigen::VectorXd> point(x.data(), static_cast<Eigen::Index>(x.size()));
     return {tracker->evaluate(point).fitness};
+  }
+  /// A generation as one batch of the gate (its threads; committed in order, so any thread count
+  /// gives the same run). pagmo calls it through member_bfe (gaco, pso_gen) and for the initial
+  /// population.
+  pagmo::vector_double batch_fitness(const pagmo::vector_double& dvs) const {
+    const std::size_t n = static_cast<std::size_t>(tracker->dimension());
+    const std::size_t count = dvs.size() / n;
+    points.resize(count);
+    for (std::size_t i = 0; i < count; ++i)
+      points[i] = Eigen::Map<const Eigen::VectorXd>(dvs.data() + i * n, static_cast<Eigen::Index>(n));
+    tracker->evaluate_batch(points, evaluations);
+    pagmo::vector_double f(count);
+    for (std::size_t i = 0; i < count; ++i) f[i] = evaluations[i].fitness;
+    return f;
   }
   std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const {
     const Eigen::VectorXd& lo = tracker->lower();
@@ -42,7 +60,8 @@ struct TrackedProblem {
     return {pagmo::vector_double(lo.data(), lo.data() + lo.size()),
             pagmo::vector_double(hi.data(), hi.data() + hi.size())};
   }
-  // The Tracker is not thread-safe: this forbids pagmo from evaluating in parallel.
+  // pagmo never evaluates in parallel itself (the gate's batches use its own threads): this
+  // forbids pagmo's thread_bfe and islands from calling the gate concurrently.
   pagmo::thread_safety get_thread_safety() const { return pagmo::thread_safety::none; }
   std::string get_name() const { return "receptune formulation"; }
 };
@@ -61,9 +80,11 @@ pagmo::algorithm make_algorithm(const PagmoOptions& o, unsigned gens, unsigned s
                                        "tournament", seed));
   if (a == "pso")
     return pagmo::algorithm(pagmo::pso(gens, o.omega, 2.05, 2.05, 0.5, variant(5u), 2u, 4u, false, seed));
-  if (a == "pso_gen")
-    return pagmo::algorithm(
-        pagmo::pso_gen(gens, o.omega, 2.05, 2.05, 0.5, variant(5u), 2u, 4u, false, seed));
+  if (a == "pso_gen") {
+    pagmo::pso_gen uda(gens, o.omega, 2.05, 2.05, 0.5, variant(5u), 2u, 4u, false, seed);
+    uda.set_bfe(pagmo::bfe(pagmo::member_bfe{}));  // generations through the gate's batches
+    return pagmo::algorithm(uda);
+  }
   if (a == "de") return pagmo::algorithm(pagmo::de(gens, o.F, o.CR, variant(2u), o.ftol, o.xtol, seed));
   if (a == "sade")
     return pagmo::algorithm(pagmo::sade(gens, variant(2u), 1u, o.ftol, o.xtol, false, seed));
@@ -75,8 +96,10 @@ pagmo::algorithm make_algorithm(const PagmoOptions& o, unsigned gens, unsigned s
   if (a == "xnes")
     return pagmo::algorithm(pagmo::xnes(gens, -1, -1, -1, -1, o.ftol, o.xtol, false, true, seed));
   // gaco: the kernel (solution archive) cannot exceed the population.
-  return pagmo::algorithm(pagmo::gaco(gens, static_cast<unsigned>(std::min(63, pop)), 1.0, 0., 0.01,
-                                      1u, 7u, 100000u, 100000u, 0., false, seed));
+  pagmo::gaco uda(gens, static_cast<unsigned>(std::min(63, pop)), 1.0, 0., 0.01, 1u, 7u, 100000u, 100000u, 0.,
+                  false, seed);
+  uda.set_bfe(pagmo::bfe(pagmo::member_bfe{}));
+  return pagmo::algorithm(uda);
 }
 
 
@@ -144,14 +167,24 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
       // 32-bit seeds for pagmo, different for every restart.
       const std::uint64_t mixed = seed + 0x9E3779B97F4A7C15ULL * static_cast<std::uint64_t>(runs - 1);
       const unsigned run_seed = static_cast<unsigned>(mixed ^ (mixed >> 32));
+      // The initial population: drawn as pagmo would, evaluated as one batch of the gate.
       pagmo::population population(problem, 0u, run_seed);
+      pagmo::vector_double dvs;
+      dvs.reserve(static_cast<std::size_t>(pop_size) * static_cast<std::size_t>(tracker.dimension()));
       for (int i = 0; i < pop_size; ++i) {
         if (runs == 1 && i < static_cast<int>(seeds.size())) {
           const Eigen::VectorXd x = tracker.clip(seeds[i]);
-          population.push_back(pagmo::vector_double(x.data(), x.data() + x.size()));
+          dvs.insert(dvs.end(), x.data(), x.data() + x.size());
         } else {
-          population.push_back(population.random_decision_vector());
+          const pagmo::vector_double x = population.random_decision_vector();
+          dvs.insert(dvs.end(), x.begin(), x.end());
         }
+      }
+      const pagmo::vector_double f = bridge.batch_fitness(dvs);
+      const auto dim = static_cast<std::size_t>(tracker.dimension());
+      for (int i = 0; i < pop_size; ++i) {
+        const auto at = dvs.begin() + static_cast<std::ptrdiff_t>(i * dim);
+        population.push_back(pagmo::vector_double(at, at + static_cast<std::ptrdiff_t>(dim)), {f[static_cast<std::size_t>(i)]});
       }
       // Enough generations to use the whole budget; the Tracker cuts the last one short.
       const long generations = (tracker.remaining() + pop_size - 1) / pop_size;

@@ -17,9 +17,14 @@
 // Restarts: an algorithm that stops by its own tolerances (de, sade, de1220, cmaes, xnes: ftol /
 //   xtol) leaves budget unused; with `restarts` > 0 (or -1: while the budget lasts) it starts
 //   again from a new random population (seed + restart). Default 0: pagmo's algorithm as it is.
-// Threads and determinism: the bridge declares thread_safety::none and no batch evaluator is set,
-//   so pagmo evaluates in the calling thread only (no TBB); the seed (folded to 32 bits) is given
-//   to both the population and the algorithm, so a seed gives the same result.
+// Threads and determinism: the initial population of every algorithm, and every generation of
+//   gaco and pso_gen (pagmo's algorithms that take a batch evaluator: member_bfe), go to the
+//   gate as one batch (Tracker::evaluate_batch: computed on RunOptions::threads threads,
+//   committed in order, so the run is the same for any thread count). sga, pso, de, sade, de1220,
+//   cmaes and xnes evaluate inside pagmo one point at a time (pagmo offers them no batch
+//   evaluator), in the calling thread. The bridge declares thread_safety::none, so pagmo itself
+//   never calls the gate concurrently (no TBB); the seed (folded to 32 bits) is given to both the
+//   population and the algorithm, so a seed gives the same result.
 #include <string>
 
 #include "ga.hpp"  // evo::OptionTable and the shared optimizer helpers

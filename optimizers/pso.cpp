@@ -60,6 +60,7 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < dim; ++j) v[i][j] = 0.5 * (random.uniform(lower[j], upper[j]) - x[i][j]);
 
+  std::vector<Evaluation> xe(n);  // evaluations of the current positions
   std::vector<int> guide(n);  // index of the neighbourhood best of each particle
   evo::StallCounter stall(o.stall_generations, o.stall_tol);
   for (;;) {
@@ -95,9 +96,10 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
         x[i][j] = xj;
       }
     }
+    if (tracker.done()) return tracker.exhausted();
+    tracker.evaluate_batch(x, xe);  // the swarm as one batch
     for (int i = 0; i < n; ++i) {
-      if (tracker.done()) return tracker.exhausted();
-      const Evaluation e = evo::evaluate(tracker, x[i]);
+      const Evaluation& e = xe[i];
       if (!evo::deb_better(pe[i], e)) {
         pe[i] = e;
         p[i] = x[i];

@@ -119,6 +119,25 @@ TEST(Design, SameSeedSameGains) {
   }
 }
 
+// --threads on a real problem (DesignObjective clones: one grid and simulator workspace per
+// thread): the same design, history and cost counts on 1 and 2 threads, for every optimizer.
+TEST(Design, TwoThreadsGiveTheSameDesignAsOne) {
+  Case0 s = setup("two_dof_colocated_tau5", "PID");
+  for (const auto& oc : all_optimizers()) {
+    DesignSpec d = spec_for(s, FormulationKind::F5, PerformanceIndex::IAE, oc.name, oc.options, 400, 3);
+    d.run.threads = 1;
+    const DesignOutcome a = run_design(s.problem, s.loop, d);
+    d.run.threads = 2;
+    const DesignOutcome b = run_design(s.problem, s.loop, d);
+    EXPECT_EQ(a.gains, b.gains) << label(oc);
+    EXPECT_EQ(a.search.history, b.search.history) << label(oc);
+    EXPECT_EQ(a.search.cost.evaluations, b.search.cost.evaluations) << label(oc);
+    EXPECT_EQ(a.search.cost.assessments, b.search.cost.assessments) << label(oc);
+    EXPECT_EQ(a.search.cost.simulations, b.search.cost.simulations) << label(oc);
+    EXPECT_LE(b.search.cost.evaluations, 400) << label(oc);
+  }
+}
+
 TEST(Design, RdDesignOnThreeDof) {
   Case0 s = setup("three_dof_tau07", "RD");
   DesignSpec d = spec_for(s, FormulationKind::F5, PerformanceIndex::Tangency, "de", {{"variant", "jde"}}, 6000, 3);

@@ -8,8 +8,10 @@
 // returns NaN ends the run cleanly with the best point kept.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -28,6 +30,20 @@ class CountingToy : public Objective {
  public:
   enum class Fault { none, throws_error, throws_int, nan_half };
   explicit CountingToy(Fault fault = Fault::none, long fault_at = 50) : fault_(fault), fault_at_(fault_at) {}
+  /// Thread-safe for the --threads check: clones share atomic counters (fault-free only).
+  static CountingToy threaded() {
+    CountingToy t;
+    t.shared_ = std::make_shared<Shared>();
+    return t;
+  }
+  ThreadSafety thread_safety() const override { return shared_ ? ThreadSafety::clone : ThreadSafety::none; }
+  std::unique_ptr<Objective> clone() const override {
+    if (!shared_) return nullptr;
+    auto copy = std::make_unique<CountingToy>();
+    copy->shared_ = shared_;
+    return copy;
+  }
+  long shared_calls() const { return shared_ ? shared_->calls.load() : calls; }
   int dimension() const override { return 3; }
   void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
     lower = Eigen::VectorXd::Constant(3, -2.0);
@@ -35,6 +51,14 @@ class CountingToy : public Objective {
   }
   int inequality_count() const override { return 1; }
   void fitness(const Eigen::VectorXd& x, Fitness& out) override {
+    if (shared_) {
+      ++shared_->calls;
+      if (!((x.array() >= -2.0) && (x.array() <= 2.0)).all()) ++shared_->outside;
+      out.f = (x - Eigen::Vector3d(0.9, 0.4, -0.3)).squaredNorm();
+      out.c_ineq.resize(1);
+      out.c_ineq[0] = x.sum() - 1.0;
+      return;
+    }
     ++calls;
     for (Eigen::Index i = 0; i < x.size(); ++i)
       if (!(x[i] >= -2.0 && x[i] <= 2.0)) ++outside;
@@ -47,10 +71,15 @@ class CountingToy : public Objective {
   }
   long calls = 0;
   long outside = 0;
+  long shared_outside() const { return shared_ ? shared_->outside.load() : outside; }
 
  private:
+  struct Shared {
+    std::atomic<long> calls{0}, outside{0};
+  };
   Fault fault_;
   long fault_at_;
+  std::shared_ptr<Shared> shared_;
 };
 
 struct Config {
@@ -72,12 +101,13 @@ std::vector<Config> configurations() {
   return out;
 }
 
-OptimizationResult solve(const Config& c, Objective& objective, long budget, std::uint64_t seed) {
+OptimizationResult solve(const Config& c, Objective& objective, long budget, std::uint64_t seed, int threads = 1) {
   std::unique_ptr<Optimizer> opt = optimizer_registry().create(c.name);
   for (const auto& [k, v] : c.options) opt->set_option(k, v);
   RunOptions ro;
   ro.budget = budget;
   ro.seed = seed;
+  ro.threads = threads;
   opt->validate(objective);
   Tracker gate(objective, ro);
   return run_optimizer(*opt, gate);
@@ -129,6 +159,25 @@ TEST_P(Conformance, SurvivesNanValues) {
   EXPECT_NE(r.status, RunStatus::optimizer_failed) << r.stop_reason;
   ASSERT_TRUE(in_box(r.best));
   EXPECT_TRUE(std::isfinite(r.best_evaluation.f)) << "a NaN point never becomes the best";
+}
+
+// --threads: the same run, bit for bit, on 1 and 2 threads (batches committed in index order),
+// including a budget that ends inside a generation; the objective saw exactly what was counted.
+TEST_P(Conformance, ThreadsGiveBitIdenticalRuns) {
+  for (const long budget : {37L, 300L}) {
+    CountingToy one = CountingToy::threaded(), two = CountingToy::threaded();
+    const OptimizationResult r1 = solve(GetParam(), one, budget, 5, 1);
+    const OptimizationResult r2 = solve(GetParam(), two, budget, 5, 2);
+    EXPECT_EQ(r1.best, r2.best);
+    EXPECT_EQ(r1.history, r2.history);
+    EXPECT_EQ(r1.evaluations, r2.evaluations);
+    EXPECT_EQ(r1.feasible_points, r2.feasible_points);
+    EXPECT_EQ(r1.status, r2.status) << r1.stop_reason << " / " << r2.stop_reason;
+    EXPECT_EQ(r1.stop_reason, r2.stop_reason);
+    EXPECT_EQ(two.shared_calls(), r2.evaluations) << "every point computed on a thread was counted";
+    EXPECT_LE(r2.evaluations, budget);
+    EXPECT_EQ(two.shared_outside(), 0);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryOptimizer, Conformance, ::testing::ValuesIn(configurations()),

@@ -17,7 +17,7 @@ namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
                                      "scenario", "horizon", "derivative_on", "budget", "time_limit", "seed",
                                      "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter",
-                                     "saturation", "anti_windup"};
+                                     "saturation", "anti_windup", "threads"};
 }
 
 void merge(DesignText& base, const DesignText& over) {
@@ -118,6 +118,11 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
   if (auto v = get("seeding")) {
     if (*v != "detuned" && *v != "none") throw Error("seeding must be 'detuned' or 'none' (got '" + *v + "')");
     s.seeding = *v;
+  }
+  if (auto v = get("threads")) {
+    const std::optional<unsigned long long> x = parse_whole(*v);
+    if (!x || *x < 1 || *x > 1024) throw Error("threads must be a whole number in [1, 1024] (got '" + *v + "')");
+    s.run.threads = static_cast<int>(*x);
   }
   // Optimizer options: "name.key" applies to optimizer `name`, "option.key" to whichever runs.
   const std::string opt_lower = lower(s.optimizer);

@@ -133,7 +133,8 @@ std::string problem_reference(const std::string& text, const std::string& base_d
 Suite parse_suite(const std::string& toml_text, const std::string& origin, const std::string& base_dir) {
   const SuiteReader rd(origin);
   const toml::table root = detail::parse_toml(toml_text, origin);
-  rd.check_keys(root, {"name", "description", "seeds", "restarts", "budget", "optimizers", "cells", "plugins"}, "");
+  rd.check_keys(root, {"name", "description", "seeds", "restarts", "threads", "budget", "optimizers", "cells", "plugins"},
+                "");
   // Plugins named by the suite (paths relative to the suite file) are loaded before the cells
   // are checked, so their controllers and optimizers can be used in them.
   if (const toml::node* pl = root.get("plugins")) {
@@ -153,6 +154,11 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
   s.name = root.get("name") ? rd.string(*root.get("name"), "", "name") : fs::path(origin).stem().string();
   if (const toml::node* d = root.get("description")) s.description = rd.string(*d, "", "description");
 
+  if (const toml::node* t = root.get("threads")) {
+    const auto* i = t->as_integer();
+    if (!i || i->get() < 1 || i->get() > 1024) rd.fail("", "threads must be an integer in [1, 1024] (threads per run)");
+    s.threads = static_cast<int>(i->get());
+  }
   if (const toml::node* r = root.get("restarts")) {
     s.restarts = rd.string(*r, "", "restarts");
     if (s.restarts == "until-budget")
@@ -303,6 +309,7 @@ DesignText run_design_text(const Problem& problem, const Suite& suite, const Ben
   // Always set: a problem's own [design] time_limit must not leak into a bench run.
   t.values["time_limit"] = exact_number_text(suite.budget.time_limit_s);
   t.values["seed"] = std::to_string(seed);
+  t.values["threads"] = std::to_string(suite.threads);
   return t;
 }
 

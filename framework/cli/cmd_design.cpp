@@ -3,6 +3,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <thread>
 
 #include "cli.hpp"
 #include "design_setup.hpp"
@@ -33,7 +34,7 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
 int run_design_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
                       {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "seed",
-                       "budget", "time-limit", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
+                       "budget", "time-limit", "threads", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
                        "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup"},
                       {"json", "no-plots", "quiet", "full-horizon"});
   Setup s = make_setup(a);
@@ -49,6 +50,8 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   put("seeding", "seeding");
   put("budget", "budget");
   put("time-limit", "time_limit");
+  put("threads", "threads");
+  if (!a.get("threads")) cli.values["threads"] = std::to_string(std::max(1u, std::thread::hardware_concurrency()));
   put("scenario", "scenario");
   put("horizon", "horizon");
   put("alpha", "alpha");
@@ -122,6 +125,7 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "         [--objective iae|ise|itae|itse|tangency] [--ms VALUE] [--alpha A]\n"
                       "         [--derivative-on measurement|error] [--scenario tracking|regulation|load]\n"
                       "         [--horizon T] [--seed N] [--seeding detuned|none] [--budget EVALS] [--time-limit S]\n"
+                      "         [--threads N]\n"
                       "         [--mt VALUE] [--min-damping ZETA] [--max-effort U] [--noise-gain VALUE]\n"
                       "         [--noise-filter N]\n"
                       "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n"
@@ -136,7 +140,9 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "included (result.json: object cost). --seeding none starts the optimizer from its own\n"
                       "points (detuned: factors drawn from --seed). --time-limit bounds the\n"
                       "seeding and the search, not the problem set-up and the final verification (seconds for\n"
-                      "chain_200, whose exact closed-loop roots dominate).\n"
+                      "chain_200, whose exact closed-loop roots dominate). --threads: threads that evaluate a\n"
+                      "generation of a population optimizer (default: all cores); the result is bit-identical\n"
+                      "for any N.\n"
                       "Practical constraints, each optional, together with Ms (docs/practical-criteria.md):\n"
                       "--mt: sup|L/(1+L)| <= VALUE; --min-damping: every reported rightmost closed-loop root\n"
                       "has damping ratio >= ZETA (exact roots; costly, checked last); --max-effort: peak |u| of\n"

@@ -1,6 +1,8 @@
 // The gate (optimizer.hpp): counting, refusal, distrust, best-so-far, cost, reports.
 #include <receptune/optimizer.hpp>
 
+#include "batch_pool.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -60,11 +62,16 @@ Tracker::Tracker(Objective& objective, const RunOptions& options)
   tol_ = objective_.constraint_tolerance();
   if (m_ineq_ < 0 || m_eq_ < 0 || !(tol_ >= 0.0) || !std::isfinite(tol_))
     throw Error("the problem declares negative constraint counts or a bad constraint tolerance");
+  if (options_.threads < 1 || options_.threads > 1024)
+    throw Error("threads must be between 1 and 1024 (got " + std::to_string(options_.threads) + ")");
+  threads_ = objective_.thread_safety() == ThreadSafety::none ? 1 : options_.threads;
   work0_ = objective_.work();
   cpu0_ = thread_cpu_seconds();
   start_ = std::chrono::steady_clock::now();
   last_progress_ = start_;
 }
+
+Tracker::~Tracker() = default;
 
 double Tracker::elapsed() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -82,12 +89,17 @@ void Tracker::refuse_if_done(long needed) const {
 }
 
 Eigen::VectorXd Tracker::clip(const Eigen::VectorXd& x) const {
-  Eigen::VectorXd y = x;
+  Eigen::VectorXd y;
+  clip_into(x, y);
+  return y;
+}
+
+void Tracker::clip_into(const Eigen::VectorXd& x, Eigen::VectorXd& y) const {
+  y = x;
   for (Eigen::Index i = 0; i < y.size() && i < lower_.size(); ++i) {
     if (!std::isfinite(y[i])) y[i] = 0.5 * (lower_[i] + upper_[i]);
     y[i] = std::min(std::max(y[i], lower_[i]), upper_[i]);
   }
-  return y;
 }
 
 void Tracker::check_point(const Eigen::VectorXd& x) const {
@@ -133,16 +145,18 @@ void Tracker::record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluati
   }
 }
 
-// Exact fitness of an in-box point, checked and recorded (the count includes it).
-Evaluation Tracker::exact(const Eigen::VectorXd& y) {
-  Fitness fx;
+std::string Tracker::compute(Objective& objective, const Eigen::VectorXd& y, Fitness& fx) const {
   try {
-    objective_.fitness(y, fx);
+    objective.fitness(y, fx);
   } catch (const std::exception& ex) {
-    throw ObjectiveFault(std::string("the objective failed: ") + ex.what());
+    return std::string("the objective failed: ") + ex.what();
   } catch (...) {
-    throw ObjectiveFault("the objective threw a non-standard exception");
+    return "the objective threw a non-standard exception";
   }
+  return {};
+}
+
+Evaluation Tracker::commit(const Eigen::VectorXd& y, const Fitness& fx) {
   if (fx.c_ineq.size() != m_ineq_ || fx.c_eq.size() != m_eq_)
     throw ObjectiveFault("the objective returned " + std::to_string(fx.c_ineq.size()) + " inequality and " +
                          std::to_string(fx.c_eq.size()) + " equality values; it declares " +
@@ -152,19 +166,86 @@ Evaluation Tracker::exact(const Eigen::VectorXd& y) {
   return e;
 }
 
+// Exact fitness of an in-box point, checked and recorded (the count includes it).
+Evaluation Tracker::exact(const Eigen::VectorXd& y) {
+  const std::string failure = compute(objective_, y, scratch_);
+  if (!failure.empty()) throw ObjectiveFault(failure);
+  return commit(y, scratch_);
+}
+
 Evaluation Tracker::evaluate(const Eigen::VectorXd& x) {
   check_point(x);
   refuse_if_done(1);
-  return exact(clip(x));
+  if (batch_x_.empty()) batch_x_.emplace_back();
+  clip_into(x, batch_x_[0]);
+  return exact(batch_x_[0]);
+}
+
+Objective& Tracker::worker_objective(int worker) {
+  if (worker == 0 || objective_.thread_safety() == ThreadSafety::shared) return objective_;
+  return *clones_[static_cast<std::size_t>(worker - 1)];
 }
 
 void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::vector<Evaluation>& out) {
-  for (const Eigen::VectorXd& x : X) check_point(x);
-  out.resize(X.size());
-  for (std::size_t i = 0; i < X.size(); ++i) {
-    refuse_if_done(1);
-    out[i] = exact(clip(X[i]));
+  evaluate_batch(X, 0, X.size(), out);
+}
+
+void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::size_t first, std::size_t count,
+                             std::vector<Evaluation>& out) {
+  if (first > X.size() || count > X.size() - first)
+    throw OptimizerFault("asked for points " + std::to_string(first) + ".." + std::to_string(first + count) +
+                         " of a batch of " + std::to_string(X.size()));
+  for (std::size_t i = first; i < first + count; ++i) check_point(X[i]);
+  if (out.size() < X.size()) out.resize(X.size());
+  if (count == 0) return;
+  refuse_if_done(1);  // nothing left, or the time limit (checked once per batch)
+  // The same points for every thread count: the first remaining() of the batch.
+  const std::size_t k = std::min<std::size_t>(count, static_cast<std::size_t>(remaining()));
+  if (batch_x_.size() < k) {
+    batch_x_.resize(k);
+    batch_fx_.resize(k);
+    batch_error_.resize(k);
   }
+  for (std::size_t i = 0; i < k; ++i) {
+    clip_into(X[first + i], batch_x_[i]);
+    batch_error_[i].clear();
+  }
+  batch_first_error_.store(k);
+  const auto task = [this](int worker, std::size_t i) {
+    if (i > batch_first_error_.load()) return;  // an earlier point failed: this one is discarded
+    batch_error_[i] = compute(worker_objective(worker), batch_x_[i], batch_fx_[i]);
+    if (!batch_error_[i].empty()) {
+      std::size_t seen = batch_first_error_.load();
+      while (i < seen && !batch_first_error_.compare_exchange_weak(seen, i)) {
+      }
+    }
+  };
+  if (threads_ > 1 && k > 1) {
+    if (!pool_) {
+      if (objective_.thread_safety() == ThreadSafety::clone) {
+        for (int w = 1; w < threads_; ++w) {
+          std::unique_ptr<Objective> copy;
+          try {
+            copy = objective_.clone();
+          } catch (...) {
+          }
+          if (!copy) throw ObjectiveFault("the objective declares ThreadSafety::clone but clone() failed");
+          clone_work0_.push_back(copy->work());
+          clones_.push_back(std::move(copy));
+        }
+      }
+      pool_ = std::make_unique<BatchPool>(threads_);
+    }
+    pool_->run(k, task);
+  } else {
+    for (std::size_t i = 0; i < k && i <= batch_first_error_.load(); ++i) task(0, i);
+  }
+  // Commit in index order on this thread: count, best-so-far and history as for any thread count.
+  for (std::size_t i = 0; i < k; ++i) {
+    if (!batch_error_[i].empty()) throw ObjectiveFault(batch_error_[i]);
+    out[first + i] = commit(batch_x_[i], batch_fx_[i]);
+  }
+  if (k < count) throw StopRequest{RunStatus::budget_exhausted};
 }
 
 Evaluation Tracker::evaluate_model(const Eigen::VectorXd& x, Fitness& smooth, ModelDerivatives* derivatives) {
@@ -228,8 +309,13 @@ Cost Tracker::cost() const {
   const WorkCount w = objective_.work();
   c.assessments = w.assessments - work0_.assessments;
   c.simulations = w.simulations - work0_.simulations;
+  for (std::size_t i = 0; i < clones_.size(); ++i) {
+    const WorkCount wc = clones_[i]->work();
+    c.assessments += wc.assessments - clone_work0_[i].assessments;
+    c.simulations += wc.simulations - clone_work0_[i].simulations;
+  }
   c.gradient_evaluations = gradients_;
-  c.cpu_seconds = std::max(0.0, thread_cpu_seconds() - cpu0_);
+  c.cpu_seconds = std::max(0.0, thread_cpu_seconds() - cpu0_) + (pool_ ? pool_->cpu_seconds() : 0.0);
   c.wall_seconds = elapsed();
   return c;
 }

@@ -8,7 +8,15 @@
 //   - it COUNTS every point at which the objective or the constraints are computed: evaluate()
 //     and each point of evaluate_batch() count 1, evaluate_model() counts 1 plus, when the
 //     model's gradient is not analytic, 1 per forward-difference perturbation (dimension() more);
-//     the count is atomic, so threads share one budget;
+//     evaluate_batch() computes the points of a batch on RunOptions::threads threads (one
+//     objective per thread: the problem's clone(), or the problem itself when it is shared) and
+//     then commits them to the count, the best-so-far and the history IN INDEX ORDER on the
+//     calling thread, so a run is bit-identical for any number of threads. A batch that does
+//     not fit the remaining budget is cut to its first remaining() points (the same ones for
+//     every thread count), which are computed and committed, then the call throws StopRequest;
+//     the time limit is checked once, before the batch. If point i of a batch fails, points
+//     0..i-1 are committed and the fault is thrown (work another thread did on later points is
+//     discarded, never counted, and never exceeds the budget);
 //   - it REFUSES past the budget or the time limit: the call throws StopRequest (deliberately
 //     not a std::exception, so a plugin's catch (std::exception&) does not swallow it), which
 //     run_optimizer() turns into a clean end of the run. An optimizer may also poll done() and
@@ -19,6 +27,7 @@
 //   - it records the feasibility of every point, the best-so-far by ONE rule (better():
 //     feasible first, then lower total violation, then lower f) and the history of improvements.
 // The design's result is always the gate's best, never what the optimizer says it found.
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -87,6 +96,9 @@ struct RunOptions {
   long budget = 20000;            ///< evaluations, as the gate counts them (seeding included)
   double time_limit_s = 0.0;      ///< 0: no limit
   std::uint64_t seed = 1;
+  /// Threads for batch evaluations (>= 1; 1: the calling thread only). More threads change the
+  /// wall time only, never a result. An objective with ThreadSafety::none always gets one.
+  int threads = 1;
   std::vector<Eigen::VectorXd> initial_population;  ///< optional starting points (inside the box)
   std::function<void(const Progress&)> progress;    ///< called at most ~10 times a second
 };
@@ -120,10 +132,18 @@ class ObjectiveFault : public Error {
   using Error::Error;
 };
 
+class BatchPool;
+
 class Tracker {
  public:
-  /// Throws Error for a box that does not match the dimension or is not finite with lower < upper.
+  /// Throws Error for a box that does not match the dimension or is not finite with lower < upper,
+  /// or for threads < 1.
   Tracker(Objective& objective, const RunOptions& options);
+  ~Tracker();
+  Tracker(const Tracker&) = delete;
+  Tracker& operator=(const Tracker&) = delete;
+  /// Threads evaluate_batch() uses (RunOptions::threads, 1 when the objective is not thread-safe).
+  int threads() const { return threads_; }
   int dimension() const { return dimension_; }
   const Eigen::VectorXd& lower() const { return lower_; }
   const Eigen::VectorXd& upper() const { return upper_; }
@@ -132,9 +152,14 @@ class Tracker {
 
   /// Counted exact evaluation of one point.
   Evaluation evaluate(const Eigen::VectorXd& x);
-  /// Counted exact evaluation of many points, in order (as many as the budget allows; if it cuts
-  /// the batch short, the evaluated ones are recorded and StopRequest is thrown).
+  /// Counted exact evaluation of many points, computed on threads() threads and committed in
+  /// index order (the header comment: the first remaining() points when the budget cuts the
+  /// batch, then StopRequest). out[i] belongs to X[i].
   void evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::vector<Evaluation>& out);
+  /// The same for X[first], ..., X[first + count - 1], into out[first], ... (out is resized to
+  /// X.size() when smaller): a generation's new part without copying it.
+  void evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::size_t first, std::size_t count,
+                      std::vector<Evaluation>& out);
   /// Counted evaluation of the smooth model (Objective::model) at x: `smooth` gets the model's
   /// values; with `derivatives`, also its derivatives (analytic, or forward differences that the
   /// gate computes and counts). The exact fitness at x is recorded as by evaluate().
@@ -164,6 +189,8 @@ class Tracker {
   OptimizationResult exhausted() const;
   /// Clip x into the box (NaN coordinates become the box centre).
   Eigen::VectorXd clip(const Eigen::VectorXd& x) const;
+  /// The same into y (no allocation when y has the size already).
+  void clip_into(const Eigen::VectorXd& x, Eigen::VectorXd& y) const;
   Cost cost() const;
 
  private:
@@ -171,7 +198,12 @@ class Tracker {
   void refuse_if_done(long needed) const;
   Evaluation judge(const Fitness& fx) const;
   Evaluation exact(const Eigen::VectorXd& y);
+  /// Computes one point's fitness on `objective`; "" or the failure in words (never throws).
+  std::string compute(Objective& objective, const Eigen::VectorXd& y, Fitness& fx) const;
+  /// Checks sizes, judges and records (throws ObjectiveFault for inconsistent arrays).
+  Evaluation commit(const Eigen::VectorXd& y, const Fitness& fx);
   void record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e);
+  Objective& worker_objective(int worker);
   Objective& objective_;
   RunOptions options_;
   int dimension_ = 0;
@@ -185,7 +217,16 @@ class Tracker {
   Eigen::VectorXd best_x_;
   Evaluation best_;
   Fitness best_fitness_, last_fitness_;
+  Fitness scratch_;                             ///< evaluate()'s values (reused: no allocation)
   std::vector<std::pair<long, double>> history_;
+  int threads_ = 1;
+  std::unique_ptr<BatchPool> pool_;             ///< created at the first batch of >= 2 points
+  std::vector<std::unique_ptr<Objective>> clones_;  ///< workers 1.. (ThreadSafety::clone)
+  std::vector<WorkCount> clone_work0_;          ///< their work() when cloned
+  std::vector<Eigen::VectorXd> batch_x_;        ///< clipped points of the batch
+  std::vector<Fitness> batch_fx_;               ///< their values
+  std::vector<std::string> batch_error_;        ///< their failures ("" when computed)
+  std::atomic<std::size_t> batch_first_error_{0};
   WorkCount work0_;
   double cpu0_ = 0.0;
   std::chrono::steady_clock::time_point start_;

@@ -7,6 +7,7 @@
 //   description = "..."                  # optional
 //   seeds = [1, 2]                       # default seeds of every [[cells]] entry
 //   restarts = "none"                    # optional restart policy of every optimizer (see Suite)
+//   threads = 1                          # optional threads per run (batch evaluations; see Suite)
 //   [budget]
 //   evaluations = 1000                   # per run, seeding included (DesignSpec::run.budget)
 //   time_limit_s = 0                     # per run, 0 = none; a wall-time budget makes results machine-dependent
@@ -61,6 +62,9 @@ struct Suite {
   /// (cell, seed) within the budget. ("until-budget", restarting a converged optimizer until the
   /// budget is spent, is refused until the optimizers' restart loop exists.)
   std::string restarts = "none";
+  /// Threads of each run's batch evaluations (top-level key `threads`, default 1: `bench --jobs J`
+  /// runs J runs side by side, one thread each). Results do not depend on it.
+  int threads = 1;
   std::vector<BenchCell> cells;
 };
 

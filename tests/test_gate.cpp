@@ -1,0 +1,148 @@
+// The gate's batches (optimizer.hpp, Tracker::evaluate_batch): computed on threads, committed in
+// index order. Checked here at the gate itself, with an objective that records what it saw:
+// the points really are spread over threads, the count / best / history do not depend on the
+// thread count, a batch the budget cuts commits its first remaining() points (the same for any
+// thread count), a failing point commits the ones before it, and the work of every clone is in
+// the cost record.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+#include <thread>
+
+#include <receptune/optimizer.hpp>
+
+namespace receptune {
+namespace {
+
+/// f = sum of squares on [-1, 1]^2; c = x0 - 0.5. Clones share the counters; optional failure at
+/// one point (x0 == fail_x0) and an optional pause per point (to make the threads overlap).
+class Recorder : public Objective {
+ public:
+  struct Shared {
+    std::atomic<long> calls{0};
+    std::mutex mutex;
+    std::set<std::thread::id> threads;
+  };
+  explicit Recorder(std::shared_ptr<Shared> shared, double fail_x0 = 99.0, int pause_us = 0)
+      : shared_(std::move(shared)), fail_x0_(fail_x0), pause_us_(pause_us) {}
+  int dimension() const override { return 2; }
+  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    lower = Eigen::VectorXd::Constant(2, -1.0);
+    upper = Eigen::VectorXd::Constant(2, 1.0);
+  }
+  int inequality_count() const override { return 1; }
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
+    ++shared_->calls;
+    ++work_.assessments;
+    {
+      std::lock_guard<std::mutex> lock(shared_->mutex);
+      shared_->threads.insert(std::this_thread::get_id());
+    }
+    if (pause_us_ > 0) std::this_thread::sleep_for(std::chrono::microseconds(pause_us_));
+    if (x[0] == fail_x0_) throw std::runtime_error("bad point");
+    out.f = x.squaredNorm();
+    out.c_ineq.resize(1);
+    out.c_ineq[0] = x[0] - 0.5;
+  }
+  ThreadSafety thread_safety() const override { return ThreadSafety::clone; }
+  std::unique_ptr<Objective> clone() const override {
+    return std::make_unique<Recorder>(shared_, fail_x0_, pause_us_);
+  }
+  WorkCount work() const override { return work_; }
+
+ private:
+  std::shared_ptr<Shared> shared_;
+  double fail_x0_;
+  int pause_us_;
+  WorkCount work_;
+};
+
+std::vector<Eigen::VectorXd> points(int count) {
+  std::vector<Eigen::VectorXd> X;
+  for (int i = 0; i < count; ++i) X.push_back(Eigen::Vector2d(-1.0 + 2.0 * i / count, 0.9 - 1.7 * i / count));
+  return X;
+}
+
+struct Outcome {
+  OptimizationResult result;
+  long calls = 0;
+  std::size_t threads_seen = 0;
+  bool stopped = false;
+  std::string fault;
+};
+
+Outcome run_batches(int threads, long budget, double fail_x0 = 99.0, int pause_us = 0) {
+  auto shared = std::make_shared<Recorder::Shared>();
+  Recorder objective(shared, fail_x0, pause_us);
+  RunOptions ro;
+  ro.budget = budget;
+  ro.threads = threads;
+  Tracker gate(objective, ro);
+  Outcome o;
+  std::vector<Evaluation> e;
+  try {
+    const std::vector<Eigen::VectorXd> X = points(40);
+    gate.evaluate_batch(X, e);
+    gate.evaluate_batch(X, 10, 20, e);
+    gate.evaluate_batch(X, e);
+  } catch (const StopRequest&) {
+    o.stopped = true;
+  } catch (const ObjectiveFault& f) {
+    o.fault = f.what();
+  }
+  o.result = gate.result("end");
+  o.calls = shared->calls.load();
+  o.threads_seen = shared->threads.size();
+  return o;
+}
+
+TEST(GateBatches, ComputedOnSeveralThreadsAndCommittedInOrder) {
+  // 200 us per point so that both threads take part whatever the scheduling.
+  const Outcome one = run_batches(1, 1000, 99.0, 200), two = run_batches(2, 1000, 99.0, 200);
+  EXPECT_EQ(one.threads_seen, 1u);
+  EXPECT_EQ(two.threads_seen, 2u) << "the second thread computed some points";
+  EXPECT_FALSE(two.stopped);
+  EXPECT_EQ(two.result.evaluations, 100);
+  EXPECT_EQ(two.calls, 100);
+  EXPECT_EQ(one.result.history, two.result.history);
+  EXPECT_EQ(one.result.best, two.result.best);
+  EXPECT_EQ(one.result.feasible_points, two.result.feasible_points);
+  EXPECT_EQ(two.result.cost.assessments, 100) << "the clones' work is in the cost record";
+}
+
+TEST(GateBatches, BudgetInsideABatchCommitsItsFirstPointsForAnyThreadCount) {
+  // 40 + 20 fit; the third batch is cut after 7 of its 40 points.
+  for (const int threads : {1, 2, 3}) {
+    const Outcome o = run_batches(threads, 67);
+    EXPECT_TRUE(o.stopped) << threads;
+    EXPECT_EQ(o.result.evaluations, 67);
+    EXPECT_EQ(o.calls, 67) << "no point beyond the budget was computed";
+    EXPECT_EQ(o.result.history, run_batches(1, 67).result.history);
+  }
+}
+
+TEST(GateBatches, AFailingPointCommitsTheOnesBeforeIt) {
+  const double fail = points(40)[25][0];  // point 25 of the first batch
+  for (const int threads : {1, 2}) {
+    const Outcome o = run_batches(threads, 1000, fail);
+    EXPECT_NE(o.fault.find("bad point"), std::string::npos) << o.fault;
+    EXPECT_EQ(o.result.evaluations, 25) << threads;
+    EXPECT_LE(o.calls, 40) << "work on later points is discarded, never beyond the batch";
+  }
+}
+
+TEST(GateBatches, ThreadsOutOfRangeAreRefused) {
+  auto shared = std::make_shared<Recorder::Shared>();
+  Recorder objective(shared);
+  RunOptions ro;
+  ro.threads = 0;
+  EXPECT_THROW(Tracker(objective, ro), Error);
+}
+
+}  // namespace
+}  // namespace receptune
