@@ -12,6 +12,21 @@ option(RECEPTUNE_BUILD_TESTS "Build the test suite" ON)
 option(RECEPTUNE_BUILD_BENCHMARKS "Build Google Benchmark targets" ON)
 option(RECEPTUNE_BUILD_PYTHON "Build the receptune Python module when Python 3 and pybind11 are found (docs/python.md)" ON)
 
+# Sanitizers (.ci/sanitize builds with this in a separate build folder and runs the suite).
+option(RECEPTUNE_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# libFuzzer targets for the problem-file loader and the FRF CSV reader (clang only; fuzz/README.md).
+option(RECEPTUNE_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+if(RECEPTUNE_SANITIZE OR RECEPTUNE_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(RECEPTUNE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RECEPTUNE_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Boost REQUIRED)
 find_package(NLopt REQUIRED)
@@ -41,6 +56,9 @@ if(RECEPTUNE_BUILD_PYTHON)
 endif()
 if(RECEPTUNE_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
+endif()
+if(RECEPTUNE_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 # Install: library, public headers, CLI and the CMake package for out-of-tree plugins.

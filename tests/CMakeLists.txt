@@ -13,3 +13,9 @@ foreach(src ${RECEPTUNE_TEST_SOURCES})
   add_dependencies(${name} receptune)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endforeach()
+
+# Hostile inputs against the tool (tests/hostile/run_hostile.sh): one-line errors, no signal, no
+# hang, the right verdicts on numeric abuse.
+add_test(NAME hostile_inputs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hostile/run_hostile.sh $<TARGET_FILE:receptune> ${PROJECT_SOURCE_DIR})
+set_tests_properties(hostile_inputs PROPERTIES TIMEOUT 300)

@@ -143,8 +143,11 @@ nlohmann::json verification_json(const Verification& v) {
   j["stable"] = n.stable;
   j["certified"] = n.certified;
   j["open_loop_rhp_poles"] = n.rhp_poles;
-  j["encirclements_ccw"] = n.encirclements_ccw;
-  j["closed_loop_rhp_poles"] = n.closed_loop_rhp;
+  // An undetermined winding counts nothing: null, never a made-up root count.
+  j["encirclements_ccw"] = n.winding_determined ? nlohmann::json(n.encirclements_ccw) : nlohmann::json(nullptr);
+  j["closed_loop_rhp_poles"] = n.winding_determined ? nlohmann::json(n.closed_loop_rhp) : nlohmann::json(nullptr);
+  j["winding_determined"] = n.winding_determined;
+  j["verdict_scope"] = n.verdict_scope.empty() ? nlohmann::json(nullptr) : nlohmann::json(n.verdict_scope);
   j["ms"] = number_or_null(n.ms);
   j["ms_target"] = v.ms_target;
   j["ms_met"] = v.ms_met;

@@ -6,6 +6,8 @@
 #include <receptune/plugin_loader.hpp>
 #include <receptune/registry.hpp>
 
+#include "number_text.hpp"  // framework/src: shared with the framework's messages
+
 namespace receptune::bench {
 
 DerivativeOn derivative_on_from_string(const std::string& v) {
@@ -16,7 +18,7 @@ DerivativeOn derivative_on_from_string(const std::string& v) {
 
 void apply_ms_target(Problem& problem, std::optional<double> ms) {
   if (!ms) return;
-  if (!(*ms > 1.0)) throw Error("--ms must be > 1 (got " + std::to_string(*ms) + ")");
+  if (!(*ms > 1.0)) throw Error("--ms must be > 1 (got " + detail::exact_number(*ms) + ")");  // the value given, not a 6-digit rounding
   problem.ms = *ms;
 }
 

@@ -9,6 +9,8 @@
 #include "design_setup.hpp"
 #include <receptune/bench/requests.hpp>
 #include "report.hpp"
+#include <receptune/output_paths.hpp>
+#include <receptune/registry.hpp>
 #include <receptune/report_pictures.hpp>
 
 namespace receptune::cli {
@@ -80,14 +82,17 @@ int run_design_cmd(const std::vector<std::string>& argv) {
                 << std::setprecision(1) << p.elapsed_s << " s, best " << std::setprecision(6) << std::defaultfloat
                 << p.best_fitness << (p.best_feasible ? " (feasible)" : " (infeasible)") << "      " << std::flush;
     };
+  // The output folder is created and probed before the search: a search of minutes must not end
+  // in "cannot write". (Names in the default folder are path-safe: problem.hpp.)
+  const std::string optimizer_name =
+      optimizer_registry().contains(spec.optimizer) ? optimizer_registry().create(spec.optimizer)->name() : spec.optimizer;
+  const std::string dir_name = a.get_or(
+      "out", "design-" + path_safe_name(s.problem.name) + "-" + path_safe_name(s.controller->name()) + "-" +
+                 path_safe_name(optimizer_name));
+  const std::filesystem::path dir(dir_name);
+  require_writable_folder(dir);
   DesignOutcome out = run_design(s.problem, s.loop, spec);
   if (progress) std::cerr << "\n";
-
-  const std::string dir_name = a.get_or("out", "design-" + s.problem.name + "-" + s.controller->name() + "-" + out.optimizer);
-  std::filesystem::path dir(dir_name);
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw Error("cannot create output folder '" + dir_name + "': " + ec.message());
   nlohmann::json j = design_json(s.problem, *s.loop, spec, out);
   write_file(dir / "result.json", j.dump(2) + "\n");
   if (!a.has("no-plots")) write_pictures(dir, s.problem, *s.loop, spec, out, a.has("full-horizon"));

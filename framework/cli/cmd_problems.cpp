@@ -17,9 +17,9 @@ int run_problems(const std::vector<std::string>& argv) {
     nlohmann::json p = {{"name", name}, {"path", find_bundled_problem(name)}};
     // A file that does not parse is listed with its error, not skipped: the user sees why.
     try {
-      const Problem pr = load_problem(name);
+      const ProblemSummary pr = summarize_problem(name);  // listing does not analyse the plant
       p["description"] = pr.description;
-      p["dofs"] = pr.plant->dofs();
+      p["dofs"] = pr.dofs;
       p["delay"] = pr.delay;
       p["ms"] = pr.ms;
     } catch (const std::exception& e) {

@@ -28,9 +28,11 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   if (n.stable) os << "verdict:            STABLE";
   else if (!n.certified) os << "verdict:            not certified: " << n.reason;
   else os << "verdict:            UNSTABLE (" << n.reason << ")";
+  if (n.stable && !n.verdict_scope.empty()) os << " " << n.verdict_scope;
   os << "\n";
-  os << "open-loop RHP poles: P = " << n.rhp_poles << "; counter-clockwise encirclements of -1: " << n.encirclements_ccw
-     << "\n";
+  os << "open-loop RHP poles: P = " << n.rhp_poles << "; counter-clockwise encirclements of -1: ";
+  if (n.winding_determined) os << n.encirclements_ccw << "\n";
+  else os << "not determined\n";
   os << "achieved Ms:        " << n.ms << " (target " << v.ms_target << ", ";
   if (ms_status.empty()) os << (v.ms_met ? "met" : "NOT met") << ", 1e-6 relative slack";
   else os << ms_status;

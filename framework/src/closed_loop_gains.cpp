@@ -127,8 +127,12 @@ std::string NoiseTransfer::assumption() const {
     case Kind::Pid:
       if (tf_ > 0) {
         os << "noise gain = sup |q_f S|, only y measured; derivative filtered kd s/(1 + s Tf)"
-           << (acceleration_ ? ", ka s^2/(1 + s Tf)^2" : "") << ", Tf = 1/(N wc) = " << tf_ << " s (N = " << N_
-           << ", wc = gain crossover), for this figure only";
+           << (acceleration_ ? ", ka s^2/(1 + s Tf)^2" : "");
+        if (crossover_found_)
+          os << ", Tf = 1/(N wc) = " << tf_ << " s (N = " << N_ << ", wc = gain crossover), for this figure only";
+        else
+          os << ", Tf = 1/(N w_peak) = " << tf_ << " s (N = " << N_
+             << "; |L| never crosses 1, so no gain crossover: w_peak = frequency of the largest |L|), for this figure only";
       } else {
         os << "noise gain = sup |q S| (no derivative term: no filter)";
       }
@@ -356,6 +360,7 @@ ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::Vect
     }
   }
   NoiseTransfer K(loop, filter_factor);
+  K.set_crossover_found(!r.phase_margins_deg.empty());
   try {
     K.set_gains(theta, out.crossover);
   } catch (const Error& e) {

@@ -287,9 +287,11 @@ std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::str
   const std::string ms_label = "Ms circle (Ms = " + fmt("%.3g", ms) + ")";
 
   svg::Figure fig(1, 2, 540, 520);
-  fig.set_title(title);
+  // A measured plant's verdict holds within its band only: the title says so.
+  fig.set_title(r.verdict_scope.empty() ? title : title + " (stable " + r.verdict_scope + ")");
   std::string sub = r.stable ? "stable" : !r.certified ? "not certified (measured band too short)" : "UNSTABLE";
-  sub += ": P = " + std::to_string(r.rhp_poles) + ", ccw encirclements = " + std::to_string(r.encirclements_ccw);
+  sub += ": P = " + std::to_string(r.rhp_poles) + ", ccw encirclements = " +
+         (r.winding_determined ? std::to_string(r.encirclements_ccw) : std::string("not determined"));
   if (std::isfinite(r.ms)) sub += ", achieved Ms = " + fmt("%.4g", r.ms);
   if (!r.gain_margins_db.empty()) sub += ", GM = " + fmt("%.3g", r.gain_margins_db.front()) + " dB";
   fig.set_subtitle(sub);

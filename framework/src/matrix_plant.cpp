@@ -5,6 +5,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "number_text.hpp"
+
 #include <receptune/error.hpp>
 
 namespace receptune {
@@ -19,19 +21,197 @@ std::string dims(const Eigen::MatrixXd& A) {
   return std::to_string(A.rows()) + "x" + std::to_string(A.cols());
 }
 
+// Entries far from 1 in magnitude make M s^2 + C s + K overflow or lose every digit at the
+// frequencies the analysis visits (up to kMaxPlantFrequency): refused, with the remedy.
+void check_scale(const MatrixPlantData& d) {
+  constexpr double kLargest = 1e100, kSmallest = 1e-100;
+  auto check = [&](const Eigen::MatrixXd& A, const char* name) {
+    for (Eigen::Index j = 0; j < A.cols(); ++j)
+      for (Eigen::Index i = 0; i < A.rows(); ++i) {
+        const double a = std::abs(A(i, j));
+        if (a > kLargest || (a > 0 && a < kSmallest))
+          throw Error(std::string("plant ") + name + " has an entry " + detail::short_number(A(i, j)) +
+                      " outside 1e-100..1e100 in magnitude: the analysis would overflow or lose every digit; "
+                      "rescale the units");
+      }
+  };
+  check(d.M, "matrix M");
+  check(d.C, "matrix C");
+  check(d.K, "matrix K");
+  check(d.b, "actuator b");
+  check(d.l, "sensor l");
+}
+
+// det(M s^2 + C s + K) vanishing for every s (M = C = K = 0, or a common null vector) leaves no
+// receptance at all: refused instead of analysed as an infinite loop gain.
+void check_regular_pencil(const MatrixPlantData& d, double gamma) {
+  const Eigen::Index n = d.M.rows();
+  if (n > 400) return;  // large models: too costly to test densely here; a singular pencil shows as non-finite H
+  int singular = 0;
+  for (cplx mu : {cplx(0.37, 0.81), cplx(-0.52, 1.37)}) {
+    const cplx s = gamma * mu;
+    Eigen::MatrixXcd Q = (d.M.cast<cplx>() * s + d.C.cast<cplx>()) * s + d.K.cast<cplx>();
+    const double norm = std::max({d.M.norm() * std::abs(s * s), d.C.norm() * std::abs(s), d.K.norm()});
+    Eigen::FullPivLU<Eigen::MatrixXcd> lu(Q);
+    lu.setThreshold(1e-13);
+    if (norm == 0.0 || lu.rank() < n) ++singular;
+  }
+  if (singular == 2)
+    throw Error("M s^2 + C s + K is singular at every s (e.g. M = C = K = 0): the plant has no receptance");
+}
+
+bool is_tridiagonal(const Eigen::MatrixXd& A, bool diagonal_only) {
+  const Eigen::Index n = A.rows();
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Index off = i > j ? i - j : j - i;
+      if (off > (diagonal_only ? 0 : 1) && A(i, j) != 0.0) return false;
+      if (off == 1 && A(i, j) != A(j, i)) return false;
+    }
+  return true;
+}
+
+// M diagonal positive, K and C symmetric tridiagonal with C = alpha K + beta M (Rayleigh damping,
+// the chain) or all three diagonal (decoupled modes): the poles follow from the eigenvalues of a
+// symmetric tridiagonal matrix, O(n^2) instead of the O(n^3) QZ of the 2n companion pencil.
+std::optional<TridiagonalForm> tridiagonal_proportional(const MatrixPlantData& d) {
+  const Eigen::Index n = d.M.rows();
+  if (n < 2 || !(d.M.diagonal().array() > 0).all()) return std::nullopt;
+  if (!is_tridiagonal(d.M, true) || !is_tridiagonal(d.K, false) || !is_tridiagonal(d.C, false)) return std::nullopt;
+  TridiagonalForm t;
+  t.m = d.M.diagonal();
+  t.c = d.C.diagonal();
+  t.k = d.K.diagonal();
+  t.c_off = d.C.diagonal(1);
+  t.k_off = d.K.diagonal(1);
+  const bool decoupled = t.k_off.isZero(0.0) && t.c_off.isZero(0.0);
+  if (decoupled) {
+    t.decoupled = true;
+    return t;
+  }
+  // alpha from the off-diagonals, beta from the diagonal; both must hold to rounding everywhere.
+  Eigen::Index j = 0;
+  t.k_off.cwiseAbs().maxCoeff(&j);
+  if (t.k_off[j] == 0.0) return std::nullopt;
+  t.alpha = t.c_off[j] / t.k_off[j];
+  t.beta = (t.c[0] - t.alpha * t.k[0]) / t.m[0];
+  const double tol = 1e-12 * (d.C.cwiseAbs().maxCoeff() + 1e-300);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (std::abs(t.c[i] - t.alpha * t.k[i] - t.beta * t.m[i]) > tol) return std::nullopt;
+    if (i + 1 < n && std::abs(t.c_off[i] - t.alpha * t.k_off[i]) > tol) return std::nullopt;
+  }
+  return t;
+}
+
+// The two roots of mu^2 + c mu + k = 0, without cancellation.
+void monic_quadratic_roots(double c, double k, std::vector<cplx>& out) {
+  const double disc = c * c - 4.0 * k;
+  if (disc < 0) {
+    const double im = 0.5 * std::sqrt(-disc);
+    out.push_back(cplx(-0.5 * c, im));
+    out.push_back(cplx(-0.5 * c, -im));
+    return;
+  }
+  const double q = -0.5 * (c + (c >= 0 ? 1.0 : -1.0) * std::sqrt(disc));
+  out.push_back(q);
+  out.push_back(q != 0.0 ? k / q : 0.0);
+}
+
+std::vector<cplx> tridiagonal_poles(const TridiagonalForm& t) {
+  std::vector<cplx> out;
+  const Eigen::Index n = t.m.size();
+  out.reserve(static_cast<size_t>(2 * n));
+  if (t.decoupled) {
+    for (Eigen::Index i = 0; i < n; ++i) monic_quadratic_roots(t.c[i] / t.m[i], t.k[i] / t.m[i], out);
+  } else {
+    // omega^2 = eigenvalues of M^-1/2 K M^-1/2; each mode solves mu^2 + (alpha w2 + beta) mu + w2 = 0.
+    const Eigen::VectorXd sm = t.m.cwiseSqrt();
+    const Eigen::VectorXd diag = t.k.cwiseQuotient(t.m);
+    Eigen::VectorXd sub(n - 1);
+    for (Eigen::Index i = 0; i + 1 < n; ++i) sub[i] = t.k_off[i] / (sm[i] * sm[i + 1]);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
+    es.computeFromTridiagonal(diag, sub, Eigen::EigenvaluesOnly);
+    if (es.info() != Eigen::Success) throw Error("tridiagonal eigenvalue problem did not converge");
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double w2 = es.eigenvalues()[i];
+      monic_quadratic_roots(t.alpha * w2 + t.beta, w2, out);
+    }
+  }
+  std::sort(out.begin(), out.end(), [](cplx x, cplx y) {
+    return x.real() != y.real() ? x.real() > y.real() : x.imag() > y.imag();
+  });
+  return out;
+}
+
+// (M s^2 + C s + K) x = b for tridiagonal M, C, K: Gaussian elimination with partial pivoting
+// between adjacent rows (LAPACK zgtsv), O(n).
+Eigen::VectorXcd tridiagonal_solve(const TridiagonalForm& t, cplx s, const Eigen::VectorXd& b) {
+  const Eigen::Index n = t.m.size();
+  Eigen::VectorXcd d(n), dl(n), du(n), x = b.cast<cplx>();
+  for (Eigen::Index i = 0; i < n; ++i) d[i] = (t.m[i] * s + t.c[i]) * s + t.k[i];
+  for (Eigen::Index i = 0; i + 1 < n; ++i) dl[i] = du[i] = t.c_off[i] * s + t.k_off[i];
+  auto cabs1 = [](cplx z) { return std::abs(z.real()) + std::abs(z.imag()); };
+  for (Eigen::Index k = 0; k + 1 < n; ++k) {
+    if (dl[k] == cplx(0.0)) continue;
+    if (cabs1(d[k]) >= cabs1(dl[k])) {
+      const cplx f = dl[k] / d[k];
+      d[k + 1] -= f * du[k];
+      x[k + 1] -= f * x[k];
+      dl[k] = 0.0;  // from here on dl holds the second superdiagonal
+    } else {
+      const cplx f = d[k] / dl[k];
+      d[k] = dl[k];
+      const cplx temp = d[k + 1];
+      d[k + 1] = du[k] - f * temp;
+      if (k + 2 < n) {
+        dl[k] = du[k + 1];
+        du[k + 1] = -f * dl[k];
+      } else {
+        dl[k] = 0.0;
+      }
+      du[k] = temp;
+      const cplx xt = x[k];
+      x[k] = x[k + 1];
+      x[k + 1] = xt - f * x[k + 1];
+    }
+  }
+  x[n - 1] /= d[n - 1];
+  if (n > 1) x[n - 2] = (x[n - 2] - du[n - 2] * x[n - 1]) / d[n - 2];
+  for (Eigen::Index i = n - 3; i >= 0; --i) x[i] = (x[i] - du[i] * x[i + 1] - dl[i] * x[i + 2]) / d[i];
+  return x;
+}
+
 }  // namespace
+
+FrequencyScaling quadratic_scaling(const Eigen::MatrixXd& M, const Eigen::MatrixXd& C, const Eigen::MatrixXd& K) {
+  // Fan, Lin & Van Dooren (2004): s = gamma mu with gamma = sqrt(|K| / |M|) makes the scaled
+  // coefficients gamma^2 delta M, gamma delta C, delta K of comparable norm, so that the pencil's
+  // finite eigenvalues are recovered to relative accuracy at any frequency scale (a 1e12 rad/s
+  // mode of M = 1e-12, K = 1e12 would otherwise pass for an infinite eigenvalue).
+  const double m = M.norm(), c = C.norm(), k = K.norm();
+  FrequencyScaling f;
+  if (m > 0 && k > 0) f.gamma = std::sqrt(k / m);
+  else if (m > 0 && c > 0) f.gamma = c / m;
+  else if (c > 0 && k > 0) f.gamma = k / c;
+  const double den = k + c * f.gamma + m * f.gamma * f.gamma;
+  f.delta = den > 0 ? 3.0 / den : 1.0;
+  return f;
+}
 
 std::vector<cplx> quadratic_eigenvalues(const Eigen::MatrixXd& M, const Eigen::MatrixXd& C,
                                         const Eigen::MatrixXd& K) {
-  // Companion pencil (first companion form):  [0 I; -K -C] v = s [I 0; 0 M] v.
+  // Companion pencil (first companion form) of the scaled problem:
+  //   [0 I; -Ks -Cs] v = mu [I 0; 0 Ms] v,  s = gamma mu.
   // QZ handles singular M (infinite eigenvalues have beta = 0 and are dropped).
   const Eigen::Index n = M.rows();
+  const FrequencyScaling sc = quadratic_scaling(M, C, K);
+  const double g = sc.gamma, d = sc.delta;
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * n, 2 * n), B = Eigen::MatrixXd::Zero(2 * n, 2 * n);
   A.topRightCorner(n, n).setIdentity();
-  A.bottomLeftCorner(n, n) = -K;
-  A.bottomRightCorner(n, n) = -C;
+  A.bottomLeftCorner(n, n) = -d * K;
+  A.bottomRightCorner(n, n) = -(d * g) * C;
   B.topLeftCorner(n, n).setIdentity();
-  B.bottomRightCorner(n, n) = M;
+  B.bottomRightCorner(n, n) = (d * g * g) * M;
   Eigen::GeneralizedEigenSolver<Eigen::MatrixXd> ges;
   ges.compute(A, B, false);
   if (ges.info() != Eigen::Success) throw Error("quadratic eigenvalue problem did not converge");
@@ -41,7 +221,7 @@ std::vector<cplx> quadratic_eigenvalues(const Eigen::MatrixXd& M, const Eigen::M
     cplx a = ges.alphas()[i];
     double b = ges.betas()[i];
     if (std::abs(b) <= 1e-13 * scale * std::max(1.0, std::abs(a)) ) continue;  // infinite eigenvalue
-    cplx s = a / b;
+    cplx s = g * (a / b);
     if (std::isfinite(s.real()) && std::isfinite(s.imag())) out.push_back(s);
   }
   std::sort(out.begin(), out.end(), [](cplx x, cplx y) {
@@ -50,15 +230,15 @@ std::vector<cplx> quadratic_eigenvalues(const Eigen::MatrixXd& M, const Eigen::M
   return out;
 }
 
-OpenLoopPoles classify_poles(const std::vector<cplx>& poles, double axis_tol) {
+OpenLoopPoles classify_poles(const std::vector<cplx>& poles, double axis_tol, double frequency_unit) {
   OpenLoopPoles p;
   p.all = poles;
-  // Poles within axis_tol * max(1, |p|) of the axis are ON the axis (undamped / rigid-body
+  // Poles within axis_tol * max(unit, |p|) of the axis are ON the axis (undamped / rigid-body
   // modes): they are not counted in P and get an indentation of the Nyquist contour. Multiple
   // roots split by O(sqrt(eps)) under rounding, hence a tolerance well above machine epsilon.
   std::vector<std::pair<double, int>> axis;  // w >= 0, multiplicity
   for (const cplx& s : poles) {
-    const double tol = axis_tol * std::max(1.0, std::abs(s));
+    const double tol = axis_tol * std::max(frequency_unit, std::abs(s));
     if (std::abs(s.real()) <= tol) {
       if (s.imag() < -tol) continue;  // the conjugate is counted on the positive side
       const double w = std::abs(s.imag()) <= tol ? 0.0 : s.imag();
@@ -105,8 +285,25 @@ MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::move(data)) {
   require_finite(d_.b, "b");
   require_finite(d_.l, "l");
   if (d_.b.isZero()) throw Error("actuator b is zero: the controller cannot act on the plant");
+  if (d_.l.isZero()) throw Error("sensor l is zero: there is no measurement to feed back");
+  check_scale(d_);
+  const FrequencyScaling sc = quadratic_scaling(d_.M, d_.C, d_.K);
+  check_regular_pencil(d_, sc.gamma);
+  frequency_unit_ = std::min(1.0, sc.gamma);
 
-  poles_ = classify_poles(quadratic_eigenvalues(d_.M, d_.C, d_.K), 1e-7);
+  tridiagonal_ = tridiagonal_proportional(d_);
+  poles_ = classify_poles(tridiagonal_ ? tridiagonal_poles(*tridiagonal_) : quadratic_eigenvalues(d_.M, d_.C, d_.K),
+                          1e-7, frequency_unit_);
+  for (const cplx& p : poles_.all)
+    if (std::abs(p) > kMaxPlantFrequency)
+      throw Error("open-loop pole at |s| = " + detail::short_number(std::abs(p)) + " rad/s is beyond " +
+                  detail::short_number(kMaxPlantFrequency) +
+                  " rad/s, where the analysis no longer resolves the loop: rescale the units of M, C, K");
+  if (tridiagonal_) {
+    // The chain and other tridiagonal structures: H(s) b by a banded solve, O(n) per frequency.
+    minv_b_ = d_.b.cwiseQuotient(d_.M.diagonal());
+    return;
+  }
 
   Eigen::FullPivLU<Eigen::MatrixXd> lu(d_.M);
   if (lu.isInvertible()) {
@@ -155,6 +352,7 @@ MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::move(data)) {
 }
 
 Eigen::VectorXcd MatrixPlant::receptance_column(cplx s) const {
+  if (tridiagonal_) return tridiagonal_solve(*tridiagonal_, s, d_.b);
   if (use_modal_) return modal_vx_ * (modal_beta_.array() / (s - modal_lambda_.array())).matrix();
   if (use_hessenberg_) return hessenberg_column(s);
   Eigen::MatrixXcd D = d_.M.cast<cplx>() * (s * s) + d_.C.cast<cplx>() * s + d_.K.cast<cplx>();

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -102,8 +103,26 @@ std::vector<Peak> find_peaks(const std::vector<double>& w, const std::vector<dou
 }  // namespace
 
 Eigen::MatrixXd MeasuredPlant::read_csv(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!ec && fs::is_directory(st)) throw Error("FRF file '" + path + "' is a folder, not a CSV file");
+  // A FIFO or device would block or never end: only regular files, of a bounded size.
+  if (!ec && fs::exists(st) && !fs::is_regular_file(st))
+    throw Error("FRF file '" + path + "' is not a regular file (FIFO, device or socket)");
+  constexpr std::uintmax_t kMaxBytes = 256u << 20;
+  if (!ec && fs::exists(st)) {
+    const std::uintmax_t bytes = fs::file_size(path, ec);
+    if (!ec && bytes > kMaxBytes)
+      throw Error("FRF file '" + path + "' has " + std::to_string(bytes) + " bytes, more than the limit of " +
+                  std::to_string(kMaxBytes) + " (256 MiB)");
+  }
   std::ifstream in(path);
   if (!in) throw Error("cannot open FRF file '" + path + "'");
+  return parse_csv(in, path);
+}
+
+Eigen::MatrixXd MeasuredPlant::parse_csv(std::istream& in, const std::string& path) {
   std::vector<double> values;
   std::size_t cols = 0, rows = 0, first_data_line = 0;
   bool header_seen = false;

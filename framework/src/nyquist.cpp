@@ -48,7 +48,7 @@ class Analyzer {
     // infinitesimal step up the axis, if L is continuous there (an unreported pole at the origin
     // would double |L| from 2e-12 to 1e-12): otherwise the NaN stays and the verdict says so.
     if (w == 0.0 && !finite(v)) {
-      const cplx a = f_.L(cplx(0.0, 1e-12)), b = f_.L(cplx(0.0, 2e-12));
+      const cplx a = f_.L(cplx(0.0, 1e-12 * unit_)), b = f_.L(cplx(0.0, 2e-12 * unit_));
       if (finite(a) && finite(b) && std::abs(a - b) <= 1e-6 * (1.0 + std::abs(a))) return a;
     }
     return v;
@@ -57,12 +57,15 @@ class Analyzer {
   bool needs_split(const Sample& a, const Sample& b) const;
   std::vector<Sample> sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped);
   double indentation(double w0, int order_hint, const Sample& before, const Sample& after);
-  double choose_upper_frequency(double scale, std::vector<std::string>& warnings, double& tail_sup);
+  double choose_upper_frequency(double low, double scale, std::vector<std::string>& warnings, double& tail_sup);
 
   const LoopFunction& f_;
   const NyquistOptions& o_;
   double max_angle_;
   int points_ = 0;
+  // Frequency unit: 1 rad/s, or the lowest feature of a loop whose features all lie far below it,
+  // so that every tolerance written as "relative to max(unit, w)" is relative at any scale.
+  double unit_ = 1.0;
 };
 
 bool Analyzer::needs_split(const Sample& a, const Sample& b) const {
@@ -99,7 +102,7 @@ std::vector<Sample> Analyzer::sample_segment(double a, double b, const std::vect
     for (size_t i = 0; i + 1 < s.size(); ++i) {
       next.push_back(s[i]);
       const double wa = s[i].w, wb = s[i + 1].w;
-      const bool resolvable = (wb - wa) > 1e-13 * std::max(1.0, wb);
+      const bool resolvable = (wb - wa) > 1e-13 * std::max(unit_, wb);
       if (resolvable && points_ < o_.max_points && needs_split(s[i], s[i + 1])) {
         const double wm = 0.5 * (wa + wb);
         next.push_back({wm, L(wm)});
@@ -120,7 +123,7 @@ std::vector<Sample> Analyzer::sample_segment(double a, double b, const std::vect
 
 // Winding of 1 + L along the right half-circle s = j w0 + eps e^{j phi}, phi: -pi/2 -> pi/2.
 double Analyzer::indentation(double w0, int order_hint, const Sample& before, const Sample& after) {
-  const double eps = o_.indentation_radius * std::max(1.0, w0);
+  const double eps = o_.indentation_radius * std::max(unit_, w0);
   if (!f_.off_axis) {
     // Data known only on the axis: the exact eps -> 0 limit from the local pole order.
     const int k = order_hint >= 0 ? order_hint : local_pole_order(std::abs(after.L), std::abs(L(w0 + 2 * eps)));
@@ -160,15 +163,30 @@ double Analyzer::indentation(double w0, int order_hint, const Sample& before, co
 // Upper end W of the sampled band: beyond it |L| stays below tail_level (strictly proper loops)
 // or within a small margin of its limit |L(j inf)| < 1 (neutral loops), judged on the delay-free
 // magnitude, which is smooth (the delay only rotates L).
-double Analyzer::choose_upper_frequency(double scale, std::vector<std::string>& warnings, double& tail_sup) {
+double Analyzer::choose_upper_frequency(double low, double scale, std::vector<std::string>& warnings, double& tail_sup) {
   const double hf = f_.high_frequency_gain.value_or(0.0);
   const bool neutral = f_.neutral;
   const double top = std::min(f_.band_hi, scale * 1e9);
-  std::vector<double> w, m;
-  for (double x = scale * 1e-3; x <= top * 1.0000001; x *= std::pow(10.0, 1.0 / 40.0)) {
-    w.push_back(x);
-    m.push_back(mag(x));
+  // The scan covers every frequency scale of the loop, from below the lowest feature (mode, axis
+  // pole, 1/tau) to far above the highest, and visits each lightly damped peak and each axis pole
+  // explicitly: a 40-per-decade log grid steps over a peak whose width is 1e-14 of its frequency,
+  // and the tail bound below must not miss it.
+  std::vector<double> w;
+  for (double x = std::min(low, scale) * 1e-3; x <= top * 1.0000001; x *= std::pow(10.0, 1.0 / 40.0)) w.push_back(x);
+  for (size_t i = 0; i < f_.hint_frequencies.size(); ++i) {
+    const double w0 = f_.hint_frequencies[i];
+    const double bw = i < f_.hint_bandwidths.size() ? f_.hint_bandwidths[i] : 0.0;
+    for (double k : {-2.0, -1.0, 0.0, 1.0, 2.0})
+      if (w0 + k * bw > 0) w.push_back(w0 + k * bw);
   }
+  for (double wp : f_.axis_poles)
+    for (double r : {1.0 - 1e-6, 1.0 + 1e-6}) w.push_back(wp * r);
+  std::sort(w.begin(), w.end());
+  w.erase(std::remove_if(w.begin(), w.end(), [&](double x) { return !(x > 0) || x > top * 1.0000001; }), w.end());
+  w.erase(std::unique(w.begin(), w.end()), w.end());
+  std::vector<double> m;
+  m.reserve(w.size());
+  for (double x : w) m.push_back(mag(x));
   if (w.empty()) return std::min(scale, f_.band_hi);
   // suffix sup of the magnitude
   std::vector<double> sup(m.size());
@@ -177,7 +195,7 @@ double Analyzer::choose_upper_frequency(double scale, std::vector<std::string>& 
     if (std::isfinite(m[i])) run = std::max(run, m[i]);
     sup[i] = run;
   }
-  const double need_hi = std::max(scale * 10.0, 1.0);
+  const double need_hi = std::max(scale * 10.0, unit_);
   const double level = neutral ? hf + std::max(1e-6, 1e-4 * hf) : o_.tail_level;
   size_t idx = w.size() - 1;
   for (size_t i = 0; i < w.size(); ++i)
@@ -238,9 +256,10 @@ NyquistReport Analyzer::run() {
     if (w > 0) low = std::min(low, w);
   for (double w : f_.axis_poles) low = std::min(low, w);
   if (f_.delay > 0) low = std::min(low, 1.0 / f_.delay);
+  if (low > 0 && low < 1e-3) unit_ = low;
 
   double tail_sup = 0.0;
-  double W = choose_upper_frequency(scale, r.warnings, tail_sup);
+  double W = choose_upper_frequency(low, scale, r.warnings, tail_sup);
   std::optional<double> hf = f_.high_frequency_gain;
   if (f_.neutral && !hf) {
     hf = mag(W);
@@ -253,13 +272,16 @@ NyquistReport Analyzer::run() {
   // with points at fractions of its half-power width (a 2000-point log grid misses such peaks).
   std::vector<double> seeds;
   const double dens = std::max(0.1, o_.density);
-  const double w_start = std::max(low * 1e-4, 1e-12);
+  const double w_start = std::max(low * 1e-4, 1e-12 * unit_);
   const int per_decade = static_cast<int>(std::ceil(40 * dens));
   for (double x = w_start; x < W; x *= std::pow(10.0, 1.0 / per_decade)) seeds.push_back(x);
   if (f_.delay > 0) {
     const double dw = (kPi / 4) / f_.delay / dens;
     // Only where L is not negligible (judged on the delay-free magnitude) to keep it cheap.
-    for (double x = dw; x < W; x += dw)
+    // At most max_points of them: an axis pole far above the delay-resolved band (W >= 2 w_pole)
+    // would otherwise ask for w_pole tau / (pi/4) seeds.
+    const double w_seed_end = std::min(W, dw * o_.max_points);
+    for (double x = dw; x < w_seed_end; x += dw)
       if (f_.neutral || mag(x) > 1e-3 * o_.tail_level) seeds.push_back(x);
   }
   for (size_t i = 0; i < f_.hint_frequencies.size(); ++i) {
@@ -275,14 +297,14 @@ NyquistReport Analyzer::run() {
   // Segments of the positive axis between the indentations.
   std::vector<double> poles = f_.axis_poles;
   std::sort(poles.begin(), poles.end());
-  const double eps0 = o_.indentation_radius;
+  const double eps0 = o_.indentation_radius * unit_;
   struct Segment {
     double a, b;
   };
   std::vector<Segment> segs;
   double a = f_.poles_at_origin > 0 ? eps0 : 0.0;
   for (double wp : poles) {
-    const double eps = o_.indentation_radius * std::max(1.0, wp);
+    const double eps = o_.indentation_radius * std::max(unit_, wp);
     segs.push_back({a, wp - eps});
     a = wp + eps;
   }
@@ -294,7 +316,7 @@ NyquistReport Analyzer::run() {
     // Near an indentation |L| blows up: add log-spaced points approaching the pole.
     std::vector<double> sd = seeds;
     for (double wp : poles) {
-      const double eps = o_.indentation_radius * std::max(1.0, wp);
+      const double eps = o_.indentation_radius * std::max(unit_, wp);
       for (double d = eps; d < 0.5 * wp; d *= 2.0) {
         sd.push_back(wp - d);
         sd.push_back(wp + d);
@@ -441,12 +463,14 @@ NyquistReport Analyzer::run() {
 
   // ---- verdict ----
   r.stable = true;
+  r.winding_determined = winding_defined;
   std::ostringstream why;
   if (!std::isnan(nonfinite_w)) {
     r.stable = false;
     why << "L(jw) is not finite at w = " << nonfinite_w << " rad/s: winding number undefined; ";
   } else if (r.winding_residual > 0.05) {
     r.stable = false;
+    r.winding_determined = false;
     why << "winding number not resolved (residual " << r.winding_residual << " turns); ";
   }
   if (constant_limit) {
@@ -457,11 +481,13 @@ NyquistReport Analyzer::run() {
     }
   } else if (f_.neutral && hf && *hf >= 1.0) {
     r.stable = false;
+    r.winding_determined = false;
     why << "neutral loop with |L(j inf)| = " << *hf << " >= 1 (infinitely many roots near or right of the axis); ";
   } else if (tail_sup >= 1.0) {
     // |L| does not fall below 1 within the band that could be resolved: the winding beyond it
     // is unknown (with a delay, no roll-off means infinitely many roots near the axis).
     r.stable = false;
+    r.winding_determined = false;
     why << "|L| >= 1 beyond the resolved band (w > " << W << "): the winding number is not determined; ";
   }
   const double top_gain = std::isfinite(f_.band_hi) ? std::abs(L(f_.band_hi)) : 0.0;
@@ -471,10 +497,12 @@ NyquistReport Analyzer::run() {
     // loop tends to its |L(j inf)| instead, which the neutral rule above judges.)
     r.stable = false;
     r.certified = false;
+    r.winding_determined = false;
     why << "|L| = " << top_gain << " > " << kCertifiableTopGain << " at the top of the measured band (w = " << f_.band_hi
         << "): the data stop before the loop rolls off, no verdict; ";
   }
-  if (r.encirclements_ccw != r.rhp_poles) {
+  if (r.winding_determined && r.encirclements_ccw != r.rhp_poles) {
+    // Only a determined winding counts roots: an undetermined one says nothing about Z.
     r.stable = false;
     why << "N_ccw = " << r.encirclements_ccw << " but P = " << r.rhp_poles << ": Z = " << r.closed_loop_rhp
         << " closed-loop poles in the right half-plane; ";
@@ -503,10 +531,23 @@ NyquistReport Analyzer::run() {
     os << "above the measured band (w > " << f_.band_hi << ") the plant is extrapolated as a mass line (1/w^2)";
     r.warnings.push_back(os.str());
   }
+  // A stable verdict on measured data rests on what lies beyond the band: say so. (An instability
+  // found inside the band needs no such assumption.)
+  if (!f_.off_axis && r.stable) r.verdict_scope = measured_band_scope(f_.band_lo, f_.band_hi, r.min_distance);
   return r;
 }
 
 }  // namespace
+
+std::string measured_band_scope(double band_lo, double band_hi, double min_distance) {
+  // Beyond the band the data say nothing: the winding and the distance to -1 found inside it
+  // stand if |L| stays below 1 - min|1 + L| there (then |1 + L| >= min|1 + L| and 1 + L cannot
+  // circle -1). The bound is below 1 always, so the winding part of the assumption is implied.
+  std::ostringstream os;
+  os << "within the measured band [" << band_lo << ", " << band_hi << "] rad/s, assuming |L| stays below "
+     << std::max(0.0, std::min(1.0, 1.0 - min_distance)) << " beyond it";
+  return os.str();
+}
 
 double indentation_winding(cplx z0, cplx z1, int order) {
   const double d = step_angle(z0, z1);

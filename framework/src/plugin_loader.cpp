@@ -72,6 +72,8 @@ void load_plugin(const std::string& path, const std::string& relative_to) {
   const fs::file_status st = fs::status(p, ec);
   if (ec || !fs::exists(st)) throw Error(what + ": no such file");
   if (fs::is_directory(st)) throw Error(what + ": is a folder, not a shared library");
+  // A FIFO would block the ELF check (and dlopen) forever; a device or socket is no library either.
+  if (!fs::is_regular_file(st)) throw Error(what + ": is not a regular file (FIFO, device or socket), not a shared library");
   // Canonical path: dlopen("libx.so") without a slash would search the library path instead of
   // the working directory, and two spellings of one file must not load it twice.
   const fs::path canonical_path = fs::canonical(p, ec);
@@ -160,8 +162,14 @@ void load_plugins_from_environment() {
       continue;
     }
     std::vector<std::string> files;
-    for (const auto& entry : fs::directory_iterator(item, ec))
-      if (entry.path().extension() == ".so" && entry.is_regular_file(ec)) files.push_back(entry.path().string());
+    for (const auto& entry : fs::directory_iterator(item, ec)) {
+      if (entry.path().extension() != ".so") continue;
+      std::error_code entry_ec;  // one entry's trouble is that entry's, not the folder's
+      const fs::file_status st = entry.status(entry_ec);
+      if (entry.is_symlink(entry_ec) && !fs::exists(st))
+        throw Error("RECEPTUNE_PLUGIN_PATH: '" + entry.path().string() + "' is a dangling symbolic link");
+      if (fs::is_regular_file(st)) files.push_back(entry.path().string());
+    }
     if (ec) throw Error("RECEPTUNE_PLUGIN_PATH: cannot list folder '" + item + "' (" + ec.message() + ")");
     std::sort(files.begin(), files.end());
     for (const auto& f : files) load_plugin(f);

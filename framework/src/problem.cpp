@@ -15,6 +15,7 @@
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/measured_plant.hpp>
+#include <receptune/output_paths.hpp>
 #include <receptune/registry.hpp>
 
 #include "number_text.hpp"
@@ -35,18 +36,6 @@ std::string upper(std::string s) {
 }
 
 std::string size_text(Eigen::Index r, Eigen::Index c) { return std::to_string(r) + "x" + std::to_string(c); }
-
-// Number of gains of a controller structure on `dofs` DOF: from the registry when the structure
-// is registered, else from method.md section 2 for the four built-in names; nullopt otherwise
-// (a plugin not loaded yet: its gain vectors are checked when it is).
-std::optional<int> gain_count(const std::string& controller, int dofs) {
-  if (controller_registry().contains(controller))
-    return controller_registry().create(controller)->parameter_count(dofs);
-  if (controller == "RE" || controller == "RD") return 2 * dofs;
-  if (controller == "PID") return 3;
-  if (controller == "PIDA") return 4;
-  return std::nullopt;
-}
 
 // Reads values out of the parsed TOML, failing with "<origin>: <what> <defect>" on one line.
 class Reader {
@@ -130,6 +119,23 @@ class Reader {
   std::string origin_;
 };
 
+// Number of gains of a controller structure on `dofs` DOF: from the registry when the structure
+// is registered, else from method.md section 2 for the four built-in names. Any other name is a
+// typo or a plugin that was not loaded (plugins are loaded before problems are read: --plugin,
+// RECEPTUNE_PLUGIN_PATH, a suite's plugins key): refused, naming what is known.
+int gain_count(const Reader& rd, const std::string& section, const std::string& controller, int dofs) {
+  if (controller_registry().contains(controller))
+    return controller_registry().create(controller)->parameter_count(dofs);
+  if (controller == "RE" || controller == "RD") return 2 * dofs;
+  if (controller == "PID") return 3;
+  if (controller == "PIDA") return 4;
+  std::string known;
+  for (const auto& e : controller_registry().entries()) known += (known.empty() ? "" : ", ") + e.name;
+  rd.fail(section + "controller '" + controller + "' is not a registered structure (known: " +
+          (known.empty() ? "RE, RD, PID, PIDA" : known) +
+          "; a plugin's structure needs --plugin FILE or RECEPTUNE_PLUGIN_PATH)");
+}
+
 const toml::node& required(const Reader& rd, const toml::table& t, const char* key, const std::string& section,
                            const std::string& hint) {
   const toml::node* n = t.get(key);
@@ -151,7 +157,9 @@ void expect_length(const Reader& rd, const Eigen::VectorXd& v, Eigen::Index n, c
 std::shared_ptr<const Plant> make_plant(std::unique_ptr<Plant> p) { return std::shared_ptr<const Plant>(std::move(p)); }
 
 // Builds the plant; for chains also returns the default regulation initial condition.
-std::shared_ptr<const Plant> read_matrices(const Reader& rd, const toml::table& t) {
+// `build` false (listing problems): everything is read and checked except the plant's own
+// analysis (poles, factorizations); `dofs` is set either way.
+std::shared_ptr<const Plant> read_matrices(const Reader& rd, const toml::table& t, bool build, int& dofs) {
   const std::string sec = "[plant] ";
   rd.check_keys(t, {"type", "M", "C", "K", "b", "l"}, sec);
   MatrixPlantData d;
@@ -174,6 +182,8 @@ std::shared_ptr<const Plant> read_matrices(const Reader& rd, const toml::table& 
   } else {
     d.l = d.b;  // colocated sensor (documented in docs/problem-format.md)
   }
+  dofs = static_cast<int>(n);
+  if (!build) return nullptr;
   try {
     return make_plant(std::make_unique<MatrixPlant>(std::move(d)));
   } catch (const Error& e) {
@@ -181,7 +191,8 @@ std::shared_ptr<const Plant> read_matrices(const Reader& rd, const toml::table& 
   }
 }
 
-std::shared_ptr<const Plant> read_chain(const Reader& rd, const toml::table& t, Eigen::VectorXd& x0_default) {
+std::shared_ptr<const Plant> read_chain(const Reader& rd, const toml::table& t, Eigen::VectorXd& x0_default, bool build,
+                                        int& dofs_out) {
   const std::string sec = "[plant] ";
   rd.check_keys(t, {"type", "n", "mass", "stiffness", "alpha", "beta"}, sec);
   const long long n = rd.integer(required(rd, t, "n", sec, "number of masses"), sec + "n");
@@ -194,6 +205,9 @@ std::shared_ptr<const Plant> read_chain(const Reader& rd, const toml::table& t, 
   const double beta = rd.nonnegative(required(rd, t, "beta", sec, "C = alpha K + beta M"), sec + "beta");
   // Mass 1 is tied to the wall, mass n is the free end (actuator and sensor): problems.md chain_n.
   const Eigen::Index dofs = static_cast<Eigen::Index>(n);
+  dofs_out = static_cast<int>(n);
+  x0_default = Eigen::VectorXd::Unit(dofs, dofs - 1);  // regulation: unit displacement of the actuated (free-end) mass
+  if (!build) return nullptr;
   MatrixPlantData d;
   d.M = m * Eigen::MatrixXd::Identity(dofs, dofs);
   d.K = Eigen::MatrixXd::Zero(dofs, dofs);
@@ -204,7 +218,6 @@ std::shared_ptr<const Plant> read_chain(const Reader& rd, const toml::table& t, 
   d.C = alpha * d.K + beta * d.M;
   d.b = Eigen::VectorXd::Unit(dofs, dofs - 1);
   d.l = d.b;
-  x0_default = d.b;  // regulation: unit displacement of the actuated (free-end) mass
   try {
     return make_plant(std::make_unique<MatrixPlant>(std::move(d)));
   } catch (const Error& e) {
@@ -263,8 +276,8 @@ std::vector<PublishedDesign> read_published(const Reader& rd, const toml::node& 
     sec = "[[published]] #" + std::to_string(i + 1) + " (" + d.controller + (d.label.empty() ? "" : " ") +
           d.label + "): ";
     const Eigen::VectorXd g = rd.vector(required(rd, t, "gains", sec, "gain vector in parameter order"), sec + "gains");
-    if (auto count = gain_count(d.controller, dofs); count && g.size() != *count)
-      rd.fail(sec + "gains has " + std::to_string(g.size()) + " entries, expected " + std::to_string(*count) +
+    if (const int count = gain_count(rd, sec, d.controller, dofs); g.size() != count)
+      rd.fail(sec + "gains has " + std::to_string(g.size()) + " entries, expected " + std::to_string(count) +
               " for " + d.controller + " on " + std::to_string(dofs) + " DOF");
     d.gains.assign(g.data(), g.data() + g.size());
     d.gain_margin_db = optional_number(rd, t, "gain_margin_db", sec);
@@ -284,7 +297,7 @@ std::map<std::string, GainBounds> read_bounds(const Reader& rd, const toml::node
     if (!b) rd.fail(sec + "must be a table with lower = [...] and upper = [...]");
     rd.check_keys(*b, {"lower", "upper"}, sec);
     if (out.count(name)) rd.fail(sec + "duplicates the bounds of " + name + " (names are case-insensitive)");
-    const std::optional<int> count = gain_count(name, dofs);
+    const std::optional<int> count = gain_count(rd, sec, name, dofs);
     // A single number stands for the same bound on every gain (needs the gain count).
     auto side = [&](const char* which) {
       const toml::node& n = required(rd, *b, which, sec, "one number per gain");
@@ -370,7 +383,10 @@ std::vector<std::string> search_dirs() {
 
 }  // namespace
 
-Problem parse_problem(const std::string& toml_text, const std::string& origin, const std::string& base_dir) {
+namespace {
+
+Problem parse_problem_text(const std::string& toml_text, const std::string& origin, const std::string& base_dir,
+                           bool build_plant, int& n) {
   const Reader rd(origin);
   const toml::table root = detail::parse_toml(toml_text, origin);
   rd.check_keys(root,
@@ -381,6 +397,10 @@ Problem parse_problem(const std::string& toml_text, const std::string& origin, c
   Problem pr;
   pr.source_path = origin;
   pr.name = root.get("name") ? rd.string(*root.get("name"), "name") : stem_of(origin);
+  // The name makes default output folders (design-NAME-...): one plain path component.
+  if (root.get("name") && !is_path_safe_name(pr.name))
+    rd.fail("name = \"" + pr.name + "\" must be a plain name (letters, digits, - _ . + =, not starting with '.', "
+            "at most 128 characters): it is used in file names");
   if (const toml::node* d = root.get("description")) pr.description = rd.string(*d, "description");
 
   pr.delay = rd.nonnegative(required(rd, root, "delay", "", "input delay tau in seconds, >= 0"), "delay");
@@ -397,11 +417,11 @@ Problem parse_problem(const std::string& toml_text, const std::string& origin, c
   const std::string type = rd.string(
       required(rd, plant, "type", "[plant] ", "\"matrices\", \"measured\" or \"chain\""), "[plant] type");
   Eigen::VectorXd x0_default;
-  if (type == "matrices") pr.plant = read_matrices(rd, plant);
-  else if (type == "chain") pr.plant = read_chain(rd, plant, x0_default);
+  if (type == "matrices") pr.plant = read_matrices(rd, plant, build_plant, n);
+  else if (type == "chain") pr.plant = read_chain(rd, plant, x0_default, build_plant, n);
   else if (type == "measured") pr.plant = read_measured(rd, plant, base_dir);
   else rd.fail("[plant] type = \"" + type + "\" is unknown (expected \"matrices\", \"measured\" or \"chain\")");
-  const int n = pr.plant->dofs();
+  if (pr.plant) n = pr.plant->dofs();
 
   // Regulation initial condition: x0 and v0 default to each other's size with zeros; chains
   // default x0 to a unit displacement of the free end.
@@ -422,6 +442,13 @@ Problem parse_problem(const std::string& toml_text, const std::string& origin, c
     read_design(rd, *d->as_table(), "", pr.design_options);
   }
   return pr;
+}
+
+}  // namespace
+
+Problem parse_problem(const std::string& toml_text, const std::string& origin, const std::string& base_dir) {
+  int n = 0;
+  return parse_problem_text(toml_text, origin, base_dir, true, n);
 }
 
 std::vector<std::string> problem_search_path() { return search_dirs(); }
@@ -447,7 +474,9 @@ std::vector<std::string> bundled_problem_names() {
   return {names.begin(), names.end()};
 }
 
-Problem load_problem(const std::string& name_or_path) {
+namespace {
+
+Problem load_problem_file(const std::string& name_or_path, bool build_plant, int& n) {
   std::string path = name_or_path, origin = name_or_path;
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) {
@@ -465,14 +494,31 @@ Problem load_problem(const std::string& name_or_path) {
       throw Error(msg);
     }
   }
+  constexpr std::uintmax_t kMaxProblemBytes = 16u << 20;  // a problem file is text of a few kB
+  if (const std::uintmax_t bytes = fs::file_size(path, ec); !ec && bytes > kMaxProblemBytes)
+    throw Error("problem file '" + name_or_path + "' has " + std::to_string(bytes) + " bytes, more than the limit of " +
+                std::to_string(kMaxProblemBytes) + " (16 MiB)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error("cannot open problem file '" + name_or_path + "'");
   std::stringstream text;
   text << in.rdbuf();
   const fs::path parent = fs::path(path).parent_path();
-  Problem p = parse_problem(text.str(), origin, parent.empty() ? "." : parent.string());
+  Problem p = parse_problem_text(text.str(), origin, parent.empty() ? "." : parent.string(), build_plant, n);
   p.source_path = path;
   return p;
+}
+
+}  // namespace
+
+Problem load_problem(const std::string& name_or_path) {
+  int n = 0;
+  return load_problem_file(name_or_path, true, n);
+}
+
+ProblemSummary summarize_problem(const std::string& name_or_path) {
+  int n = 0;
+  const Problem p = load_problem_file(name_or_path, false, n);
+  return ProblemSummary{p.name, p.description, p.source_path, n, p.delay, p.ms};
 }
 
 }  // namespace receptune

@@ -148,7 +148,15 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
 
   // ---- approximate roots ----
   Eigen::VectorXcd approx;
-  const double omega_F = N > 0 ? Eigen::MatrixXd(al.F).eigenvalues().cwiseAbs().maxCoeff() : 0.0;
+  const Eigen::VectorXcd open_loop = N > 0 ? Eigen::VectorXcd(Eigen::MatrixXd(al.F).eigenvalues()) : Eigen::VectorXcd();
+  const double omega_F = N > 0 ? open_loop.cwiseAbs().maxCoeff() : 0.0;
+  // Frequency unit of the loop (1 rad/s, or its largest scale when everything is slower): the
+  // tolerances below written relative to max(unit, |s|) are then relative at any scale.
+  const double fastest = std::max(omega_F, tau > 0 ? 1.0 / tau : 0.0);
+  const double unit = fastest > 0 ? std::min(1.0, fastest) : 1.0;
+  double omega_lo = tau > 0 ? 1.0 / tau : omega_F;
+  for (Eigen::Index i = 0; i < open_loop.size(); ++i)
+    if (std::abs(open_loop[i]) > 1e-9 * std::max(unit, omega_F)) omega_lo = std::min(omega_lo, std::abs(open_loop[i]));
   if (tau == 0.0) {
     if (std::abs(1.0 - al.J) < 1e-12)
       throw Error("closed-loop roots: improper closed loop without delay (1 - J = 0, J = high-frequency gain)");
@@ -163,16 +171,26 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     const double thr = absJ < 0.25 ? 0.25 : (absJ < 1.0 ? 0.5 * (1.0 + absJ) : 2.0);
     double omega = std::max(omega_F, 4.0 / tau);
     const double w_ref = std::max(omega_F, 1.0 / tau);
-    const int scan = 240;
-    for (int i = 0; i <= scan; ++i) {
-      const double w = w_ref * std::pow(10.0, -3.0 + 6.0 * i / scan);
+    // Scan every scale of the loop: three decades below its slowest mode (or 1/tau) to three above
+    // its fastest, 40 points per decade, plus each open-loop mode itself (a lightly damped peak).
+    std::vector<double> ws;
+    const double w_from = std::min(omega_lo, w_ref) * 1e-3, w_to = w_ref * 1e3;
+    for (double w = w_from; w <= w_to * 1.0000001; w *= std::pow(10.0, 1.0 / 40.0)) ws.push_back(w);
+    for (Eigen::Index i = 0; i < open_loop.size(); ++i)
+      if (open_loop[i].imag() > 0) ws.push_back(open_loop[i].imag());
+    for (double w : ws) {
       const cplx t = cm.loop_transfer(cplx(0.0, w));
       if (!finite(t) || std::abs(t) >= thr) omega = std::max(omega, w);
     }
     int P = options.collocation_points;
-    if (P == 0) P = std::clamp(static_cast<int>(std::ceil(0.75 * omega * tau)) + 24, 24, 400);
+    constexpr int kMaxCollocation = 400;
+    const double wanted = std::ceil(0.75 * omega * tau) + 24;
+    if (P == 0) P = static_cast<int>(std::clamp(wanted, 24.0, static_cast<double>(kMaxCollocation)));
     rep.collocation_points = P;
-    rep.resolved_frequency = std::max(omega, (P - 24) / (0.75 * tau));
+    // What the discretisation resolves (not what was wanted): roots with |Im s| beyond it may
+    // exist unseen, and the report says so.
+    rep.resolved_frequency = std::max(4.0 / tau, (P - 24) / (0.75 * tau));
+    if (rep.resolved_frequency < omega) rep.unresolved_frequency = omega;
     Eigen::MatrixXd D = chebyshev_differentiation(P) * (2.0 / tau);
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(N + P, N + P);
     A.topLeftCorner(N, N) = al.F;
@@ -183,16 +201,24 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
     if (es.info() != Eigen::Success) throw Error("closed-loop roots: the eigenvalue solver did not converge");
     approx = es.eigenvalues();
+    if (rep.unresolved_frequency) {
+      // Beyond the resolved band, Newton also starts from every open-loop mode: a closed-loop root
+      // next to a fast lightly damped mode is found there even when the discretisation cannot see it.
+      const Eigen::Index k = approx.size();
+      approx.conservativeResize(k + open_loop.size());
+      approx.tail(open_loop.size()) = open_loop;
+    }
   }
 
   // ---- Newton polish on the exact characteristic function ----
   std::vector<cplx> found;
   std::vector<double> resid;
   MatC T, dT;
-  const double reach = tau > 0 ? 2.0 * rep.resolved_frequency + 10.0 / tau : std::numeric_limits<double>::max();
+  const double reach = tau > 0 ? 2.0 * std::max(rep.resolved_frequency, omega_F) + 10.0 / tau
+                               : std::numeric_limits<double>::max();
   for (Eigen::Index i = 0; i < approx.size(); ++i) {
     cplx s = approx[i];
-    if (s.imag() < -1e-9 * std::max(1.0, std::abs(s))) continue;  // conjugate of another
+    if (s.imag() < -1e-9 * std::max(unit, std::abs(s))) continue;  // conjugate of another
     if (std::abs(s) > reach || !finite(s)) continue;
     double last = std::numeric_limits<double>::infinity();
     bool ok = false;
@@ -200,7 +226,7 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
       const cplx step = cm.newton_step(s, T, dT);
       if (!finite(step)) break;
       s -= step;
-      const double rel = std::abs(step) / std::max(1.0, std::abs(s));
+      const double rel = std::abs(step) / std::max(unit, std::abs(s));
       if (!finite(s) || std::abs(s) > 4.0 * reach) break;
       if (rel <= 4e-16 || (rel < 1e-9 && rel >= last)) {  // converged, or stagnating at round-off
         last = std::min(last, rel);
@@ -214,10 +240,10 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
       ++rep.discarded;
       continue;
     }
-    if (std::abs(s.imag()) <= 1e-10 * std::max(1.0, std::abs(s))) s = cplx(s.real(), 0.0);
+    if (std::abs(s.imag()) <= 1e-10 * std::max(unit, std::abs(s))) s = cplx(s.real(), 0.0);
     if (s.imag() < 0) s = std::conj(s);
     bool dup = false;
-    for (const cplx& f : found) dup = dup || std::abs(f - s) <= 1e-7 * std::max(1.0, std::abs(s));
+    for (const cplx& f : found) dup = dup || std::abs(f - s) <= 1e-7 * std::max(unit, std::abs(s));
     if (dup) continue;
     found.push_back(s);
     resid.push_back(last);
@@ -264,7 +290,8 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
   }
   rep.spectral_abscissa = rep.roots.empty() ? -std::numeric_limits<double>::max() : rep.roots[0].real();
   if (rep.essential_abscissa) rep.spectral_abscissa = std::max(rep.spectral_abscissa, *rep.essential_abscissa);
-  rep.stable = rep.spectral_abscissa < 0.0;
+  // An incomplete search cannot certify stability (unseen roots may lie right of the axis).
+  rep.stable = rep.spectral_abscissa < 0.0 && !rep.unresolved_frequency;
   return rep;
 }
 

@@ -49,6 +49,7 @@
 
 #include <receptune/error.hpp>
 
+#include "number_text.hpp"
 #include "saturated_simulation.hpp"
 
 namespace receptune {
@@ -505,7 +506,7 @@ Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller>
   const int n = n_;
   if (!std::isfinite(tau_) || tau_ < 0) throw Error("simulation: the delay must be a finite number >= 0");
   if (!std::isfinite(opt_.horizon) || opt_.horizon <= 0)
-    throw Error("simulation: the horizon must be a finite number > 0 (got " + std::to_string(opt_.horizon) + ")");
+    throw Error("simulation: the horizon must be a finite number > 0 (got " + detail::short_number(opt_.horizon) + ")");
   if (opt_.x0.size() != 0 && opt_.x0.size() != n)
     throw Error("simulation: x0 has " + std::to_string(opt_.x0.size()) + " entries, expected " + std::to_string(n));
   if (opt_.v0.size() != 0 && opt_.v0.size() != n)
@@ -550,18 +551,27 @@ Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller>
   omega_plant_ = Ap_.eigenvalues().cwiseAbs().maxCoeff();
   double hmax = opt_.max_step > 0 ? opt_.max_step : opt_.horizon / 400.0;
   if (omega_plant_ > 0) hmax = std::min(hmax, opt_.step_accuracy / omega_plant_);
+  // Every size below comes from user numbers (delay, horizon, step options): bounded in floating
+  // point before any integer conversion or allocation (4 doubles per step of the delay history
+  // and of the output trace).
+  constexpr double kMaxSteps = 2e7;  // 640 MB of trace; as many for the delay history
   if (tau_ > 0) {
-    m_ = opt_.steps_per_delay > 0 ? opt_.steps_per_delay : static_cast<int>(std::ceil(tau_ / hmax - 1e-9));
-    m_ = std::max(m_, 1);
+    const double m = opt_.steps_per_delay > 0 ? opt_.steps_per_delay : std::ceil(tau_ / hmax - 1e-9);
+    if (!(m <= kMaxSteps))
+      throw Error("simulation: the delay tau = " + detail::short_number(tau_) + " s needs " + detail::short_number(m) +
+                  " steps of input history (step " + detail::short_number(hmax) + " s), more than the limit of " +
+                  detail::short_number(kMaxSteps) + "; shorten the delay or the horizon, or set max_step");
+    m_ = std::max(static_cast<int>(m), 1);
     h_ = tau_ / m_;
   } else {
     m_ = 0;
     h_ = hmax;
   }
   const double nsteps = std::ceil(opt_.horizon / h_ - 1e-9);
-  if (nsteps > 5e7)
-    throw Error("simulation: " + std::to_string(static_cast<long>(nsteps)) +
-                " steps needed; shorten the horizon or increase steps (steps_per_delay/max_step)");
+  if (!(nsteps <= kMaxSteps))
+    throw Error("simulation: the horizon " + detail::short_number(opt_.horizon) + " s needs " +
+                detail::short_number(nsteps) + " steps of " + detail::short_number(h_) + " s, more than the limit of " +
+                detail::short_number(kMaxSteps) + "; shorten the horizon or increase the step (steps_per_delay/max_step)");
   steps_ = std::max(1L, static_cast<long>(nsteps));
 
   // Static compliance ||K^-1 b||: the displacement scale of a unit force (divergence bound).

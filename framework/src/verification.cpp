@@ -1,6 +1,7 @@
 #include <receptune/verification.hpp>
 
 #include <algorithm>
+#include <sstream>
 
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
@@ -66,7 +67,8 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   v.nyquist = analyze_nyquist(loop, theta, no);
   // More counter-clockwise encirclements than open-loop RHP poles (Z = P - N_ccw < 0) is
   // impossible: for measured data, whose P the user supplies, the given P is the likely culprit.
-  if (!loop.plant().evaluates_off_axis() && v.nyquist.certified && v.nyquist.closed_loop_rhp < 0)
+  if (!loop.plant().evaluates_off_axis() && v.nyquist.certified && v.nyquist.winding_determined &&
+      v.nyquist.closed_loop_rhp < 0)
     throw Error("the data encircle -1 " + std::to_string(v.nyquist.encirclements_ccw) +
                 " times counter-clockwise, more than the P = " + std::to_string(v.nyquist.rhp_poles) +
                 " open-loop right-half-plane poles given (Z = P - N_ccw = " +
@@ -101,7 +103,12 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
     r.stable = rr.stable;
     for (double d : rr.damping) r.min_damping = std::min(r.min_damping, d);
     v.roots = r;
-    if (r.stable != v.nyquist.stable)
+    if (rr.unresolved_frequency && rr.spectral_abscissa < 0) {
+      std::ostringstream os;
+      os << "closed-loop roots searched only for |Im s| < " << rr.resolved_frequency << " rad/s while |L| is not small up to "
+         << *rr.unresolved_frequency << " rad/s: the roots give no independent stability verdict";
+      v.notes.push_back(os.str());
+    } else if (r.stable != v.nyquist.stable)
       v.notes.push_back(std::string("roots and Nyquist disagree (roots say ") + (r.stable ? "stable" : "unstable") +
                         ", spectral abscissa " + std::to_string(r.spectral_abscissa) +
                         "): the design is within numerical reach of the stability boundary");

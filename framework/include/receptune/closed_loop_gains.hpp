@@ -57,6 +57,9 @@ class NoiseTransfer {
   Kind kind() const { return kind_; }
   /// One line for reports: what K is and which filter is assumed.
   std::string assumption() const;
+  /// Whether the frequency given to set_gains was a true gain crossover (|L| crosses 1) or, for a
+  /// loop whose |L| never crosses 1, the frequency of the largest |L|: the report says which.
+  void set_crossover_found(bool found) { crossover_found_ = found; }
 
  private:
   double magnitude_general(double w) const;
@@ -64,6 +67,7 @@ class NoiseTransfer {
   Kind kind_ = Kind::Transfer;
   double N_ = 10.0;
   bool acceleration_ = false;
+  bool crossover_found_ = true;
   double kp_ = 0, ki_ = 0, kd_ = 0, ka_ = 0, tf_ = 0, limit_ = 0;
   // state law
   Eigen::MatrixXcd A_;

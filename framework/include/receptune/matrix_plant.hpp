@@ -7,6 +7,25 @@
 
 namespace receptune {
 
+/// Highest open-loop pole magnitude accepted (rad/s): beyond it the delay rotation and the
+/// magnitude scans of the analysis no longer resolve the loop in double precision.
+inline constexpr double kMaxPlantFrequency = 1e13;
+
+/// Tridiagonal M, C, K with diagonal M (the chain): poles from a symmetric tridiagonal
+/// eigenproblem, H(s) b by a banded solve.
+struct TridiagonalForm {
+  Eigen::VectorXd m, c, k;   ///< diagonals
+  Eigen::VectorXd c_off, k_off;  ///< first off-diagonals (symmetric)
+  bool decoupled = false;    ///< all three diagonal
+  double alpha = 0.0, beta = 0.0;  ///< C = alpha K + beta M (not decoupled)
+};
+
+/// s = gamma mu: the frequency unit that balances the quadratic pencil (Fan, Lin & Van Dooren).
+struct FrequencyScaling {
+  double gamma = 1.0, delta = 1.0;
+};
+FrequencyScaling quadratic_scaling(const Eigen::MatrixXd& M, const Eigen::MatrixXd& C, const Eigen::MatrixXd& K);
+
 struct MatrixPlantData {
   Eigen::MatrixXd M, C, K;
   Eigen::VectorXd b;  ///< actuator column B (m = 1)
@@ -30,11 +49,15 @@ class MatrixPlant final : public Plant {
   std::string describe() const override;
 
   const MatrixPlantData& data() const { return d_; }
+  /// min(1, the plant's balancing frequency): the unit below which tolerances become relative.
+  double frequency_unit() const { return frequency_unit_; }
 
  private:
   MatrixPlantData d_;
   OpenLoopPoles poles_;
   std::optional<Eigen::VectorXd> minv_b_;
+  double frequency_unit_ = 1.0;
+  std::optional<TridiagonalForm> tridiagonal_;
   // Hessenberg form of the first-order realisation (used for n > 6 with invertible M).
   bool use_hessenberg_ = false;
   Eigen::MatrixXd hess_, Q_;
@@ -52,7 +75,7 @@ std::vector<cplx> quadratic_eigenvalues(const Eigen::MatrixXd& M, const Eigen::M
                                         const Eigen::MatrixXd& K);
 
 /// Classifies poles into P, on-axis poles (with multiplicity) and lightly damped modes.
-/// `axis_tol` is relative to max(1, |p|).
-OpenLoopPoles classify_poles(const std::vector<cplx>& poles, double axis_tol = 1e-9);
+/// `axis_tol` is relative to max(frequency_unit, |p|).
+OpenLoopPoles classify_poles(const std::vector<cplx>& poles, double axis_tol = 1e-9, double frequency_unit = 1.0);
 
 }  // namespace receptune

@@ -6,6 +6,8 @@
 // and unwrapped phase against w (exact for a pure delay, and shape-preserving through resonance
 // peaks when the data resolves them). Outside [w_1, w_N] nothing is known: evaluation throws, and
 // the Nyquist analysis states the assumption it makes about the unmeasured tails.
+#include <istream>
+
 #include <receptune/plant.hpp>
 
 namespace receptune {
@@ -26,6 +28,8 @@ class MeasuredPlant final : public Plant {
   /// line, if it is not numeric) allowed; '#' starts a comment; blank lines skipped.
   /// Throws Error naming the file and line on anything else.
   static Eigen::MatrixXd read_csv(const std::string& path);
+  /// The same from a stream (`path` names it in messages): the fuzz target's entry point.
+  static Eigen::MatrixXd parse_csv(std::istream& in, const std::string& path);
 
   int dofs() const override { return n_; }
   bool has_state_column() const override { return state_; }

@@ -57,6 +57,13 @@ struct NyquistReport {
   std::vector<double> phase_margin_frequencies;
   std::optional<double> high_frequency_gain;  ///< |L(j inf)|, neutral structures only
   double winding_residual = 0.0;  ///< distance of the total winding (in turns) from an integer
+  /// False when the winding number could not be determined (non-finite samples, unresolved
+  /// winding, |L| >= 1 beyond the resolved band, measured data stopping before the roll-off):
+  /// encirclements_ccw and closed_loop_rhp then mean nothing and are not to be printed.
+  bool winding_determined = true;
+  /// What the verdict rests on, when it is not the whole axis: for measured data,
+  /// measured_band_scope(); empty for matrix plants (exact everywhere).
+  std::string verdict_scope;
   int grid_points = 0;
   std::string reason;             ///< why unstable, in words
   std::vector<std::string> warnings;
@@ -85,6 +92,11 @@ NyquistReport analyze_nyquist(const LoopFunction& loop, const NyquistOptions& op
 LoopFunction make_loop_function(const Loop& loop, const Eigen::VectorXd& theta);
 NyquistReport analyze_nyquist(const Loop& loop, const Eigen::VectorXd& theta,
                               const NyquistOptions& options = {});
+
+/// The one wording of a measured plant's verdict scope: "within the measured band [a, b] rad/s,
+/// assuming |L| stays below X beyond it", X = 1 - min|1 + L| (what keeps the winding and the
+/// achieved Ms valid outside the data).
+std::string measured_band_scope(double band_lo, double band_hi, double min_distance);
 
 /// Winding (radians) of 1 + L across an indentation around an axis pole, from the values just
 /// before (z0) and after (z1) it and the local pole order k: the principal continuation nearest

@@ -47,6 +47,15 @@ struct Problem {
 /// problem (looked up in RECEPTUNE_PROBLEM_PATH, then the source tree's benchmarks/problems).
 /// Throws Error with one line naming the file and the defect.
 Problem load_problem(const std::string& name_or_path);
+/// What `receptune problems` lists: the file read and checked like load_problem, except that a
+/// matrix or chain plant is not built (no poles, no factorization: a chain of 5000 masses lists
+/// in milliseconds).
+struct ProblemSummary {
+  std::string name, description, source_path;
+  int dofs = 0;
+  double delay = 0.0, ms = 2.0;
+};
+ProblemSummary summarize_problem(const std::string& name_or_path);
 /// Parses problem text (for tests); `origin` names it in messages.
 Problem parse_problem(const std::string& toml_text, const std::string& origin,
                       const std::string& base_dir = ".");

@@ -50,9 +50,13 @@ struct RootReport {
   /// ln|J| / tau for neutral closed loops (tau > 0, J != 0), where the root chain accumulates.
   std::optional<double> essential_abscissa;
   double high_frequency_gain = 0.0;  ///< |J| = |L(j inf)| (0 for retarded loops)
-  bool stable = false;               ///< spectral_abscissa < 0
+  bool stable = false;               ///< spectral_abscissa < 0 and the search complete
   int collocation_points = 0;
   double resolved_frequency = 0.0;   ///< roots with |Im s| below this were searched for
+  /// Set when the loop has |L(jw)| near or above 1 up to this frequency but the discretisation
+  /// (capped at 400 collocation points) resolves only up to resolved_frequency: roots beyond it
+  /// may be missed, so `stable` is false (not certified) whatever the rightmost root found.
+  std::optional<double> unresolved_frequency;
   int discarded = 0;                 ///< approximations dropped (no convergence / hidden modes)
   double max_relative_residual = 0.0;  ///< max over reported roots of |D(s)| / |D'(s)| / max(1, |s|)
 };
