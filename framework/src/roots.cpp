@@ -176,12 +176,19 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     std::vector<double> ws;
     const double w_from = std::min(omega_lo, w_ref) * 1e-3, w_to = w_ref * 1e3;
     for (double w = w_from; w <= w_to * 1.0000001; w *= std::pow(10.0, 1.0 / 40.0)) ws.push_back(w);
+    // (each visit is a dense solve: only the 64 most lightly damped modes, the ones whose peak
+    // the log grid can step over)
+    std::vector<std::pair<double, double>> light;  // (damping ratio, frequency)
     for (Eigen::Index i = 0; i < open_loop.size(); ++i)
-      if (open_loop[i].imag() > 0) ws.push_back(open_loop[i].imag());
+      if (open_loop[i].imag() > 0) light.push_back({-open_loop[i].real() / std::abs(open_loop[i]), open_loop[i].imag()});
+    std::sort(light.begin(), light.end());
+    for (size_t i = 0; i < light.size() && i < 64; ++i) ws.push_back(light[i].second);
+    double omega_loop = 0.0;  // highest frequency where |T(jw)| is not small
     for (double w : ws) {
       const cplx t = cm.loop_transfer(cplx(0.0, w));
-      if (!finite(t) || std::abs(t) >= thr) omega = std::max(omega, w);
+      if (!finite(t) || std::abs(t) >= thr) omega_loop = std::max(omega_loop, w);
     }
+    omega = std::max(omega, omega_loop);
     int P = options.collocation_points;
     constexpr int kMaxCollocation = 400;
     const double wanted = std::ceil(0.75 * omega * tau) + 24;
@@ -190,7 +197,9 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     // What the discretisation resolves (not what was wanted): roots with |Im s| beyond it may
     // exist unseen, and the report says so.
     rep.resolved_frequency = std::max(4.0 / tau, (P - 24) / (0.75 * tau));
-    if (rep.resolved_frequency < omega) rep.unresolved_frequency = omega;
+    // (A fast, well-damped open-loop pole, e.g. a derivative filter at -1e6, asks for many points
+    // but holds no root near the axis: only the loop's own |T| >= thr band counts here.)
+    if (rep.resolved_frequency < omega_loop) rep.unresolved_frequency = omega_loop;
     Eigen::MatrixXd D = chebyshev_differentiation(P) * (2.0 / tau);
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(N + P, N + P);
     A.topLeftCorner(N, N) = al.F;
