@@ -7,7 +7,7 @@
 #   bash tests/hostile/run_hostile.sh path/to/receptune [source-dir]
 set -uo pipefail
 R=$(readlink -f "${1:?usage: run_hostile.sh RECEPTUNE [SOURCE_DIR]}")
-SRC=${2:-$(cd "$(dirname "$0")/../.." && pwd)}
+SRC=$(readlink -f "${2:-$(dirname "$0")/../..}")
 T=$(mktemp -d "${TMPDIR:-/tmp}/receptune-hostile.XXXXXX")
 trap 'rm -rf "$T"' EXIT
 cd "$T"
