@@ -8,11 +8,11 @@
 
 namespace receptune {
 
-void DeOptions::describe(evo::OptionTable& t) {
+void DeOptions::describe(sdk::OptionTable& t) {
   DeOptions& o = *this;
   const auto unit = [](double v) { return v >= 0.0 && v <= 1.0; };
   t.choice("variant", o.variant, {"rand1bin", "jde"});
-  t.integer("population", o.population, [](long v) { return v == 0 || (v >= 4 && v <= evo::kMaxPopulation); },
+  t.integer("population", o.population, [](long v) { return v == 0 || (v >= 4 && v <= sdk::kMaxPopulation); },
             "0 (10 * dimension in [20, 100]) or an integer in [4, 1000000]");
   t.real("F", o.F, [](double v) { return v > 0.0 && v <= 2.0; }, "a number in (0, 2]");
   t.real("CR", o.CR, unit, "a number in [0, 1]");
@@ -26,6 +26,13 @@ void DeOptions::describe(evo::OptionTable& t) {
   t.integer("stall_generations", o.stall_generations, [](long v) { return v >= 0; },
             "an integer >= 0 (0 disables the stall stop)");
   t.real("stall_tol", o.stall_tol, [](double v) { return v >= 0.0; }, "a number >= 0");
+}
+
+void DeOptions::validate() const {
+  if (variant == "jde" && F_lower + F_upper > 2.0)
+    throw Error("de: options 'F_lower' = " + sdk::format_number(F_lower) + " and 'F_upper' = " +
+                sdk::format_number(F_upper) + " give jDE factors up to " + sdk::format_number(F_lower + F_upper) +
+                "; F_lower + F_upper must be <= 2 (the range of F)");
 }
 
 int DeOptions::population_for(int dimension) const {
@@ -43,7 +50,8 @@ std::string DifferentialEvolution::description() const { return kDescription; }
 
 OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
   const DeOptions& o = options_;
-  evo::Random random(tracker.options().seed);
+  o.validate();
+  sdk::Random random(tracker.options().seed);
   const int dim = tracker.dimension();
   const int n = o.population_for(dim);
   const Eigen::VectorXd& lower = tracker.lower();
@@ -53,16 +61,16 @@ OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
 
   std::vector<Eigen::VectorXd> x;
   std::vector<Evaluation> e;
-  if (!evo::evaluate_initial(tracker, random, n, "de", x, e))
+  if (!sdk::evaluate_initial(tracker, random, n, "de", x, e))
     return tracker.exhausted();
   std::vector<double> F(n, o.F), CR(n, o.CR);  // per individual (constant for rand1bin)
 
   std::vector<Eigen::VectorXd> trial(n, Eigen::VectorXd(dim));
   std::vector<double> trial_F(n), trial_CR(n);
   std::vector<Evaluation> te(n);
-  evo::StallCounter stall(o.stall_generations, o.stall_tol);
+  sdk::StallCounter stall(o.stall_generations, o.stall_tol);
   for (;;) {
-    if (stall.update(e[evo::best_index(e)])) return tracker.result(stall.reason(), RunStatus::stalled);
+    if (stall.update(e[sdk::best_index(e)])) return tracker.result(stall.reason(), RunStatus::stalled);
 
     // Build every trial from the current generation.
     for (int i = 0; i < n; ++i) {
@@ -85,10 +93,10 @@ OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
           continue;
         }
         double value = x[r1][j] + f * (x[r2][j] - x[r3][j]);
-        if (value < lower[j] || value > upper[j]) {
-          const double bound = value < lower[j] ? lower[j] : upper[j];
-          value = bounce ? x[r1][j] + random.uniform() * (bound - x[r1][j])
-                         : 0.5 * (x[i][j] + bound);
+        if (bounce) {
+          value = sdk::bounce_back(value, x[r1][j], lower[j], upper[j], random);
+        } else if (value < lower[j] || value > upper[j]) {
+          value = 0.5 * (x[i][j] + (value < lower[j] ? lower[j] : upper[j]));  // midpoint to the bound
         }
         u[j] = value;
       }
@@ -97,7 +105,7 @@ OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
     if (tracker.done()) return tracker.exhausted();
     tracker.evaluate_batch(trial, te);  // the trials as one batch
     for (int i = 0; i < n; ++i) {
-      if (!evo::deb_better(e[i], te[i])) {
+      if (!better(e[i], te[i])) {
         std::swap(x[i], trial[i]);
         e[i] = te[i];
         F[i] = trial_F[i];

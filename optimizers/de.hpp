@@ -14,12 +14,12 @@
 //     u = x_r1 + U(0,1) (bound - x_r1) (Price, Storn & Lampinen 2005, "bounce-back");
 //   repair = midpoint: u = (x_i + bound) / 2 (Zhang & Sanderson's JADE).
 // Selection: the trial replaces its target when it is not worse under Deb's feasibility rules
-//   (evo::deb_better); generational (the whole generation's trials are built from the old one).
+//   (sdk::deb_better); generational (the whole generation's trials are built from the old one).
 // Population: `population` = 0 (default) means 10 * dimension clipped to [20, 100]. One
 // evaluation per trial, population per generation (plus population for generation 0).
 // Stops: budget / time limit (Tracker::done()), or optionally no improvement of the best in
-// stall_generations generations (evo::StallCounter; 0, the default, disables it).
-#include "ga.hpp"
+// stall_generations generations (sdk::StallCounter; 0, the default, disables it).
+#include <receptune/sdk.hpp>
 
 namespace receptune {
 
@@ -37,14 +37,17 @@ struct DeOptions {
   double stall_tol = 1e-12;          ///< relative improvement that counts for the stall stop
 
   /// Binds every field to its key and accepted range.
-  void describe(evo::OptionTable& table);
+  void describe(sdk::OptionTable& table);
   /// Population actually used for a problem of this dimension.
   int population_for(int dimension) const;
+  /// Cross-field checks: jDE's F range F_lower + F_upper within (0, 2]; throws Error.
+  void validate() const;
 };
 
-class DifferentialEvolution : public evo::TabledOptimizer<DeOptions> {
+class DifferentialEvolution : public sdk::TabledOptimizer<DeOptions> {
  public:
   std::string name() const override { return "de"; }
+  void validate(const Objective&) const override { options_.validate(); }
   std::string description() const override;
   OptimizationResult minimize(Tracker& tracker) override;
 };

@@ -1,8 +1,7 @@
 #pragma once
 // "ga": the genetic algorithm of the PID/IAE paper and its thesis (method.md section 5, F3/F4),
-// plus the small pieces every population-based optimizer here shares (namespace evo: portable
-// random numbers, Deb's feasibility rules, the option table, the initial population). pso.hpp and
-// de.hpp include this header for those.
+// written, like every built-in optimizer, on the installed optimizer SDK (receptune/sdk.hpp:
+// portable random numbers, option table, starting points, batches).
 //
 // The GA, generation by generation:
 //   generation 0: the framework's detuned seeds (RunOptions::initial_population, method.md
@@ -30,126 +29,12 @@
 //   (c) the evaluation budget or the time limit (the gate refuses past them; a generation may
 //       be cut short).
 // The returned design is the gate's best, as for every optimizer.
-#include <cstdint>
-#include <functional>
-#include <map>
-#include <random>
 #include <string>
-#include <vector>
 
-#include <Eigen/Dense>
-#include <receptune/optimizer.hpp>
-#include <receptune/sdk/random.hpp>
+#include <receptune/sdk.hpp>
 
 namespace receptune {
-namespace evo {
 
-/// Portable random numbers (the SDK's, receptune/sdk/random.hpp).
-using Random = sdk::Random;
-
-/// Upper bound of every size option (populations, swarms, windows): a bigger one is refused
-/// with a one-line error instead of an allocation failure.
-constexpr long kMaxPopulation = 1000000;
-
-/// The project's one ranking rule (optimizer.hpp: feasible, violation, f), under its old name.
-inline bool deb_better(const Evaluation& a, const Evaluation& b) { return better(a, b); }
-
-/// Hyperparameters as text: each optimizer lists its fields once (key, reference, check) and gets
-/// set_option() and options() from the table. Messages name the optimizer, the key and the value.
-class OptionTable {
- public:
-  explicit OptionTable(std::string optimizer) : optimizer_(std::move(optimizer)) {}
-  /// `rule` describes the accepted range in the error message, e.g. "an integer >= 2".
-  void integer(const std::string& key, long& value, std::function<bool(long)> ok,
-               const std::string& rule);
-  void real(const std::string& key, double& value, std::function<bool(double)> ok,
-            const std::string& rule);
-  void choice(const std::string& key, std::string& value, std::vector<std::string> choices);
-  void set(const std::string& key, const std::string& text) const;
-  std::map<std::string, std::string> values() const;
-
- private:
-  template <class T>
-  void number(const std::string& key, T& value, std::function<bool(T)> ok,
-              const std::string& rule);
-  struct Entry {
-    std::string key;
-    std::function<void(const std::string&)> set;
-    std::function<std::string()> get;
-  };
-  [[noreturn]] void bad_value(const std::string& key, const std::string& text,
-                              const std::string& rule) const;
-  std::string optimizer_;
-  std::vector<Entry> entries_;
-};
-
-/// tracker.evaluate(x) (the gate guarantees finite fields; kept for the optimizers' call sites).
-inline Evaluation evaluate(Tracker& tracker, const Eigen::VectorXd& x) { return tracker.evaluate(x); }
-
-/// An optimizer whose hyperparameters live in an `Options` struct with a member
-/// `void describe(OptionTable&)` listing every field: set_option() and options() come from it.
-template <class Options>
-class TabledOptimizer : public Optimizer {
- public:
-  void set_option(const std::string& key, const std::string& value) override {
-    OptionTable table(name());
-    options_.describe(table);
-    table.set(key, value);
-  }
-  std::map<std::string, std::string> options() const override {
-    Options copy = options_;  // describe() binds references; the listing only reads them
-    OptionTable table(name());
-    copy.describe(table);
-    return table.values();
-  }
-  const Options& settings() const { return options_; }
-
- protected:
-  Options options_;
-};
-
-/// `count` starting points: the RunOptions::initial_population points first (clipped into the
-/// box; extra ones beyond `count` are ignored), then uniform draws in the box. Throws Error for a
-/// seed of the wrong dimension.
-std::vector<Eigen::VectorXd> initial_points(const Tracker& tracker, Random& random, int count,
-                                            const std::string& optimizer);
-
-/// Shortest faithful text of a number ("%.15g"), for option listings and messages.
-std::string format_number(double v);
-
-/// Fills x with initial_points() and e with their evaluations; false when the tracker ran out
-/// first (the caller then returns tracker.exhausted()).
-bool evaluate_initial(Tracker& tracker, Random& random, int count, const std::string& optimizer,
-                      std::vector<Eigen::VectorXd>& x, std::vector<Evaluation>& e);
-
-/// Index of the best of `e` under Deb's rules (the first of equals).
-int best_index(const std::vector<Evaluation>& e);
-
-/// "evaluation budget exhausted" or "time limit reached", whichever made tracker.done() true.
-inline std::string exhausted_reason(const Tracker& tracker) {
-  return tracker.evaluations() >= tracker.options().budget ? "evaluation budget exhausted" : "time limit reached";
-}
-
-/// Optional stop of pso/de: no improvement of the best (Deb's rules, by more than
-/// tol * (1 + |value|) in fitness, or in violation while infeasible) in `generations` successive
-/// generations. generations = 0 disables it.
-class StallCounter {
- public:
-  StallCounter(long generations, double tol) : generations_(generations), tol_(tol) {}
-  /// Feed the best of the generation just finished; true when the run should stop.
-  bool update(const Evaluation& best);
-  /// The stop reason, "no improvement in N generations".
-  std::string reason() const;
-
- private:
-  long generations_;
-  double tol_;
-  bool has_reference_ = false;
-  Evaluation reference_;
-  long stalled_ = 0;
-};
-
-}  // namespace evo
 
 /// The GA's hyperparameters, defaults as the papers' GA (population 100, >= 20 generations,
 /// h <= 1e-5, variance of the last 10 bests < 1e-7); elite_count 5 and crossover_rate 0.8 are
@@ -172,12 +57,12 @@ struct GaOptions {
   double variance_tol = 1e-7;            ///< stop (b); 0 disables it
 
   /// Binds every field to its key and accepted range.
-  void describe(evo::OptionTable& table);
+  void describe(sdk::OptionTable& table);
   /// Cross-field checks (elite_count < population, tournament_size <= population); throws Error.
   void validate() const;
 };
 
-class GeneticAlgorithm : public evo::TabledOptimizer<GaOptions> {
+class GeneticAlgorithm : public sdk::TabledOptimizer<GaOptions> {
  public:
   std::string name() const override { return "ga"; }
   std::string description() const override;

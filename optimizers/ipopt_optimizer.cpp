@@ -205,7 +205,7 @@ std::mutex& ipopt_mutex() {
 
 }  // namespace
 
-void IpoptOptions::describe(evo::OptionTable& t) {
+void IpoptOptions::describe(sdk::OptionTable& t) {
   IpoptOptions& o = *this;
   t.real("tol", o.tol, [](double v) { return v > 0.0; }, "a number > 0");
   t.integer("max_iter", o.max_iter, [](long v) { return v >= 1 && v <= 1000000000L; },
@@ -261,37 +261,23 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
   journal->SetPrintLevel(Ipopt::J_NLP, Ipopt::J_WARNING);
   app->Jnlst()->AddJournal(Ipopt::GetRawPtr(journal));
 
-  StartPoints starts(tracker, tracker.options().seed, "ipopt");
-  std::string last = "not started";
-  RunStatus run_status = RunStatus::finished;
-  for (;;) {
-    if (tracker.done()) {
-      last = evo::exhausted_reason(tracker);
-      run_status = tracker.exhausted().status;
-      break;
-    }
-    const long started = starts.used();
-    if (started > 0 && o.restarts >= 0 && started > o.restarts) break;
+  sdk::StartPoints starts(tracker, tracker.options().seed, "ipopt");
+  sdk::Restarts restarts(o.restarts);
+  const RunStatus run_status = restarts.run(tracker, [&](long started) {
     if (started == 1) options->SetStringValue("derivative_test", "none");  // first start only
     Ipopt::SmartPtr<TrackedNlp> nlp = new TrackedNlp(tracker, starts.next(), m, o.constraint_margin);
-    const long before = tracker.evaluations();
     const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
     if (nlp->error()) std::rethrow_exception(nlp->error());
     if (status == Ipopt::Invalid_Option || status == Ipopt::Invalid_Problem_Definition ||
         status == Ipopt::Insufficient_Memory || status == Ipopt::Internal_Error ||
         status == Ipopt::Unrecoverable_Exception || status == Ipopt::NonIpopt_Exception_Thrown)
       throw Error("ipopt: " + status_text(status));
-    const bool cut = nlp->stopped() || status == Ipopt::User_Requested_Stop;
-    last = cut ? evo::exhausted_reason(tracker) : status_text(status);
-    run_status = cut ? tracker.exhausted().status
-                 : (status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level)
-                     ? RunStatus::converged
-                     : RunStatus::finished;
-    if (!cut) starts.finished(last);
     if (started == 0 && o.derivative_test != "none") derivative_errors_ = checker_errors(journal->text());
-    if (tracker.evaluations() == before) break;  // a start that evaluates nothing: no progress
-  }
-  std::string reason = "ipopt, " + starts.summary() + ": " + last;
+    const bool solved = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
+    return sdk::StartOutcome{status_text(status), solved ? RunStatus::converged : RunStatus::finished,
+                             nlp->stopped() || status == Ipopt::User_Requested_Stop};
+  });
+  std::string reason = "ipopt, " + restarts.summary() + ": " + restarts.last();
   if (o.derivative_test != "none")
     reason += derivative_errors_ < 0 ? ", derivative checker did not report"
                                      : ", derivative checker: " +

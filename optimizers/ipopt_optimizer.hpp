@@ -29,7 +29,7 @@
 // Deterministic for a seed: Ipopt and MUMPS are deterministic, the start points are seeded.
 #include <string>
 
-#include "nlopt_optimizer.hpp"  // StartPoints, evo::OptionTable
+#include <receptune/sdk.hpp>
 
 namespace receptune {
 
@@ -46,10 +46,10 @@ struct IpoptOptions {
   double derivative_test_tol = 1e-4;  ///< relative error that the checker reports
 
   /// Binds every field to its key and accepted range (set_option() and options() use it).
-  void describe(evo::OptionTable& table);
+  void describe(sdk::OptionTable& table);
 };
 
-class IpoptOptimizer : public evo::TabledOptimizer<IpoptOptions> {
+class IpoptOptimizer : public sdk::TabledOptimizer<IpoptOptions> {
  public:
   std::string name() const override { return "ipopt"; }
   std::string description() const override;

@@ -16,31 +16,6 @@
 
 namespace receptune {
 
-// ---------------------------------------------------------------- StartPoints
-
-StartPoints::StartPoints(const Tracker& tracker, std::uint64_t seed, const std::string& optimizer)
-    : tracker_(tracker), random_(seed) {
-  const int seeds = static_cast<int>(tracker.options().initial_population.size());
-  seeds_ = evo::initial_points(tracker, random_, seeds, optimizer);  // checked and clipped
-}
-
-Eigen::VectorXd StartPoints::next() {
-  const long k = used_++;
-  if (k < static_cast<long>(seeds_.size())) return seeds_[k];
-  Eigen::VectorXd x(tracker_.dimension());
-  for (int j = 0; j < x.size(); ++j) x[j] = random_.uniform(tracker_.lower()[j], tracker_.upper()[j]);
-  return x;
-}
-
-std::string StartPoints::summary() const {
-  std::string text = std::to_string(used_) + (used_ == 1 ? " start" : " starts");
-  if (used_ < 2 || outcomes_.empty()) return text;
-  std::string list;
-  for (const auto& [outcome, count] : outcomes_)
-    list += (list.empty() ? "" : ", ") + outcome + " " + std::to_string(count);
-  return text + " (" + list + ")";
-}
-
 namespace {
 
 // ---------------------------------------------------------------- algorithm names
@@ -329,13 +304,13 @@ std::mutex& global_rng_mutex() {
 
 }  // namespace
 
-void NloptOptions::describe(evo::OptionTable& t) {
+void NloptOptions::describe(sdk::OptionTable& t) {
   NloptOptions& o = *this;
   const auto nonnegative = [](double v) { return v >= 0.0; };
   t.choice("constraints", o.constraints, {"auto", "native", "penalty"});
   t.integer("restarts", o.restarts, [](long v) { return v >= -1; },
             "an integer >= 0, or -1 (restart while the budget lasts)");
-  t.integer("population", o.population, [](long v) { return v >= 0 && v <= evo::kMaxPopulation; },
+  t.integer("population", o.population, [](long v) { return v >= 0 && v <= sdk::kMaxPopulation; },
             "an integer in [0, 1000000] (0: NLopt's default)");
   t.real("xtol_rel", o.xtol_rel, nonnegative, "a number >= 0");
   t.real("ftol_rel", o.ftol_rel, nonnegative, "a number >= 0");
@@ -427,20 +402,13 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
   if (!rng_is_thread_local()) lock.lock();
   nlopt_srand(static_cast<unsigned long>(tracker.options().seed));
 
-  StartPoints starts(tracker, tracker.options().seed, "nlopt");
+  // Multi-start for local algorithms (the seeds first, then points drawn from the run's seed).
+  sdk::StartPoints starts(tracker, tracker.options().seed, "nlopt");
+  sdk::Restarts restarts(plan.local_search ? o.restarts : 0);
   std::string label = plan.name + (plan.has_local ? "/" + plan.local_name : std::string()) + ", " +
                       (plan.handling == "none" ? std::string("no constraints")
                                                : plan.handling + " constraints");
-  std::string last = "not started";
-  RunStatus status = RunStatus::finished;
-  for (;;) {
-    if (tracker.done()) {
-      last = evo::exhausted_reason(tracker);
-      status = tracker.exhausted().status;
-      break;
-    }
-    const long started = starts.used();
-    if (started > 0 && (!plan.local_search || (o.restarts >= 0 && started > o.restarts))) break;
+  const RunStatus status = restarts.run(tracker, [&](long) {
     Eigen::VectorXd x = starts.next();
     callbacks.cached = false;
     // NLopt's own count includes repeated points, which the cache answers without an evaluation
@@ -448,7 +416,6 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
     // tests), so NLopt's maxeval would end them early: the Tracker's budget is the real stop
     // (force_stop), and the factor 10 only bounds a run that asks nothing but repeats.
     nlopt_set_maxeval(opt.get(), static_cast<int>(std::min<long>(10 * tracker.remaining(), INT_MAX)));
-    const long before = tracker.evaluations();
     double f = 0.0;
     const nlopt_result r = nlopt_optimize(opt.get(), x.data(), &f);
     if (callbacks.error) std::rethrow_exception(callbacks.error);
@@ -456,15 +423,12 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
       const char* message = nlopt_get_errmsg(opt.get());
       throw Error("nlopt " + plan.name + ": " + (message ? message : nlopt_result_to_string(r)));
     }
-    last = r == NLOPT_FORCED_STOP ? evo::exhausted_reason(tracker) : nlopt_result_to_string(r);
-    status = r == NLOPT_FORCED_STOP ? tracker.exhausted().status
-             : (r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED || r == NLOPT_SUCCESS || r == NLOPT_STOPVAL_REACHED)
-                 ? RunStatus::converged
-                 : RunStatus::finished;
-    if (r != NLOPT_FORCED_STOP) starts.finished(last);
-    if (tracker.evaluations() == before) break;  // a start that evaluates nothing: no progress
-  }
-  return tracker.result(label + ", " + starts.summary() + ": " + last, status);
+    const bool converged =
+        r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED || r == NLOPT_SUCCESS || r == NLOPT_STOPVAL_REACHED;
+    return sdk::StartOutcome{nlopt_result_to_string(r), converged ? RunStatus::converged : RunStatus::finished,
+                             r == NLOPT_FORCED_STOP};
+  });
+  return tracker.result(label + ", " + restarts.summary() + ": " + restarts.last(), status);
 }
 
 RECEPTUNE_REGISTER_OPTIMIZER(NloptOptimizer, "nlopt",

@@ -44,7 +44,7 @@
 #include <map>
 #include <string>
 
-#include "ga.hpp"  // evo::OptionTable and the shared optimizer helpers
+#include <receptune/sdk.hpp>
 
 namespace receptune {
 
@@ -63,32 +63,10 @@ struct NloptOptions {
   double penalty = 1e6;                  ///< weight of the quadratic penalty (gradient, penalty)
 
   /// Binds every field to its key and accepted range (set_option() and options() use it).
-  void describe(evo::OptionTable& table);
+  void describe(sdk::OptionTable& table);
 };
 
-/// Multi-start points for the local solvers (nlopt, ipopt): RunOptions::initial_population first
-/// (clipped into the box), then uniform points of the box drawn from the run's seed (so that
-/// two seeds start from two different points even without an initial population).
-/// Also tallies how the starts ended, for the stop reason.
-class StartPoints {
- public:
-  StartPoints(const Tracker& tracker, std::uint64_t seed, const std::string& optimizer);
-  Eigen::VectorXd next();
-  long used() const { return used_; }
-  /// Records how a start that ran to its own end (not cut by the budget) finished.
-  void finished(const std::string& outcome) { ++outcomes_[outcome]; }
-  /// "1 start" or "12 starts (XTOL_REACHED 9, FTOL_REACHED 2)".
-  std::string summary() const;
-
- private:
-  const Tracker& tracker_;
-  std::vector<Eigen::VectorXd> seeds_;
-  evo::Random random_;
-  long used_ = 0;
-  std::map<std::string, long> outcomes_;
-};
-
-class NloptOptimizer : public evo::TabledOptimizer<NloptOptions> {
+class NloptOptimizer : public sdk::TabledOptimizer<NloptOptions> {
  public:
   std::string name() const override { return "nlopt"; }
   std::string description() const override;

@@ -115,7 +115,7 @@ void PagmoOptions::validate() const {
 }
 
 
-void PagmoOptions::describe(evo::OptionTable& t) {
+void PagmoOptions::describe(sdk::OptionTable& t) {
   PagmoOptions& o = *this;
   const auto unit = [](double v) { return v >= 0.0 && v <= 1.0; };
   t.choice("algorithm", o.algorithm, kAlgorithms);
@@ -156,23 +156,20 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
   TrackedProblem bridge;
   bridge.tracker = &tracker;
   const pagmo::problem problem(bridge);
-  std::string label = "pagmo " + o.algorithm;
-  std::string last = "not started";
-  long runs = 0;
+  sdk::Restarts restarts(o.restarts);
+  RunStatus status = RunStatus::finished;
+  bool cut = false;
   try {
-    for (;;) {
-      if (tracker.done()) throw StopRequest{tracker.exhausted().status};
-      if (runs > 0 && o.restarts >= 0 && runs > o.restarts) break;
-      ++runs;
+    status = restarts.run(tracker, [&](long run) {
       // 32-bit seeds for pagmo, different for every restart.
-      const std::uint64_t mixed = seed + 0x9E3779B97F4A7C15ULL * static_cast<std::uint64_t>(runs - 1);
+      const std::uint64_t mixed = seed + 0x9E3779B97F4A7C15ULL * static_cast<std::uint64_t>(run);
       const unsigned run_seed = static_cast<unsigned>(mixed ^ (mixed >> 32));
       // The initial population: drawn as pagmo would, evaluated as one batch of the gate.
       pagmo::population population(problem, 0u, run_seed);
       pagmo::vector_double dvs;
       dvs.reserve(static_cast<std::size_t>(pop_size) * static_cast<std::size_t>(tracker.dimension()));
       for (int i = 0; i < pop_size; ++i) {
-        if (runs == 1 && i < static_cast<int>(seeds.size())) {
+        if (run == 0 && i < static_cast<int>(seeds.size())) {
           const Eigen::VectorXd x = tracker.clip(seeds[i]);
           dvs.insert(dvs.end(), x.data(), x.data() + x.size());
         } else {
@@ -190,20 +187,19 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
       const long generations = (tracker.remaining() + pop_size - 1) / pop_size;
       pagmo::algorithm algorithm =
           make_algorithm(o, static_cast<unsigned>(std::min<long>(generations, UINT_MAX)), run_seed, pop_size);
-      const long before = tracker.evaluations();
       try {
         algorithm.evolve(population);
       } catch (const std::invalid_argument& e) {
         throw Error("pagmo " + o.algorithm + ": " + e.what());
       }
-      last = tracker.done() ? evo::exhausted_reason(tracker) : "converged (pagmo's ftol / xtol)";
-      if (tracker.evaluations() == before) break;  // nothing evaluated: no progress
-    }
-  } catch (const StopRequest&) {  // from the gate, through pagmo
-    last = evo::exhausted_reason(tracker);
+      return sdk::StartOutcome{"converged (pagmo's ftol / xtol)", RunStatus::converged, tracker.done()};
+    });
+  } catch (const StopRequest& stop) {  // from the gate, through pagmo
+    status = stop.status;
+    cut = true;
   }
-  return tracker.result(label + ", " + std::to_string(runs) + (runs == 1 ? " run: " : " runs: ") + last,
-                        tracker.done() ? tracker.exhausted().status : RunStatus::converged);
+  const std::string last = cut ? sdk::exhausted_reason(tracker) : restarts.last();
+  return tracker.result("pagmo " + o.algorithm + ", " + restarts.summary() + ": " + last, status);
 }
 
 RECEPTUNE_REGISTER_OPTIMIZER(PagmoOptimizer, "pagmo",

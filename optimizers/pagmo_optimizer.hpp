@@ -27,7 +27,7 @@
 //   population and the algorithm, so a seed gives the same result.
 #include <string>
 
-#include "ga.hpp"  // evo::OptionTable and the shared optimizer helpers
+#include <receptune/sdk.hpp>
 
 namespace receptune {
 
@@ -46,12 +46,12 @@ struct PagmoOptions {
   double sigma0 = 0.5;      ///< cmaes initial step (fraction of the box)
 
   /// Binds every field to its key and accepted range (set_option() and options() use it).
-  void describe(evo::OptionTable& table);
+  void describe(sdk::OptionTable& table);
   /// Cross-field checks (variant against algorithm); throws Error.
   void validate() const;
 };
 
-class PagmoOptimizer : public evo::TabledOptimizer<PagmoOptions> {
+class PagmoOptimizer : public sdk::TabledOptimizer<PagmoOptions> {
  public:
   std::string name() const override { return "pagmo"; }
   std::string description() const override;

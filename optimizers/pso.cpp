@@ -8,13 +8,13 @@
 
 namespace receptune {
 
-void PsoOptions::describe(evo::OptionTable& t) {
+void PsoOptions::describe(sdk::OptionTable& t) {
   PsoOptions& o = *this;
   const auto positive = [](double v) { return v > 0.0; };
-  t.integer("swarm_size", o.swarm_size, [](long v) { return v >= 2 && v <= evo::kMaxPopulation; },
+  t.integer("swarm_size", o.swarm_size, [](long v) { return v >= 2 && v <= sdk::kMaxPopulation; },
             "an integer in [2, 1000000]");
   t.choice("topology", o.topology, {"gbest", "lbest"});
-  t.integer("neighbours", o.neighbours, [](long v) { return v >= 1 && v <= evo::kMaxPopulation; },
+  t.integer("neighbours", o.neighbours, [](long v) { return v >= 1 && v <= sdk::kMaxPopulation; },
             "an integer in [1, 1000000]");
   t.real("chi", o.chi, [](double v) { return v > 0.0 && v <= 1.0; }, "a number in (0, 1]");
   t.real("c1", o.c1, positive, "a number > 0");
@@ -44,7 +44,7 @@ std::string ParticleSwarm::description() const { return kDescription; }
 OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
   const PsoOptions& o = options_;
   o.validate();
-  evo::Random random(tracker.options().seed);
+  sdk::Random random(tracker.options().seed);
   const int n = static_cast<int>(o.swarm_size);
   const int dim = tracker.dimension();
   const Eigen::VectorXd& lower = tracker.lower();
@@ -53,7 +53,7 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
 
   std::vector<Eigen::VectorXd> x;  // positions
   std::vector<Evaluation> pe;      // evaluations of the personal bests
-  if (!evo::evaluate_initial(tracker, random, n, "pso", x, pe))
+  if (!sdk::evaluate_initial(tracker, random, n, "pso", x, pe))
     return tracker.exhausted();
   std::vector<Eigen::VectorXd> p = x;  // personal bests
   std::vector<Eigen::VectorXd> v(n, Eigen::VectorXd(dim));
@@ -62,10 +62,10 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
 
   std::vector<Evaluation> xe(n);  // evaluations of the current positions
   std::vector<int> guide(n);  // index of the neighbourhood best of each particle
-  evo::StallCounter stall(o.stall_generations, o.stall_tol);
+  sdk::StallCounter stall(o.stall_generations, o.stall_tol);
   for (;;) {
     // Neighbourhood bests from the personal bests (gbest: one for everybody).
-    const int global = evo::best_index(pe);
+    const int global = sdk::best_index(pe);
     if (stall.update(pe[global])) return tracker.result(stall.reason(), RunStatus::stalled);
     for (int i = 0; i < n; ++i) {
       if (o.topology == "gbest") {
@@ -75,7 +75,7 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
       int best = i;
       for (long k = -o.neighbours; k <= o.neighbours; ++k) {
         const int m = static_cast<int>(((i + k) % n + n) % n);
-        if (evo::deb_better(pe[m], pe[best])) best = m;
+        if (better(pe[m], pe[best])) best = m;
       }
       guide[i] = best;
     }
@@ -100,7 +100,7 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
     tracker.evaluate_batch(x, xe);  // the swarm as one batch
     for (int i = 0; i < n; ++i) {
       const Evaluation& e = xe[i];
-      if (!evo::deb_better(pe[i], e)) {
+      if (!better(pe[i], e)) {
         pe[i] = e;
         p[i] = x[i];
       }

@@ -12,12 +12,12 @@
 // with constriction; 0 disables clamping). A particle leaving the box is put back on the bound
 // and that velocity component is zeroed ("absorbing walls"). Initial velocities (U(lower, upper)
 // - x) / 2 as in SPSO 2007. Personal and neighbourhood bests follow Deb's feasibility rules
-// (evo::deb_better), a new position replacing the personal best when it is not worse.
+// (sdk::deb_better), a new position replacing the personal best when it is not worse.
 // The swarm moves synchronously: all particles move, then all are evaluated, then the bests are
 // updated; every position evaluated counts one evaluation, swarm_size per iteration.
 // Stops: budget / time limit (Tracker::done()), or optionally no improvement of the best in
-// stall_generations iterations (evo::StallCounter; 0, the default, disables it).
-#include "ga.hpp"
+// stall_generations iterations (sdk::StallCounter; 0, the default, disables it).
+#include <receptune/sdk.hpp>
 
 namespace receptune {
 
@@ -33,12 +33,12 @@ struct PsoOptions {
   double stall_tol = 1e-12;        ///< relative improvement that counts for the stall stop
 
   /// Binds every field to its key and accepted range.
-  void describe(evo::OptionTable& table);
+  void describe(sdk::OptionTable& table);
   /// Cross-field checks (ring neighbourhood fits in the swarm); throws Error.
   void validate() const;
 };
 
-class ParticleSwarm : public evo::TabledOptimizer<PsoOptions> {
+class ParticleSwarm : public sdk::TabledOptimizer<PsoOptions> {
  public:
   std::string name() const override { return "pso"; }
   std::string description() const override;

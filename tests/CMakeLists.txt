@@ -19,3 +19,22 @@ endforeach()
 add_test(NAME hostile_inputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hostile/run_hostile.sh $<TARGET_FILE:receptune> ${PROJECT_SOURCE_DIR})
 set_tests_properties(hostile_inputs PROPERTIES TIMEOUT 300)
+
+# Plugins built in the tree for the tests: the examples of plugins/examples (so that the
+# registry-driven conformance suite covers them) and a hostile optimizer (test_hostile_optimizer).
+include(${PROJECT_SOURCE_DIR}/cmake/receptunePlugin.cmake)
+set(RECEPTUNE_TEST_PLUGIN_DIR ${CMAKE_CURRENT_BINARY_DIR}/plugins)
+foreach(plugin one_plus_one_es pidf)
+  receptune_add_plugin(example_${plugin} SOURCES ${PROJECT_SOURCE_DIR}/plugins/examples/${plugin}.cpp)
+  set_target_properties(example_${plugin} PROPERTIES OUTPUT_NAME ${plugin}
+                        LIBRARY_OUTPUT_DIRECTORY ${RECEPTUNE_TEST_PLUGIN_DIR}/examples)
+endforeach()
+receptune_add_plugin(plugin_hostile_optimizer SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/plugins/hostile_optimizer.cpp)
+set_target_properties(plugin_hostile_optimizer PROPERTIES OUTPUT_NAME hostile_optimizer
+                      LIBRARY_OUTPUT_DIRECTORY ${RECEPTUNE_TEST_PLUGIN_DIR})
+foreach(src ${RECEPTUNE_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_dependencies(${name} example_one_plus_one_es example_pidf plugin_hostile_optimizer)
+  target_compile_definitions(${name} PRIVATE RECEPTUNE_EXAMPLE_PLUGIN_DIR="${RECEPTUNE_TEST_PLUGIN_DIR}/examples"
+                             RECEPTUNE_TEST_PLUGIN_DIR="${RECEPTUNE_TEST_PLUGIN_DIR}")
+endforeach()

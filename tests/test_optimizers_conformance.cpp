@@ -1,15 +1,18 @@
 // Conformance of every optimizer configuration with the gate's contract (optimizer.hpp). The
 // configurations come from the registry (every registered optimizer with its defaults) and from
-// the optimizer variants of benchmarks/suites/papers.toml, so a new optimizer or a new suite
-// variant gets these tests without editing any list here. Small toys and budgets keep it fast.
+// the optimizer variants of benchmarks/suites/papers.toml, plus the example plugins of
+// plugins/examples (built in the tree), so a new optimizer, example plugin or suite variant gets
+// these tests without editing any list here. Small toys and budgets keep it fast.
 // Checked for each: the budget is never exceeded (counted by the objective itself, independently
 // of the gate), the same seed gives the same run, two seeds give two runs, no point outside the
 // box reaches the objective, and an objective that throws (a std::exception or an int) or
 // returns NaN ends the run cleanly with the best point kept.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <set>
@@ -19,6 +22,7 @@
 
 #include <receptune/bench/suite.hpp>
 #include <receptune/optimizer.hpp>
+#include <receptune/plugin_loader.hpp>
 #include <receptune/registry.hpp>
 
 namespace receptune {
@@ -87,7 +91,22 @@ struct Config {
   std::vector<std::pair<std::string, std::string>> options;
 };
 
+/// The example plugins (plugins/examples, built in the tree) join the registry first, so that
+/// they are checked like the built-ins.
+void load_example_plugins() {
+  static const bool loaded = [] {
+    std::vector<std::string> files;
+    for (const auto& f : std::filesystem::directory_iterator(RECEPTUNE_EXAMPLE_PLUGIN_DIR))
+      if (f.path().extension() == ".so") files.push_back(f.path().string());
+    std::sort(files.begin(), files.end());
+    for (const std::string& f : files) load_plugin(f);
+    return !files.empty();
+  }();
+  if (!loaded) throw Error("no example plugin in " RECEPTUNE_EXAMPLE_PLUGIN_DIR);
+}
+
 std::vector<Config> configurations() {
+  load_example_plugins();
   std::vector<Config> out;
   std::set<std::string> seen;
   auto add = [&](Config c) {

@@ -9,6 +9,7 @@
 #include <receptune/matrix_plant.hpp>
 #include <receptune/roots.hpp>
 #include <receptune/sdk/random.hpp>
+#include <receptune/sdk/sampling.hpp>
 
 #include "interval_search.hpp"
 
@@ -264,12 +265,8 @@ void DesignObjective::init_band_top() {
     least = min_modulus_over_box(phi_top_, lower_, upper_);
     how = "the smallest over the box";
   } else {
-    const int p = dimension();
     for (long i = 0; i <= 256 && least > kCertifiableTopGain; ++i) {
-      Eigen::VectorXd x(p);
-      for (int k = 0; k < p; ++k)
-        x[k] = i == 0 ? 0.5 * (lower_[k] + upper_[k])
-                      : lower_[k] + detail::van_der_corput(i, detail::halton_base(k)) * (upper_[k] - lower_[k]);
+      const Eigen::VectorXd x = i == 0 ? Eigen::VectorXd(0.5 * (lower_ + upper_)) : sdk::halton_point(i, lower_, upper_);
       least = std::min(least, std::abs(loop_->L(s, x)));
     }
     how = "the smallest at 257 sampled points of the box";
@@ -481,7 +478,7 @@ double DesignObjective::smooth_noise_at(const Eigen::VectorXd& x, LoopGrid::Work
 
 int DesignObjective::constraint_count() const {
   const int hf = loop_->controller().neutral() ? 1 : 0;
-  const int extra = hf + o_.practical_count() + (band_top_ > 0.0 ? 1 : 0);
+  const int extra = hf + o_.practical_count();
   switch (o_.kind) {
     case FormulationKind::F1:
     case FormulationKind::F2:
@@ -679,21 +676,6 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
       }
     set(*o_.min_damping - z0, gz);
   }
-  // ---- measured data: the band-top rule (c_3 of the problem view), smooth and signed ----
-  if (band_top_ > 0.0) {
-    const double bound = kCertifiableTopGain * (1.0 - o_.ms_safety);
-    Eigen::VectorXd gt = Eigen::VectorXd::Zero(p);
-    if (grid_->linear()) {
-      // |L_top| = |phi_top^T theta|, d|L_top|/dtheta_k = Re(conj(L_top) phi_top,k) / |L_top|.
-      const cplx Lt = phi_top_.transpose() * x.cast<cplx>();
-      const double m = std::abs(Lt);
-      if (m > 0)
-        for (int k = 0; k < p; ++k) gt[k] = (std::conj(Lt) * phi_top_[k]).real() / m / kCertifiableTopGain;
-      set((m - bound) / kCertifiableTopGain, gt);
-    } else {  // no regressor: the differences above differentiate it
-      set((std::abs(loop_->L(cplx(0.0, band_top_), x)) - bound) / kCertifiableTopGain, gt);
-    }
-  }
   if (grad_f) *grad_f = g;
   last_ = e;
   figures_ = figures_x;
@@ -773,12 +755,7 @@ std::vector<Eigen::VectorXd> detuned_population(Tracker& gate, const Eigen::Vect
     for (int k = 0; k < p; ++k) shift[k] = random.uniform();
   for (long i = 1; static_cast<int>(pop.size()) < count && i <= 40L * count && gate.evaluations() < cap && !gate.done();
        ++i) {
-    Eigen::VectorXd x(p);
-    for (int k = 0; k < p; ++k) {
-      double u = detail::van_der_corput(i, detail::halton_base(k)) + shift[k];
-      u -= std::floor(u);
-      x[k] = lo[k] + u * (hi[k] - lo[k]);
-    }
+    const Eigen::VectorXd x = sdk::halton_point(i, lo, hi, shift);
     if (stable(x)) pop.push_back(x);
   }
   return pop;

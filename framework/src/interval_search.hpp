@@ -38,21 +38,4 @@ double golden_section_min(F&& f, double a, double b) {
   return std::min(f1, f2);
 }
 
-/// Element `index` (>= 1) of the van der Corput sequence in `base`: the k-th coordinate of a
-/// Halton point uses the k-th prime. Deterministic, low-discrepancy coverage of [0, 1).
-inline double van_der_corput(long index, int base) {
-  double f = 1.0, r = 0.0;
-  for (long n = index; n > 0; n /= base) {
-    f /= base;
-    r += f * static_cast<double>(n % base);
-  }
-  return r;
-}
-
-/// The first 20 primes: Halton bases for up to 20 coordinates (cycled beyond).
-inline int halton_base(int coordinate) {
-  static const int primes[] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71};
-  return primes[coordinate % 20];
-}
-
 }  // namespace receptune::detail

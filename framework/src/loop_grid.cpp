@@ -5,6 +5,7 @@
 #include <limits>
 
 #include <receptune/error.hpp>
+#include <receptune/sdk/sampling.hpp>
 
 #include "interval_search.hpp"
 
@@ -74,10 +75,7 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
   if (!linear_) {
     probes_theta.push_back(0.5 * (o.lower + o.upper));
     for (int i = 1; i <= 4; ++i) {
-      Eigen::VectorXd t(p_);
-      for (int k = 0; k < p_; ++k)
-        t[k] = o.lower[k] + detail::van_der_corput(i, detail::halton_base(k)) * (o.upper[k] - o.lower[k]);
-      probes_theta.push_back(t);
+      probes_theta.push_back(sdk::halton_point(i, o.lower, o.upper));
     }
     for (auto& t : probes_theta) L.controller().validate(t);
   }

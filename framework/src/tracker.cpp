@@ -84,8 +84,13 @@ bool Tracker::done() const {
 }
 
 void Tracker::refuse_if_done(long needed) const {
-  if (evaluations_ + needed > options_.budget) throw StopRequest{RunStatus::budget_exhausted};
-  if (options_.time_limit_s > 0.0 && elapsed() >= options_.time_limit_s) throw StopRequest{RunStatus::time_limit};
+  const bool budget = evaluations_ + needed > options_.budget;
+  const bool time = !budget && options_.time_limit_s > 0.0 && elapsed() >= options_.time_limit_s;
+  if (!budget && !time) return;
+  if (++refusals_ > kMaxRefusals)
+    throw OptimizerFault("ignored the gate's stop: it asked for " + std::to_string(refusals_ - 1) +
+                         " more evaluations after the " + (budget ? "budget" : "time limit") + " refused one");
+  throw StopRequest{budget ? RunStatus::budget_exhausted : RunStatus::time_limit};
 }
 
 Eigen::VectorXd Tracker::clip(const Eigen::VectorXd& x) const {
@@ -136,49 +141,13 @@ void Tracker::record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluati
     best_fitness_ = fx;
     history_.emplace_back(evaluations_, e.fitness);
   }
-  if (options_.progress) report_progress();
-}
-
-void Tracker::report_progress() const {
-  const auto now = std::chrono::steady_clock::now();
-  const bool last = done();
-  if (!last && std::chrono::duration<double>(now - last_progress_).count() < options_.progress_interval_s) return;
-  last_progress_ = now;
-  Progress p;
-  p.evaluations = evaluations_;
-  p.budget = options_.budget;
-  p.elapsed_s = elapsed();
-  if (evaluations_ > 0) {
-    p.eta_s = p.elapsed_s / static_cast<double>(evaluations_) * static_cast<double>(std::max(0L, remaining()));
-    if (options_.time_limit_s > 0.0) p.eta_s = std::min(p.eta_s, std::max(0.0, options_.time_limit_s - p.elapsed_s));
+  if (options_.progress) {
+    auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_progress_).count() > 0.1 || evaluations_ == options_.budget) {
+      last_progress_ = now;
+      options_.progress(Progress{evaluations_, options_.budget, elapsed(), best_.fitness, best_.feasible()});
+    }
   }
-  p.best_fitness = best_.fitness;
-  p.best_feasible = has_best_ && best_.feasible();
-  p.best_f = best_.f;
-  p.best_violation = best_.violation;
-  p.final = last;
-  options_.progress(p);
-}
-
-std::string progress_line(const Progress& p) {
-  std::ostringstream os;
-  os << "evaluations " << p.evaluations << "/" << p.budget;
-  if (p.budget > 0) os << " (" << (100 * p.evaluations) / p.budget << " %)";
-  char buf[64];
-  if (p.best_feasible) {
-    std::snprintf(buf, sizeof buf, "%.6g", p.best_f);
-    os << ", best feasible f " << buf;
-  } else if (p.evaluations > 0) {
-    std::snprintf(buf, sizeof buf, "%.3g", p.best_violation);
-    os << ", no feasible point yet (least violation " << buf << ")";
-  }
-  std::snprintf(buf, sizeof buf, "%.1f", p.elapsed_s);
-  os << ", elapsed " << buf << " s";
-  if (p.eta_s >= 0.0) {
-    std::snprintf(buf, sizeof buf, "%.1f", p.eta_s);
-    os << ", ETA " << buf << " s";
-  }
-  return os.str();
 }
 
 std::string Tracker::compute(Objective& objective, const Eigen::VectorXd& y, Fitness& fx) const {
@@ -383,7 +352,7 @@ OptimizationResult run_optimizer(Optimizer& optimizer, Tracker& tracker) {
   OptimizationResult r;
   try {
     r = optimizer.minimize(tracker);
-    if (r.best.size() != tracker.dimension() && tracker.has_best()) {
+    if (r.best.size() != tracker.dimension() && (tracker.has_best() || r.best.size() != 0)) {
       failure = who + " returned a best point with " + std::to_string(r.best.size()) + " coordinates (the problem has " +
                 std::to_string(tracker.dimension()) + ")";
     } else if (r.best.size() == tracker.dimension() &&
@@ -405,10 +374,9 @@ OptimizationResult run_optimizer(Optimizer& optimizer, Tracker& tracker) {
   } catch (...) {
     failure = who + " failed: it threw a non-standard exception";
   }
-  if (!failure.empty()) {
-    if (tracker.evaluations() == 0 && failed == RunStatus::optimizer_failed && !tracker.has_best()) throw Error(failure);
-    return tracker.result(failure, failed);
-  }
+  if (failure.empty() && tracker.refusals() > Tracker::kMaxRefusals)  // it swallowed the gate's faults too
+    failure = who + " ignored the gate's stop: " + std::to_string(tracker.refusals()) + " requests refused";
+  if (!failure.empty()) return tracker.result(failure, failed);
   return tracker.result(r.stop_reason, r.status);
 }
 

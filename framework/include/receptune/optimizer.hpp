@@ -84,22 +84,13 @@ struct Cost {
   double wall_seconds = 0.0;
 };
 
-/// What the gate reports while a run goes on (RunOptions::progress).
 struct Progress {
   long evaluations = 0;
   long budget = 0;
   double elapsed_s = 0.0;
-  /// Seconds still to go: the remaining evaluations at the mean rate so far, or the time limit's
-  /// remainder when that is sooner; negative when not known yet (nothing evaluated).
-  double eta_s = -1.0;
-  double best_fitness = 0.0;    ///< the gate's best (penalised when infeasible)
+  double best_fitness = 0.0;
   bool best_feasible = false;
-  double best_f = 0.0;          ///< its objective value (the best feasible value when best_feasible)
-  double best_violation = 0.0;  ///< its total violation (0 when feasible)
-  bool final = false;           ///< the last report of the run (budget or time limit reached)
 };
-/// One line for a terminal: "evaluations N/B (p %), best feasible f F, elapsed E s, ETA T s".
-std::string progress_line(const Progress& p);
 
 struct RunOptions {
   long budget = 20000;            ///< evaluations, as the gate counts them (seeding included)
@@ -109,10 +100,7 @@ struct RunOptions {
   /// wall time only, never a result. An objective with ThreadSafety::none always gets one.
   int threads = 1;
   std::vector<Eigen::VectorXd> initial_population;  ///< optional starting points (inside the box)
-  /// Called by the gate at most every progress_interval_s (and once when the budget or the
-  /// time limit is reached), from the thread that records evaluations.
-  std::function<void(const Progress&)> progress;
-  double progress_interval_s = 0.25;
+  std::function<void(const Progress&)> progress;    ///< called at most ~10 times a second
 };
 
 struct OptimizationResult {
@@ -184,6 +172,11 @@ class Tracker {
   /// The exact values of the last point evaluated (domain callers, e.g. seeding, read them).
   const Fitness& last_fitness() const { return last_fitness_; }
 
+  /// Requests the gate refused (StopRequest). An optimizer that keeps asking after more than
+  /// kMaxRefusals refusals ignores the stop: from then on every request throws OptimizerFault,
+  /// and run_optimizer ends the run as optimizer_failed.
+  long refusals() const { return refusals_; }
+  static constexpr long kMaxRefusals = 100;
   /// True once the budget or the time limit is used up: the optimizer should return promptly.
   bool done() const;
   long evaluations() const { return evaluations_; }
@@ -216,7 +209,6 @@ class Tracker {
   Evaluation commit(const Eigen::VectorXd& y, const Fitness& fx);
   void record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e);
   Objective& worker_objective(int worker);
-  void report_progress() const;
   Objective& objective_;
   RunOptions options_;
   int dimension_ = 0;
@@ -226,6 +218,7 @@ class Tracker {
   long evaluations_ = 0;
   long feasible_points_ = 0;
   long gradients_ = 0;
+  mutable long refusals_ = 0;
   bool has_best_ = false;
   Eigen::VectorXd best_x_;
   Evaluation best_;
@@ -270,10 +263,11 @@ class Optimizer {
 
 /// Runs optimizer.minimize(tracker) and makes its end clean whatever happens: a StopRequest
 /// becomes budget_exhausted / time_limit, an ObjectiveFault objective_failed, any other
-/// exception (of any type) or a returned best point that is of the wrong size or outside the box
-/// optimizer_failed, the failure named in the message. The result is always the gate's: best
-/// point, evaluations, history, cost. An Error thrown before the first evaluation is a set-up
-/// error and propagates.
+/// exception (of any type), a contract violation (OptimizerFault: a point of the wrong size or
+/// not finite, the stop ignored) or a returned best point that is of the wrong size or outside
+/// the box optimizer_failed, the failure named in the message. The result is always the gate's:
+/// best point, evaluations, history, cost. Only a receptune Error thrown before the first
+/// evaluation (a set-up error of the optimizer's own checks) propagates.
 OptimizationResult run_optimizer(Optimizer& optimizer, Tracker& tracker);
 
 /// One line: status, evaluations, best f and feasibility (Ceres' BriefReport).

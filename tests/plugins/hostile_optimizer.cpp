@@ -1,0 +1,71 @@
+// Test plugin "hostile": an optimizer that breaks the gate's contract in the way its option
+// `mode` names, after `after` well-behaved evaluations (tests/test_hostile_optimizer.cpp):
+//   empty            asks for a point with no coordinates
+//   wrong_size       asks for a point with dimension + 3 coordinates
+//   nan / inf        asks for a point with a NaN / +inf coordinate
+//   batch_wrong_size a batch with one point of the wrong size
+//   ignores_stop     swallows every exception of the gate and keeps asking (100,050 times)
+//   best_outside     returns a best point outside the box
+//   best_wrong_size  returns a best point of the wrong size
+//   throws_int       throws an int
+#include <limits>
+
+#include <receptune/plugin.hpp>
+#include <receptune/sdk.hpp>
+
+namespace {
+
+using namespace receptune;
+
+struct HostileOptions {
+  std::string mode = "empty";
+  long after = 3;
+  void describe(sdk::OptionTable& t) {
+    t.choice("mode", mode, {"empty", "wrong_size", "nan", "inf", "batch_wrong_size", "ignores_stop", "best_outside",
+                            "best_wrong_size", "throws_int"});
+    t.integer("after", after, [](long v) { return v >= 0 && v <= 1000; }, "an integer in [0, 1000]");
+  }
+};
+
+class Hostile final : public sdk::TabledOptimizer<HostileOptions> {
+ public:
+  std::string name() const override { return "hostile"; }
+  std::string description() const override { return "breaks the gate's contract (test plugin)"; }
+  OptimizationResult minimize(Tracker& tracker) override {
+    const std::string& mode = options_.mode;
+    const int n = tracker.dimension();
+    const Eigen::VectorXd centre = 0.5 * (tracker.lower() + tracker.upper());
+    for (long k = 0; k < options_.after; ++k) tracker.evaluate(centre);
+    if (mode == "empty") tracker.evaluate(Eigen::VectorXd());
+    if (mode == "wrong_size") tracker.evaluate(Eigen::VectorXd::Zero(n + 3));
+    if (mode == "nan" || mode == "inf") {
+      Eigen::VectorXd x = centre;
+      x[n - 1] = mode == "nan" ? std::numeric_limits<double>::quiet_NaN() : std::numeric_limits<double>::infinity();
+      tracker.evaluate(x);
+    }
+    if (mode == "batch_wrong_size") {
+      std::vector<Evaluation> e;
+      tracker.evaluate_batch({centre, Eigen::VectorXd::Zero(n + 1), centre}, e);
+    }
+    if (mode == "ignores_stop") {
+      for (long k = 0; k < 100050; ++k) {
+        try {
+          tracker.evaluate(centre);
+        } catch (...) {
+        }
+      }
+      return tracker.result("finished, it says", RunStatus::converged);
+    }
+    if (mode == "throws_int") throw 7;
+    OptimizationResult r = tracker.result("done, it says", RunStatus::converged);
+    if (mode == "best_outside") r.best = tracker.upper() + Eigen::VectorXd::Ones(n);
+    if (mode == "best_wrong_size") r.best = Eigen::VectorXd::Zero(n + 2);
+    return r;
+  }
+};
+
+}  // namespace
+
+RECEPTUNE_PLUGIN(registrar) {
+  registrar.add_optimizer<Hostile>("hostile", "breaks the gate's contract (test plugin)");
+}

@@ -1,0 +1,110 @@
+// The optimizer SDK's samplers and helpers (receptune/sdk.hpp), against their definitions:
+// Halton = van der Corput in prime bases (exact binary/ternary fractions), a Latin hypercube puts
+// exactly one point in each of the `count` slices of every coordinate, bounce-back stays between
+// the base and the crossed bound, the restart loop stops at its limit and on no progress.
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include <receptune/sdk.hpp>
+
+namespace receptune {
+namespace {
+
+TEST(Sdk, HaltonPointsAreVanDerCorputInPrimeBases) {
+  const Eigen::VectorXd lo = Eigen::Vector2d(0.0, 0.0), hi = Eigen::Vector2d(1.0, 1.0);
+  // Index 1, 2, 3: base 2 gives 1/2, 1/4, 3/4 (exact); base 3 gives 1/3, 2/3, 1/9 (to 1e-15: the
+  // rounding of a few divisions).
+  const double x2[] = {0.5, 0.25, 0.75}, x3[] = {1.0 / 3, 2.0 / 3, 1.0 / 9};
+  for (int i = 1; i <= 3; ++i) {
+    const Eigen::VectorXd p = sdk::halton_point(i, lo, hi);
+    EXPECT_EQ(p[0], x2[i - 1]);
+    EXPECT_NEAR(p[1], x3[i - 1], 1e-15);
+  }
+  // A shift of 0.75 moves 0.5 to 0.25 (mod 1), scaled into [-2, 2].
+  const Eigen::VectorXd q = sdk::halton_point(1, Eigen::Vector2d(-2, -2), Eigen::Vector2d(2, 2), Eigen::Vector2d(0.75, 0.0));
+  EXPECT_EQ(q[0], -2.0 + 0.25 * 4.0);
+}
+
+TEST(Sdk, LatinHypercubeHasOnePointPerSliceInEveryCoordinate) {
+  sdk::Random random(3);
+  const Eigen::VectorXd lo = Eigen::Vector3d(-1, 0, 10), hi = Eigen::Vector3d(1, 5, 20);
+  const int count = 17;
+  const std::vector<Eigen::VectorXd> pts = sdk::latin_hypercube(count, lo, hi, random);
+  ASSERT_EQ(pts.size(), static_cast<std::size_t>(count));
+  for (int k = 0; k < 3; ++k) {
+    std::set<int> slices;
+    for (const Eigen::VectorXd& p : pts) {
+      const double u = (p[k] - lo[k]) / (hi[k] - lo[k]);
+      ASSERT_TRUE(u >= 0.0 && u < 1.0);
+      slices.insert(static_cast<int>(u * count));
+    }
+    EXPECT_EQ(slices.size(), static_cast<std::size_t>(count)) << "coordinate " << k;
+  }
+  sdk::Random again(3);
+  EXPECT_EQ(sdk::latin_hypercube(count, lo, hi, again)[5], pts[5]) << "deterministic under a seed";
+}
+
+TEST(Sdk, BounceBackStaysBetweenTheBaseAndTheBound) {
+  sdk::Random random(1);
+  for (int i = 0; i < 100; ++i) {
+    const double v = sdk::bounce_back(3.5, 0.2, -1.0, 1.0, random);
+    EXPECT_TRUE(v >= 0.2 && v <= 1.0);
+    const double w = sdk::bounce_back(-7.0, 0.2, -1.0, 1.0, random);
+    EXPECT_TRUE(w >= -1.0 && w <= 0.2);
+  }
+  EXPECT_EQ(sdk::bounce_back(0.3, 0.2, -1.0, 1.0, random), 0.3);
+}
+
+class Line : public Objective {
+ public:
+  int dimension() const override { return 1; }
+  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    lower = Eigen::VectorXd::Constant(1, 0.0);
+    upper = Eigen::VectorXd::Constant(1, 1.0);
+  }
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override { out.f = x[0]; }
+};
+
+TEST(Sdk, RestartLoopStopsAtItsLimitAndWithoutProgress) {
+  Line line;
+  RunOptions ro;
+  ro.budget = 100;
+  Tracker gate(line, ro);
+  sdk::StartPoints starts(gate, 1, "test");
+  sdk::Restarts three(2);
+  const RunStatus s = three.run(gate, [&](long) {
+    gate.evaluate(starts.next());
+    return sdk::StartOutcome{"ok", RunStatus::converged, false};
+  });
+  EXPECT_EQ(s, RunStatus::converged);
+  EXPECT_EQ(three.starts(), 3);
+  EXPECT_EQ(three.summary(), "3 starts (ok 3)");
+  sdk::Restarts idle(-1);
+  idle.run(gate, [&](long) { return sdk::StartOutcome{"nothing", RunStatus::finished, false}; });
+  EXPECT_EQ(idle.starts(), 1) << "a start that evaluates nothing ends the loop";
+  sdk::Restarts forever(-1);
+  EXPECT_EQ(forever.run(gate, [&](long) {
+    gate.evaluate(starts.next());
+    return sdk::StartOutcome{"ok", RunStatus::converged, false};
+  }), RunStatus::budget_exhausted);
+  EXPECT_EQ(gate.evaluations(), 100);
+}
+
+TEST(Sdk, OptionTableNamesTheKeyAndTheValue) {
+  long population = 10;
+  sdk::OptionTable t("mine");
+  t.integer("population", population, [](long v) { return v >= 2; }, "an integer >= 2");
+  t.set("population", "12");
+  EXPECT_EQ(population, 12);
+  try {
+    t.set("population", "1");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), "mine: option 'population' = '1' is invalid: expected an integer >= 2");
+  }
+  EXPECT_THROW(t.set("popsize", "3"), Error);
+}
+
+}  // namespace
+}  // namespace receptune
