@@ -1,7 +1,6 @@
 // `receptune design`: from a problem file to a verified robust controller.
 #include <filesystem>
 #include <fstream>
-#include <iomanip>
 #include <iostream>
 #include <thread>
 
@@ -75,13 +74,12 @@ int run_design_cmd(const std::vector<std::string>& argv) {
     std::vector<double> v = parse_number_list(*init, "--initial");
     spec.initial = Eigen::Map<Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
   }
+  // Progress from the gate (RunOptions::progress, at most 4 times a second): one line on a
+  // terminal's stderr, rewritten in place ("\r", then erase to the end of the line) and erased
+  // when the search ends; nothing when stderr is not a terminal, with --quiet or with --json.
   const bool progress = stderr_is_terminal() && !a.has("quiet") && !a.has("json");
   if (progress)
-    spec.run.progress = [](const Progress& p) {
-      std::cerr << "\r  search: " << p.evaluations << "/" << p.budget << " evaluations, " << std::fixed
-                << std::setprecision(1) << p.elapsed_s << " s, best " << std::setprecision(6) << std::defaultfloat
-                << p.best_fitness << (p.best_feasible ? " (feasible)" : " (infeasible)") << "      " << std::flush;
-    };
+    spec.run.progress = [](const Progress& p) { std::cerr << "\r  search: " << progress_line(p) << "\x1b[K" << std::flush; };
   // The output folder is created and probed before the search: a search of minutes must not end
   // in "cannot write". (Names in the default folder are path-safe: problem.hpp.)
   const std::string optimizer_name =
@@ -92,7 +90,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   const std::filesystem::path dir(dir_name);
   require_writable_folder(dir);
   DesignOutcome out = run_design(s.problem, s.loop, spec);
-  if (progress) std::cerr << "\n";
+  if (progress) std::cerr << "\r\x1b[K" << std::flush;
   nlohmann::json j = design_json(s.problem, *s.loop, spec, out);
   write_file(dir / "result.json", j.dump(2) + "\n");
   write_file(dir / "search_report.txt", full_report(out.search));

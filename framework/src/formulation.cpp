@@ -478,7 +478,7 @@ double DesignObjective::smooth_noise_at(const Eigen::VectorXd& x, LoopGrid::Work
 
 int DesignObjective::constraint_count() const {
   const int hf = loop_->controller().neutral() ? 1 : 0;
-  const int extra = hf + o_.practical_count();
+  const int extra = hf + o_.practical_count() + (band_top_ > 0.0 ? 1 : 0);
   switch (o_.kind) {
     case FormulationKind::F1:
     case FormulationKind::F2:
@@ -675,6 +675,21 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
         gz[k] = -(min_damping_at(y) - z0) / hstep;
       }
     set(*o_.min_damping - z0, gz);
+  }
+  // ---- measured data: the band-top rule (c_3 of the problem view), smooth and signed ----
+  if (band_top_ > 0.0) {
+    const double bound = kCertifiableTopGain * (1.0 - o_.ms_safety);
+    Eigen::VectorXd gt = Eigen::VectorXd::Zero(p);
+    if (grid_->linear()) {
+      // |L_top| = |phi_top^T theta|, d|L_top|/dtheta_k = Re(conj(L_top) phi_top,k) / |L_top|.
+      const cplx Lt = phi_top_.transpose() * x.cast<cplx>();
+      const double m = std::abs(Lt);
+      if (m > 0)
+        for (int k = 0; k < p; ++k) gt[k] = (std::conj(Lt) * phi_top_[k]).real() / m / kCertifiableTopGain;
+      set((m - bound) / kCertifiableTopGain, gt);
+    } else {  // no regressor: the differences above differentiate it
+      set((std::abs(loop_->L(cplx(0.0, band_top_), x)) - bound) / kCertifiableTopGain, gt);
+    }
   }
   if (grad_f) *grad_f = g;
   last_ = e;

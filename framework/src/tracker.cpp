@@ -141,13 +141,49 @@ void Tracker::record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluati
     best_fitness_ = fx;
     history_.emplace_back(evaluations_, e.fitness);
   }
-  if (options_.progress) {
-    auto now = std::chrono::steady_clock::now();
-    if (std::chrono::duration<double>(now - last_progress_).count() > 0.1 || evaluations_ == options_.budget) {
-      last_progress_ = now;
-      options_.progress(Progress{evaluations_, options_.budget, elapsed(), best_.fitness, best_.feasible()});
-    }
+  if (options_.progress) report_progress();
+}
+
+void Tracker::report_progress() const {
+  const auto now = std::chrono::steady_clock::now();
+  const bool last = done();
+  if (!last && std::chrono::duration<double>(now - last_progress_).count() < options_.progress_interval_s) return;
+  last_progress_ = now;
+  Progress p;
+  p.evaluations = evaluations_;
+  p.budget = options_.budget;
+  p.elapsed_s = elapsed();
+  if (evaluations_ > 0) {
+    p.eta_s = p.elapsed_s / static_cast<double>(evaluations_) * static_cast<double>(std::max(0L, remaining()));
+    if (options_.time_limit_s > 0.0) p.eta_s = std::min(p.eta_s, std::max(0.0, options_.time_limit_s - p.elapsed_s));
   }
+  p.best_fitness = best_.fitness;
+  p.best_feasible = has_best_ && best_.feasible();
+  p.best_f = best_.f;
+  p.best_violation = best_.violation;
+  p.final = last;
+  options_.progress(p);
+}
+
+std::string progress_line(const Progress& p) {
+  std::ostringstream os;
+  os << "evaluations " << p.evaluations << "/" << p.budget;
+  if (p.budget > 0) os << " (" << (100 * p.evaluations) / p.budget << " %)";
+  char buf[64];
+  if (p.best_feasible) {
+    std::snprintf(buf, sizeof buf, "%.6g", p.best_f);
+    os << ", best feasible f " << buf;
+  } else if (p.evaluations > 0) {
+    std::snprintf(buf, sizeof buf, "%.3g", p.best_violation);
+    os << ", no feasible point yet (least violation " << buf << ")";
+  }
+  std::snprintf(buf, sizeof buf, "%.1f", p.elapsed_s);
+  os << ", elapsed " << buf << " s";
+  if (p.eta_s >= 0.0) {
+    std::snprintf(buf, sizeof buf, "%.1f", p.eta_s);
+    os << ", ETA " << buf << " s";
+  }
+  return os.str();
 }
 
 std::string Tracker::compute(Objective& objective, const Eigen::VectorXd& y, Fitness& fx) const {

@@ -16,7 +16,8 @@
 // Measured plants (strictly proper structures): |L| <= 0.1 at the top of the band (else the
 // verification gives no verdict) adds (|L_top| - 0.1) / 0.1 to the violation; a box in which no
 // candidate meets it is refused by the constructor (exact for linear structures, 256 sampled
-// points otherwise), before any evaluation. Not in the smooth form's constraints.
+// points otherwise), before any evaluation. The smooth form carries it as its last constraint,
+// (|L_top| - 0.1 (1 - ms_safety)) / 0.1 <= 0 (signed, exact gradient for linear structures).
 //
 // What optimizers see (objective.hpp, the problem view): fitness(x) = {f, c_ineq}, constraint
 // tolerance 0 (the margins are inside c), c_ineq in this order:
@@ -49,7 +50,8 @@
 // constraint is conservative), with exact gradients through the regressor:
 //   d_i = |1 + phi_i^T theta|,   grad d_i = Re(conj(1 + L_i) phi_i) / d_i.
 // Constraints c(theta) <= 0: c_1 = 1/Ms - d_s (F5; for F1..F4 it keeps the curve outside the disc
-// the tangency objective aims at), and for neutral structures c_2 = |L(j inf)| - (1 - 1/Ms).
+// the tangency objective aims at), and for neutral structures c_2 = |L(j inf)| - (1 - 1/Ms); the
+// practical constraints below, then (measured data, strictly proper loops) the band-top rule.
 // Time-domain objectives get forward-difference gradients (p extra simulations; documented cost).
 //
 // Practical constraints, optional, usable with every formulation (meant for F5), each

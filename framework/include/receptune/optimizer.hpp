@@ -84,13 +84,22 @@ struct Cost {
   double wall_seconds = 0.0;
 };
 
+/// What the gate reports while a run goes on (RunOptions::progress).
 struct Progress {
   long evaluations = 0;
   long budget = 0;
   double elapsed_s = 0.0;
-  double best_fitness = 0.0;
+  /// Seconds still to go: the remaining evaluations at the mean rate so far, or the time limit's
+  /// remainder when that is sooner; negative when not known yet (nothing evaluated).
+  double eta_s = -1.0;
+  double best_fitness = 0.0;    ///< the gate's best (penalised when infeasible)
   bool best_feasible = false;
+  double best_f = 0.0;          ///< its objective value (the best feasible value when best_feasible)
+  double best_violation = 0.0;  ///< its total violation (0 when feasible)
+  bool final = false;           ///< the last report of the run (budget or time limit reached)
 };
+/// One line for a terminal: "evaluations N/B (p %), best feasible f F, elapsed E s, ETA T s".
+std::string progress_line(const Progress& p);
 
 struct RunOptions {
   long budget = 20000;            ///< evaluations, as the gate counts them (seeding included)
@@ -100,7 +109,10 @@ struct RunOptions {
   /// wall time only, never a result. An objective with ThreadSafety::none always gets one.
   int threads = 1;
   std::vector<Eigen::VectorXd> initial_population;  ///< optional starting points (inside the box)
-  std::function<void(const Progress&)> progress;    ///< called at most ~10 times a second
+  /// Called by the gate at most every progress_interval_s (and once when the budget or the
+  /// time limit is reached), from the thread that records evaluations.
+  std::function<void(const Progress&)> progress;
+  double progress_interval_s = 0.25;
 };
 
 struct OptimizationResult {
@@ -209,6 +221,7 @@ class Tracker {
   Evaluation commit(const Eigen::VectorXd& y, const Fitness& fx);
   void record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e);
   Objective& worker_objective(int worker);
+  void report_progress() const;
   Objective& objective_;
   RunOptions options_;
   int dimension_ = 0;

@@ -1,0 +1,241 @@
+// The search is not fooled by what its grid misses, and says what it is doing: progress reported
+// by the gate, the smooth model's band-top constraint (docs/method.md section 8,
+// docs/problem-format.md).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <sys/wait.h>
+#include <thread>
+#include <unistd.h>
+#include <vector>
+
+#include <receptune/design.hpp>
+#include <receptune/formulation.hpp>
+#include <receptune/optimizer.hpp>
+#include <receptune/registry.hpp>
+
+#include "test_support.hpp"
+
+using namespace receptune;
+using receptune::testing_support::ctrl;
+using receptune::testing_support::vec;
+
+namespace {
+
+// f = |x|^2 on [-1, 1]^2, feasible everywhere; `delay_ms` per call makes a run last.
+class SlowBowl : public Objective {
+ public:
+  explicit SlowBowl(int delay_ms) : delay_ms_(delay_ms) {}
+  int dimension() const override { return 2; }
+  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    lower = Eigen::VectorXd::Constant(2, -1.0);
+    upper = Eigen::VectorXd::Constant(2, 1.0);
+  }
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
+    if (delay_ms_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms_));
+    out.f = x.squaredNorm();
+  }
+
+ private:
+  int delay_ms_;
+};
+
+struct CliRun {
+  int code = -1;
+  std::string out;
+};
+
+CliRun shell(const std::string& command) {
+  CliRun r;
+  FILE* p = popen(command.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+}  // namespace
+
+// ---- progress comes from the gate ----
+
+// 300 evaluations of 2 ms each (>= 0.6 s): reports at most every 0.25 s plus the final one, with
+// growing counts, an ETA that is never negative once something was evaluated, and a last report
+// at the budget with ETA 0 and the gate's best.
+TEST(Progress, TheGateReportsAtMostFourTimesASecondAndOnceAtTheEnd) {
+  SlowBowl bowl(2);
+  RunOptions ro;
+  ro.budget = 300;
+  std::vector<Progress> seen;
+  ro.progress = [&](const Progress& p) { seen.push_back(p); };
+  Tracker gate(bowl, ro);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 300; ++i) gate.evaluate(vec({0.5 - i / 600.0, 0.25}));
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_FALSE(seen.empty());
+  // One report per full 0.25 s at most, plus the final one.
+  EXPECT_LE(static_cast<double>(seen.size()), wall / 0.25 + 1.0);
+  for (size_t i = 1; i < seen.size(); ++i) EXPECT_GT(seen[i].evaluations, seen[i - 1].evaluations);
+  for (const Progress& p : seen) {
+    EXPECT_GE(p.eta_s, 0.0);
+    EXPECT_EQ(p.budget, 300);
+    EXPECT_TRUE(p.best_feasible);
+  }
+  const Progress& last = seen.back();
+  EXPECT_TRUE(last.final);
+  EXPECT_EQ(last.evaluations, 300);
+  EXPECT_DOUBLE_EQ(last.eta_s, 0.0);
+  EXPECT_DOUBLE_EQ(last.best_f, gate.best_evaluation().f);
+  const std::string line = progress_line(last);
+  EXPECT_NE(line.find("evaluations 300/300 (100 %)"), std::string::npos) << line;
+  EXPECT_NE(line.find("best feasible f"), std::string::npos) << line;
+  EXPECT_NE(line.find("ETA 0.0 s"), std::string::npos) << line;
+}
+
+// The ETA is the remaining evaluations at the mean rate (or the time limit's remainder).
+TEST(Progress, EtaIsTheRemainingWorkAtTheMeanRate) {
+  Progress p;
+  p.evaluations = 250;
+  p.budget = 1000;
+  p.elapsed_s = 2.0;
+  p.eta_s = 6.0;
+  EXPECT_NE(progress_line(p).find("no feasible point yet"), std::string::npos);
+  SlowBowl bowl(4);
+  RunOptions ro;
+  ro.budget = 1000000;
+  ro.time_limit_s = 0.6;
+  std::vector<Progress> seen;
+  ro.progress = [&](const Progress& q) { seen.push_back(q); };
+  Tracker gate(bowl, ro);
+  while (!gate.done()) gate.evaluate(vec({0.1, 0.1}));
+  ASSERT_FALSE(seen.empty());
+  // A million evaluations of 4 ms would take an hour: the time limit bounds the ETA.
+  for (const Progress& q : seen) EXPECT_LE(q.eta_s, std::max(0.0, 0.6 - q.elapsed_s) + 1e-9);
+  EXPECT_TRUE(seen.back().final);
+}
+
+// design prints the gate's progress as one rewritten line on a terminal's stderr (script(1)
+// gives the command a pseudo-terminal), and nothing when stderr is not a terminal or with --quiet.
+TEST(Progress, DesignPrintsOneRewrittenLineOnATerminalOnly) {
+  const std::string design = std::string(RECEPTUNE_BINARY) +
+                             " design mass_spring_1dof --controller PID --optimizer de --budget 600 --no-plots --out " +
+                             ::testing::TempDir() + "/progress_" + std::to_string(::getpid());
+  if (std::system("command -v script > /dev/null 2>&1") != 0) GTEST_SKIP() << "script(1) is not installed";
+  const CliRun tty = shell("script -qec '" + design + " > /dev/null' /dev/null");
+  EXPECT_EQ(tty.code, 0) << tty.out;
+  EXPECT_NE(tty.out.find("\r  search: evaluations 600/600 (100 %)"), std::string::npos) << tty.out;
+  EXPECT_NE(tty.out.find("ETA"), std::string::npos) << tty.out;
+  EXPECT_NE(tty.out.find("\x1b[K"), std::string::npos);  // the line is erased, not scrolled
+  const CliRun quiet = shell("script -qec '" + design + " --quiet > /dev/null' /dev/null");
+  EXPECT_EQ(quiet.out.find("search: evaluations"), std::string::npos) << quiet.out;
+  const CliRun pipe = shell(design + " 2>&1 >/dev/null");
+  EXPECT_EQ(pipe.out.find("search: evaluations"), std::string::npos) << pipe.out;
+}
+
+// ---- the smooth model carries the measured band-top rule ----
+
+namespace {
+
+// H(jw) = 1/(5 - w^2 + 0.01 jw) sampled on [0.01, 0.998] rad/s: the data stop below the resonance,
+// where |H| = 0.2498 (as in test_search_rules.cpp).
+Problem band_problem() {
+  const std::string dir = ::testing::TempDir() + "/search_guard_band_" + std::to_string(::getpid());
+  std::system(("mkdir -p '" + dir + "'").c_str());
+  std::ofstream csv(dir + "/h.csv");
+  csv.precision(17);
+  csv << "w,re,im\n";
+  for (int i = 0; i < 400; ++i) {
+    const double w = 0.01 * std::pow(0.998466 / 0.01, i / 399.0);
+    const cplx h = 1.0 / cplx(5.0 - w * w, 0.01 * w);
+    csv << w << "," << h.real() << "," << h.imag() << "\n";
+  }
+  csv.close();
+  return parse_problem("delay = 0.1\nms = 1.66\n[plant]\ntype = \"measured\"\nfrf = \"h.csv\"\nrhp_poles = 0\nl = [1.0]\n",
+                       "band.toml", dir);
+}
+
+}  // namespace
+
+// The last smooth constraint is (|L_top| - 0.1 (1 - ms_safety)) / 0.1 with its exact gradient:
+// at kp = 2, ki = kd = 0, |L_top| = 2 |H(j 0.998)| = 0.4996 (the integral and derivative terms
+// are in quadrature with kp, so the gradient along kp is |H| / 0.1 and zero along ki and kd).
+TEST(SmoothModel, CarriesTheBandTopRuleWithItsGradient) {
+  const Problem p = band_problem();
+  auto loop = std::make_shared<Loop>(p.plant, ctrl("PID"), p.delay);
+  FormulationOptions fo;
+  fo.ms = p.ms;
+  fo.objective = PerformanceIndex::Tangency;
+  DesignObjective obj(loop, fo, vec({0.0, 0.0, 0.0}), vec({10.0, 15.0, 10.0}));
+  EXPECT_EQ(obj.constraint_count(), 2);  // Ms, band top
+  EXPECT_EQ(obj.model_inequality_count(), 2);
+  const Eigen::VectorXd x = vec({2.0, 0.0, 0.0});
+  double f = 0.0;
+  Eigen::VectorXd g, c;
+  Eigen::MatrixXd J;
+  obj.evaluate_constrained(x, f, &g, c, &J);
+  const double w = p.plant->max_frequency();
+  const double H = std::abs(p.plant->output_receptance(cplx(0.0, w)));
+  EXPECT_NEAR(H, 0.2498, 1e-4);
+  // Interpolation of the data at their last point is exact: 1e-12 relative.
+  EXPECT_NEAR(c[1], (2.0 * H - 0.1 * (1.0 - fo.ms_safety)) / 0.1, 1e-9);
+  EXPECT_NEAR(J(1, 0), H / 0.1, 1e-6);
+  // The integral and derivative parts are in quadrature with kp at kp-only gains: zero slope.
+  EXPECT_NEAR(J(1, 1), 0.0, 1e-9);
+  EXPECT_NEAR(J(1, 2), 0.0, 1e-9);
+  // Central differences of the constraint agree (the test_support helper's tolerances).
+  for (Eigen::Index k = 0; k < 3; ++k) {
+    const auto cd = receptune::testing_support::central_difference(obj, vec({2.0, 0.5, 0.3}), k);
+    obj.evaluate_constrained(vec({2.0, 0.5, 0.3}), f, &g, c, &J);
+    EXPECT_NEAR(J(1, k), cd.constraints[1], 1e-5 * std::max(1.0, std::abs(cd.constraints[1])));
+  }
+}
+
+// ---- the 4-storey shear building (docs/problems.md) ----
+
+// The bundled frame is the one its description gives: modes 4.898 and 13.32 rad/s with 2 %
+// damping (Rayleigh on modes 1 and 2; C is written to 6 digits, so zeta to ~1e-6), 2.55 % and
+// 2.97 % on modes 3 and 4, and the static gain 1/k_1 = 5e-4 m/N from floor 1 to floor 4.
+TEST(Building, ProblemIsTheDescribedFrame) {
+  const Problem p = load_problem("shear_building_4storey");
+  EXPECT_EQ(p.plant->dofs(), 4);
+  EXPECT_DOUBLE_EQ(p.delay, 0.02);
+  EXPECT_DOUBLE_EQ(p.ms, 1.7);
+  EXPECT_EQ(p.plant->poles().rhp_count, 0);
+  std::vector<std::pair<double, double>> modes;  // (w_n, zeta) of the upper-half-plane poles
+  for (const cplx& z : p.plant->poles().all)
+    if (z.imag() > 0) modes.push_back({std::abs(z), -z.real() / std::abs(z)});
+  std::sort(modes.begin(), modes.end());
+  ASSERT_EQ(modes.size(), 4u);
+  const double w[4] = {4.89765652, 13.32184404, 19.91965722, 24.42844015};  // generalized eigenproblem of (K, M)
+  const double zeta[4] = {0.02, 0.02, 0.025461846, 0.029747617};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(modes[static_cast<size_t>(i)].first, w[i], 1e-4 * w[i]);
+    EXPECT_NEAR(modes[static_cast<size_t>(i)].second, zeta[i], 2e-6);
+  }
+  EXPECT_NEAR(p.plant->output_receptance(cplx(0.0, 0.0)).real(), 5e-4, 1e-12);
+}
+
+// A fast representative of the building's done-when (the full matrix, de/pso/ga x seeds 1-5 at
+// the default budget, is measured by hand: docs/problems.md): PID, F5 IAE, de seed 1 at 3000
+// evaluations gives a design the exact analysis verifies, Ms <= 1.7.
+TEST(Building, PidF5IaeDesignIsVerified) {
+  const Problem p = load_problem("shear_building_4storey");
+  auto loop = std::make_shared<Loop>(p.plant, ctrl("PID"), p.delay);
+  DesignSpec d;
+  d.optimizer = "de";
+  d.formulation.ms = p.ms;
+  d.formulation.simulation = simulation_options_for(p, default_scenario(loop->controller()));
+  d.run.budget = 3000;
+  d.run.seed = 1;
+  const DesignOutcome out = run_design(p, loop, d);
+  EXPECT_TRUE(out.success) << out.failure;
+  EXPECT_TRUE(out.verification.nyquist.stable);
+  EXPECT_LE(out.verification.nyquist.ms, 1.7 * (1.0 + 1e-6));
+}
