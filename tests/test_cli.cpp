@@ -175,6 +175,8 @@ TEST(Cli, DesignRefusesMeaninglessFlags) {
            Case{"simulate mass_spring_1dof --controller RE --gains -2.6097,-5.9599 --scenario tracking",
                 "needs a reference input"},
            Case{"--plugin plugins", "option --plugin needs the path of a shared library"},
+           Case{"design mass_spring_1dof --controller RE --optimizer de --threads 0", "threads must be a whole number"},
+           Case{"design mass_spring_1dof --controller RE --optimizer de --threads 2.5", "threads must be a whole number"},
        }) {
     const std::string args = c.args;
     const Outcome r = run(args.rfind("design", 0) == 0
@@ -277,6 +279,30 @@ TEST(Cli, DesignWritesItsPictures) {
         EXPECT_EQ(svg.find(bad), std::string::npos) << c.args << ": " << f << " has " << bad;
     }
   }
+}
+
+// --threads changes nothing but the wall time: the same result.json figures for 1 and 2 threads
+// (cost.cpu_seconds / wall_seconds aside), and every design writes the search's full report.
+TEST(Cli, DesignThreadsGiveTheSameResultAndAFullReport) {
+  std::string json[2];
+  for (int t = 1; t <= 2; ++t) {
+    const std::string dir = ::testing::TempDir() + "/receptune_threads_" + std::to_string(::getpid()) + "_" + std::to_string(t);
+    const Outcome r = run("design two_dof_colocated_tau5 --controller PID --optimizer pso --budget 400 --seed 4 --threads " +
+                          std::to_string(t) + " --no-plots --quiet --out " + dir);
+    ASSERT_NE(r.code, 2) << r.err;
+    std::ifstream in(dir + "/result.json");
+    nlohmann::json j = nlohmann::json::parse(in);
+    j["cost"].erase("cpu_seconds");
+    j["cost"].erase("wall_seconds");
+    for (const char* timing : {"wall_time_s", "search_wall_time_s"}) j.erase(timing);
+    json[t - 1] = j.dump();
+    std::ifstream report(dir + "/search_report.txt");
+    std::stringstream ss;
+    ss << report.rdbuf();
+    EXPECT_NE(ss.str().find("status: "), std::string::npos) << ss.str();
+    EXPECT_NE(ss.str().find("cost: 400 evaluations"), std::string::npos) << ss.str();
+  }
+  EXPECT_EQ(json[0], json[1]);
 }
 
 TEST(Cli, HelpOnEveryCommand) {
