@@ -23,7 +23,7 @@ message(STATUS "receptune Python module: built for ${Python_EXECUTABLE} (Python 
 
 # The package in the build tree: PYTHONPATH=<build>/python makes `import receptune` work.
 set(RECEPTUNE_PYTHON_BUILD_DIR ${PROJECT_BINARY_DIR}/python/receptune)
-pybind11_add_module(_receptune MODULE src/module.cpp)
+pybind11_add_module(_receptune MODULE src/module.cpp src/convert.cpp src/python_optimizer.cpp)
 target_link_libraries(_receptune PRIVATE framework receptune_bench builtin_controllers builtin_optimizers nlohmann_json::nlohmann_json)
 target_include_directories(_receptune PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
 target_compile_options(_receptune PRIVATE -Wall -Wextra)

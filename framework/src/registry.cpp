@@ -47,6 +47,14 @@ void Registry<T>::remove_origin(const std::string& origin) {
                  entries_.end());
 }
 
+template <class T>
+bool Registry<T>::remove(const std::string& name) {
+  const Entry* e = find(name);
+  if (!e) return false;
+  entries_.erase(entries_.begin() + (e - entries_.data()));
+  return true;
+}
+
 template class Registry<Controller>;
 template class Registry<Optimizer>;
 

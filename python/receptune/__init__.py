@@ -10,7 +10,11 @@ Every failure the CLI would report as ``receptune: error: MESSAGE`` raises :clas
 """
 
 from ._receptune import (  # noqa: F401  (re-exported API)
+    BatchEvaluation,
+    BudgetExhausted,
     Error,
+    Evaluation,
+    ProblemView,
     Problem,
     __version__,
     controllers,
@@ -20,11 +24,18 @@ from ._receptune import (  # noqa: F401  (re-exported API)
     loop_frequency_response,
     optimizers,
     problems,
+    unregister_optimizer,
 )
 from . import _receptune as _core
 
 __all__ = [
+    "BatchEvaluation",
+    "BudgetExhausted",
     "Error",
+    "Evaluation",
+    "ProblemView",
+    "register_optimizer",
+    "unregister_optimizer",
     "bench",
     "bench_records",
     "Problem",
@@ -42,7 +53,7 @@ __all__ = [
 
 
 def analyze(problem, controller, gains, *, ms=None, derivative_on="measurement", horizon=None,
-            scenario=None, noise_filter=None):
+            scenario=None, noise_filter=None, saturation=None, anti_windup=None):
     """The exact verified analysis of one gain vector (``receptune analyze --json``).
 
     ``problem`` is a :class:`Problem`, a bundled problem's name or a problem file's path;
@@ -52,24 +63,29 @@ def analyze(problem, controller, gains, *, ms=None, derivative_on="measurement",
     ``open_loop_rhp_poles``, ``encirclements_ccw``), the achieved ``ms``, ``gain_margins_db``,
     ``phase_margins_deg``, Mt, the noise gain, and for matrix plants the closed-loop roots and the
     time-domain indices.  Figures that are not finite are ``None`` (JSON null), as in the CLI.
+    ``saturation`` (``U`` or ``(lo, hi)``, or the CLI's text ``"U"`` / ``"lo,hi"``) and
+    ``anti_windup`` (``"none"``, ``"clamping"``, ``"back-calculation[:Tt]"``) limit the actuator
+    in the time-domain indices, as ``--saturation`` / ``--anti-windup``.
     The computation runs without the GIL.
     """
     return _core.analyze(problem, controller, gains, ms=ms, derivative_on=derivative_on, horizon=horizon,
-                         scenario=scenario, noise_filter=noise_filter)
+                         scenario=scenario, noise_filter=noise_filter, saturation=saturation,
+                         anti_windup=anti_windup)
 
 
 def simulate(problem, controller, gains, scenario=None, horizon=None, *, derivative_on="measurement",
-             steps_per_delay=None, output_row=None, record_every=None):
+             steps_per_delay=None, output_row=None, record_every=None, saturation=None, anti_windup=None):
     """Exact time-domain simulation of the delayed closed loop (``receptune simulate --json``).
 
     Returns the dict of ``simulate --json`` (indices ``iae``, ``ise``, ``itae``, ``itse``,
     ``overshoot``, ``settling_time``, ...; ``impulses``) plus the recorded series as numpy arrays:
     ``t``, ``r``, ``y``, ``e``, ``u`` (controller output), ``w`` (plant input u(t - tau) + d) and
     ``x``, ``xdot`` (shape (len(t), n)).  ``record_every`` thins the series (every k-th step).
-    The computation runs without the GIL.
+    ``saturation`` / ``anti_windup`` as in :func:`analyze`.  The computation runs without the GIL.
     """
     return _core.simulate(problem, controller, gains, scenario, horizon, derivative_on=derivative_on,
-                          steps_per_delay=steps_per_delay, output_row=output_row, record_every=record_every)
+                          steps_per_delay=steps_per_delay, output_row=output_row, record_every=record_every,
+                          saturation=saturation, anti_windup=anti_windup)
 
 
 def design(problem, controller, optimizer=None, formulation=None, objective=None, ms=None, seed=None,
@@ -79,7 +95,8 @@ def design(problem, controller, optimizer=None, formulation=None, objective=None
     Defaults come from the problem's ``[design]`` table, as in the CLI (``seed`` then defaults to
     the table's, else 1).  ``options`` are the other design keys of the CLI and of bench suites:
     ``scenario``, ``horizon``, ``alpha``, ``derivative_on``, ``time_limit``, ``seeds``,
-    ``tangency_tol``, ``mt``, ``min_damping``, ``max_effort``, ``noise_gain``, ``noise_filter``;
+    ``tangency_tol``, ``mt``, ``min_damping``, ``max_effort``, ``noise_gain``, ``noise_filter``,
+    ``seeding``, ``saturation`` (``U``, ``(lo, hi)`` or text), ``anti_windup``;
     ``optimizer_options`` the optimizer's hyperparameters (``{"pop": 40}``, as ``--option pop=40``).
     Returns the ``result.json`` content with ``gains``, ``lower`` and ``upper`` as numpy arrays.
     A design that fails its constraints is returned with ``success`` False and the reason in
@@ -112,3 +129,30 @@ def bench_records(out_dir):
     except ImportError:
         return records
     return pandas.DataFrame.from_records(records)
+
+
+def register_optimizer(name, factory, *, options=None, description="", uses_constraints=False, replace=False):
+    """Makes a Python optimizer available by ``name`` to :func:`design` and :func:`bench` (suite
+    ``optimizers = ["name"]``), listed by :func:`optimizers` like a built-in one.
+
+    For every run, ``factory(**opts)`` is called with the run's hyperparameters (``options`` gives
+    their names and defaults; a run sets them as ``optimizer_options={...}``, ``--option`` or a
+    suite's ``"name.key"``; they enter the bench's config hash) and must return an object with
+    ``minimize(problem)``.  ``problem`` is a :class:`ProblemView`: ``dimension``, ``lower``,
+    ``upper``, ``bounds``, ``seed``, ``budget``, ``remaining_budget``, ``initial_population``,
+    ``fitness(x)`` -> :class:`Evaluation` (``f``, ``c_ineq``, ``c_eq``, ``violation``,
+    ``feasible`` and ``fitness``, the one scalar for optimizers without constraints) and
+    ``fitness_batch(X)`` -> :class:`BatchEvaluation`.  Every call goes through the run's counting
+    gate, as the built-in optimizers' do; past the budget it raises :class:`BudgetExhausted`,
+    which ``minimize`` should let propagate (the run then ends as ``budget_exhausted``).
+    ``minimize`` may return None, a message, or ``{"status": "converged" | "stalled" | "finished",
+    "message": ...}``.  The design's result is always the gate's best point, never what the
+    optimizer returns; an exception other than BudgetExhausted ends the run as
+    ``optimizer_failed`` with the exception in ``stop_reason``.
+
+    The optimizer's Python code runs with the GIL; evaluations run without it and one at a time
+    per run (thread safety "none"), so bench runs with ``jobs > 1`` evaluate in parallel while their
+    Python code takes turns.  ``replace=True`` replaces an earlier Python registration of the name.
+    """
+    _core.register_optimizer(name, factory, options=options, description=description,
+                             uses_constraints=uses_constraints, replace=replace)

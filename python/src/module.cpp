@@ -23,145 +23,16 @@
 #include <receptune/plugin_loader.hpp>
 #include <receptune/registry.hpp>
 
+#include "convert.hpp"
 #include "number_text.hpp"
+#include "python_optimizer.hpp"
 
 namespace py = pybind11;
 using namespace receptune;
 using namespace receptune::bench;
+using namespace receptune::python;
 
 namespace {
-
-// ---------------------------------------------------------------- JSON -> Python
-// Non-finite numbers become None, as they do in the CLI's JSON text (JSON has no inf/NaN).
-py::object to_python(const nlohmann::json& j) {
-  switch (j.type()) {
-    case nlohmann::json::value_t::null: return py::none();
-    case nlohmann::json::value_t::boolean: return py::bool_(j.get<bool>());
-    case nlohmann::json::value_t::number_integer: return py::int_(j.get<long long>());
-    case nlohmann::json::value_t::number_unsigned: return py::int_(j.get<unsigned long long>());
-    case nlohmann::json::value_t::number_float: {
-      const double x = j.get<double>();
-      return std::isfinite(x) ? py::object(py::float_(x)) : py::object(py::none());
-    }
-    case nlohmann::json::value_t::string: return py::str(j.get<std::string>());
-    case nlohmann::json::value_t::array: {
-      py::list l;
-      for (const auto& e : j) l.append(to_python(e));
-      return std::move(l);
-    }
-    case nlohmann::json::value_t::object: {
-      py::dict d;
-      for (const auto& [k, v] : j.items()) d[py::str(k)] = to_python(v);
-      return std::move(d);
-    }
-    default: return py::none();
-  }
-}
-
-py::array_t<double> to_numpy(const Eigen::VectorXd& v) {
-  py::array_t<double> a(v.size());
-  std::copy(v.data(), v.data() + v.size(), a.mutable_data());
-  return a;
-}
-py::array_t<double> to_numpy(const std::vector<double>& v) {
-  py::array_t<double> a(static_cast<py::ssize_t>(v.size()));
-  std::copy(v.begin(), v.end(), a.mutable_data());
-  return a;
-}
-py::array_t<double> to_numpy(const Eigen::MatrixXd& m) {
-  py::array_t<double> a({m.rows(), m.cols()});
-  auto r = a.mutable_unchecked<2>();
-  for (Eigen::Index i = 0; i < m.rows(); ++i)
-    for (Eigen::Index k = 0; k < m.cols(); ++k) r(i, k) = m(i, k);
-  return a;
-}
-py::array_t<double> rows_to_numpy(const std::vector<Eigen::VectorXd>& rows, int n) {
-  py::array_t<double> a({static_cast<py::ssize_t>(rows.size()), static_cast<py::ssize_t>(n)});
-  auto r = a.mutable_unchecked<2>();
-  for (size_t i = 0; i < rows.size(); ++i)
-    for (int k = 0; k < n; ++k) r(static_cast<py::ssize_t>(i), k) = rows[i][k];
-  return a;
-}
-
-// ---------------------------------------------------------------- Python -> C++
-// A 1-D array of finite or non-finite floats from any sequence; wrong shapes are an Error.
-Eigen::VectorXd vector_from(const py::handle& obj, const std::string& what) {
-  if (obj.is_none()) throw Error(what + ": expected a sequence of numbers, got None");
-  if (py::isinstance<py::str>(obj) || py::isinstance<py::bytes>(obj))
-    throw Error(what + ": expected a sequence of numbers, got a string");
-  // Lists and tuples are read without numpy (so that analyze works where numpy is missing).
-  if (py::isinstance<py::list>(obj) || py::isinstance<py::tuple>(obj)) {
-    const py::sequence seq = py::reinterpret_borrow<py::sequence>(obj);
-    Eigen::VectorXd v(static_cast<Eigen::Index>(seq.size()));
-    for (size_t i = 0; i < seq.size(); ++i) {
-      const py::object e = seq[i];
-      if (py::isinstance<py::float_>(e) || py::isinstance<py::int_>(e)) {
-        if (py::isinstance<py::bool_>(e)) throw Error(what + ": entry " + std::to_string(i + 1) + " is a bool, not a number");
-        v[static_cast<Eigen::Index>(i)] = e.cast<double>();
-      } else if (py::isinstance<py::list>(e) || py::isinstance<py::tuple>(e)) {
-        throw Error(what + ": expected a 1-D sequence of numbers, got a nested sequence");
-      } else if (py::hasattr(e, "__float__") && !py::isinstance<py::str>(e)) {
-        v[static_cast<Eigen::Index>(i)] = py::float_(e).cast<double>();  // numpy scalars
-      } else {
-        throw Error(what + ": entry " + std::to_string(i + 1) + " is not a number");
-      }
-    }
-    return v;
-  }
-  py::array_t<double, py::array::c_style | py::array::forcecast> a;
-  try {
-    a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(obj);
-  } catch (const py::error_already_set&) {
-  }
-  if (!a) {
-    PyErr_Clear();
-    throw Error(what + ": expected a sequence of numbers");
-  }
-  if (a.ndim() == 0) throw Error(what + ": expected a 1-D sequence of numbers, got a scalar");
-  if (a.ndim() != 1) throw Error(what + ": expected a 1-D sequence of numbers, got an array of " + std::to_string(a.ndim()) + " dimensions");
-  Eigen::VectorXd v(a.shape(0));
-  std::copy(a.data(), a.data() + a.shape(0), v.data());
-  return v;
-}
-
-Eigen::VectorXd finite_vector_from(const py::handle& obj, const std::string& what) {
-  Eigen::VectorXd v = vector_from(obj, what);
-  for (Eigen::Index i = 0; i < v.size(); ++i)
-    if (!std::isfinite(v[i])) throw Error(what + ": entry " + std::to_string(i + 1) + " is not a finite number");
-  return v;
-}
-
-std::optional<double> optional_number(const py::object& o, const std::string& what) {
-  if (o.is_none()) return std::nullopt;
-  if (py::isinstance<py::bool_>(o) || !(py::isinstance<py::float_>(o) || py::isinstance<py::int_>(o)))
-    throw Error(what + ": expected a number");
-  const double x = o.cast<double>();
-  if (!std::isfinite(x)) throw Error(what + ": '" + py::str(o).cast<std::string>() + "' is not a finite number");
-  return x;
-}
-
-std::optional<long> optional_integer(const py::object& o, const std::string& what) {
-  if (o.is_none()) return std::nullopt;
-  if (py::isinstance<py::bool_>(o) || !py::isinstance<py::int_>(o)) throw Error(what + ": expected an integer");
-  try {
-    return o.cast<long>();
-  } catch (const py::cast_error&) {
-    throw Error(what + ": '" + py::str(o).cast<std::string>() + "' is out of range");
-  }
-}
-
-// A Python value as the text a design option takes (the same text the CLI would pass).
-std::string option_text(const py::handle& v, const std::string& key) {
-  if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
-  if (py::isinstance<py::int_>(v)) return py::str(v).cast<std::string>();
-  if (py::isinstance<py::float_>(v)) {
-    const double x = v.cast<double>();
-    if (!std::isfinite(x)) throw Error(key + ": '" + py::str(v).cast<std::string>() + "' is not a finite number");
-    return receptune::detail::exact_number(x);
-  }
-  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
-  throw Error(key + ": expected a number or a string, got " + py::str(v.get_type().attr("__name__")).cast<std::string>());
-}
 
 // ---------------------------------------------------------------- the problem
 // A loaded problem, shared (immutable) between the Python object and every computation.
@@ -219,8 +90,17 @@ Setup make_setup(const py::object& problem, const std::string& controller, std::
   return s;
 }
 
+// Non-finite entries refused with the CLI's message for the same value on its command line
+// ("--gains: 'nan' is not a finite number").
+Eigen::VectorXd cli_finite(Eigen::VectorXd v, const std::string& flag) {
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i]))
+      throw Error(flag + ": '" + (std::isnan(v[i]) ? "nan" : v[i] > 0 ? "inf" : "-inf") + "' is not a finite number");
+  return v;
+}
+
 Eigen::VectorXd gains_from(const py::object& gains, const Loop& loop) {
-  Eigen::VectorXd theta = vector_from(gains, "gains");
+  Eigen::VectorXd theta = cli_finite(vector_from(gains, "gains"), "--gains");
   loop.check_gains(theta);
   return theta;
 }
@@ -228,7 +108,8 @@ Eigen::VectorXd gains_from(const py::object& gains, const Loop& loop) {
 // ---------------------------------------------------------------- API
 py::dict analyze(const py::object& problem, const std::string& controller, const py::object& gains,
                  const py::object& ms, const std::string& derivative_on, const py::object& horizon,
-                 const py::object& scenario, const py::object& noise_filter) {
+                 const py::object& scenario, const py::object& noise_filter, const py::object& saturation,
+                 const py::object& anti_windup) {
   Setup s = make_setup(problem, controller, optional_number(ms, "ms"));
   const Eigen::VectorXd theta = gains_from(gains, *s.loop);
   AnalysisRequest r;
@@ -236,6 +117,8 @@ py::dict analyze(const py::object& problem, const std::string& controller, const
   r.horizon = optional_number(horizon, "horizon");
   r.scenario = scenario.is_none() ? "" : scenario.cast<std::string>();
   r.noise_filter = optional_number(noise_filter, "noise_filter");
+  r.saturation = optional_text(saturation, "saturation");
+  r.anti_windup = optional_text(anti_windup, "anti_windup");
   const VerificationOptions vo = verification_options(r);
   nlohmann::json j;
   {
@@ -262,7 +145,8 @@ py::object loop_frequency_response(const py::object& problem, const std::string&
 
 py::dict simulate(const py::object& problem, const std::string& controller, const py::object& gains,
                   const py::object& scenario, const py::object& horizon, const std::string& derivative_on,
-                  const py::object& steps_per_delay, const py::object& output_row, const py::object& record_every) {
+                  const py::object& steps_per_delay, const py::object& output_row, const py::object& record_every,
+                  const py::object& saturation, const py::object& anti_windup) {
   Setup s = make_setup(problem, controller);
   const Eigen::VectorXd theta = gains_from(gains, *s.loop);
   SimulationRequest r;
@@ -273,6 +157,8 @@ py::dict simulate(const py::object& problem, const std::string& controller, cons
   if (!output_row.is_none()) r.output_row = finite_vector_from(output_row, "output_row");
   r.record = true;
   r.record_every = optional_integer(record_every, "record_every");
+  r.saturation = optional_text(saturation, "saturation");
+  r.anti_windup = optional_text(anti_windup, "anti_windup");
   const SimulationOptions o = simulation_options(s.problem, *s.controller, r);
   SimulationResult res;
   nlohmann::json j;
@@ -305,7 +191,7 @@ py::dict design(const py::object& problem, const std::string& controller, const 
   Setup s = make_setup(problem, controller);
   DesignText over;
   auto put = [&](const char* key, const py::handle& v) {
-    if (!v.is_none()) over.values[key] = option_text(v, key);
+    if (!v.is_none()) over.values[key] = option_text(v, key, std::string(key) == "saturation");
   };
   put("optimizer", optimizer);
   put("formulation", formulation);
@@ -319,7 +205,7 @@ py::dict design(const py::object& problem, const std::string& controller, const 
     over.optimizer_options.push_back({"option." + key, option_text(v, key)});
   }
   DesignSpec spec = design_spec_with_overrides(s.problem, *s.loop, over);
-  if (!initial.is_none()) spec.initial = finite_vector_from(initial, "initial");
+  if (!initial.is_none()) spec.initial = cli_finite(vector_from(initial, "initial"), "--initial");
   nlohmann::json j;
   {
     py::gil_scoped_release release;
@@ -512,13 +398,15 @@ PYBIND11_MODULE(_receptune, m) {
   m.def("optimizers", &optimizers);
   m.def("analyze", &analyze, py::arg("problem"), py::arg("controller"), py::arg("gains"), py::kw_only(),
         py::arg("ms") = py::none(), py::arg("derivative_on") = "measurement", py::arg("horizon") = py::none(),
-        py::arg("scenario") = py::none(), py::arg("noise_filter") = py::none());
+        py::arg("scenario") = py::none(), py::arg("noise_filter") = py::none(), py::arg("saturation") = py::none(),
+        py::arg("anti_windup") = py::none());
   m.def("loop_frequency_response", &loop_frequency_response, py::arg("problem"), py::arg("controller"),
         py::arg("gains"), py::arg("w"));
   m.def("simulate", &simulate, py::arg("problem"), py::arg("controller"), py::arg("gains"),
         py::arg("scenario") = py::none(), py::arg("horizon") = py::none(), py::kw_only(),
         py::arg("derivative_on") = "measurement", py::arg("steps_per_delay") = py::none(),
-        py::arg("output_row") = py::none(), py::arg("record_every") = py::none());
+        py::arg("output_row") = py::none(), py::arg("record_every") = py::none(), py::arg("saturation") = py::none(),
+        py::arg("anti_windup") = py::none());
   m.def("design", &design, py::arg("problem"), py::arg("controller"), py::arg("optimizer") = py::none(),
         py::arg("formulation") = py::none(), py::arg("objective") = py::none(), py::arg("ms") = py::none(),
         py::arg("seed") = py::none(), py::arg("budget") = py::none(), py::arg("initial") = py::none(),
@@ -527,6 +415,8 @@ PYBIND11_MODULE(_receptune, m) {
   m.def("bench", &bench_suite, py::arg("suite_path"), py::arg("out_dir") = py::none(), py::kw_only(), py::arg("jobs") = py::none(),
         py::arg("resume") = false, py::arg("progress") = py::none());
   m.def("bench_records", &bench_records, py::arg("out_dir"));
+
+  bind_python_optimizers(m);
 
   // The CLI loads RECEPTUNE_PLUGIN_PATH at start; so does the module at import.
   load_plugins_from_environment();

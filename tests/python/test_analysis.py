@@ -96,3 +96,29 @@ def test_simulate_record_every_thins_the_series():
     thin = receptune.simulate("mass_spring_1dof", "RE", [-2.6097, -5.9599], record_every=10)
     assert thin["t"].size < full["t"].size / 5 and thin["iae"] == full["iae"]
     assert full["x"].shape == (full["t"].size, 1)
+
+
+@pytest.mark.parametrize("anti_windup", [None, "clamping", "back-calculation:0.5"])
+def test_saturation_keywords_match_the_cli(cli, tmp_path, anti_windup):
+    """saturation / anti_windup as --saturation / --anti-windup, in analyze and simulate: the same
+    JSON as the CLI, and a limit that binds (half the unsaturated peak) holds the controller output
+    inside it (the plant input w = sat(u(t - tau)) in this disturbance-free scenario)."""
+    gains = [1.7283, 1.0606, 1.9955]
+    free = receptune.simulate("two_dof_tau05", "PID", gains)
+    u = 0.5 * np.abs(free["w"]).max()
+    flags = ["--saturation", f"{-u!r},{u!r}"] + (["--anti-windup", anti_windup] if anti_windup else [])
+    kw = {"saturation": (-u, u), "anti_windup": anti_windup}
+    g = ",".join(map(repr, gains))
+    c = cli_json(cli("simulate", "two_dof_tau05", "--controller", "PID", "--gains", g, "--json", *flags,
+                     "--csv", str(tmp_path / "s.csv")))  # the series recorded, as Python records it
+    py = receptune.simulate("two_dof_tau05", "PID", gains, **kw)
+    assert np.abs(py["w"]).max() == pytest.approx(u, rel=1e-12)  # the limit binds, and holds
+    for k in ("t", "r", "y", "e", "u", "w", "x", "xdot"):
+        py.pop(k)
+    assert_same_record(c, py, ignore=("csv",))
+    assert py["iae"] != free["iae"]
+    c = cli_json(cli("analyze", "two_dof_tau05", "--controller", "PID", "--gains", g, "--json", *flags))
+    assert_same_record(c, receptune.analyze("two_dof_tau05", "PID", gains, **kw))
+    # The text form is the CLI's, too.
+    assert receptune.simulate("two_dof_tau05", "PID", gains, saturation=f"{-u!r},{u!r}",
+                              anti_windup=anti_windup)["iae"] == py["iae"]

@@ -34,6 +34,8 @@ class Registry {
   const std::vector<Entry>& entries() const { return entries_; }
   /// Removes every entry registered from `origin` (used when a plugin fails to load half-way).
   void remove_origin(const std::string& origin);
+  /// Removes the entry of that name (case-insensitive); false when there is none.
+  bool remove(const std::string& name);
   /// Kind of thing registered, for messages ("controller", "optimizer").
   explicit Registry(std::string kind) : kind_(std::move(kind)) {}
 
