@@ -281,3 +281,29 @@ def test_bench_runs_python_optimizers_beside_builtins(tmp_path):
     for r in r2:
         assert r["gains"] == by[(r["optimizer_label"], r["seed"])]["gains"]
         assert r["config_hash"] == by[(r["optimizer_label"], r["seed"])]["config_hash"]
+
+
+def test_budget_exhausted_is_not_swallowed_by_except_value_error():
+    assert issubclass(receptune.BudgetExhausted, Exception)
+    assert not issubclass(receptune.BudgetExhausted, ValueError)
+
+
+def test_python_optimizers_in_threads_give_the_sequential_results():
+    """design() releases the GIL; each run's Python code takes it back: two designs with a Python
+    optimizer on two threads finish and give what they give one after the other."""
+    import threading
+
+    alone = [receptune.design("mass_spring_1dof", "RE", "py-random", budget=100, seed=s)["gains"] for s in (1, 2)]
+    got = {}
+
+    def run(s):
+        got[s] = receptune.design("mass_spring_1dof", "RE", "py-random", budget=100, seed=s)["gains"]
+
+    threads = [threading.Thread(target=run, args=(s,)) for s in (1, 2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not any(t.is_alive() for t in threads)
+    np.testing.assert_array_equal(got[1], alone[0])
+    np.testing.assert_array_equal(got[2], alone[1])
