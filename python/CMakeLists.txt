@@ -61,5 +61,10 @@ if(RECEPTUNE_BUILD_TESTS)
       set_tests_properties(python_${name} PROPERTIES TIMEOUT 300
         ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${PROJECT_BINARY_DIR}/python;RECEPTUNE_BINARY=$<TARGET_FILE:receptune>;RECEPTUNE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
     endforeach()
+    # The scipy example at a small budget (skipped, saying so, when scipy is missing: exit 77).
+    add_test(NAME python_example_scipy_de
+             COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples/python/scipy_de.py --budget 600 --seeds 2)
+    set_tests_properties(python_example_scipy_de PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77
+      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${PROJECT_BINARY_DIR}/python")
   endif()
 endif()

@@ -89,7 +89,7 @@ def simulate(problem, controller, gains, scenario=None, horizon=None, *, derivat
 
 
 def design(problem, controller, optimizer=None, formulation=None, objective=None, ms=None, seed=None,
-           budget=None, *, initial=None, optimizer_options=None, **options):
+           budget=None, *, threads=None, initial=None, optimizer_options=None, **options):
     """Search gains with an optimizer and verify the winner exactly (``receptune design --json``).
 
     Defaults come from the problem's ``[design]`` table, as in the CLI (``seed`` then defaults to
@@ -97,12 +97,13 @@ def design(problem, controller, optimizer=None, formulation=None, objective=None
     ``scenario``, ``horizon``, ``alpha``, ``derivative_on``, ``time_limit``, ``seeds``,
     ``tangency_tol``, ``mt``, ``min_damping``, ``max_effort``, ``noise_gain``, ``noise_filter``,
     ``seeding``, ``saturation`` (``U``, ``(lo, hi)`` or text), ``anti_windup``;
-    ``optimizer_options`` the optimizer's hyperparameters (``{"pop": 40}``, as ``--option pop=40``).
+    ``threads`` evaluate a population's generation in parallel (``--threads``; None: all cores;
+    the result is the same for any number); ``optimizer_options`` the optimizer's hyperparameters (``{"pop": 40}``, as ``--option pop=40``).
     Returns the ``result.json`` content with ``gains``, ``lower`` and ``upper`` as numpy arrays.
     A design that fails its constraints is returned with ``success`` False and the reason in
     ``failure`` (the CLI's exit code 1), not raised.  Runs without the GIL.
     """
-    return _core.design(problem, controller, optimizer, formulation, objective, ms, seed, budget, initial,
+    return _core.design(problem, controller, optimizer, formulation, objective, ms, seed, budget, threads, initial,
                         dict(optimizer_options or {}), dict(options))
 
 

@@ -145,7 +145,7 @@ def simulate(problem: ProblemLike, controller: str, gains: ArrayLike, scenario: 
              saturation: Optional[SaturationLike] = ..., anti_windup: Optional[str] = ...) -> Dict[str, Any]: ...
 def design(problem: ProblemLike, controller: str, optimizer: Optional[str] = ..., formulation: Optional[str] = ...,
            objective: Optional[str] = ..., ms: Optional[float] = ..., seed: Optional[int] = ...,
-           budget: Optional[int] = ..., *, initial: Optional[ArrayLike] = ...,
+           budget: Optional[int] = ..., *, threads: Optional[int] = ..., initial: Optional[ArrayLike] = ...,
            optimizer_options: Optional[Dict[str, Union[str, float, int]]] = ...,
            **options: Union[str, float, int, None]) -> Dict[str, Any]: ...
 def bench(suite_path: Union[str, PathLike], out_dir: Optional[Union[str, PathLike]] = ..., *, jobs: Optional[int] = ...,

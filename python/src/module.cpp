@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <receptune/bench/design_text.hpp>
@@ -186,7 +187,7 @@ py::dict simulate(const py::object& problem, const std::string& controller, cons
 
 py::dict design(const py::object& problem, const std::string& controller, const py::object& optimizer,
                 const py::object& formulation, const py::object& objective, const py::object& ms,
-                const py::object& seed, const py::object& budget, const py::object& initial,
+                const py::object& seed, const py::object& budget, const py::object& threads, const py::object& initial,
                 const py::dict& optimizer_options, const py::dict& options) {
   Setup s = make_setup(problem, controller);
   DesignText over;
@@ -199,6 +200,8 @@ py::dict design(const py::object& problem, const std::string& controller, const 
   put("ms", ms);
   put("seed", seed);
   put("budget", budget);
+  // threads=None: all cores, as the CLI's design without --threads (the result is the same for any).
+  put("threads", threads.is_none() ? py::object(py::int_(std::max(1u, std::thread::hardware_concurrency()))) : threads);
   for (const auto& [k, v] : options) put(py::str(k).cast<std::string>().c_str(), v);
   for (const auto& [k, v] : optimizer_options) {
     const std::string key = py::str(k).cast<std::string>();
@@ -409,7 +412,8 @@ PYBIND11_MODULE(_receptune, m) {
         py::arg("anti_windup") = py::none());
   m.def("design", &design, py::arg("problem"), py::arg("controller"), py::arg("optimizer") = py::none(),
         py::arg("formulation") = py::none(), py::arg("objective") = py::none(), py::arg("ms") = py::none(),
-        py::arg("seed") = py::none(), py::arg("budget") = py::none(), py::arg("initial") = py::none(),
+        py::arg("seed") = py::none(), py::arg("budget") = py::none(), py::arg("threads") = py::none(),
+        py::arg("initial") = py::none(),
         py::arg("optimizer_options") = py::dict(), py::arg("options") = py::dict());
 
   m.def("bench", &bench_suite, py::arg("suite_path"), py::arg("out_dir") = py::none(), py::kw_only(), py::arg("jobs") = py::none(),

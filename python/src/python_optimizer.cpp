@@ -151,6 +151,7 @@ class ProblemView {
     return out;
   }
 
+  // The gate's evaluate_batch: the points computed on the run's threads, committed in order.
   PyBatch fitness_batch(const py::handle& X) {
     const std::vector<Eigen::VectorXd> points = batch_points(X);
     PyBatch out;
@@ -163,10 +164,12 @@ class ProblemView {
     out.c_ineq.resize(k, t0.problem().inequality_count());
     out.c_eq.resize(k, t0.problem().equality_count());
     guarded([&](Tracker& t) {
+      std::vector<Evaluation> evaluations;
+      t.evaluate_batch(points, evaluations);
       for (Eigen::Index i = 0; i < k; ++i) {
-        const Evaluation e = t.evaluate(points[static_cast<size_t>(i)]);
-        const Fitness& fx = t.last_fitness();
-        out.f[i] = e.f;
+        const Evaluation& e = evaluations[static_cast<size_t>(i)];
+        const Fitness& fx = t.batch_fitness(static_cast<size_t>(i));
+        out.f[i] = fx.f;
         out.violation[i] = e.violation;
         out.fitness[i] = e.fitness;
         out.feasible[static_cast<size_t>(i)] = e.feasible();

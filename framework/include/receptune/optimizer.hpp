@@ -183,6 +183,9 @@ class Tracker {
   long gradient_cost() const { return objective_.has_analytic_gradient() ? 0 : dimension_; }
   /// The exact values of the last point evaluated (domain callers, e.g. seeding, read them).
   const Fitness& last_fitness() const { return last_fitness_; }
+  /// The exact values of point `first + i` of the last evaluate_batch() call, for i below the
+  /// number of points it committed (the Python module hands them to Python optimizers).
+  const Fitness& batch_fitness(std::size_t i) const { return batch_fx_[i]; }
 
   /// Requests the gate refused (StopRequest). An optimizer that keeps asking after more than
   /// kMaxRefusals refusals ignores the stop: from then on every request throws OptimizerFault,
