@@ -14,7 +14,7 @@ ArrayLike = Union[Sequence[float], npt.NDArray[np.float64]]
 ProblemLike = Union["Problem", str, PathLike]
 SaturationLike = Union[float, str, Sequence[float]]  # U, "U", (lo, hi) or "lo,hi"
 
-class BudgetExhausted(Exception):
+class BudgetExhausted(BaseException):
     """Raised by ProblemView.fitness / fitness_batch past the run's budget or time limit."""
     status: str
     evaluations: int

@@ -30,10 +30,10 @@ namespace py = pybind11;
 
 constexpr const char* kOriginPrefix = "python:";
 
-// receptune.BudgetExhausted: deliberately an Exception and not a receptune.Error (ValueError),
-// so that an optimizer's `except ValueError` does not swallow the end of its budget (the gate's
-// StopRequest is not a std::exception for the same reason). Created once, never freed (module
-// lifetime).
+// receptune.BudgetExhausted: deliberately a BaseException (like KeyboardInterrupt and
+// GeneratorExit), not an Exception, so that an optimizer's `except Exception` does not swallow the
+// end of its budget and loop on (the gate's StopRequest is not a std::exception for the same
+// reason). Created once, never freed (module lifetime).
 PyObject* g_budget_exhausted = nullptr;
 
 // ---------------------------------------------------------------- options
@@ -424,8 +424,9 @@ void bind_python_optimizers(py::module_& m) {
       "receptune.BudgetExhausted",
       "Raised by ProblemView.fitness / fitness_batch once the run's evaluation budget or time limit is "
       "used up. Let it propagate out of minimize(): the run then ends as budget_exhausted / time_limit. "
-      "Attributes: status ('budget_exhausted' or 'time_limit'), evaluations.",
-      PyExc_Exception, nullptr);
+      "Attributes: status ('budget_exhausted' or 'time_limit'), evaluations. A BaseException, so that "
+      "`except Exception` does not swallow it.",
+      PyExc_BaseException, nullptr);
   if (!g_budget_exhausted) throw py::error_already_set();
   m.attr("BudgetExhausted") = py::handle(g_budget_exhausted);
 

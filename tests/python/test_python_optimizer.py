@@ -283,9 +283,20 @@ def test_bench_runs_python_optimizers_beside_builtins(tmp_path):
         assert r["config_hash"] == by[(r["optimizer_label"], r["seed"])]["config_hash"]
 
 
-def test_budget_exhausted_is_not_swallowed_by_except_value_error():
-    assert issubclass(receptune.BudgetExhausted, Exception)
-    assert not issubclass(receptune.BudgetExhausted, ValueError)
+def test_budget_exhausted_is_not_swallowed_by_except_exception():
+    assert issubclass(receptune.BudgetExhausted, BaseException)
+    assert not issubclass(receptune.BudgetExhausted, Exception)
+
+    class Careless:
+        def minimize(self, problem):
+            while True:  # would loop for ever if BudgetExhausted were an Exception
+                try:
+                    problem.fitness(problem.lower)
+                except Exception:
+                    pass
+
+    d = failing_design(lambda: Careless())
+    assert d["status"] == "budget_exhausted" and d["evaluations"] == 60
 
 
 def test_python_optimizers_in_threads_give_the_sequential_results():
