@@ -23,6 +23,7 @@
 
 #include <nlohmann/json.hpp>
 #include <receptune/bench/provenance.hpp>
+#include <receptune/bench/references.hpp>
 #include <receptune/bench/records.hpp>
 #include <receptune/bench/runner.hpp>
 #include <receptune/bench/statistics.hpp>
@@ -45,7 +46,7 @@ const std::string kQuick = std::string(RECEPTUNE_SOURCE_DIR) + "/benchmarks/suit
 // Fields that depend on the machine, its speed and the thread count (runner.hpp timing_fields()).
 const std::set<std::string> kTiming(bench::timing_fields().begin(), bench::timing_fields().end());
 // summary.csv columns that are timings.
-const std::set<std::string> kTimingColumns = {"median_time_to_target_s", "median_wall_time_s"};
+const std::set<std::string> kTimingColumns = {"median_wall_time_s"};
 
 fs::path temp_root() {
   static const fs::path root = [] {
@@ -239,32 +240,41 @@ TEST(Bench, SummaryFollowsFromTheRecords) {
     EXPECT_NEAR(std::stod(row.at("best")), *std::min_element(values.begin(), values.end()), 1e-9 * std::fabs(values[0]) + 1e-18);
     EXPECT_NEAR(std::stod(row.at("worst")), *std::max_element(values.begin(), values.end()), 1e-9 * std::fabs(values[0]) + 1e-18);
     EXPECT_NEAR(std::stod(row.at("median")), median_of(values), 1e-9 * std::fabs(values[0]) + 1e-18);
-    // f* = the best feasible (< 1e6) search value of any optimizer on the (problem, controller,
-    // formulation); a run reaches the target at its first history value <= f* + max(1% |f*|, 1e-8).
+    // Targets (docs/bench.md "Targets"): relative to the problem file's [[reference]] entry when the
+    // cell has one, else to the best feasible (< 1e6) search value of any run of the cell.
     const std::string group = row.at("problem") + "/" + row.at("controller") + "/" + row.at("formulation") + "/";
-    double fstar = INFINITY;
-    for (const auto& [key, r] : recs)
-      if (r.at("cell").get<std::string>().rfind(group, 0) == 0)
-        for (const auto& e : r.at("history"))
-          if (e[1].get<double>() < 1e6) fstar = std::min(fstar, e[1].get<double>());
-    ASSERT_TRUE(std::isfinite(fstar));
-    EXPECT_NEAR(std::stod(row.at("target")), fstar, 1e-9 * std::fabs(fstar));
-    const double target = fstar + std::max(0.01 * std::fabs(fstar), 1e-8);
-    std::vector<double> to;
+    double ref = INFINITY;
+    if (row.at("reference_source") == "best of this bench") {
+      for (const auto& [key, r] : recs)
+        if (r.at("cell").get<std::string>().rfind(group, 0) == 0)
+          for (const auto& e : r.at("history"))
+            if (e[1].get<double>() < 1e6) ref = std::min(ref, e[1].get<double>());
+    } else {
+      for (const auto& e : load_problem(row.at("problem")).references)
+        if (e.controller == row.at("controller") && e.formulation == row.at("formulation").substr(0, 2)) ref = e.value;
+    }
+    ASSERT_TRUE(std::isfinite(ref));
+    EXPECT_NEAR(std::stod(row.at("reference")), ref, 1e-9 * std::fabs(ref));
+    // delta 1e-2: h-type values (F1) absolute, IAE relative; reached at the first feasible history
+    // entry <= the level, by runs whose winner passed verification only.
+    const double level = row.at("formulation") == "F1" ? ref + 1e-2 : ref * (1 + 1e-2);
+    long reached = 0;
+    double spent = 0;
     for (const auto& [key, r] : recs)
       if (r.at("cell") == cell) {
         double first = INFINITY;
-        for (const auto& e : r.at("history"))
-          if (e[1].get<double>() <= target) {
-            first = e[0].get<double>();
-            break;
-          }
-        to.push_back(first);
+        if (r.at("success").get<bool>())
+          for (const auto& e : r.at("history"))
+            if (e[1].get<double>() < 1e6 && e[1].get<double>() <= level) {
+              first = e[0].get<double>();
+              break;
+            }
+        reached += std::isfinite(first) ? 1 : 0;
+        spent += std::isfinite(first) ? first : r.at("evaluations").get<double>();
       }
-    EXPECT_EQ(std::stoi(row.at("reached_target")), std::count_if(to.begin(), to.end(), [](double x) { return std::isfinite(x); }));
-    const double med_to = median_of(to);
-    if (std::isfinite(med_to)) EXPECT_DOUBLE_EQ(std::stod(row.at("median_evals_to_target")), med_to);
-    else EXPECT_EQ(row.at("median_evals_to_target"), "inf");
+    EXPECT_EQ(std::stol(row.at("reached_1e-2")), reached);
+    if (reached > 0) EXPECT_NEAR(std::stod(row.at("ert_1e-2")), spent / reached, 1e-9 * spent);  // COCO's ERT
+    else EXPECT_EQ(row.at("ert_1e-2"), "inf");
   }
 
   // Published RE designs of mass_spring_1dof (problems.md: both have achieved Ms close to 1.66):
@@ -759,5 +769,188 @@ TEST(BenchExports, ImprovementsCsvIsEveryHistoryEntry) {
     EXPECT_EQ(row.at("feasible"), h.at(1).get<double>() < 1e6 ? "true" : "false");
     EXPECT_EQ(row.at("verified"), r.at("success").get<bool>() ? "true" : "false");
     EXPECT_EQ(row.at("optimizer"), r.at("optimizer_label").get<std::string>());
+  }
+}
+
+namespace {
+
+/// mass_spring_1dof with one [[reference]] entry for RE/F1: the published F1 gains with their
+/// value as the exact analysis gives it here, times `factor` (1 = the true value).
+fs::path problem_with_reference(const std::string& name, double factor) {
+  const Problem p = load_problem("mass_spring_1dof");
+  std::shared_ptr<const Controller> re(controller_registry().create("RE"));
+  const Loop loop(p.plant, re, p.delay);
+  std::vector<double> g;
+  for (const auto& d : p.published)
+    if (d.controller == "RE" && d.label == "F1") g = d.gains;
+  EXPECT_EQ(g.size(), 2u);
+  // The value as the bench's exact verification of an F1 cell gives it (references.hpp).
+  bench::DesignText text;
+  text.values["formulation"] = "F1";
+  const DesignSpec spec = bench::make_design_spec(p, loop, text);
+  std::string why;
+  const double h = bench::verified_value(p, loop, spec, Eigen::Map<Eigen::VectorXd>(g.data(), 2), why);
+  EXPECT_EQ(why, "");
+  std::string original = slurp(p.source_path);
+  original = original.substr(0, original.find("\n[[reference]]"));  // the file's own entries left out
+  const fs::path file = temp_root() / (name + ".toml");
+  std::ofstream(file) << original << "\n[[reference]]\ncontroller = \"RE\"\nformulation = \"F1\"\nvalue = "
+                      << bench::exact_number_text(h * factor) << "\ngains = [" << bench::exact_number_text(g[0]) << ", "
+                      << bench::exact_number_text(g[1]) << "]\nprovenance = \"the published F1 design (test)\"\n";
+  return file;
+}
+
+fs::path report_suite(const std::string& name, const fs::path& problem) {
+  const fs::path p = temp_root() / (name + "-suite.toml");
+  std::ofstream(p) << "name = \"" << name << "\"\nseeds = [1, 2, 3, 4, 5]\n[budget]\nevaluations = 150\n"
+                   << "[[cells]]\nproblem = \"" << problem.string() << "\"\ncontroller = \"RE\"\nformulations = [\"F1\", \"F2\"]\n"
+                   << "optimizers = [\"ga\", \"pso\", \"de\"]\n";
+  return p;
+}
+
+}  // namespace
+
+// The issue's report: 2 cells x 3 optimizers x 5 seeds give summary.md (success with its interval,
+// ERT per target, the pairwise tests), ecdf.svg, profiles.svg, one fixed-budget picture per cell,
+// improvements.csv and an IOHprofiler folder, each consistent with runs.jsonl; F1 has a fixed
+// reference (re-verified), F2 none (said so).
+TEST(BenchReport, TwoCellsThreeOptimizersFiveSeeds) {
+  const fs::path problem = problem_with_reference("msd_ref", 1.0);
+  const fs::path d = temp_root() / "report";
+  fs::remove_all(d);
+  const Result r = run("bench " + report_suite("report", problem).string() + " --jobs 2 --out " + d.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("3 of 6 suite cells have no [[reference]] value"), std::string::npos) << r.err;
+  const auto recs = records(d);
+  ASSERT_EQ(recs.size(), 30u);
+  for (const auto& line : lines_of(slurp(d / "runs.jsonl"))) {
+    const json j = json::parse(line);
+    for (const char* k : {"config_hash", "receptune_version", "git_commit", "cpu_seconds"}) EXPECT_TRUE(j.contains(k)) << k;
+  }
+  const std::string md = slurp(d / "summary.md");
+  EXPECT_NE(md.find("Reference value"), std::string::npos);
+  EXPECT_NE(md.find("msd_ref.toml [[reference]] #1 (RE F1)"), std::string::npos);
+  EXPECT_NE(md.find("**No reference value for this cell**"), std::string::npos);
+  EXPECT_NE(md.find("| optimizer | success [Wilson 95%] |"), std::string::npos);
+  EXPECT_NE(md.find("| optimizer | delta 1e-1 | delta 1e-2 | delta 1e-3 | delta 1e-4 | delta 1e-5 |"), std::string::npos);
+  EXPECT_NE(md.find("| A | B | U | p | p (Holm) | A12 | verdict |"), std::string::npos);
+  for (const char* f : {"summary.csv", "ecdf.svg", "profiles.svg", "improvements.csv",
+                        "fixed-budget-msd_ref-RE-F1.svg", "fixed-budget-msd_ref-RE-F2.svg"})
+    EXPECT_NE(slurp(d / f).size(), 0u) << f;
+  EXPECT_NE(slurp(d / "profiles.svg").find("performance profile"), std::string::npos);
+  EXPECT_NE(slurp(d / "profiles.svg").find("data profile"), std::string::npos);
+
+  // Targets from the records alone: F1 h-type, absolute deltas 1e-1 .. 1e-5 from the reference;
+  // F2 from the best feasible search value of the cell.
+  std::map<std::string, double> ref = {{"F1", 0}, {"F2", INFINITY}};
+  for (const auto& e : load_problem(problem.string()).references) ref["F1"] = e.value;
+  for (const auto& [k, j] : recs)
+    if (j.at("formulation") == "F2")
+      for (const auto& e : j.at("history"))
+        if (e[1].get<double>() < 1e6) ref["F2"] = std::min(ref["F2"], e[1].get<double>());
+  std::map<std::string, std::pair<long, long>> pairs;  // optimizer -> (reached, all) (run, target) pairs
+  for (const auto& [k, j] : recs) {
+    for (double delta : {1e-1, 1e-2, 1e-3, 1e-4, 1e-5}) {
+      const double level = ref[j.at("formulation").get<std::string>()] + delta;
+      bool hit = false;
+      if (j.at("success").get<bool>())
+        for (const auto& e : j.at("history")) hit = hit || (e[1].get<double>() < 1e6 && e[1].get<double>() <= level);
+      pairs[j.at("optimizer_label")].first += hit ? 1 : 0;
+      pairs[j.at("optimizer_label")].second += 1;
+    }
+  }
+  // The pooled ECDF ends at the fraction of (run, target) pairs reached.
+  std::map<std::string, double> last;
+  for (const auto& l : lines_of(slurp(d / "ecdf.csv"))) {
+    if (l.rfind("all,", 0) != 0) continue;
+    std::stringstream ss(l);
+    std::string scope, opt, e, frac;
+    std::getline(ss, scope, ',');
+    std::getline(ss, opt, ',');
+    std::getline(ss, e, ',');
+    std::getline(ss, frac, ',');
+    last[opt] = std::stod(frac);
+  }
+  ASSERT_EQ(last.size(), 3u);
+  for (const auto& [opt, p] : pairs)
+    EXPECT_NEAR(last[opt], static_cast<double>(p.first) / static_cast<double>(p.second), 1e-15) << opt;
+  // summary.csv: success counts and its Wilson interval for every row.
+  for (const auto& row : csv_rows(d / "summary.csv", false)) {
+    const long n = std::stol(row.at("runs")), k = std::stol(row.at("successes"));
+    EXPECT_EQ(n, 5);
+    const bench::Interval ci = bench::wilson_interval(k, n);
+    EXPECT_NEAR(std::stod(row.at("success_ci_low")), ci.lo, 1e-6);
+    EXPECT_NEAR(std::stod(row.at("success_ci_high")), ci.hi, 1e-6);
+    EXPECT_EQ(row.at("reference_source") != "best of this bench", row.at("formulation") == "F1");
+  }
+
+  // IOHprofiler: per optimizer one JSON per cell naming its .dat, whose runs are the histories.
+  for (const char* opt : {"ga", "pso", "de"}) {
+    for (const auto& [fid, form] : std::vector<std::pair<int, std::string>>{{1, "F1"}, {2, "F2"}}) {
+      const fs::path base = d / "iohprofiler" / opt;
+      const std::string fname = "msd_ref_RE_" + form;
+      const json meta = json::parse(slurp(base / ("IOHprofiler_f" + std::to_string(fid) + "_" + fname + ".json")));
+      EXPECT_EQ(meta.at("function_id"), fid);
+      EXPECT_EQ(meta.at("algorithm").at("name"), opt);
+      EXPECT_EQ(meta.at("maximization"), false);
+      const json& sc = meta.at("scenarios").at(0);
+      EXPECT_EQ(sc.at("dimension"), 2);
+      const auto dat = lines_of(slurp(base / sc.at("path").get<std::string>()));
+      size_t rows = 0, headers = 0;
+      for (const auto& l : dat) (l == "evaluations raw_y" ? headers : rows)++;
+      ASSERT_EQ(sc.at("runs").size(), 5u);
+      EXPECT_EQ(headers, 5u);
+      size_t want = 0;
+      for (const auto& run : sc.at("runs")) {
+        const json& rec = recs.at("msd_ref/RE/" + form + "/" + opt + "#" + std::to_string(run.at("seed").get<long>()));
+        want += rec.at("history").size();
+        EXPECT_EQ(run.at("evals"), rec.at("evaluations"));
+        EXPECT_EQ(run.at("best").at("y"), rec.at("history").back().at(1));
+      }
+      EXPECT_EQ(rows, want);
+    }
+  }
+}
+
+// A [[reference]] whose value the exact analysis does not give (1e-3 relative off) stops the bench
+// before any run, with one line naming the entry.
+TEST(BenchReport, ReferenceTheAnalysisDoesNotConfirmIsRefused) {
+  const fs::path problem = problem_with_reference("msd_badref", 1.001);
+  const fs::path d = temp_root() / "badref";
+  fs::remove_all(d);
+  const Result r = run("bench " + report_suite("badref", problem).string() + " --out " + d.string());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("msd_badref.toml [[reference]] #1 (RE F1): value = "), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(d / "runs.jsonl"));
+}
+
+// [[reference]] entries are checked by the problem loader: unknown keys, missing fields, wrong
+// gain counts, an objective for F1, none for F5, and two entries for one cell are refused.
+TEST(BenchReport, MalformedReferenceEntriesAreRefused) {
+  std::string original = slurp(load_problem("mass_spring_1dof").source_path);
+  const std::string head = original.substr(0, original.find("\n[[reference]]")) + "\n[[reference]]\n";
+  const std::string ok = "controller = \"RE\"\nformulation = \"F1\"\nvalue = 0\ngains = [-2, -6]\nprovenance = \"x\"\n";
+  EXPECT_EQ(parse_problem(head + ok, "p.toml").references.size(), 1u);
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {ok + "budget = 5\n", "[[reference]] #1: unknown key 'budget'"},
+      {"controller = \"RE\"\nformulation = \"F1\"\ngains = [-2, -6]\nprovenance = \"x\"\n", "missing value"},
+      {"controller = \"RE\"\nformulation = \"F1\"\nvalue = 0\ngains = [-2]\nprovenance = \"x\"\n",
+       "gains has 1 entries, expected 2"},
+      {"controller = \"RE\"\nformulation = \"F1\"\nvalue = 0\ngains = [-2, -6]\n", "missing provenance"},
+      {ok + "objective = \"iae\"\n", "objective is not used by F1"},
+      {"controller = \"RE\"\nformulation = \"F5\"\nvalue = 0\ngains = [-2, -6]\nprovenance = \"x\"\n",
+       "missing objective"},
+      {"controller = \"RE\"\nformulation = \"F7\"\nvalue = 0\ngains = [-2, -6]\nprovenance = \"x\"\n",
+       "formulation = \"F7\" is unknown"},
+      {ok + "\n[[reference]]\n" + ok, "is the same cell as [[reference]] #1"},
+  };
+  for (const auto& [text, want] : bad) {
+    try {
+      parse_problem(head + text, "p.toml");
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
+    }
   }
 }

@@ -16,6 +16,7 @@
 
 #include <receptune/bench/mpi.hpp>
 #include <receptune/bench/provenance.hpp>
+#include <receptune/bench/references.hpp>
 #include <receptune/bench/summary.hpp>
 #include <receptune/bench/text.hpp>
 #include <receptune/design.hpp>
@@ -295,9 +296,11 @@ BenchOutcome run_bench(const std::string& suite_path, const BenchOptions& option
   // Everything is checked before any run starts; under MPI every rank checks (same input).
   Suite suite;
   std::string error;
+  std::vector<std::string> references;
   try {
     suite = load_suite(suite_path);
     validate_suite(suite);
+    references = check_suite_references(suite);  // a reference the analysis does not confirm: refused
   } catch (const Error& e) {
     error = e.what();
   }
@@ -305,6 +308,12 @@ BenchOutcome run_bench(const std::string& suite_path, const BenchOptions& option
     if (root) throw Error(error.empty() ? "the suite failed to validate on another MPI rank" : error);
     outcome.failed_elsewhere = true;
     return outcome;
+  }
+  if (root) {
+    const long missing = std::count(references.begin(), references.end(), std::string());
+    if (missing > 0)
+      observer.note(std::to_string(missing) + " of " + std::to_string(references.size()) +
+                    " suite cells have no [[reference]] value in their problem file; their targets use the best of this bench");
   }
   const std::vector<BenchRun> runs = expand_runs(suite);
   const fs::path dir(options.out_dir.empty() ? default_out_dir(suite) : options.out_dir);

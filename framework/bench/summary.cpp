@@ -13,7 +13,10 @@
 #include <sstream>
 #include <tuple>
 
+#include "summary_data.hpp"
+
 #include <receptune/bench/exports.hpp>
+#include <receptune/bench/references.hpp>
 #include <receptune/bench/records.hpp>
 #include <receptune/bench/statistics.hpp>
 #include <receptune/bench/text.hpp>
@@ -73,48 +76,17 @@ History history_of(const nlohmann::json& r) {
   return h;
 }
 
-/// "chain_2" < "chain_10": digit runs compare as numbers; a strict weak order on distinct names.
-bool natural_less(const std::string& a, const std::string& b) {
-  size_t i = 0, j = 0;
-  while (i < a.size() && j < b.size()) {
-    if (std::isdigit(static_cast<unsigned char>(a[i])) && std::isdigit(static_cast<unsigned char>(b[j]))) {
-      size_t i2 = i, j2 = j;
-      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
-      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
-      const std::string x = a.substr(i, i2 - i), y = b.substr(j, j2 - j);
-      const std::string xs = x.substr(std::min(x.find_first_not_of('0'), x.size()));
-      const std::string ys = y.substr(std::min(y.find_first_not_of('0'), y.size()));
-      if (xs.size() != ys.size()) return xs.size() < ys.size();
-      if (xs != ys) return xs < ys;
-      i = i2;
-      j = j2;
-    } else {
-      if (a[i] != b[j]) return a[i] < b[j];
-      ++i;
-      ++j;
-    }
-  }
-  if (a.size() - i != b.size() - j) return a.size() - i < b.size() - j;
-  return a < b;  // equal as numbers ("5" and "05"): still distinct names
-}
-struct NaturalLess {
-  bool operator()(const std::string& a, const std::string& b) const { return natural_less(a, b); }
+using detail::CellData;
+using detail::NaturalLess;
+using detail::RunData;
+
+struct NaturalLess3 {
   bool operator()(const std::tuple<std::string, std::string, std::string>& a,
                   const std::tuple<std::string, std::string, std::string>& b) const {
-    if (std::get<0>(a) != std::get<0>(b)) return natural_less(std::get<0>(a), std::get<0>(b));
-    if (std::get<1>(a) != std::get<1>(b)) return natural_less(std::get<1>(a), std::get<1>(b));
-    return natural_less(std::get<2>(a), std::get<2>(b));
+    if (std::get<0>(a) != std::get<0>(b)) return detail::natural_less(std::get<0>(a), std::get<0>(b));
+    if (std::get<1>(a) != std::get<1>(b)) return detail::natural_less(std::get<1>(a), std::get<1>(b));
+    return detail::natural_less(std::get<2>(a), std::get<2>(b));
   }
-};
-
-struct Row {
-  std::string optimizer;
-  std::vector<const nlohmann::json*> runs;
-};
-
-struct Group {
-  std::string problem, controller, formulation;
-  std::map<std::string, Row, NaturalLess> rows;  // by optimizer label
 };
 
 struct PublishedValue {
@@ -153,14 +125,7 @@ std::vector<PublishedValue> published_values(const nlohmann::json& example, std:
       pv.gains = d->gains;
       const Eigen::VectorXd theta =
           Eigen::Map<const Eigen::VectorXd>(d->gains.data(), static_cast<Eigen::Index>(d->gains.size()));
-      const Verification v = verify_design(problem, *loop, spec, theta);
-      nlohmann::json j = verification_json(v);
-      j["formulation"] = to_string(spec.formulation.kind);
-      j["objective"] = to_string(spec.formulation.objective);
-      j["alpha"] = spec.formulation.alpha;
-      pv.value = record_value(j);
-      pv.ms = v.nyquist.ms;
-      pv.why = check_constraints(v, spec.formulation);
+      pv.value = verified_value(problem, *loop, spec, theta, pv.why, &pv.ms);
       pv.feasible = pv.why.empty();
       out.push_back(pv);
     }
@@ -181,14 +146,14 @@ const PublishedValue* best_published(const std::vector<PublishedValue>& pub) {
 }
 
 /// Median best-so-far over runs on a thinned grid of evaluation counts; feasible part only.
-std::vector<std::pair<double, double>> median_curve(const std::vector<const nlohmann::json*>& runs) {
+std::vector<std::pair<double, double>> median_curve(const std::vector<RunData>& runs) {
   std::vector<History> hs;
   std::set<double> xs;
   double last = 0;
-  for (const auto* r : runs) {
-    hs.push_back(history_of(*r));
-    for (const auto& p : hs.back().points) xs.insert(p.first);
-    last = std::max(last, number_field(*r, "evaluations"));
+  for (const RunData& r : runs) {
+    hs.push_back(History{r.history});
+    for (const auto& p : r.history) xs.insert(p.first);
+    last = std::max(last, r.evaluations);
   }
   if (std::isfinite(last) && last > 0) xs.insert(last);
   std::vector<double> grid(xs.begin(), xs.end());
@@ -239,24 +204,23 @@ double tie_tolerance(const nlohmann::json& example, const std::vector<double>& v
 
 /// Appends the pairwise test table of one cell to `body`; returns per optimizer the pairs it won
 /// and lost (significant after Holm).
-template <class Rows>
-std::map<std::string, std::pair<long, long>> pairwise_section(const Rows& rows, std::ostringstream& body) {
+std::map<std::string, std::pair<long, long>> pairwise_section(const CellData& cell, std::ostringstream& body) {
   std::map<std::string, std::pair<long, long>> out;
   std::vector<std::string> names;
   std::vector<std::vector<double>> finals;
   std::vector<double> pooled;
   const nlohmann::json* example = nullptr;
-  for (const auto& [o, row] : rows) {
-    names.push_back(row.optimizer);
+  for (const auto& [name, runs] : cell.runs) {
+    names.push_back(name);
     std::vector<double> v;
-    for (const auto* r : row.runs) {
-      const double x = r->value("success", false) ? record_value(*r) : kInf;
+    for (const RunData& run : runs) {
+      const double x = run.success ? record_value(*run.record) : kInf;
       v.push_back(std::isnan(x) ? kInf : x);  // failures ranked worst
-      if (!example) example = r;
+      if (!example) example = run.record;
     }
     pooled.insert(pooled.end(), v.begin(), v.end());
     finals.push_back(std::move(v));
-    out[row.optimizer] = {0, 0};
+    out[name] = {0, 0};
   }
   if (names.size() < 2 || !example) return out;
   const double tol = tie_tolerance(*example, pooled);
@@ -296,6 +260,31 @@ std::map<std::string, std::pair<long, long>> pairwise_section(const Rows& rows, 
 
 }  // namespace
 
+/// "chain_2" < "chain_10": digit runs compare as numbers; a strict weak order on distinct names.
+bool detail::natural_less(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (std::isdigit(static_cast<unsigned char>(a[i])) && std::isdigit(static_cast<unsigned char>(b[j]))) {
+      size_t i2 = i, j2 = j;
+      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
+      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
+      const std::string x = a.substr(i, i2 - i), y = b.substr(j, j2 - j);
+      const std::string xs = x.substr(std::min(x.find_first_not_of('0'), x.size()));
+      const std::string ys = y.substr(std::min(y.find_first_not_of('0'), y.size()));
+      if (xs.size() != ys.size()) return xs.size() < ys.size();
+      if (xs != ys) return xs < ys;
+      i = i2;
+      j = j2;
+    } else {
+      if (a[i] != b[j]) return a[i] < b[j];
+      ++i;
+      ++j;
+    }
+  }
+  if (a.size() - i != b.size() - j) return a.size() - i < b.size() - j;
+  return a < b;  // equal as numbers ("5" and "05"): still distinct names
+}
+
 double record_value(const nlohmann::json& r) {
   const std::string form = string_field(r, "formulation");
   std::string obj = string_field(r, "objective");
@@ -322,195 +311,257 @@ std::string value_definition(const std::string& formulation, const std::string& 
   return "verified " + J + " of the simulated response";
 }
 
-std::vector<std::string> write_summary(const std::vector<nlohmann::json>& records, const std::string& dir_name) {
-  const fs::path dir(dir_name);
-  // Deduplicate by key and order by key, so the summary does not depend on the finishing order.
-  std::map<std::string, const nlohmann::json*> by_key;
-  for (const auto& r : records) {
-    const std::string k = record_key(r);
-    if (!k.empty()) by_key.emplace(k, &r);
-  }
-  std::map<std::tuple<std::string, std::string, std::string>, Group, NaturalLess> groups;
-  std::set<std::string> suites;
-  long budget = 0;
-  double time_limit = 0;
+namespace {
+
+const char* const kDeltaNames[] = {"1e-1", "1e-2", "1e-3", "1e-4", "1e-5", "1e-6"};
+const double kDeltas[] = {1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6};
+
+std::string delta_name(double d) {
+  for (size_t k = 0; k < 6; ++k)
+    if (std::fabs(d - kDeltas[k]) <= 1e-12 * kDeltas[k]) return kDeltaNames[k];
+  return table_number(d, 3);
+}
+
+/// The records (one per key) grouped into (problem, controller, formulation) cells.
+std::vector<CellData> group_cells(const std::map<std::string, const nlohmann::json*>& by_key) {
+  std::map<std::tuple<std::string, std::string, std::string>, CellData, NaturalLess3> m;
   for (const auto& [k, r] : by_key) {
     (void)k;
-    Group& g = groups[{string_field(*r, "problem"), string_field(*r, "controller"), string_field(*r, "formulation_label")}];
-    g.problem = string_field(*r, "problem");
-    g.controller = string_field(*r, "controller");
-    g.formulation = string_field(*r, "formulation_label");
-    Row& row = g.rows[string_field(*r, "optimizer_label")];
-    row.optimizer = string_field(*r, "optimizer_label");
-    row.runs.push_back(r);
-    suites.insert(string_field(*r, "suite"));
-    if (r->contains("design_text")) {
-      const auto& v = (*r)["design_text"]["values"];
-      auto text_number = [&](const char* k) {
-        return v.contains(k) && v[k].is_string() ? std::strtod(v[k].get<std::string>().c_str(), nullptr) : 0.0;
-      };
-      budget = std::max(budget, static_cast<long>(text_number("budget")));
-      time_limit = std::max(time_limit, text_number("time_limit"));
-    }
+    CellData& c = m[{string_field(*r, "problem"), string_field(*r, "controller"), string_field(*r, "formulation_label")}];
+    c.problem = string_field(*r, "problem");
+    c.controller = string_field(*r, "controller");
+    c.formulation = string_field(*r, "formulation_label");
+    if (c.objective.empty()) c.objective = string_field(*r, "objective");
+    RunData run;
+    run.record = r;
+    run.seed = r->contains("seed") && (*r)["seed"].is_number_unsigned() ? (*r)["seed"].get<std::uint64_t>() : 0;
+    run.success = r->value("success", false);
+    const double e = number_field(*r, "evaluations");
+    run.evaluations = std::isfinite(e) ? e : 0.0;
+    run.history = history_of(*r).points;
+    if (auto g = r->find("gains"); g != r->end() && g->is_array()) run.dimension = g->size();
+    c.runs[string_field(*r, "optimizer_label")].push_back(std::move(run));
   }
+  std::vector<CellData> out;
+  for (auto& [k, c] : m) {
+    (void)k;
+    out.push_back(std::move(c));
+  }
+  return out;
+}
 
-  std::ostringstream md, body, csv;
-  // Per optimizer over every cell: runs, successes, runs that reached the 1% target, pairwise
-  // comparisons won and lost (significant after Holm, pairwise_section).
-  struct Overall {
-    long runs = 0, successes = 0, reached = 0, wins = 0, losses = 0;
-  };
-  std::map<std::string, Overall, NaturalLess> overall;
-  std::string suite_names;
-  for (const auto& s : suites) suite_names += (suite_names.empty() ? "" : ", ") + s;
-  md << "# Bench summary: " << suite_names << "\n\n"
-     << by_key.size() << " runs in " << groups.size() << " (problem, controller, formulation) cells; budget per run: ";
-  if (budget > 0 && budget < 1000000000000L) md << budget << " evaluations";
-  if (time_limit > 0) md << (budget > 0 && budget < 1000000000000L ? " and " : "") << time_limit << " s wall time";
-  md << ". Rebuilt from runs.jsonl alone by `receptune bench --summarize DIR`.\n\n"
-     << "How to read it:\n"
-     << "- **success**: the winner, re-checked by the exact analysis (Nyquist on a fresh grid, roots, "
-        "simulation), is stable and meets the formulation's constraints; [lo, hi] is the Wilson 95% interval of "
-        "the success rate.\n"
-     << "- **pairwise**: per cell, a two-sided Mann-Whitney U test of every pair of optimizers on the verified "
-        "final values, failed runs ranked worst (tied with each other), values within the tie tolerance counted "
-        "equal; p-values Holm-corrected over the cell's pairs; A12 = P(a run of A beats one of B) + P(tie)/2. "
-        "\"A better\" only where the Holm-corrected p < 0.05.\n"
-     << "- **best / median / worst**: the verified value of the successful runs (defined per cell below; "
-        "h = (min|1+L| - 1/Ms)^2 from the verified minimum distance and the Ms target).\n"
-     << "- **to 1%**: evaluations (and estimated wall time) until the search's best-so-far penalised fitness "
-        "comes within max(1% of |f*|, 1e-8) of f*, the best feasible value any optimizer's search reached on the "
-        "cell (column `target`); median over seeds with unreached runs counted as infinite, `(k/n)` = runs that "
-        "reached it. Time = search time x evaluations-to-target / evaluations.\n"
-     << "- **published**: the problem file's published gains for the controller, verified the same way; the best "
-        "one meeting the constraints is quoted.\n\n";
+/// The targets of a cell: its [[reference]] entry, verified again now (a mismatch is an Error),
+/// or else the best-of-bench rule, labelled as such. Fills every run's evaluations to target.
+void set_targets(CellData& cell, std::string& note) {
+  const nlohmann::json& example = *cell.runs.begin()->second.front().record;
+  double tol = number_field(example, "tangency_tol");
+  if (!(tol > 0)) tol = FormulationOptions{}.tangency_tol;
+  const std::string kind = cell.formulation.substr(0, 2);
+  const bool h = kind == "F1" || kind == "F2" || (kind == "F5" && cell.objective == "tangency");
+  std::unique_ptr<Problem> problem;
+  std::shared_ptr<Loop> loop;
+  DesignSpec spec;
+  try {
+    if (!example.contains("design_text") || example["design_text"]["values"].empty())
+      throw Error("the records do not say how they were designed");
+    problem = std::make_unique<Problem>(load_problem(string_field(example, "problem_ref")));
+    std::shared_ptr<const Controller> ctrl(controller_registry().create(cell.controller));
+    loop = std::make_shared<Loop>(problem->plant, ctrl, problem->delay);
+    spec = make_design_spec(*problem, *loop, text_from_record(example));
+  } catch (const std::exception& e) {
+    note = "reference values not looked up: " + one_line(e.what());
+    problem.reset();
+  }
+  const ReferenceValue* r = problem ? find_reference(*problem, *loop, spec) : nullptr;
+  if (r) {
+    check_reference(*problem, *loop, spec, *r);  // refuses a value the analysis does not give
+    cell.targets = make_targets(r->value, h, tol);
+    cell.targets.fixed = true;
+    cell.targets.source = reference_name(*problem, *r);
+    cell.targets.provenance = r->provenance;
+  } else {
+    double best = kInf;
+    for (const auto& [o, runs] : cell.runs) {
+      (void)o;
+      for (const RunData& run : runs)
+        for (const auto& p : run.history)
+          if (p.second < kFeasibleBelow) best = std::min(best, p.second);
+    }
+    cell.targets = make_targets(std::isfinite(best) ? best : kNaN, h, tol);
+    cell.targets.source = "best of this bench";
+  }
+  for (auto& [o, runs] : cell.runs) {
+    (void)o;
+    for (RunData& run : runs) run.to = evaluations_to_targets(*run.record, cell.targets.levels);
+  }
+}
 
-  csv << "problem,controller,formulation,optimizer,runs,successes,success_rate,success_ci_low,success_ci_high,"
-         "value_definition,best,median,worst,"
-         "target,reached_target,median_evals_to_target,median_time_to_target_s,median_evaluations,"
-         "median_wall_time_s,published_label,published_value,published_feasible\n";
+struct Overall {
+  long runs = 0, successes = 0, pairs = 0, reached = 0, wins = 0, losses = 0;
+};
 
-  std::vector<std::string> files;
-  // Convergence lines per problem.
+/// The ERT table of a cell (and its CSV columns, per optimizer, in `ert_csv`).
+void ert_section(const CellData& cell, std::ostringstream& body, std::map<std::string, std::string>& ert_csv,
+                 std::map<std::string, Overall, NaturalLess>& overall) {
+  const Targets& t = cell.targets;
+  body << "ERT (COCO's expected running time: evaluations of all runs, seeding included, over the runs that reached "
+          "the target; [10%, 90%] of 1000 bootstrap resamples; k/n runs reached it) to the targets "
+       << (t.h_type_value ? "reference + delta (absolute; h-type value, down to the tangency tolerance)"
+                          : "reference + delta |reference| (relative)")
+       << ":\n\n| optimizer |";
+  for (double d : t.deltas) body << " delta " << delta_name(d) << " |";
+  body << "\n|---|";
+  for (size_t k = 0; k < t.deltas.size(); ++k) body << "---|";
+  body << "\n";
+  for (const auto& [name, runs] : cell.runs) {
+    body << "| " << name << " |";
+    std::string csv;
+    for (size_t j = 0; j < 6; ++j) {
+      size_t k = t.deltas.size();
+      for (size_t i = 0; i < t.deltas.size(); ++i)
+        if (delta_name(t.deltas[i]) == kDeltaNames[j]) k = i;
+      if (k == t.deltas.size()) {
+        csv += ",,,,";
+        continue;
+      }
+      std::vector<double> to, evals;
+      long reached = 0;
+      for (const RunData& run : runs) {
+        to.push_back(run.to[k]);
+        evals.push_back(run.evaluations);
+        reached += std::isfinite(run.to[k]) ? 1 : 0;
+      }
+      const double ert = expected_running_time(to, evals);
+      const Interval ci = bootstrap_ert(to, evals);
+      overall[name].pairs += static_cast<long>(runs.size());
+      overall[name].reached += reached;
+      body << " " << (std::isfinite(ert) ? table_number(ert, 4) + " [" + table_number(ci.lo, 3) + ", " +
+                                               table_number(ci.hi, 3) + "]"
+                                         : std::string("-"))
+           << " " << reached << "/" << runs.size() << " |";
+      csv += "," + std::to_string(reached) + "," + table_number(ert, 10) + "," + table_number(ci.lo, 10) + "," +
+             table_number(ci.hi, 10);
+    }
+    body << "\n";
+    ert_csv[name] = csv;
+  }
+  body << "\n";
+}
+
+/// The section of one cell: value, reference, published designs, success and values, ERT,
+/// pairwise tests; its summary.csv rows.
+void cell_section(CellData& cell, std::ostringstream& body, std::ostringstream& csv,
+                  std::map<std::string, Overall, NaturalLess>& overall) {
+  const nlohmann::json& example = *cell.runs.begin()->second.front().record;
+  const std::string definition = value_definition(cell.formulation, cell.objective);
+  std::string note, ref_note;
+  const std::vector<PublishedValue> pub = published_values(example, note);
+  const PublishedValue* best_pub = best_published(pub);
+  set_targets(cell, ref_note);
+  const Targets& t = cell.targets;
+  body << "## " << cell.problem << " / " << cell.controller << " / " << cell.formulation << "\n\nValue: " << definition << ".\n\n";
+  if (t.fixed)
+    body << "Reference value " << table_number(t.reference, 10) << " from " << t.source
+         << ", re-verified by the exact analysis for this bench. Provenance: " << t.provenance << "\n";
+  else
+    body << "**No reference value for this cell** (no matching [[reference]] entry in the problem file): targets are "
+            "relative to the best of this bench, the lowest feasible search value any run reached ("
+         << table_number(t.reference, 10) << "); this moves when optimizers are added.\n";
+  if (!ref_note.empty()) body << "\n" << ref_note << "\n";
+  if (!note.empty()) body << "\n" << note << "\n";
+  if (!pub.empty()) {
+    body << "\nPublished designs (verified here):\n";
+    for (const auto& p : pub)
+      body << "- " << p.label << " " << gains_text(p.gains) << ": value " << table_number(p.value) << ", achieved Ms "
+           << table_number(p.ms, 5) << (p.feasible ? ", meets the constraints" : ", does NOT meet them: " + p.why)
+           << "\n";
+  }
+  body << "\n| optimizer | success [Wilson 95%] | best | median | worst | median evals | median time |\n"
+       << "|---|---|---|---|---|---|---|\n";
+  std::map<std::string, std::string> ert_csv;
+  std::ostringstream ert_body;
+  ert_section(cell, ert_body, ert_csv, overall);
+  for (const auto& [name, runs] : cell.runs) {
+    std::vector<double> values, evals, walls;
+    long successes = 0;
+    for (const RunData& run : runs) {
+      if (run.success) {
+        ++successes;
+        const double v = record_value(*run.record);
+        if (!std::isnan(v)) values.push_back(v);
+      }
+      evals.push_back(run.evaluations);
+      const double w = number_field(*run.record, "wall_time_s");
+      if (std::isfinite(w)) walls.push_back(w);
+    }
+    std::sort(values.begin(), values.end());
+    const size_t n = runs.size();
+    const double best = values.empty() ? kNaN : values.front();
+    const double worst = values.empty() ? kNaN : values.back();
+    const double med = median(values);
+    const Interval ci = wilson_interval(successes, static_cast<long>(n));
+    Overall& ov = overall[name];
+    ov.runs += static_cast<long>(n);
+    ov.successes += successes;
+    body << "| " << name << " | " << successes << "/" << n << " [" << table_number(100 * ci.lo, 3) << "%, "
+         << table_number(100 * ci.hi, 3) << "%] | " << table_number(best) << " | " << table_number(med) << " | "
+         << table_number(worst) << " | " << table_number(median(evals)) << " | " << duration_text(median(walls))
+         << " |\n";
+    csv << csv_field(cell.problem) << "," << csv_field(cell.controller) << "," << csv_field(cell.formulation) << ","
+        << csv_field(name) << "," << n << "," << successes << ","
+        << table_number(n ? static_cast<double>(successes) / static_cast<double>(n) : kNaN, 6) << ","
+        << table_number(ci.lo, 6) << "," << table_number(ci.hi, 6) << "," << csv_field(definition) << ","
+        << table_number(best, 10) << "," << table_number(med, 10) << "," << table_number(worst, 10) << ","
+        << table_number(t.reference, 10) << "," << csv_field(t.fixed ? t.source : "best of this bench")
+        << ert_csv[name] << "," << table_number(median(evals), 10) << "," << table_number(median(walls), 6) << ","
+        << csv_field(best_pub ? best_pub->label : "") << "," << (best_pub ? table_number(best_pub->value, 10) : "")
+        << "," << (best_pub ? (best_pub->feasible ? "true" : "false") : "") << "\n";
+  }
+  if (best_pub)
+    body << "| *published " << best_pub->label << "* | " << (best_pub->feasible ? "meets" : "fails") << " | "
+         << table_number(best_pub->value) << " | | | | |\n";
+  body << "\n" << ert_body.str();
+  for (const auto& [name, won] : pairwise_section(cell, body)) {
+    overall[name].wins += won.first;
+    overall[name].losses += won.second;
+  }
+}
+
+const char* const kHowToRead =
+    "How to read it:\n"
+    "- **success**: the winner, re-checked by the exact analysis (Nyquist on a fresh grid, roots, simulation), is "
+    "stable and meets the formulation's constraints; [lo, hi] is the Wilson 95% interval of the success rate.\n"
+    "- **value** (best / median / worst of the successful runs): the verified figure of the winner, defined per "
+    "cell below; h = (min|1+L| - 1/Ms)^2 from the verified minimum distance and the Ms target.\n"
+    "- **targets**: reference + delta |reference| for delta = 1e-1 .. 1e-6 (relative); for h-type values "
+    "reference + delta absolute, down to the tangency tolerance. The reference is the problem file's [[reference]] "
+    "entry for the cell, verified again for this summary; a cell without one says so and uses the best of this "
+    "bench. A run reaches a target at its first feasible search value <= the target, and only if its winner passed "
+    "verification.\n"
+    "- **ERT**: evaluations of all runs (to the target for the runs that reached it, all of them for the others) "
+    "over the number of runs that reached it; [10%, 90%] from 1000 bootstrap resamples of the runs.\n"
+    "- **pairwise**: per cell, a two-sided Mann-Whitney U test of every pair of optimizers on the verified final "
+    "values, failed runs ranked worst (tied with each other), values within the tie tolerance counted equal; "
+    "p-values Holm-corrected over the cell's pairs; A12 = P(a run of A beats one of B) + P(tie)/2. \"A better\" only "
+    "where the Holm-corrected p < 0.05.\n"
+    "- **published**: the problem file's published gains for the controller, verified the same way; the best one "
+    "meeting the constraints is quoted.\n\n";
+
+/// convergence-<problem>.svg (and per (controller, formulation) when a problem has several):
+/// median best-so-far search value against evaluations, where the median run is feasible.
+void write_convergence(const std::vector<CellData>& cells, const fs::path& dir, std::vector<std::string>& files,
+                       std::string& pictures) {
   struct Line {
     std::string controller, formulation, optimizer;
     std::vector<std::pair<double, double>> curve;
   };
   std::map<std::string, std::vector<Line>, NaturalLess> lines;
   std::map<std::string, std::set<std::pair<std::string, std::string>>> pairs_of_problem;
-
-  for (auto& [key, g] : groups) {
-    (void)key;
-    const nlohmann::json& example = *g.rows.begin()->second.runs.front();
-    const std::string objective = string_field(example, "objective");
-    const std::string definition = value_definition(g.formulation, objective);
-    std::string note;
-    const std::vector<PublishedValue> pub = published_values(example, note);
-    const PublishedValue* best_pub = best_published(pub);
-
-    // f*: best feasible search value on the cell, over every optimizer.
-    double fstar = kInf;
-    for (const auto& [o, row] : g.rows) {
-      (void)o;
-      for (const auto* r : row.runs)
-        for (const auto& p : history_of(*r).points)
-          if (p.second < kFeasibleBelow) fstar = std::min(fstar, p.second);
+  for (const CellData& c : cells)
+    for (const auto& [name, runs] : c.runs) {
+      lines[c.problem].push_back({c.controller, c.formulation, name, median_curve(runs)});
+      pairs_of_problem[c.problem].insert({c.controller, c.formulation});
     }
-    const double target = std::isfinite(fstar) ? fstar + std::max(0.01 * std::fabs(fstar), 1e-8) : kNaN;
-
-    body << "## " << g.problem << " / " << g.controller << " / " << g.formulation << "\n\n"
-       << "Value: " << definition << ". Target f* = " << table_number(fstar) << ".\n";
-    if (!note.empty()) body << "\n" << note << "\n";
-    if (!pub.empty()) {
-      body << "\nPublished designs (verified here):\n";
-      for (const auto& p : pub)
-        body << "- " << p.label << " " << gains_text(p.gains) << ": value " << table_number(p.value) << ", achieved Ms "
-           << table_number(p.ms, 5) << (p.feasible ? ", meets the constraints" : ", does NOT meet them: " + p.why)
-           << "\n";
-    }
-    body << "\n| optimizer | success [Wilson 95%] | best | median | worst | evals to 1% | time to 1% | median evals | median time |\n"
-       << "|---|---|---|---|---|---|---|---|---|\n";
-
-    for (const auto& [o, row] : g.rows) {
-      (void)o;
-      std::vector<double> values, evals, walls, evals_to, times_to;
-      long successes = 0, reached = 0;
-      for (const auto* r : row.runs) {
-        const bool ok = r->value("success", false);
-        if (ok) {
-          ++successes;
-          const double v = record_value(*r);
-          if (!std::isnan(v)) values.push_back(v);
-        }
-        const double e = number_field(*r, "evaluations");
-        const double w = number_field(*r, "wall_time_s");
-        if (std::isfinite(e)) evals.push_back(e);
-        if (std::isfinite(w)) walls.push_back(w);
-        double to = kInf;
-        if (std::isfinite(target))
-          for (const auto& p : history_of(*r).points)
-            if (p.second <= target) {
-              to = p.first;
-              break;
-            }
-        evals_to.push_back(to);
-        const double sw = number_field(*r, "search_wall_time_s");
-        times_to.push_back(std::isfinite(to) && std::isfinite(sw) && e > 0 ? sw * to / e : kInf);
-        if (std::isfinite(to)) ++reached;
-      }
-      std::sort(values.begin(), values.end());
-      const size_t n = row.runs.size();
-      const double best = values.empty() ? kNaN : values.front();
-      const double worst = values.empty() ? kNaN : values.back();
-      const double med = median(values);
-      const double med_to = median(evals_to), med_time_to = median(times_to);
-      const std::string reach = "(" + std::to_string(reached) + "/" + std::to_string(n) + ")";
-      const Interval ci = wilson_interval(successes, static_cast<long>(n));
-      Overall& ov = overall[row.optimizer];
-      ov.runs += static_cast<long>(n);
-      ov.successes += successes;
-      ov.reached += reached;
-      body << "| " << row.optimizer << " | " << successes << "/" << n << " [" << table_number(100 * ci.lo, 3) << "%, "
-           << table_number(100 * ci.hi, 3) << "%] | " << table_number(best) << " | "
-         << table_number(med) << " | " << table_number(worst) << " | "
-         << (std::isfinite(med_to) ? table_number(med_to) : std::string("not reached")) << " " << reach << " | "
-         << (std::isfinite(med_time_to) ? duration_text(med_time_to) : std::string("-")) << " | "
-         << table_number(median(evals)) << " | " << duration_text(median(walls)) << " |\n";
-      csv << csv_field(g.problem) << "," << csv_field(g.controller) << "," << csv_field(g.formulation) << ","
-          << csv_field(row.optimizer) << "," << n << "," << successes << ","
-          << table_number(n ? static_cast<double>(successes) / static_cast<double>(n) : kNaN, 6) << ","
-          << table_number(ci.lo, 6) << "," << table_number(ci.hi, 6) << ","
-          << csv_field(definition) << "," << table_number(best, 10) << "," << table_number(med, 10) << ","
-          << table_number(worst, 10) << "," << table_number(fstar, 10) << "," << reached << ","
-          << table_number(med_to, 10) << "," << table_number(med_time_to, 6) << "," << table_number(median(evals), 10)
-          << "," << table_number(median(walls), 6) << "," << csv_field(best_pub ? best_pub->label : "") << ","
-          << (best_pub ? table_number(best_pub->value, 10) : "") << ","
-          << (best_pub ? (best_pub->feasible ? "true" : "false") : "") << "\n";
-      lines[g.problem].push_back({g.controller, g.formulation, row.optimizer, median_curve(row.runs)});
-      pairs_of_problem[g.problem].insert({g.controller, g.formulation});
-    }
-    if (best_pub)
-      body << "| *published " << best_pub->label << "* | " << (best_pub->feasible ? "meets" : "fails") << " | "
-         << table_number(best_pub->value) << " | | | | | | |\n";
-    body << "\n";
-    for (const auto& [name, won] : pairwise_section(g.rows, body)) {
-      overall[name].wins += won.first;
-      overall[name].losses += won.second;
-    }
-  }
-
-  md << "## Overall\n\n"
-     << "| optimizer | runs | success | reached 1% of f* | significantly better / worse (pairs, Holm) |\n"
-        "|---|---|---|---|---|\n";
-  for (const auto& [name, ov] : overall) {
-    const Interval ci = wilson_interval(ov.successes, ov.runs);
-    md << "| " << name << " | " << ov.runs << " | " << ov.successes << " ("
-       << table_number(100.0 * ov.successes / std::max(1L, ov.runs), 3) << "% [" << table_number(100 * ci.lo, 3) << "%, "
-       << table_number(100 * ci.hi, 3) << "%]) | " << ov.reached << " | " << ov.wins << " / " << ov.losses << " |\n";
-  }
-  md << "\n" << body.str();
-
-  std::ostringstream pictures;
   auto svg = [&](const std::string& name, const std::string& title, const std::vector<const Line*>& ls, bool full_label) {
     std::vector<std::string> labels;
     std::vector<std::vector<std::pair<double, double>>> series;
@@ -522,7 +573,8 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
     if (series.empty()) return;
     write_text(dir / name, convergence_svg(title, labels, series));
     files.push_back((dir / name).string());
-    pictures << "- " << name << "\n";
+    pictures += "- " + name + ": median best-so-far search value against evaluations, where the median run is "
+                "feasible\n";
   };
   for (const auto& [problem, ls] : lines) {
     const bool several = pairs_of_problem[problem].size() > 1;
@@ -539,15 +591,80 @@ std::vector<std::string> write_summary(const std::vector<nlohmann::json>& record
             "Median best-so-far vs evaluations: " + problem + " / " + c + " / " + f, sub, false);
       }
   }
-  if (!pictures.str().empty())
-    md << "Convergence pictures (median best-so-far search fitness against evaluations, where the median run "
-          "is feasible):\n"
-       << pictures.str();
+}
+
+}  // namespace
+
+std::vector<std::string> write_summary(const std::vector<nlohmann::json>& records, const std::string& dir_name) {
+  const fs::path dir(dir_name);
+  // Deduplicate by key and order by key, so the summary does not depend on the finishing order.
+  std::map<std::string, const nlohmann::json*> by_key;
+  std::set<std::string> suites;
+  long budget = 0;
+  double time_limit = 0;
+  for (const auto& r : records) {
+    const std::string k = record_key(r);
+    if (k.empty() || !by_key.emplace(k, &r).second) continue;
+    suites.insert(string_field(r, "suite"));
+    if (r.contains("design_text")) {
+      const auto& v = r["design_text"]["values"];
+      auto text_number = [&](const char* key) {
+        return v.contains(key) && v[key].is_string() ? std::strtod(v[key].get<std::string>().c_str(), nullptr) : 0.0;
+      };
+      budget = std::max(budget, static_cast<long>(text_number("budget")));
+      time_limit = std::max(time_limit, text_number("time_limit"));
+    }
+  }
+  std::vector<CellData> cells = group_cells(by_key);
+  std::string suite_names;
+  for (const auto& s : suites) suite_names += (suite_names.empty() ? "" : ", ") + s;
+
+  std::ostringstream md, body, csv;
+  md << "# Bench summary: " << suite_names << "\n\n"
+     << by_key.size() << " runs in " << cells.size() << " (problem, controller, formulation) cells; budget per run: ";
+  if (budget > 0 && budget < 1000000000000L) md << budget << " evaluations";
+  if (time_limit > 0) md << (budget > 0 && budget < 1000000000000L ? " and " : "") << time_limit << " s wall time";
+  md << ". Rebuilt from runs.jsonl alone by `receptune bench --summarize DIR`.\n\n" << kHowToRead;
+  csv << "problem,controller,formulation,optimizer,runs,successes,success_rate,success_ci_low,success_ci_high,"
+         "value_definition,best,median,worst,reference,reference_source";
+  for (const char* d : kDeltaNames)
+    csv << ",reached_" << d << ",ert_" << d << ",ert_p10_" << d << ",ert_p90_" << d;
+  csv << ",median_evaluations,median_wall_time_s,published_label,published_value,published_feasible\n";
+
+  std::map<std::string, Overall, NaturalLess> overall;
+  long without_reference = 0;
+  for (CellData& cell : cells) {
+    cell_section(cell, body, csv, overall);
+    without_reference += cell.targets.fixed ? 0 : 1;
+  }
+  md << "## Overall\n\n";
+  if (without_reference > 0)
+    md << "**" << without_reference << " of " << cells.size()
+       << " cells have no reference value**: their targets use the best of this bench (said in each cell).\n\n";
+  md << "| optimizer | runs | success [Wilson 95%] | (run, target) pairs reached | significantly better / worse "
+        "(pairs, Holm) |\n|---|---|---|---|---|\n";
+  for (const auto& [name, ov] : overall) {
+    const Interval ci = wilson_interval(ov.successes, ov.runs);
+    md << "| " << name << " | " << ov.runs << " | " << ov.successes << " ("
+       << table_number(100.0 * ov.successes / std::max(1L, ov.runs), 3) << "% [" << table_number(100 * ci.lo, 3)
+       << "%, " << table_number(100 * ci.hi, 3) << "%]) | " << ov.reached << " / " << ov.pairs << " | " << ov.wins
+       << " / " << ov.losses << " |\n";
+  }
+  md << "\n" << body.str();
+
+  std::vector<std::string> files;
+  std::string pictures;
+  write_convergence(cells, dir, files, pictures);
+  detail::write_figures(cells, dir.string(), files, pictures);
+  if (!pictures.empty()) md << "Pictures:\n" << pictures;
+  const std::vector<std::string> ioh = detail::write_iohprofiler(cells, suite_names, dir.string());
+  if (!ioh.empty()) md << "\nIOHprofiler data (load the folder `iohprofiler` in IOHanalyzer): " << ioh.size() << " files.\n";
 
   write_text(dir / "summary.md", md.str());
   write_text(dir / "summary.csv", csv.str());
   files.insert(files.begin(), {(dir / "summary.md").string(), (dir / "summary.csv").string()});
   files.push_back(write_improvements_csv(records, dir.string()));
+  files.insert(files.end(), ioh.begin(), ioh.end());
   return files;
 }
 

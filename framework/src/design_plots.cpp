@@ -488,18 +488,8 @@ std::string convergence_svg(const std::string& title, const std::vector<std::str
   p.set_log_y(log_y);
   for (std::size_t i = 0; i < series.size(); ++i) {
     // Best-so-far is a staircase: it keeps its value until the next improvement.
-    std::vector<double> x, y;
-    for (std::size_t k = 0; k < series[i].size(); ++k) {
-      const auto [e, b] = series[i][k];
-      if (k > 0) {
-        x.push_back(e);
-        y.push_back(series[i][k - 1].second);
-      }
-      x.push_back(e);
-      y.push_back(b);
-    }
     const std::string dash = i < 10 ? "" : (i < 20 ? "6 3" : "2 2");
-    p.add_line(x, y, LineStyle{svg::palette(i), 1.8, dash, 1.0}, labels[i]);
+    p.add_steps(series[i], LineStyle{svg::palette(i), 1.8, dash, 1.0}, labels[i]);
   }
   return svg::to_svg(p, 820, 520);
 }

@@ -286,6 +286,84 @@ std::vector<PublishedDesign> read_published(const Reader& rd, const toml::node& 
   return out;
 }
 
+bool one_of(const std::string& s, std::initializer_list<const char*> allowed) {
+  for (const char* a : allowed)
+    if (s == a) return true;
+  return false;
+}
+
+// [[reference]]: best-known values of design cells (ReferenceValue).
+std::vector<ReferenceValue> read_references(const Reader& rd, const toml::node& node, int dofs, double problem_ms) {
+  const toml::array* a = node.as_array();
+  if (!a || !a->is_array_of_tables()) rd.fail("reference must be written as [[reference]] tables");
+  std::vector<ReferenceValue> out;
+  for (std::size_t i = 0; i < a->size(); ++i) {
+    const toml::table& t = *a->get(i)->as_table();
+    std::string sec = "[[reference]] #" + std::to_string(i + 1) + ": ";
+    rd.check_keys(t,
+                  {"controller", "formulation", "objective", "scenario", "derivative_on", "horizon", "tangency_tol",
+                   "alpha", "ms", "value", "gains", "provenance"},
+                  sec);
+    ReferenceValue r;
+    r.index = static_cast<int>(i + 1);
+    r.controller = upper(rd.string(required(rd, t, "controller", sec, "e.g. \"PID\""), sec + "controller"));
+    if (r.controller.empty()) rd.fail(sec + "controller is empty");
+    r.formulation = upper(rd.string(required(rd, t, "formulation", sec, "\"F1\" .. \"F5\""), sec + "formulation"));
+    if (!one_of(r.formulation, {"F1", "F2", "F3", "F4", "F5"}))
+      rd.fail(sec + "formulation = \"" + r.formulation + "\" is unknown (expected F1 .. F5)");
+    if (const toml::node* o = t.get("objective")) {
+      r.objective = rd.string(*o, sec + "objective");
+      std::transform(r.objective.begin(), r.objective.end(), r.objective.begin(),
+                     [](unsigned char c) { return std::tolower(c); });
+      if (r.formulation == "F1" || r.formulation == "F2")
+        rd.fail(sec + "objective is not used by " + r.formulation + " (its value is h); leave it out");
+      if (!one_of(r.objective, {"iae", "ise", "itae", "itse", "tangency"}))
+        rd.fail(sec + "objective = \"" + r.objective + "\" is unknown (expected iae, ise, itae, itse or tangency)");
+    } else if (r.formulation == "F5") {
+      rd.fail(sec + "missing objective (F5 needs one: iae, ise, itae, itse or tangency)");
+    } else if (r.formulation != "F1" && r.formulation != "F2") {
+      r.objective = "iae";
+    }
+    if (const toml::node* s = t.get("scenario")) {
+      r.scenario = rd.string(*s, sec + "scenario");
+      if (!one_of(r.scenario, {"tracking", "regulation", "load"}))
+        rd.fail(sec + "scenario = \"" + r.scenario + "\" is unknown (expected tracking, regulation or load)");
+    }
+    if (const toml::node* d = t.get("derivative_on")) {
+      r.derivative_on = rd.string(*d, sec + "derivative_on");
+      if (!one_of(r.derivative_on, {"measurement", "error"}))
+        rd.fail(sec + "derivative_on = \"" + r.derivative_on + "\" is unknown (expected measurement or error)");
+    }
+    if (const toml::node* h = t.get("horizon")) r.horizon = rd.positive(*h, sec + "horizon");
+    if (const toml::node* e = t.get("tangency_tol")) r.tangency_tol = rd.positive(*e, sec + "tangency_tol");
+    if (const toml::node* al = t.get("alpha")) {
+      r.alpha = rd.number(*al, sec + "alpha");
+      if (!(*r.alpha >= 0.0 && *r.alpha <= 1.0)) rd.fail(sec + "alpha = " + short_number(*r.alpha) + " must be in [0, 1]");
+    }
+    r.ms = problem_ms;
+    if (const toml::node* m = t.get("ms")) {
+      r.ms = rd.number(*m, sec + "ms");
+      if (!(r.ms > 1.0)) rd.fail(sec + "ms = " + short_number(r.ms) + " must be > 1");
+    }
+    r.value = rd.nonnegative(required(rd, t, "value", sec, "the verified value of the gains"), sec + "value");
+    const Eigen::VectorXd g = rd.vector(required(rd, t, "gains", sec, "gain vector in parameter order"), sec + "gains");
+    if (auto count = gain_count(r.controller, dofs); count && g.size() != *count)
+      rd.fail(sec + "gains has " + std::to_string(g.size()) + " entries, expected " + std::to_string(*count) + " for " +
+              r.controller + " on " + std::to_string(dofs) + " DOF");
+    r.gains.assign(g.data(), g.data() + g.size());
+    r.provenance = rd.string(required(rd, t, "provenance", sec, "how the value was found: budget, optimizers, seeds, polish"),
+                             sec + "provenance");
+    if (r.provenance.find_first_not_of(" \t") == std::string::npos) rd.fail(sec + "provenance is empty");
+    for (const ReferenceValue& o : out)
+      if (o.controller == r.controller && o.formulation == r.formulation && o.objective == r.objective &&
+          o.scenario == r.scenario && o.derivative_on == r.derivative_on && o.horizon == r.horizon &&
+          o.tangency_tol == r.tangency_tol && o.alpha == r.alpha && o.ms == r.ms)
+        rd.fail(sec + "is the same cell as [[reference]] #" + std::to_string(o.index) + " (one value per cell)");
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
 std::map<std::string, GainBounds> read_bounds(const Reader& rd, const toml::node& node, int dofs) {
   const toml::table* t = node.as_table();
   if (!t) rd.fail("bounds must be a table of [bounds.CONTROLLER] tables");
@@ -391,7 +469,7 @@ Problem parse_problem_text(const std::string& toml_text, const std::string& orig
   const toml::table root = detail::parse_toml(toml_text, origin);
   rd.check_keys(root,
                 {"name", "description", "delay", "ms", "x0", "v0", "regulation_horizon", "tracking_horizon",
-                 "plant", "published", "bounds", "design"},
+                 "plant", "published", "reference", "bounds", "design"},
                 "");
 
   Problem pr;
@@ -436,6 +514,7 @@ Problem parse_problem_text(const std::string& toml_text, const std::string& orig
   if (!v0 && pr.x0.size() > 0) pr.v0 = Eigen::VectorXd::Zero(n);
 
   if (const toml::node* p = root.get("published")) pr.published = read_published(rd, *p, n);
+  if (const toml::node* r = root.get("reference")) pr.references = read_references(rd, *r, n, pr.ms);
   if (const toml::node* b = root.get("bounds")) pr.bounds = read_bounds(rd, *b, n);
   if (const toml::node* d = root.get("design")) {
     if (!d->is_table()) rd.fail("design must be a [design] table");

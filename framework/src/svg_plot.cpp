@@ -447,6 +447,19 @@ void Plot::add_line(const std::vector<double>& x, const std::vector<double>& y, 
   items_.push_back(std::move(it));
 }
 
+void Plot::add_steps(const std::vector<std::pair<double, double>>& points, const LineStyle& style, std::string label) {
+  std::vector<double> x, y;
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    if (k > 0) {
+      x.push_back(points[k].first);
+      y.push_back(points[k - 1].second);
+    }
+    x.push_back(points[k].first);
+    y.push_back(points[k].second);
+  }
+  add_line(x, y, style, std::move(label));
+}
+
 void Plot::add_markers(const std::vector<double>& x, const std::vector<double>& y, const MarkerStyle& style,
                        std::string label) {
   if (x.size() != y.size()) throw Error("plot: markers need as many x as y values");

@@ -21,6 +21,26 @@ struct PublishedDesign {
   std::optional<double> gain_margin_db;  ///< published check value, when given
 };
 
+/// A best-known value of one design cell (`[[reference]]`, docs/problem-format.md): the fixed
+/// target the bench measures precision against (docs/bench.md "Targets"). Which cell it belongs
+/// to: controller, formulation, objective, Ms and, for time-domain values, scenario,
+/// derivative_on and horizon; `value` is the exact analysis' figure of `gains` (the bench
+/// re-verifies it at start-up), `provenance` says how it was found.
+struct ReferenceValue {
+  std::string controller;     ///< upper-case registry name
+  std::string formulation;    ///< "F1".."F5"
+  std::string objective;      ///< iae|ise|itae|itse|tangency; "" for F1/F2 (their value is h)
+  std::string scenario;       ///< tracking|regulation|load; "" = the structure's default
+  std::string derivative_on;  ///< measurement|error; "" = the default (measurement)
+  std::optional<double> horizon;  ///< "" = the problem's horizon of the scenario
+  std::optional<double> tangency_tol, alpha;  ///< "" = the formulation defaults (1e-5, 0.5)
+  double ms = 2.0;
+  double value = 0.0;
+  std::vector<double> gains;
+  std::string provenance;
+  int index = 0;              ///< 1-based position in the file, for messages
+};
+
 /// Search box for one controller structure.
 struct GainBounds {
   std::vector<double> lower, upper;
@@ -38,6 +58,7 @@ struct Problem {
   double regulation_horizon = 100.0;
   double tracking_horizon = 100.0;
   std::vector<PublishedDesign> published;
+  std::vector<ReferenceValue> references;  ///< [[reference]] entries
   std::map<std::string, GainBounds> bounds;  ///< keyed by upper-case controller name
   /// Free-form [design] options (formulation, objective, optimizer options...) for later stages.
   std::map<std::string, std::string> design_options;

@@ -15,6 +15,7 @@
 //   - all text is XML-escaped; the output carries a viewBox and font-family sans-serif.
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace receptune::svg {
@@ -81,6 +82,9 @@ class Plot {
   /// A polyline through (x[i], y[i]); a non-finite point breaks it. Sizes must agree.
   void add_line(const std::vector<double>& x, const std::vector<double>& y, const LineStyle& style,
                 std::string label = {});
+  /// A staircase through (x, y) pairs in increasing x: each y holds until the next x (a
+  /// best-so-far history, an empirical distribution function).
+  void add_steps(const std::vector<std::pair<double, double>>& points, const LineStyle& style, std::string label = {});
   /// One marker at every finite (x[i], y[i]) inside the plot area.
   void add_markers(const std::vector<double>& x, const std::vector<double>& y, const MarkerStyle& style,
                    std::string label = {});
