@@ -309,12 +309,6 @@ BenchOutcome run_bench(const std::string& suite_path, const BenchOptions& option
     outcome.failed_elsewhere = true;
     return outcome;
   }
-  if (root) {
-    const long missing = std::count(references.begin(), references.end(), std::string());
-    if (missing > 0)
-      observer.note(std::to_string(missing) + " of " + std::to_string(references.size()) +
-                    " suite cells have no [[reference]] value in their problem file; their targets use the best of this bench");
-  }
   const std::vector<BenchRun> runs = expand_runs(suite);
   const fs::path dir(options.out_dir.empty() ? default_out_dir(suite) : options.out_dir);
   const std::string jsonl = (dir / "runs.jsonl").string();
@@ -343,6 +337,12 @@ BenchOutcome run_bench(const std::string& suite_path, const BenchOptions& option
   if (abort) {
     outcome.failed_elsewhere = true;
     return outcome;
+  }
+  if (root) {  // said once the folder is taken
+    const long missing = std::count(references.begin(), references.end(), std::string());
+    if (missing > 0)
+      observer.note(std::to_string(missing) + " of " + std::to_string(references.size()) +
+                    " suite cells have no [[reference]] value in their problem file; their targets use the best of this bench");
   }
 
   std::vector<long> mine;
