@@ -347,8 +347,8 @@ std::vector<ReferenceValue> read_references(const Reader& rd, const toml::node& 
     }
     r.value = rd.nonnegative(required(rd, t, "value", sec, "the verified value of the gains"), sec + "value");
     const Eigen::VectorXd g = rd.vector(required(rd, t, "gains", sec, "gain vector in parameter order"), sec + "gains");
-    if (auto count = gain_count(r.controller, dofs); count && g.size() != *count)
-      rd.fail(sec + "gains has " + std::to_string(g.size()) + " entries, expected " + std::to_string(*count) + " for " +
+    if (const int count = gain_count(rd, sec, r.controller, dofs); g.size() != count)
+      rd.fail(sec + "gains has " + std::to_string(g.size()) + " entries, expected " + std::to_string(count) + " for " +
               r.controller + " on " + std::to_string(dofs) + " DOF");
     r.gains.assign(g.data(), g.data() + g.size());
     r.provenance = rd.string(required(rd, t, "provenance", sec, "how the value was found: budget, optimizers, seeds, polish"),
