@@ -954,3 +954,43 @@ TEST(BenchReport, MalformedReferenceEntriesAreRefused) {
     }
   }
 }
+
+// restarts = "until-budget": a local optimizer that converges early is restarted with fresh seeds
+// until the budget is spent; its first run is the "none" run (same seed), so its best is never
+// worse; the policy is part of the configuration (hash) and recorded.
+TEST(BenchReport, RestartsUntilBudgetSpendTheBudget) {
+  auto suite = [&](const std::string& policy) {
+    const fs::path p = temp_root() / ("restarts-" + policy + ".toml");
+    std::ofstream(p) << "name = \"restarts\"\nseeds = [1]\nrestarts = \"" << policy
+                     << "\"\n[budget]\nevaluations = 3000\n[optimizers]\nnl = { optimizer = \"nlopt\", options = "
+                        "{ algorithm = \"LN_COBYLA\", restarts = 0 } }\n[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = "
+                        "\"RE\"\nformulation = \"F1\"\noptimizer = \"nl\"\n";
+    return p;
+  };
+  std::map<std::string, json> rec;
+  for (const std::string policy : {"none", "until-budget"}) {
+    const fs::path d = temp_root() / ("restarts-out-" + policy);
+    fs::remove_all(d);
+    const Result r = run("bench " + suite(policy).string() + " --out " + d.string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    rec[policy] = json::parse(lines_of(slurp(d / "runs.jsonl")).at(0));
+    EXPECT_EQ(rec[policy].at("config").at("restarts"), policy);
+    EXPECT_EQ(rec[policy].at("restart_policy"), policy);
+  }
+  const json& none = rec["none"];
+  const json& until = rec["until-budget"];
+  // COBYLA without NLopt's own multistart (restarts = 0) stops by its tolerance well inside 3000
+  // evaluations on this 2-gain problem.
+  ASSERT_LT(none.at("evaluations").get<long>(), 3000) << none.at("stop_reason");
+  EXPECT_EQ(none.at("optimizer_restarts"), 0);
+  EXPECT_GT(until.at("optimizer_restarts").get<long>(), 0);
+  EXPECT_GT(until.at("evaluations").get<long>(), none.at("evaluations").get<long>());
+  EXPECT_LE(until.at("evaluations").get<long>(), 3000);
+  EXPECT_NE(until.at("config_hash"), none.at("config_hash"));
+  // The gate's best over all runs: the restarted search's history starts as the single run's.
+  const json& h0 = none.at("history");
+  const json& h1 = until.at("history");
+  ASSERT_GE(h1.size(), h0.size());
+  for (size_t i = 0; i < h0.size(); ++i) EXPECT_EQ(h1[i], h0[i]) << i;
+  EXPECT_LE(h1.back().at(1).get<double>(), h0.back().at(1).get<double>());
+}

@@ -17,7 +17,7 @@ namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
                                      "scenario", "horizon", "derivative_on", "budget", "time_limit", "seed",
                                      "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter",
-                                     "saturation", "anti_windup", "threads"};
+                                     "saturation", "anti_windup", "threads", "restarts"};
 }
 
 void merge(DesignText& base, const DesignText& over) {
@@ -114,6 +114,11 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
     const std::optional<unsigned long long> x = parse_whole(*v);
     if (!x || *x > 100000) throw Error("seeds must be a whole number in [0, 100000] (got '" + *v + "')");
     s.seeds = static_cast<int>(*x);
+  }
+  if (auto v = get("restarts")) {
+    if (*v != "none" && *v != "until-budget")
+      throw Error("restarts must be 'none' or 'until-budget' (got '" + *v + "')");
+    s.restarts = *v;
   }
   if (auto v = get("seeding")) {
     if (*v != "detuned" && *v != "none") throw Error("seeding must be 'detuned' or 'none' (got '" + *v + "')");
@@ -275,6 +280,8 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   j["evaluations"] = out.evaluations;
   j["seeding_evaluations"] = out.seeding_evaluations;
   j["seeding"] = spec.seeding;
+  j["restart_policy"] = spec.restarts;
+  j["optimizer_restarts"] = out.restarts;
   j["wall_time_s"] = out.wall_time_s;
   j["stop_reason"] = out.search.stop_reason;
   j["status"] = to_string(out.search.status);

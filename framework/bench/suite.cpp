@@ -161,10 +161,7 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
   }
   if (const toml::node* r = root.get("restarts")) {
     s.restarts = rd.string(*r, "", "restarts");
-    if (s.restarts == "until-budget")
-      rd.fail("", "restarts = \"until-budget\" is not available yet (the optimizers have no restart loop); "
-                  "use restarts = \"none\"");
-    if (s.restarts != "none") rd.fail("", "restarts must be \"none\" or \"until-budget\" (got \"" + s.restarts + "\")");
+    if (s.restarts != "none" && s.restarts != "until-budget") rd.fail("", "restarts must be \"none\" or \"until-budget\" (got \"" + s.restarts + "\")");
   }
 
   // The one budget every run gets.
@@ -310,6 +307,7 @@ DesignText run_design_text(const Problem& problem, const Suite& suite, const Ben
   t.values["time_limit"] = exact_number_text(suite.budget.time_limit_s);
   t.values["seed"] = std::to_string(seed);
   t.values["threads"] = std::to_string(suite.threads);
+  t.values["restarts"] = suite.restarts;
   return t;
 }
 

@@ -135,8 +135,10 @@ std::string bench_help() {
              "skipped and a truncated last line is dropped. Built with MPI, `mpirun -np K receptune bench\n"
              "SUITE` spreads the runs over K ranks; rank 0 writes the same runs.jsonl.\n"
              "At the end, and with --summarize DIR from runs.jsonl alone: DIR/summary.md, DIR/summary.csv\n"
-             "(success rate, best/median/worst verified value, evaluations and time to reach 1% of the best,\n"
-             "published designs) and DIR/convergence-PROBLEM.svg.\n") +
+             "(success rate with its Wilson interval, verified values, ERT to precision targets relative to\n"
+             "the problem files' [[reference]] values, pairwise tests, published designs), ecdf.svg,\n"
+             "profiles.svg, fixed-budget-CELL.svg, convergence-PROBLEM.svg, improvements.csv and\n"
+             "DIR/iohprofiler/ (IOHanalyzer's format). See docs/bench.md.\n") +
          (bench::mpi_available() ? "This build: with MPI.\n" : "This build: without MPI.\n");
 }
 

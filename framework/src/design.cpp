@@ -6,6 +6,7 @@
 
 #include <receptune/error.hpp>
 #include <receptune/registry.hpp>
+#include <receptune/sdk/random.hpp>
 
 namespace receptune {
 
@@ -111,6 +112,8 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   out.optimizer = opt->name();
   out.optimizer_options = opt->options();
   if (spec.run.budget <= 0) throw Error("evaluation budget must be > 0");
+  if (spec.restarts != "none" && spec.restarts != "until-budget")
+    throw Error("restarts must be 'none' or 'until-budget' (got '" + spec.restarts + "')");
   if (spec.seeding != "detuned" && spec.seeding != "none")
     throw Error("seeding must be 'detuned' or 'none' (got '" + spec.seeding + "')");
   search_box(problem, *loop, spec, out.lower, out.upper);
@@ -163,6 +166,20 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   gate.set_initial_population(std::move(run.initial_population));
 
   out.search = run_optimizer(*opt, gate);
+  // Uniform restarts: a run that ended by its own rule while budget and time remain.
+  auto own_end = [](RunStatus s) {
+    return s == RunStatus::converged || s == RunStatus::stalled || s == RunStatus::finished;
+  };
+  while (spec.restarts == "until-budget" && own_end(out.search.status) && !gate.done() && gate.remaining() > 0) {
+    const long before = gate.evaluations();
+    ++out.restarts;
+    gate.set_seed(sdk::derive_seed(spec.run.seed, 1000 + static_cast<std::uint64_t>(out.restarts)));
+    gate.set_initial_population({});
+    std::unique_ptr<Optimizer> fresh = optimizer_registry().create(spec.optimizer);
+    for (const auto& [k, v] : spec.optimizer_options) fresh->set_option(k, v);
+    out.search = run_optimizer(*fresh, gate);
+    if (gate.evaluations() == before) break;  // it would end at once again: no endless loop
+  }
   out.evaluations = out.search.evaluations;
   if (out.search.best.size() != loop->gains()) {
     out.success = false;

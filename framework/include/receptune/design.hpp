@@ -26,6 +26,12 @@ struct DesignSpec {
   /// "detuned" (default: method.md section 5, factors drawn from the run's seed) or "none" (no
   /// seeding: pure optimizer comparisons, the optimizer starts from its own points).
   std::string seeding = "detuned";
+  /// Restart policy, the same for every optimizer: "none" (one optimizer run) or "until-budget"
+  /// (an optimizer run that ends by its own rule - converged, stalled, finished - while budget and
+  /// time remain is followed by a fresh instance with a fresh seed, derive_seed(seed, 1000 + k),
+  /// starting from its own initial points; the gate keeps counting, and its best over all runs is
+  /// the winner).
+  std::string restarts = "none";
   VerificationOptions verification;
 };
 
@@ -36,6 +42,7 @@ struct DesignOutcome {
   Eigen::VectorXd lower, upper;
   OptimizationResult search;  ///< the gate's record of seeding + search (status, cost, history)
   long seeding_evaluations = 0;
+  int restarts = 0;           ///< optimizer runs after the first (DesignSpec::restarts)
   long evaluations = 0;       ///< seeding + search (= search.cost.evaluations <= budget)
   double wall_time_s = 0.0;   ///< seeding + search + verification
   DesignEvaluation search_belief;  ///< what the search grid says of the winner

@@ -198,6 +198,8 @@ class Tracker {
   long remaining() const { return options_.budget - evaluations_; }
   double elapsed() const;
   const RunOptions& options() const { return options_; }
+  /// Replaces the seed the optimizer reads (run_design: a restart's fresh seed).
+  void set_seed(std::uint64_t seed) { options_.seed = seed; }
   /// Replaces the starting points handed to the optimizer (run_design: the detuned seeds).
   void set_initial_population(std::vector<Eigen::VectorXd> points) { options_.initial_population = std::move(points); }
   const Eigen::VectorXd& best() const { return best_x_; }

@@ -58,9 +58,10 @@ struct BenchBudget {
 struct Suite {
   std::string name, description, path;
   BenchBudget budget;
-  /// Restart policy of every optimizer, recorded in each record: "none" = one optimizer run per
-  /// (cell, seed) within the budget. ("until-budget", restarting a converged optimizer until the
-  /// budget is spent, is refused until the optimizers' restart loop exists.)
+  /// Restart policy of every optimizer, recorded in each record (and its config hash): "none" =
+  /// one optimizer run per (cell, seed) within the budget; "until-budget" = an optimizer run that
+  /// ends by its own rule is followed by a fresh one with a fresh seed until the budget or time
+  /// limit is spent (DesignSpec::restarts).
   std::string restarts = "none";
   /// Threads of each run's batch evaluations (top-level key `threads`, default 1: `bench --jobs J`
   /// runs J runs side by side, one thread each). Results do not depend on it.
