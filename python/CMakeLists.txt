@@ -53,6 +53,13 @@ if(RECEPTUNE_BUILD_TESTS)
   if(_pytest_missing)
     message(STATUS "receptune Python tests: not run (${Python_EXECUTABLE} lacks pytest or numpy; Debian: python3-pytest python3-numpy)")
   else()
+    if(RECEPTUNE_SANITIZE)
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE _asan_runtime
+                      OUTPUT_STRIP_TRAILING_WHITESPACE)
+      if(NOT IS_ABSOLUTE "${_asan_runtime}")
+        unset(_asan_runtime)
+      endif()
+    endif()
     file(GLOB RECEPTUNE_PYTHON_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/python/test_*.py)
     foreach(t ${RECEPTUNE_PYTHON_TESTS})
       get_filename_component(name ${t} NAME_WE)
@@ -60,6 +67,12 @@ if(RECEPTUNE_BUILD_TESTS)
                COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t})
       set_tests_properties(python_${name} PROPERTIES TIMEOUT 300
         ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${PROJECT_BINARY_DIR}/python;RECEPTUNE_BINARY=$<TARGET_FILE:receptune>;RECEPTUNE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+      if(RECEPTUNE_SANITIZE AND _asan_runtime)
+        # The interpreter is not instrumented: the ASan runtime must be loaded first, and the
+        # interpreter's own allocations alive at exit are no leaks of ours.
+        set_property(TEST python_${name} APPEND PROPERTY ENVIRONMENT
+                     "LD_PRELOAD=${_asan_runtime};ASAN_OPTIONS=halt_on_error=1:abort_on_error=1:detect_leaks=0")
+      endif()
     endforeach()
     # The scipy example at a small budget (skipped, saying so, when scipy is missing: exit 77).
     add_test(NAME python_example_scipy_de
