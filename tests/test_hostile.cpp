@@ -8,11 +8,14 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <random>
 #include <sstream>
 
 #include <receptune/closed_loop_gains.hpp>
 #include <receptune/error.hpp>
 #include <receptune/loop.hpp>
+#include <receptune/loop_grid.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/measured_plant.hpp>
 #include <receptune/nyquist.hpp>
@@ -88,6 +91,60 @@ TEST(HostileVerdicts, ModeAtPicoRadPerSecondIsAModeNotARigidBody) {
   EXPECT_NEAR(std::abs(op.all[0]), 1e-12, 1e-22);  // |s| = sqrt(K/M), to 1e-10 relative
   EXPECT_TRUE(op.imaginary_axis.empty());
   ASSERT_EQ(op.mode_frequencies.size(), 1u);
+}
+
+// The search's grid (LoopGrid, the filter every optimizer sees) judges as the exact analysis: above
+// the delay-resolved band a loop whose |L| reaches 1 is not stable (the 1e12 rad/s mode with tau =
+// 0.1 once asked the grid for 2.5e11 delay seeds: a hang), and a plant whose features all lie at
+// 1e-12 rad/s is indented and resolved at its own scale. On random gain vectors the grid may be
+// more cautious than the analysis, never less: it must not believe what the verification refuses.
+TEST(HostileVerdicts, SearchGridRefusesWhatTheAnalysisRefuses) {
+  struct Case {
+    std::string M, C, K, delay, controller;
+    Eigen::VectorXd lower, upper;
+    int vectors;  // the stiff plant's exact analyses take 400000 points each: few of them
+  };
+  const std::vector<Case> cases = {
+      {"1e-12", "1e-14", "1e12", "0.1", "RE", vec({-10, -10}), vec({10, 10}), 4},
+      {"1e12", "1e-2", "1e-12", "1e11", "RE", vec({-0.03, -3e-12}), vec({0.03, 3e-12}), 40},
+      {"1e12", "1e-2", "1e-12", "1e11", "PID", vec({-3e-12, -3e-24, -3}), vec({3e-12, 3e-24, 3}), 40}};
+  std::mt19937_64 rng(5);
+  for (const Case& c : cases) {
+    const Problem p = parse_problem(one_dof(c.M, c.C, c.K, c.delay), "grid.toml");
+    auto loop = std::make_shared<Loop>(p.plant, ctrl(c.controller), p.delay);
+    LoopGridOptions go;
+    go.lower = c.lower;
+    go.upper = c.upper;
+    const LoopGrid grid(loop, go);
+    EXPECT_LE(grid.size(), 4 * go.max_points + 64);  // the refinement's own cap (loop_grid.cpp)
+    auto ws = grid.make_workspace();
+    int stable_exact = 0, stable_grid = 0;
+    for (int t = 0; t < c.vectors; ++t) {
+      Eigen::VectorXd g(c.lower.size());
+      for (Eigen::Index k = 0; k < g.size(); ++k)
+        g[k] = std::uniform_real_distribution<double>(c.lower[k], c.upper[k])(rng);
+      GridAssessment a;
+      grid.assess(g, ws, a);
+      const NyquistReport r = analyze_nyquist(*loop, g);
+      stable_exact += r.stable;
+      stable_grid += a.stable;
+      if (a.stable) EXPECT_TRUE(r.stable) << c.M << " " << c.controller << " " << g.transpose() << ": " << r.reason;
+    }
+    std::cout << c.M << " " << c.controller << ": stable by the exact analysis " << stable_exact << "/" << c.vectors
+              << ", by the grid " << stable_grid << "\n";
+  }
+  // The gains on the stiff plant: above the resolved band |L| reaches 1 (the mode).
+  const Problem p = parse_problem(one_dof("1e-12", "1e-14", "1e12", "0.1"), "stiff.toml");
+  auto loop = std::make_shared<Loop>(p.plant, ctrl("RE"), p.delay);
+  LoopGridOptions go;
+  go.lower = vec({-10, -10});
+  go.upper = vec({10, 10});
+  const LoopGrid grid(loop, go);
+  auto ws = grid.make_workspace();
+  GridAssessment a;
+  grid.assess(vec({-2.6097, -5.9599}), ws, a);
+  EXPECT_FALSE(a.stable);
+  EXPECT_GE(a.unresolved_gain, 1.0);
 }
 
 // The scan that bounds |L| beyond the resolved band starts below the slowest feature: with

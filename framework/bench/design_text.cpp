@@ -165,8 +165,9 @@ nlohmann::json verification_json(const Verification& v) {
   // The extra input delay the loop tolerates (docs/method.md section 3); null when |L| < 1 at
   // every frequency (no gain crossover: the margin is infinite).
   const DelayMargin dm = delay_margin(n);
-  j["delay_margin"] = number_or_null(dm.margin);
-  j["delay_margin_frequency"] = number_or_null(dm.frequency);
+  // Not determined with the winding (a crossover beyond the resolved band may be nearer): null.
+  j["delay_margin"] = n.winding_determined ? number_or_null(dm.margin) : nlohmann::json(nullptr);
+  j["delay_margin_frequency"] = n.winding_determined ? number_or_null(dm.frequency) : nlohmann::json(nullptr);
   j["high_frequency_gain"] = n.high_frequency_gain ? nlohmann::json(*n.high_frequency_gain) : nlohmann::json(nullptr);
   j["grid_points"] = n.grid_points;
   j["winding_residual"] = n.winding_residual;

@@ -63,7 +63,9 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   {
     const DelayMargin dm = delay_margin(n);
     os << "delay margin:       ";
-    if (std::isfinite(dm.margin)) os << dm.margin << " s (extra input delay; crossover at w = " << dm.frequency << " rad/s)\n";
+    // Beyond the resolved band |L| may cross 1 again (winding not determined): no margin is known.
+    if (!n.winding_determined) os << "not determined (|L| beyond the resolved band is not known to stay below 1)\n";
+    else if (std::isfinite(dm.margin)) os << dm.margin << " s (extra input delay; crossover at w = " << dm.frequency << " rad/s)\n";
     else os << "inf (|L| < 1 at every frequency)\n";
     // The same margins as ratios, in order of frequency: a gain factor for each phase crossover
     // (10^(GM/20): the gain may grow by it, or must shrink below 1), the delay for each gain crossover.

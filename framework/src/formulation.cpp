@@ -403,8 +403,12 @@ DesignEvaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
     e.violation += e.practical;
   }
   if (!e.stable) {
-    const int z = loop_->plant().poles().rhp_count - a.encirclements_ccw;
-    const double residual = std::min(1.0, a.winding_residual) + std::min(a.high_frequency_gain, 10.0);
+    // Z = P - N_ccw only where the grid determines the winding; above the delay-resolved band with
+    // |L| >= 1 it does not (no root count is assumed, the tail gain alone ranks the candidate).
+    const bool unresolved = a.unresolved_gain >= 1.0;
+    const int z = unresolved ? 0 : loop_->plant().poles().rhp_count - a.encirclements_ccw;
+    const double residual = std::min(1.0, a.winding_residual) + std::min(a.high_frequency_gain, 10.0) +
+                            (unresolved ? std::min(a.unresolved_gain, 10.0) : 0.0);
     e.fitness = kUnstable * (1.0 + std::abs(z)) + kInfeasible * residual;
     // c_0 (formulation.hpp): the same order as the penalty, >= 1e4.
     e.instability = 1e4 * (1.0 + std::abs(z)) + 10.0 * (std::isfinite(residual) ? residual : 11.0);

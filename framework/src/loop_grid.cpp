@@ -114,9 +114,31 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
     if (bound < kNegligibleReach || w >= hi_band) break;
   }
   W = std::min(W, hi_band);
+  const double w_rolloff = W;
   if (tau > 0) W = std::min(W, 0.5 * o.max_points * max_angle / tau);  // keep the delay resolvable
   std::vector<double> axis = L.axis_poles_positive();
   std::sort(axis.begin(), axis.end());
+  if (W < w_rolloff) {
+    // The delay's rotation cannot be resolved up to the roll-off (a huge delay, or modes far above
+    // 1/tau): the winding above W is not determined, and a candidate whose |L| there reaches 1 is
+    // not stable -- the exact analysis' rule (nyquist.cpp, tail_sup), so that the search does not
+    // believe what the verification refuses. |L| is sampled there as the exact analysis samples
+    // it: a log grid, each lightly damped peak and each axis pole.
+    for (double x = W; x <= w_rolloff; x *= std::pow(10.0, 1.0 / 40.0)) tail_w_.push_back(x);
+    const auto& pl = plant.poles();
+    for (size_t i = 0; i < pl.mode_frequencies.size(); ++i)
+      for (double k : {-2.0, -1.0, 0.0, 1.0, 2.0}) tail_w_.push_back(pl.mode_frequencies[i] + k * pl.mode_bandwidths[i]);
+    for (double wp : axis)
+      for (double r : {1.0 - 1e-6, 1.0 + 1e-6}) tail_w_.push_back(wp * r);
+    tail_w_.erase(std::remove_if(tail_w_.begin(), tail_w_.end(), [&](double x) { return !(x > W) || x > w_rolloff; }),
+                  tail_w_.end());
+    std::sort(tail_w_.begin(), tail_w_.end());
+    tail_w_.erase(std::unique(tail_w_.begin(), tail_w_.end()), tail_w_.end());
+    if (linear_) {
+      tail_phi_.resize(static_cast<Eigen::Index>(tail_w_.size()), p_);
+      for (size_t i = 0; i < tail_w_.size(); ++i) tail_phi_.row(static_cast<Eigen::Index>(i)) = phi_at(tail_w_[i]).transpose();
+    }
+  }
   for (double wp : axis) W = std::max(W, 2.0 * wp);
 
   // Integrators vary with theta (ki may be 0), plant poles at the origin do not: indent whenever
@@ -130,7 +152,18 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
       t[k] = o.upper[k];
       origin_indentation_ = origin_indentation_ || L.poles_at_origin(t) > 0;
     }
-  const double eps0 = o.nyquist.indentation_radius;
+  // Frequency unit (as the exact analysis' unit_): 1 rad/s, or the lowest feature of a loop whose
+  // features all lie far below it, so that "relative to max(unit, w)" is relative at any scale.
+  double unit = 1.0;
+  {
+    double lowest = std::numeric_limits<double>::infinity();
+    for (double w : plant.poles().mode_frequencies)
+      if (w > 0) lowest = std::min(lowest, w);
+    for (double wp : axis) lowest = std::min(lowest, wp);
+    if (tau > 0) lowest = std::min(lowest, 1.0 / tau);
+    if (lowest > 0 && lowest < 1e-3) unit = lowest;
+  }
+  const double eps0 = o.nyquist.indentation_radius * unit;
 
   // Seeds: log grid, delay rotation, modes (as in the exact analysis).
   std::vector<double> seeds;
@@ -138,10 +171,14 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
                                            ? scale_w
                                            : *std::min_element(plant.poles().mode_frequencies.begin(),
                                                                plant.poles().mode_frequencies.end()));
-  const double w_start = std::max(low * 1e-4, 1e-12);
+  const double w_start = std::max(low * 1e-4, 1e-12 * unit);
   for (double x = w_start; x < W; x *= std::pow(10.0, 1.0 / 30.0)) seeds.push_back(x);
-  if (tau > 0)
-    for (double x = (kPi / 4) / tau; x < W; x += (kPi / 4) / tau) seeds.push_back(x);
+  if (tau > 0) {
+    // At most max_points of them: an axis pole far above the delay-resolved band (W >= 2 w_pole)
+    // would otherwise ask for w_pole tau / (pi/4) seeds.
+    const double dw = (kPi / 4) / tau, w_seed_end = std::min(W, dw * o.max_points);
+    for (double x = dw; x < w_seed_end; x += dw) seeds.push_back(x);
+  }
   const auto& pl = plant.poles();
   for (size_t i = 0; i < pl.mode_frequencies.size(); ++i) {
     const double w0 = pl.mode_frequencies[i], bw = std::max(pl.mode_bandwidths[i], 1e-9 * w0);
@@ -154,7 +191,7 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
   if (origin_indentation_)
     for (double d = eps0; d < w_start; d *= 2.0) seeds.push_back(d);
   for (double wp : axis) {
-    const double eps = eps0 * std::max(1.0, wp);
+    const double eps = o.nyquist.indentation_radius * std::max(unit, wp);
     for (double d = eps; d < 0.5 * wp; d *= 2.0) {
       seeds.push_back(wp - d);
       seeds.push_back(wp + d);
@@ -167,7 +204,7 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
   std::vector<Seg> segs;
   double a = origin_indentation_ ? eps0 : 0.0;
   for (double wp : axis) {
-    const double eps = eps0 * std::max(1.0, wp);
+    const double eps = o.nyquist.indentation_radius * std::max(unit, wp);
     segs.push_back({a, wp - eps});
     a = wp + eps;
   }
@@ -189,7 +226,7 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
       for (size_t i = 0; i + 1 < s.size(); ++i) {
         next.push_back(s[i]);
         const double wa = s[i].first, wb = s[i + 1].first;
-        if (wb - wa > 1e-13 * std::max(1.0, wb) &&
+        if (wb - wa > 1e-13 * std::max(unit, wb) &&
             static_cast<int>(rows.size() + s.size() + next.size()) < 4 * o.max_points &&
             rough(s[i].second, s[i + 1].second, scale, max_angle, o.nyquist.max_relative_step)) {
           const double wm = 0.5 * (wa + wb);
@@ -214,7 +251,7 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
       indentations_.push_back({-1, first, static_cast<int>(probes.size()) - 1});
     } else if (si > 0) {
       const double wp = axis[si - 1];
-      const double eps = eps0 * std::max(1.0, wp);
+      const double eps = o.nyquist.indentation_radius * std::max(unit, wp);
       probes.push_back(phi_at(wp + 2 * eps));
       probe_w_.push_back(wp + 2 * eps);
       indentations_.push_back({first - 1, first, static_cast<int>(probes.size()) - 1});
@@ -437,6 +474,21 @@ double LoopGrid::refine_min(const Workspace& ws, int i, double dmin) const {
   return dmin;
 }
 
+double LoopGrid::unresolved_gain(const Eigen::VectorXd& theta, const Workspace& ws) const {
+  double m = 0.0;
+  for (size_t i = 0; i < tail_w_.size(); ++i) {
+    cplx v(0.0);
+    if (linear_)
+      for (int k = 0; k < p_; ++k) v += tail_phi_(static_cast<Eigen::Index>(i), k) * ws.theta[k];
+    else
+      v = extended_L(*loop_, tail_w_[i], theta);
+    const double a = std::abs(v);
+    if (!(a <= kInf)) return kInf;  // NaN: nothing is known there
+    m = std::max(m, a);
+  }
+  return m;
+}
+
 void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessment& out) const {
   ws.theta = theta.cast<cplx>();  // preallocated: no allocation
   const int N = size();
@@ -532,12 +584,18 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
     dmin = std::max(0.0, 1.0 - out.high_frequency_gain);
     imin = -1;
   }
+  // Above the delay-resolved band: |1 + L| >= 1 - sup |L| there, and no verdict once sup |L| >= 1.
+  out.unresolved_gain = tail_w_.empty() ? 0.0 : unresolved_gain(theta, ws);
+  if (1.0 - out.unresolved_gain < dmin) {
+    dmin = std::max(0.0, 1.0 - out.unresolved_gain);
+    imin = -1;
+  }
   out.min_distance = dmin;
   out.argmin = imin;
   out.leftmost_real_crossing = left;
   out.nearest_real_crossing = nearest;
   out.stable = out.encirclements_ccw == rhp_ && out.winding_residual < 0.05 && out.high_frequency_gain < 1.0 &&
-               dmin > 1e-12;
+               out.unresolved_gain < 1.0 && dmin > 1e-12;
 }
 
 }  // namespace receptune

@@ -152,6 +152,9 @@ expect_error plugin-env-missing "no such file" env RECEPTUNE_PLUGIN_PATH="$T/non
 # M = 1e-12, C = 1e-14, K = 1e12 (a mode at 1e12 rad/s): unstable, never "STABLE".
 matrices '[[1e-12]]' '[[1e-14]]' '[[1e12]]' '[1.0]' '[1.0]' 0.1 > n_stiff.toml
 expect_output stiff-mode "verdict:            UNSTABLE" "$R" analyze ./n_stiff.toml --controller RE --gains -2.6097,-5.9599
+# The search's grid judges the same loop as the verification (once: 2.5e11 delay seeds, a hang).
+matrices '[[1e-12]]' '[[1e-14]]' '[[1e12]]' '[1.0]' '[1.0]' 0.1 'x0 = [1e-6]' > n_stiff_d.toml
+expect_output stiff-design "RESULT: no feasible design" "$R" design ./n_stiff_d.toml --controller RE --optimizer pso --budget 200 --formulation F1 --no-plots --threads 1 --out "$T/d_stiff"
 # The slow mirror (mode at 1e-12 rad/s) with a tiny state feedback: the roots are exact here.
 matrices '[[1e12]]' '[[1e-2]]' '[[1e-12]]' '[1.0]' '[1.0]' 0 > n_slow.toml
 expect_output slow-mode "P = 0" "$R" analyze ./n_slow.toml --controller RE --gains -1e-13,-1e-2
@@ -159,6 +162,7 @@ for d in 1e7 5e7 1e300; do
   sed "s/^delay = .*/delay = $d/" "$SRC/benchmarks/problems/mass_spring_1dof.toml" > n_delay.toml
   expect_output "delay-$d" "encirclements of -1: not determined" "$R" analyze ./n_delay.toml --controller RE --gains -2.6097,-5.9599
   if grep -q "Z = " out.txt; then report "delay-$d-no-Z" 1 "prints a root count: $(grep -o 'Z = [-0-9]*' out.txt)"; fi
+  if ! grep -q "^delay margin: *not determined" out.txt; then report "delay-$d-margin" 1 "claims a delay margin: $(grep '^delay margin' out.txt)"; fi
 done
 expect_output published-re "verdict:            STABLE" "$R" analyze mass_spring_1dof --controller RE --gains -2.6097,-5.9599
 expect_output measured-scope "STABLE within the measured band [0.01, 100] rad/s, assuming |L| stays below" \

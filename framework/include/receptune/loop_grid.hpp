@@ -39,6 +39,10 @@ struct GridAssessment {
   /// Re L at the crossing of the real axis nearest to -1 (smallest |Re L + 1|), +inf when none.
   /// Used by F1/F2 for open-loop unstable plants (method.md section 5).
   double nearest_real_crossing = 0.0;
+  /// sup |L| on the samples above the delay-resolved band (0 when the grid reaches the loop's
+  /// roll-off). >= 1: the winding there is not determined and the candidate is not stable, as in
+  /// the exact analysis (docs/method.md section 3); below 1 it bounds min |1 + L| from below.
+  double unresolved_gain = 0.0;
 };
 
 class LoopGrid {
@@ -93,6 +97,11 @@ class LoopGrid {
   bool neutral_ = false;
   bool linear_ = true;
   std::vector<double> probe_w_;  ///< frequencies of the indentation probes (non-linear path)
+  /// Samples above the delay-resolved band, up to the roll-off (empty when the grid reaches it):
+  /// only |L| is used there (tail_phi_ rows: phi; non-linear path: L evaluated at tail_w_).
+  std::vector<double> tail_w_;
+  Eigen::MatrixXcd tail_phi_;
+  double unresolved_gain(const Eigen::VectorXd& theta, const Workspace& ws) const;
   int rhp_ = 0;
 };
 
