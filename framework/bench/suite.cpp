@@ -287,12 +287,10 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
 }
 
 Suite load_suite(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw Error("cannot read suite file '" + path + "'");
-  std::stringstream ss;
-  ss << f.rdbuf();
+  constexpr std::uintmax_t kMaxSuiteBytes = 16u << 20;  // a suite is text of a few kB
+  const std::string text = detail::read_input_file(path, "suite file", kMaxSuiteBytes);
   const fs::path p(path);
-  return parse_suite(ss.str(), path, p.has_parent_path() ? p.parent_path().string() : ".");
+  return parse_suite(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
 }
 
 std::string budget_text(const Suite& suite) {

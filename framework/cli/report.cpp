@@ -33,7 +33,10 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   os << "open-loop RHP poles: P = " << n.rhp_poles << "; counter-clockwise encirclements of -1: ";
   if (n.winding_determined) os << n.encirclements_ccw << "\n";
   else os << "not determined\n";
-  os << "achieved Ms:        " << n.ms << " (target " << v.ms_target << ", ";
+  os << "achieved Ms:        ";
+  if (std::isfinite(n.ms)) os << n.ms;
+  else os << "unbounded";  // min |1 + L| = 0: the curve reaches -1
+  os << " (target " << v.ms_target << ", ";
   if (ms_status.empty()) os << (v.ms_met ? "met" : "NOT met") << ", 1e-6 relative slack";
   else os << ms_status;
   os << "); min |1+L| = " << n.min_distance;
@@ -66,7 +69,7 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
     // Beyond the resolved band |L| may cross 1 again (winding not determined): no margin is known.
     if (!n.winding_determined) os << "not determined (|L| beyond the resolved band is not known to stay below 1)\n";
     else if (std::isfinite(dm.margin)) os << dm.margin << " s (extra input delay; crossover at w = " << dm.frequency << " rad/s)\n";
-    else os << "inf (|L| < 1 at every frequency)\n";
+    else os << "infinite (|L| < 1 at every frequency: no gain crossover)\n";
     // The same margins as ratios, in order of frequency: a gain factor for each phase crossover
     // (10^(GM/20): the gain may grow by it, or must shrink below 1), the delay for each gain crossover.
     const std::vector<MarginPoint> m = margins_by_frequency(n);

@@ -12,6 +12,7 @@
 #include <receptune/sdk/sampling.hpp>
 
 #include "interval_search.hpp"
+#include "number_text.hpp"
 
 namespace receptune {
 
@@ -56,20 +57,20 @@ std::string to_string(PerformanceIndex i) {
 }
 
 void FormulationOptions::validate() const {
-  if (!(ms > 1.0) || !std::isfinite(ms)) throw Error("Ms target must be a finite number > 1 (got " + std::to_string(ms) + ")");
-  if (!(alpha >= 0.0 && alpha <= 1.0)) throw Error("F4 weight alpha must be in [0, 1] (got " + std::to_string(alpha) + ")");
+  if (!(ms > 1.0) || !std::isfinite(ms)) throw Error("Ms target must be a finite number > 1 (got " + detail::exact_number(ms) + ")");
+  if (!(alpha >= 0.0 && alpha <= 1.0)) throw Error("F4 weight alpha must be in [0, 1] (got " + detail::exact_number(alpha) + ")");
   if (!(tangency_tol > 0.0)) throw Error("tangency tolerance must be > 0");
   if (!(softmin_rho > 0.0)) throw Error("soft-min sharpness must be > 0");
   if (!(simulation.horizon > 0.0) || !std::isfinite(simulation.horizon)) throw Error("horizon must be a finite number > 0");
   auto positive = [](const std::optional<double>& v, const char* key) {
     if (v && (!(*v > 0.0) || !std::isfinite(*v)))
-      throw Error(std::string(key) + " must be a finite number > 0 (got " + std::to_string(*v) + ")");
+      throw Error(std::string(key) + " must be a finite number > 0 (got " + detail::exact_number(*v) + ")");
   };
   positive(mt, "mt");
   positive(max_effort, "max_effort");
   positive(noise_gain, "noise_gain");
   if (min_damping && !(*min_damping >= 0.0 && *min_damping < 1.0))
-    throw Error("min_damping must be in [0, 1) (got " + std::to_string(*min_damping) + ")");
+    throw Error("min_damping must be in [0, 1) (got " + detail::exact_number(*min_damping) + ")");
   if (!(noise_filter > 1.0) || !std::isfinite(noise_filter))
     throw Error("noise_filter (the N of the PID derivative filter) must be a finite number > 1");
 }

@@ -4,6 +4,8 @@
 
 #include <receptune/error.hpp>
 
+#include "number_text.hpp"
+
 namespace receptune {
 
 Loop::Loop(std::shared_ptr<const Plant> plant, std::shared_ptr<const Controller> controller, double delay)
@@ -11,7 +13,7 @@ Loop::Loop(std::shared_ptr<const Plant> plant, std::shared_ptr<const Controller>
   if (!plant_) throw Error("loop without a plant");
   if (!controller_) throw Error("loop without a controller");
   if (!std::isfinite(delay)) throw Error("delay is not a finite number");
-  if (delay < 0) throw Error("delay must be >= 0 (got " + std::to_string(delay) + ")");
+  if (delay < 0) throw Error("delay must be >= 0 (got " + detail::exact_number(delay) + ")");
   if (controller_->feedback() == Feedback::State && !plant_->has_state_column())
     throw Error("controller " + controller_->name() +
                 " feeds back the full state and needs H(jw) b per DOF; this plant only gives l H(jw) b");

@@ -482,6 +482,12 @@ Problem parse_problem_text(const std::string& toml_text, const std::string& orig
   if (const toml::node* d = root.get("description")) pr.description = rd.string(*d, "description");
 
   pr.delay = rd.nonnegative(required(rd, root, "delay", "", "input delay tau in seconds, >= 0"), "delay");
+  // 1/tau is a frequency scale of the loop: beyond kMaxPlantFrequency the scans cannot resolve it
+  // (a delay of 1e-300 s once sent the magnitude scan to an infinite frequency: a hang).
+  if (pr.delay > 0 && pr.delay < 1.0 / kMaxPlantFrequency)
+    rd.fail("delay = " + short_number(pr.delay) + " s is below " + short_number(1.0 / kMaxPlantFrequency) +
+            " s (1/tau beyond the analysis' reach of " + short_number(kMaxPlantFrequency) +
+            " rad/s): use delay = 0 for a loop without delay");
   if (const toml::node* ms = root.get("ms")) {
     pr.ms = rd.number(*ms, "ms");
     if (!(pr.ms > 1.0)) rd.fail("ms = " + short_number(pr.ms) + " must be > 1 (the Ms circle has radius 1/Ms)");
@@ -509,6 +515,12 @@ Problem parse_problem_text(const std::string& toml_text, const std::string& orig
   if (v0) pr.v0 = rd.vector(*v0, "v0");
   if (x0) expect_length(rd, pr.x0, n, "x0");
   if (v0) expect_length(rd, pr.v0, n, "v0");
+  // ISE and ITSE square the response: beyond 1e100 they overflow (once printed as -nan).
+  for (const auto& [vec, key] : {std::pair<const Eigen::VectorXd*, const char*>{&pr.x0, "x0"}, {&pr.v0, "v0"}})
+    for (Eigen::Index i = 0; i < vec->size(); ++i)
+      if (std::abs((*vec)[i]) > 1e100)
+        rd.fail(std::string(key) + " has an entry " + short_number((*vec)[i]) +
+                " beyond 1e100 in magnitude: the squared indices (ISE, ITSE) would overflow; rescale the units");
   if (!x0 && x0_default.size() > 0) pr.x0 = x0_default;
   else if (!x0 && v0) pr.x0 = Eigen::VectorXd::Zero(n);
   if (!v0 && pr.x0.size() > 0) pr.v0 = Eigen::VectorXd::Zero(n);
@@ -574,15 +586,9 @@ Problem load_problem_file(const std::string& name_or_path, bool build_plant, int
     }
   }
   constexpr std::uintmax_t kMaxProblemBytes = 16u << 20;  // a problem file is text of a few kB
-  if (const std::uintmax_t bytes = fs::file_size(path, ec); !ec && bytes > kMaxProblemBytes)
-    throw Error("problem file '" + name_or_path + "' has " + std::to_string(bytes) + " bytes, more than the limit of " +
-                std::to_string(kMaxProblemBytes) + " (16 MiB)");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot open problem file '" + name_or_path + "'");
-  std::stringstream text;
-  text << in.rdbuf();
+  const std::string text = detail::read_input_file(path, "problem file", kMaxProblemBytes);
   const fs::path parent = fs::path(path).parent_path();
-  Problem p = parse_problem_text(text.str(), origin, parent.empty() ? "." : parent.string(), build_plant, n);
+  Problem p = parse_problem_text(text, origin, parent.empty() ? "." : parent.string(), build_plant, n);
   p.source_path = path;
   return p;
 }

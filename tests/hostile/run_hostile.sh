@@ -134,6 +134,54 @@ expect_error design-out-proc "output folder '/proc/x" "$R" design mass_spring_1d
 expect_error design-bad-optimizer "" "$R" design mass_spring_1dof --controller PID --optimizer nosuch --budget 200 --out "$T/d1"
 expect_error problems-arg "takes no arguments" "$R" problems extra
 
+# ---------------------------------------------------------------- suites and runs.jsonl files
+# suite NAME SEEDS EVALUATIONS PROBLEM OPTIMIZER [EXTRA]: a one-cell suite (RE, F1).
+suite() {
+  printf 'name = "%s"\nseeds = %s\n[budget]\nevaluations = %s\n[[cells]]\nproblem = "%s"\ncontroller = "RE"\nformulation = "F1"\noptimizers = ["%s"]\n%b' \
+    "${1:-t}" "${2:-[1]}" "${3:-50}" "${4:-mass_spring_1dof}" "${5:-pso}" "${6:-}"
+}
+# expect_ok NAME CMD...: exit 0, no NaN in stdout.
+expect_ok() {
+  local name=$1
+  shift
+  timeout "$LIMIT" "$@" > out.txt 2> err.txt < /dev/null
+  local rc=$?
+  if [ "$rc" != 0 ]; then report "$name" 1 "exit $rc: $(head -c 300 err.txt)"
+  elif grep -qiw -e nan -e -nan out.txt; then report "$name" 1 "NaN in the output"
+  else report "$name" 0 ""; fi
+}
+printf 'name = "x"\n[budget\n' > s_syntax.toml;                     expect_error suite-syntax "TOML syntax error" "$R" bench ./s_syntax.toml --out "$T/b"
+printf 'name = "x"\nseeds = [1]\n' > s_nobudget.toml;             expect_error suite-no-budget "missing [budget]" "$R" bench ./s_nobudget.toml --out "$T/b"
+mkdir -p s_dir.toml;                                               expect_error suite-folder "is a folder" "$R" bench ./s_dir.toml --out "$T/b"
+mkfifo s_fifo.toml;                                                expect_error suite-fifo "not a regular file" "$R" bench ./s_fifo.toml --out "$T/b"
+expect_error suite-missing "no such file" "$R" bench ./s_none.toml --out "$T/b"
+suite t [1] 50 mass_spring_1dof nosuchopt > s_opt.toml;           expect_error suite-optimizer "unknown optimizer 'nosuchopt'" "$R" bench ./s_opt.toml --out "$T/b"
+suite t [1] 50 nosuchproblem > s_prob.toml;                        expect_error suite-problem "cannot open problem file 'nosuchproblem'" "$R" bench ./s_prob.toml --out "$T/b"
+suite t [] > s_seeds0.toml;                                        expect_error suite-no-seeds "seeds is empty" "$R" bench ./s_seeds0.toml --out "$T/b"
+suite t [-1] > s_seedneg.toml;                                     expect_error suite-negative-seed "non-negative integers" "$R" bench ./s_seedneg.toml --out "$T/b"
+suite t '["a"]' > s_seedstr.toml;                                  expect_error suite-string-seed "non-negative integers" "$R" bench ./s_seedstr.toml --out "$T/b"
+suite t [1] 0 > s_budget0.toml;                                    expect_error suite-budget-zero "positive integer" "$R" bench ./s_budget0.toml --out "$T/b"
+suite t [1] 1e300 > s_budgetbig.toml;                              expect_error suite-budget-huge "positive integer" "$R" bench ./s_budgetbig.toml --out "$T/b"
+suite t [1] 50 > s_ok.toml
+expect_error bench-jobs-zero "--jobs must be between 1 and 1024" "$R" bench ./s_ok.toml --jobs 0 --out "$T/b"
+expect_error bench-jobs-huge "--jobs must be between 1 and 1024" "$R" bench ./s_ok.toml --jobs 99999999 --out "$T/b"
+expect_error summarize-missing "to summarize" "$R" bench --summarize ./nonexistent_folder
+mkdir -p r_empty; expect_error summarize-empty "to summarize" "$R" bench --summarize ./r_empty
+expect_ok bench-runs "$R" bench ./s_ok.toml --out r_ok --quiet
+mkdir -p r_full; ln -s /dev/full r_full/runs.jsonl;                expect_error records-devfull "is not a regular file" "$R" bench ./s_ok.toml --out r_full --resume --quiet
+mkdir -p r_fifo; mkfifo r_fifo/runs.jsonl;                          expect_error records-fifo "is not a regular file" "$R" bench ./s_ok.toml --out r_fifo --resume --quiet
+mkdir -p r_dir/runs.jsonl;                                         expect_error records-folder "r_dir/runs.jsonl" "$R" bench ./s_ok.toml --out r_dir --resume --quiet
+cp -r r_ok r_trunc; head -c 100 r_ok/runs.jsonl > r_trunc/runs.jsonl; printf '\n' >> r_trunc/runs.jsonl
+expect_ok records-truncated-then-blank "$R" bench ./s_ok.toml --out r_trunc --resume --quiet
+cp -r r_ok r_mid; (cat r_ok/runs.jsonl; printf 'garbage\n'; cat r_ok/runs.jsonl) > r_mid/runs.jsonl
+expect_error records-corrupt-middle "runs.jsonl:2: not a bench record" "$R" bench ./s_ok.toml --out r_mid --resume --quiet
+cp -r r_ok r_edit; sed -i 's/"seed":1/"seed":99/' r_edit/runs.jsonl; expect_error records-edited "the record was edited" "$R" bench --summarize r_edit
+if command -v flock > /dev/null; then
+  cp -r r_ok r_lock; flock -x r_lock/runs.jsonl sleep 10 & holder=$!
+  sleep 0.5; expect_error records-locked "another bench is writing" "$R" bench ./s_ok.toml --out r_lock --resume --quiet
+  kill "$holder" 2> /dev/null; wait "$holder" 2> /dev/null
+fi
+
 # ---------------------------------------------------------------- plugins
 expect_error plugin-missing "no such file" "$R" --plugin ./nope.so plugins
 mkdir -p dir.so;  expect_error plugin-folder "is a folder" "$R" --plugin ./dir.so plugins
@@ -172,6 +220,22 @@ expect_output measured-scope-json '"verdict_scope": "within the measured band' \
 expect_output zero-gains "STABLE" "$R" analyze mass_spring_1dof --controller PID --gains 0,0,0
 expect_output huge-gains "UNSTABLE" "$R" analyze mass_spring_1dof --controller PID --gains 1e12,1e12,1e12
 expect_output pd-no-crossover "no gain crossover" "$R" analyze mass_spring_1dof --controller PID --gains 0.001,0,0.0001
+
+# Numbers at the edge of double precision: a verdict or a one-line error, never a hang or a NaN.
+expect_output gains-1e308 "verdict:            UNSTABLE" "$R" analyze mass_spring_1dof --controller PID --gains 1e308,1e308,1e308
+expect_output gains-minus-1e308 "verdict:            UNSTABLE" "$R" analyze mass_spring_1dof --controller PID --gains -1e308,0,0
+expect_output gains-denormal "verdict:            STABLE" "$R" analyze mass_spring_1dof --controller PID --gains 1e-320,1e-320,1e-320
+expect_output ms-1e308 "verdict:" "$R" analyze mass_spring_1dof --controller PID --gains 1,1,1 --ms 1e308
+expect_error ms-inf "not a finite number" "$R" analyze mass_spring_1dof --controller PID --gains 1,1,1 --ms inf
+expect_output noise-filter-1e308 "verdict:" "$R" analyze mass_spring_1dof --controller PID --gains 1,1,1 --noise-filter 1e308
+expect_error horizon-tiny "more than the limit of" "$R" simulate mass_spring_1dof --controller PID --gains 1,1,1 --horizon 1e-300
+expect_error saturation-inverted "needs lo < hi" "$R" simulate mass_spring_1dof --controller PID --gains 1,1,1 --saturation 2,1
+good | sed 's/delay = 0.1/delay = 1e-300/' > n_tinydelay.toml;   expect_error delay-1e-300 "use delay = 0" "$R" analyze ./n_tinydelay.toml --controller PID --gains 1,1,1
+good 'x0 = [1e300]\n' > n_bigx0.toml;                             expect_error x0-1e300 "beyond 1e100" "$R" analyze ./n_bigx0.toml --controller RE --gains -2.6097,-5.9599
+expect_error design-alpha "(got 2)" "$R" design mass_spring_1dof --controller PID --optimizer pso --formulation F4 --alpha 2 --budget 100 --out "$T/d2"
+expect_error design-budget-huge "positive whole number" "$R" design mass_spring_1dof --controller PID --optimizer pso --budget 1e30 --out "$T/d2"
+expect_error design-threads-zero "threads must be a whole number" "$R" design mass_spring_1dof --controller PID --optimizer pso --threads 0 --out "$T/d2"
+expect_error design-population-huge "expected an integer in" "$R" design mass_spring_1dof --controller PID --optimizer ga --option population=1e9 --budget 100 --out "$T/d2"
 
 echo "hostile inputs: $pass passed, $fail failed"
 [ "$fail" = 0 ]
