@@ -5,7 +5,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -228,6 +230,43 @@ TEST(HostileMemory, TridiagonalChainAgreesWithDenseSolution) {
     const Eigen::VectorXcd ref =
         ((d.M.cast<cplx>() * s + d.C.cast<cplx>()) * s + d.K.cast<cplx>()).partialPivLu().solve(d.b.cast<cplx>());
     EXPECT_LE((mp->receptance_column(s) - ref).norm(), 1e-10 * ref.norm()) << w;  // both pivoted solves
+  }
+}
+
+// The chain's closed-loop roots are polished by Newton on the factorised determinant with banded
+// solves (O(n) per step); the same plant with its DOFs shuffled is no longer tridiagonal and takes
+// the dense (n + nc + 1)-square LU. Both must find the same roots (the shuffle changes nothing
+// but the order of the equations): every reported root of one within 1e-8 relative of one of the
+// other (Newton converges to ~1e-13 relative; 1e-8 leaves room for ill-conditioned clusters).
+TEST(HostileMemory, ChainRootsByBandedNewtonAgreeWithTheDenseNewton) {
+  const Problem p = load_problem("chain_20");
+  const auto* mp = dynamic_cast<const MatrixPlant*>(p.plant.get());
+  ASSERT_NE(mp, nullptr);
+  const MatrixPlantData& d = mp->data();
+  const Eigen::Index n = d.M.rows();
+  Eigen::PermutationMatrix<Eigen::Dynamic> P(n);
+  P.setIdentity();
+  std::mt19937_64 rng(3);
+  std::shuffle(P.indices().data(), P.indices().data() + n, rng);
+  MatrixPlantData q;
+  q.M = P * d.M * P.transpose();
+  q.C = P * d.C * P.transpose();
+  q.K = P * d.K * P.transpose();
+  q.b = P * d.b;
+  q.l = P * d.l;
+  const auto shuffled = std::make_shared<MatrixPlant>(q);
+  for (const char* c : {"PID", "PIDA"}) {
+    const Eigen::VectorXd g = std::string(c) == "PID" ? vec({1.0, 0.1, 1.0}) : vec({1.0, 0.1, 1.0, 0.3});
+    const RootReport banded = closed_loop_roots(Loop(p.plant, ctrl(c), p.delay), g);
+    const RootReport dense = closed_loop_roots(Loop(shuffled, ctrl(c), p.delay), g);
+    EXPECT_EQ(banded.stable, dense.stable) << c;
+    ASSERT_EQ(banded.roots.size(), dense.roots.size()) << c;
+    for (const cplx& r : banded.roots) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const cplx& t : dense.roots) nearest = std::min(nearest, std::abs(r - t));
+      EXPECT_LE(nearest, 1e-8 * std::max(1.0, std::abs(r))) << c << " root " << r;
+    }
+    EXPECT_NEAR(banded.spectral_abscissa, dense.spectral_abscissa, 1e-8) << c;
   }
 }
 

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "number_text.hpp"
+#include "tridiagonal.hpp"
 
 #include <receptune/error.hpp>
 
@@ -71,38 +72,6 @@ bool is_tridiagonal(const Eigen::MatrixXd& A, bool diagonal_only) {
   return true;
 }
 
-// M diagonal positive, K and C symmetric tridiagonal with C = alpha K + beta M (Rayleigh damping,
-// the chain) or all three diagonal (decoupled modes): the poles follow from the eigenvalues of a
-// symmetric tridiagonal matrix, O(n^2) instead of the O(n^3) QZ of the 2n companion pencil.
-std::optional<TridiagonalForm> tridiagonal_proportional(const MatrixPlantData& d) {
-  const Eigen::Index n = d.M.rows();
-  if (n < 2 || !(d.M.diagonal().array() > 0).all()) return std::nullopt;
-  if (!is_tridiagonal(d.M, true) || !is_tridiagonal(d.K, false) || !is_tridiagonal(d.C, false)) return std::nullopt;
-  TridiagonalForm t;
-  t.m = d.M.diagonal();
-  t.c = d.C.diagonal();
-  t.k = d.K.diagonal();
-  t.c_off = d.C.diagonal(1);
-  t.k_off = d.K.diagonal(1);
-  const bool decoupled = t.k_off.isZero(0.0) && t.c_off.isZero(0.0);
-  if (decoupled) {
-    t.decoupled = true;
-    return t;
-  }
-  // alpha from the off-diagonals, beta from the diagonal; both must hold to rounding everywhere.
-  Eigen::Index j = 0;
-  t.k_off.cwiseAbs().maxCoeff(&j);
-  if (t.k_off[j] == 0.0) return std::nullopt;
-  t.alpha = t.c_off[j] / t.k_off[j];
-  t.beta = (t.c[0] - t.alpha * t.k[0]) / t.m[0];
-  const double tol = 1e-12 * (d.C.cwiseAbs().maxCoeff() + 1e-300);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (std::abs(t.c[i] - t.alpha * t.k[i] - t.beta * t.m[i]) > tol) return std::nullopt;
-    if (i + 1 < n && std::abs(t.c_off[i] - t.alpha * t.k_off[i]) > tol) return std::nullopt;
-  }
-  return t;
-}
-
 // The two roots of mu^2 + c mu + k = 0, without cancellation.
 void monic_quadratic_roots(double c, double k, std::vector<cplx>& out) {
   const double disc = c * c - 4.0 * k;
@@ -143,11 +112,45 @@ std::vector<cplx> tridiagonal_poles(const TridiagonalForm& t) {
   return out;
 }
 
+}  // namespace
+
+// M diagonal positive, K and C symmetric tridiagonal with C = alpha K + beta M (Rayleigh damping,
+// the chain) or all three diagonal (decoupled modes): the poles follow from the eigenvalues of a
+// symmetric tridiagonal matrix, O(n^2) instead of the O(n^3) QZ of the 2n companion pencil.
+std::optional<TridiagonalForm> tridiagonal_proportional(const MatrixPlantData& d) {
+  const Eigen::Index n = d.M.rows();
+  if (n < 2 || !(d.M.diagonal().array() > 0).all()) return std::nullopt;
+  if (!is_tridiagonal(d.M, true) || !is_tridiagonal(d.K, false) || !is_tridiagonal(d.C, false)) return std::nullopt;
+  TridiagonalForm t;
+  t.m = d.M.diagonal();
+  t.c = d.C.diagonal();
+  t.k = d.K.diagonal();
+  t.c_off = d.C.diagonal(1);
+  t.k_off = d.K.diagonal(1);
+  const bool decoupled = t.k_off.isZero(0.0) && t.c_off.isZero(0.0);
+  if (decoupled) {
+    t.decoupled = true;
+    return t;
+  }
+  // alpha from the off-diagonals, beta from the diagonal; both must hold to rounding everywhere.
+  Eigen::Index j = 0;
+  t.k_off.cwiseAbs().maxCoeff(&j);
+  if (t.k_off[j] == 0.0) return std::nullopt;
+  t.alpha = t.c_off[j] / t.k_off[j];
+  t.beta = (t.c[0] - t.alpha * t.k[0]) / t.m[0];
+  const double tol = 1e-12 * (d.C.cwiseAbs().maxCoeff() + 1e-300);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (std::abs(t.c[i] - t.alpha * t.k[i] - t.beta * t.m[i]) > tol) return std::nullopt;
+    if (i + 1 < n && std::abs(t.c_off[i] - t.alpha * t.k_off[i]) > tol) return std::nullopt;
+  }
+  return t;
+}
+
 // (M s^2 + C s + K) x = b for tridiagonal M, C, K: Gaussian elimination with partial pivoting
 // between adjacent rows (LAPACK zgtsv), O(n).
-Eigen::VectorXcd tridiagonal_solve(const TridiagonalForm& t, cplx s, const Eigen::VectorXd& b) {
+Eigen::VectorXcd tridiagonal_solve(const TridiagonalForm& t, cplx s, const Eigen::VectorXcd& b) {
   const Eigen::Index n = t.m.size();
-  Eigen::VectorXcd d(n), dl(n), du(n), x = b.cast<cplx>();
+  Eigen::VectorXcd d(n), dl(n), du(n), x = b;
   for (Eigen::Index i = 0; i < n; ++i) d[i] = (t.m[i] * s + t.c[i]) * s + t.k[i];
   for (Eigen::Index i = 0; i + 1 < n; ++i) dl[i] = du[i] = t.c_off[i] * s + t.k_off[i];
   auto cabs1 = [](cplx z) { return std::abs(z.real()) + std::abs(z.imag()); };
@@ -181,7 +184,6 @@ Eigen::VectorXcd tridiagonal_solve(const TridiagonalForm& t, cplx s, const Eigen
   return x;
 }
 
-}  // namespace
 
 FrequencyScaling quadratic_scaling(const Eigen::MatrixXd& M, const Eigen::MatrixXd& C, const Eigen::MatrixXd& K) {
   // Fan, Lin & Van Dooren (2004): s = gamma mu with gamma = sqrt(|K| / |M|) makes the scaled
@@ -352,7 +354,7 @@ MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::move(data)) {
 }
 
 Eigen::VectorXcd MatrixPlant::receptance_column(cplx s) const {
-  if (tridiagonal_) return tridiagonal_solve(*tridiagonal_, s, d_.b);
+  if (tridiagonal_) return tridiagonal_solve(*tridiagonal_, s, d_.b.cast<cplx>());
   if (use_modal_) return modal_vx_ * (modal_beta_.array() / (s - modal_lambda_.array())).matrix();
   if (use_hessenberg_) return hessenberg_column(s);
   Eigen::MatrixXcd D = d_.M.cast<cplx>() * (s * s) + d_.C.cast<cplx>() * s + d_.K.cast<cplx>();

@@ -20,9 +20,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <utility>
 
 #include <receptune/error.hpp>
+#include <receptune/matrix_plant.hpp>
 #include <receptune/simulation.hpp>
+
+#include "tridiagonal.hpp"
 
 namespace receptune {
 
@@ -51,6 +56,59 @@ struct CharacteristicMatrix {
   const ControllerStateSpace& law;
   double tau;
   int n, nc;
+  /// Set for the chain (tridiagonal M, C, K): Q(s) = M s^2 + C s + K is solved in O(n), and the
+  /// Newton correction uses the factorised determinant (factored_newton_step).
+  std::optional<TridiagonalForm> tri = std::nullopt;
+  const Eigen::VectorXcd* open_loop = nullptr;  ///< eig F: the plant's and the controller's poles
+  double unit = 1.0;
+
+  Eigen::VectorXcd solve_q(cplx s, const Eigen::VectorXcd& rhs) const {
+    if (tri) return tridiagonal_solve(*tri, s, rhs);
+    const MatC Q = (p.M.cast<cplx>() * s + p.C.cast<cplx>()) * s + p.K.cast<cplx>();
+    return Q.partialPivLu().solve(rhs);
+  }
+
+  /// g(s) = v / w of the open loop and g'(s), from x = Q^-1 b and x' = -Q^-1 Q' x.
+  std::pair<cplx, cplx> loop_transfer_and_derivative(cplx s) const {
+    const Eigen::VectorXcd x = solve_q(s, p.b.cast<cplx>());
+    Eigen::VectorXcd qx(n);  // Q'(s) x = (2 s M + C) x, tridiagonal for the chain
+    for (int i = 0; i < n; ++i) {
+      qx[i] = (2.0 * s * tri->m[i] + tri->c[i]) * x[i];
+      if (i > 0) qx[i] += tri->c_off[i - 1] * x[i - 1];
+      if (i + 1 < n) qx[i] += tri->c_off[i] * x[i + 1];
+    }
+    const Eigen::VectorXcd xp = -solve_q(s, qx);
+    Eigen::VectorXcd z(3 * n), zp(3 * n);
+    z << x, s * x, s * s * x;
+    zp << xp, x + s * xp, 2.0 * s * x + s * s * xp;
+    const Eigen::RowVectorXcd Dz = law.Dz.cast<cplx>();
+    cplx g = Dz * z, gp = Dz * zp;
+    if (nc > 0) {
+      // xc = S^-1 Bz z, S = sI - A (S' = I): xc' = S^-1 (Bz z' - xc).
+      const Eigen::PartialPivLU<MatC> S((s * MatC::Identity(nc, nc) - law.A.cast<cplx>()).eval());
+      const Eigen::VectorXcd xc = S.solve(law.Bz.cast<cplx>() * z);
+      const Eigen::VectorXcd xcp = S.solve(law.Bz.cast<cplx>() * zp - xc);
+      g += (law.C.cast<cplx>() * xc)(0);
+      gp += (law.C.cast<cplx>() * xcp)(0);
+    }
+    return {g, gp};
+  }
+
+  /// The Newton correction D / D' of newton_step from det T = det M det(sI - F) f(s),
+  /// f = 1 - e^{-s tau} g(s) (Schur complement on the last row of T): D'/D is the sum of
+  /// 1 / (s - nu) over the open-loop poles nu plus f'/f. Two banded solves instead of a dense
+  /// (n + nc + 1)-square LU with n + nc + 1 right-hand sides: O(n + poles) per step, not O(n^3).
+  cplx factored_newton_step(cplx s) const {
+    for (Eigen::Index i = 0; i < open_loop->size(); ++i)
+      if (s == (*open_loop)[i]) s += 1e-12 * std::max(unit, std::abs(s));  // Newton started on a pole
+    const auto [g, gp] = loop_transfer_and_derivative(s);
+    const cplx ed = std::exp(-s * tau);
+    const cplx f = 1.0 - ed * g, fp = tau * ed * g - ed * gp;
+    cplx ld = fp / f;
+    for (Eigen::Index i = 0; i < open_loop->size(); ++i) ld += 1.0 / (s - (*open_loop)[i]);
+    if (!std::isfinite(ld.real()) || !std::isfinite(ld.imag()) || ld == cplx(0.0)) return 0.0;
+    return 1.0 / ld;
+  }
 
   void build(cplx s, MatC& T, MatC* dT) const {
     const int m = n + nc + 1;
@@ -83,6 +141,7 @@ struct CharacteristicMatrix {
 
   /// Newton correction D / D' at s (0 when T(s) is exactly singular).
   cplx newton_step(cplx s, MatC& T, MatC& dT) const {
+    if (tri) return factored_newton_step(s);
     build(s, T, &dT);
     Eigen::PartialPivLU<MatC> lu(T);
     const MatC X = lu.solve(dT);
@@ -93,8 +152,7 @@ struct CharacteristicMatrix {
 
   /// v / w of the open loop at s: T(s) = (Dz Z + Cc (sI - A)^-1 Bz Z) Q^-1 b = -L(s) e^{s tau}.
   cplx loop_transfer(cplx s) const {
-    MatC Q = (p.M.cast<cplx>() * s + p.C.cast<cplx>()) * s + p.K.cast<cplx>();
-    Eigen::VectorXcd x = Q.partialPivLu().solve(p.b.cast<cplx>());
+    Eigen::VectorXcd x = solve_q(s, p.b.cast<cplx>());
     Eigen::VectorXcd z(3 * n);
     z << x, s * x, s * s * x;
     cplx v = law.Dz.cast<cplx>().dot(z);
@@ -154,6 +212,9 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
   // tolerances below written relative to max(unit, |s|) are then relative at any scale.
   const double fastest = std::max(omega_F, tau > 0 ? 1.0 / tau : 0.0);
   const double unit = fastest > 0 ? std::min(1.0, fastest) : 1.0;
+  cm.tri = tridiagonal_proportional(plant);
+  cm.open_loop = &open_loop;
+  cm.unit = unit;
   double omega_lo = tau > 0 ? 1.0 / tau : omega_F;
   for (Eigen::Index i = 0; i < open_loop.size(); ++i)
     if (std::abs(open_loop[i]) > 1e-9 * std::max(unit, omega_F)) omega_lo = std::min(omega_lo, std::abs(open_loop[i]));
@@ -161,6 +222,8 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     if (std::abs(1.0 - al.J) < 1e-12)
       throw Error("closed-loop roots: improper closed loop without delay (1 - J = 0, J = high-frequency gain)");
     const Eigen::MatrixXd Fcl = al.F + al.G * al.H / (1.0 - al.J);
+    if (!Fcl.allFinite())
+      throw Error("closed-loop roots: the closed-loop matrix has non-finite entries (gains beyond double precision's range)");
     approx = Fcl.eigenvalues();
     rep.resolved_frequency = std::numeric_limits<double>::max();
   } else {
@@ -207,6 +270,10 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     A.block(N, 0, P, N) = D.block(1, 0, P, 1) * al.H;
     A.block(N, N, P, P) = D.block(1, 1, P, P);
     A.block(N, N + P - 1, P, 1) += D.block(1, 0, P, 1) * al.J;
+    // Gains near the double range overflow the generator (inf entries): the QR iteration would
+    // then spin without converging for minutes. No root can be computed for such a loop.
+    if (!A.allFinite())
+      throw Error("closed-loop roots: the discretised loop has non-finite entries (gains beyond double precision's range)");
     Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
     if (es.info() != Eigen::Success) throw Error("closed-loop roots: the eigenvalue solver did not converge");
     approx = es.eigenvalues();
