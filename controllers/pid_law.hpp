@@ -70,6 +70,23 @@ class PidLaw : public Controller {
     lower = Eigen::VectorXd::Constant(p, -10.0);
     upper = Eigen::VectorXd::Constant(p, 10.0);
   }
+  // kp, ki, kd over +-10 times k, k w_ref, k / w_ref with k = 1/|l H(0) b| (the loop gain at
+  // low frequency reaches 10 at the edge); ka inside the neutral limit |ka l M^-1 b| < 1.
+  void default_box(const PlantScale& s, int dofs, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    if (!s.output_stiffness) return default_bounds(dofs, lower, upper);
+    const double k = *s.output_stiffness, w = s.w_ref;
+    upper.resize(Acceleration ? 4 : 3);
+    upper[0] = kBoxDecade * k;
+    upper[1] = kBoxDecade * k * w;
+    upper[2] = kBoxDecade * k / w;
+    if (Acceleration) upper[3] = s.output_inverse_mass ? 0.9 / *s.output_inverse_mass : kBoxDecade * k / (w * w);
+    lower = -upper;
+  }
+  std::string default_box_rule() const override {
+    return std::string("kp in +-10 k, ki in +-10 k w_ref, kd in +-10 k / w_ref") +
+           (Acceleration ? ", ka in +-0.9 / |l M^-1 b| (the neutral limit; +-10 k / w_ref^2 when M is unknown)" : "") +
+           "; k = 1/|l H(0) b|, w_ref = min(lowest mode, 1/tau)";
+  }
 };
 
 }  // namespace receptune::controllers

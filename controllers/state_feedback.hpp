@@ -52,6 +52,23 @@ class StateFeedback : public Controller {
     lower = Eigen::VectorXd::Constant(2 * dofs, -10.0);
     upper = Eigen::VectorXd::Constant(2 * dofs, 10.0);
   }
+  // g on x^(P) over +-10 k / w_ref^P, f on x^(P+1) over +-10 k / w_ref^(P+1), k = 1 / max_i
+  // |(H(0) b)_i|; RD's f inside the neutral limit |f^T M^-1 b| < 1 (every f_i within
+  // 0.9 / sum_i |(M^-1 b)_i|).
+  void default_box(const PlantScale& s, int dofs, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    if (!s.state_stiffness) return default_bounds(dofs, lower, upper);
+    const double k = *s.state_stiffness, w = s.w_ref;
+    upper.resize(2 * dofs);
+    const double f = P == 1 && s.state_inverse_mass ? 0.9 / *s.state_inverse_mass : kBoxDecade * k / std::pow(w, P + 1);
+    upper.head(dofs).setConstant(f);
+    upper.tail(dofs).setConstant(kBoxDecade * k / std::pow(w, P));
+    lower = -upper;
+  }
+  std::string default_box_rule() const override {
+    if (P == 0) return "g (on x) in +-10 k, f (on x') in +-10 k / w_ref; k = 1/max_i |(H(0) b)_i|, w_ref = min(lowest mode, 1/tau)";
+    return "g (on x') in +-10 k / w_ref, f (on x'') in +-0.9 / sum_i |(M^-1 b)_i| (the neutral limit; +-10 k / w_ref^2 "
+           "when M is unknown); k = 1/max_i |(H(0) b)_i|, w_ref = min(lowest mode, 1/tau)";
+  }
 };
 
 }  // namespace receptune::controllers

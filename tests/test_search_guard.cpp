@@ -239,3 +239,139 @@ TEST(Building, PidF5IaeDesignIsVerified) {
   EXPECT_TRUE(out.verification.nyquist.stable);
   EXPECT_LE(out.verification.nyquist.ms, 1.7 * (1.0 + 1e-6));
 }
+
+// ---- the gate's exact re-check and pool ----
+
+namespace {
+
+// f = x0 on [0, 1]; fitness() (the fast approximation) finds every point feasible, confirm() (the
+// exact one) finds x0 < 0.25 infeasible by 0.25 - x0: what a coarse grid misses.
+class Approximate : public Objective {
+ public:
+  int dimension() const override { return 1; }
+  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    lower = Eigen::VectorXd::Zero(1);
+    upper = Eigen::VectorXd::Ones(1);
+  }
+  int inequality_count() const override { return 1; }
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
+    out.f = x[0];
+    out.c_ineq = Eigen::VectorXd::Constant(1, -1.0);
+  }
+  bool can_confirm() const override { return true; }
+  void confirm(const Eigen::VectorXd& x, Fitness& out) override {
+    ++confirmed;
+    out.f = x[0];
+    out.c_ineq = Eigen::VectorXd::Constant(1, 0.25 - x[0]);
+  }
+  int confirmed = 0;
+};
+
+}  // namespace
+
+// Only feasible points that would become the best are re-checked; a refused one is recorded with
+// its exact values (infeasible, not the best) and the optimizer gets those back; the pool holds
+// the accepted feasible bests, best first; re-checks are counted in the cost, not the budget.
+TEST(ExactRecheck, TheGateRechecksWouldBeBestsAndKeepsAPool) {
+  Approximate obj;
+  RunOptions ro;
+  ro.budget = 10;
+  Tracker gate(obj, ro);
+  EXPECT_TRUE(gate.evaluate(vec({0.9})).feasible());   // first best: checked, accepted
+  EXPECT_TRUE(gate.evaluate(vec({0.5})).feasible());   // better: checked, accepted
+  EXPECT_FALSE(gate.evaluate(vec({0.1})).feasible());  // better on the grid: checked, refused
+  EXPECT_TRUE(gate.evaluate(vec({0.7})).feasible());   // not better than 0.5: not checked
+  EXPECT_TRUE(gate.evaluate(vec({0.3})).feasible());   // better: checked, accepted
+  EXPECT_EQ(obj.confirmed, 4);
+  EXPECT_DOUBLE_EQ(gate.best()[0], 0.3);
+  const OptimizationResult r = gate.result("done");
+  EXPECT_EQ(r.evaluations, 5);
+  EXPECT_EQ(r.cost.exact_checks, 4);
+  EXPECT_EQ(r.cost.exact_rejections, 1);
+  ASSERT_EQ(r.pool.size(), 3u);
+  EXPECT_DOUBLE_EQ(r.pool[0][0], 0.3);
+  EXPECT_DOUBLE_EQ(r.pool[1][0], 0.5);
+  EXPECT_DOUBLE_EQ(r.pool[2][0], 0.9);
+  EXPECT_NE(full_report(r).find("4 exact re-checks (1 rejected)"), std::string::npos) << full_report(r);
+  // The pool keeps the last pool_size feasible bests.
+  Approximate small;
+  ro.pool_size = 2;
+  Tracker g2(small, ro);
+  for (double x : {0.9, 0.8, 0.7, 0.6}) g2.evaluate(vec({x}));
+  const OptimizationResult r2 = g2.result("done");
+  ASSERT_EQ(r2.pool.size(), 2u);
+  EXPECT_DOUBLE_EQ(r2.pool[0][0], 0.6);
+  EXPECT_DOUBLE_EQ(r2.pool[1][0], 0.7);
+}
+
+// ---- default search boxes from the plant's scale ----
+
+// Every published design of the bundled problems lies inside its structure's default box (so a
+// problem file without [bounds] can still find the papers' designs), and the boxes follow the
+// rule: mass_spring_1dof (k = 5 N/m, lowest mode sqrt(5) rad/s < 1/tau = 10): PID kp in +-50,
+// ki in +-10 k w_ref = +-111.8, kd in +-22.36; RD's acceleration gain inside the neutral limit 0.9.
+TEST(DefaultBox, PublishedDesignsLieInsideTheDefaultBoxes) {
+  int checked = 0;
+  for (const char* name : {"mass_spring_1dof", "mass_spring_1dof_measured", "three_dof_tau07", "two_dof_colocated_tau5",
+                           "two_dof_noncolocated_tau5", "two_dof_tau05", "two_dof_tau5", "unstable_two_dof_tau05"}) {
+    Problem p = load_problem(name);
+    p.bounds.clear();  // the default boxes, not the file's
+    for (const PublishedDesign& d : p.published) {
+      SCOPED_TRACE(std::string(name) + " " + d.controller + " " + d.label);
+      const Loop loop(p.plant, ctrl(d.controller), p.delay);
+      Eigen::VectorXd lo, hi;
+      search_box(p, loop, DesignSpec{}, lo, hi);
+      const Eigen::VectorXd g = Eigen::Map<const Eigen::VectorXd>(d.gains.data(), static_cast<Eigen::Index>(d.gains.size()));
+      for (Eigen::Index k = 0; k < g.size(); ++k) {
+        EXPECT_GT(g[k], lo[k]) << loop.parameter_names()[static_cast<size_t>(k)];
+        EXPECT_LT(g[k], hi[k]) << loop.parameter_names()[static_cast<size_t>(k)];
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 20);
+  Problem p = load_problem("mass_spring_1dof");
+  p.bounds.clear();
+  Eigen::VectorXd lo, hi;
+  search_box(p, Loop(p.plant, ctrl("PID"), p.delay), DesignSpec{}, lo, hi);
+  EXPECT_NEAR(hi[0], 50.0, 1e-9);
+  EXPECT_NEAR(hi[1], 50.0 * std::sqrt(5.0), 1e-9);  // |pole|^2 = 5, the product of the roots
+  EXPECT_NEAR(hi[2], 50.0 / std::sqrt(5.0), 1e-6);
+  EXPECT_DOUBLE_EQ(lo[0], -hi[0]);
+  search_box(p, Loop(p.plant, ctrl("RD"), p.delay), DesignSpec{}, lo, hi);
+  EXPECT_NEAR(hi[0], 0.9, 1e-12);  // |f M^-1 b| < 1 for every f in the box
+}
+
+// A problem's own [bounds] win over the default box (the papers' reference results use them).
+TEST(DefaultBox, ProblemBoundsWin) {
+  const Problem p = load_problem("two_dof_tau05");
+  Eigen::VectorXd lo, hi;
+  search_box(p, Loop(p.plant, ctrl("PID"), p.delay), DesignSpec{}, lo, hi);
+  EXPECT_EQ(lo, vec({-5.0, 0.0, 0.0}));
+  EXPECT_EQ(hi, vec({10.0, 5.0, 10.0}));
+}
+
+// The building's default PID box is scaled to its 2000 N/m storeys, w_ref = lowest mode 4.898:
+// kp in +-10 / 5e-4 = +-20000.
+TEST(DefaultBox, BuildingBoxFollowsItsStiffness) {
+  const Problem p = load_problem("shear_building_4storey");
+  Eigen::VectorXd lo, hi;
+  search_box(p, Loop(p.plant, ctrl("PID"), p.delay), DesignSpec{}, lo, hi);
+  EXPECT_NEAR(hi[0], 20000.0, 1e-6);
+  EXPECT_NEAR(hi[1], 20000.0 * 4.8977, 20000.0 * 1e-3);  // |pole| = w_n of mode 1 (test above)
+  EXPECT_NEAR(hi[2], 20000.0 / 4.8977, 20000.0 / 4.8977 * 1e-3);
+}
+
+// Gains on the box are named, with a warning, in the text and result.json.
+TEST(DefaultBox, GainsAtBoundsAreReported) {
+  const auto at = gains_at_bounds(vec({10.0, 3.0, -2.0}), vec({0.0, 0.0, -2.0}), vec({10.0, 5.0, 4.0}), {"kp", "ki", "kd"});
+  ASSERT_EQ(at.size(), 2u);
+  EXPECT_EQ(at[0].name, "kp");
+  EXPECT_TRUE(at[0].upper);
+  EXPECT_EQ(at[1].name, "kd");
+  EXPECT_FALSE(at[1].upper);
+  const std::string text = gains_at_bounds_text(at, "PID");
+  EXPECT_NE(text.find("kp = 10 (upper), kd = -2 (lower)"), std::string::npos) << text;
+  EXPECT_NE(text.find("may be limiting"), std::string::npos) << text;
+  EXPECT_TRUE(gains_at_bounds_text({}, "PID").empty());
+}

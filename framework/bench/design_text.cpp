@@ -17,7 +17,7 @@ namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
                                      "scenario", "horizon", "derivative_on", "budget", "time_limit", "seed",
                                      "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter",
-                                     "saturation", "anti_windup", "threads", "restarts"};
+                                     "saturation", "anti_windup", "threads", "restarts", "exact_recheck"};
 }
 
 void merge(DesignText& base, const DesignText& over) {
@@ -123,6 +123,10 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
   if (auto v = get("seeding")) {
     if (*v != "detuned" && *v != "none") throw Error("seeding must be 'detuned' or 'none' (got '" + *v + "')");
     s.seeding = *v;
+  }
+  if (auto v = get("exact_recheck")) {
+    if (*v != "on" && *v != "off") throw Error("exact_recheck must be 'on' or 'off' (got '" + *v + "')");
+    s.formulation.exact_recheck = *v == "on";
   }
   if (auto v = get("threads")) {
     const std::optional<unsigned long long> x = parse_whole(*v);
@@ -243,6 +247,10 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   j["gains"] = std::vector<double>(out.gains.data(), out.gains.data() + out.gains.size());
   j["lower"] = std::vector<double>(out.lower.data(), out.lower.data() + out.lower.size());
   j["upper"] = std::vector<double>(out.upper.data(), out.upper.data() + out.upper.size());
+  nlohmann::json at = nlohmann::json::array();
+  for (const GainAtBound& g : out.gains_at_bounds)
+    at.push_back({{"index", g.index}, {"name", g.name}, {"bound", g.upper ? "upper" : "lower"}, {"value", g.value}});
+  j["gains_at_bounds"] = at;
   j["optimizer"] = out.optimizer;
   j["optimizer_options"] = out.optimizer_options;
   j["formulation"] = to_string(spec.formulation.kind);
@@ -283,6 +291,7 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   j["seeding"] = spec.seeding;
   j["restart_policy"] = spec.restarts;
   j["optimizer_restarts"] = out.restarts;
+  j["exact_recheck"] = spec.formulation.exact_recheck;
   j["wall_time_s"] = out.wall_time_s;
   j["stop_reason"] = out.search.stop_reason;
   j["status"] = to_string(out.search.status);
@@ -291,6 +300,8 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
                {"assessments", c.assessments},
                {"simulations", c.simulations},
                {"gradient_evaluations", c.gradient_evaluations},
+               {"exact_checks", c.exact_checks},
+               {"exact_rejections", c.exact_rejections},
                {"cpu_seconds", c.cpu_seconds},
                {"wall_seconds", c.wall_seconds}};
   nlohmann::json h = nlohmann::json::array();
@@ -301,6 +312,21 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
                         {"tangency", out.search_belief.tangency},
                         {"stable", out.search_belief.stable},
                         {"violation", out.search_belief.violation}};
+  // Where the search and the exact verification disagreed: the gate's exact re-checks that
+  // refused a candidate the grid found feasible (cost.exact_rejections), and the pool's
+  // candidates the verification refused before the returned one (run_design).
+  nlohmann::json dis = nlohmann::json::array();
+  for (const Disagreement& d : out.disagreements)
+    dis.push_back({{"gains", std::vector<double>(d.gains.data(), d.gains.data() + d.gains.size())},
+                   {"search_min_distance", d.search_min_distance},
+                   {"verified_ms", d.verified_ms > 0 ? nlohmann::json(d.verified_ms) : nlohmann::json(nullptr)},
+                   {"reason", d.reason}});
+  j["search_verification"] = {{"disagreed", !out.disagreements.empty() || c.exact_rejections > 0},
+                              {"exact_checks", c.exact_checks},
+                              {"exact_rejections", c.exact_rejections},
+                              {"verifications", out.verifications},
+                              {"pool_rank", out.pool_rank},
+                              {"refused_candidates", dis}};
   j["success"] = out.success;
   j["failure"] = out.failure;
   return j;

@@ -1,6 +1,10 @@
 #include <receptune/bench/requests.hpp>
 
+#include <cctype>
+
 #include <receptune/controller.hpp>
+#include <receptune/design.hpp>
+#include <receptune/plant_scale.hpp>
 #include <receptune/error.hpp>
 #include <receptune/optimizer.hpp>
 #include <receptune/plugin_loader.hpp>
@@ -126,8 +130,12 @@ DesignSpec design_spec_with_overrides(const Problem& problem, const Loop& loop, 
   return make_design_spec(problem, loop, text);
 }
 
-nlohmann::json plugins_json() {
+nlohmann::json plugins_json(const Problem* problem) {
   nlohmann::json out = {{"controllers", nlohmann::json::array()}, {"optimizers", nlohmann::json::array()}};
+  if (problem) {
+    out["problem"] = problem->name;
+    out["plant_scale"] = plant_scale(*problem->plant, problem->delay).describe();
+  }
   for (const auto& e : controller_registry().entries()) {
     const std::unique_ptr<Controller> c = e.make();
     // Gains in the order --gains takes them, shown for a 2-DOF plant, and whether their number
@@ -140,7 +148,24 @@ nlohmann::json plugins_json() {
                                   {"gains_for_2_dof", two_dof},
                                   {"gains_per_dof", two_dof.size() != c->parameter_names(1).size()},
                                   {"linear_in_gains", c->linear_in_gains()},
-                                  {"neutral", c->neutral()}});
+                                  {"neutral", c->neutral()},
+                                  {"default_box_rule", c->default_box_rule()}});
+    if (problem) {
+      nlohmann::json& entry = out["controllers"].back();
+      try {
+        const Loop loop(problem->plant, std::shared_ptr<const Controller>(e.make()), problem->delay);
+        Eigen::VectorXd lo, hi;
+        search_box(*problem, loop, DesignSpec{}, lo, hi);
+        std::string key = loop.controller().name();
+        for (auto& ch : key) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+        entry["search_box"] = {{"gains", loop.parameter_names()},
+                               {"lower", std::vector<double>(lo.data(), lo.data() + lo.size())},
+                               {"upper", std::vector<double>(hi.data(), hi.data() + hi.size())},
+                               {"origin", problem->bounds.count(key) ? "problem file [bounds." + key + "]" : "default"}};
+      } catch (const Error& ex) {
+        entry["search_box"] = {{"not_applicable", ex.what()}};
+      }
+    }
   }
   for (const auto& e : optimizer_registry().entries()) {
     const std::unique_ptr<Optimizer> o = e.make();

@@ -36,7 +36,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
                       {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "seed",
                        "budget", "time-limit", "threads", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
-                       "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup"},
+                       "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup", "exact-recheck"},
                       {"json", "no-plots", "quiet", "full-horizon"});
   Setup s = make_setup(a);
   DesignText cli;
@@ -64,6 +64,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   put("noise-filter", "noise_filter");
   put("saturation", "saturation");
   put("anti-windup", "anti_windup");
+  put("exact-recheck", "exact_recheck");
   for (const auto& kv : a.all("option")) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos || eq == 0) throw Error("--option expects key=value (got '" + kv + "')");
@@ -106,6 +107,10 @@ int run_design_cmd(const std::vector<std::string>& argv) {
     std::cout << "search: " << out.evaluations << " evaluations (" << out.seeding_evaluations << " for the detuned seeds), "
               << out.wall_time_s << " s of wall time (search and verification); stopped: " << out.search.stop_reason << "\n";
     std::cout << "search report: " << brief_report(out.search) << "\n";
+    const std::string bounds_note = gains_at_bounds_text(out.gains_at_bounds, s.loop->controller().name());
+    if (!bounds_note.empty()) std::cout << bounds_note << "\n";
+    for (const std::string& note : search_verification_notes(out))
+      std::cout << "search and verification disagreed: " << note << "\n";
     std::cout << "verified by the exact analysis:\n";
     const MsRequirement req = ms_requirement(out.verification.nyquist, spec.formulation);
     print_verification(std::cout, out.verification, s.loop->parameter_names(), out.gains, req.text);
@@ -134,7 +139,8 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "         [--mt VALUE] [--min-damping ZETA] [--max-effort U] [--noise-gain VALUE]\n"
                       "         [--noise-filter N]\n"
                       "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n"
-                      "         [--full-horizon] [--saturation U|lo,hi [--anti-windup none|clamping|back-calculation[:Tt]]]\n\n"
+                      "         [--full-horizon] [--saturation U|lo,hi [--anti-windup none|clamping|back-calculation[:Tt]]]\n"
+                      "         [--exact-recheck on|off]\n\n"
                       "Formulations (method.md section 5): F1 tangency, F2 tangency on the real axis, F3 IAE with\n"
                       "h <= 1e-5 (the papers' GA), F4 alpha*h + (1-alpha)*IAE, F5 minimise the objective subject to\n"
                       "min|1+L| >= 1/Ms (default). Defaults come from the problem's [design] table; the command line\n"
@@ -156,6 +162,10 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "--scenario load: unit step disturbance at the plant input (r = 0), e.g. with --objective iae.\n"
                       "--saturation: every time-domain index (objective, max_effort, verification) is that of the\n"
                       "loop with a saturated actuator and the chosen anti-windup (docs/method.md section 6).\n"
+                      "Every candidate the search grid finds feasible and best so far is re-checked by the exact\n"
+                      "analysis (cost.exact_checks; --exact-recheck off only to measure it), and when the\n"
+                      "verification refuses the best, the search's other feasible bests are verified in turn\n"
+                      "(docs/method.md section 8); disagreements are printed and in result.json.\n"
                       "Writes DIR/result.json, DIR/nyquist.svg, DIR/bode.svg, DIR/sensitivity.svg, DIR/response.svg,\n"
                       "DIR/poles.svg, and DIR/response_load.svg (for a load design: response_tracking.svg, or\n"
                       "response_regulation.svg for RE/RD); responses end where they have settled (--full-horizon: all)\n"

@@ -24,12 +24,68 @@ void search_box(const Problem& problem, const Loop& loop, const DesignSpec& spec
       lower = Eigen::Map<const Eigen::VectorXd>(it->second.lower.data(), static_cast<Eigen::Index>(it->second.lower.size()));
       upper = Eigen::Map<const Eigen::VectorXd>(it->second.upper.data(), static_cast<Eigen::Index>(it->second.upper.size()));
     } else {
-      loop.controller().default_bounds(loop.plant().dofs(), lower, upper);
+      loop.controller().default_box(plant_scale(loop.plant(), loop.delay()), loop.plant().dofs(), lower, upper);
     }
   }
   if (lower.size() != p || upper.size() != p)
     throw Error("search box for " + loop.controller().name() + " has " + std::to_string(lower.size()) +
                 " entries, expected " + std::to_string(p));
+}
+
+std::vector<GainAtBound> gains_at_bounds(const Eigen::VectorXd& theta, const Eigen::VectorXd& lower,
+                                         const Eigen::VectorXd& upper, const std::vector<std::string>& names) {
+  std::vector<GainAtBound> at;
+  for (Eigen::Index k = 0; k < theta.size() && k < lower.size() && k < upper.size(); ++k) {
+    const double tol = 1e-9 * (upper[k] - lower[k]);
+    const bool lo = std::abs(theta[k] - lower[k]) <= tol, hi = std::abs(theta[k] - upper[k]) <= tol;
+    if (!lo && !hi) continue;
+    GainAtBound g;
+    g.index = static_cast<int>(k);
+    g.name = static_cast<size_t>(k) < names.size() ? names[static_cast<size_t>(k)] : "gain " + std::to_string(k + 1);
+    g.upper = hi;
+    g.value = theta[k];
+    at.push_back(g);
+  }
+  return at;
+}
+
+std::string gains_at_bounds_text(const std::vector<GainAtBound>& at, const std::string& structure) {
+  if (at.empty()) return "";
+  std::ostringstream os;
+  os.precision(6);
+  os << "gains at the search box bounds:";
+  for (size_t i = 0; i < at.size(); ++i)
+    os << (i ? ", " : " ") << at[i].name << " = " << at[i].value << " (" << (at[i].upper ? "upper" : "lower") << ")";
+  os << "; WARNING: the box may be limiting the design (widen [bounds." << structure << "] in the problem file)";
+  return os.str();
+}
+
+std::vector<std::string> search_verification_notes(const DesignOutcome& out) {
+  std::vector<std::string> notes;
+  const Cost& c = out.search.cost;
+  std::ostringstream os;
+  os.precision(6);
+  if (c.exact_rejections > 0) {
+    os << "the exact re-check refused " << c.exact_rejections << " of the " << c.exact_checks
+       << " candidates the search grid found feasible and best so far (the grid under-resolved them)";
+    notes.push_back(os.str());
+  }
+  for (const Disagreement& d : out.disagreements) {
+    os.str("");
+    os << "the search judged gains [";
+    for (Eigen::Index k = 0; k < d.gains.size(); ++k) os << (k ? ", " : "") << d.gains[k];
+    os << "] feasible (min |1+L| " << d.search_min_distance << "), the verification refused them: " << d.reason;
+    notes.push_back(os.str());
+  }
+  if (!out.disagreements.empty()) {
+    os.str("");
+    if (out.success || out.pool_rank > 0)
+      os << "returned candidate " << out.pool_rank + 1 << " of the search's pool of feasible bests, the best one the verification accepts";
+    else
+      os << "no candidate of the search's pool of " << out.search.pool.size() << " feasible bests passed the verification";
+    notes.push_back(os.str());
+  }
+  return notes;
 }
 
 std::string check_constraints(const Verification& v, const FormulationOptions& f) {
@@ -192,7 +248,39 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   out.search_belief = objective.evaluate(out.gains);
 
   out.verification = verify_design(problem, *loop, spec, out.gains);
+  ++out.verifications;
   out.failure = check_constraints(out.verification, spec.formulation);
+  // The search judged its best feasible and the verification did not: try the pool's other
+  // feasible bests, best first, and keep the first the verification accepts (every refusal is
+  // reported as a disagreement).
+  if (!out.failure.empty() && out.search.best_evaluation.feasible()) {
+    const std::vector<Eigen::VectorXd>& pool = out.search.pool;
+    auto refused = [&](const Eigen::VectorXd& g, const Verification& v, const std::string& why) {
+      Disagreement d;
+      d.gains = g;
+      d.search_min_distance = objective.evaluate(g).min_distance;
+      d.verified_ms = v.nyquist.stable ? v.nyquist.ms : 0.0;
+      d.reason = why;
+      out.disagreements.push_back(std::move(d));
+    };
+    refused(out.gains, out.verification, out.failure);
+    for (size_t k = 0; k < pool.size(); ++k) {
+      if (pool[k] == out.gains) continue;
+      Verification v = verify_design(problem, *loop, spec, pool[k]);
+      ++out.verifications;
+      const std::string why = check_constraints(v, spec.formulation);
+      if (why.empty()) {
+        out.gains = pool[k];
+        out.pool_rank = static_cast<int>(k);
+        out.verification = std::move(v);
+        out.search_belief = objective.evaluate(out.gains);
+        out.failure.clear();
+        break;
+      }
+      refused(pool[k], v, why);
+    }
+  }
+  out.gains_at_bounds = gains_at_bounds(out.gains, out.lower, out.upper, loop->parameter_names());
   const bool failed =
       out.search.status == RunStatus::optimizer_failed || out.search.status == RunStatus::objective_failed;
   out.success = out.failure.empty() && !failed;

@@ -348,10 +348,44 @@ DesignEvaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
   GridAssessment a;
   grid_->assess(x, ws_, a);
   ++work_.assessments;
+  return judged(x, a, false);
+}
+
+// The exact re-check (objective.hpp): the frequency-domain verdict and figures of the exact
+// analysis (its own adaptive grid on this candidate's curve, refined minimum of |1 + L|), the
+// rest as in evaluate(); the time-domain indices are reused when x was the last point simulated.
+void DesignObjective::confirm(const Eigen::VectorXd& x, Fitness& out) {
+  GridAssessment a;
+  grid_->assess(x, ws_, a);  // ws_.L for the practical constraints
+  ++work_.assessments;
+  NyquistOptions no = o_.grid.nyquist;
+  no.keep_curve = false;
+  const NyquistReport n = analyze_nyquist(*loop_, x, no);
+  ++work_.exact_analyses;
+  a.stable = n.stable;
+  a.encirclements_ccw = n.encirclements_ccw;
+  a.winding_residual = n.winding_residual;
+  a.min_distance = n.min_distance;
+  if (n.high_frequency_gain) a.high_frequency_gain = *n.high_frequency_gain;
+  // Crossings of the negative real axis, x = -10^(-GM/20): the leftmost and the one nearest to -1.
+  a.leftmost_real_crossing = a.nearest_real_crossing = std::numeric_limits<double>::infinity();
+  for (double db : n.gain_margins_db) {
+    const double c = -std::pow(10.0, -db / 20.0);
+    a.leftmost_real_crossing = std::isfinite(a.leftmost_real_crossing) ? std::min(a.leftmost_real_crossing, c) : c;
+    if (!std::isfinite(a.nearest_real_crossing) || std::abs(c + 1.0) < std::abs(a.nearest_real_crossing + 1.0))
+      a.nearest_real_crossing = c;
+  }
+  to_fitness(judged(x, a, true), out);
+}
+
+// Everything evaluate() derives from a frequency-domain assessment (the grid's or, for confirm(),
+// the exact analysis's).
+DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAssessment& a, bool exact) {
   DesignEvaluation e;
   e.stable = a.stable;
   const double target = 1.0 / o_.ms;
   const double d = a.min_distance;
+  e.min_distance = d;
   e.tangency = (d - target) * (d - target);
   // F1/F2's real-axis rule (rule_crossing): the safety margin only where P > 0, whose
   // crossings F2 drives onto the circle from either side; P = 0 keeps the published rule.
@@ -360,9 +394,11 @@ DesignEvaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
   const double left_violation = real_axis_violation(crossing, o_.ms, P, P > 0 ? o_.ms_safety : 0.0);
   // Time-domain indices only for stable candidates (an unstable one is ranked by its penalty).
   const bool sim = needs_simulation() && e.stable;
+  const bool reuse = sim && exact && last_time_valid_ && last_time_x_.size() == x.size() && last_time_x_ == x;
   last_time_valid_ = sim;
-  if (sim) {
+  if (sim && !reuse) {
     last_time_ = sim_->simulate(x).indices;
+    last_time_x_ = x;
     ++work_.simulations;
   }
   const double J = sim && objective_is_time() ? pick_index(last_time_) : 0.0;

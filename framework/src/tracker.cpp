@@ -140,6 +140,10 @@ void Tracker::record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluati
     best_x_ = x;
     best_fitness_ = fx;
     history_.emplace_back(evaluations_, e.fitness);
+    if (e.feasible() && options_.pool_size > 0) {
+      if (static_cast<int>(best_pool_.size()) >= options_.pool_size) best_pool_.erase(best_pool_.begin());
+      best_pool_.push_back(x);
+    }
   }
   if (options_.progress) report_progress();
 }
@@ -202,8 +206,9 @@ Evaluation Tracker::commit(const Eigen::VectorXd& y, const Fitness& fx) {
     throw ObjectiveFault("the objective returned " + std::to_string(fx.c_ineq.size()) + " inequality and " +
                          std::to_string(fx.c_eq.size()) + " equality values; it declares " +
                          std::to_string(m_ineq_) + " and " + std::to_string(m_eq_));
-  const Evaluation e = judge(fx);
-  record(y, fx, e);
+  const Fitness* recorded = nullptr;
+  const Evaluation e = judge_and_confirm(y, fx, recorded);
+  record(y, *recorded, e);
   return e;
 }
 
@@ -212,6 +217,29 @@ Evaluation Tracker::exact(const Eigen::VectorXd& y) {
   const std::string failure = compute(objective_, y, scratch_);
   if (!failure.empty()) throw ObjectiveFault(failure);
   return commit(y, scratch_);
+}
+
+// A feasible point that would become the best is re-checked exactly when the objective can;
+// `recorded` is set to the values to record (fx, or the re-check's).
+Evaluation Tracker::judge_and_confirm(const Eigen::VectorXd& y, const Fitness& fx, const Fitness*& recorded) {
+  recorded = &fx;
+  const Evaluation e = judge(fx);
+  if (!e.feasible() || !objective_.can_confirm() || (has_best_ && !better(e, best_))) return e;
+  ++exact_checks_;
+  confirmed_ = fx;
+  try {
+    objective_.confirm(y, confirmed_);
+  } catch (const std::exception& ex) {
+    throw ObjectiveFault(std::string("the objective's exact re-check failed: ") + ex.what());
+  } catch (...) {
+    throw ObjectiveFault("the objective's exact re-check threw a non-standard exception");
+  }
+  if (confirmed_.c_ineq.size() != m_ineq_ || confirmed_.c_eq.size() != m_eq_)
+    throw ObjectiveFault("the objective's exact re-check returned arrays of the wrong size");
+  const Evaluation exact = judge(confirmed_);
+  if (!exact.feasible()) ++exact_rejections_;
+  recorded = &confirmed_;
+  return exact;
 }
 
 Evaluation Tracker::evaluate(const Eigen::VectorXd& x) {
@@ -308,8 +336,9 @@ Evaluation Tracker::evaluate_model(const Eigen::VectorXd& x, Fitness& smooth, Mo
         model.c_eq.size() != me)
       throw ObjectiveFault("the objective's model returned arrays of the wrong size (" +
                            std::to_string(model.c_ineq.size()) + " model inequalities for " + std::to_string(mi) + ")");
-    const Evaluation e = judge(fx);
-    record(z, fx, e);
+    const Fitness* recorded = nullptr;
+    const Evaluation e = judge_and_confirm(z, fx, recorded);
+    record(z, *recorded, e);
     return e;
   };
   const Evaluation e = call(y, smooth, analytic ? derivatives : nullptr);
@@ -356,6 +385,8 @@ Cost Tracker::cost() const {
     c.simulations += wc.simulations - clone_work0_[i].simulations;
   }
   c.gradient_evaluations = gradients_;
+  c.exact_checks = exact_checks_;
+  c.exact_rejections = exact_rejections_;
   c.cpu_seconds = std::max(0.0, thread_cpu_seconds() - cpu0_) + (pool_ ? pool_->cpu_seconds() : 0.0);
   c.wall_seconds = elapsed();
   return c;
@@ -370,6 +401,7 @@ OptimizationResult Tracker::result(const std::string& stop_reason, RunStatus sta
   r.feasible_points = feasible_points_;
   r.wall_time_s = elapsed();
   r.history = history_;
+  r.pool.assign(best_pool_.rbegin(), best_pool_.rend());
   r.status = status;
   r.stop_reason = stop_reason;
   r.cost = cost();
@@ -448,7 +480,8 @@ std::string full_report(const OptimizationResult& r) {
      << "\n";
   const Cost& c = r.cost;
   os << "cost: " << c.evaluations << " evaluations, " << c.assessments << " assessments, " << c.simulations
-     << " simulations, " << c.gradient_evaluations << " gradients, " << number(c.cpu_seconds) << " s CPU, "
+     << " simulations, " << c.gradient_evaluations << " gradients, " << c.exact_checks << " exact re-checks ("
+     << c.exact_rejections << " rejected), " << number(c.cpu_seconds) << " s CPU, "
      << number(c.wall_seconds) << " s wall\n";
   return os.str();
 }

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include <receptune/plant.hpp>
+#include <receptune/plant_scale.hpp>
 
 namespace receptune {
 
@@ -68,8 +69,16 @@ class Controller {
   /// The time-domain law (see ControllerStateSpace). Needs the sensor row for output feedback.
   virtual ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& theta,
                                         DerivativeOn derivative_on) const = 0;
-  /// Default search box when the problem file gives none.
+  /// Fixed search box (default +-10 on every gain); default_box() falls back to it.
   virtual void default_bounds(int dofs, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
+  /// Search box when the problem file gives none, from the plant's scale (plant_scale.hpp,
+  /// docs/problem-format.md "Default search boxes"). Default: default_bounds(dofs).
+  virtual void default_box(const PlantScale& scale, int dofs, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
+    (void)scale;
+    default_bounds(dofs, lower, upper);
+  }
+  /// default_box's rule in words (`receptune plugins`).
+  virtual std::string default_box_rule() const { return "+-10 on every gain (a fixed box, not scaled to the plant)"; }
   /// Throws Error if theta is not admissible for this structure (size is checked by the framework).
   virtual void validate(const Eigen::VectorXd& theta) const { (void)theta; }
 };

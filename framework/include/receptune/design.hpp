@@ -35,6 +35,22 @@ struct DesignSpec {
   VerificationOptions verification;
 };
 
+/// A candidate the search judged feasible and the exact verification did not accept.
+struct Disagreement {
+  Eigen::VectorXd gains;
+  double search_min_distance = 0.0;  ///< min |1 + L| on the search grid (or its exact re-check)
+  double verified_ms = 0.0;          ///< Ms the verification found (0 when not stable)
+  std::string reason;                ///< check_constraints' reason
+};
+
+/// A returned gain that sits on the search box (the box may be what limits the design).
+struct GainAtBound {
+  int index = 0;
+  std::string name;
+  bool upper = false;  ///< on the upper bound (else the lower)
+  double value = 0.0;
+};
+
 struct DesignOutcome {
   std::string optimizer;
   std::map<std::string, std::string> optimizer_options;  ///< every hyperparameter, as run
@@ -47,6 +63,14 @@ struct DesignOutcome {
   double wall_time_s = 0.0;   ///< seeding + search + verification
   DesignEvaluation search_belief;  ///< what the search grid says of the winner
   Verification verification;  ///< what the exact analysis says
+  /// Candidates of the gate's pool (OptimizationResult::pool, best first) that the verification
+  /// refused before one was accepted (or the pool ran out): the search and the verification
+  /// disagreed on them. Empty when the gate's best was accepted.
+  std::vector<Disagreement> disagreements;
+  int pool_rank = 0;          ///< which pool entry `gains` is (0: the gate's best)
+  int verifications = 0;      ///< exact verifications run (1 + one per disagreement tried)
+  /// Every gain of `gains` on a bound of the box (to 1e-9 of its width), in gain order.
+  std::vector<GainAtBound> gains_at_bounds;
   bool success = false;
   std::string failure;        ///< why not, in words
 };
@@ -67,6 +91,17 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
 /// a published one in a bench summary, is judged by the same rules).
 Verification verify_design(const Problem& problem, const Loop& loop, const DesignSpec& spec,
                            const Eigen::VectorXd& theta);
+
+/// The gains of `theta` that lie on the box [lower, upper] (to 1e-9 of the box's width).
+std::vector<GainAtBound> gains_at_bounds(const Eigen::VectorXd& theta, const Eigen::VectorXd& lower,
+                                         const Eigen::VectorXd& upper, const std::vector<std::string>& names);
+/// One line naming them and warning that the box may be limiting ("" when none).
+std::string gains_at_bounds_text(const std::vector<GainAtBound>& at, const std::string& structure);
+
+/// What the search and the exact verification disagreed on, in words (one line each): the gate's
+/// exact re-checks that refused candidates the grid found feasible, and the pool candidates the
+/// verification refused before the returned one. Empty when they agreed.
+std::vector<std::string> search_verification_notes(const DesignOutcome& out);
 
 /// Checks a verified design against its formulation's constraints (method.md section 5); returns
 /// "" when met, else the reason.

@@ -114,6 +114,9 @@ struct FormulationOptions {
   std::optional<double> noise_gain;   ///< bound on sup_w |K S| (> 0)
   double noise_filter = 10.0;         ///< N of the PID derivative filter the noise gain assumes (> 1)
   LoopGridOptions grid;             ///< thresholds; the box is filled in by the objective
+  /// The exact re-check (DesignObjective::confirm) of every grid-feasible candidate that would
+  /// become the gate's best; off only to measure what it costs and what it prevents.
+  bool exact_recheck = true;
   /// Throws Error naming the defect (Ms <= 1, alpha outside [0,1], ...).
   void validate() const;
   /// Number of practical constraints set.
@@ -134,6 +137,7 @@ struct DesignEvaluation {
   double band_top = 0.0;      ///< measured data: (|L_top| - 0.1) / 0.1 when > 0 (last c, see band_top_violation)
   double constraint = 0.0;    ///< c_1 above, signed (0 for F4)
   double practical = 0.0;     ///< c_2 above (practical constraints' total excess)
+  double min_distance = 0.0;  ///< min |1 + L| as the search judged it (grid, or exact re-check)
   double tangency = 0.0;      ///< h = (min|1+L| - 1/Ms)^2 (method.md section 5)
   double objective = 0.0;     ///< the formulation's objective J (IAE, ..., or h)
   double violation = 0.0;     ///< total constraint violation, 0 when every constraint holds
@@ -165,6 +169,11 @@ class DesignObjective final : public Objective {
   void model(const Eigen::VectorXd& x, Fitness& exact, Fitness& smooth, ModelDerivatives* derivatives) override;
   double finite_difference_step() const override { return needs_simulation() ? 1e-4 : 1e-6; }
   WorkCount work() const override { return work_; }
+  /// The exact re-check (objective.hpp): the exact analysis's stability verdict, min |1 + L| and
+  /// real-axis crossings in place of the grid's (the grid can under-resolve a sharp minimum of
+  /// |1 + L| near a lightly damped closed-loop mode); everything else as fitness().
+  bool can_confirm() const override { return o_.exact_recheck; }
+  void confirm(const Eigen::VectorXd& x, Fitness& out) override;
   /// The Fitness of a DesignEvaluation (the layout above).
   void to_fitness(const DesignEvaluation& e, Fitness& out) const;
 
@@ -193,6 +202,7 @@ class DesignObjective final : public Objective {
 
  private:
   bool objective_is_time() const;
+  DesignEvaluation judged(const Eigen::VectorXd& x, const GridAssessment& a, bool exact);
   double pick_index(const TimeIndices& t) const;
   double smooth_distance(const Eigen::VectorXd& x, Eigen::VectorXd* grad);
   double practical_violation(const Eigen::VectorXd& x, const GridAssessment& a, const TimeIndices* t,
@@ -218,6 +228,7 @@ class DesignObjective final : public Objective {
   Eigen::MatrixXcd tail_phi_;       ///< regressor beyond the grid's top (noise gain, linear loops)
   Eigen::VectorXcd tail_L_;         ///< L there (preallocated)
   TimeIndices last_time_;           ///< indices of the last simulated evaluate()
+  Eigen::VectorXd last_time_x_;     ///< ... and its point (confirm() reuses them)
   bool last_time_valid_ = false;
   PracticalFigures figures_;
   // Measured data: |L| at the top of the band must be <= kCertifiableTopGain (docs/problem-format.md)

@@ -19,7 +19,10 @@
 //                                           (never finite differences: the gate differentiates
 //                                           when it is false, and counts every perturbation);
 //   work()                                  cumulative cost counters (grid assessments,
-//                                           simulations) for the cost record.
+//                                           simulations) for the cost record;
+//   can_confirm() / confirm()               an exact re-check of a point fitness() only
+//                                           approximates: the gate asks for it before it takes
+//                                           a feasible point as its new best, and counts it.
 // Optimizers never call an Objective directly: they go through the Tracker (optimizer.hpp),
 // the one gate that counts, refuses past the budget and keeps the best.
 #include <Eigen/Dense>
@@ -52,6 +55,7 @@ enum class ThreadSafety { none, clone, shared };
 struct WorkCount {
   long assessments = 0;  ///< frequency-grid (Nyquist) assessments
   long simulations = 0;  ///< time-domain simulations
+  long exact_analyses = 0;  ///< exact Nyquist analyses (re-checks, Objective::confirm)
 };
 
 class Objective {
@@ -99,6 +103,15 @@ class Objective {
   /// h_k = step * max(1, |x_k|) (backwards when x_k + h_k leaves the box).
   virtual double finite_difference_step() const { return 1e-6; }
   virtual WorkCount work() const { return {}; }
+
+  // ---- optional exact re-check ----
+  /// True when fitness() approximates what an exact (more expensive) computation decides, and
+  /// confirm() offers that computation.
+  virtual bool can_confirm() const { return false; }
+  /// The exact values at x, in the layout of fitness(). The gate calls it (on the thread that
+  /// records, in evaluation order) for a point fitness() found feasible that would become its
+  /// best, counts it (Cost::exact_checks) and ranks the point by these values instead.
+  virtual void confirm(const Eigen::VectorXd& x, Fitness& out) { fitness(x, out); }
 };
 
 }  // namespace receptune

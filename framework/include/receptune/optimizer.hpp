@@ -25,7 +25,12 @@
 //     the run with status optimizer_failed; coordinates outside the box are clipped into it
 //     (the clipped point is the one evaluated and recorded);
 //   - it records the feasibility of every point, the best-so-far by ONE rule (better():
-//     feasible first, then lower total violation, then lower f) and the history of improvements.
+//     feasible first, then lower total violation, then lower f) and the history of improvements;
+//   - it RE-CHECKS, when the objective offers it (Objective::confirm), every feasible point that
+//     would become the best, exactly, and ranks the point by the exact values (counted in
+//     Cost::exact_checks; the optimizer gets the exact values back); the last feasible bests
+//     form a pool (OptimizationResult::pool) from which run_design returns the best one the
+//     verification accepts.
 // The design's result is always the gate's best, never what the optimizer says it found.
 #include <atomic>
 #include <chrono>
@@ -80,6 +85,11 @@ struct Cost {
   long assessments = 0;           ///< Nyquist grid assessments (Objective::work())
   long simulations = 0;           ///< time-domain simulations (Objective::work())
   long gradient_evaluations = 0;  ///< model gradients asked for (analytic or by differences)
+  /// Exact re-checks (Objective::confirm) of feasible points that would have become the best,
+  /// and how many of them the exact values found infeasible (the fast values and the exact
+  /// ones disagreed). Not part of `evaluations` (the point was already counted).
+  long exact_checks = 0;
+  long exact_rejections = 0;
   double cpu_seconds = 0.0;       ///< CPU time of the run's threads (not wall)
   double wall_seconds = 0.0;
 };
@@ -113,6 +123,7 @@ struct RunOptions {
   /// time limit is reached), from the thread that records evaluations.
   std::function<void(const Progress&)> progress;
   double progress_interval_s = 0.25;
+  int pool_size = 8;              ///< feasible bests kept (OptimizationResult::pool)
 };
 
 struct OptimizationResult {
@@ -124,6 +135,9 @@ struct OptimizationResult {
   double wall_time_s = 0.0;
   /// (evaluations, best fitness so far) at every improvement.
   std::vector<std::pair<long, double>> history;
+  /// The gate's last feasible bests, best first (at most RunOptions::pool_size): the candidates
+  /// run_design verifies in turn when the best one fails the exact verification.
+  std::vector<Eigen::VectorXd> pool;
   RunStatus status = RunStatus::finished;
   std::string stop_reason;         ///< the status in words
   Cost cost;
@@ -227,6 +241,7 @@ class Tracker {
   void record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e);
   Objective& worker_objective(int worker);
   void report_progress() const;
+  Evaluation judge_and_confirm(const Eigen::VectorXd& y, const Fitness& fx, const Fitness*& recorded);
   Objective& objective_;
   RunOptions options_;
   int dimension_ = 0;
@@ -237,6 +252,9 @@ class Tracker {
   long feasible_points_ = 0;
   long gradients_ = 0;
   mutable long refusals_ = 0;
+  long exact_checks_ = 0, exact_rejections_ = 0;
+  std::vector<Eigen::VectorXd> best_pool_;  ///< feasible bests, oldest first
+  Fitness confirmed_;                       ///< values of the last exact re-check
   bool has_best_ = false;
   Eigen::VectorXd best_x_;
   Evaluation best_;

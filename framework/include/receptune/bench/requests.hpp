@@ -59,7 +59,9 @@ DesignSpec design_spec_with_overrides(const Problem& problem, const Loop& loop, 
 /// `plugins --json`: every registered controller (name, description, origin, feedback, gains for
 /// a 2-DOF plant, whether their count follows the DOFs, linear_in_gains, neutral), every optimizer
 /// (name, description, origin, uses_gradients, uses_constraints, options with their defaults) and
-/// the plugin libraries loaded.
-nlohmann::json plugins_json();
+/// the plugin libraries loaded; every controller also with its default_box_rule. With a problem:
+/// its plant_scale (plant_scale.hpp) and, per controller, the search box a design would use
+/// (`search_box`: lower, upper, origin "problem file" or "default") or why it does not apply.
+nlohmann::json plugins_json(const Problem* problem = nullptr);
 
 }  // namespace receptune::bench
