@@ -394,9 +394,9 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
   const double left_violation = real_axis_violation(crossing, o_.ms, P, P > 0 ? o_.ms_safety : 0.0);
   // Time-domain indices only for stable candidates (an unstable one is ranked by its penalty).
   const bool sim = needs_simulation() && e.stable;
-  const bool reuse = sim && exact && last_time_valid_ && last_time_x_.size() == x.size() && last_time_x_ == x;
+  (void)exact;  // the re-check simulates again: the same count for any thread count
   last_time_valid_ = sim;
-  if (sim && !reuse) {
+  if (sim) {
     last_time_ = sim_->simulate(x).indices;
     last_time_x_ = x;
     ++work_.simulations;
