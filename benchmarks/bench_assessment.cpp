@@ -30,6 +30,14 @@ Fixture make(const std::string& problem, const std::string& controller) {
       f.gains = Eigen::Map<const Eigen::VectorXd>(d.gains.data(), static_cast<Eigen::Index>(d.gains.size()));
       break;
     }
+  // PIDF: the published PID with a filter Tf = 0.05 s (the box centre is a loop with |L| << 1,
+  // where every sample is a near-minimum and the refinement dominates: not a design's case).
+  if (f.gains.size() == 0 && controller == "PIDF")
+    for (const auto& d : f.problem.published)
+      if (d.controller == "PID") {
+        f.gains = Eigen::Vector4d(d.gains[0], d.gains[1], d.gains[2], 0.05);
+        break;
+      }
   if (f.gains.size() == 0) f.gains = 0.5 * (f.lower + f.upper);
   return f;
 }
@@ -80,6 +88,28 @@ RECEPTUNE_BENCH_PAIR(two_dof_tau5, PID);
 RECEPTUNE_BENCH_PAIR(two_dof_tau05, PID);
 RECEPTUNE_BENCH_PAIR(two_dof_tau05, PIDA);
 RECEPTUNE_BENCH_PAIR(unstable_1dof_tau015, PID);
+RECEPTUNE_BENCH_PAIR(two_dof_colocated_tau5, PIDF);
+RECEPTUNE_BENCH_PAIR(unstable_two_dof_tau05, PIDF);
+
+// What a grid assessment of a structure that is not linear in its gains cost before the plant
+// part was cached on the grid: the exact L(jw_i; theta) (a plant solve) at every grid point.
+void BM_DirectLoopOnGrid(benchmark::State& state, std::string problem, std::string controller) {
+  Fixture f = make(problem, controller);
+  LoopGridOptions go;
+  go.lower = f.lower;
+  go.upper = f.upper;
+  LoopGrid grid(f.loop, go);
+  for (auto _ : state) {
+    double acc = 0.0;
+    for (double w : grid.frequencies()) acc += std::norm(1.0 + f.loop->L(cplx(0.0, w), f.gains));
+    benchmark::DoNotOptimize(acc);
+  }
+  state.counters["grid_points"] = grid.size();
+}
+BENCHMARK_CAPTURE(BM_DirectLoopOnGrid, two_dof_colocated_tau5_PIDF, "two_dof_colocated_tau5", "PIDF")
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_DirectLoopOnGrid, unstable_two_dof_tau05_PIDF, "unstable_two_dof_tau05", "PIDF")
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

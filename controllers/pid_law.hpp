@@ -35,6 +35,9 @@ class PidLaw : public Controller {
   }
   int integrators(const Eigen::VectorXd& theta) const override { return theta[1] != 0.0 ? 1 : 0; }
   bool neutral() const override { return Acceleration; }
+  std::optional<PidForm> pid_form(const Eigen::VectorXd& t) const override {
+    return PidForm{t[0], t[1], t[2], Acceleration ? t[3] : 0.0, 0.0};
+  }
   std::optional<double> high_frequency_gain(const Plant& plant, const Eigen::VectorXd& theta) const override {
     if (!Acceleration) return std::nullopt;
     auto mb = plant.inverse_mass_times_b();

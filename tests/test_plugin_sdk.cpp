@@ -259,20 +259,20 @@ TEST_F(PluginSdk, InstalledPackageIsFoundByTheOutsideProject) {
   // The installed tool runs from its own lib folder (install RPATH).
   Result r = sdk->sh(quote(sdk->prefix / "bin/receptune") + " " + plugin(sdk->pidf()) + " plugins");
   EXPECT_EQ(r.rc, 0) << r.err;
-  EXPECT_NE(r.out.find("PIDF"), std::string::npos);
+  EXPECT_NE(r.out.find("PIDF_example"), std::string::npos);
 }
 
 TEST_F(PluginSdk, PluginsCommandListsBothExamples) {
   Result r = sdk->receptune(plugin(sdk->pidf()) + " " + plugin(sdk->es()) + " plugins");
   ASSERT_EQ(r.rc, 0) << r.err;
-  EXPECT_NE(r.out.find("  PIDF  PID with a first-order derivative filter"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("  PIDF_example  PID with a first-order derivative filter"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("  one_plus_one_es  (1+1)-ES"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("[" + fs::canonical(sdk->pidf()).string() + "]"), std::string::npos) << r.out;
   // RECEPTUNE_PLUGIN_PATH: a folder loads every *.so in it; a second spelling of a loaded file is a no-op.
   r = sdk->sh("RECEPTUNE_PLUGIN_PATH=" + quote(sdk->examples) + " " + quote(RECEPTUNE_BINARY) + " " +
               plugin(sdk->examples / "." / "libpidf.so") + " plugins");
   ASSERT_EQ(r.rc, 0) << r.err;
-  EXPECT_NE(r.out.find("  PIDF  "), std::string::npos);
+  EXPECT_NE(r.out.find("  PIDF_example  "), std::string::npos);
   EXPECT_NE(r.out.find("  one_plus_one_es  "), std::string::npos);
 }
 
@@ -281,7 +281,7 @@ TEST_F(PluginSdk, PidfWithATinyFilterHasThePidVerdictAndMs) {
   // the loop moves by ~kd Tf w^2 |lHb| ~ 1e-7 near the minimum distance (w = 0.56 rad/s), far
   // inside the 1e-3 asked; the time law (2 states, simulated) must reproduce the PID's IAE too.
   const nlohmann::json pid = analyze("", "PID", "0.5710,0.2829,0.4713");
-  const nlohmann::json pidf = analyze(plugin(sdk->pidf()), "PIDF", "0.5710,0.2829,0.4713,1e-6");
+  const nlohmann::json pidf = analyze(plugin(sdk->pidf()), "PIDF_example", "0.5710,0.2829,0.4713,1e-6");
   ASSERT_FALSE(pid.empty());
   ASSERT_FALSE(pidf.empty());
   EXPECT_TRUE(pid["stable"].get<bool>());
@@ -293,11 +293,11 @@ TEST_F(PluginSdk, PidfWithATinyFilterHasThePidVerdictAndMs) {
   EXPECT_NEAR(pidf["iae"].get<double>(), pid["iae"].get<double>(), 1e-3);
   EXPECT_NEAR(pidf["spectral_abscissa"].get<double>(), pid["spectral_abscissa"].get<double>(), 1e-3);
   // A real filter (Tf = 0.5 s) changes the loop: the plugin does use Tf.
-  const nlohmann::json slow = analyze(plugin(sdk->pidf()), "PIDF", "0.5710,0.2829,0.4713,0.5");
+  const nlohmann::json slow = analyze(plugin(sdk->pidf()), "PIDF_example", "0.5710,0.2829,0.4713,0.5");
   ASSERT_FALSE(slow.empty());
   EXPECT_GT(std::abs(slow["ms"].get<double>() - pid["ms"].get<double>()), 0.1);
   // Tf <= 0 is refused by the plugin's validate().
-  Result r = sdk->receptune(plugin(sdk->pidf()) + " analyze " + quote(kProblem) + " --controller PIDF --gains 0.5,0.2,0.4,0");
+  Result r = sdk->receptune(plugin(sdk->pidf()) + " analyze " + quote(kProblem) + " --controller PIDF_example --gains 0.5,0.2,0.4,0");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("Tf must be > 0"), std::string::npos) << r.err;
 }
@@ -305,7 +305,7 @@ TEST_F(PluginSdk, PidfWithATinyFilterHasThePidVerdictAndMs) {
 // The non-linear PIDF structure on measured data: design's grid extends the data below the band
 // as analyze does (plant held, controller exact), instead of failing outside the band.
 TEST_F(PluginSdk, PidfDesignsOnMeasuredDataAsAnalyzeChecksIt) {
-  Result r = sdk->receptune(plugin(sdk->pidf()) + " design mass_spring_1dof_measured --controller PIDF --optimizer de"
+  Result r = sdk->receptune(plugin(sdk->pidf()) + " design mass_spring_1dof_measured --controller PIDF_example --optimizer de"
                             " --formulation F5 --objective tangency --budget 1500 --seed 1 --no-plots --json --out " +
                             quote(sdk->runs / "pidf_measured"));
   ASSERT_EQ(r.rc, 0) << r.err;
@@ -339,7 +339,7 @@ TEST_F(PluginSdk, DesignWithTheEsPluginIsVerifiedAndSeedDeterministic) {
   ASSERT_FALSE(pso.empty());
   EXPECT_LE(a["iae"].get<double>(), 1.02 * pso["iae"].get<double>()) << "pso " << pso["iae"] << ", es " << a["iae"];
   // Both plugins together: the non-linear PIDF structure designed by the plugin optimizer.
-  const nlohmann::json f = design(es + " " + plugin(sdk->pidf()), "PIDF", "one_plus_one_es", "3", "pidf");
+  const nlohmann::json f = design(es + " " + plugin(sdk->pidf()), "PIDF_example", "one_plus_one_es", "3", "pidf");
   ASSERT_FALSE(f.empty());
   EXPECT_TRUE(f["success"].get<bool>());
   EXPECT_LE(f["ms"].get<double>(), 2.0 + 1e-9);
@@ -376,7 +376,7 @@ TEST_F(PluginSdk, SuiteNamesItsPlugins) {
   const fs::path suite = sdk->runs / "suite_with_plugins.toml";
   std::ofstream(suite) << "name = \"sdk_suite_plugins\"\nseeds = [2]\nplugins = [\"" << sdk->es().string()
                        << "\", \"" << sdk->pidf().string() << "\"]\n[budget]\nevaluations = 300\n[[cells]]\n"
-                       << "problem = \"" << kProblem << "\"\ncontroller = \"PIDF\"\nformulation = \"F5-IAE\"\n"
+                       << "problem = \"" << kProblem << "\"\ncontroller = \"PIDF_example\"\nformulation = \"F5-IAE\"\n"
                        << "optimizer = \"one_plus_one_es\"\n";
   Result r = sdk->receptune("bench " + quote(suite) + " --jobs 1 --out " + quote(sdk->runs / "bench_plugins"));
   ASSERT_EQ(r.rc, 0) << r.out << r.err;
@@ -384,7 +384,7 @@ TEST_F(PluginSdk, SuiteNamesItsPlugins) {
   std::string line;
   ASSERT_TRUE(static_cast<bool>(std::getline(runs, line)));
   const nlohmann::json j = nlohmann::json::parse(line);
-  EXPECT_EQ(j.value("controller", ""), "PIDF");
+  EXPECT_EQ(j.value("controller", ""), "PIDF_example");
   EXPECT_EQ(j.value("optimizer", ""), "one_plus_one_es");
   // A suite naming a file that is not a plugin fails up front with one line.
   const fs::path bad_suite = sdk->runs / "suite_bad_plugin.toml";
@@ -411,7 +411,7 @@ TEST_F(PluginSdk, BrokenPluginsAreRefusedWithOneLine) {
   const fs::path copy = sdk->runs / "libpidf_copy.so";
   fs::copy_file(sdk->pidf(), copy, fs::copy_options::overwrite_existing);
   expect_refused(plugin(sdk->pidf()) + " " + plugin(copy),
-                 "controller 'PIDF' is already registered (by " + fs::canonical(sdk->pidf()).string() + ")");
+                 "controller 'PIDF_example' is already registered (by " + fs::canonical(sdk->pidf()).string() + ")");
   const fs::path text = sdk->runs / "notes.txt";
   std::ofstream(text) << "not a plugin\n";
   expect_refused(plugin(text), "not a shared library");
@@ -451,7 +451,7 @@ TEST_F(PluginSdk, PidfTimeLawRealisesItsTransfer) {
   load_plugin("libpidf.so", sdk->examples.string());  // same file, relative to a folder: no-op
   EXPECT_EQ(loaded_plugins().size(), loaded);
   EXPECT_EQ(std::count(loaded_plugins().begin(), loaded_plugins().end(), fs::canonical(sdk->pidf()).string()), 1);
-  auto c = controller_registry().create("pidf");
+  auto c = controller_registry().create("pidf_example");
   EXPECT_FALSE(c->linear_in_gains());
   ASSERT_EQ(c->parameter_count(2), 4);
   const Eigen::Vector4d theta(0.571, 0.2829, 0.4713, 0.37);

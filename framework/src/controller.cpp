@@ -1,5 +1,7 @@
 #include <receptune/controller.hpp>
 
+#include <receptune/error.hpp>
+
 namespace receptune {
 
 bool ControllerStateSpace::uses_acceleration() const {
@@ -13,6 +15,10 @@ void Controller::default_bounds(int dofs, Eigen::VectorXd& lower, Eigen::VectorX
   const int p = parameter_count(dofs);
   lower = Eigen::VectorXd::Constant(p, -10.0);
   upper = Eigen::VectorXd::Constant(p, 10.0);
+}
+
+void Controller::configure(const std::string& options) {
+  throw Error("controller " + name() + " takes no options (got '" + name() + ":" + options + "')");
 }
 
 }  // namespace receptune

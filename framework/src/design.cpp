@@ -17,7 +17,7 @@ void search_box(const Problem& problem, const Loop& loop, const DesignSpec& spec
     lower = spec.lower;
     upper = spec.upper;
   } else {
-    std::string key = loop.controller().name();
+    std::string key = loop.controller().bounds_name();
     for (auto& ch : key) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
     auto it = problem.bounds.find(key);
     if (it != problem.bounds.end()) {

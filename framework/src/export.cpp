@@ -252,20 +252,94 @@ StateSpaceForm tf_to_ss(const TransferFunction& tf) {
   return ss;
 }
 
+namespace {
+
+// Roots of a polynomial (descending powers) from its companion matrix.
+std::vector<cplx> poly_roots(const Poly& p0) {
+  const Poly p = trim(p0);
+  const int dg = degree(p);
+  std::vector<cplx> r;
+  if (dg <= 0) return r;
+  Eigen::MatrixXd comp = Eigen::MatrixXd::Zero(dg, dg);
+  for (int j = 0; j < dg; ++j) comp(0, j) = -p[static_cast<std::size_t>(j) + 1] / p[0];
+  for (int j = 1; j < dg; ++j) comp(j, j - 1) = 1.0;
+  const Eigen::VectorXcd z = comp.eigenvalues();
+  for (Eigen::Index i = 0; i < z.size(); ++i) r.push_back(z[i]);
+  return r;
+}
+
+// q(s) of a PID-family law with kd s -> kd s/(1 + Tf s) and ka s^2 -> ka s^2/(1 + Tf s)^2
+// (fpow = 2 with an acceleration term, 1 with a derivative, 0 without either).
+TransferFunction filtered_pid(const PidForm& k, double Tf, int fpow) {
+  const Poly sfac = k.ki != 0.0 ? Poly{1.0, 0.0} : Poly{1.0};
+  const Poly F{Tf, 1.0};
+  const Poly den = mul(sfac, power(F, fpow));
+  Poly nm = scale(den, k.kp);
+  if (k.ki != 0.0) nm = add(nm, scale(power(F, fpow), k.ki));
+  if (k.kd != 0.0) nm = add(nm, scale(mul(mul({1.0, 0.0}, sfac), power(F, fpow - 1)), k.kd));
+  if (k.ka != 0.0) nm = add(nm, scale(mul(mul({1.0, 0.0, 0.0}, sfac), power(F, fpow - 2)), k.ka));
+  return {trim(nm), den};
+}
+
+// The designed q(s) (x.ideal, its zeros, poles and gain) and the implemented one (x.filtered and
+// its state space): the structure's own derivative filter when it has one (PIDF), otherwise the
+// filter Tf of the options or 1/(N wc).
+void pid_forms(ControllerExport& x, const PidForm& k, const ExportOptions& o) {
+  const bool integ = k.ki != 0.0;
+  const bool own_filter = k.tf > 0.0 && k.kd != 0.0 && k.ka == 0.0;
+  if (own_filter) {
+    x.ideal = filtered_pid(k, k.tf, 1);
+  } else {
+    x.ideal.den = integ ? Poly{1.0, 0.0} : Poly{1.0};
+    x.ideal.num = trim(integ ? Poly{k.ka, k.kd, k.kp, k.ki} : Poly{k.ka, k.kd, k.kp});
+  }
+  const std::string q = std::string("kp + ki/s + kd s") + (own_filter ? "/(1 + Tf s)" : "") + (k.ka != 0.0 ? " + ka s^2" : "");
+  x.law = "u = q(s) e on the error e = r - y (y = l x), q(s) = " + q +
+          "; the plant force is b u(t - tau). Negative feedback: the closed loop is feedback(C*P, 1) with P = l H(s) b e^{-s tau}."
+          " receptune's default simulation puts the derivative" + std::string(k.ka != 0.0 ? " and acceleration" : "") +
+          " on the measurement -y (same loop, no kick on a setpoint step).";
+  x.zeros = poly_roots(x.ideal.num);
+  x.poles = poly_roots(x.ideal.den);
+  x.zpk_gain = trim(x.ideal.num).front() / x.ideal.den.front();
+  if (own_filter) {
+    x.filter_time_constant = k.tf;
+    x.filtered = x.ideal;
+  } else {
+    const int fpow = k.ka != 0.0 ? 2 : (k.kd != 0.0 ? 1 : 0);
+    double Tf = 0.0;
+    if (fpow > 0) {
+      if (o.filter_time_constant) {
+        Tf = *o.filter_time_constant;
+      } else {
+        if (!(x.crossover > 0)) throw Error("export: the loop has no gain crossover to place the derivative filter; give --tf");
+        Tf = 1.0 / (o.noise_filter * x.crossover);
+      }
+    }
+    x.filter_time_constant = Tf;
+    x.filtered = filtered_pid(k, Tf, fpow);
+  }
+  x.ss = tf_to_ss(x.filtered);
+  x.state_order = "controllable canonical form of q_f(s) (MATLAB tf2ss convention), input e, output u";
+}
+
+}  // namespace
+
 ControllerExport export_controller(const Loop& loop, const Eigen::VectorXd& theta, const ExportOptions& o) {
   loop.check_gains(theta);
   if (o.ts < 0 || !std::isfinite(o.ts)) throw Error("--ts must be a finite sampling period > 0");
   if (o.filter_time_constant && !(*o.filter_time_constant > 0 && std::isfinite(*o.filter_time_constant)))
     throw Error("--tf must be a finite derivative filter time constant > 0");
   const std::string name = loop.controller().name();
-  const bool pid = name == "PID", pida = name == "PIDA", re = name == "RE", rd = name == "RD";
-  if (!(pid || pida || re || rd))
-    throw Error("export knows the laws of RE, RD, PID and PIDA; '" + name + "' is a plugin whose law is its own");
+  const std::optional<PidForm> form = loop.controller().pid_form(theta);
+  const bool re = name == "RE", rd = name == "RD";
+  if (!(form || re || rd))
+    throw Error("export knows the laws of RE, RD and the PID family (PID, PIDA, PIDF); '" + name +
+                "' is a plugin whose law is its own");
   ControllerExport x;
   x.structure = name;
   x.parameter_names = loop.parameter_names();
   x.gains = theta;
-  x.output_feedback = pid || pida;
+  x.output_feedback = form.has_value();
   x.ts = o.ts;
   x.method = o.method;
 
@@ -279,49 +353,7 @@ ControllerExport export_controller(const Loop& loop, const Eigen::VectorXd& thet
   bool neutral = loop.controller().neutral();
 
   if (x.output_feedback) {
-    const double kp = theta[0], ki = theta[1], kd = theta[2], ka = pida ? theta[3] : 0.0;
-    const bool integ = ki != 0.0;
-    const Poly sfac = integ ? Poly{1.0, 0.0} : Poly{1.0};
-    x.ideal.den = sfac;
-    x.ideal.num = trim(integ ? Poly{ka, kd, kp, ki} : Poly{ka, kd, kp});
-    x.law = "u = q(s) e on the error e = r - y (y = l x), q(s) = kp + ki/s + kd s" + std::string(pida ? " + ka s^2" : "") +
-            "; the plant force is b u(t - tau). Negative feedback: the closed loop is feedback(C*P, 1) with P = l H(s) b e^{-s tau}."
-            " receptune's default simulation puts the derivative" + std::string(pida ? " and acceleration" : "") +
-            " on the measurement -y (same loop, no kick on a setpoint step).";
-    // zeros, poles, gain of the ideal q(s)
-    {
-      const Poly nn = x.ideal.num;
-      x.zpk_gain = nn.front();
-      const int dg = degree(nn);
-      if (dg > 0) {
-        Eigen::MatrixXd comp = Eigen::MatrixXd::Zero(dg, dg);
-        for (int j = 0; j < dg; ++j) comp(0, j) = -nn[static_cast<std::size_t>(j) + 1] / nn[0];
-        for (int j = 1; j < dg; ++j) comp(j, j - 1) = 1.0;
-        const Eigen::VectorXcd z = comp.eigenvalues();
-        for (Eigen::Index i = 0; i < z.size(); ++i) x.zeros.push_back(z[i]);
-      }
-      if (integ) x.poles.push_back(0.0);
-    }
-    const int fpow = ka != 0.0 ? 2 : (kd != 0.0 ? 1 : 0);
-    double Tf = 0.0;
-    if (fpow > 0) {
-      if (o.filter_time_constant) {
-        Tf = *o.filter_time_constant;
-      } else {
-        if (!(x.crossover > 0)) throw Error("export: the loop has no gain crossover to place the derivative filter; give --tf");
-        Tf = 1.0 / (o.noise_filter * x.crossover);
-      }
-    }
-    x.filter_time_constant = Tf;
-    const Poly F{Tf, 1.0};
-    const Poly den = mul(sfac, power(F, fpow));
-    Poly nm = scale(den, kp);
-    if (integ) nm = add(nm, scale(power(F, fpow), ki));
-    if (kd != 0.0) nm = add(nm, scale(mul(mul({1.0, 0.0}, sfac), power(F, fpow - 1)), kd));
-    if (ka != 0.0) nm = add(nm, scale(mul(mul({1.0, 0.0, 0.0}, sfac), power(F, fpow - 2)), ka));
-    x.filtered = {trim(nm), den};
-    x.ss = tf_to_ss(x.filtered);
-    x.state_order = "controllable canonical form of q_f(s) (MATLAB tf2ss convention), input e, output u";
+    pid_forms(x, *form, o);
     const TransferFunction qf = x.filtered;
     const Loop* lp = &loop;
     const Eigen::VectorXd th = theta;
@@ -384,7 +416,7 @@ ControllerExport export_controller(const Loop& loop, const Eigen::VectorXd& thet
   const std::string ts = num(o.ts);
   if (x.output_feedback) {
     x.matlab.push_back("C = tf([" + list(x.ideal.num) + "], [" + list(x.ideal.den) + "]);  % q(s) as designed, u = C e");
-    if (pid && x.filter_time_constant > 0)
+    if (form->ka == 0.0 && form->kd != 0.0 && x.filter_time_constant > 0)
       x.matlab.push_back("Cf = pid(" + num(theta[0]) + ", " + num(theta[1]) + ", " + num(theta[2]) + ", " +
                          num(x.filter_time_constant) + ");  % kp + ki/s + kd s/(Tf s + 1)");
     else

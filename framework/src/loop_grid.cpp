@@ -58,6 +58,7 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
   const Loop& L = *loop_;
   linear_ = L.controller().linear_in_gains();
   p_ = L.gains();
+  p_dofs_ = L.plant().dofs();
   if (o.lower.size() != p_ || o.upper.size() != p_) throw Error("search box has the wrong size");
   neutral_ = L.controller().neutral();
   rhp_ = L.plant().poles().rhp_count;
@@ -77,6 +78,8 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
     for (int i = 1; i <= 4; ++i) {
       probes_theta.push_back(sdk::halton_point(i, o.lower, o.upper));
     }
+    L.controller().validate(o.lower);  // a box reaching inadmissible gains is refused here
+    L.controller().validate(o.upper);
     for (auto& t : probes_theta) L.controller().validate(t);
   }
   auto raw_at = [&](cplx s) -> Eigen::VectorXcd {
@@ -257,7 +260,13 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
       indentations_.push_back({first - 1, first, static_cast<int>(probes.size()) - 1});
     }
   }
-  if (!linear_) return;  // no regressor: assess() evaluates L itself
+  if (!linear_) {  // no regressor: assess() evaluates L itself, on the cached plant part if it can
+    if (L.controller().feedback() == Feedback::Output) {
+      cache_plant_part(w_, plant_part_, controller_w_);
+      cache_plant_part(probe_w_, probe_plant_part_, probe_controller_w_);
+    }
+    return;
+  }
   phi_.resize(static_cast<Eigen::Index>(rows.size()), p_);
   for (size_t i = 0; i < rows.size(); ++i) phi_.row(static_cast<Eigen::Index>(i)) = rows[i].transpose();
   const size_t N = rows.size();
@@ -270,6 +279,30 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
     }
   phi_probe_.resize(static_cast<Eigen::Index>(probes.size()), p_);
   for (size_t i = 0; i < probes.size(); ++i) phi_probe_.row(static_cast<Eigen::Index>(i)) = probes[i].transpose();
+}
+
+// Output feedback: L(jw; theta) = -C(j wc; theta) g(w), g the plant part with the delay, as
+// extended_L extends measured data (wc = w in and below the band, the band top above it).
+void LoopGrid::cache_plant_part(const std::vector<double>& ws, std::vector<cplx>& g, std::vector<double>& wc) const {
+  const Plant& plant = loop_->plant();
+  const double lo = plant.min_frequency(), hi = plant.max_frequency();
+  g.clear();
+  wc.clear();
+  for (double w : ws) {
+    const double wp = std::min(std::max(w, lo), hi);
+    g.push_back(plant.output_receptance(cplx(0.0, wp)) * std::exp(cplx(0.0, -w * loop_->delay())));
+    wc.push_back(std::min(w, hi));
+  }
+}
+
+cplx LoopGrid::nonlinear_L(int i, const Eigen::VectorXd& theta, bool probe) const {
+  const auto& g = probe ? probe_plant_part_ : plant_part_;
+  const auto& wc = probe ? probe_controller_w_ : controller_w_;
+  const size_t k = static_cast<size_t>(i);
+  if (g.empty()) return extended_L(*loop_, probe ? probe_w_[k] : w_[k], theta);
+  const cplx c = loop_->controller().output_transfer(cplx(0.0, wc[k]), theta, p_dofs_);
+  // -c g written out: std::complex's product checks for inf/NaN (a library call per point).
+  return {-(c.real() * g[k].real() - c.imag() * g[k].imag()), -(c.real() * g[k].imag() + c.imag() * g[k].real())};
 }
 
 LoopGrid::Workspace LoopGrid::make_workspace() const {
@@ -510,7 +543,7 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
     }
   } else {
     for (int i = 0; i < N; ++i) {
-      const cplx Li = extended_L(*loop_, w_[static_cast<size_t>(i)], theta);
+      const cplx Li = nonlinear_L(i, theta, false);
       re[i] = Li.real();
       im[i] = Li.imag();
     }
@@ -545,7 +578,7 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
     const cplx after = ws.L[ind.after];
     const cplx before = ind.before < 0 ? std::conj(after) : ws.L[ind.before];
     const cplx probe = linear_ ? phi_probe_.row(ind.order_probe).transpose().cwiseProduct(ws.theta).sum()
-                               : extended_L(*loop_, probe_w_[static_cast<size_t>(ind.order_probe)], theta);
+                               : nonlinear_L(ind.order_probe, theta, true);
     const int order = local_pole_order(std::abs(after), std::abs(probe));
     const double weight = ind.before < 0 ? 1.0 : 2.0;  // poles at +-j w0 are both indented
     total += weight * indentation_winding(1.0 + before, 1.0 + after, order);

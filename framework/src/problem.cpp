@@ -128,11 +128,11 @@ int gain_count(const Reader& rd, const std::string& section, const std::string& 
     return controller_registry().create(controller)->parameter_count(dofs);
   if (controller == "RE" || controller == "RD") return 2 * dofs;
   if (controller == "PID") return 3;
-  if (controller == "PIDA") return 4;
+  if (controller == "PIDA" || controller == "PIDF") return 4;
   std::string known;
   for (const auto& e : controller_registry().entries()) known += (known.empty() ? "" : ", ") + e.name;
   rd.fail(section + "controller '" + controller + "' is not a registered structure (known: " +
-          (known.empty() ? "RE, RD, PID, PIDA" : known) +
+          (known.empty() ? "RE, RD, PID, PIDA, PIDF" : known) +
           "; a plugin's structure needs --plugin FILE or RECEPTUNE_PLUGIN_PATH)");
 }
 

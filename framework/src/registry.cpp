@@ -33,6 +33,11 @@ const typename Registry<T>::Entry* Registry<T>::find(const std::string& name) co
 }
 
 template <class T>
+bool Registry<T>::contains(const std::string& name) const {
+  return find(name) != nullptr;
+}
+
+template <class T>
 std::unique_ptr<T> Registry<T>::create(const std::string& name) const {
   if (const Entry* e = find(name)) return e->make();
   std::string known;
@@ -53,6 +58,28 @@ bool Registry<T>::remove(const std::string& name) {
   if (!e) return false;
   entries_.erase(entries_.begin() + (e - entries_.data()));
   return true;
+}
+
+// Controllers take options after a colon, "PIDF:N=10" (Controller::configure); the base name is
+// looked up, the options applied to the new object.
+template <>
+bool Registry<Controller>::contains(const std::string& name) const {
+  return find(name.substr(0, name.find(':'))) != nullptr;
+}
+
+template <>
+std::unique_ptr<Controller> Registry<Controller>::create(const std::string& name) const {
+  const std::size_t colon = name.find(':');
+  if (colon == std::string::npos) {
+    if (const Entry* e = find(name)) return e->make();
+  } else if (const Entry* e = find(name.substr(0, colon))) {
+    std::unique_ptr<Controller> c = e->make();
+    c->configure(name.substr(colon + 1));
+    return c;
+  }
+  std::string known;
+  for (const Entry& e : entries_) known += (known.empty() ? "" : ", ") + e.name;
+  throw Error("unknown " + kind_ + " '" + name + "' (known: " + (known.empty() ? "none" : known) + ")");
 }
 
 template class Registry<Controller>;

@@ -10,5 +10,5 @@ endif()
 
 find_package(receptune 0.1 REQUIRED)
 
-receptune_add_plugin(pidf SOURCES pidf.cpp)                        # controller structure "PIDF"
+receptune_add_plugin(pidf SOURCES pidf.cpp)                        # controller structure "PIDF_example"
 receptune_add_plugin(one_plus_one_es SOURCES one_plus_one_es.cpp)  # optimizer "one_plus_one_es"

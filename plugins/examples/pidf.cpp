@@ -1,7 +1,9 @@
-// Example controller plugin "PIDF": PID with a first-order filter on the derivative,
+// Example controller plugin "PIDF_example": PID with a first-order filter on the derivative,
 //     C(s) = -(kp + ki/s + kd s / (1 + Tf s)),   gains theta = [kp, ki, kd, Tf],  Tf > 0,
 // so that L(s) = (kp + ki/s + kd s/(1 + Tf s)) l H(s) b e^{-s tau} (sign convention of
 // controller.hpp). C is not linear in Tf: linear_in_gains() is false. As Tf -> 0 it is the PID.
+// receptune has the same structure built in as "PIDF" (controllers/pidf.cpp, with the N option);
+// this example keeps its own name so both can be loaded together.
 #include <cmath>
 #include <sstream>
 
@@ -13,7 +15,7 @@ using namespace receptune;
 
 class Pidf final : public Controller {
  public:
-  std::string name() const override { return "PIDF"; }
+  std::string name() const override { return "PIDF_example"; }
   std::string description() const override { return "PID with a first-order derivative filter (kp, ki, kd, Tf)"; }
   Feedback feedback() const override { return Feedback::Output; }
   std::vector<std::string> parameter_names(int) const override { return {"kp", "ki", "kd", "Tf"}; }
@@ -32,7 +34,7 @@ class Pidf final : public Controller {
   // so the control needs no derivative of any signal and a reference step gives no impulse.
   ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& t, DerivativeOn on) const override {
     auto l = plant.sensor();
-    if (!l) throw Error("PIDF: the time-domain law needs the sensor row l (a matrix plant)");
+    if (!l) throw Error("PIDF_example: the time-domain law needs the sensor row l (a matrix plant)");
     const int n = plant.dofs();
     const double kp = t[0], ki = t[1], kd = t[2], Tf = t[3];
     const double r_in_filter = on == DerivativeOn::Error ? 1.0 : 0.0;
@@ -58,7 +60,7 @@ class Pidf final : public Controller {
   void validate(const Eigen::VectorXd& t) const override {
     if (t[3] > 0.0 && std::isfinite(t[3])) return;
     std::ostringstream os;
-    os << "PIDF: the filter time constant Tf must be > 0 (got " << t[3] << ")";
+    os << "PIDF_example: the filter time constant Tf must be > 0 (got " << t[3] << ")";
     throw Error(os.str());
   }
 };
@@ -66,5 +68,5 @@ class Pidf final : public Controller {
 }  // namespace
 
 RECEPTUNE_PLUGIN(registrar) {
-  registrar.add_controller<Pidf>("PIDF", "PID with a first-order derivative filter (kp, ki, kd, Tf)");
+  registrar.add_controller<Pidf>("PIDF_example", "PID with a first-order derivative filter (kp, ki, kd, Tf)");
 }

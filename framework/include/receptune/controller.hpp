@@ -40,6 +40,12 @@ struct ControllerStateSpace {
   bool uses_acceleration() const;
 };
 
+/// A PID-family law in parallel form, q(s) = kp + ki/s + kd s/(1 + Tf s) + ka s^2 (Tf = 0: the
+/// ideal derivative), u = q(s) e. What `receptune export` writes out (export.hpp).
+struct PidForm {
+  double kp = 0.0, ki = 0.0, kd = 0.0, ka = 0.0, tf = 0.0;
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;
@@ -54,6 +60,10 @@ class Controller {
 
   /// C(s; theta): 1 x n (State) or 1 x 1 (Output).
   virtual Eigen::RowVectorXcd transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const = 0;
+  /// C(s; theta) of an output-feedback structure as a scalar. The search grid of a structure that
+  /// is not linear in its gains calls it at every grid point (loop_grid.hpp): override it without
+  /// allocating when that speed matters (the default goes through transfer()).
+  virtual cplx output_transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const { return transfer(s, theta, dofs)(0); }
   /// When true, C is linear in theta, so L(s; theta) = phi(s)^T theta with phi_k = L(s; e_k).
   virtual bool linear_in_gains() const { return true; }
   /// Order of the pole of C(s) at s = 0 (1 for an integrator), for the theta at hand.
@@ -81,6 +91,14 @@ class Controller {
   virtual std::string default_box_rule() const { return "+-10 on every gain (a fixed box, not scaled to the plant)"; }
   /// Throws Error if theta is not admissible for this structure (size is checked by the framework).
   virtual void validate(const Eigen::VectorXd& theta) const { (void)theta; }
+  /// Options written after the name, `--controller NAME:OPTIONS` (e.g. "PIDF:N=10"), applied once
+  /// right after the registry creates the structure. name() should then return "NAME:OPTIONS" so
+  /// that result files and bench records re-create the same structure. Default: no options (Error).
+  virtual void configure(const std::string& options);
+  /// The gains as a PidForm for PID-family structures (PID, PIDA, PIDF), nullopt otherwise.
+  virtual std::optional<PidForm> pid_form(const Eigen::VectorXd& theta) const { (void)theta; return std::nullopt; }
+  /// Key of the problem file's [bounds.KEY] table for this structure (default: name()).
+  virtual std::string bounds_name() const { return name(); }
 };
 
 }  // namespace receptune

@@ -48,8 +48,11 @@ struct GridAssessment {
 class LoopGrid {
  public:
   /// Linear structures get the regressor fast path. Structures that are not linear in their
-  /// gains (e.g. a derivative filter constant) get the same grid, refined on the loop at probe
-  /// gain vectors of the box, and each assessment evaluates L(jw_i; theta) directly (slower).
+  /// gains (e.g. PIDF's derivative filter constant) get the same grid, refined on the loop at
+  /// probe gain vectors of the box (the box corners must be admissible gains), and each
+  /// assessment evaluates L(jw_i; theta): for output feedback as -C(jw_i; theta) times the plant
+  /// part cached on the grid (Controller::output_transfer, no plant evaluation), otherwise
+  /// directly (slower).
   LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& options);
 
   const Loop& loop() const { return *loop_; }
@@ -102,6 +105,13 @@ class LoopGrid {
   std::vector<double> tail_w_;
   Eigen::MatrixXcd tail_phi_;
   double unresolved_gain(const Eigen::VectorXd& theta, const Workspace& ws) const;
+  // Non-linear output feedback: the plant part g_i (delay included) and the frequency at which the
+  // controller is evaluated, per grid point and per probe; L_i = -C(j wc_i; theta) g_i.
+  std::vector<cplx> plant_part_, probe_plant_part_;
+  std::vector<double> controller_w_, probe_controller_w_;
+  int p_dofs_ = 0;
+  void cache_plant_part(const std::vector<double>& w, std::vector<cplx>& g, std::vector<double>& wc) const;
+  cplx nonlinear_L(int i, const Eigen::VectorXd& theta, bool probe) const;
   int rhp_ = 0;
 };
 

@@ -28,8 +28,9 @@ class Registry {
   /// Throws Error when the name is already taken.
   void add(const std::string& name, const std::string& description, Factory make,
            const std::string& origin = "built-in");
-  bool contains(const std::string& name) const { return find(name) != nullptr; }
-  /// Throws Error naming the known entries when the name is unknown.
+  bool contains(const std::string& name) const;
+  /// Throws Error naming the known entries when the name is unknown. Controllers accept options
+  /// after a colon, "PIDF:N=10" (Controller::configure).
   std::unique_ptr<T> create(const std::string& name) const;
   const std::vector<Entry>& entries() const { return entries_; }
   /// Removes every entry registered from `origin` (used when a plugin fails to load half-way).
@@ -44,6 +45,11 @@ class Registry {
   std::string kind_;
   std::vector<Entry> entries_;
 };
+
+template <>
+bool Registry<Controller>::contains(const std::string& name) const;
+template <>
+std::unique_ptr<Controller> Registry<Controller>::create(const std::string& name) const;
 
 Registry<Controller>& controller_registry();
 Registry<Optimizer>& optimizer_registry();

@@ -1,0 +1,147 @@
+// PIDF: PID with a first-order filter on the derivative (docs/method.md section 2), MATLAB's
+// pid(Kp, Ki, Kd, Tf) and pidtune(G, 'PIDF'):
+//     q(s) = kp + ki/s + kd s / (1 + Tf s),   C(s) = -q(s),   L(s) = q(s) l H(s) b e^{-s tau}.
+// "PIDF" tunes Tf as a fourth gain (theta = [kp, ki, kd, Tf], Tf >= 0; Tf = 0 is the PID).
+// "PIDF:N=10" fixes the filter through N as MATLAB's standard form pidstd(Kp, Ti, Td, N) does,
+// Tf = Td / N = |kd / kp| / N (theta = [kp, ki, kd]); the modulus keeps the filter pole in the
+// left half-plane when kd and kp have opposite signs, and kp = 0 makes Tf infinite, i.e. no
+// derivative action. C is not linear in the gains either way: the search grid evaluates
+// output_transfer() at every point on the cached plant part (loop_grid.hpp).
+// Time-domain law: two states, xi = int e and the filter state w with Tf w' = -w + y_d, where
+// y_d = -y (derivative on the measurement) or e (on the error); then
+//     kd s/(1 + Tf s) y_d = (kd/Tf) (y_d - w),
+// so a reference step gives no impulse (Tf > 0). With Tf = 0 the law is the PID's.
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+#include <receptune/controller.hpp>
+#include <receptune/error.hpp>
+#include <receptune/registry.hpp>
+
+namespace receptune::controllers {
+namespace {
+
+constexpr const char* kDescription =
+    "output feedback PID with a derivative filter kd s/(1 + Tf s) on e = r - l x (gains kp, ki, kd, Tf; "
+    "PIDF:N=<N> fixes Tf = |kd/kp|/N, gains kp, ki, kd)";
+
+class PidfController final : public Controller {
+ public:
+  std::string name() const override { return n_ > 0 ? "PIDF:N=" + n_text_ : "PIDF"; }
+  std::string description() const override { return kDescription; }
+  Feedback feedback() const override { return Feedback::Output; }
+  std::vector<std::string> parameter_names(int) const override {
+    if (n_ > 0) return {"kp", "ki", "kd"};
+    return {"kp", "ki", "kd", "Tf"};
+  }
+  bool linear_in_gains() const override { return false; }
+  int integrators(const Eigen::VectorXd& t) const override { return t[1] != 0.0 ? 1 : 0; }
+  std::optional<PidForm> pid_form(const Eigen::VectorXd& t) const override {
+    const Terms k = terms(t);
+    return PidForm{k.kp, k.ki, k.kd, 0.0, k.Tf};
+  }
+  std::string bounds_name() const override { return n_ > 0 ? "PID" : "PIDF"; }
+
+  cplx output_transfer(cplx s, const Eigen::VectorXd& t, int) const override {
+    const Terms k = terms(t);
+    if (s.real() == 0.0 && s.imag() != 0.0) {  // s = jw, the search grid's case: real arithmetic
+      const double w = s.imag(), wt = w * k.Tf, den = 1.0 + wt * wt;
+      // kd jw/(1 + jw Tf) = kd (w^2 Tf + jw)/(1 + w^2 Tf^2),  ki/(jw) = -j ki/w
+      return -cplx(k.kp + k.kd * w * wt / den, k.kd * w / den - (k.ki != 0.0 ? k.ki / w : 0.0));
+    }
+    cplx q = k.kp + k.kd * s / (1.0 + k.Tf * s);
+    if (k.ki != 0.0) q += k.ki / s;  // ki = 0: no integrator (and no 0 * inf at s = 0)
+    return -q;
+  }
+  Eigen::RowVectorXcd transfer(cplx s, const Eigen::VectorXd& t, int dofs) const override {
+    Eigen::RowVectorXcd c(1);
+    c(0) = output_transfer(s, t, dofs);
+    return c;
+  }
+
+  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& t, DerivativeOn on) const override {
+    auto lopt = plant.sensor();
+    if (!lopt) throw Error(name() + ": the time-domain law needs the sensor row l (a matrix plant)");
+    const Eigen::VectorXd& l = *lopt;
+    const int n = plant.dofs();
+    const Terms k = terms(t);
+    const double c = on == DerivativeOn::Error ? 1.0 : 0.0;  // weight of r in the derivative's input
+    const bool filtered = k.kd != 0.0 && k.Tf > 0.0;
+    const int nc = filtered ? 2 : 1;
+    ControllerStateSpace ss;
+    ss.A = Eigen::MatrixXd::Zero(nc, nc);
+    ss.Bz = Eigen::MatrixXd::Zero(nc, 3 * n);
+    ss.Br = Eigen::VectorXd::Zero(nc);
+    ss.C = Eigen::RowVectorXd::Zero(nc);
+    ss.Dz = Eigen::RowVectorXd::Zero(3 * n);
+    ss.Bz.block(0, 0, 1, n) = -l.transpose();  // xi' = r - l x
+    ss.Br[0] = 1.0;
+    ss.C[0] = k.ki;
+    ss.Dz.segment(0, n) = -k.kp * l.transpose();
+    ss.Dr = k.kp;
+    if (filtered) {
+      ss.A(1, 1) = -1.0 / k.Tf;
+      ss.Bz.block(1, 0, 1, n) = -l.transpose() / k.Tf;  // w' = (y_d - w) / Tf
+      ss.Br[1] = c / k.Tf;
+      ss.C[1] = -k.kd / k.Tf;
+      ss.Dz.segment(0, n) -= (k.kd / k.Tf) * l.transpose();
+      ss.Dr += c * k.kd / k.Tf;
+    } else {
+      ss.Dz.segment(n, n) = -k.kd * l.transpose();
+      ss.Dr1 = c * k.kd;
+    }
+    return ss;
+  }
+
+  void default_bounds(int, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    if (n_ > 0) {  // the PID's box
+      lower = Eigen::Vector3d::Constant(-10.0);
+      upper = Eigen::Vector3d::Constant(10.0);
+      return;
+    }
+    lower = Eigen::Vector4d(-10.0, -10.0, -10.0, 0.0);  // the PID's box, and Tf in [0, 10] s
+    upper = Eigen::Vector4d(10.0, 10.0, 10.0, 10.0);
+  }
+
+  void validate(const Eigen::VectorXd& t) const override {
+    if (n_ > 0 || (t[3] >= 0.0 && std::isfinite(t[3]))) return;
+    std::ostringstream os;
+    os << "PIDF: the filter time constant Tf must be >= 0 (got " << t[3] << ")";
+    throw Error(os.str());
+  }
+
+  void configure(const std::string& options) override {
+    const bool has_n = options.size() > 2 && (options[0] == 'N' || options[0] == 'n') && options[1] == '=';
+    double v = 0.0;
+    if (has_n) {
+      const char* begin = options.c_str() + 2;
+      char* end = nullptr;
+      errno = 0;
+      v = std::strtod(begin, &end);
+      if (end == begin || *end != '\0' || errno == ERANGE) v = 0.0;
+    }
+    if (!(v > 0.0 && std::isfinite(v)))
+      throw Error("PIDF takes the option N=<derivative filter ratio > 0> (Tf = |kd/kp|/N), got 'PIDF:" + options + "'");
+    n_ = v;
+    n_text_ = options.substr(2);
+  }
+
+ private:
+  struct Terms {
+    double kp, ki, kd, Tf;
+  };
+  // The gains as q(s) uses them: Tf from theta, or from N (kp = 0: no derivative action).
+  Terms terms(const Eigen::VectorXd& t) const {
+    if (n_ <= 0) return {t[0], t[1], t[2], t[3]};
+    if (t[0] == 0.0) return {0.0, t[1], 0.0, 0.0};
+    return {t[0], t[1], t[2], std::abs(t[2] / t[0]) / n_};
+  }
+  double n_ = 0.0;      ///< > 0: Tf fixed through N
+  std::string n_text_;  ///< N as the user wrote it (the name re-creates the structure)
+};
+
+}  // namespace
+RECEPTUNE_REGISTER_CONTROLLER(PidfController, "PIDF", kDescription);
+}  // namespace receptune::controllers

@@ -1,0 +1,242 @@
+// The built-in PIDF structure (docs/method.md section 2): its loop gain against a hand-derived
+// value, the limit Tf -> 0 (the PID), the N option, the time law realising the transfer, the
+// search grid's cached-plant-part path against the exact analysis, export coefficients, design in
+// every formulation, and the CLI.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include <receptune/bench/design_text.hpp>
+#include <receptune/design.hpp>
+#include <receptune/export.hpp>
+#include <receptune/loop_grid.hpp>
+#include <receptune/matrix_plant.hpp>
+#include <receptune/nyquist.hpp>
+#include <receptune/problem.hpp>
+#include <receptune/verification.hpp>
+
+#include "test_support.hpp"
+
+using namespace receptune;
+using testing_support::ctrl;
+using testing_support::vec;
+
+namespace {
+
+struct CliRun {
+  int rc;
+  std::string out;
+};
+
+CliRun run(const std::string& args) {
+  const std::string file = ::testing::TempDir() + "pidf_cli_out.txt";
+  const std::string cmd = std::string(RECEPTUNE_BINARY) + " " + args + " >" + file + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  std::ifstream in(file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WEXITSTATUS(status), ss.str()};
+}
+
+}  // namespace
+
+// mass_spring_1dof: m = 1, c = 0.01, k = 5, b = l = 1, tau = 0.1. At w = 2 rad/s, by hand,
+//   H(2j) = 1/(k - m w^2 + j c w) = 1/(1 + 0.02 j),
+//   q(2j) = kp + ki/(2j) + kd 2j/(1 + 2j Tf),
+//   L(2j) = q(2j) H(2j) e^{-0.2 j}.
+// With kp = 1.2, ki = 0.8, kd = 0.5, Tf = 0.25: 2j Tf = 0.5j, kd 2j/(1 + 0.5j) = j/(1 + 0.5j)
+// = (0.5 + j)/1.25 = 0.4 + 0.8j, ki/(2j) = -0.4j, so q = 1.6 + 0.4j exactly.
+TEST(Pidf, LoopGainAtOneFrequencyByHand) {
+  const Problem p = load_problem("mass_spring_1dof");
+  const Loop loop(p.plant, ctrl("PIDF"), p.delay);
+  const cplx L = loop.L(cplx(0.0, 2.0), vec({1.2, 0.8, 0.5, 0.25}));
+  const cplx want = cplx(1.6, 0.4) / cplx(1.0, 0.02) * std::exp(cplx(0.0, -0.2));
+  EXPECT_LT(std::abs(L - want), 1e-14);  // a handful of complex operations on O(1) numbers
+  EXPECT_FALSE(loop.controller().linear_in_gains());
+  EXPECT_EQ(loop.parameter_names(), (std::vector<std::string>{"kp", "ki", "kd", "Tf"}));
+}
+
+// Tf = 0 is the PID exactly; Tf = 1e-6 moves L by kd Tf w^2 |lHb| / |1 + Tf jw|. On
+// two_dof_colocated_tau5 (F3 gains, kd = 0.4713) the minimum distance sits at w ~ 0.56 rad/s,
+// where |lHb| < 2: |dL| < 0.4713 * 1e-6 * 0.32 * 2 ~ 3e-7, so Ms (~2.04) moves by < Ms^2 |dL|
+// ~ 1.3e-6 (1e-5 asked). In the time domain the filter's 1e-6 s boundary layer after every echo
+// t = j tau is far below the simulation step (h = 0.089 s, set by the plant's modes, docs/method.md
+// section 6): the cubic input of that step carries v' = 0 instead of -kd y'', an error of order
+// kd |y''| h^2 ~ 2e-3 per echo before the loop damps it; measured 1.0e-4 in IAE, 1e-3 asked.
+TEST(Pidf, VanishingFilterIsThePid) {
+  const Problem p = load_problem("two_dof_colocated_tau5");
+  const auto pid = std::make_shared<Loop>(p.plant, ctrl("PID"), p.delay);
+  const auto pidf = std::make_shared<Loop>(p.plant, ctrl("PIDF"), p.delay);
+  const Eigen::VectorXd g = vec({0.5710, 0.2829, 0.4713});
+  const Verification a = verify(p, *pid, g, {});
+  const Verification b0 = verify(p, *pidf, vec({0.5710, 0.2829, 0.4713, 0.0}), {});
+  const Verification b = verify(p, *pidf, vec({0.5710, 0.2829, 0.4713, 1e-6}), {});
+  ASSERT_TRUE(a.nyquist.stable);
+  ASSERT_TRUE(a.indices && b0.indices && b.indices);
+  EXPECT_EQ(b0.nyquist.stable, a.nyquist.stable);
+  EXPECT_NEAR(b0.nyquist.ms, a.nyquist.ms, 1e-12 * a.nyquist.ms);  // the same q(s), the same law
+  EXPECT_NEAR(b0.indices->iae, a.indices->iae, 1e-12 * a.indices->iae);
+  EXPECT_EQ(b.nyquist.stable, a.nyquist.stable);
+  EXPECT_EQ(b.nyquist.encirclements_ccw, a.nyquist.encirclements_ccw);
+  EXPECT_NEAR(b.nyquist.ms, a.nyquist.ms, 1e-5);
+  EXPECT_NEAR(b.indices->iae, a.indices->iae, 1e-3);
+  // A real filter changes the loop: Tf = 0.5 s is slower than the crossover (~0.7 rad/s).
+  const Verification slow = verify(p, *pidf, vec({0.5710, 0.2829, 0.4713, 0.5}), {});
+  EXPECT_GT(std::abs(slow.nyquist.ms - a.nyquist.ms), 0.1);
+}
+
+// PIDF:N=10 is PIDF with Tf = |kd/kp|/10: the same loop, point by point, and kp = 0 drops the
+// derivative (Tf infinite).
+TEST(Pidf, FilterFixedThroughN) {
+  const Problem p = load_problem("two_dof_colocated_tau5");
+  const auto n10 = ctrl("pidf:N=10");
+  EXPECT_EQ(n10->name(), "PIDF:N=10");
+  EXPECT_EQ(n10->parameter_count(2), 3);
+  EXPECT_EQ(n10->bounds_name(), "PID");
+  const Loop a(p.plant, n10, p.delay), b(p.plant, ctrl("PIDF"), p.delay), pid(p.plant, ctrl("PID"), p.delay);
+  for (double w : {0.01, 0.3, 1.7, 40.0}) {
+    const cplx s(0.0, w);
+    EXPECT_EQ(a.L(s, vec({0.6, 0.3, -0.45})), b.L(s, vec({0.6, 0.3, -0.45, 0.075})));
+    EXPECT_EQ(a.L(s, vec({0.0, 0.3, 0.45})), pid.L(s, vec({0.0, 0.3, 0.0})));
+  }
+  for (const char* bad : {"PIDF:N=0", "PIDF:N=-3", "PIDF:N=abc", "PIDF:M=3", "PIDF:N=1e999", "PID:N=10"})
+    EXPECT_THROW(ctrl(bad), Error) << bad;
+}
+
+// u = [Cc (sI - A)^-1 Bz + Dz] z + [Cc (sI - A)^-1 Br + Dr + Dr1 s] r with z = [x; s x; s^2 x]
+// must be -C(s) l x + (kp + ki/s + c kd s/(1 + Tf s)) r, c = 1 for the derivative on the error.
+TEST(Pidf, TimeLawRealisesTheTransfer) {
+  MatrixPlantData d;
+  d.M = Eigen::Matrix2d::Identity();
+  d.C = (Eigen::Matrix2d() << 1, -1, -1, 1).finished();
+  d.K = (Eigen::Matrix2d() << 3, -2, -2, 3).finished();
+  d.b = Eigen::Vector2d(1, 0);
+  d.l = Eigen::Vector2d(0.6, 0.4);
+  const MatrixPlant plant(d);
+  const auto c = ctrl("PIDF");
+  for (const Eigen::VectorXd& theta : {vec({0.571, 0.2829, 0.4713, 0.37}), vec({0.571, 0.2829, 0.4713, 0.0})})
+    for (DerivativeOn on : {DerivativeOn::Measurement, DerivativeOn::Error}) {
+      const ControllerStateSpace ss = c->time_law(plant, theta, on);
+      const Eigen::Index nc = ss.A.rows();
+      EXPECT_EQ(nc, theta[3] > 0 ? 2 : 1);
+      for (cplx s : {cplx(0.0, 0.7), cplx(0.3, 2.5), cplx(-0.2, 0.05)}) {
+        const Eigen::MatrixXcd R = (s * Eigen::MatrixXcd::Identity(nc, nc) - ss.A.cast<cplx>()).inverse();
+        const Eigen::RowVectorXcd g = ss.C.cast<cplx>() * R * ss.Bz.cast<cplx>() + ss.Dz.cast<cplx>();
+        const Eigen::RowVectorXcd from_x = g.segment(0, 2) + s * g.segment(2, 2) + s * s * g.segment(4, 2);
+        const cplx from_r = (ss.C.cast<cplx>() * R * ss.Br.cast<cplx>())(0) + ss.Dr + ss.Dr1 * s;
+        const cplx dterm = theta[2] * s / (1.0 + theta[3] * s);
+        const cplx q = theta[0] + theta[1] / s + dterm;
+        EXPECT_LT((from_x + q * d.l.transpose().cast<cplx>()).norm(), 1e-12 * std::abs(q));
+        const cplx want_r = theta[0] + theta[1] / s + (on == DerivativeOn::Error ? dterm : 0.0);
+        EXPECT_LT(std::abs(from_r - want_r), 1e-12 * std::abs(q));
+      }
+    }
+}
+
+// The search grid evaluates PIDF as -C(jw) times the cached plant part: the same verdict as the
+// exact analysis on a stable and an open-loop unstable plant, and the same minimum distance to
+// the grid's resolution (5 degree / 5 % steps, cubic refinement: 1e-3 relative is generous).
+TEST(Pidf, SearchGridAgreesWithTheExactAnalysis) {
+  for (const char* name : {"two_dof_colocated_tau5", "unstable_two_dof_tau05", "mass_spring_1dof"}) {
+    const Problem p = load_problem(name);
+    const auto loop = std::make_shared<Loop>(p.plant, ctrl("PIDF"), p.delay);
+    LoopGridOptions o;
+    loop->controller().default_bounds(p.plant->dofs(), o.lower, o.upper);
+    const LoopGrid grid(loop, o);
+    EXPECT_FALSE(grid.linear());
+    LoopGrid::Workspace ws = grid.make_workspace();
+    int stable = 0;
+    for (int i = 0; i < 60; ++i) {
+      // A deterministic spread over the box, Tf from 0 to 10 s on a log-like scale.
+      const double u = (i * 0.618034) - std::floor(i * 0.618034), v = (i * 0.754878) - std::floor(i * 0.754878);
+      const double t = (i * 0.569840) - std::floor(i * 0.569840);
+      const double sign = p.plant->poles().rhp_count > 0 ? -1.0 : 1.0;
+      const Eigen::VectorXd theta = vec({sign * (0.2 + 4 * u), sign * 2 * v, sign * 3 * t, (i % 4) * 0.1 * u});
+      GridAssessment ga;
+      grid.assess(theta, ws, ga);
+      NyquistOptions no;
+      const NyquistReport r = analyze_nyquist(*loop, theta, no);
+      EXPECT_EQ(ga.stable, r.stable) << name << " " << theta.transpose();
+      if (r.stable) {
+        ++stable;
+        EXPECT_NEAR(ga.min_distance, r.min_distance, 1e-3 * r.min_distance) << name << " " << theta.transpose();
+      }
+    }
+    EXPECT_GT(stable, 0) << name;  // the comparison saw stable loops
+  }
+}
+
+// PIDF's own filter is exported as designed: q(s) = ((kp Tf + kd) s^2 + (kp + ki Tf) s + ki) /
+// (Tf s^2 + s), poles 0 and -1/Tf, no extra filter, and its Tustin form equals the PID's filtered
+// with the same Tf.
+TEST(Pidf, ExportKeepsItsFilter) {
+  const Problem p = load_problem("mass_spring_1dof");
+  const double kp = 1.4160, ki = 1.5225, kd = 0.8718, Tf = 0.05, T = 0.01;
+  const Loop pidf(p.plant, ctrl("PIDF"), p.delay), pid(p.plant, ctrl("PID"), p.delay);
+  ExportOptions o;
+  o.ts = T;
+  const ControllerExport x = export_controller(pidf, vec({kp, ki, kd, Tf}), o);
+  o.filter_time_constant = Tf;
+  const ControllerExport y = export_controller(pid, vec({kp, ki, kd}), o);
+  const std::vector<double> num{kp * Tf + kd, kp + ki * Tf, ki}, den{Tf, 1.0, 0.0};
+  ASSERT_EQ(x.ideal.num.size(), 3u);
+  ASSERT_EQ(x.ideal.den.size(), 3u);
+  for (int i = 0; i < 3; ++i) {  // a few products of O(1) numbers: 1e-14 is round-off
+    EXPECT_NEAR(x.ideal.num[i], num[i], 1e-14);
+    EXPECT_NEAR(x.ideal.den[i], den[i], 1e-14);
+    EXPECT_NEAR(x.filtered.num[i], num[i], 1e-14);
+  }
+  EXPECT_EQ(x.filter_time_constant, Tf);
+  ASSERT_EQ(x.poles.size(), 2u);
+  EXPECT_NEAR(std::min(x.poles[0].real(), x.poles[1].real()), -1.0 / Tf, 1e-12 / Tf);
+  EXPECT_NEAR(std::max(x.poles[0].real(), x.poles[1].real()), 0.0, 1e-12);
+  ASSERT_EQ(x.discrete.num.size(), y.discrete.num.size());
+  for (std::size_t i = 0; i < y.discrete.num.size(); ++i) {
+    EXPECT_NEAR(x.discrete.num[i], y.discrete.num[i], 1e-12 * std::max(1.0, std::abs(y.discrete.num[i])));
+    EXPECT_NEAR(x.discrete.den[i], y.discrete.den[i], 1e-12);
+  }
+  // The implemented loop is the designed loop: the same Ms.
+  EXPECT_NEAR(x.ms_continuous, x.ms_design, 1e-9 * x.ms_design);
+  EXPECT_NE(x.matlab[1].find("pid(1.416, 1.5225, 0.8718, 0.05)"), std::string::npos) << x.matlab[1];
+}
+
+// PIDF designs in every formulation and the winner is the exact analysis' figure.
+TEST(Pidf, DesignsInEveryFormulation) {
+  const Problem p = load_problem("two_dof_colocated_tau5");
+  const auto loop = std::make_shared<Loop>(p.plant, ctrl("PIDF"), p.delay);
+  for (const char* f : {"F1", "F2", "F3", "F4", "F5"}) {
+    bench::DesignText text;
+    text.values = {{"formulation", f}, {"optimizer", "de"}, {"budget", "1200"}, {"seed", "2"}};
+    const DesignSpec spec = bench::make_design_spec(p, *loop, text);
+    const DesignOutcome r = run_design(p, loop, spec);
+    EXPECT_EQ(r.gains.size(), 4) << f;
+    EXPECT_TRUE(r.success) << f << ": " << r.failure;
+    EXPECT_TRUE(r.verification.nyquist.stable) << f;
+    EXPECT_GE(r.gains[3], 0.0) << f;
+    const Verification again = verify_design(p, *loop, spec, r.gains);
+    EXPECT_DOUBLE_EQ(again.nyquist.ms, r.verification.nyquist.ms) << f;
+  }
+}
+
+TEST(Pidf, Cli) {
+  CliRun r = run("plugins");
+  EXPECT_EQ(r.rc, 0);
+  EXPECT_NE(r.out.find("PIDF"), std::string::npos) << r.out;
+  r = run("analyze two_dof_colocated_tau5 --controller PIDF --gains 0.571,0.2829,0.4713,-0.1");
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("Tf must be >= 0"), std::string::npos) << r.out;
+  r = run("analyze two_dof_colocated_tau5 --controller PIDF:N=0 --gains 0.571,0.2829,0.4713");
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("N=<derivative filter ratio > 0>"), std::string::npos) << r.out;
+  r = run("analyze two_dof_colocated_tau5 --controller PIDF:N=10 --gains 0.571,0.2829,0.4713 --json");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["controller"], "PIDF:N=10");
+  EXPECT_TRUE(j["stable"].get<bool>());
+}
