@@ -72,6 +72,23 @@ def test_loop_frequency_response_is_the_loop_gain(mass_spring):
     assert isinstance(receptune.loop_frequency_response(mass_spring, "RE", [f, g], 1.0), complex)
 
 
+def test_pidf_is_listed_and_its_loop_is_the_filtered_pid(mass_spring):
+    """PIDF: L(s) = (kp + ki/s + kd s/(1 + Tf s)) H(s) e^{-s tau} (docs/method.md section 2)."""
+    listed = {c["name"]: c for c in receptune.controllers(mass_spring)}
+    assert listed["PIDF"]["parameters"] == ["kp", "ki", "kd", "Tf"]
+    kp, ki, kd, tf = 1.2, 0.8, 0.5, 0.25
+    w = np.array([0.1, 1.0, 2.2, 10.0])
+    L = receptune.loop_frequency_response(mass_spring, "PIDF", [kp, ki, kd, tf], w)
+    s = 1j * w
+    H = 1.0 / (mass_spring.M[0, 0] * s**2 + mass_spring.C[0, 0] * s + mass_spring.K[0, 0])
+    q = kp + ki / s + kd * s / (1 + tf * s)
+    assert np.allclose(L, q * H * np.exp(-s * mass_spring.delay), rtol=1e-12, atol=0)
+    # PIDF:N=5 is PIDF with Tf = |kd/kp| / 5.
+    Ln = receptune.loop_frequency_response(mass_spring, "PIDF:N=5", [kp, ki, kd], w)
+    assert np.allclose(Ln, receptune.loop_frequency_response(mass_spring, "PIDF", [kp, ki, kd, kd / kp / 5], w),
+                       rtol=1e-14, atol=0)
+
+
 def test_simulate_matches_cli_json_and_series(cli, tmp_path):
     gains = [1.7283, 1.0606, 1.9955]
     csv = tmp_path / "step.csv"
