@@ -89,15 +89,21 @@ double max_evaluations(const std::vector<CellData>& cells) {
   return m;
 }
 
+// A panel whose y axis is a fraction (ECDFs and profiles): log x, y in [0, 1].
+void fraction_panel(svg::Plot& p, const std::string& title, const std::string& x_label, const std::string& y_label,
+                    svg::LegendPlace legend) {
+  p.set_title(title);
+  p.set_x_label(x_label);
+  p.set_y_label(y_label);
+  p.set_log_x(true);
+  p.set_y_range(0.0, 1.0);
+  p.set_legend(legend);
+}
+
 void ecdf_panel(svg::Plot& p, const std::string& title, const std::map<std::string, std::vector<double>, NaturalLess>& to,
                 const std::map<std::string, size_t, NaturalLess>& total, double x_end, const std::string& scope,
                 std::ostringstream& csv) {
-  p.set_title(title);
-  p.set_x_label("evaluations (log scale)");
-  p.set_y_label("fraction of (run, target) pairs");
-  p.set_log_x(true);
-  p.set_y_range(0.0, 1.0);
-  p.set_legend(svg::LegendPlace::top_left);
+  fraction_panel(p, title, "evaluations (log scale)", "fraction of (run, target) pairs", svg::LegendPlace::top_left);
   size_t i = 0;
   for (const auto& [name, values] : to) {
     const auto pts = ecdf_points(values, total.at(name), x_end);
@@ -178,19 +184,12 @@ void write_profiles(const std::vector<CellData>& cells, const fs::path& dir, std
     }
   }
   svg::Plot& perf = fig.panel(0, 0);
-  perf.set_title("performance profile over " + std::to_string(cells.size()) + " cells");
-  perf.set_x_label("alpha: ERT / best ERT of the cell (log scale)");
-  perf.set_y_label("fraction of cells with ratio <= alpha");
-  perf.set_log_x(true);
-  perf.set_y_range(0.0, 1.0);
-  perf.set_legend(svg::LegendPlace::bottom_right);
+  fraction_panel(perf, "performance profile over " + std::to_string(cells.size()) + " cells",
+                 "alpha: ERT / best ERT of the cell (log scale)", "fraction of cells with ratio <= alpha",
+                 svg::LegendPlace::bottom_right);
   svg::Plot& data = fig.panel(0, 1);
-  data.set_title("data profile over the runs");
-  data.set_x_label("kappa: evaluations / (n + 1), n = number of gains (log scale)");
-  data.set_y_label("fraction of runs at the target by kappa");
-  data.set_log_x(true);
-  data.set_y_range(0.0, 1.0);
-  data.set_legend(svg::LegendPlace::top_left);
+  fraction_panel(data, "data profile over the runs", "kappa: evaluations / (n + 1), n = number of gains (log scale)",
+                 "fraction of runs at the target by kappa", svg::LegendPlace::top_left);
   size_t i = 0;
   for (const auto& [name, r] : ratios) perf.add_steps(ecdf_points(r, n_cells[name], 2 * max_ratio), series_style(i++), name);
   i = 0;
