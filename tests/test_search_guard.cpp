@@ -25,6 +25,8 @@
 using namespace receptune;
 using receptune::testing_support::ctrl;
 using receptune::testing_support::vec;
+using receptune::testing_support::CliRun;
+using receptune::testing_support::run_shell;
 
 namespace {
 
@@ -45,22 +47,6 @@ class SlowBowl : public Objective {
  private:
   int delay_ms_;
 };
-
-struct CliRun {
-  int code = -1;
-  std::string out;
-};
-
-CliRun shell(const std::string& command) {
-  CliRun r;
-  FILE* p = popen(command.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
 
 }  // namespace
 
@@ -128,14 +114,14 @@ TEST(Progress, DesignPrintsOneRewrittenLineOnATerminalOnly) {
                              " design mass_spring_1dof --controller PID --optimizer de --budget 600 --no-plots --out " +
                              ::testing::TempDir() + "/progress_" + std::to_string(::getpid());
   if (std::system("command -v script > /dev/null 2>&1") != 0) GTEST_SKIP() << "script(1) is not installed";
-  const CliRun tty = shell("script -qec '" + design + " > /dev/null' /dev/null");
+  const CliRun tty = run_shell("script -qec '" + design + " > /dev/null' /dev/null");
   EXPECT_EQ(tty.code, 0) << tty.out;
   EXPECT_NE(tty.out.find("\r  search: evaluations 600/600 (100 %)"), std::string::npos) << tty.out;
   EXPECT_NE(tty.out.find("ETA"), std::string::npos) << tty.out;
   EXPECT_NE(tty.out.find("\x1b[K"), std::string::npos);  // the line is erased, not scrolled
-  const CliRun quiet = shell("script -qec '" + design + " --quiet > /dev/null' /dev/null");
+  const CliRun quiet = run_shell("script -qec '" + design + " --quiet > /dev/null' /dev/null");
   EXPECT_EQ(quiet.out.find("search: evaluations"), std::string::npos) << quiet.out;
-  const CliRun pipe = shell(design + " 2>&1 >/dev/null");
+  const CliRun pipe = run_shell(design + " 2>&1 >/dev/null");
   EXPECT_EQ(pipe.out.find("search: evaluations"), std::string::npos) << pipe.out;
 }
 

@@ -23,6 +23,8 @@
 using namespace receptune;
 using receptune::testing_support::ctrl;
 using receptune::testing_support::vec;
+using receptune::testing_support::CliRun;
+using receptune::testing_support::run_shell;
 
 namespace {
 
@@ -280,20 +282,8 @@ TEST(MeasuredSearch, PriorContradictedByTheDataNamesP) {
 
 namespace {
 
-struct CliRun {
-  int code = -1;
-  std::string out;
-};
-
 CliRun run_cli(const std::string& args) {
-  CliRun r;
-  FILE* p = popen((std::string(RECEPTUNE_BINARY) + " " + args + " 2>/dev/null").c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  return run_shell(std::string(RECEPTUNE_BINARY) + " " + args + " 2>/dev/null");
 }
 
 }  // namespace

@@ -2,9 +2,12 @@
 // Small helpers shared by the test executables (header-only: each test_*.cpp is its own binary).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <initializer_list>
 #include <memory>
 #include <string>
+
+#include <sys/wait.h>
 
 #include <Eigen/Dense>
 
@@ -12,6 +15,24 @@
 #include <receptune/registry.hpp>
 
 namespace receptune::testing_support {
+
+/// What a shell command printed on stdout and its exit code (-1 when it could not run or did
+/// not exit normally).
+struct CliRun {
+  int code = -1;
+  std::string out;
+};
+
+inline CliRun run_shell(const std::string& command) {
+  CliRun r;
+  FILE* p = popen(command.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
 
 /// A registered controller structure by name (RE, RD, PID, PIDA or a loaded plugin's).
 inline std::shared_ptr<const Controller> ctrl(const std::string& name) {
