@@ -30,6 +30,8 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/framework/include/receptune DESTINATION 
 # The bench library the tool links (not part of the exported package: its interface uses
 # nlohmann_json, which the package does not require).
 install(TARGETS receptune_bench LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# The built-in optimizers that link Ipopt and pagmo, opened on first use from beside libreceptune.so.
+install(TARGETS receptune_optimizer_module LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 
 # The command-line tool, finding libreceptune.so next to it after installation.
 install(TARGETS receptune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

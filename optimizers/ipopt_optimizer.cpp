@@ -285,8 +285,6 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
   return tracker.result(reason, run_status);
 }
 
-RECEPTUNE_REGISTER_OPTIMIZER(IpoptOptimizer, "ipopt",
-                             "Ipopt interior point, exact first derivatives, L-BFGS Hessian, "
-                             "multi-start");
+// Registered by lazy_optimizers.cpp; built into receptune_optimizer_module (optimizer_module.cpp).
 
 }  // namespace receptune

@@ -202,9 +202,7 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
   return tracker.result("pagmo " + o.algorithm + ", " + restarts.summary() + ": " + last, status);
 }
 
-RECEPTUNE_REGISTER_OPTIMIZER(PagmoOptimizer, "pagmo",
-                             "pagmo2 baselines: sga, pso, pso_gen, de, sade, de1220, cmaes, xnes, "
-                             "gaco (option algorithm)");
+// Registered by lazy_optimizers.cpp; built into receptune_optimizer_module (optimizer_module.cpp).
 
 }  // namespace receptune
 

@@ -13,6 +13,8 @@ foreach(src ${RECEPTUNE_TEST_SOURCES})
   add_dependencies(${name} receptune)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endforeach()
+# The Ipopt/pagmo classes themselves (not through the registry, which opens them as a module).
+target_link_libraries(test_optimizers_gradient PRIVATE module_optimizer_objects)
 
 # Hostile inputs against the tool (tests/hostile/run_hostile.sh): one-line errors, no signal, no
 # hang, the right verdicts on numeric abuse.

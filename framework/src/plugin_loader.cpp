@@ -16,6 +16,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <sstream>
 
 #include <receptune/error.hpp>
@@ -62,6 +64,27 @@ void roll_back(const std::string& origin) {
 }  // namespace
 
 const std::vector<std::string>& loaded_plugins() { return loaded(); }
+
+void* builtin_module_symbol(const std::string& file_name, const std::string& symbol) {
+  static std::mutex mutex;
+  static std::map<std::string, void*> handles;  // never closed: their objects may outlive any scope
+  const std::lock_guard<std::mutex> lock(mutex);
+  void*& h = handles[file_name];
+  std::string path = file_name;
+  Dl_info info;
+  if (dladdr(reinterpret_cast<void*>(&builtin_module_symbol), &info) && info.dli_fname)
+    path = (fs::path(info.dli_fname).parent_path() / file_name).string();
+  const std::string what = "built-in module '" + path + "'";
+  if (!h) {
+    dlerror();
+    h = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!h) throw Error(what + ": cannot be loaded (" + dl_error() + "); reinstall receptune");
+  }
+  dlerror();
+  void* s = dlsym(h, symbol.c_str());
+  if (!s) throw Error(what + ": has no entry point '" + symbol + "' (" + dl_error() + ")");
+  return s;
+}
 
 void load_plugin(const std::string& path, const std::string& relative_to) {
   const std::string what = "plugin '" + path + "'";

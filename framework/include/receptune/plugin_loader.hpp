@@ -25,4 +25,12 @@ void load_plugins_from_environment();
 /// Canonical paths of the plugins loaded so far, in load order.
 const std::vector<std::string>& loaded_plugins();
 
+/// The address of `symbol` in the built-in module `file_name`, a shared library installed beside
+/// libreceptune.so (found relative to it, in the build tree and after `cmake --install`). The
+/// built-in optimizers that link heavy libraries (Ipopt with MUMPS, pagmo with TBB and Boost) live
+/// in such a module, opened on their first use, so that a process that does not use them does not
+/// pay their start-up (docs/plugins.md). Opened once per process and never closed; thread-safe.
+/// Throws Error naming the file when it cannot be opened or has no such symbol.
+void* builtin_module_symbol(const std::string& file_name, const std::string& symbol);
+
 }  // namespace receptune
