@@ -3,9 +3,10 @@
 // y = l x:
 //     q(s) = kp + ki/s + kd s (+ ka s^2 for PIDA),   C(s) = -q(s),   L(s) = q(s) l H(s) b e^{-s tau}.
 // PIDA makes the loop neutral: |L(j inf)| = |ka l M^-1 b|.
-// Time-domain law (the simulator's ControllerStateSpace): one state xc = int e, and the
-// derivative/acceleration act on the measurement -y by default; on the error, a reference step
-// adds the impulses kd delta (and ka delta').
+// Time-domain law (the simulator's ControllerStateSpace): one state xc = int e, the reference
+// weighted by b in the proportional and c in the derivative/acceleration terms (SetpointWeights;
+// c = 0, the default, puts them on the measurement -y); c != 0 makes a reference step add the
+// impulses c kd delta (and c ka delta').
 #include <cmath>
 #include <string>
 #include <vector>
@@ -45,7 +46,7 @@ class PidLaw : public Controller {
     if (!mb || !l) return std::nullopt;
     return std::abs(theta[3] * l->dot(*mb));
   }
-  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& t, DerivativeOn on) const override {
+  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& t, const SetpointWeights& w) const override {
     auto lopt = plant.sensor();
     if (!lopt) throw Error(name() + ": the time-domain law needs the sensor row l (a matrix plant)");
     const Eigen::VectorXd& l = *lopt;
@@ -61,11 +62,9 @@ class PidLaw : public Controller {
     ss.Dz.segment(0, n) = -t[0] * l.transpose();
     ss.Dz.segment(n, n) = -t[2] * l.transpose();
     ss.Dz.segment(2 * n, n) = -ka * l.transpose();
-    ss.Dr = t[0];
-    if (on == DerivativeOn::Error) {
-      ss.Dr1 = t[2];
-      ss.Dr2 = ka;
-    }
+    ss.Dr = w.b * t[0];  // kp (b r - y)
+    ss.Dr1 = w.c * t[2];  // kd (c r' - y'): impulses at a reference step when c != 0
+    ss.Dr2 = w.c * ka;
     return ss;
   }
   void default_bounds(int, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {

@@ -8,7 +8,7 @@
 // derivative action. C is not linear in the gains either way: the search grid evaluates
 // output_transfer() at every point on the cached plant part (loop_grid.hpp).
 // Time-domain law: two states, xi = int e and the filter state w with Tf w' = -w + y_d, where
-// y_d = -y (derivative on the measurement) or e (on the error); then
+// y_d = c r - y (setpoint weight c: 0 on the measurement, 1 on the error); then
 //     kd s/(1 + Tf s) y_d = (kd/Tf) (y_d - w),
 // so a reference step gives no impulse (Tf > 0). With Tf = 0 the law is the PID's.
 #include <cerrno>
@@ -61,13 +61,13 @@ class PidfController final : public Controller {
     return c;
   }
 
-  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& t, DerivativeOn on) const override {
+  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& t, const SetpointWeights& w) const override {
     auto lopt = plant.sensor();
     if (!lopt) throw Error(name() + ": the time-domain law needs the sensor row l (a matrix plant)");
     const Eigen::VectorXd& l = *lopt;
     const int n = plant.dofs();
     const Terms k = terms(t);
-    const double c = on == DerivativeOn::Error ? 1.0 : 0.0;  // weight of r in the derivative's input
+    const double c = w.c;  // weight of r in the derivative's input y_d = c r - y
     const bool filtered = k.kd != 0.0 && k.Tf > 0.0;
     const int nc = filtered ? 2 : 1;
     ControllerStateSpace ss;
@@ -80,7 +80,7 @@ class PidfController final : public Controller {
     ss.Br[0] = 1.0;
     ss.C[0] = k.ki;
     ss.Dz.segment(0, n) = -k.kp * l.transpose();
-    ss.Dr = k.kp;
+    ss.Dr = w.b * k.kp;  // kp (b r - y)
     if (filtered) {
       ss.A(1, 1) = -1.0 / k.Tf;
       ss.Bz.block(1, 0, 1, n) = -l.transpose() / k.Tf;  // w' = (y_d - w) / Tf

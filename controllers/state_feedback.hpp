@@ -36,7 +36,7 @@ class StateFeedback : public Controller {
     const int n = plant.dofs();
     return std::abs(theta.head(n).dot(*mb));
   }
-  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& theta, DerivativeOn) const override {
+  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& theta, const SetpointWeights&) const override {
     const int n = plant.dofs();
     ControllerStateSpace ss;
     ss.A.resize(0, 0);

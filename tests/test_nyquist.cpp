@@ -382,7 +382,7 @@ class WrongSizeController final : public Controller {
   Eigen::RowVectorXcd transfer(cplx, const Eigen::VectorXd& t, int) const override {
     return Eigen::RowVectorXcd::Constant(size_, cplx(t[0], 0.0));
   }
-  ControllerStateSpace time_law(const Plant&, const Eigen::VectorXd&, DerivativeOn) const override {
+  ControllerStateSpace time_law(const Plant&, const Eigen::VectorXd&, const SetpointWeights&) const override {
     throw Error("no time law");
   }
 

@@ -122,7 +122,7 @@ TEST(Pidf, TimeLawRealisesTheTransfer) {
   const auto c = ctrl("PIDF");
   for (const Eigen::VectorXd& theta : {vec({0.571, 0.2829, 0.4713, 0.37}), vec({0.571, 0.2829, 0.4713, 0.0})})
     for (DerivativeOn on : {DerivativeOn::Measurement, DerivativeOn::Error}) {
-      const ControllerStateSpace ss = c->time_law(plant, theta, on);
+      const ControllerStateSpace ss = c->time_law(plant, theta, SetpointWeights::derivative_on(on));
       const Eigen::Index nc = ss.A.rows();
       EXPECT_EQ(nc, theta[3] > 0 ? 2 : 1);
       for (cplx s : {cplx(0.0, 0.7), cplx(0.3, 2.5), cplx(-0.2, 0.05)}) {

@@ -465,7 +465,7 @@ TEST_F(PluginSdk, PidfTimeLawRealisesItsTransfer) {
   d.l = Eigen::Vector2d(0.6, 0.4);
   MatrixPlant plant(d);
   for (DerivativeOn on : {DerivativeOn::Measurement, DerivativeOn::Error}) {
-    const ControllerStateSpace ss = c->time_law(plant, theta, on);
+    const ControllerStateSpace ss = c->time_law(plant, theta, SetpointWeights::derivative_on(on));
     ASSERT_EQ(ss.A.rows(), 2);
     EXPECT_FALSE(ss.uses_acceleration());
     for (cplx s : {cplx(0.0, 0.7), cplx(0.3, 2.5), cplx(-0.2, 0.05)}) {

@@ -67,7 +67,7 @@ DesignSpec setpoint_spec(const Rig& s, DerivativeOn d, long budget = 3000) {
   spec.formulation.objective = PerformanceIndex::IAE;
   spec.formulation.ms = s.problem.ms;
   spec.formulation.simulation = simulation_options_for(s.problem, Scenario::Tracking);
-  spec.formulation.simulation.derivative_on = d;
+  spec.formulation.simulation.setpoint = SetpointWeights::derivative_on(d);
   spec.run.budget = budget;
   spec.run.seed = 1;
   return spec;

@@ -283,7 +283,7 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST(RootsInput, BadInputThrows) {
   MatrixPlantData d{Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Ones(1, 1), vec({1}), vec({1})};
-  ControllerStateSpace law = ctrl("RE")->time_law(MatrixPlant(d), vec({0.1, 0.2}), DerivativeOn::Measurement);
+  ControllerStateSpace law = ctrl("RE")->time_law(MatrixPlant(d), vec({0.1, 0.2}), SetpointWeights{});
   EXPECT_THROW(closed_loop_roots(d, law, -1.0), Error);
   EXPECT_THROW(closed_loop_roots(d, law, std::nan("")), Error);
   ControllerStateSpace bad = law;

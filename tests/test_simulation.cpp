@@ -162,7 +162,7 @@ TEST_P(DoubleIntegratorPid, MatchesMethodOfSteps) {
   SimulationOptions o;
   o.scenario = Scenario::Tracking;
   o.horizon = T;
-  o.derivative_on = c.on_error ? DerivativeOn::Error : DerivativeOn::Measurement;
+  o.setpoint = SetpointWeights::derivative_on(c.on_error ? DerivativeOn::Error : DerivativeOn::Measurement);
   o.record = true;
   Simulator sim(double_integrator(), ctrl(c.ka != 0.0 ? "PIDA" : "PID"), tau, o);
   Eigen::VectorXd theta = c.ka != 0.0 ? vec({c.kp, c.ki, c.kd, c.ka}) : vec({c.kp, c.ki, c.kd});

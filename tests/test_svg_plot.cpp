@@ -26,6 +26,10 @@ using namespace receptune;
 using testing_support::ctrl;
 
 namespace {
+constexpr double kPiTest = 3.14159265358979323846;
+}
+
+namespace {
 
 // ---- a minimal XML well-formedness check (tags balanced, attributes quoted, entities valid) ----
 std::string xml_problem(const std::string& s) {
@@ -503,6 +507,36 @@ TEST(DesignPlots, NyquistOfPidWithPolesOnTheAxisIsClipped) {
   const TickScale sx = tick_scale(panel_text(s, 0), "xtick");
   ASSERT_GT(sx.px_per_unit, 0);
   EXPECT_GT(sx.px_per_unit, 400.0 / 20.0);  // the ~430 px wide panel spans less than 20 units
+}
+
+// The same loop: the analysis records both indentations as it counts them (origin: the
+// integrator, a simple pole, so 1 + L turns by -pi along the half-circle; +j: the undamped mode,
+// a simple pole, -pi again; at |L| ~ 1e7 the turn of 1 + L equals that of L to ~1e-7), and the
+// picture draws their closing arcs and the direction arrows.
+TEST(DesignPlots, NyquistDrawsIndentationArcsAndDirectionArrows) {
+  Eigen::Matrix2d M = Eigen::Matrix2d::Identity(), C, K;
+  C << 1, -1, -1, 1;
+  K << 3, -2, -2, 3;
+  auto plant = std::make_shared<MatrixPlant>(MatrixPlantData{M, C, K, Eigen::Vector2d(1, 0), Eigen::Vector2d(1, 0)});
+  Loop loop(plant, ctrl("PID"), 5.0);
+  const NyquistReport r = analyze_nyquist(loop, Eigen::Vector3d(0.5710, 0.2829, 0.4713));
+  ASSERT_EQ(r.indentations.size(), 2u);
+  EXPECT_EQ(r.indentations[0].w, 0.0);
+  EXPECT_NEAR(r.indentations[0].turn, -kPiTest, 1e-4);
+  EXPECT_NEAR(r.indentations[1].w, 1.0, 1e-12);
+  EXPECT_NEAR(r.indentations[1].turn, -kPiTest, 1e-4);
+  const std::string s = nyquist_svg(r, 2.0, "two_dof_colocated_tau5 PID");
+  expect_well_formed(s, "nyquist_arcs");
+  expect_no_nan_inf(s, "nyquist_arcs");
+  EXPECT_NE(s.find("indentation arcs"), std::string::npos);
+  EXPECT_NE(s.find("arrows: increasing"), std::string::npos);
+  // No pole on the axis, no arc: mass_spring_1dof RE.
+  auto ms = std::make_shared<MatrixPlant>(MatrixPlantData{
+      Eigen::MatrixXd::Constant(1, 1, 1.0), Eigen::MatrixXd::Constant(1, 1, 0.01), Eigen::MatrixXd::Constant(1, 1, 5.0),
+      Eigen::VectorXd::Ones(1), Eigen::VectorXd::Ones(1)});
+  const NyquistReport re = analyze_nyquist(Loop(ms, ctrl("RE"), 0.1), Eigen::Vector2d(-2.6097, -5.9599));
+  EXPECT_TRUE(re.indentations.empty());
+  EXPECT_EQ(nyquist_svg(re, 1.66, "RE").find("indentation arcs"), std::string::npos);
 }
 
 TEST(DesignPlots, PolesDrawBothRootsOfEachPair) {

@@ -7,6 +7,7 @@
 #include <optional>
 #include <set>
 
+#include <receptune/bench/requests.hpp>
 #include <receptune/bench/text.hpp>
 #include <receptune/error.hpp>
 #include <receptune/margins.hpp>
@@ -15,7 +16,7 @@ namespace receptune::bench {
 
 namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
-                                     "scenario", "horizon", "derivative_on", "budget", "time_limit", "seed",
+                                     "scenario", "horizon", "derivative_on", "setpoint_weights", "budget", "time_limit", "seed",
                                      "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter",
                                      "saturation", "anti_windup", "threads", "restarts", "exact_recheck"};
 }
@@ -77,10 +78,9 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
     f.simulation.saturation = saturation_from_text(opt("saturation"), opt("anti_windup"));
   }
   if (auto v = get("horizon")) f.simulation.horizon = parse_number(*v, "horizon");
-  if (auto v = get("derivative_on")) {
-    if (*v == "measurement") f.simulation.derivative_on = DerivativeOn::Measurement;
-    else if (*v == "error") f.simulation.derivative_on = DerivativeOn::Error;
-    else throw Error("derivative_on must be 'measurement' or 'error' (got '" + *v + "')");
+  {
+    auto opt = [&](const char* k) { return get(k) ? std::optional<std::string>(*get(k)) : std::nullopt; };
+    f.simulation.setpoint = setpoint_weights_from(opt("derivative_on"), opt("setpoint_weights"));
   }
   // Practical constraints; "none" or "" leaves one unset (overrides a problem-file value).
   auto bound = [&](const char* key, std::optional<double>& target) {
@@ -185,6 +185,9 @@ nlohmann::json verification_json(const Verification& v) {
   j["w_noise_gain"] = number_or_null(g.w_noise_gain);
   j["noise_gain_assumption"] = g.noise_assumption;
   j["noise_filter_time_constant"] = g.filter_time_constant;
+  // PID: Ms of the loop with that filter (the derivative as implemented), null otherwise.
+  j["filtered_ms"] = v.filtered_ms ? number_or_null(*v.filtered_ms) : nlohmann::json(nullptr);
+  j["filtered_stable"] = v.filtered_stable ? nlohmann::json(*v.filtered_stable) : nlohmann::json(nullptr);
   // Null when |L| never crosses 1 (no phase margin): g.crossover is then only where the PID
   // noise filter is placed (the frequency of the largest |L|, closed_loop_gains.hpp).
   j["gain_crossover_frequency"] = n.phase_margins_deg.empty() ? nlohmann::json(nullptr) : number_or_null(g.crossover);
@@ -269,8 +272,8 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
                    : k == FormulationKind::F4 ? "alpha*tangency+(1-alpha)*" + to_string(spec.formulation.objective)
                                               : to_string(spec.formulation.objective);
   j["design_scenario"] = to_string(spec.formulation.simulation.scenario);
-  // Which derivative action the figures were computed with (analyze needs the same flag).
-  j["derivative_on"] = spec.formulation.simulation.derivative_on == DerivativeOn::Error ? "error" : "measurement";
+  // How the reference entered the figures (analyze needs the same flags).
+  put_setpoint_weights(j, loop.controller(), spec.formulation.simulation.setpoint);
   nlohmann::json cons = nlohmann::json::object();
   const FormulationOptions& f = spec.formulation;
   cons["ms"] = f.ms;

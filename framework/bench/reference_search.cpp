@@ -172,7 +172,12 @@ void finish_cell(const Suite& suite, const ReferenceOptions& o, DesignCell& d) {
   if (f.kind != FormulationKind::F1 && f.kind != FormulationKind::F2) r.objective = to_string(f.objective);
   if (!h_type(f)) {
     r.scenario = to_string(f.simulation.scenario);
-    r.derivative_on = f.simulation.derivative_on == DerivativeOn::Error ? "error" : "measurement";
+    // A [[reference]] entry names derivative_on only: the weights (1, 0) and (1, 1).
+    const SetpointWeights& w = f.simulation.setpoint;
+    if (w.b != 1.0 || (w.c != 0.0 && w.c != 1.0))
+      throw Error("a reference value is written with derivative_on only; setpoint weights " + exact_number_text(w.b) +
+                  "," + exact_number_text(w.c) + " have no [[reference]] form");
+    r.derivative_on = w.c == 1.0 ? "error" : "measurement";
     r.horizon = f.simulation.horizon;
   }
   if (f.tangency_tol != FormulationOptions{}.tangency_tol) r.tangency_tol = f.tangency_tol;

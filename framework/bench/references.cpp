@@ -81,7 +81,7 @@ const ReferenceValue* find_reference(const Problem& problem, const Loop& loop, c
     if (!same_number(e.ms, f.ms) || !same_number(e.tangency_tol, f.tangency_tol)) continue;
     if (f.kind == FormulationKind::F4 && !same_number(e.alpha, f.alpha)) continue;
     if (!h_type(f) && (e.simulation.scenario != f.simulation.scenario ||
-                       e.simulation.derivative_on != f.simulation.derivative_on ||
+                       !(e.simulation.setpoint == f.simulation.setpoint) ||
                        !same_number(e.simulation.horizon, f.simulation.horizon)))
       continue;
     return &r;

@@ -1,6 +1,8 @@
 #include <receptune/bench/requests.hpp>
 
 #include <cctype>
+#include <cmath>
+#include <cstdlib>
 
 #include <receptune/controller.hpp>
 #include <receptune/design.hpp>
@@ -20,6 +22,38 @@ DerivativeOn derivative_on_from_string(const std::string& v) {
   throw Error("--derivative-on must be 'measurement' or 'error' (got '" + v + "')");
 }
 
+SetpointWeights setpoint_weights_from(const std::optional<std::string>& derivative_on,
+                                      const std::optional<std::string>& weights) {
+  SetpointWeights w;
+  if (derivative_on) w = SetpointWeights::derivative_on(derivative_on_from_string(*derivative_on));
+  if (!weights) return w;
+  const std::string& t = *weights;
+  const std::size_t comma = t.find(',');
+  auto number = [&](const std::string& x, double& v) {
+    char* end = nullptr;
+    v = std::strtod(x.c_str(), &end);
+    return !x.empty() && end == x.c_str() + x.size() && std::isfinite(v);
+  };
+  double b = 0.0, c = 0.0;
+  if (comma == std::string::npos || !number(t.substr(0, comma), b) || !number(t.substr(comma + 1), c))
+    throw Error("--setpoint-weights must be b,c: two finite numbers (got '" + t + "')");
+  if (derivative_on && c != w.c)
+    throw Error("--derivative-on " + *derivative_on + " means c = " + (w.c == 0.0 ? "0" : "1") +
+                ", but --setpoint-weights " + t + " gives c = " + t.substr(comma + 1) + ": give one of them");
+  return {b, c};
+}
+
+void put_setpoint_weights(nlohmann::json& j, const Controller& controller, const SetpointWeights& w) {
+  // Only output feedback has a reference path with weights (RE/RD: none).
+  if (controller.feedback() != Feedback::Output) {
+    j["derivative_on"] = nullptr;
+    j["setpoint_weights"] = nullptr;
+    return;
+  }
+  j["derivative_on"] = w.c == 0.0 ? nlohmann::json("measurement") : w.c == 1.0 ? nlohmann::json("error") : nlohmann::json();
+  j["setpoint_weights"] = {w.b, w.c};
+}
+
 void apply_ms_target(Problem& problem, std::optional<double> ms) {
   if (!ms) return;
   if (!(*ms > 1.0)) throw Error("--ms must be > 1 (got " + detail::exact_number(*ms) + ")");  // the value given, not a 6-digit rounding
@@ -28,7 +62,7 @@ void apply_ms_target(Problem& problem, std::optional<double> ms) {
 
 VerificationOptions verification_options(const AnalysisRequest& r) {
   VerificationOptions vo;
-  vo.derivative_on = derivative_on_from_string(r.derivative_on);
+  vo.setpoint = setpoint_weights_from(r.derivative_on, r.setpoint_weights);
   if (r.horizon) {
     if (!(*r.horizon > 0)) throw Error("--horizon must be > 0");
     vo.horizon = *r.horizon;
@@ -62,7 +96,7 @@ SimulationOptions simulation_options(const Problem& problem, const Controller& c
   const Scenario sc = !r.scenario.empty() ? scenario_from_string(r.scenario) : default_scenario(controller);
   check_scenario(controller, sc);
   SimulationOptions o = simulation_options_for(problem, sc);
-  o.derivative_on = derivative_on_from_string(r.derivative_on);
+  o.setpoint = setpoint_weights_from(r.derivative_on, r.setpoint_weights);
   if (r.horizon) {
     if (!(*r.horizon > 0)) throw Error("--horizon must be > 0");
     o.horizon = *r.horizon;
@@ -86,11 +120,7 @@ nlohmann::json simulation_json(const Problem& problem, const Loop& loop, const E
   const TimeIndices& ix = res.indices;
   nlohmann::json j = gains_record(problem, loop, theta);
   j["scenario"] = to_string(o.scenario);
-  // Only output feedback has a derivative on the error or on the measurement (RE/RD: none).
-  if (loop.controller().feedback() == Feedback::Output)
-    j["derivative_on"] = o.derivative_on == DerivativeOn::Error ? "error" : "measurement";
-  else
-    j["derivative_on"] = nullptr;
+  put_setpoint_weights(j, loop.controller(), o.setpoint);
   j["horizon"] = o.horizon;
   j["step"] = res.step;
   j["steps_per_delay"] = res.steps_per_delay;

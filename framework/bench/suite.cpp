@@ -250,10 +250,10 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
           rd.fail(where, "options." + k + " is set by the suite (cell lists, [budget], seeds), not per cell" +
                              (k == "seeds" ? " (the size of the detuned population is options.detuned_seeds)" : ""));
         static const std::set<std::string> kAllowed = {"ms", "alpha", "tangency_tol", "scenario", "horizon",
-                                                       "derivative_on", "detuned_seeds", "seeding"};
+                                                       "derivative_on", "setpoint_weights", "detuned_seeds", "seeding"};
         if (!kAllowed.count(k))
           rd.fail(where, "unknown design option '" + k +
-                             "' (allowed: ms, alpha, tangency_tol, scenario, horizon, derivative_on, detuned_seeds, seeding)");
+                             "' (allowed: ms, alpha, tangency_tol, scenario, horizon, derivative_on, setpoint_weights, detuned_seeds, seeding)");
         extra.values[k == "detuned_seeds" ? "seeds" : k] = rd.scalar(on, where, "options." + k);
       }
     }

@@ -22,7 +22,7 @@ void write_analysis_pictures(const std::string& dir, const Setup& s, const Eigen
   po.ms_target = s.problem.ms;
   const Scenario sc = vo.scenario.empty() ? default_scenario(*s.controller) : scenario_from_string(vo.scenario);
   po.scenario = simulation_options_for(s.problem, sc);
-  po.scenario.derivative_on = vo.derivative_on;
+  po.scenario.setpoint = vo.setpoint;
   po.scenario.saturation = vo.saturation;
   if (vo.horizon) po.scenario.horizon = *vo.horizon;
   po.full_horizon = full_horizon;
@@ -35,13 +35,14 @@ void write_analysis_pictures(const std::string& dir, const Setup& s, const Eigen
 }
 
 int run_analyze(const std::vector<std::string>& argv) {
-  Args a = parse_args(argv, {"controller", "gains", "ms", "derivative-on", "horizon", "scenario", "noise-filter", "plots",
+  Args a = parse_args(argv, {"controller", "gains", "ms", "derivative-on", "setpoint-weights", "horizon", "scenario", "noise-filter", "plots",
                        "saturation", "anti-windup"},
                       {"json", "full-horizon"});
   Setup s = make_setup(a);
   Eigen::VectorXd theta = gains_from_args(a, *s.loop);
   bench::AnalysisRequest r;
-  r.derivative_on = a.get_or("derivative-on", "measurement");
+  r.derivative_on = a.get("derivative-on");
+  r.setpoint_weights = a.get("setpoint-weights");
   r.horizon = a.number("horizon");
   r.scenario = a.get_or("scenario", "");
   r.noise_filter = a.number("noise-filter");
@@ -64,7 +65,7 @@ int run_analyze(const std::vector<std::string>& argv) {
 }  // namespace
 RECEPTUNE_CLI_COMMAND(analyze_cmd, "analyze", "exact Nyquist / roots / time-domain check of given gains",
                       "usage: receptune analyze PROBLEM --controller NAME --gains v1,v2,... [--ms VALUE]\n"
-                      "                         [--derivative-on measurement|error] [--horizon T]\n"
+                      "                         [--derivative-on measurement|error] [--setpoint-weights b,c] [--horizon T]\n"
                       "                         [--scenario tracking|regulation|load] [--noise-filter N] [--json]\n"
                       "                         [--plots DIR [--full-horizon]] [--saturation U|lo,hi [--anti-windup MODE]]\n\n"
                       "PROBLEM is a problem file or a bundled problem's name (see benchmarks/problems).\n"

@@ -34,7 +34,7 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
 
 int run_design_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
-                      {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "seed",
+                      {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "setpoint-weights", "seed",
                        "budget", "time-limit", "threads", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
                        "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup", "exact-recheck"},
                       {"json", "no-plots", "quiet", "full-horizon"});
@@ -57,6 +57,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   put("horizon", "horizon");
   put("alpha", "alpha");
   put("derivative-on", "derivative_on");
+  put("setpoint-weights", "setpoint_weights");
   put("mt", "mt");
   put("min-damping", "min_damping");
   put("max-effort", "max_effort");
@@ -133,7 +134,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
 RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plugin and verify them exactly",
                       "usage: receptune design PROBLEM --controller NAME --optimizer NAME [--formulation F1..F5]\n"
                       "         [--objective iae|ise|itae|itse|tangency] [--ms VALUE] [--alpha A]\n"
-                      "         [--derivative-on measurement|error] [--scenario tracking|regulation|load]\n"
+                      "         [--derivative-on measurement|error] [--setpoint-weights b,c] [--scenario tracking|regulation|load]\n"
                       "         [--horizon T] [--seed N] [--seeding detuned|none] [--budget EVALS] [--time-limit S]\n"
                       "         [--threads N]\n"
                       "         [--mt VALUE] [--min-damping ZETA] [--max-effort U] [--noise-gain VALUE]\n"

@@ -56,6 +56,10 @@ nlohmann::json to_json(const ControllerExport& x, const std::string& format) {
     j["zpk"] = {{"zeros", z}, {"poles", p}, {"gain", x.zpk_gain}};
     j["filter_time_constant"] = x.filter_time_constant;
     j["tf_filtered"] = {{"num", x.filtered.num}, {"den", x.filtered.den}};
+    // u = C_r r - C_y y: C_y is tf / tf_filtered above, C_r the reference path (setpoint weights).
+    j["setpoint_weights"] = {x.setpoint.b, x.setpoint.c};
+    j["tf_reference"] = {{"num", x.reference_ideal.num}, {"den", x.reference_ideal.den}};
+    j["tf_reference_filtered"] = {{"num", x.reference_filtered.num}, {"den", x.reference_filtered.den}};
   }
   j["ss"] = {{"A", matrix_json(x.ss.A)}, {"B", matrix_json(x.ss.B)}, {"C", matrix_json(x.ss.C)}, {"D", matrix_json(x.ss.D)}};
   if (x.ts > 0) {
@@ -92,6 +96,12 @@ void print_text(const ControllerExport& x, const std::string& format) {
       if (x.filter_time_constant > 0)
         std::cout << "with the derivative filter Tf = " << x.filter_time_constant << " s:\nCf(s) = (" << poly_text(x.filtered.num, "s")
                   << ") / (" << poly_text(x.filtered.den, "s") << ")\n";
+      if (!(x.setpoint == SetpointWeights{}))
+        std::cout << "two degrees of freedom, setpoint weights b = " << x.setpoint.b << ", c = " << x.setpoint.c
+                  << ": u = C_r(s) r - C_y(s) y with C_y = C above and\nC_r(s) = (" << poly_text(x.reference_ideal.num, "s")
+                  << ") / (" << poly_text(x.reference_ideal.den, "s") << ")   (as designed)\n"
+                  << "C_r,f(s) = (" << poly_text(x.reference_filtered.num, "s") << ") / ("
+                  << poly_text(x.reference_filtered.den, "s") << ")   (implemented, the same filter)\n";
     }
     if (format == "zpk") {
       std::cout << "C(s) = " << x.zpk_gain;
@@ -141,11 +151,19 @@ int run_export(const std::vector<std::string>& argv) {
   std::string problem, controller;
   std::vector<double> gains;
   double noise_filter = 10.0;
+  SetpointWeights setpoint;
   try {
     problem = r.contains("problem_path") ? r.at("problem_path").get<std::string>() : r.at("problem").get<std::string>();
     controller = r.at("controller").get<std::string>();
     gains = r.at("gains").get<std::vector<double>>();
     if (r.contains("noise_filter") && r["noise_filter"].is_number()) noise_filter = r["noise_filter"].get<double>();
+    if (r.contains("setpoint_weights") && r["setpoint_weights"].is_array()) {
+      const auto w = r["setpoint_weights"].get<std::vector<double>>();
+      if (w.size() != 2) throw Error("setpoint_weights must be [b, c]");
+      setpoint = {w[0], w[1]};
+    } else if (r.contains("derivative_on") && r["derivative_on"] == "error") {
+      setpoint.c = 1.0;
+    }
   } catch (const std::exception& e) {
     throw Error(path + ": not a design result (needs problem, controller, gains: " + e.what() + ")");
   }
@@ -154,6 +172,7 @@ int run_export(const std::vector<std::string>& argv) {
     throw Error("--format must be tf, ss, zpk or discrete (got '" + format + "')");
   ExportOptions o;
   o.noise_filter = noise_filter;
+  o.setpoint = setpoint;
   if (auto ts = a.number("ts")) {
     if (!(*ts > 0)) throw Error("--ts must be > 0");
     o.ts = *ts;

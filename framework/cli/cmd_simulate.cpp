@@ -29,14 +29,15 @@ void write_csv(const std::string& path, const TimeSeries& ts, int n) {
 
 int run_simulate(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
-                      {"controller", "gains", "ms", "derivative-on", "horizon", "scenario", "csv", "steps-per-delay",
+                      {"controller", "gains", "ms", "derivative-on", "setpoint-weights", "horizon", "scenario", "csv", "steps-per-delay",
                        "output-row", "record-every", "saturation", "anti-windup"},
                       {"json"});
   Setup s = make_setup(a);
   const Eigen::VectorXd theta = gains_from_args(a, *s.loop);
   bench::SimulationRequest r;
   r.scenario = a.get_or("scenario", "");
-  r.derivative_on = a.get_or("derivative-on", "measurement");
+  r.derivative_on = a.get("derivative-on");
+  r.setpoint_weights = a.get("setpoint-weights");
   r.horizon = a.number("horizon");
   r.steps_per_delay = a.integer("steps-per-delay");
   if (auto row = a.get("output-row")) {
@@ -66,7 +67,9 @@ int run_simulate(const std::vector<std::string>& argv) {
   std::cout << "problem " << s.problem.name << ", controller " << s.controller->name() << ", delay "
             << s.problem.delay << " s\n"
             << "scenario " << to_string(sc) << " over " << o.horizon << " s";
-  if (output) std::cout << ", derivative on " << (o.derivative_on == DerivativeOn::Error ? "the error" : "the measurement");
+  if (output)
+    std::cout << ", setpoint weights b = " << o.setpoint.b << ", c = " << o.setpoint.c
+              << (o.setpoint.c == 0.0 ? " (derivative on the measurement)" : o.setpoint.c == 1.0 ? " (derivative on the error)" : "");
   std::cout << ", step " << res.step << " s";
   if (res.steps_per_delay > 0) std::cout << " (" << res.steps_per_delay << " per delay)";
   std::cout << "\n";
@@ -95,7 +98,7 @@ int run_simulate(const std::vector<std::string>& argv) {
 RECEPTUNE_CLI_COMMAND(simulate_cmd, "simulate", "exact time-domain simulation with the delay (IAE, ISE, ...)",
                       "usage: receptune simulate PROBLEM --controller NAME --gains v1,v2,...\n"
                       "                          [--scenario tracking|regulation|load] [--horizon T]\n"
-                      "                          [--derivative-on measurement|error] [--csv out.csv]\n"
+                      "                          [--derivative-on measurement|error] [--setpoint-weights b,c] [--csv out.csv]\n"
                       "                          [--record-every K] [--steps-per-delay M] [--output-row l1,..,ln]\n"
                       "                          [--saturation U|lo,hi [--anti-windup none|clamping|back-calculation[:Tt]]]\n"
                       "                          [--json]\n\n"

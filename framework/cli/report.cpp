@@ -105,6 +105,10 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
     else os << " (high-frequency limit)";
     if (n.phase_margins_deg.empty()) os << "; no gain crossover\n";
     else os << "; gain crossover " << g.crossover << " rad/s\n";
+    if (v.filtered_ms)
+      os << "with the filter:    kd s/(1 + Tf s), Tf = " << g.filter_time_constant << " s (as the noise gain assumes): "
+         << (v.filtered_stable && *v.filtered_stable ? "stable, Ms " + std::to_string(*v.filtered_ms) : std::string("UNSTABLE"))
+         << "\n";
   }
   if (v.load) {
     const auto& l = *v.load;

@@ -152,7 +152,7 @@ Verification verify_design(const Problem& problem, const Loop& loop, const Desig
   VerificationOptions vo = spec.verification;
   if (vo.scenario.empty()) vo.scenario = to_string(spec.formulation.simulation.scenario);
   if (!vo.horizon) vo.horizon = spec.formulation.simulation.horizon;
-  vo.derivative_on = spec.formulation.simulation.derivative_on;
+  vo.setpoint = spec.formulation.simulation.setpoint;
   vo.saturation = spec.formulation.simulation.saturation;
   vo.noise_filter = spec.formulation.noise_filter;
   Problem p = problem;

@@ -40,6 +40,75 @@ std::optional<cplx> curve_at(const NyquistReport& r, double w) {
   return r.curve[i - 1] + t * (r.curve[i] - r.curve[i - 1]);
 }
 
+/// A chevron at `at` pointing along `dir`, `size` long (data units; the Nyquist panels have an
+/// equal aspect, so it looks the same in every direction).
+void add_arrow(svg::Plot& p, cplx at, cplx dir, double size, const LineStyle& style) {
+  if (!(std::abs(dir) > 0.0) || !std::isfinite(std::abs(dir))) return;
+  const cplx back = -dir / std::abs(dir) * size;
+  const cplx a = at + back * std::exp(cplx(0.0, 0.45)), b = at + back * std::exp(cplx(0.0, -0.45));
+  p.add_line({a.real(), at.real(), b.real()}, {a.imag(), at.imag(), b.imag()}, style);
+}
+
+/// Direction arrows (increasing w) on the polyline (x, y) where it is inside the window: at 1/6,
+/// 1/2 and 5/6 of its visible length. `reverse`: w increases towards lower indices (the mirror
+/// branch w < 0, drawn from the positive-w samples).
+void add_direction_arrows(svg::Plot& p, const std::vector<double>& x, const std::vector<double>& y, bool reverse,
+                          double x0, double x1, double y0, double y1, const LineStyle& style) {
+  auto inside = [&](std::size_t i) { return std::isfinite(x[i]) && x[i] >= x0 && x[i] <= x1 && y[i] >= y0 && y[i] <= y1; };
+  double total = 0.0;
+  for (std::size_t i = 0; i + 1 < x.size(); ++i)
+    if (inside(i) && inside(i + 1)) total += std::hypot(x[i + 1] - x[i], y[i + 1] - y[i]);
+  if (!(total > 0.0)) return;
+  const double size = 0.03 * std::max(x1 - x0, y1 - y0);
+  int k = 0;
+  const double targets[3] = {total / 6.0, total / 2.0, 5.0 * total / 6.0};
+  double run = 0.0;
+  for (std::size_t i = 0; i + 1 < x.size() && k < 3; ++i) {
+    if (!(inside(i) && inside(i + 1))) continue;
+    const double seg = std::hypot(x[i + 1] - x[i], y[i + 1] - y[i]);
+    while (k < 3 && run + seg >= targets[k]) {
+      const double t = seg > 0 ? (targets[k] - run) / seg : 0.0;
+      const cplx at(x[i] + t * (x[i + 1] - x[i]), y[i] + t * (y[i + 1] - y[i]));
+      const cplx d(x[i + 1] - x[i], y[i + 1] - y[i]);
+      add_arrow(p, at, reverse ? -d : d, size, style);
+      ++k;
+    }
+    run += seg;
+  }
+}
+
+/// The closing arcs of the indentations (NyquistReport::indentations): L runs to infinity at a
+/// pole on the axis and comes back along a large arc turning by `turn` (clockwise); drawn at
+/// radius `radius` from arg L(before) through the turn, with an arrow at its middle, and mirrored
+/// for the poles at -j w0 (the origin's arc joins the two branches itself).
+void add_indentation_arcs(svg::Plot& p, const NyquistReport& r, double radius, const LineStyle& style,
+                          const LineStyle& mirror_style) {
+  bool labelled = false;
+  for (const NyquistReport::Indentation& ind : r.indentations) {
+    if (!std::isfinite(ind.turn) || !(std::abs(ind.before) > 0.0)) continue;
+    const double a0 = std::arg(ind.before);
+    std::vector<double> x, y, ym;
+    const int n = 96;
+    for (int i = 0; i <= n; ++i) {
+      const cplx z = radius * std::exp(cplx(0.0, a0 + ind.turn * i / n));
+      x.push_back(z.real());
+      y.push_back(z.imag());
+      ym.push_back(-z.imag());
+    }
+    const std::string label = labelled ? "" : "indentation arcs (|L| → ∞, drawn at |L| = " + fmt("%.3g", radius) + ")";
+    labelled = true;
+    p.add_line(x, y, style, label);
+    const cplx mid = radius * std::exp(cplx(0.0, a0 + 0.5 * ind.turn));
+    const cplx along = cplx(0.0, ind.turn < 0 ? -1.0 : 1.0) * mid;  // tangent in the direction of the turn
+    const double size = 0.08 * radius;
+    add_arrow(p, mid, along, size, style);
+    if (ind.w > 0.0) {  // the pole at -j w0: the mirror image, run in the opposite sense of w
+      p.add_line(x, ym, mirror_style);
+      add_arrow(p, std::conj(mid), -std::conj(along), size, mirror_style);
+    }
+  }
+}
+
 /// Indices of the curve to draw: every point when short, else about `target` points evenly spaced
 /// in log w, always keeping the first and last point.
 std::vector<std::size_t> thinned_indices(const std::vector<double>& w, std::size_t target) {
@@ -299,7 +368,7 @@ std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::str
   for (int k = 0; k < 2; ++k) {
     svg::Plot& p = fig.panel(0, k);
     const bool zoom = k == 1;
-    p.set_title(zoom ? "near -1" : "Nyquist plot of L(s)");
+    p.set_title(zoom ? "near -1" : "Nyquist plot of L(s), arrows: increasing ω");
     p.set_x_label("Re L(jω)");
     p.set_y_label("Im L(jω)");
     p.set_equal_aspect(true);
@@ -317,6 +386,21 @@ std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::str
     p.add_circle(-1.0, 0.0, rc, ms_style, "#d62728", 0.08, ms_label);
     p.add_line(x, ym, mirror, zoom ? "" : "ω < 0");
     p.add_line(x, y, curve, zoom ? "" : "L(jω), ω > 0");
+    {
+      double x0 = xlo - pad, x1 = xhi + pad, y0 = -yhi - pad, y1 = yhi + pad;
+      if (zoom) {
+        x0 = -1.0 - 2.5 * rc;
+        x1 = -1.0 + 2.5 * rc;
+        y0 = -2.5 * rc;
+        y1 = 2.5 * rc;
+      }
+      add_direction_arrows(p, x, y, false, x0, x1, y0, y1, curve);
+      add_direction_arrows(p, x, ym, true, x0, x1, y0, y1, mirror);
+      // The arcs at infinity, inside the global view (between the unit circle and the frame).
+      const double room = std::min({std::abs(x0), x1, y1});
+      if (!zoom) add_indentation_arcs(p, r, std::max(1.15, 0.85 * room), LineStyle{"#9467bd", 1.4, "5 3", 1.0},
+                                      LineStyle{"#9467bd", 1.1, "5 3", 0.45});
+    }
     p.add_markers({-1.0}, {0.0}, minus_one, "-1");
     if (closest) {
       const LineStyle link{"#2ca02c", 1.2, "2 2", 1.0};

@@ -320,6 +320,19 @@ void pid_forms(ControllerExport& x, const PidForm& k, const ExportOptions& o) {
   }
   x.ss = tf_to_ss(x.filtered);
   x.state_order = "controllable canonical form of q_f(s) (MATLAB tf2ss convention), input e, output u";
+  // The reference path C_r: q with kp -> b kp, kd -> c kd, ka -> c ka (the integral keeps r - y).
+  const double b = o.setpoint.b, c = o.setpoint.c;
+  x.setpoint = o.setpoint;
+  const PidForm kr{b * k.kp, k.ki, c * k.kd, c * k.ka, k.tf};
+  const int fpow = own_filter ? 1 : (k.ka != 0.0 ? 2 : (k.kd != 0.0 ? 1 : 0));
+  if (own_filter) {
+    x.reference_ideal = filtered_pid(kr, k.tf, 1);
+  } else {
+    x.reference_ideal.den = x.ideal.den;
+    x.reference_ideal.num = trim(integ ? Poly{kr.ka, kr.kd, kr.kp, kr.ki} : Poly{kr.ka, kr.kd, kr.kp});
+  }
+  x.reference_filtered = filtered_pid(kr, x.filter_time_constant, fpow);
+  x.reference_filtered.den = x.filtered.den;  // the same filter; trim may not shorten a denominator
 }
 
 }  // namespace
@@ -426,6 +439,17 @@ ControllerExport export_controller(const Loop& loop, const Eigen::VectorXd& thet
     x.python.push_back("import control");
     x.python.push_back("C = control.tf([" + list(x.ideal.num) + "], [" + list(x.ideal.den) + "])  # q(s) as designed, u = C e");
     x.python.push_back("Cf = control.tf([" + list(x.filtered.num) + "], [" + list(x.filtered.den) + "])  # with the derivative filter");
+    if (!(x.setpoint == SetpointWeights{})) {
+      // u = Cr r - Cf y: the reference path of the 2-DOF law (setpoint weights b, c).
+      if (form->ka == 0.0 && x.filter_time_constant > 0)
+        x.matlab.push_back("C2 = pid2(" + num(form->kp) + ", " + num(form->ki) + ", " + num(form->kd) + ", " +
+                           num(x.filter_time_constant) + ", " + num(x.setpoint.b) + ", " + num(x.setpoint.c) +
+                           ");  % u = kp (b r - y) + ki/s (r - y) + kd s/(Tf s + 1) (c r - y)");
+      x.matlab.push_back("Cr = tf([" + list(x.reference_filtered.num) + "], [" + list(x.reference_filtered.den) +
+                         "]);  % u = Cr r - Cf y");
+      x.python.push_back("Cr = control.tf([" + list(x.reference_filtered.num) + "], [" + list(x.reference_filtered.den) +
+                         "])  # u = Cr r - Cf y");
+    }
     x.python.push_back("Css = control.ss(" + matrix_text(x.ss.A, true) + ", " + matrix_text(x.ss.B, true) + ", " +
                        matrix_text(x.ss.C, true) + ", " + matrix_text(x.ss.D, true) + ")");
     if (o.ts > 0) {

@@ -335,10 +335,15 @@ NyquistReport Analyzer::run() {
   if (f_.poles_at_origin > 0) {
     const Sample& after = curves.front().front();
     Sample before{-after.w, std::conj(after.L)};
-    total += indentation(0.0, f_.off_axis ? -1 : f_.poles_at_origin, before, after);
+    const double turn = indentation(0.0, f_.off_axis ? -1 : f_.poles_at_origin, before, after);
+    total += turn;
+    r.indentations.push_back({0.0, before.L, after.L, turn});
   }
-  for (size_t k = 0; k < poles.size(); ++k)
-    total += 2.0 * indentation(poles[k], -1, curves[k].back(), curves[k + 1].front());
+  for (size_t k = 0; k < poles.size(); ++k) {
+    const double turn = indentation(poles[k], -1, curves[k].back(), curves[k + 1].front());
+    total += 2.0 * turn;
+    r.indentations.push_back({poles[k], curves[k].back().L, curves[k + 1].front().L, turn});
+  }
   // Closing: from +jW through the right half-plane to -jW. Beyond W, |L| < 1, so 1 + L stays in
   // the open right half-plane and the change is the difference of principal arguments.
   const cplx zW = 1.0 + curves.back().back().L;

@@ -70,15 +70,15 @@ std::vector<Picture> verification_pictures(const Problem& problem, const Loop& l
   SimulationOptions other = so;
   if (so.scenario != Scenario::Load) {
     other = simulation_options_for(problem, Scenario::Load);
-    other.derivative_on = so.derivative_on;
+    other.setpoint = so.setpoint;
     response("response_load.svg", other, "Load step at the plant input");
   } else if (loop.controller().feedback() == Feedback::Output) {
     other = simulation_options_for(problem, Scenario::Tracking);
-    other.derivative_on = so.derivative_on;
+    other.setpoint = so.setpoint;
     response("response_tracking.svg", other, "Setpoint step");
   } else {
     other = simulation_options_for(problem, Scenario::Regulation);
-    other.derivative_on = so.derivative_on;
+    other.setpoint = so.setpoint;
     try {
       response("response_regulation.svg", other, "Regulation from x0");
     } catch (const Error&) {

@@ -188,7 +188,7 @@ RootReport closed_loop_roots(const Loop& loop, const Eigen::VectorXd& theta, con
   if (!mp) throw Error("closed-loop roots need a matrix plant (M, C, K), not measured data");
   loop.check_gains(theta);
   // The characteristic equation does not depend on where the derivative acts (reference path only).
-  return closed_loop_roots(mp->data(), loop.controller().time_law(*mp, theta, DerivativeOn::Measurement),
+  return closed_loop_roots(mp->data(), loop.controller().time_law(*mp, theta, SetpointWeights{}),
                            loop.delay(), options);
 }
 

@@ -618,12 +618,12 @@ void Simulator::build_discretisation(const ControllerStateSpace& law) {
 }
 
 SimulationResult Simulator::simulate(const Eigen::VectorXd& theta) {
-  return simulate(controller_->time_law(*plant_, theta, opt_.derivative_on));
+  return simulate(controller_->time_law(*plant_, theta, opt_.setpoint));
 }
 
 SimulationResult Simulator::simulate(const Eigen::VectorXd& theta, const IndexCutoff& cutoff) {
   if (!(cutoff.bound >= 0.0)) throw Error("simulation: the cut-off bound must be a number >= 0");
-  return simulate(controller_->time_law(*plant_, theta, opt_.derivative_on), &cutoff);
+  return simulate(controller_->time_law(*plant_, theta, opt_.setpoint), &cutoff);
 }
 
 SimulationResult Simulator::simulate(const ControllerStateSpace& law, const IndexCutoff* cutoff) {

@@ -1,5 +1,9 @@
 #include <receptune/verification.hpp>
 
+#include <limits>
+
+#include <receptune/registry.hpp>
+
 #include <algorithm>
 #include <sstream>
 
@@ -16,7 +20,7 @@ namespace {
 void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta, Scenario sc,
                      const VerificationOptions& options, Verification& v) {
   SimulationOptions so = simulation_options_for(problem, sc);
-  so.derivative_on = options.derivative_on;
+  so.setpoint = options.setpoint;
   so.saturation = options.saturation;
   if (options.horizon) so.horizon = *options.horizon;
   Simulator sim(loop, so);
@@ -36,7 +40,7 @@ void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::Vect
   v.indices = ix;
   // The load scenario, reported for every design.
   SimulationOptions lo = simulation_options_for(problem, Scenario::Load);
-  lo.derivative_on = options.derivative_on;
+  lo.setpoint = options.setpoint;
   lo.saturation = options.saturation;
   const TimeIndices lt = sc == Scenario::Load ? res.indices : Simulator(loop, lo).simulate(theta).indices;
   Verification::LoadIndices li;
@@ -52,6 +56,20 @@ void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::Vect
   li.diverged = lt.diverged;
   v.load = li;
   }
+
+// A PID's derivative is implemented filtered: the same loop with the noise gain's filter, as the
+// built-in PIDF (docs/practical-criteria.md), judged by the exact analysis.
+void add_filtered_ms(const Loop& loop, const Eigen::VectorXd& theta, const NyquistOptions& options, Verification& v) {
+  const std::optional<PidForm> k = loop.controller().pid_form(theta);
+  const double tf = v.closed_loop.filter_time_constant;
+  if (!k || k->tf != 0.0 || k->ka != 0.0 || k->kd == 0.0 || !(tf > 0.0) || !controller_registry().contains("PIDF")) return;
+  const Loop filtered(loop.plant_ptr(), std::shared_ptr<const Controller>(controller_registry().create("PIDF")), loop.delay());
+  NyquistOptions no = options;
+  no.keep_curve = false;
+  const NyquistReport r = analyze_nyquist(filtered, Eigen::Vector4d(k->kp, k->ki, k->kd, tf), no);
+  v.filtered_stable = r.stable;
+  v.filtered_ms = r.stable ? r.ms : std::numeric_limits<double>::infinity();
+}
 
 }  // namespace
 
@@ -80,6 +98,7 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
   try {
     v.closed_loop = exact_closed_loop_gains(loop, theta, v.nyquist, options.noise_filter);
     v.notes.push_back(v.closed_loop.noise_assumption);
+    add_filtered_ms(loop, theta, options.nyquist, v);
   } catch (const Error& e) {
     v.notes.push_back(std::string("Mt and noise gain not computed: ") + e.what());
   }

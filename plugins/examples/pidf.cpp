@@ -29,15 +29,15 @@ class Pidf final : public Controller {
   }
 
   // Two controller states: xi = int e and the filter state w, with Tf w' = -w + y_d, where
-  // y_d = -y (derivative on the measurement) or e (on the error). Then
+  // y_d = c r - y (setpoint weights b, c: c = 0 on the measurement, 1 on the error). Then
   //     kd s/(1 + Tf s) y_d = (kd/Tf) (y_d - w),
   // so the control needs no derivative of any signal and a reference step gives no impulse.
-  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& t, DerivativeOn on) const override {
+  ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& t, const SetpointWeights& sw) const override {
     auto l = plant.sensor();
     if (!l) throw Error("PIDF_example: the time-domain law needs the sensor row l (a matrix plant)");
     const int n = plant.dofs();
     const double kp = t[0], ki = t[1], kd = t[2], Tf = t[3];
-    const double r_in_filter = on == DerivativeOn::Error ? 1.0 : 0.0;
+    const double r_in_filter = sw.c;  // setpoint weight c: y_d = c r - y
     ControllerStateSpace ss;
     ss.A = Eigen::MatrixXd::Zero(2, 2);
     ss.A(1, 1) = -1.0 / Tf;
@@ -48,7 +48,7 @@ class Pidf final : public Controller {
     ss.C = Eigen::RowVector2d(ki, -kd / Tf);
     ss.Dz = Eigen::RowVectorXd::Zero(3 * n);
     ss.Dz.segment(0, n) = -(kp + kd / Tf) * l->transpose();
-    ss.Dr = kp + r_in_filter * kd / Tf;
+    ss.Dr = sw.b * kp + r_in_filter * kd / Tf;  // kp (b r - y) + (kd/Tf) c r
     return ss;
   }
 

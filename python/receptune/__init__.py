@@ -52,7 +52,7 @@ __all__ = [
 ]
 
 
-def analyze(problem, controller, gains, *, ms=None, derivative_on="measurement", horizon=None,
+def analyze(problem, controller, gains, *, ms=None, derivative_on=None, setpoint_weights=None, horizon=None,
             scenario=None, noise_filter=None, saturation=None, anti_windup=None):
     """The exact verified analysis of one gain vector (``receptune analyze --json``).
 
@@ -63,17 +63,21 @@ def analyze(problem, controller, gains, *, ms=None, derivative_on="measurement",
     ``open_loop_rhp_poles``, ``encirclements_ccw``), the achieved ``ms``, ``gain_margins_db``,
     ``phase_margins_deg``, Mt, the noise gain, and for matrix plants the closed-loop roots and the
     time-domain indices.  Figures that are not finite are ``None`` (JSON null), as in the CLI.
+    ``derivative_on`` ("measurement", the default, or "error") is the shorthand for the setpoint
+    weight c in {0, 1}; ``setpoint_weights`` = (b, c) or "b,c" gives both (MATLAB pid2,
+    docs/method.md section 2); they change the time-domain indices, never the loop.
     ``saturation`` (``U`` or ``(lo, hi)``, or the CLI's text ``"U"`` / ``"lo,hi"``) and
     ``anti_windup`` (``"none"``, ``"clamping"``, ``"back-calculation[:Tt]"``) limit the actuator
     in the time-domain indices, as ``--saturation`` / ``--anti-windup``.
     The computation runs without the GIL.
     """
-    return _core.analyze(problem, controller, gains, ms=ms, derivative_on=derivative_on, horizon=horizon,
+    return _core.analyze(problem, controller, gains, ms=ms, derivative_on=derivative_on,
+                         setpoint_weights=setpoint_weights, horizon=horizon,
                          scenario=scenario, noise_filter=noise_filter, saturation=saturation,
                          anti_windup=anti_windup)
 
 
-def simulate(problem, controller, gains, scenario=None, horizon=None, *, derivative_on="measurement",
+def simulate(problem, controller, gains, scenario=None, horizon=None, *, derivative_on=None, setpoint_weights=None,
              steps_per_delay=None, output_row=None, record_every=None, saturation=None, anti_windup=None):
     """Exact time-domain simulation of the delayed closed loop (``receptune simulate --json``).
 
@@ -84,6 +88,7 @@ def simulate(problem, controller, gains, scenario=None, horizon=None, *, derivat
     ``saturation`` / ``anti_windup`` as in :func:`analyze`.  The computation runs without the GIL.
     """
     return _core.simulate(problem, controller, gains, scenario, horizon, derivative_on=derivative_on,
+                          setpoint_weights=setpoint_weights,
                           steps_per_delay=steps_per_delay, output_row=output_row, record_every=record_every,
                           saturation=saturation, anti_windup=anti_windup)
 
@@ -94,8 +99,8 @@ def design(problem, controller, optimizer=None, formulation=None, objective=None
 
     Defaults come from the problem's ``[design]`` table, as in the CLI (``seed`` then defaults to
     the table's, else 1).  ``options`` are the other design keys of the CLI and of bench suites:
-    ``scenario``, ``horizon``, ``alpha``, ``derivative_on``, ``time_limit``, ``seeds``,
-    ``tangency_tol``, ``mt``, ``min_damping``, ``max_effort``, ``noise_gain``, ``noise_filter``,
+    ``scenario``, ``horizon``, ``alpha``, ``derivative_on``, ``setpoint_weights`` ((b, c)), ``time_limit``,
+    ``seeds``, ``tangency_tol``, ``mt``, ``min_damping``, ``max_effort``, ``noise_gain``, ``noise_filter``,
     ``seeding``, ``saturation`` (``U``, ``(lo, hi)`` or text), ``anti_windup``;
     ``threads`` evaluate a population's generation in parallel (``--threads``; None: all cores;
     the result is the same for any number); ``optimizer_options`` the optimizer's hyperparameters (``{"pop": 40}``, as ``--option pop=40``).

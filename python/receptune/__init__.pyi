@@ -131,7 +131,8 @@ def loaded_plugins() -> List[str]: ...
 def controllers(problem: Optional[ProblemLike] = ...) -> List[Dict[str, Any]]: ...
 def optimizers() -> List[Dict[str, Any]]: ...
 def analyze(problem: ProblemLike, controller: str, gains: ArrayLike, *, ms: Optional[float] = ...,
-            derivative_on: str = ..., horizon: Optional[float] = ..., scenario: Optional[str] = ...,
+            derivative_on: Optional[str] = ..., setpoint_weights: Optional[Union[str, Sequence[float]]] = ...,
+            horizon: Optional[float] = ..., scenario: Optional[str] = ...,
             noise_filter: Optional[float] = ..., saturation: Optional[SaturationLike] = ...,
             anti_windup: Optional[str] = ...) -> Dict[str, Any]: ...
 @overload
@@ -140,7 +141,8 @@ def loop_frequency_response(problem: ProblemLike, controller: str, gains: ArrayL
 def loop_frequency_response(problem: ProblemLike, controller: str, gains: ArrayLike,
                             w: ArrayLike) -> npt.NDArray[np.complex128]: ...
 def simulate(problem: ProblemLike, controller: str, gains: ArrayLike, scenario: Optional[str] = ...,
-             horizon: Optional[float] = ..., *, derivative_on: str = ..., steps_per_delay: Optional[int] = ...,
+             horizon: Optional[float] = ..., *, derivative_on: Optional[str] = ...,
+             setpoint_weights: Optional[Union[str, Sequence[float]]] = ..., steps_per_delay: Optional[int] = ...,
              output_row: Optional[ArrayLike] = ..., record_every: Optional[int] = ...,
              saturation: Optional[SaturationLike] = ..., anti_windup: Optional[str] = ...) -> Dict[str, Any]: ...
 def design(problem: ProblemLike, controller: str, optimizer: Optional[str] = ..., formulation: Optional[str] = ...,

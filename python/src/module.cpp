@@ -108,13 +108,14 @@ Eigen::VectorXd gains_from(const py::object& gains, const Loop& loop) {
 
 // ---------------------------------------------------------------- API
 py::dict analyze(const py::object& problem, const std::string& controller, const py::object& gains,
-                 const py::object& ms, const std::string& derivative_on, const py::object& horizon,
-                 const py::object& scenario, const py::object& noise_filter, const py::object& saturation,
-                 const py::object& anti_windup) {
+                 const py::object& ms, const py::object& derivative_on, const py::object& setpoint_weights,
+                 const py::object& horizon, const py::object& scenario, const py::object& noise_filter,
+                 const py::object& saturation, const py::object& anti_windup) {
   Setup s = make_setup(problem, controller, optional_number(ms, "ms"));
   const Eigen::VectorXd theta = gains_from(gains, *s.loop);
   AnalysisRequest r;
-  r.derivative_on = derivative_on;
+  r.derivative_on = optional_text(derivative_on, "derivative_on");
+  r.setpoint_weights = optional_text(setpoint_weights, "setpoint_weights");
   r.horizon = optional_number(horizon, "horizon");
   r.scenario = scenario.is_none() ? "" : scenario.cast<std::string>();
   r.noise_filter = optional_number(noise_filter, "noise_filter");
@@ -145,14 +146,15 @@ py::object loop_frequency_response(const py::object& problem, const std::string&
 }
 
 py::dict simulate(const py::object& problem, const std::string& controller, const py::object& gains,
-                  const py::object& scenario, const py::object& horizon, const std::string& derivative_on,
-                  const py::object& steps_per_delay, const py::object& output_row, const py::object& record_every,
-                  const py::object& saturation, const py::object& anti_windup) {
+                  const py::object& scenario, const py::object& horizon, const py::object& derivative_on,
+                  const py::object& setpoint_weights, const py::object& steps_per_delay, const py::object& output_row,
+                  const py::object& record_every, const py::object& saturation, const py::object& anti_windup) {
   Setup s = make_setup(problem, controller);
   const Eigen::VectorXd theta = gains_from(gains, *s.loop);
   SimulationRequest r;
   r.scenario = scenario.is_none() ? "" : scenario.cast<std::string>();
-  r.derivative_on = derivative_on;
+  r.derivative_on = optional_text(derivative_on, "derivative_on");
+  r.setpoint_weights = optional_text(setpoint_weights, "setpoint_weights");
   r.horizon = optional_number(horizon, "horizon");
   r.steps_per_delay = optional_integer(steps_per_delay, "steps_per_delay");
   if (!output_row.is_none()) r.output_row = finite_vector_from(output_row, "output_row");
@@ -192,7 +194,7 @@ py::dict design(const py::object& problem, const std::string& controller, const 
   Setup s = make_setup(problem, controller);
   DesignText over;
   auto put = [&](const char* key, const py::handle& v) {
-    if (!v.is_none()) over.values[key] = option_text(v, key, std::string(key) == "saturation");
+    if (!v.is_none()) over.values[key] = option_text(v, key, std::string(key) == "saturation" || std::string(key) == "setpoint_weights");
   };
   put("optimizer", optimizer);
   put("formulation", formulation);
@@ -400,14 +402,14 @@ PYBIND11_MODULE(_receptune, m) {
   m.def("controllers", &controllers, py::arg("problem") = py::none());
   m.def("optimizers", &optimizers);
   m.def("analyze", &analyze, py::arg("problem"), py::arg("controller"), py::arg("gains"), py::kw_only(),
-        py::arg("ms") = py::none(), py::arg("derivative_on") = "measurement", py::arg("horizon") = py::none(),
-        py::arg("scenario") = py::none(), py::arg("noise_filter") = py::none(), py::arg("saturation") = py::none(),
-        py::arg("anti_windup") = py::none());
+        py::arg("ms") = py::none(), py::arg("derivative_on") = py::none(), py::arg("setpoint_weights") = py::none(),
+        py::arg("horizon") = py::none(), py::arg("scenario") = py::none(), py::arg("noise_filter") = py::none(),
+        py::arg("saturation") = py::none(), py::arg("anti_windup") = py::none());
   m.def("loop_frequency_response", &loop_frequency_response, py::arg("problem"), py::arg("controller"),
         py::arg("gains"), py::arg("w"));
   m.def("simulate", &simulate, py::arg("problem"), py::arg("controller"), py::arg("gains"),
         py::arg("scenario") = py::none(), py::arg("horizon") = py::none(), py::kw_only(),
-        py::arg("derivative_on") = "measurement", py::arg("steps_per_delay") = py::none(),
+        py::arg("derivative_on") = py::none(), py::arg("setpoint_weights") = py::none(), py::arg("steps_per_delay") = py::none(),
         py::arg("output_row") = py::none(), py::arg("record_every") = py::none(), py::arg("saturation") = py::none(),
         py::arg("anti_windup") = py::none());
   m.def("design", &design, py::arg("problem"), py::arg("controller"), py::arg("optimizer") = py::none(),

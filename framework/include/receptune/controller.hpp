@@ -22,11 +22,24 @@ namespace receptune {
 enum class Feedback { State, Output };
 enum class DerivativeOn { Measurement, Error };
 
+/// Setpoint weights of the PID family, MATLAB pid2's b and c (docs/method.md section 2):
+///     u = kp (b r - y) + ki/s (r - y) + kd s (c r - y)  [+ ka s^2 (c r - y)]
+/// (PIDF: kd s/(1 + Tf s) on c r - y). They change how the reference enters, never the loop
+/// L(s): stability, Ms and margins do not depend on them. `--derivative-on measurement|error` is
+/// c = 0 | 1 with b = 1. Structures without a reference input (RE, RD) ignore them.
+struct SetpointWeights {
+  double b = 1.0;  ///< weight of r in the proportional term
+  double c = 0.0;  ///< weight of r in the derivative (and acceleration) terms
+  static SetpointWeights derivative_on(DerivativeOn on) { return {1.0, on == DerivativeOn::Error ? 1.0 : 0.0}; }
+  bool operator==(const SetpointWeights& o) const { return b == o.b && c == o.c; }
+};
+
 /// The controller's time-domain law as an LTI system, used by the simulator:
 ///     xc' = A xc + Bz z + Br r,    v = C xc + Dz z + Dr r + Dr1 r' + Dr2 r''
 /// with z = [x; x'; x''] (3n) measured at time t, and the plant force b v(t - tau) (the delay sits
-/// between measurement and actuation). Dr1/Dr2 are nonzero only for derivative/acceleration on the
-/// error: a reference step then gives impulses (Dr1 delta, Dr2 delta').
+/// between measurement and actuation). Dr1/Dr2 are nonzero only for an ideal derivative/acceleration
+/// that sees the reference (setpoint weight c != 0): a reference step then gives impulses
+/// (Dr1 delta, Dr2 delta').
 struct ControllerStateSpace {
   Eigen::MatrixXd A;      ///< nc x nc
   Eigen::MatrixXd Bz;     ///< nc x 3n
@@ -76,9 +89,10 @@ class Controller {
     (void)plant; (void)theta;
     return std::nullopt;
   }
-  /// The time-domain law (see ControllerStateSpace). Needs the sensor row for output feedback.
+  /// The time-domain law (see ControllerStateSpace) with the reference entering through the
+  /// setpoint weights. Needs the sensor row for output feedback.
   virtual ControllerStateSpace time_law(const Plant& plant, const Eigen::VectorXd& theta,
-                                        DerivativeOn derivative_on) const = 0;
+                                        const SetpointWeights& weights) const = 0;
   /// Fixed search box (default +-10 on every gain); default_box() falls back to it.
   virtual void default_bounds(int dofs, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
   /// Search box when the problem file gives none, from the plant's scale (plant_scale.hpp,

@@ -45,6 +45,9 @@ struct ExportOptions {
   /// Derivative filter time constant of PID/PIDA (s, > 0); unset: 1/(noise_filter wc).
   std::optional<double> filter_time_constant;
   double noise_filter = 10.0;  ///< N of the default filter
+  /// Setpoint weights of the PID family (controller.hpp): unless b = 1 and c = 0 the reference
+  /// path C_r differs from C_y (the text output then prints both; they are always computed).
+  SetpointWeights setpoint;
 };
 
 struct ControllerExport {
@@ -59,6 +62,11 @@ struct ControllerExport {
   double zpk_gain = 0.0;
   double filter_time_constant = 0.0; ///< Tf used for the implemented form (0: none needed)
   TransferFunction filtered;         ///< q_f(s), proper
+  /// Two-degree-of-freedom form u = C_r(s) r - C_y(s) y (MATLAB pid2): C_y is q (ideal, filtered
+  /// above) and C_r = kp b + ki/s + c kd s/(1 + Tf s) (+ c ka s^2/(1 + Tf s)^2), as designed and
+  /// implemented (same Tf and denominator as q_f).
+  SetpointWeights setpoint;
+  TransferFunction reference_ideal, reference_filtered;
   StateSpaceForm ss;                 ///< of q_f (controllable canonical form) or the static gain row
   std::string state_order;           ///< what the states (or the inputs of a static law) are
   // ---- discrete (ts > 0) ----

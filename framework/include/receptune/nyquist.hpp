@@ -69,6 +69,16 @@ struct NyquistReport {
   std::vector<std::string> warnings;
   std::vector<double> w;          ///< positive-axis grid (when keep_curve)
   std::vector<cplx> curve;        ///< L(jw) on it
+  /// The indentations as the winding count uses them: at w = 0 (poles of L at the origin) and at
+  /// every +j w0 (undamped modes; -j w0 is the mirror image), L just before and just after the
+  /// small half-circle to the right of the pole, and the change of arg(1 + L) along it (radians,
+  /// about -order pi: L runs along a large clockwise arc).
+  struct Indentation {
+    double w = 0.0;
+    cplx before, after;
+    double turn = 0.0;
+  };
+  std::vector<Indentation> indentations;
 };
 
 /// The loop as the analysis sees it: a function plus what is known about its poles.

@@ -52,7 +52,7 @@ void check_scenario(const Controller& controller, Scenario scenario);
 struct SimulationOptions {
   Scenario scenario = Scenario::Tracking;
   double horizon = 100.0;  ///< T (s); indices integrate over [0, T]
-  DerivativeOn derivative_on = DerivativeOn::Measurement;
+  SetpointWeights setpoint;  ///< how r enters the PID family (b, c); default b = 1, c = 0
   /// Regulation initial state (size n each; empty = zero). Ignored by the other scenarios.
   Eigen::VectorXd x0, v0;
   /// Regulated/measured output y = output_row . x (size n). Empty: the plant's sensor row l.

@@ -18,7 +18,7 @@ namespace receptune {
 
 struct VerificationOptions {
   NyquistOptions nyquist;
-  DerivativeOn derivative_on = DerivativeOn::Measurement;
+  SetpointWeights setpoint;  ///< PID family: how r enters (b, c); never changes the loop
   /// Overrides the problem's horizon for `scenario` (the load indices reported beside it keep the
   /// problem's load horizon unless `scenario` is load: one design, one set of load figures).
   std::optional<double> horizon;
@@ -54,6 +54,11 @@ struct Verification {
   std::optional<LoadIndices> load;
   /// Mt, noise gain, gain crossover (exact; always computed).
   ExactClosedLoopGains closed_loop;
+  /// PID with an ideal derivative: the exact Ms and verdict of the loop with the derivative filter
+  /// the noise gain assumes (PIDF with Tf = closed_loop.filter_time_constant), i.e. as implemented.
+  /// Unset for other structures (PIDF and RE/RD are implemented as designed; PIDA: not computed).
+  std::optional<double> filtered_ms;
+  std::optional<bool> filtered_stable;
   struct Roots {
     std::vector<cplx> dominant;       ///< rightmost first, one of each conjugate pair
     std::vector<double> damping;

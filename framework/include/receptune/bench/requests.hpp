@@ -15,12 +15,20 @@ namespace receptune::bench {
 
 /// "measurement" or "error"; throws Error otherwise.
 DerivativeOn derivative_on_from_string(const std::string& text);
+/// The setpoint weights from `--derivative-on` (c in {0, 1}, b = 1) and/or `--setpoint-weights b,c`
+/// (two finite numbers); both given with different c is an Error, as is a malformed value.
+SetpointWeights setpoint_weights_from(const std::optional<std::string>& derivative_on,
+                                      const std::optional<std::string>& weights);
+/// JSON of the weights: derivative_on ("measurement" for c = 0, "error" for c = 1, null otherwise)
+/// and setpoint_weights [b, c], into `j` (both null for structures without a reference input).
+void put_setpoint_weights(nlohmann::json& j, const Controller& controller, const SetpointWeights& w);
 /// Sets problem.ms from the request (Error unless > 1); nothing when ms is empty.
 void apply_ms_target(Problem& problem, std::optional<double> ms);
 
 /// What the user asks `analyze` for (CLI options / Python keywords).
 struct AnalysisRequest {
-  std::string derivative_on = "measurement";
+  std::optional<std::string> derivative_on;     ///< "measurement" | "error"
+  std::optional<std::string> setpoint_weights;  ///< "b,c"
   std::optional<double> horizon;       ///< > 0
   std::string scenario;                ///< "" = the structure's default
   std::optional<double> noise_filter;  ///< > 1
@@ -35,7 +43,8 @@ nlohmann::json analysis_json(const Problem& problem, const Loop& loop, const Eig
 /// What the user asks `simulate` for.
 struct SimulationRequest {
   std::string scenario;                  ///< "" = the structure's default
-  std::string derivative_on = "measurement";
+  std::optional<std::string> derivative_on;     ///< "measurement" | "error"
+  std::optional<std::string> setpoint_weights;  ///< "b,c"
   std::optional<double> horizon;         ///< > 0
   std::optional<long> steps_per_delay;   ///< 1..1e6
   std::optional<Eigen::VectorXd> output_row;
