@@ -75,8 +75,11 @@ TEST(SetpointWeights, LoopFiguresDoNotDependOnThem) {
 // C_y - C_r = (1 - b) kp + (1 - c) kd s. Its integral over t >= 0 is E(s) s / s at s -> 0 (final
 // value theorem on int e): with 1 + P C_y ~ P(0) ki / s,
 //     IE = int_0^inf e dt = (1 + P(0) kp (1 - b)) / (P(0) ki),   independent of c and of tau.
-// mass_spring_1dof: P(0) = l K^-1 b = 1/5. The trapezoid rule on the recorded e (step h) has error
-// ~ h^2/12 |e'(T) - e'(0)| < 1e-6, and e(100 s) ~ 1e-9 leaves no tail: 1e-5 asked.
+// mass_spring_1dof: P(0) = l K^-1 b = 1/5. The trapezoid rule on the recorded e (step h = 0.05 s)
+// has error ~ h^2/12 |e'(T) - e'(0)| < 1e-6 when e' is continuous, and e(100 s) ~ 1e-9 leaves no
+// tail: 1e-5. With c != 0 the impulse c kd delta reaches the plant at t = tau and makes y' jump
+// by c kd l M^-1 b = c kd there, where the rule loses its order: h^2/12 c kd = 1.8e-4 c more
+// (measured 1.8e-4 for c = 1, 0.9e-4 for c = 0.5), so 1e-5 + 2.5e-4 c is asked.
 TEST(SetpointWeights, IntegratedErrorHasTheClosedForm) {
   const Problem p = load_problem("mass_spring_1dof");
   const Loop loop(p.plant, ctrl("PID"), p.delay);
@@ -94,7 +97,7 @@ TEST(SetpointWeights, IntegratedErrorHasTheClosedForm) {
       double ie = 0.0;
       for (std::size_t i = 1; i < t.size(); ++i) ie += 0.5 * (t[i] - t[i - 1]) * (e[i] + e[i - 1]);
       EXPECT_LT(std::abs(e.back()), 1e-6) << b << " " << c;
-      EXPECT_NEAR(ie, (1.0 + P0 * kp * (1.0 - b)) / (P0 * ki), 1e-5) << "b = " << b << ", c = " << c;
+      EXPECT_NEAR(ie, (1.0 + P0 * kp * (1.0 - b)) / (P0 * ki), 1e-5 + 2.5e-4 * c) << "b = " << b << ", c = " << c;
     }
 }
 
