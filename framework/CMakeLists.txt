@@ -26,4 +26,7 @@ include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-fopenmp-simd RECEPTUNE_HAVE_OPENMP_SIMD)
 if(RECEPTUNE_HAVE_OPENMP_SIMD)
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/loop_grid.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-trapping-math;-ffp-contract=off")
+  # The index kernel's per-step terms (index_kernel.cpp): lane-wise, no reduction, no contraction,
+  # so its AVX2 and baseline versions give the same bits.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/index_kernel.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-trapping-math;-ffp-contract=off")
 endif()

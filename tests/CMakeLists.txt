@@ -15,6 +15,8 @@ foreach(src ${RECEPTUNE_TEST_SOURCES})
 endforeach()
 # The Ipopt/pagmo classes themselves (not through the registry, which opens them as a module).
 target_link_libraries(test_optimizers_gradient PRIVATE module_optimizer_objects)
+# The index kernel's own test reads its internal header.
+target_include_directories(test_simulation_kernel PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
 
 # Hostile inputs against the tool (tests/hostile/run_hostile.sh): one-line errors, no signal, no
 # hang, the right verdicts on numeric abuse.

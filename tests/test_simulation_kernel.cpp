@@ -2,13 +2,17 @@
 // completes is bit-identical to one without it, a run cut off has provably exceeded the bound.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <random>
+#include <vector>
 
 #include <receptune/error.hpp>
 #include <receptune/problem.hpp>
 #include <receptune/simulation.hpp>
 
+#include "index_kernel.hpp"  // framework/src: the kernel itself
 #include "test_support.hpp"
 
 using namespace receptune;
@@ -66,4 +70,93 @@ TEST(SimulationKernel, CutOffNeverChangesACompletedRunAndStopsAProvablyWorseOne)
     EXPECT_FALSE(sim.simulate(g, IndexCutoff{Index::IAE, sim.options().divergence_penalty}).cut_off);
     EXPECT_THROW(sim.simulate(g, IndexCutoff{Index::IAE, std::nan("")}), Error);
   }
+}
+
+// The index kernel (index_kernel.cpp) against an independent oracle, on Hermite data built to hit
+// every kind of step: regular (monotone, one sign), sign changes, interior extrema, a jump between
+// steps, and a partial last step. The oracle splits each step of the cubic at the sign changes of
+// e found by dense sampling and bisection, and integrates each piece with 4-point Gauss-Legendre
+// (exact for polynomials up to degree 7: s e^2 is degree 7), so it shares no formula with the
+// kernel. Tolerance 1e-12 relative to the sum of the magnitudes of the steps' contributions: both
+// sides are exact up to rounding (a few ulps per step over 130 steps; roots by bisection to 1e-15).
+TEST(SimulationKernel, IndexKernelMatchesAnIndependentQuadrature) {
+  using detail::Accumulator;
+  using detail::Cubic;
+  using detail::hermite;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  const double h = 0.07, se_last = 0.37;
+  const int count = 130;
+  std::vector<double> e(4 * count), v(4 * count);
+  double ek = 0.8, dk = -2.0;
+  for (int k = 0; k < count; ++k) {
+    // A lightly damped oscillation (mostly regular steps) with random kicks and a jump at k = 40.
+    const double t1 = (k + 1) * h;
+    const double e1 = std::exp(-0.05 * t1) * std::cos(2.3 * t1) + 0.05 * uni(rng);
+    const double d1 = -2.3 * std::exp(-0.05 * t1) * std::sin(2.3 * t1) + 0.5 * uni(rng);
+    if (k == 40) ek += 0.3;
+    e[4 * k] = ek;
+    e[4 * k + 1] = dk;
+    e[4 * k + 2] = e1;
+    e[4 * k + 3] = d1;
+    for (int i = 0; i < 4; ++i) v[4 * k + i] = 3.0 * uni(rng);
+    ek = e1;
+    dk = d1;
+  }
+  Accumulator acc;
+  for (int k0 = 0; k0 < count; k0 += Accumulator::kMaxSteps) {
+    const int n = std::min(Accumulator::kMaxSteps, count - k0);
+    acc.add_steps(e.data() + 4 * k0, v.data() + 4 * k0, k0, n, h, k0 + n == count ? se_last : 1.0);
+  }
+  // Oracle.
+  const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526};
+  const double gw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538};
+  double iae = 0, ise = 0, itae = 0, itse = 0, scale = 0, emax = -1e300, emin = 1e300, vmax = 0;
+  for (int k = 0; k < count; ++k) {
+    const Cubic p = hermite(e[4 * k], e[4 * k + 1], e[4 * k + 2], e[4 * k + 3], h);
+    const Cubic c = hermite(v[4 * k], v[4 * k + 1], v[4 * k + 2], v[4 * k + 3], h);
+    const double se = k + 1 == count ? se_last : 1.0, t0 = k * h;
+    std::vector<double> cuts{0.0};
+    constexpr int kSamples = 2000;
+    for (int i = 0; i < kSamples; ++i) {
+      double lo = se * i / kSamples, hi = se * (i + 1) / kSamples;
+      emax = std::max(emax, p(hi));
+      emin = std::min(emin, p(hi));
+      vmax = std::max(vmax, std::abs(c(hi)));
+      if ((p(lo) < 0) == (p(hi) < 0)) continue;
+      for (int it = 0; it < 200 && hi - lo > 1e-16; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        ((p(mid) < 0) == (p(lo) < 0) ? lo : hi) = mid;
+      }
+      cuts.push_back(0.5 * (lo + hi));
+    }
+    emax = std::max(emax, p(0.0));
+    emin = std::min(emin, p(0.0));
+    vmax = std::max(vmax, std::abs(c(0.0)));
+    cuts.push_back(se);
+    for (std::size_t i = 0; i + 1 < cuts.size(); ++i) {
+      const double a = cuts[i], b = cuts[i + 1];
+      for (int g = 0; g < 4; ++g) {
+        const double s = 0.5 * (a + b) + 0.5 * (b - a) * gx[g], w = 0.5 * (b - a) * gw[g] * h;
+        const double t = t0 + h * s, pv = p(s);
+        iae += w * std::abs(pv);
+        itae += w * t * std::abs(pv);
+        ise += w * pv * pv;
+        itse += w * t * pv * pv;
+        scale += w * (1.0 + t) * (std::abs(pv) + pv * pv);
+      }
+    }
+  }
+  EXPECT_NEAR(acc.iae, iae, 1e-12 * scale);
+  EXPECT_NEAR(acc.itae, itae, 1e-12 * scale);
+  EXPECT_NEAR(acc.ise, ise, 1e-12 * scale);
+  EXPECT_NEAR(acc.itse, itse, 1e-12 * scale);
+  // Extremes: the kernel's are exact (end values and interior critical points), the oracle's are
+  // samples 1/2000 of a step apart, so at most (1/2000)^2 |p''| / 8 below them.
+  EXPECT_GE(acc.emax, emax - 1e-15);
+  EXPECT_LE(acc.emax, emax + 1e-5);
+  EXPECT_LE(acc.emin, emin + 1e-15);
+  EXPECT_GE(acc.emin, emin - 1e-5);
+  EXPECT_GE(acc.vmax, vmax - 1e-15);
+  EXPECT_LE(acc.vmax, vmax + 1e-4);
 }

@@ -8,11 +8,15 @@
 //     h |lambda_max(F)| <= 0.05, h <= T/20000), the delayed command at the stage times read from the stored grid
 //     values of v (the half-step value from the quadratic through the three grid values that start
 //     at the stage's delayed interval, so no interpolation reaches back across t = 0, where v jumps);
-//   - the indices by the trapezoid rule on the grid, |e| split at its sign changes.
+//   - the indices by the linear kernel's own index kernel (index_kernel.hpp): e over each step the
+//     cubic Hermite interpolant of (e, e') at the grid points (e' = -l x', exact from the state),
+//     integrated exactly, |e| split at its roots (fourth order, like the scheme).
 // Where the saturation switches, the right-hand side has a kink: the scheme is then second order
 // locally; far from the limits (or with very large limits) it is fourth order, and it matches the
 // exact linear simulator (tests/test_saturation.cpp).
 #include "saturated_simulation.hpp"
+
+#include "index_kernel.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -162,10 +166,11 @@ SimulationResult simulate_saturated(const MatrixPlantData& plant, const Controll
     ts->xdot.push_back(X.segment(n, n));
   };
 
-  std::vector<double> ys(static_cast<std::size_t>(steps) + 1);
+  std::vector<double> ys(static_cast<std::size_t>(steps) + 1), dys(static_cast<std::size_t>(steps) + 1);
   double w0 = actuator(0, 0.0, X);
   vh[0] = al.H.dot(X) + al.J * w0 + al.Dr * r;
   ys[0] = out_row.dot(X.head(n));
+  dys[0] = out_row.dot(X.segment(n, n));
   double peak_u = std::abs(w0 - dist);
   record(0.0, ys[0], vh[0], w0);
   bool diverged = false;
@@ -185,6 +190,7 @@ SimulationResult simulate_saturated(const MatrixPlantData& plant, const Controll
     const std::size_t i = static_cast<std::size_t>(k + 1);
     vh[i] = al.H.dot(X) + al.J * wk + al.Dr * r;
     ys[i] = out_row.dot(X.head(n));
+    dys[i] = out_row.dot(X.segment(n, n));
     peak_u = std::max(peak_u, std::abs(wk - dist));
     if (!std::isfinite(vh[i]) || !X.allFinite() || X.head(2 * n).cwiseAbs().maxCoeff() > bound || std::abs(vh[i]) > bound) {
       diverged = true;
@@ -204,30 +210,27 @@ SimulationResult simulate_saturated(const MatrixPlantData& plant, const Controll
     ix.stop_time = t_stop;
     return res;
   }
-  // ---- indices (trapezoid; |e| split where e changes sign) ----
+  // ---- indices: the index kernel over the steps, from (e, e') = (y_target - y, -y') on the grid ----
   const double Tend = steps * h;
-  double iae = 0, ise = 0, itae = 0, itse = 0, peak_y = 0;
-  for (long k = 0; k < last; ++k) {
-    const double ta = k * h, tb = (k + 1) * h;
-    const double ea = y_target - ys[static_cast<std::size_t>(k)], eb = y_target - ys[static_cast<std::size_t>(k + 1)];
-    if ((ea < 0) != (eb < 0) && ea != eb) {
-      const double f = ea / (ea - eb), tc = ta + f * h;
-      iae += 0.5 * (f * h * std::abs(ea) + (1 - f) * h * std::abs(eb));
-      itae += 0.5 * f * h * ta * std::abs(ea) + 0.5 * (1 - f) * h * tb * std::abs(eb);
-      (void)tc;
-    } else {
-      iae += 0.5 * h * (std::abs(ea) + std::abs(eb));
-      itae += 0.5 * h * (ta * std::abs(ea) + tb * std::abs(eb));
+  detail::Accumulator acc;
+  double trace[4 * detail::Accumulator::kMaxSteps];
+  for (long k0 = 0; k0 < last; k0 += detail::Accumulator::kMaxSteps) {
+    const int count = static_cast<int>(std::min<long>(detail::Accumulator::kMaxSteps, last - k0));
+    for (int j = 0; j < count; ++j) {
+      const std::size_t a = static_cast<std::size_t>(k0 + j);
+      trace[4 * j] = y_target - ys[a];
+      trace[4 * j + 1] = -dys[a];
+      trace[4 * j + 2] = y_target - ys[a + 1];
+      trace[4 * j + 3] = -dys[a + 1];
     }
-    ise += 0.5 * h * (ea * ea + eb * eb);
-    itse += 0.5 * h * (ta * ea * ea + tb * eb * eb);
-    peak_y = std::max(peak_y, std::abs(eb));
+    acc.add_steps(trace, nullptr, k0, count, h, 1.0);
   }
-  peak_y = std::max(peak_y, std::abs(y_target - ys[0]));
-  ix.iae = iae;
-  ix.ise = ise;
-  ix.itae = itae;
-  ix.itse = itse;
+  double peak_y = 0;
+  for (long k = 0; k <= last; ++k) peak_y = std::max(peak_y, std::abs(y_target - ys[static_cast<std::size_t>(k)]));
+  ix.iae = acc.iae;
+  ix.ise = acc.ise;
+  ix.itae = acc.itae;
+  ix.itse = acc.itse;
   ix.peak_control = peak_u;
   ix.peak_output = peak_y;
   ix.final_value = ys[static_cast<std::size_t>(last)];

@@ -37,8 +37,8 @@
 //
 // Indices: e = r - y is the cubic Hermite interpolant of (e, e') at the ends of each step (exact
 // grid values, O(h^4) inside, consistent with the scheme); IAE, ISE, ITAE, ITSE integrate that
-// cubic exactly (|e| split at its real roots), overshoot/peaks use its interior extrema, the
-// settling time its last crossing of the band.
+// cubic exactly (|e| split at its real roots; index_kernel.cpp, shared with the saturated path),
+// overshoot/peaks use its interior extrema, the settling time its last crossing of the band.
 #include <receptune/simulation.hpp>
 
 #include <unsupported/Eigen/MatrixFunctions>
@@ -49,6 +49,7 @@
 
 #include <receptune/error.hpp>
 
+#include "index_kernel.hpp"
 #include "number_text.hpp"
 #include "saturated_simulation.hpp"
 
@@ -56,174 +57,11 @@ namespace receptune {
 
 namespace {
 
-/// p(s) = a + b s + c s^2 + d s^3 on s in [0, 1] (one step, t = t_k + h s).
-struct Cubic {
-  double a, b, c, d;
-  double operator()(double s) const { return a + s * (b + s * (c + s * d)); }
-  double slope(double s) const { return b + s * (2.0 * c + 3.0 * d * s); }
-  /// Antiderivatives of p and of s p, vanishing at 0.
-  // (multiplications by constant reciprocals: divisions dominate the per-step cost otherwise)
-  double P1(double s) const { return s * (a + s * (b * 0.5 + s * (c * (1.0 / 3) + s * d * 0.25))); }
-  double P2(double s) const { return s * s * (a * 0.5 + s * (b * (1.0 / 3) + s * (c * 0.25 + s * d * 0.2))); }
-};
-
-inline Cubic hermite(double p0, double dp0, double p1, double dp1, double h) {
-  const double m0 = h * dp0, m1 = h * dp1;
-  return {p0, m0, -3.0 * p0 - 2.0 * m0 + 3.0 * p1 - m1, 2.0 * p0 + m0 - 2.0 * p1 + m1};
-}
-
-/// Interior critical points of p in (lo, hi), ascending. Returns how many (0..2).
-int critical_points(const Cubic& p, double lo, double hi, double out[2]) {
-  const double A = 3.0 * p.d, B = 2.0 * p.c, C = p.b;
-  int k = 0;
-  double r[2];
-  const double scale = std::abs(A) + std::abs(B) + std::abs(C);
-  if (scale == 0.0) return 0;
-  if (std::abs(A) <= 1e-14 * scale) {
-    if (B != 0.0) r[k++] = -C / B;
-  } else {
-    const double disc = B * B - 4.0 * A * C;
-    if (disc < 0.0) return 0;
-    const double q = -0.5 * (B + std::copysign(std::sqrt(disc), B));
-    r[k++] = q / A;
-    if (q != 0.0) r[k++] = C / q;
-  }
-  int m = 0;
-  for (int i = 0; i < k; ++i)
-    if (r[i] > lo && r[i] < hi) out[m++] = r[i];
-  if (m == 2 && out[0] > out[1]) std::swap(out[0], out[1]);
-  return m;
-}
-
-/// Root of p in [lo, hi] where p is monotone and p(lo), p(hi) have opposite signs
-/// (safeguarded Newton: bisection whenever Newton leaves the bracket).
-double bracketed_root(const Cubic& p, double lo, double hi, double plo) {
-  double x = 0.5 * (lo + hi);
-  for (int it = 0; it < 60; ++it) {
-    const double fx = p(x);
-    if (fx == 0.0) return x;
-    if ((fx < 0.0) == (plo < 0.0)) lo = x; else hi = x;
-    const double dfx = p.slope(x);
-    double xn = dfx != 0.0 ? x - fx / dfx : 0.5 * (lo + hi);
-    if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
-    if (std::abs(xn - x) <= 1e-15 * (1.0 + std::abs(x))) return xn;
-    x = xn;
-  }
-  return x;
-}
-
-/// Running integrals and extremes of e over the run.
-struct Accumulator {
-  double iae = 0, ise = 0, itae = 0, itse = 0;
-  double emax = -std::numeric_limits<double>::infinity();
-  double emin = std::numeric_limits<double>::infinity();
-  double vmax = 0;  // max |v|
-
-  /// The running value of one integral index (non-decreasing over the run).
-  double value(IndexCutoff::Index index) const {
-    switch (index) {
-      case IndexCutoff::Index::ISE: return ise;
-      case IndexCutoff::Index::ITAE: return itae;
-      case IndexCutoff::Index::ITSE: return itse;
-      default: return iae;
-    }
-  }
-
-  /// Adds step [t0, t0 + h * se] of e(t0 + h s) = p(s).
-  void add(const Cubic& p, double t0, double h, double se) {
-    // Fast path (almost every step): on a full step the Bernstein coefficients of p' = b, b + c,
-    // b + 2c + 3d share a sign, so p is monotone (convex-hull property): the extremes are the end
-    // values and, when those share a sign too, |p| = +-p on the whole step.
-    if (se == 1.0) {
-      const double b0 = p.b, b1 = p.b + p.c, b2 = p.b + 2.0 * p.c + 3.0 * p.d;
-      const double p1 = p.a + p.b + p.c + p.d;
-      if (((b0 >= 0 && b1 >= 0 && b2 >= 0) || (b0 <= 0 && b1 <= 0 && b2 <= 0)) &&
-          ((p.a > 0 && p1 > 0) || (p.a < 0 && p1 < 0))) {
-        emax = std::max(emax, std::max(p.a, p1));
-        emin = std::min(emin, std::min(p.a, p1));
-        const double sg = p.a > 0 ? 1.0 : -1.0;
-        const double a1 = sg * (p.a + p.b * 0.5 + p.c * (1.0 / 3) + p.d * 0.25);
-        const double a2 = sg * (p.a * 0.5 + p.b * (1.0 / 3) + p.c * 0.25 + p.d * 0.2);
-        iae += h * a1;
-        itae += h * (t0 * a1 + h * a2);
-        add_squares(p, t0, h, se);
-        return;
-      }
-    }
-    double split[4];
-    int ns = 0;
-    split[ns++] = 0.0;
-    double cp[2];
-    const int nc = critical_points(p, 0.0, se, cp);
-    for (int i = 0; i < nc; ++i) split[ns++] = cp[i];
-    split[ns++] = se;
-    double val[4];
-    for (int i = 0; i < ns; ++i) {
-      val[i] = p(split[i]);
-      emax = std::max(emax, val[i]);
-      emin = std::min(emin, val[i]);
-    }
-    // |e| and t|e|: piecewise over the monotone pieces, split at a sign change.
-    double a1 = 0, a2 = 0;  // int |p| ds, int s |p| ds
-    for (int i = 0; i + 1 < ns; ++i) {
-      double u0 = split[i], u1 = split[i + 1], p0 = val[i], p1 = val[i + 1];
-      if ((p0 < 0.0 && p1 > 0.0) || (p0 > 0.0 && p1 < 0.0)) {
-        const double rho = bracketed_root(p, u0, u1, p0);
-        const double sg0 = p0 > 0 ? 1.0 : -1.0;
-        a1 += sg0 * (p.P1(rho) - p.P1(u0)) - sg0 * (p.P1(u1) - p.P1(rho));
-        a2 += sg0 * (p.P2(rho) - p.P2(u0)) - sg0 * (p.P2(u1) - p.P2(rho));
-      } else {
-        const double sg = (p0 + p1) >= 0.0 ? 1.0 : -1.0;
-        a1 += sg * (p.P1(u1) - p.P1(u0));
-        a2 += sg * (p.P2(u1) - p.P2(u0));
-      }
-    }
-    iae += h * a1;
-    itae += h * (t0 * a1 + h * a2);
-    add_squares(p, t0, h, se);
-  }
-
-  /// e^2 and t e^2: exact polynomial integrals of p^2.
-  void add_squares(const Cubic& p, double t0, double h, double se) {
-    const double q[7] = {p.a * p.a,
-                         2 * p.a * p.b,
-                         p.b * p.b + 2 * p.a * p.c,
-                         2 * p.a * p.d + 2 * p.b * p.c,
-                         p.c * p.c + 2 * p.b * p.d,
-                         2 * p.c * p.d,
-                         p.d * p.d};
-    static constexpr double inv[9] = {1.0, 1.0 / 2, 1.0 / 3, 1.0 / 4, 1.0 / 5, 1.0 / 6, 1.0 / 7, 1.0 / 8, 1.0 / 9};
-    double i0 = 0, i1 = 0;
-    if (se == 1.0) {
-      for (int i = 0; i < 7; ++i) {
-        i0 += q[i] * inv[i];
-        i1 += q[i] * inv[i + 1];
-      }
-    } else {
-      double sp = se;  // se^(i+1)
-      for (int i = 0; i < 7; ++i) {
-        i0 += q[i] * sp * inv[i];
-        i1 += q[i] * sp * se * inv[i + 1];
-        sp *= se;
-      }
-    }
-    ise += h * i0;
-    itse += h * (t0 * i0 + h * i1);
-  }
-
-  /// Peak |v| over a step from its Hermite data (interior extremum when v' changes sign).
-  void add_control(double v0, double dv0, double v1, double dv1, double h, double se) {
-    double m = std::max(std::abs(v0), std::abs(v1));
-    if (dv0 * dv1 < 0.0 || se < 1.0) {
-      const Cubic c = hermite(v0, dv0, v1, dv1, h);
-      if (se < 1.0) m = std::max(std::abs(v0), std::abs(c(se)));
-      double cp[2];
-      const int k = critical_points(c, 0.0, se, cp);
-      for (int i = 0; i < k; ++i) m = std::max(m, std::abs(c(cp[i])));
-    }
-    vmax = std::max(vmax, m);
-  }
-};
+using detail::Accumulator;
+using detail::bracketed_root;
+using detail::critical_points;
+using detail::Cubic;
+using detail::hermite;
 
 void record_sample(TimeSeries& ts, int n, double t, double r, double y, double u, double w,
                    const Eigen::Ref<const Eigen::VectorXd>& X) {
@@ -265,29 +103,37 @@ struct LoopState {
 };
 
 /// The time loop, with the state size NS fixed at compile time for the common small loops
-/// (Eigen then unrolls and vectorises the two small products per step) or Eigen::Dynamic.
+/// (Eigen then unrolls and vectorises the small products per step) or Eigen::Dynamic.
 ///   X_{k+1} = Phi X_k + Gam u_k,  u_k = [w0, h w0', w1, h w1', r]  (tau > 0)  or  [1, 0, 0, 0, 0].
-/// Delayed (tau > 0) and Record (time series kept) are template flags, and the last, possibly
-/// partial step is peeled off: the other steps run with se = 1 folded into the index kernel.
-/// The optional cut-off (LoopState::cutoff) is tested every kChunk steps, off the step itself.
+/// Delayed (tau > 0) and Record (time series kept) are template flags. The steps run in chunks of
+/// Accumulator::kMaxSteps: a step only propagates the state and stores the Hermite data of e (the
+/// trace) and of v (the chunk's buffer); the index kernel then takes the whole chunk at once
+/// (index_kernel.cpp), and the optional cut-off (LoopState::cutoff) is tested after it.
+/// On return the run's state and results are in L (the only copy run() reads).
 template <int NS, bool Delayed, bool Record>
 void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd& Gam_d, const Eigen::MatrixXd& R_d) {
   using Vec = Eigen::Matrix<double, NS, 1>;
   const Eigen::Matrix<double, NS, NS> Phi = Phi_d;
-  const Eigen::Matrix<double, NS, 5> Gam = Gam_d;
+  const Eigen::Matrix<double, NS, 4> Gam = Gam_d.leftCols(4);  // the responses to w (Hermite data)
+  const double h = L.h, J = L.J, Dr = L.Dr, r = L.r, dist = L.dist, HG = L.HG, HE = L.HE;
+  // The constant part of the input: r (delayed), or the whole input of the undelayed closed loop.
+  const Vec g0 = Delayed ? Vec(Gam_d.col(4) * r) : Vec(Gam_d.col(0));
   const Eigen::Matrix<double, 4, NS> R = R_d;
   const int n = L.n;
-  Vec X = L.X, Xn = L.X;
-  Eigen::Matrix<double, 5, 1> u = Eigen::Matrix<double, 5, 1>::Zero();
-  if constexpr (!Delayed) u[0] = 1.0;
-  const double h = L.h, J = L.J, Dr = L.Dr, r = L.r, dist = L.dist, HG = L.HG, HE = L.HE;
+  Vec X = L.X, g = g0;
+  // 1 on the plant's states (displacements, velocities), 0 on the controller's: the divergence test.
+  const Vec plant = (Eigen::ArrayXd::LinSpaced(X.size(), 0, X.size() - 1) < 2 * n).template cast<double>().matrix();
+  Eigen::Vector4d u = Eigen::Vector4d::Zero();
   Eigen::Vector4d q = L.q;
   Accumulator acc = L.acc;
-  double v_s = 0, dv_s = 0, v_e = 0, dv_e = 0, w0 = 0;
-  // One step k (slot = k mod m) over the fraction se of [t_k, t_k + h]; false when it diverged.
-  auto step = [&](long k, long slot, double se) __attribute__((always_inline)) {
+  constexpr int kChunk = Accumulator::kMaxSteps;
+  double vt[4 * kChunk];  // v, v' at the start and at the end of each step of the chunk
+  double w0 = 0;
+  // One step k (slot = k mod m); its v data into vs[0..3]; false when it diverged.
+  auto step = [&](long k, long slot, double* vs) __attribute__((always_inline)) {
     const double tk = k * h;
     double* rs = nullptr;
+    double v_s, dv_s;
     if constexpr (Delayed) {
       rs = L.ring + 4 * slot;
       if (slot == 0 && k > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
@@ -307,7 +153,7 @@ void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd
       L.dw1 = rs[3];
       v_s = q[0] + J * w0 + Dr * r;
       dv_s = q[1] + HG * w0 + HE * r + J * L.dw0;
-      u << w0, h * L.dw0, L.w1, h * L.dw1, r;
+      u << w0, h * L.dw0, L.w1, h * L.dw1;
     } else {
       v_s = q[0] + L.cv0;
       dv_s = q[1] + L.cdv0;
@@ -318,10 +164,15 @@ void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd
       if (k % L.record_every == 0) record_sample(*L.ts, n, tk, r, y_s, v_s, w0, X);
       if (k == L.steps - 1) L.X_last_start = X;
     }
-    Xn.noalias() = Phi * X;
-    Xn.noalias() += Gam * u;
-    X = Xn;
+    if constexpr (Delayed) {
+      g.noalias() = Gam * u;  // independent of X: off the recursion's critical path
+      g += g0;
+    }
+    g.noalias() += Phi * X;
+    X = g;
+    if constexpr (!Delayed) g = g0;
     q.noalias() = R * X;
+    double v_e, dv_e;
     if constexpr (Delayed) {
       v_e = q[0] + J * L.w1 + Dr * r;
       dv_e = q[1] + HG * L.w1 + HE * r + J * L.dw1;
@@ -333,16 +184,17 @@ void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd
       v_e = q[0] + L.cv0;
       dv_e = q[1] + L.cdv0;
     }
+    vs[0] = v_s;
+    vs[1] = dv_s;
+    vs[2] = v_e;
+    vs[3] = dv_e;
     double* tr = L.trace + 4 * k;
     tr[0] = r - y_s;
     tr[1] = -dy_s;
     tr[2] = r - q[2];
     tr[3] = -q[3];
-    acc.add(hermite(tr[0], tr[1], tr[2], tr[3], h), tk, h, se);
-    acc.add_control(v_s, dv_s, v_e, dv_e, h, se);
     // Divergence: the plant state (displacements, velocities) beyond the bound, or non-finite.
-    double pm = 0.0;
-    for (int i = 0; i < 2 * n; ++i) pm = std::max(pm, std::abs(X[i]));
+    const double pm = X.cwiseAbs().cwiseProduct(plant).maxCoeff();
     if (!(pm <= L.bound) || !std::isfinite(v_e)) {
       L.diverged = true;
       L.t_stop = std::min(L.T, tk + h);
@@ -350,31 +202,33 @@ void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd
     }
     return true;
   };
-  constexpr long kChunk = 64;
-  const long last = L.steps - 1;
-  long k = 0, slot = 0;
-  bool running = true;
-  while (running && k < last) {
-    const long end = std::min(last, k + kChunk);
+  const long steps = L.steps;
+  long k = 0, slot = 0, k0 = 0;
+  while (k < steps) {
+    k0 = k;
+    const long end = std::min(steps, k + kChunk);
     for (; k < end; ++k, slot = (slot + 1 == L.m ? 0 : slot + 1))
-      if (!step(k, slot, 1.0)) {
-        running = false;
-        break;
-      }
-    if (running && L.cutoff && acc.value(L.cutoff->index) > L.cutoff->bound) {
+      if (!step(k, slot, vt + 4 * (k - k0))) break;
+    if (L.diverged) break;  // the indices are not reported
+    // The last step may end past T: it counts over the fraction of it before T.
+    const double se_last = end == steps ? std::min(1.0, (L.T - (steps - 1) * h) / h) : 1.0;
+    acc.add_steps(L.trace + 4 * k0, vt, k0, static_cast<int>(k - k0), h, se_last);
+    if (k < steps && L.cutoff && acc.value(L.cutoff->index) > L.cutoff->bound) {
       L.cut_off = true;
-      running = false;
+      break;
     }
   }
-  if (running && step(k, slot, std::min(1.0, (L.T - k * h) / h))) ++k;
   L.k = k;
   L.X = X;
   L.q = q;
   L.acc = acc;
-  L.v_s = v_s;
-  L.dv_s = dv_s;
-  L.v_e = v_e;
-  L.dv_e = dv_e;
+  if (k > k0) {  // the last step's control data (the final sample at T of a recorded run)
+    const double* vs = vt + 4 * (k - 1 - k0);
+    L.v_s = vs[0];
+    L.dv_s = vs[1];
+    L.v_e = vs[2];
+    L.dv_e = vs[3];
+  }
   L.w0 = w0;
 }
 
@@ -661,8 +515,9 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     ts = &*res.series;
   }
 
-  // Initial state.
-  Eigen::VectorXd X;
+  // Everything the time loop reads and writes, the run's state included (one copy: L.X).
+  LoopState L;
+  Eigen::VectorXd& X = L.X;
   X.setZero(N);
   if (opt_.scenario == Scenario::Regulation) {
     if (opt_.x0.size()) X.head(n) = opt_.x0;
@@ -687,16 +542,15 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   };
 
   // Rows evaluated on the state after each step: H X, (H F) X, y, y'.
-  LoopState L;
   Eigen::MatrixXd R = Eigen::MatrixXd::Zero(4, N);
   R.row(2).head(n) = out_;
   R.row(3).segment(n, n) = out_;
-  Eigen::MatrixXd Phi, Gam;
+  Eigen::MatrixXd Phi_cl, Gam_cl;  // tau = 0: the closed loop's own (gain-dependent) propagator
+  const Eigen::MatrixXd& Phi = tau_ > 0 ? Phi_ : Phi_cl;
+  const Eigen::MatrixXd& Gam = tau_ > 0 ? Gam_ : Gam_cl;
   if (tau_ > 0) {
     R.row(0) = H;
     R.row(1) = H * F_;
-    Phi = Phi_;
-    Gam = Gam_;
   } else {
     if (std::abs(1.0 - J) < 1e-12)
       return fail(0.0);  // improper closed loop (1 - J = 0): no solution; documented penalty
@@ -707,9 +561,9 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     big.topLeftCorner(N, N) = Fcl * h;
     big.topRightCorner(N, 1) = Ccl * h;
     const Eigen::MatrixXd ex = big.exp();
-    Phi = ex.topLeftCorner(N, N);
-    Gam = Eigen::MatrixXd::Zero(N, 5);
-    Gam.col(0) = ex.topRightCorner(N, 1);
+    Phi_cl = ex.topLeftCorner(N, N);
+    Gam_cl = Eigen::MatrixXd::Zero(N, 5);
+    Gam_cl.col(0) = ex.topRightCorner(N, 1);
     R.row(0) = g * H;
     R.row(1) = g * (H * Fcl);
     L.cv0 = g * (Dr * r + dist) - dist;  // v = R0 X + cv0, v' = R1 X + cdv0
@@ -753,7 +607,6 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   // A cut-off is only a proof when every value the run could still report exceeds the bound:
   // the index itself (non-decreasing) and the divergence penalty (>= divergence_penalty).
   L.cutoff = cutoff && cutoff->bound < opt_.divergence_penalty ? cutoff : nullptr;
-  L.X = X;
   L.q = R * X;
   L.t_stop = T;
   const double e_first = r - L.q[2];
@@ -767,12 +620,8 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     case 8: time_loop_of_size<8>(L, Phi, Gam, R); break;
     default: time_loop_of_size<Eigen::Dynamic>(L, Phi, Gam, R); break;
   }
-  X = L.X;
   const Accumulator& acc = L.acc;
   const double* trace = ytrace_.data();
-  const double v_s = L.v_s, dv_s = L.dv_s, v_e = L.v_e, dv_e = L.dv_e;
-  const double w0 = L.w0, dw0 = L.dw0, w1 = L.w1, dw1 = L.dw1;
-  const Eigen::VectorXd& X_last_start = L.X_last_start;
   res.steps = L.diverged ? L.k + 1 : L.cut_off ? L.k : steps_;
   if (L.diverged) return fail(L.t_stop);
   if (L.cut_off) {
@@ -874,23 +723,23 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     // Last sample exactly at T: cubic Hermite interpolation over the last step (x with x', x' with
     // x'' = M^-1 (b w - C x' - K x)), consistent with the scheme.
     const double se = se_last;
-    const double wT = tau_ > 0 ? hermite(w0, dw0, w1, dw1, h)(se) : hermite(v_s, dv_s, v_e, dv_e, h)(se) + dist;
-    const double w_end = tau_ > 0 ? w1 : v_e + dist;
+    const double wT = tau_ > 0 ? hermite(L.w0, L.dw0, L.w1, L.dw1, h)(se) : hermite(L.v_s, L.dv_s, L.v_e, L.dv_e, h)(se) + dist;
+    const double w_end = tau_ > 0 ? L.w1 : L.v_e + dist;
     auto acc_of = [&](const Eigen::VectorXd& XX, double w) -> Eigen::VectorXd {
       return Ap_.bottomRows(n) * XX.head(2 * n) + Bp_.tail(n) * w;
     };
-    const Eigen::VectorXd a0 = acc_of(X_last_start, w0), a1 = acc_of(X, w_end);
+    const Eigen::VectorXd a0 = acc_of(L.X_last_start, L.w0), a1 = acc_of(X, w_end);
     Eigen::VectorXd xT(n), vT(n);
     for (int i = 0; i < n; ++i) {
-      xT[i] = hermite(X_last_start[i], X_last_start[n + i], X[i], X[n + i], h)(se);
-      vT[i] = hermite(X_last_start[n + i], a0[i], X[n + i], a1[i], h)(se);
+      xT[i] = hermite(L.X_last_start[i], L.X_last_start[n + i], X[i], X[n + i], h)(se);
+      vT[i] = hermite(L.X_last_start[n + i], a0[i], X[n + i], a1[i], h)(se);
     }
     if (ts->t.empty() || ts->t.back() < T) {
       ts->t.push_back(T);
       ts->r.push_back(r);
       ts->y.push_back(r - eT);
       ts->e.push_back(eT);
-      ts->u.push_back(hermite(v_s, dv_s, v_e, dv_e, h)(se));
+      ts->u.push_back(hermite(L.v_s, L.dv_s, L.v_e, L.dv_e, h)(se));
       ts->w.push_back(wT);
       ts->x.push_back(xT);
       ts->xdot.push_back(vT);

@@ -1,0 +1,223 @@
+// The time-domain index kernel (index_kernel.hpp; docs/method.md section 6).
+//
+// A step is "regular" when e is monotone and of one sign on it: the Bernstein coefficients of
+// p'(s) = m0, 3 (e1 - e0) - m0 - m1, m1 (m = h e') share a sign (convex-hull property) and
+// e0, e1 share a strict sign. Then |e| = +-e on the whole step, its extremes are the end values,
+// and every integral is a fixed linear or quadratic form in the Hermite data (e0, m0, e1, m1),
+// the moments of the Hermite basis h00 = 1 - 3s^2 + 2s^3, h10 = s - 2s^2 + s^3, h01 = 3s^2 - 2s^3,
+// h11 = s^3 - s^2 on [0, 1]:
+//     int p      = (e0 + e1)/2 + (m0 - m1)/12
+//     int s p    = 3/20 e0 + 7/20 e1 + m0/30 - m1/20
+//     int p^2    = 13/35 (e0^2 + e1^2) + 9/35 e0 e1 + 11/105 (e0 m0 - e1 m1) + 13/210 (e1 m0 - e0 m1)
+//                  + (m0^2 + m1^2)/105 - m0 m1/70
+//     int s p^2  = 3/35 e0^2 + 2/7 e1^2 + 9/70 e0 e1 + (e0 m0 + e1 m0)/30 - e0 m1/35 - e1 m1/14
+//                  + m0^2/280 + m1^2/168 - m0 m1/140
+// (the squares hold on every full step, regular or not). These are computed for a whole chunk of
+// steps lane by lane (a loop the compiler vectorises, with no reduction), then summed in step order;
+// the other steps (a sign change or an interior extremum, about one in twenty on a lightly damped
+// response, and the last, partial step) go through the general path: the cubic in monomial form,
+// split at its critical points and roots.
+#include "index_kernel.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace receptune::detail {
+
+int critical_points(const Cubic& p, double lo, double hi, double out[2]) {
+  const double A = 3.0 * p.d, B = 2.0 * p.c, C = p.b;
+  int k = 0;
+  double r[2];
+  const double scale = std::abs(A) + std::abs(B) + std::abs(C);
+  if (scale == 0.0) return 0;
+  if (std::abs(A) <= 1e-14 * scale) {
+    if (B != 0.0) r[k++] = -C / B;
+  } else {
+    const double disc = B * B - 4.0 * A * C;
+    if (disc < 0.0) return 0;
+    const double q = -0.5 * (B + std::copysign(std::sqrt(disc), B));
+    r[k++] = q / A;
+    if (q != 0.0) r[k++] = C / q;
+  }
+  int m = 0;
+  for (int i = 0; i < k; ++i)
+    if (r[i] > lo && r[i] < hi) out[m++] = r[i];
+  if (m == 2 && out[0] > out[1]) std::swap(out[0], out[1]);
+  return m;
+}
+
+double bracketed_root(const Cubic& p, double lo, double hi, double plo) {
+  double x = 0.5 * (lo + hi);
+  for (int it = 0; it < 60; ++it) {
+    const double fx = p(x);
+    if (fx == 0.0) return x;
+    if ((fx < 0.0) == (plo < 0.0)) lo = x; else hi = x;
+    const double dfx = p.slope(x);
+    double xn = dfx != 0.0 ? x - fx / dfx : 0.5 * (lo + hi);
+    if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
+    if (std::abs(xn - x) <= 1e-15 * (1.0 + std::abs(x))) return xn;
+    x = xn;
+  }
+  return x;
+}
+
+namespace {
+
+/// int_0^se |p| ds, int_0^se s |p| ds and the extremes of p on [0, se]: p split at its critical
+/// points, and each monotone piece at its sign change.
+void absolute_terms(const Cubic& p, double se, double& a1, double& a2, double& hi, double& lo) {
+  double split[4];
+  int ns = 0;
+  split[ns++] = 0.0;
+  double cp[2];
+  const int nc = critical_points(p, 0.0, se, cp);
+  for (int i = 0; i < nc; ++i) split[ns++] = cp[i];
+  split[ns++] = se;
+  double val[4];
+  hi = -std::numeric_limits<double>::infinity();
+  lo = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < ns; ++i) {
+    val[i] = p(split[i]);
+    hi = std::max(hi, val[i]);
+    lo = std::min(lo, val[i]);
+  }
+  a1 = 0;
+  a2 = 0;
+  for (int i = 0; i + 1 < ns; ++i) {
+    const double u0 = split[i], u1 = split[i + 1], p0 = val[i], p1 = val[i + 1];
+    if ((p0 < 0.0 && p1 > 0.0) || (p0 > 0.0 && p1 < 0.0)) {
+      const double rho = bracketed_root(p, u0, u1, p0);
+      const double sg0 = p0 > 0 ? 1.0 : -1.0;
+      a1 += sg0 * (p.P1(rho) - p.P1(u0)) - sg0 * (p.P1(u1) - p.P1(rho));
+      a2 += sg0 * (p.P2(rho) - p.P2(u0)) - sg0 * (p.P2(u1) - p.P2(rho));
+    } else {
+      const double sg = (p0 + p1) >= 0.0 ? 1.0 : -1.0;
+      a1 += sg * (p.P1(u1) - p.P1(u0));
+      a2 += sg * (p.P2(u1) - p.P2(u0));
+    }
+  }
+}
+
+/// int_0^se p^2 ds and int_0^se s p^2 ds (exact polynomial integrals).
+void square_terms(const Cubic& p, double se, double& i0, double& i1) {
+  const double q[7] = {p.a * p.a,
+                       2 * p.a * p.b,
+                       p.b * p.b + 2 * p.a * p.c,
+                       2 * p.a * p.d + 2 * p.b * p.c,
+                       p.c * p.c + 2 * p.b * p.d,
+                       2 * p.c * p.d,
+                       p.d * p.d};
+  static constexpr double inv[9] = {1.0, 1.0 / 2, 1.0 / 3, 1.0 / 4, 1.0 / 5, 1.0 / 6, 1.0 / 7, 1.0 / 8, 1.0 / 9};
+  i0 = 0;
+  i1 = 0;
+  double sp = se;  // se^(i+1)
+  for (int i = 0; i < 7; ++i) {
+    i0 += q[i] * sp * inv[i];
+    i1 += q[i] * sp * se * inv[i + 1];
+    sp *= se;
+  }
+}
+
+/// Peak |v| over [0, se] of a step from its Hermite data (interior extremum where v' vanishes).
+double control_peak(const double* v, double h, double se) {
+  const Cubic c = hermite(v[0], v[1], v[2], v[3], h);
+  double m = std::max(std::abs(v[0]), se < 1.0 ? std::abs(c(se)) : std::abs(v[2]));
+  double cp[2];
+  const int k = critical_points(c, 0.0, se, cp);
+  for (int i = 0; i < k; ++i) m = std::max(m, std::abs(c(cp[i])));
+  return m;
+}
+
+using Chunk = double[Accumulator::kMaxSteps];
+
+/// The regular-step contributions of every step of a chunk to the four integrals (h and the step's
+/// start time t0 = (k0 + j) h folded in), its extremes, and the control's end-value peak, lane by
+/// lane: no reduction, so the same bits for any vector width, and no fused multiply-add in either
+/// clone. `regular[j]` > 0 marks a regular step, `vregular[j]` > 0 one where v' keeps its sign.
+__attribute__((target_clones("avx2", "default"))) void regular_terms(
+    const double* e, const double* v, long k0, int count, double h, Chunk regular, Chunk c_iae, Chunk c_itae,
+    Chunk c_ise, Chunk c_itse, Chunk hi, Chunk lo, Chunk vregular, Chunk vm) {
+#pragma omp simd
+  for (int j = 0; j < count; ++j) {
+    const double e0 = e[4 * j], m0 = h * e[4 * j + 1], e1 = e[4 * j + 2], m1 = h * e[4 * j + 3];
+    const double b1 = 3.0 * (e1 - e0) - m0 - m1;
+    // (selects on doubles, no bool logic: the loop stays branch-free and vectorises)
+    const double b_lo = std::min(std::min(m0, b1), m1), b_hi = std::max(std::max(m0, b1), m1);
+    const double monotone = (b_lo >= 0.0 ? 1.0 : 0.0) + (b_hi <= 0.0 ? 1.0 : 0.0);
+    const double one_sign = (std::min(e0, e1) > 0.0 ? 1.0 : 0.0) + (std::max(e0, e1) < 0.0 ? 1.0 : 0.0);
+    regular[j] = monotone * one_sign;
+    const double sg = e0 > 0.0 ? 1.0 : -1.0;
+    const double a1 = sg * (0.5 * (e0 + e1) + (m0 - m1) * (1.0 / 12));
+    const double a2 = sg * (0.15 * e0 + 0.35 * e1 + m0 * (1.0 / 30) - m1 * 0.05);
+    const double e00 = e0 * e0, e11 = e1 * e1, e01 = e0 * e1, m00 = m0 * m0, m11 = m1 * m1, m01 = m0 * m1;
+    const double e0m0 = e0 * m0, e1m1 = e1 * m1, e1m0 = e1 * m0, e0m1 = e0 * m1;
+    const double i0 = (13.0 / 35) * (e00 + e11) + (9.0 / 35) * e01 + (11.0 / 105) * (e0m0 - e1m1) +
+                      (13.0 / 210) * (e1m0 - e0m1) + (1.0 / 105) * (m00 + m11) - (1.0 / 70) * m01;
+    const double i1 = (3.0 / 35) * e00 + (2.0 / 7) * e11 + (9.0 / 70) * e01 + (1.0 / 30) * (e0m0 + e1m0) -
+                      (1.0 / 35) * e0m1 - (1.0 / 14) * e1m1 + (1.0 / 280) * m00 + (1.0 / 168) * m11 -
+                      (1.0 / 140) * m01;
+    const double t0 = (static_cast<double>(k0) + j) * h;  // = (k0 + j) h exactly; int -> double packs
+    c_iae[j] = h * a1;
+    c_itae[j] = h * (t0 * a1 + h * a2);
+    c_ise[j] = h * i0;
+    c_itse[j] = h * (t0 * i0 + h * i1);
+    hi[j] = std::max(e0, e1);
+    lo[j] = std::min(e0, e1);
+  }
+  if (!v) return;
+#pragma omp simd
+  for (int j = 0; j < count; ++j) {
+    vregular[j] = v[4 * j + 1] * v[4 * j + 3] >= 0.0 ? 1.0 : 0.0;
+    vm[j] = std::max(std::abs(v[4 * j]), std::abs(v[4 * j + 2]));
+  }
+}
+
+}  // namespace
+
+void Accumulator::add_steps(const double* e, const double* v, long k0, int count, double h, double se_last) {
+  Chunk regular, c_iae, c_itae, c_ise, c_itse, hi, lo, vregular, vm;
+  regular_terms(e, v, k0, count, h, regular, c_iae, c_itae, c_ise, c_itse, hi, lo, vregular, vm);
+  // The other steps: the general path (the same contributions, formed the same way).
+  if (se_last != 1.0) regular[count - 1] = vregular[count - 1] = 0.0;
+  for (int j = 0; j < count; ++j) {
+    if (regular[j] == 0.0) {
+      const double se = j + 1 == count ? se_last : 1.0;
+      const double* ej = e + 4 * j;
+      const Cubic p = hermite(ej[0], ej[1], ej[2], ej[3], h);
+      double a1, a2;
+      absolute_terms(p, se, a1, a2, hi[j], lo[j]);
+      const double t0 = static_cast<double>(k0 + j) * h;
+      c_iae[j] = h * a1;
+      c_itae[j] = h * (t0 * a1 + h * a2);
+      if (se != 1.0) {
+        double i0, i1;
+        square_terms(p, se, i0, i1);
+        c_ise[j] = h * i0;
+        c_itse[j] = h * (t0 * i0 + h * i1);
+      }
+    }
+    if (v && vregular[j] == 0.0) vm[j] = control_peak(v + 4 * j, h, j + 1 == count ? se_last : 1.0);
+  }
+  // Sums in step order (their rounding does not depend on the vector width); extremes as reductions.
+  for (int j = 0; j < count; ++j) {
+    iae += c_iae[j];
+    itae += c_itae[j];
+    ise += c_ise[j];
+    itse += c_itse[j];
+  }
+  double top = emax, bottom = emin, peak = vmax;
+#pragma omp simd reduction(max : top) reduction(min : bottom)
+  for (int j = 0; j < count; ++j) {
+    top = hi[j] > top ? hi[j] : top;
+    bottom = lo[j] < bottom ? lo[j] : bottom;
+  }
+  if (v) {
+#pragma omp simd reduction(max : peak)
+    for (int j = 0; j < count; ++j) peak = vm[j] > peak ? vm[j] : peak;
+  }
+  emax = top;
+  emin = bottom;
+  vmax = peak;
+}
+
+}  // namespace receptune::detail

@@ -1,0 +1,66 @@
+#pragma once
+// The time-domain index kernel (docs/method.md section 6), shared by the exact linear simulation
+// (simulation.cpp) and the saturated one (saturated_simulation.cpp): e over each step is the cubic
+// Hermite interpolant of (e, e') at the step's ends, and IAE, ISE, ITAE, ITSE integrate that cubic
+// exactly (|e| split at its real roots); the extremes of e and of the control |v| are the cubic's
+// (interior extrema included). Internal header.
+#include <cmath>
+#include <limits>
+
+#include <receptune/simulation.hpp>
+
+namespace receptune::detail {
+
+/// p(s) = a + b s + c s^2 + d s^3 on s in [0, 1] (one step, t = t_k + h s).
+struct Cubic {
+  double a, b, c, d;
+  double operator()(double s) const { return a + s * (b + s * (c + s * d)); }
+  double slope(double s) const { return b + s * (2.0 * c + 3.0 * d * s); }
+  /// Antiderivatives of p and of s p, vanishing at 0.
+  // (multiplications by constant reciprocals: divisions dominate the per-step cost otherwise)
+  double P1(double s) const { return s * (a + s * (b * 0.5 + s * (c * (1.0 / 3) + s * d * 0.25))); }
+  double P2(double s) const { return s * s * (a * 0.5 + s * (b * (1.0 / 3) + s * (c * 0.25 + s * d * 0.2))); }
+};
+
+/// The cubic through (p0, dp0) at s = 0 and (p1, dp1) at s = 1, slopes per unit of time (step h).
+inline Cubic hermite(double p0, double dp0, double p1, double dp1, double h) {
+  const double m0 = h * dp0, m1 = h * dp1;
+  return {p0, m0, -3.0 * p0 - 2.0 * m0 + 3.0 * p1 - m1, 2.0 * p0 + m0 - 2.0 * p1 + m1};
+}
+
+/// Interior critical points of p in (lo, hi), ascending. Returns how many (0..2).
+int critical_points(const Cubic& p, double lo, double hi, double out[2]);
+
+/// Root of p in [lo, hi] where p is monotone and p(lo), p(hi) have opposite signs
+/// (safeguarded Newton: bisection whenever Newton leaves the bracket).
+double bracketed_root(const Cubic& p, double lo, double hi, double plo);
+
+/// Running integrals and extremes of e (and peak |v|) over a run.
+struct Accumulator {
+  double iae = 0, ise = 0, itae = 0, itse = 0;
+  double emax = -std::numeric_limits<double>::infinity();
+  double emin = std::numeric_limits<double>::infinity();
+  double vmax = 0;  // max |v|
+
+  /// Steps per call of add_steps (the simulation loop's chunk).
+  static constexpr int kMaxSteps = 64;
+
+  /// The running value of one integral index (non-decreasing over the run).
+  double value(IndexCutoff::Index index) const {
+    switch (index) {
+      case IndexCutoff::Index::ISE: return ise;
+      case IndexCutoff::Index::ITAE: return itae;
+      case IndexCutoff::Index::ITSE: return itse;
+      default: return iae;
+    }
+  }
+
+  /// Adds `count` (<= kMaxSteps) consecutive steps k0, k0 + 1, ... of length h. `e`: 4 numbers per
+  /// step, e and e' at its start and at its end (one-sided values: a jump between steps is kept);
+  /// `v`: the same for the control v (null: the control peak is not tracked). Every step is a full
+  /// step except the last one, which covers the fraction `se_last` in (0, 1] of its length.
+  /// The sums are formed in step order, so the result does not depend on the vector width.
+  void add_steps(const double* e, const double* v, long k0, int count, double h, double se_last);
+};
+
+}  // namespace receptune::detail
