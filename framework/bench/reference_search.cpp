@@ -41,6 +41,7 @@ struct DesignCell {
   std::vector<const BenchCell*> variants;  ///< one per optimizer label searched
   std::vector<Candidate> candidates;
   std::string note;
+  std::string agreement;  ///< how the polished starts agree (agreement_text)
   std::optional<ReferenceValue> entry;
   std::string problem_file;
   const BenchCell& cell() const { return *variants.front(); }
@@ -124,7 +125,64 @@ const Candidate* best_of(const std::vector<Candidate>& cs) {
   return best;
 }
 
-/// Published designs, the polish from the best, and the entry (checked as the bench checks it).
+/// The feasible candidates, best first.
+std::vector<const Candidate*> ranked(const std::vector<Candidate>& cs) {
+  std::vector<const Candidate*> out;
+  for (const Candidate& c : cs)
+    if (c.why.empty() && std::isfinite(c.value)) out.push_back(&c);
+  std::stable_sort(out.begin(), out.end(), [](const Candidate* a, const Candidate* b) { return a->value < b->value; });
+  return out;
+}
+
+/// A chain of local NLopt polishes from `start`: each round starts again from the previous
+/// round's best (a fresh initial step), without the optimizer's own restarts from random points,
+/// until a round improves by less than 1e-12 relative or `rounds` rounds are done.
+Candidate polish_chain(const Suite& suite, const ReferenceOptions& o, const Context& x, const DesignCell& d,
+                       const DesignSpec& spec, const Candidate& start) {
+  Candidate best = start;
+  best.source = "nlopt " + o.polish_algorithm + " polish of " + start.source;
+  best.evaluations = 0;
+  for (long round = 0; round < o.polish_rounds; ++round) {
+    DesignText text = run_design_text(x.problem, suite, d.cell(), 1);
+    text.values["optimizer"] = "nlopt";
+    text.optimizer_options = {{"algorithm", o.polish_algorithm}, {"restarts", "0"}};
+    text.values["seeding"] = "none";
+    text.values["restarts"] = "none";
+    text.values["budget"] = std::to_string(o.polish_budget);
+    text.values["time_limit"] = "0";
+    DesignSpec polish = make_design_spec(x.problem, *x.loop, text);
+    polish.initial = best.gains;
+    const DesignOutcome out = run_design(x.problem, x.loop, polish);
+    best.evaluations += out.evaluations;
+    if (out.gains.size() != best.gains.size()) break;
+    Candidate c = verified(x, spec, out.gains, best.source);
+    if (!c.why.empty() || !(c.value < best.value)) break;
+    const bool small = best.value - c.value <= 1e-12 * std::fabs(best.value);
+    c.evaluations = best.evaluations;
+    best = c;
+    if (small) break;
+  }
+  return best;
+}
+
+/// The agreement of the polished starts with the best value: the largest difference (relative,
+/// or absolute for h-type values as the bench's check) and how many lie within 1e-6 of it.
+std::string agreement_text(const std::vector<Candidate>& polished, double best, bool h) {
+  double worst = 0.0;
+  size_t within = 0;
+  for (const Candidate& c : polished) {
+    if (!c.why.empty() || !std::isfinite(c.value)) continue;
+    const double diff = h ? c.value - best : (c.value - best) / std::fabs(best);
+    worst = std::max(worst, diff);
+    within += diff <= 1e-6 ? 1 : 0;
+  }
+  std::ostringstream t;
+  t << within << " of " << polished.size() << " independent polished starts agree with the value to 1e-6 "
+    << (h ? "absolute" : "relative") << " (largest difference " << table_number(worst, 3) << ")";
+  return t.str();
+}
+
+/// Published designs, polishes from the best runs, and the entry (checked as the bench checks it).
 void finish_cell(const Suite& suite, const ReferenceOptions& o, DesignCell& d) {
   // The runs finish in any order: sorted, the result does not depend on it.
   std::sort(d.candidates.begin(), d.candidates.end(),
@@ -137,33 +195,24 @@ void finish_cell(const Suite& suite, const ReferenceOptions& o, DesignCell& d) {
       const Eigen::VectorXd g = Eigen::Map<const Eigen::VectorXd>(p.gains.data(), static_cast<Eigen::Index>(p.gains.size()));
       d.candidates.push_back(verified(x, spec, g, "published " + p.label));
     }
-  const Candidate* best = best_of(d.candidates);
-  if (best && o.polish_budget > 0) {
-    DesignText text = run_design_text(x.problem, suite, d.cell(), 1);
-    text.values["optimizer"] = "nlopt";
-    text.optimizer_options = {{"algorithm", o.polish_algorithm}};
-    text.values["seeding"] = "none";
-    text.values["budget"] = std::to_string(o.polish_budget);
-    text.values["time_limit"] = "0";
-    DesignSpec polish = make_design_spec(x.problem, *x.loop, text);
-    polish.initial = best->gains;
-    const std::string source = "nlopt " + o.polish_algorithm + " polish of " + best->source;
-    try {
-      const DesignOutcome out = run_design(x.problem, x.loop, polish);
-      if (out.gains.size() == best->gains.size()) {
-        Candidate c = verified(x, spec, out.gains, source);
-        c.evaluations = out.evaluations;
-        d.candidates.push_back(c);
+  std::vector<Candidate> polished;
+  if (o.polish_budget > 0 && o.polish_rounds > 0) {
+    const std::vector<const Candidate*> starts = ranked(d.candidates);
+    for (size_t k = 0; k < starts.size() && k < static_cast<size_t>(o.polish_starts); ++k) {
+      try {
+        polished.push_back(polish_chain(suite, o, x, d, spec, *starts[k]));
+      } catch (const std::exception& e) {  // e.g. a published best outside the search box
+        d.note += (d.note.empty() ? "" : "; ") + ("polish of " + starts[k]->source + " not run: " + one_line(e.what()));
       }
-    } catch (const std::exception& e) {  // e.g. a published best outside the search box
-      d.note = "polish not run: " + one_line(e.what());
     }
-    best = best_of(d.candidates);
+    d.candidates.insert(d.candidates.end(), polished.begin(), polished.end());
   }
+  const Candidate* best = best_of(d.candidates);
   if (!best) {
     d.note += (d.note.empty() ? "" : "; ") + std::string("no candidate meets the cell's constraints");
     return;
   }
+  if (!polished.empty()) d.agreement = agreement_text(polished, best->value, h_type(spec.formulation));
   const FormulationOptions& f = spec.formulation;
   ReferenceValue r;
   r.index = 1;
@@ -192,10 +241,12 @@ void finish_cell(const Suite& suite, const ReferenceOptions& o, DesignCell& d) {
   r.provenance = "receptune reference " + fs::path(suite.path).filename().string() + " at " + git_commit() +
                  ": best verified value of " + searched + " x seeds " + seeds + " x " + std::to_string(o.budget) +
                  " evaluations (seeding included), the published designs" +
-                 (o.polish_budget > 0 ? ", and an NLopt " + o.polish_algorithm + " polish (" +
-                                            std::to_string(o.polish_budget) + " evaluations) from the best"
-                                      : std::string()) +
-                 "; the best: " + best->source;
+                 (polished.empty() ? std::string()
+                                   : ", and chains of NLopt " + o.polish_algorithm + " polishes (up to " +
+                                         std::to_string(o.polish_rounds) + " x " + std::to_string(o.polish_budget) +
+                                         " evaluations) from the " + std::to_string(polished.size()) +
+                                         " best of them") +
+                 "; the best: " + best->source + (d.agreement.empty() ? std::string() : "; " + d.agreement);
   Problem with = x.problem;
   with.references = {r};
   const ReferenceValue* found = find_reference(with, *x.loop, spec);
@@ -214,9 +265,10 @@ void write_outputs(const std::vector<DesignCell>& cells, const ReferenceOptions&
     md << "## " << d.name() << "\n\n";
     if (d.entry) md << "Entry: " << exact_number_text(d.entry->value) << ". " << d.entry->provenance << "\n\n";
     if (!d.note.empty()) md << d.note << "\n\n";
+    if (!d.agreement.empty()) md << "Convergence: " << d.agreement << ".\n\n";
     md << "| candidate | value | evaluations |\n|---|---|---|\n";
     for (const Candidate& c : d.candidates)
-      md << "| " << c.source << " | " << (c.why.empty() ? table_number(c.value, 10) : "- (" + c.why + ")") << " | "
+      md << "| " << c.source << " | " << (c.why.empty() ? exact_number_text(c.value) : "- (" + c.why + ")") << " | "
          << c.evaluations << " |\n";
     md << "\n";
     if (d.entry) by_file[d.problem_file] += "\n" + reference_toml(*d.entry);
@@ -263,6 +315,17 @@ ReferenceOutcome compute_references(const std::string& suite_path, const Referen
   const Suite suite = load_suite(suite_path);
   validate_suite(suite);
   std::vector<DesignCell> cells = design_cells(suite, o);
+  if (o.only_missing) {  // the cells whose problem file has no entry for them yet
+    std::vector<DesignCell> missing;
+    for (DesignCell& d : cells) {
+      const Context x = context_of(d.cell());
+      if (!find_reference(x.problem, *x.loop, cell_spec(suite, x, d.cell()))) missing.push_back(std::move(d));
+    }
+    observer.note("reference: " + std::to_string(cells.size() - missing.size()) + " of " +
+                  std::to_string(cells.size()) + " design cells already have an entry (skipped)");
+    if (missing.empty()) throw Error("every design cell of the suite already has a [[reference]] entry");
+    cells = std::move(missing);
+  }
   struct Task {
     size_t cell;
     const BenchCell* variant;

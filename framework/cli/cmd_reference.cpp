@@ -25,7 +25,7 @@ std::vector<std::string> split_list(const std::string& text) {
 }
 
 int reference_cmd(const std::vector<std::string>& argv) {
-  Args a = parse_args(argv, {"out", "budget", "seeds", "optimizers", "polish", "polish-algorithm", "jobs"}, {});
+  Args a = parse_args(argv, {"out", "budget", "seeds", "optimizers", "polish", "polish-starts", "polish-rounds", "polish-algorithm", "jobs"}, {"only-missing"});
   if (a.positional.empty()) throw Error("missing SUITE (a suite file, e.g. benchmarks/suites/papers.toml)");
   if (a.positional.size() > 1) throw Error("unexpected argument '" + a.positional[1] + "'");
   bench::ReferenceOptions o;
@@ -38,6 +38,14 @@ int reference_cmd(const std::vector<std::string>& argv) {
   if (auto p = a.integer("polish")) {
     if (*p < 0) throw Error("--polish must be >= 0");
     o.polish_budget = *p;
+  }
+  if (auto p = a.integer("polish-starts")) {
+    if (*p < 1 || *p > 1000) throw Error("--polish-starts must be between 1 and 1000");
+    o.polish_starts = *p;
+  }
+  if (auto p = a.integer("polish-rounds")) {
+    if (*p < 1 || *p > 1000) throw Error("--polish-rounds must be between 1 and 1000");
+    o.polish_rounds = *p;
   }
   if (auto j = a.integer("jobs")) {
     if (*j < 1 || *j > 1024) throw Error("--jobs must be between 1 and 1024");
@@ -54,6 +62,7 @@ int reference_cmd(const std::vector<std::string>& argv) {
     if (o.seeds.empty()) throw Error("--seeds is empty");
   }
   if (auto opt = a.get("optimizers")) o.optimizers = split_list(*opt);
+  o.only_missing = a.flags.count("only-missing") > 0;
   o.polish_algorithm = a.get_or("polish-algorithm", o.polish_algorithm);
   Notes notes;
   const bench::ReferenceOutcome out = bench::compute_references(a.positional[0], o, notes);
@@ -65,11 +74,15 @@ int reference_cmd(const std::vector<std::string>& argv) {
 
 std::string reference_help() {
   return "usage: receptune reference SUITE --out DIR [--budget N] [--seeds 1,2] [--optimizers a,b,...]\n"
-         "                           [--polish N] [--polish-algorithm LN_COBYLA] [--jobs N]\n\n"
+         "                           [--polish N] [--polish-starts K] [--polish-rounds R]\n"
+         "                           [--polish-algorithm LN_COBYLA] [--jobs N] [--only-missing]\n\n"
          "Best-known values of SUITE's design cells (problem x controller x formulation x options): every\n"
          "chosen optimizer of the suite (default: all the cell's) for every seed with N evaluations\n"
-         "(default 20000, seeding included), the published designs, and a local NLopt polish from the\n"
-         "best (default 3000 evaluations of LN_COBYLA); every value verified by the exact analysis.\n"
+         "(default 20000, seeding included), the published designs, and chains of local NLopt polishes\n"
+         "from the K best of them (default 4 starts, up to R = 3 rounds of --polish 3000 evaluations of\n"
+         "LN_COBYLA, each round from the last one's best); every value verified by the exact analysis.\n"
+         "The provenance says how many polished starts agree with the value to 1e-6. --only-missing: only\n"
+         "the cells that no [[reference]] entry of their problem file matches yet.\n"
          "Writes DIR/references.toml ([[reference]] entries with their provenance, grouped by problem\n"
          "file, to paste into the problem files) and DIR/references.md (every candidate). Exit 1 when a\n"
          "cell has no candidate that meets its constraints. See docs/bench.md.\n";
