@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -29,6 +30,7 @@
 #include <receptune/bench/statistics.hpp>
 #include <receptune/bench/suite.hpp>
 #include <receptune/bench/text.hpp>
+#include <receptune/design.hpp>
 #include <receptune/error.hpp>
 #include <receptune/loop.hpp>
 #include <receptune/problem.hpp>
@@ -800,6 +802,147 @@ fs::path problem_with_reference(const std::string& name, double factor) {
   return file;
 }
 
+/// IOHprofiler's documented data format (IOHanalyzer's "Data Format" page; read_index_file__IOH
+/// and read_dat in IOHanalyzer's R/readFiles.R), checked rule by rule for minimisation data in the
+/// two-column raw-data format. Each function returns "" or the first rule broken.
+namespace ioh {
+
+struct Run {
+  long instance = 0, evaluations = 0;
+  double final_f = 0;
+};
+struct Entry {
+  std::map<std::string, std::string> keys;  ///< first line: key = value (quotes stripped)
+  std::string comment, datafile;
+  std::vector<Run> runs;
+};
+struct Block {
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;
+};
+
+std::string trim(const std::string& s) {
+  const size_t a = s.find_first_not_of(" \t"), b = s.find_last_not_of(" \t");
+  return a == std::string::npos ? "" : s.substr(a, b - a + 1);
+}
+std::vector<std::string> split(const std::string& s, char c) {
+  std::vector<std::string> out;
+  std::string item;
+  std::istringstream ss(s);
+  while (std::getline(ss, item, c)) out.push_back(item);
+  return out;
+}
+bool whole(const std::string& s, long& v) {
+  if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos) return false;
+  v = std::stol(s);
+  return true;
+}
+bool number(const std::string& s, double& v) {
+  char* end = nullptr;
+  v = std::strtod(s.c_str(), &end);
+  return !s.empty() && end == s.c_str() + s.size() && std::isfinite(v);
+}
+
+/// A meta-data file: groups of three lines (key = value pairs with the mandatory funcId, DIM and
+/// algId; a comment line starting with %; the data file's relative path and per run
+/// instance:evaluations|final best-so-far f(x)).
+std::string parse_info(const std::string& text, std::vector<Entry>& out) {
+  const auto lines = lines_of(text);
+  if (lines.empty() || lines.size() % 3 != 0) return "not groups of three lines";
+  for (size_t i = 0; i < lines.size(); i += 3) {
+    Entry e;
+    for (const std::string& pair : split(lines[i], ',')) {
+      const size_t eq = pair.find('=');
+      if (eq == std::string::npos) return "a key without '=': " + pair;
+      std::string v = trim(pair.substr(eq + 1));
+      v.erase(std::remove(v.begin(), v.end(), '\''), v.end());
+      e.keys[trim(pair.substr(0, eq))] = v;
+    }
+    for (const char* k : {"funcId", "DIM", "algId"})
+      if (!e.keys.count(k)) return std::string("missing the mandatory key ") + k;
+    long dim = 0;
+    if (!whole(e.keys["DIM"], dim) || dim < 1) return "DIM is not an integer >= 1";
+    if (lines[i + 1].empty() || lines[i + 1][0] != '%') return "the second line does not start with %";
+    e.comment = lines[i + 1];
+    const auto rec = split(lines[i + 2], ',');
+    if (rec.size() < 2) return "no run on the third line";
+    e.datafile = trim(rec[0]);
+    for (size_t k = 1; k < rec.size(); ++k) {
+      const std::string item = trim(rec[k]);
+      const size_t colon = item.find(':'), bar = item.find('|');
+      Run r;
+      if (colon == std::string::npos || bar == std::string::npos || bar < colon ||
+          !whole(item.substr(0, colon), r.instance) || !whole(item.substr(colon + 1, bar - colon - 1), r.evaluations) ||
+          !number(item.substr(bar + 1), r.final_f) || r.evaluations < 1)
+        return "not instance:evaluations|f: " + item;
+      e.runs.push_back(r);
+    }
+    out.push_back(e);
+  }
+  return "";
+}
+
+/// A two-column raw-data file: blocks starting with the separation line "function evaluation"
+/// "best-so-far f(x)" (double quotes), data lines of two fields separated by one space,
+/// evaluations >= 1 increasing, best-so-far never worse (minimisation).
+std::string parse_dat(const std::string& text, std::vector<Block>& out) {
+  const std::string separation = "\"function evaluation\" \"best-so-far f(x)\"";
+  for (const std::string& line : lines_of(text)) {
+    if (line.rfind("\"function evaluation\"", 0) == 0) {
+      if (line != separation) return "separation line: " + line;
+      out.push_back(Block{{"function evaluation", "best-so-far f(x)"}, {}});
+      continue;
+    }
+    if (out.empty()) return "data before the first separation line: " + line;
+    if (line.find('\t') != std::string::npos || line.find("  ") != std::string::npos) return "not one space: " + line;
+    const auto f = split(line, ' ');
+    long e = 0;
+    double v = 0;
+    if (f.size() != 2 || !whole(f[0], e) || e < 1 || !number(f[1], v)) return "not 'evaluation value': " + line;
+    Block& b = out.back();
+    if (!b.rows.empty()) {
+      double before = 0;
+      number(b.rows.back()[1], before);
+      if (e <= std::stol(b.rows.back()[0])) return "evaluations do not increase: " + line;
+      if (v > before) return "best-so-far got worse: " + line;
+    }
+    b.rows.push_back(f);
+  }
+  for (const Block& b : out)
+    if (b.rows.empty()) return "a run without data lines";
+  return "";
+}
+
+/// An .info file named IOHprofiler_f<id>[_<name>].info and the data files it names
+/// (IOHprofiler_f<id>_DIM<dim>.dat, one block per run, each ending at the run's evaluations with
+/// its final best-so-far value).
+std::string check_info_file(const fs::path& info, std::vector<Entry>& entries, std::vector<std::vector<Block>>& blocks) {
+  const std::string name = info.filename().string();
+  if (name.rfind("IOHprofiler_f", 0) != 0 || info.extension() != ".info") return "file name " + name;
+  const std::string id = name.substr(13, name.find_first_of("_.", 13) - 13);
+  if (!fs::exists(info)) return "no file " + info.string();
+  if (std::string e = parse_info(slurp(info), entries); !e.empty()) return e;
+  for (const Entry& en : entries) {
+    if (en.keys.at("funcId") != id) return "funcId " + en.keys.at("funcId") + " in " + name;
+    const fs::path dat = info.parent_path() / en.datafile;
+    if (dat.filename() != "IOHprofiler_f" + id + "_DIM" + en.keys.at("DIM") + ".dat") return "data file " + en.datafile;
+    if (!fs::exists(dat)) return "no data file " + dat.string();
+    std::vector<Block> b;
+    if (std::string e = parse_dat(slurp(dat), b); !e.empty()) return e;
+    if (b.size() != en.runs.size()) return "runs in the .info and the .dat differ";
+    for (size_t k = 0; k < b.size(); ++k) {
+      double last = 0;
+      number(b[k].rows.back()[1], last);
+      if (std::stol(b[k].rows.back()[0]) != en.runs[k].evaluations) return "maxRT differs from the last line";
+      if (last != en.runs[k].final_f) return "final f(x) differs from the last line";
+    }
+    blocks.push_back(std::move(b));
+  }
+  return "";
+}
+
+}  // namespace ioh
+
 fs::path report_suite(const std::string& name, const fs::path& problem) {
   const fs::path p = temp_root() / (name + "-suite.toml");
   std::ofstream(p) << "name = \"" << name << "\"\nseeds = [1, 2, 3, 4, 5]\n[budget]\nevaluations = 150\n"
@@ -884,32 +1027,74 @@ TEST(BenchReport, TwoCellsThreeOptimizersFiveSeeds) {
     EXPECT_EQ(row.at("reference_source") != "best of this bench", row.at("formulation") == "F1");
   }
 
-  // IOHprofiler: per optimizer one JSON per cell naming its .dat, whose runs are the histories.
+  // IOHprofiler: per optimizer one .info per cell in the documented format, naming its .dat, whose
+  // blocks are the records' histories (+ a last line at the final evaluation).
   for (const char* opt : {"ga", "pso", "de"}) {
     for (const auto& [fid, form] : std::vector<std::pair<int, std::string>>{{1, "F1"}, {2, "F2"}}) {
-      const fs::path base = d / "iohprofiler" / opt;
-      const std::string fname = "msd_ref_RE_" + form;
-      const json meta = json::parse(slurp(base / ("IOHprofiler_f" + std::to_string(fid) + "_" + fname + ".json")));
-      EXPECT_EQ(meta.at("function_id"), fid);
-      EXPECT_EQ(meta.at("algorithm").at("name"), opt);
-      EXPECT_EQ(meta.at("maximization"), false);
-      const json& sc = meta.at("scenarios").at(0);
-      EXPECT_EQ(sc.at("dimension"), 2);
-      const auto dat = lines_of(slurp(base / sc.at("path").get<std::string>()));
-      size_t rows = 0, headers = 0;
-      for (const auto& l : dat) (l == "evaluations raw_y" ? headers : rows)++;
-      ASSERT_EQ(sc.at("runs").size(), 5u);
-      EXPECT_EQ(headers, 5u);
-      size_t want = 0;
-      for (const auto& run : sc.at("runs")) {
-        const json& rec = recs.at("msd_ref/RE/" + form + "/" + opt + "#" + std::to_string(run.at("seed").get<long>()));
-        want += rec.at("history").size();
-        EXPECT_EQ(run.at("evals"), rec.at("evaluations"));
-        EXPECT_EQ(run.at("best").at("y"), rec.at("history").back().at(1));
+      const fs::path info = d / "iohprofiler" / opt / ("IOHprofiler_f" + std::to_string(fid) + "_msd_ref_RE_" + form + ".info");
+      std::vector<ioh::Entry> entries;
+      std::vector<std::vector<ioh::Block>> blocks;
+      ASSERT_EQ(ioh::check_info_file(info, entries, blocks), "") << info;
+      ASSERT_EQ(entries.size(), 1u);
+      EXPECT_EQ(entries[0].keys.at("algId"), opt);
+      EXPECT_EQ(entries[0].keys.at("DIM"), "2");
+      EXPECT_EQ(entries[0].keys.at("maximization"), "F");
+      ASSERT_EQ(entries[0].runs.size(), 5u);
+      // The comment line lists the seeds in the order of the blocks.
+      std::istringstream seeds(entries[0].comment.substr(entries[0].comment.find("; seeds ") + 8));
+      for (size_t k = 0; k < 5; ++k) {
+        long seed = 0;
+        seeds >> seed;
+        const json& rec = recs.at("msd_ref/RE/" + form + "/" + opt + "#" + std::to_string(seed));
+        const json& h = rec.at("history");
+        const ioh::Block& blk = blocks[0][k];
+        const long evals = rec.at("evaluations");
+        const bool extra = h.back().at(0).get<long>() < evals;
+        ASSERT_EQ(blk.rows.size(), h.size() + (extra ? 1 : 0)) << seed;
+        for (size_t i = 0; i < h.size(); ++i) {
+          EXPECT_EQ(std::stol(blk.rows[i][0]), h[i].at(0).get<long>());
+          EXPECT_EQ(std::stod(blk.rows[i][1]), h[i].at(1).get<double>());
+        }
+        EXPECT_EQ(entries[0].runs[k].evaluations, evals);
+        EXPECT_EQ(entries[0].runs[k].final_f, h.back().at(1).get<double>());
       }
-      EXPECT_EQ(rows, want);
     }
   }
+}
+
+// The IOHprofiler validator of these tests (ioh::check_info_file: IOHanalyzer's documented
+// meta-data and two-column raw-data rules) accepts a file pair written by hand in the documented
+// layout and refuses each rule broken once, so the export's check above can fail.
+TEST(BenchReport, IohprofilerExportFollowsTheDocumentedFormat) {
+  const fs::path dir = temp_root() / "ioh-doc";
+  auto write = [&](const std::string& info, const std::string& dat) {
+    fs::remove_all(dir);
+    fs::create_directories(dir / "data_f3");
+    std::ofstream(dir / "IOHprofiler_f3_sphere.info") << info;
+    std::ofstream(dir / "data_f3" / "IOHprofiler_f3_DIM4.dat") << dat;
+    std::vector<ioh::Entry> e;
+    std::vector<std::vector<ioh::Block>> b;
+    return ioh::check_info_file(dir / "IOHprofiler_f3_sphere.info", e, b);
+  };
+  const std::string head = "suite = 'demo', funcId = 3, DIM = 4, maximization = F, algId = '(1+1) ES'\n% a comment\n";
+  const std::string info = head + "data_f3/IOHprofiler_f3_DIM4.dat, 1:40|2.5e-01, 1:12|3\n";
+  const std::string dat = "\"function evaluation\" \"best-so-far f(x)\"\n1 +9.0e+00\n7 +4.0e+00\n40 +2.5e-01\n"
+                          "\"function evaluation\" \"best-so-far f(x)\"\n1 5\n3 3\n12 3\n";
+  EXPECT_EQ(write(info, dat), "");
+  EXPECT_NE(write("suite = 'demo', funcId = 3, DIM = 4\n% c\ndata_f3/IOHprofiler_f3_DIM4.dat, 1:40|2.5e-01, 1:12|3\n", dat),
+            "") << "algId is mandatory";
+  EXPECT_NE(write(head, dat), "") << "three lines per dimension";
+  EXPECT_NE(write(head + "data_f3/IOHprofiler_f3_DIM4.dat, 1:41|2.5e-01, 1:12|3\n", dat), "") << "maxRT = last line";
+  EXPECT_NE(write(head + "data_f3/IOHprofiler_f3_DIM4.dat, 1:40|2.5e-01\n", dat), "") << "one entry per run";
+  EXPECT_NE(write(info, "'function evaluation' 'best-so-far f(x)'\n1 9\n40 0.25\n\"function evaluation\" "
+                        "\"best-so-far f(x)\"\n1 5\n12 3\n"), "") << "double quotes in the separation line";
+  EXPECT_NE(write(info, "\"function evaluation\" \"best-so-far f(x)\"\n1\t9\n40 0.25\n\"function evaluation\" "
+                        "\"best-so-far f(x)\"\n1 5\n12 3\n"), "") << "one separator";
+  EXPECT_NE(write(info, "\"function evaluation\" \"best-so-far f(x)\"\n1 9\n40 9.5\n\"function evaluation\" "
+                        "\"best-so-far f(x)\"\n1 5\n12 3\n"), "") << "best-so-far never worsens (minimisation)";
+  EXPECT_NE(write(info, "\"function evaluation\" \"best-so-far f(x)\"\n7 9\n7 0.25\n\"function evaluation\" "
+                        "\"best-so-far f(x)\"\n1 5\n12 3\n"), "") << "evaluations increase";
+  fs::remove_all(dir);
 }
 
 // A [[reference]] whose value the exact analysis does not give (1e-3 relative off) stops the bench
@@ -993,4 +1178,70 @@ TEST(BenchReport, RestartsUntilBudgetSpendTheBudget) {
   ASSERT_GE(h1.size(), h0.size());
   for (size_t i = 0; i < h0.size(); ++i) EXPECT_EQ(h1[i], h0[i]) << i;
   EXPECT_LE(h1.back().at(1).get<double>(), h0.back().at(1).get<double>());
+}
+
+// Under restarts = "until-budget" the policy is the only restart rule: an optimizer's own
+// `restarts` option (NLopt's and Ipopt's multi-start of local solvers, default -1 = while the
+// budget lasts; pagmo's restarts after a convergence stop) is set to 0, so each optimizer run is
+// one start and the policy draws the next; an explicit restarts other than 0 is refused (it would
+// restart twice). Under "none" the optimizers keep their own rule.
+TEST(BenchReport, RestartsUntilBudgetTurnOffTheOptimizersOwnRestarts) {
+  for (const char* name : {"nlopt", "ipopt", "pagmo"}) {
+    DesignSpec spec;
+    spec.optimizer = name;
+    spec.restarts = "until-budget";
+    EXPECT_EQ(make_optimizer(spec)->options().at("restarts"), "0") << name;
+    spec.restarts = "none";
+    EXPECT_EQ(make_optimizer(spec)->options().at("restarts"), optimizer_registry().create(name)->options().at("restarts")) << name;
+    spec.restarts = "until-budget";
+    spec.optimizer_options = {{"restarts", "2"}};
+    try {
+      make_optimizer(spec);
+      ADD_FAILURE() << name << ": restarts = 2 under until-budget was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("restarts = 2 with the restart policy 'until-budget'"), std::string::npos)
+          << e.what();
+    }
+  }
+  // End to end: NLopt COBYLA with its default options (its own multistart while the budget lasts).
+  auto suite = [&](const std::string& policy, const std::string& options) {
+    const fs::path p = temp_root() / ("own-restarts-" + policy + ".toml");
+    std::ofstream(p) << "name = \"own\"\nseeds = [1]\nrestarts = \"" << policy
+                     << "\"\n[budget]\nevaluations = 3000\n[optimizers]\nnl = { optimizer = \"nlopt\", options = { "
+                     << options << " } }\n[[cells]]\nproblem = \"mass_spring_1dof\"\ncontroller = \"RE\"\n"
+                     << "formulation = \"F1\"\noptimizer = \"nl\"\n";
+    return p;
+  };
+  std::map<std::string, json> rec;
+  for (const std::string policy : {"none", "until-budget"}) {
+    const fs::path d = temp_root() / ("own-restarts-out-" + policy);
+    fs::remove_all(d);
+    const Result r = run("bench " + suite(policy, "algorithm = \"LN_COBYLA\"").string() + " --out " + d.string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    rec[policy] = json::parse(lines_of(slurp(d / "runs.jsonl")).at(0));
+  }
+  const json& none = rec["none"];
+  const json& until = rec["until-budget"];
+  EXPECT_EQ(none.at("config").at("optimizer_options").at("restarts"), "-1");
+  EXPECT_EQ(until.at("config").at("optimizer_options").at("restarts"), "0");
+  EXPECT_EQ(until.at("optimizer_options").at("restarts"), "0") << "the options as run";
+  // "none": NLopt restarted COBYLA itself (its stop reason counts the starts); "until-budget":
+  // NLopt made one start per run and the policy made the restarts.
+  const std::string own = none.at("stop_reason"), policy = until.at("stop_reason");
+  EXPECT_NE(own.find(" starts"), std::string::npos) << own;
+  EXPECT_EQ(none.at("optimizer_restarts"), 0);
+  EXPECT_NE(policy.find(", 1 start"), std::string::npos) << policy;
+  EXPECT_GT(until.at("optimizer_restarts").get<long>(), 0);
+  // The same budget is spent either way (COBYLA converges in far fewer than 3000 evaluations).
+  EXPECT_EQ(none.at("evaluations"), 3000);
+  EXPECT_EQ(until.at("evaluations"), 3000);
+  // A suite that sets the optimizer's own restarts under until-budget is refused before any run.
+  const fs::path d = temp_root() / "own-restarts-refused";
+  fs::remove_all(d);
+  const Result r = run("bench " + suite("until-budget", "algorithm = \"LN_COBYLA\", restarts = 3").string() +
+                       " --out " + d.string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("restarts = 3 with the restart policy 'until-budget'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(d / "runs.jsonl"));
 }

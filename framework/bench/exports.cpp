@@ -48,6 +48,33 @@ std::string write_improvements_csv(const std::vector<nlohmann::json>& records, c
 
 namespace detail {
 
+namespace {
+
+/// A value of the .info file's key = value line: no comma, quote, '=' or line break (IOHanalyzer
+/// splits the line at commas and the first '=', and strips quotes).
+std::string info_value(std::string s) {
+  for (char& ch : s)
+    if (ch == ',' || ch == '\'' || ch == '"' || ch == '=' || ch == '\n' || ch == '\r' || ch == '|' || ch == ':')
+      ch = '_';
+  return s;
+}
+
+/// One run's block of the target-based .dat file (two-column format): the separation line, one
+/// line per improvement of the best-so-far value, and - when the last improvement came earlier -
+/// a last line at the run's final evaluation (so that a run that misses a target counts all its
+/// evaluations in IOHanalyzer's ERT).
+std::string dat_block(const RunData& r) {
+  std::ostringstream t;
+  t << "\"function evaluation\" \"best-so-far f(x)\"\n";
+  for (const auto& [e, f] : r.history) t << static_cast<long long>(e) << " " << exact_number_text(f) << "\n";
+  const long long last = static_cast<long long>(r.evaluations);
+  if (last > static_cast<long long>(r.history.back().first))
+    t << last << " " << exact_number_text(r.history.back().second) << "\n";
+  return t.str();
+}
+
+}  // namespace
+
 std::vector<std::string> write_iohprofiler(const std::vector<CellData>& cells, const std::string& suite,
                                            const std::string& dir) {
   namespace fs = std::filesystem;
@@ -55,57 +82,47 @@ std::vector<std::string> write_iohprofiler(const std::vector<CellData>& cells, c
   std::error_code ec;
   fs::remove_all(root, ec);  // rebuilt from the records every time, like every summary file
   std::vector<std::string> files;
+  auto write = [&](const fs::path& p, const std::string& text) {
+    std::ofstream f(p, std::ios::binary);
+    if (!f || !(f << text)) throw Error("cannot write '" + p.string() + "'");
+    files.push_back(p.string());
+  };
   for (size_t id = 0; id < cells.size(); ++id) {
     const CellData& c = cells[id];
     const std::string fname = safe_file_part(c.problem + "_" + c.controller + "_" + c.formulation);
     const std::string fid = std::to_string(id + 1);
     for (const auto& [optimizer, runs] : c.runs) {
-      // One scenario per dimension (every run of a cell has the same number of gains).
+      // One three-line entry per dimension (every run of a cell has the same number of gains).
       std::map<size_t, std::vector<const RunData*>> by_dim;
       for (const RunData& r : runs)
-        if (r.dimension > 0 && !r.history.empty()) by_dim[r.dimension].push_back(&r);
+        if (r.dimension > 0 && !r.history.empty() && r.evaluations >= 1) by_dim[r.dimension].push_back(&r);
       if (by_dim.empty()) continue;
       const fs::path alg_dir = root / safe_file_part(optimizer);
       const std::string data_dir = "data_f" + fid + "_" + fname;
       fs::create_directories(alg_dir / data_dir);
-      nlohmann::json meta = {{"version", "0.3.3"},
-                             {"suite", "receptune " + suite},
-                             {"function_id", id + 1},
-                             {"function_name", fname},
-                             {"maximization", false},
-                             {"algorithm", {{"name", optimizer}, {"info", "receptune bench, " + c.name()}}},
-                             {"experiment_attributes",
-                              nlohmann::json::array({{{"reference", exact_number_text(c.targets.reference)}},
-                                                     {{"reference_source", c.targets.fixed ? c.targets.source
-                                                                                           : "best of this bench"}}})},
-                             {"run_attributes", nlohmann::json::array({"seed", "verified"})},
-                             {"attributes", nlohmann::json::array({"evaluations", "raw_y"})},
-                             {"scenarios", nlohmann::json::array()}};
+      std::ostringstream info;
       for (const auto& [dim, rs] : by_dim) {
         const std::string dat = data_dir + "/IOHprofiler_f" + fid + "_DIM" + std::to_string(dim) + ".dat";
-        std::ostringstream text;
-        nlohmann::json scenario = {{"dimension", dim}, {"path", dat}, {"runs", nlohmann::json::array()}};
+        std::string blocks, seeds, verified;
         for (const RunData* r : rs) {
-          text << "evaluations raw_y\n";
-          for (const auto& [e, f] : r->history) text << static_cast<long long>(e) << " " << exact_number_text(f) << "\n";
-          const auto& best = r->history.back();
-          nlohmann::json x = nlohmann::json::array();
-          if (auto g = r->record->find("gains"); g != r->record->end()) x = *g;
-          scenario["runs"].push_back({{"instance", 1},
-                                      {"evals", static_cast<long>(r->evaluations)},
-                                      {"best", {{"evals", static_cast<long>(best.first)}, {"y", best.second}, {"x", x}}},
-                                      {"seed", r->seed},
-                                      {"verified", r->success ? 1 : 0}});
+          blocks += dat_block(*r);
+          seeds += (seeds.empty() ? "" : " ") + std::to_string(r->seed);
+          verified += (verified.empty() ? "" : " ") + std::string(r->success ? "1" : "0");
         }
-        std::ofstream f(alg_dir / dat, std::ios::binary);
-        if (!f || !(f << text.str())) throw Error("cannot write '" + (alg_dir / dat).string() + "'");
-        files.push_back((alg_dir / dat).string());
-        meta["scenarios"].push_back(scenario);
+        write(alg_dir / dat, blocks);
+        info << "suite = '" << info_value("receptune " + suite) << "', funcId = " << fid << ", funcName = '"
+             << info_value(fname) << "', DIM = " << dim << ", maximization = F, algId = '" << info_value(optimizer)
+             << "'\n";
+        info << "% receptune bench " << c.name() << ": best-so-far f(x) = the search value (penalised, >= 1e6 "
+             << "infeasible); reference " << exact_number_text(c.targets.reference) << " ("
+             << (c.targets.fixed ? c.targets.source : std::string("best of this bench")) << "); seeds " << seeds
+             << "; verified " << verified << "\n";
+        info << dat;
+        for (const RunData* r : rs)
+          info << ", 1:" << static_cast<long long>(r->evaluations) << "|" << exact_number_text(r->history.back().second);
+        info << "\n";
       }
-      const fs::path json_path = alg_dir / ("IOHprofiler_f" + fid + "_" + fname + ".json");
-      std::ofstream f(json_path, std::ios::binary);
-      if (!f || !(f << meta.dump(1, '\t') << "\n")) throw Error("cannot write '" + json_path.string() + "'");
-      files.push_back(json_path.string());
+      write(alg_dir / ("IOHprofiler_f" + fid + "_" + fname + ".info"), info.str());
     }
   }
   return files;

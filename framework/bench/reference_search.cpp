@@ -42,6 +42,7 @@ struct DesignCell {
   std::vector<Candidate> candidates;
   std::string note;
   std::string agreement;  ///< how the polished starts agree (agreement_text)
+  bool finished = false;  ///< all its runs are in and finish_cell ran
   std::optional<ReferenceValue> entry;
   std::string problem_file;
   const BenchCell& cell() const { return *variants.front(); }
@@ -351,6 +352,13 @@ ReferenceOutcome compute_references(const std::string& suite_path, const Referen
     if (!done) return;
     finish_cell(suite, o, *done);  // the cell's runs are all in: published designs, polish, entry
     std::lock_guard<std::mutex> lock(m);
+    done->finished = true;
+    // The files so far (the finished cells), so that an interrupted computation keeps them.
+    std::vector<DesignCell> finished;
+    for (const DesignCell& d : cells)
+      if (d.finished) finished.push_back(d);
+    ReferenceOutcome partial;
+    write_outputs(finished, o, partial);
     observer.note("reference: " + done->name() + ": " +
                   (done->entry ? exact_number_text(done->entry->value) + " (" + best_of(done->candidates)->source + ")"
                                : "none (" + done->note + ")"));

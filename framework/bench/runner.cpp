@@ -16,6 +16,7 @@
 
 #include <receptune/bench/mpi.hpp>
 #include <receptune/bench/provenance.hpp>
+#include <receptune/cpu_time.hpp>
 #include <receptune/bench/references.hpp>
 #include <receptune/bench/summary.hpp>
 #include <receptune/bench/text.hpp>
@@ -61,8 +62,7 @@ nlohmann::json cell_config(const Suite& suite, const BenchCell& cell, const Prob
   DesignText text = run_design_text(problem, suite, cell, 0);
   text.values.erase("seed");
   const DesignSpec spec = make_design_spec(problem, loop, text);
-  std::unique_ptr<Optimizer> opt = optimizer_registry().create(spec.optimizer);
-  for (const auto& [k, v] : spec.optimizer_options) opt->set_option(k, v);
+  std::unique_ptr<Optimizer> opt = make_optimizer(spec);  // the options as the runs use them
   nlohmann::json c = nlohmann::json::object();
   c["problem"] = cell.problem_name;
   c["problem_sha256"] = sha256_hex(file_text(problem.source_path));
@@ -87,6 +87,7 @@ nlohmann::json run_config(nlohmann::json cell_config, std::uint64_t seed) {
 nlohmann::json execute_run(const Suite& suite, const BenchCell& cell, std::uint64_t seed) {
   const auto t0 = std::chrono::steady_clock::now();
   const double cpu0 = thread_cpu_seconds();
+  CpuAccount helpers;  // the CPU time of the run's worker threads (threads > 1, fitness batches)
   nlohmann::json j, config;
   DesignText text;
   try {
@@ -96,7 +97,11 @@ nlohmann::json execute_run(const Suite& suite, const BenchCell& cell, std::uint6
     config = run_config(cell_config(suite, cell, problem, *loop), seed);
     text = run_design_text(problem, suite, cell, seed);
     const DesignSpec spec = make_design_spec(problem, *loop, text);
-    const DesignOutcome out = run_design(problem, loop, spec);
+    DesignOutcome out;
+    {
+      ScopedCpuAccount scope(helpers);
+      out = run_design(problem, loop, spec);
+    }  // the gate and its worker threads are gone: their CPU time is in `helpers`
     j = design_json(problem, *loop, spec, out);
     j["search_wall_time_s"] = out.search.wall_time_s;
     j["alpha"] = spec.formulation.alpha;
@@ -125,8 +130,8 @@ nlohmann::json execute_run(const Suite& suite, const BenchCell& cell, std::uint6
   j["git_commit"] = git_commit();
   j["host"] = host_name();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  // CPU time of this thread: the optimizers here run single-threaded inside a run.
-  j["cpu_seconds"] = thread_cpu_seconds() - cpu0;
+  // CPU time of the run: this thread's and every worker thread's of its gate.
+  j["cpu_seconds"] = thread_cpu_seconds() - cpu0 + helpers.seconds();
   j["wall_seconds"] = wall;
   j["run_wall_time_s"] = wall;
   j["finished_at"] = utc_now();

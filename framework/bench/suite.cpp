@@ -319,8 +319,7 @@ void validate_suite(const Suite& suite) {
       std::shared_ptr<const Controller> ctrl(controller_registry().create(cell.controller));
       auto loop = std::make_shared<Loop>(p.plant, ctrl, p.delay);
       const DesignSpec spec = make_design_spec(p, *loop, run_design_text(p, suite, cell, cell.seeds.front()));
-      std::unique_ptr<Optimizer> opt = optimizer_registry().create(spec.optimizer);
-      for (const auto& [k, v] : spec.optimizer_options) opt->set_option(k, v);
+      make_optimizer(spec);  // unknown optimizer or option, restarts set twice: refused before any run
       Eigen::VectorXd lo, up;
       search_box(p, *loop, spec, lo, up);
       for (Eigen::Index k = 0; k < lo.size(); ++k)

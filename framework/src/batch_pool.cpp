@@ -5,7 +5,7 @@
 
 namespace receptune {
 
-BatchPool::BatchPool(int workers) {
+BatchPool::BatchPool(int workers) : account_(current_cpu_account()) {
   for (int w = 1; w < workers; ++w) threads_.emplace_back([this, w] { work(w); });
 }
 
@@ -28,7 +28,10 @@ void BatchPool::work(int worker) {
     {
       std::unique_lock<std::mutex> lock(mutex_);
       wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
-      if (stop_) return;
+      if (stop_) {
+        if (account_) account_->add(thread_cpu_seconds());  // this thread's whole life
+        return;
+      }
       seen = generation_;
     }
     drain(worker);

@@ -4,6 +4,8 @@
 // per gate, not per batch). Items are handed out by an atomic counter, so which worker computes
 // which item depends on timing: the caller must make results depend on the item only (one
 // objective per worker, results stored by index, committed afterwards in index order).
+// The CPU time of each extra thread goes, when the thread ends, to the CpuAccount installed on the
+// thread that created the pool (receptune/cpu_time.hpp), so a run's CPU time counts its workers.
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
@@ -11,6 +13,8 @@
 #include <mutex>
 #include <thread>
 #include <vector>
+
+#include <receptune/cpu_time.hpp>
 
 namespace receptune {
 
@@ -40,6 +44,7 @@ class BatchPool {
   long generation_ = 0;
   int busy_ = 0;
   bool stop_ = false;
+  CpuAccount* account_ = nullptr;  ///< the creator's account (current_cpu_account()), or none
 };
 
 }  // namespace receptune

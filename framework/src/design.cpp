@@ -160,16 +160,27 @@ Verification verify_design(const Problem& problem, const Loop& loop, const Desig
   return verify(p, loop, theta, vo);
 }
 
+std::unique_ptr<Optimizer> make_optimizer(const DesignSpec& spec) {
+  if (spec.restarts != "none" && spec.restarts != "until-budget")
+    throw Error("restarts must be 'none' or 'until-budget' (got '" + spec.restarts + "')");
+  std::unique_ptr<Optimizer> opt = optimizer_registry().create(spec.optimizer);
+  for (const auto& [k, v] : spec.optimizer_options) {
+    if (spec.restarts == "until-budget" && k == "restarts" && v != "0")
+      throw Error("optimizer option restarts = " + v + " with the restart policy 'until-budget': the policy " +
+                  "restarts every optimizer itself (the optimizer's own restarts are set to 0); drop the option");
+    opt->set_option(k, v);
+  }
+  if (spec.restarts == "until-budget" && opt->options().count("restarts")) opt->set_option("restarts", "0");
+  return opt;
+}
+
 DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loop, const DesignSpec& spec) {
   const auto t0 = std::chrono::steady_clock::now();
   DesignOutcome out;
-  std::unique_ptr<Optimizer> opt = optimizer_registry().create(spec.optimizer);
-  for (const auto& [k, v] : spec.optimizer_options) opt->set_option(k, v);
+  std::unique_ptr<Optimizer> opt = make_optimizer(spec);
   out.optimizer = opt->name();
   out.optimizer_options = opt->options();
   if (spec.run.budget <= 0) throw Error("evaluation budget must be > 0");
-  if (spec.restarts != "none" && spec.restarts != "until-budget")
-    throw Error("restarts must be 'none' or 'until-budget' (got '" + spec.restarts + "')");
   if (spec.seeding != "detuned" && spec.seeding != "none")
     throw Error("seeding must be 'detuned' or 'none' (got '" + spec.seeding + "')");
   search_box(problem, *loop, spec, out.lower, out.upper);
@@ -231,8 +242,7 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
     ++out.restarts;
     gate.set_seed(sdk::derive_seed(spec.run.seed, 1000 + static_cast<std::uint64_t>(out.restarts)));
     gate.set_initial_population({});
-    std::unique_ptr<Optimizer> fresh = optimizer_registry().create(spec.optimizer);
-    for (const auto& [k, v] : spec.optimizer_options) fresh->set_option(k, v);
+    std::unique_ptr<Optimizer> fresh = make_optimizer(spec);
     out.search = run_optimizer(*fresh, gate);
     if (gate.evaluations() == before) break;  // it would end at once again: no endless loop
   }

@@ -30,7 +30,10 @@ struct DesignSpec {
   /// (an optimizer run that ends by its own rule - converged, stalled, finished - while budget and
   /// time remain is followed by a fresh instance with a fresh seed, derive_seed(seed, 1000 + k),
   /// starting from its own initial points; the gate keeps counting, and its best over all runs is
-  /// the winner).
+  /// the winner). Under "until-budget" the optimizer's own restart rule is off: an optimizer
+  /// option named `restarts` (NLopt's and Ipopt's local multi-starts, pagmo's restarts after a
+  /// convergence stop) is set to 0, so each optimizer run is one start and only this policy draws
+  /// the next one (make_optimizer); a spec that sets it to anything else is refused.
   std::string restarts = "none";
   VerificationOptions verification;
 };
@@ -78,6 +81,12 @@ struct DesignOutcome {
 /// The search box: explicit spec > problem file [bounds.NAME] > controller default.
 void search_box(const Problem& problem, const Loop& loop, const DesignSpec& spec, Eigen::VectorXd& lower,
                 Eigen::VectorXd& upper);
+
+/// The spec's optimizer with its options applied in order; under restarts = "until-budget" its
+/// own `restarts` option, if it has one, is set to 0 (DesignSpec::restarts). Throws Error for an
+/// unknown optimizer or option, and for an explicit `restarts` other than 0 under "until-budget"
+/// (the run would restart twice).
+std::unique_ptr<Optimizer> make_optimizer(const DesignSpec& spec);
 
 /// Runs a design: one gate (optimizer.hpp) counts the seeding and the search against
 /// spec.run.budget. Throws Error for bad set-ups (unknown optimizer/option, options that do not

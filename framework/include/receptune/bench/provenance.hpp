@@ -6,7 +6,8 @@
 // the design options - budget, time limit, seeding, Ms, scenario, ... -, the restart policy and
 // the seed), `config_hash` = SHA-256 of config's compact JSON text, and how it was made:
 // receptune_version, git_commit (read at build time), host, threads, cpu_seconds (CPU time of the
-// thread that ran it) and wall_seconds. `--resume` and `--summarize` compare them and refuse,
+// run: the thread that ran it plus the gate's worker threads, receptune/cpu_time.hpp) and
+// wall_seconds. `--resume` and `--summarize` compare them and refuse,
 // with one line naming the first difference, records that disagree with the suite or each other.
 #include <string>
 #include <vector>
@@ -20,8 +21,6 @@ const char* receptune_version();
 const char* git_commit();
 /// This machine's host name ("unknown" if it has none).
 std::string host_name();
-/// CPU seconds used so far by the calling thread.
-double thread_cpu_seconds();
 
 /// SHA-256 of `data` as 64 lower-case hex digits (FIPS 180-4).
 std::string sha256_hex(const std::string& data);
