@@ -30,8 +30,8 @@ namespace {
 constexpr double kBurn = 2e-3;  // CPU seconds burnt per point
 
 /// f = |x|^2 on [-1, 1]^2; each point burns kBurn of its thread's CPU time, booked per thread.
-/// The first point waits (up to 10 s) until a second point has started, so that with two
-/// threads the worker thread surely computes some points whatever the scheduling.
+/// With `pair`, the first point waits (up to 10 s) until a second point has started, so that with
+/// two threads the worker thread surely computes some points whatever the scheduling.
 class Burner : public Objective {
  public:
   struct Shared {
@@ -39,14 +39,14 @@ class Burner : public Objective {
     std::mutex mutex;
     std::map<std::thread::id, double> burnt;
   };
-  explicit Burner(std::shared_ptr<Shared> s) : shared_(std::move(s)) {}
+  Burner(std::shared_ptr<Shared> s, bool pair) : shared_(std::move(s)), pair_(pair) {}
   int dimension() const override { return 2; }
   void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
     lower = Eigen::VectorXd::Constant(2, -1.0);
     upper = Eigen::VectorXd::Constant(2, 1.0);
   }
   void fitness(const Eigen::VectorXd& x, Fitness& out) override {
-    if (++shared_->started == 1) {
+    if (++shared_->started == 1 && pair_) {
       const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
       while (shared_->started < 2 && std::chrono::steady_clock::now() < until) std::this_thread::yield();
     }
@@ -61,10 +61,11 @@ class Burner : public Objective {
     out.f = x.squaredNorm();
   }
   ThreadSafety thread_safety() const override { return ThreadSafety::clone; }
-  std::unique_ptr<Objective> clone() const override { return std::make_unique<Burner>(shared_); }
+  std::unique_ptr<Objective> clone() const override { return std::make_unique<Burner>(shared_, pair_); }
 
  private:
   std::shared_ptr<Shared> shared_;
+  bool pair_;
 };
 
 struct Burnt {
@@ -73,7 +74,7 @@ struct Burnt {
 
 Burnt run_batches(int threads) {
   auto shared = std::make_shared<Burner::Shared>();
-  Burner objective(shared);
+  Burner objective(shared, threads > 1);
   RunOptions ro;
   ro.budget = 1000;
   ro.threads = threads;

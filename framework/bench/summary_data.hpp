@@ -47,7 +47,8 @@ size_t profile_target(const Targets& t);
 void write_figures(const std::vector<CellData>& cells, const std::string& dir, std::vector<std::string>& files,
                    std::string& list);
 
-/// DIR/iohprofiler/: IOHprofiler's JSON meta-data and .dat files (docs/bench.md "Exports").
+/// DIR/iohprofiler/: IOHprofiler's documented .info meta-data and two-column .dat raw-data files
+/// (docs/bench.md "Exports").
 /// Returns the files written.
 std::vector<std::string> write_iohprofiler(const std::vector<CellData>& cells, const std::string& suite,
                                            const std::string& dir);
