@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,10 +26,12 @@ constexpr double kMinStepPx = 0.35;   // polyline points closer than this (pixel
 constexpr double kHugePx = 2.0e4;     // beyond this a circle is drawn as a clipped polygon
 
 std::string num(double x) {
-  char buf[32];
+  char buf[352];  // the longest finite double in fixed notation with 2 decimals, and more
   if (std::fabs(x) < 5e-3) x = 0.0;  // no "-0.00"
-  std::snprintf(buf, sizeof buf, "%.2f", x);
-  return buf;
+  // The same characters as printf("%.2f") (std::to_chars is specified so), without printf's
+  // arbitrary-precision path: it was a sixth of a whole `design` process's CPU time.
+  const std::to_chars_result r = std::to_chars(buf, buf + sizeof buf, x, std::chars_format::fixed, 2);
+  return std::string(buf, r.ptr);
 }
 
 /// Width of a text in pixels, estimated from its code points (no font metrics in SVG).
