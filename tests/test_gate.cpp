@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -133,6 +134,87 @@ TEST(GateBatches, AFailingPointCommitsTheOnesBeforeIt) {
     EXPECT_NE(o.fault.find("bad point"), std::string::npos) << o.fault;
     EXPECT_EQ(o.result.evaluations, 25) << threads;
     EXPECT_LE(o.calls, 40) << "work on later points is discarded, never beyond the batch";
+  }
+}
+
+/// f = |x|^2 on [-1, 1]^2, feasible when x0 <= 0.5 (c = x0 - 0.5); the exact re-check (confirm)
+/// refuses points with x1 > 0.25 (its c is 1: the fast values under-resolved them) and counts
+/// its own work, so both the re-checks computed ahead and the ones the commit computes itself
+/// (after a refusal) occur.
+class Rechecked : public Objective {
+ public:
+  int dimension() const override { return 2; }
+  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    lower = Eigen::VectorXd::Constant(2, -1.0);
+    upper = Eigen::VectorXd::Constant(2, 1.0);
+  }
+  int inequality_count() const override { return 1; }
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
+    ++work_.assessments;
+    std::this_thread::sleep_for(std::chrono::microseconds(50));  // make the threads overlap
+    out.f = x.squaredNorm();
+    out.c_ineq.resize(1);
+    out.c_ineq[0] = x[0] - 0.5;
+  }
+  bool can_confirm() const override { return true; }
+  void confirm(const Eigen::VectorXd& x, Fitness& out) override {
+    ++work_.exact_analyses;
+    ++work_.simulations;  // stands for the re-check's own work in the cost record
+    out.f = x.squaredNorm();
+    out.c_ineq.resize(1);
+    out.c_ineq[0] = x[1] > 0.25 ? 1.0 : x[0] - 0.5;
+  }
+  ThreadSafety thread_safety() const override { return ThreadSafety::clone; }
+  std::unique_ptr<Objective> clone() const override { return std::make_unique<Rechecked>(*this); }
+  WorkCount work() const override { return work_; }
+
+ private:
+  WorkCount work_;
+};
+
+TEST(GateBatches, ReChecksAheadOnThreadsGiveTheOneThreadRun) {
+  // Points in a scrambled order (a multiplicative sequence), so the best changes often inside a
+  // batch and some candidates are refused by the re-check.
+  std::vector<Eigen::VectorXd> X;
+  for (int i = 0; i < 60; ++i) {
+    const double a = std::fmod(0.6180339887 * (i + 1), 1.0), b = std::fmod(0.7548776662 * (i + 1), 1.0);
+    X.push_back(Eigen::Vector2d(2.0 * a - 1.0, 2.0 * b - 1.0));
+  }
+  auto run = [&](int threads, long& discarded) {
+    Rechecked objective;
+    RunOptions ro;
+    ro.budget = 1000;
+    ro.threads = threads;
+    Tracker gate(objective, ro);
+    std::vector<Evaluation> e;
+    gate.evaluate_batch(X, e);
+    gate.evaluate_batch(X, 5, 30, e);
+    Fitness smooth;
+    ModelDerivatives d;
+    gate.evaluate_model(Eigen::Vector2d(0.05, -0.1), smooth, &d);  // 1 + 2 points, one batch
+    discarded = gate.discarded_checks();
+    OptimizationResult r = gate.result("end");
+    r.pool.push_back(d.grad_f);  // the differences are part of what must agree
+    return r;
+  };
+  long d1 = 0;
+  const OptimizationResult one = run(1, d1);
+  EXPECT_EQ(d1, 0) << "one thread computes no re-check ahead";
+  EXPECT_GT(one.cost.exact_checks, 3);
+  EXPECT_GT(one.cost.exact_rejections, 0) << "the refusal path is exercised";
+  for (const int threads : {2, 3}) {
+    long discarded = 0;
+    const OptimizationResult r = run(threads, discarded);
+    EXPECT_EQ(r.history, one.history) << threads;
+    EXPECT_EQ(r.best, one.best);
+    EXPECT_EQ(r.pool, one.pool);
+    EXPECT_EQ(r.evaluations, 93);
+    EXPECT_EQ(r.cost.exact_checks, one.cost.exact_checks);
+    EXPECT_EQ(r.cost.exact_rejections, one.cost.exact_rejections);
+    EXPECT_EQ(r.cost.assessments, one.cost.assessments);
+    EXPECT_EQ(r.cost.simulations, one.cost.simulations)
+        << "re-checks computed ahead and not needed (" << discarded << ") are not counted";
+    EXPECT_EQ(r.cost.simulations, r.cost.exact_checks);
   }
 }
 

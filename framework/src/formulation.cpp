@@ -809,10 +809,21 @@ std::vector<Eigen::VectorXd> detuned_population(Tracker& gate, const Eigen::Vect
   Eigen::VectorXd shift = Eigen::VectorXd::Zero(p);
   if (seed != 0)
     for (int k = 0; k < p; ++k) shift[k] = random.uniform();
-  for (long i = 1; static_cast<int>(pop.size()) < count && i <= 40L * count && gate.evaluations() < cap && !gate.done();
-       ++i) {
-    const Eigen::VectorXd x = sdk::halton_point(i, lo, hi, shift);
-    if (stable(x)) pop.push_back(x);
+  // As one batch (the gate's threads) of as many points as are still needed: the points, and so
+  // the seeds, are those of a point-by-point scan that stops at the count-th stable one.
+  std::vector<Eigen::VectorXd> batch;
+  std::vector<Evaluation> evaluations;
+  for (long i = 1; static_cast<int>(pop.size()) < count && i <= 40L * count && gate.evaluations() < cap && !gate.done();) {
+    const long k = std::min({static_cast<long>(count) - static_cast<long>(pop.size()), 40L * count - i + 1,
+                             cap - gate.evaluations()});
+    batch.resize(static_cast<std::size_t>(k));
+    for (long j = 0; j < k; ++j) batch[static_cast<std::size_t>(j)] = sdk::halton_point(i + j, lo, hi, shift);
+    gate.evaluate_batch(batch, evaluations);
+    for (long j = 0; j < k; ++j) {
+      const Fitness& fx = gate.batch_fitness(static_cast<std::size_t>(j));
+      if (fx.c_ineq.size() > 0 && fx.c_ineq[0] <= 0.0) pop.push_back(batch[static_cast<std::size_t>(j)]);
+    }
+    i += k;
   }
   return pop;
 }

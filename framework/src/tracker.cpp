@@ -195,45 +195,65 @@ std::string Tracker::compute(Objective& objective, const Eigen::VectorXd& y, Fit
   return {};
 }
 
-Evaluation Tracker::commit(const Eigen::VectorXd& y, const Fitness& fx) {
-  if (fx.c_ineq.size() != m_ineq_ || fx.c_eq.size() != m_eq_)
-    throw ObjectiveFault("the objective returned " + std::to_string(fx.c_ineq.size()) + " inequality and " +
-                         std::to_string(fx.c_eq.size()) + " equality values; it declares " +
-                         std::to_string(m_ineq_) + " and " + std::to_string(m_eq_));
-  const Fitness* recorded = nullptr;
-  const Evaluation e = judge_and_confirm(y, fx, recorded);
-  record(y, *recorded, e);
-  return e;
-}
-
 // Exact fitness of an in-box point, checked and recorded (the count includes it).
 Evaluation Tracker::exact(const Eigen::VectorXd& y) {
   const std::string failure = compute(objective_, y, scratch_);
   if (!failure.empty()) throw ObjectiveFault(failure);
-  return commit(y, scratch_);
+  const Fitness* recorded = nullptr;
+  return commit_recorded(y, scratch_, kNoIndex, recorded);
+}
+
+std::string Tracker::run_confirm(Objective& objective, const Eigen::VectorXd& y, const Fitness& fx, Fitness& out) const {
+  out = fx;
+  try {
+    objective.confirm(y, out);
+  } catch (const std::exception& ex) {
+    return std::string("the objective's exact re-check failed: ") + ex.what();
+  } catch (...) {
+    return "the objective's exact re-check threw a non-standard exception";
+  }
+  return {};
 }
 
 // A feasible point that would become the best is re-checked exactly when the objective can;
-// `recorded` is set to the values to record (fx, or the re-check's).
-Evaluation Tracker::judge_and_confirm(const Eigen::VectorXd& y, const Fitness& fx, const Fitness*& recorded) {
+// `recorded` is set to the values to record (fx, or the re-check's). Point `index` of a batch
+// uses the re-check computed ahead on a worker (compute_batch) when there is one.
+Evaluation Tracker::judge_and_confirm(const Eigen::VectorXd& y, const Fitness& fx, const Fitness*& recorded,
+                                      std::size_t index) {
   recorded = &fx;
   const Evaluation e = judge(fx);
-  if (!e.feasible() || !objective_.can_confirm() || (has_best_ && !better(e, best_))) return e;
-  ++exact_checks_;
-  confirmed_ = fx;
-  try {
-    objective_.confirm(y, confirmed_);
-  } catch (const std::exception& ex) {
-    throw ObjectiveFault(std::string("the objective's exact re-check failed: ") + ex.what());
-  } catch (...) {
-    throw ObjectiveFault("the objective's exact re-check threw a non-standard exception");
+  const bool ahead = index != kNoIndex && index < batch_ahead_.size() && batch_ahead_[index].state != Ahead::none;
+  if (!e.feasible() || !objective_.can_confirm() || (has_best_ && !better(e, best_))) {
+    if (ahead) discard_ahead(index);  // computed ahead, not needed: its work is not counted
+    return e;
   }
-  if (confirmed_.c_ineq.size() != m_ineq_ || confirmed_.c_eq.size() != m_eq_)
+  ++exact_checks_;
+  const Fitness* exact_fx = &confirmed_;
+  if (ahead) {
+    Ahead& a = batch_ahead_[index];
+    a.state = Ahead::used;
+    if (!a.error.empty()) throw ObjectiveFault(a.error);
+    exact_fx = &a.fx;
+  } else {
+    const std::string failure = run_confirm(objective_, y, fx, confirmed_);
+    if (!failure.empty()) throw ObjectiveFault(failure);
+  }
+  if (exact_fx->c_ineq.size() != m_ineq_ || exact_fx->c_eq.size() != m_eq_)
     throw ObjectiveFault("the objective's exact re-check returned arrays of the wrong size");
-  const Evaluation exact = judge(confirmed_);
+  const Evaluation exact = judge(*exact_fx);
   if (!exact.feasible()) ++exact_rejections_;
-  recorded = &confirmed_;
+  recorded = exact_fx;
   return exact;
+}
+
+void Tracker::discard_ahead(std::size_t index) {
+  Ahead& a = batch_ahead_[index];
+  if (a.state != Ahead::done) return;
+  a.state = Ahead::none;
+  discarded_.assessments += a.work.assessments;
+  discarded_.simulations += a.work.simulations;
+  discarded_.exact_analyses += a.work.exact_analyses;
+  ++discarded_checks_;
 }
 
 Evaluation Tracker::evaluate(const Eigen::VectorXd& x) {
@@ -249,41 +269,64 @@ Objective& Tracker::worker_objective(int worker) {
   return *clones_[static_cast<std::size_t>(worker - 1)];
 }
 
-void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::vector<Evaluation>& out) {
-  evaluate_batch(X, 0, X.size(), out);
+void Tracker::reserve_batch(std::size_t k) {
+  if (batch_x_.size() < k) batch_x_.resize(k);
+  if (batch_fx_.size() < k) batch_fx_.resize(k);
+  if (batch_error_.size() < k) batch_error_.resize(k);
+  if (batch_ahead_.size() < k) batch_ahead_.resize(k);
 }
 
-void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::size_t first, std::size_t count,
-                             std::vector<Evaluation>& out) {
-  if (first > X.size() || count > X.size() - first)
-    throw OptimizerFault("asked for points " + std::to_string(first) + ".." + std::to_string(first + count) +
-                         " of a batch of " + std::to_string(X.size()));
-  for (std::size_t i = first; i < first + count; ++i) check_point(X[i]);
-  if (out.size() < X.size()) out.resize(X.size());
-  if (count == 0) return;
-  refuse_if_done(1);  // nothing left, or the time limit (checked once per batch)
-  // The same points for every thread count: the first remaining() of the batch.
-  const std::size_t k = std::min<std::size_t>(count, static_cast<std::size_t>(remaining()));
-  if (batch_x_.size() < k) {
-    batch_x_.resize(k);
-    batch_fx_.resize(k);
-    batch_error_.resize(k);
+// Points 0..k-1 of batch_x_ computed by point(objective, i) (which fills batch_fx_[i] and returns
+// "" or the failure) on the threads. With more than one thread, a worker that finds its point
+// feasible and better than the gate's best at the start of the batch computes the exact re-check
+// at once (on its own clone), so the re-checks, the longest part of a design's serial path, run
+// in parallel too; the commit in index order then uses them or discards them (a discarded one's
+// work is not counted, so the cost record is the same for any thread count).
+void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objective&, std::size_t)>& point) {
+  if (judged_capacity_ < k) {
+    batch_judged_ = std::make_unique<std::atomic<bool>[]>(k);
+    judged_capacity_ = k;
   }
   for (std::size_t i = 0; i < k; ++i) {
-    clip_into(X[first + i], batch_x_[i]);
     batch_error_[i].clear();
+    batch_ahead_[i].state = Ahead::none;
+    batch_judged_[i].store(false, std::memory_order_relaxed);
   }
   batch_first_error_.store(k);
-  const auto task = [this](int worker, std::size_t i) {
+  const bool parallel = threads_ > 1 && k > 1;
+  const bool ahead = parallel && objective_.can_confirm() && objective_.thread_safety() == ThreadSafety::clone;
+  const bool had_best = has_best_;
+  const Evaluation start_best = best_;
+  const auto task = [&](int worker, std::size_t i) {
     if (i > batch_first_error_.load()) return;  // an earlier point failed: this one is discarded
-    batch_error_[i] = compute(worker_objective(worker), batch_x_[i], batch_fx_[i]);
+    Objective& objective = worker_objective(worker);
+    batch_error_[i] = point(objective, i);
     if (!batch_error_[i].empty()) {
       std::size_t seen = batch_first_error_.load();
       while (i < seen && !batch_first_error_.compare_exchange_weak(seen, i)) {
       }
+      return;
     }
+    const Fitness& fx = batch_fx_[i];
+    if (!ahead || fx.c_ineq.size() != m_ineq_ || fx.c_eq.size() != m_eq_) return;
+    Ahead& a = batch_ahead_[i];
+    a.fast = judge(fx);
+    batch_judged_[i].store(true, std::memory_order_release);
+    if (!a.fast.feasible() || (had_best && !better(a.fast, start_best))) return;
+    // An earlier point of the batch already known to be better makes this re-check unlikely to
+    // be needed (the commit computes it then, should it be after all).
+    for (std::size_t j = 0; j < i; ++j)
+      if (batch_judged_[j].load(std::memory_order_acquire) && batch_ahead_[j].fast.feasible() &&
+          better(batch_ahead_[j].fast, a.fast))
+        return;
+    const WorkCount w0 = objective.work();
+    a.error = run_confirm(objective, batch_x_[i], fx, a.fx);
+    const WorkCount w1 = objective.work();
+    a.work = {w1.assessments - w0.assessments, w1.simulations - w0.simulations,
+              w1.exact_analyses - w0.exact_analyses};
+    a.state = Ahead::done;
   };
-  if (threads_ > 1 && k > 1) {
+  if (parallel) {
     if (!pool_) {
       if (objective_.thread_safety() == ThreadSafety::clone) {
         for (int w = 1; w < threads_; ++w) {
@@ -303,66 +346,129 @@ void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::size_t 
   } else {
     for (std::size_t i = 0; i < k && i <= batch_first_error_.load(); ++i) task(0, i);
   }
-  // Commit in index order on this thread: count, best-so-far and history as for any thread count.
-  for (std::size_t i = 0; i < k; ++i) {
-    if (!batch_error_[i].empty()) throw ObjectiveFault(batch_error_[i]);
-    out[first + i] = commit(batch_x_[i], batch_fx_[i]);
+}
+
+// Commits points 0..k-1 in index order through commit_point(i); on a fault, the re-checks
+// computed ahead for the points not committed are discarded before it propagates.
+template <typename Commit>
+void Tracker::commit_batch(std::size_t k, Commit&& commit_point) {
+  std::size_t i = 0;
+  try {
+    for (; i < k; ++i) {
+      if (!batch_error_[i].empty()) throw ObjectiveFault(batch_error_[i]);
+      commit_point(i);
+    }
+  } catch (...) {
+    for (; i < k; ++i) discard_ahead(i);
+    throw;
   }
+}
+
+void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::vector<Evaluation>& out) {
+  evaluate_batch(X, 0, X.size(), out);
+}
+
+void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::size_t first, std::size_t count,
+                             std::vector<Evaluation>& out) {
+  if (first > X.size() || count > X.size() - first)
+    throw OptimizerFault("asked for points " + std::to_string(first) + ".." + std::to_string(first + count) +
+                         " of a batch of " + std::to_string(X.size()));
+  for (std::size_t i = first; i < first + count; ++i) check_point(X[i]);
+  if (out.size() < X.size()) out.resize(X.size());
+  if (count == 0) return;
+  refuse_if_done(1);  // nothing left, or the time limit (checked once per batch)
+  // The same points for every thread count: the first remaining() of the batch.
+  const std::size_t k = std::min<std::size_t>(count, static_cast<std::size_t>(remaining()));
+  reserve_batch(k);
+  for (std::size_t i = 0; i < k; ++i) clip_into(X[first + i], batch_x_[i]);
+  compute_batch(k, [this](Objective& objective, std::size_t i) { return compute(objective, batch_x_[i], batch_fx_[i]); });
+  // Commit in index order on this thread: count, best-so-far and history as for any thread count.
+  commit_batch(k, [&](std::size_t i) {
+    const Fitness* recorded = nullptr;
+    out[first + i] = commit_recorded(batch_x_[i], batch_fx_[i], i, recorded);
+    if (recorded != &batch_fx_[i]) batch_fx_[i] = *recorded;  // batch_fitness(i): the recorded values
+  });
   if (k < count) throw StopRequest{RunStatus::budget_exhausted};
+}
+
+Evaluation Tracker::commit_recorded(const Eigen::VectorXd& y, const Fitness& fx, std::size_t index,
+                                    const Fitness*& recorded) {
+  if (fx.c_ineq.size() != m_ineq_ || fx.c_eq.size() != m_eq_)
+    throw ObjectiveFault("the objective returned " + std::to_string(fx.c_ineq.size()) + " inequality and " +
+                         std::to_string(fx.c_eq.size()) + " equality values; it declares " +
+                         std::to_string(m_ineq_) + " and " + std::to_string(m_eq_));
+  const Evaluation e = judge_and_confirm(y, fx, recorded, index);
+  record(y, *recorded, e);
+  return e;
 }
 
 Evaluation Tracker::evaluate_model(const Eigen::VectorXd& x, Fitness& smooth, ModelDerivatives* derivatives) {
   check_point(x);
   const bool analytic = objective_.has_analytic_gradient();
-  refuse_if_done(derivatives && !analytic ? 1 + dimension_ : 1);
-  const Eigen::VectorXd y = clip(x);
+  const int n = dimension_;
+  const bool differences = derivatives && !analytic;
+  refuse_if_done(differences ? 1 + n : 1);
   const int mi = model_inequality_count(), me = model_equality_count();
-  auto call = [&](const Eigen::VectorXd& z, Fitness& model, ModelDerivatives* d) {
-    Fitness fx;
+  // Point 0 is x (clipped), points 1..n its forward-difference perturbations (backwards when
+  // the step would leave the box): all 1 + n computed as one batch on the threads.
+  const std::size_t k = differences ? static_cast<std::size_t>(1 + n) : 1;
+  reserve_batch(k);
+  if (batch_model_.size() < k) batch_model_.resize(k);
+  clip_into(x, batch_x_[0]);
+  const Eigen::VectorXd& y = batch_x_[0];
+  const double step = objective_.finite_difference_step();
+  std::vector<double> dz(k, 0.0);
+  for (int j = 0; j < static_cast<int>(k) - 1; ++j) {
+    const double h = step * std::max(1.0, std::abs(y[j]));
+    batch_x_[static_cast<std::size_t>(j + 1)] = y;
+    double& zj = batch_x_[static_cast<std::size_t>(j + 1)][j];
+    zj = y[j] + h <= upper_[j] ? y[j] + h : y[j] - h;
+    dz[static_cast<std::size_t>(j + 1)] = zj - y[j];
+  }
+  ModelDerivatives* analytic_d = analytic ? derivatives : nullptr;
+  compute_batch(k, [&](Objective& objective, std::size_t i) -> std::string {
     try {
-      objective_.model(z, fx, model, d);
+      objective.model(batch_x_[i], batch_fx_[i], batch_model_[i], i == 0 ? analytic_d : nullptr);
     } catch (const std::exception& ex) {
-      throw ObjectiveFault(std::string("the objective's model failed: ") + ex.what());
+      return std::string("the objective's model failed: ") + ex.what();
     } catch (...) {
-      throw ObjectiveFault("the objective's model threw a non-standard exception");
+      return "the objective's model threw a non-standard exception";
     }
-    if (fx.c_ineq.size() != m_ineq_ || fx.c_eq.size() != m_eq_ || model.c_ineq.size() != mi ||
+    const Fitness& model = batch_model_[i];
+    if (batch_fx_[i].c_ineq.size() != m_ineq_ || batch_fx_[i].c_eq.size() != m_eq_ || model.c_ineq.size() != mi ||
         model.c_eq.size() != me)
-      throw ObjectiveFault("the objective's model returned arrays of the wrong size (" +
-                           std::to_string(model.c_ineq.size()) + " model inequalities for " + std::to_string(mi) + ")");
+      return "the objective's model returned arrays of the wrong size (" + std::to_string(model.c_ineq.size()) +
+             " model inequalities for " + std::to_string(mi) + ")";
+    return {};
+  });
+  Evaluation e;
+  if (derivatives && differences) {
+    derivatives->grad_f.resize(n);
+    derivatives->jac_ineq.resize(mi, n);
+    derivatives->jac_eq.resize(me, n);
+  }
+  commit_batch(k, [&](std::size_t i) {
     const Fitness* recorded = nullptr;
-    const Evaluation e = judge_and_confirm(z, fx, recorded);
-    record(z, *recorded, e);
-    return e;
-  };
-  const Evaluation e = call(y, smooth, analytic ? derivatives : nullptr);
+    const Evaluation ei = commit_recorded(batch_x_[i], batch_fx_[i], i, recorded);
+    if (i == 0) {
+      e = ei;
+      smooth = batch_model_[0];
+      return;
+    }
+    // Forward differences, every perturbation counted (refuse_if_done reserved them above).
+    const Fitness& mk = batch_model_[i];
+    const Eigen::Index col = static_cast<Eigen::Index>(i - 1);
+    derivatives->grad_f[col] = (mk.f - smooth.f) / dz[i];
+    if (mi > 0) derivatives->jac_ineq.col(col) = (mk.c_ineq - smooth.c_ineq) / dz[i];
+    if (me > 0) derivatives->jac_eq.col(col) = (mk.c_eq - smooth.c_eq) / dz[i];
+  });
   if (!derivatives) return e;
   ++gradients_;
-  const int n = dimension_;
   if (analytic) {
     const ModelDerivatives& d = *derivatives;
     if (d.grad_f.size() != n || d.jac_ineq.rows() != mi || d.jac_eq.rows() != me ||
         (mi > 0 && d.jac_ineq.cols() != n) || (me > 0 && d.jac_eq.cols() != n))
       throw ObjectiveFault("the objective's analytic derivatives have the wrong size");
-    return e;
-  }
-  // Forward differences, every perturbation counted (refuse_if_done reserved them above).
-  ModelDerivatives& d = *derivatives;
-  d.grad_f.resize(n);
-  d.jac_ineq.resize(mi, n);
-  d.jac_eq.resize(me, n);
-  const double step = objective_.finite_difference_step();
-  Fitness mk;
-  Eigen::VectorXd z = y;
-  for (int k = 0; k < n; ++k) {
-    const double h = step * std::max(1.0, std::abs(y[k]));
-    z[k] = y[k] + h <= upper_[k] ? y[k] + h : y[k] - h;
-    const double dz = z[k] - y[k];
-    call(z, mk, nullptr);
-    d.grad_f[k] = (mk.f - smooth.f) / dz;
-    if (mi > 0) d.jac_ineq.col(k) = (mk.c_ineq - smooth.c_ineq) / dz;
-    if (me > 0) d.jac_eq.col(k) = (mk.c_eq - smooth.c_eq) / dz;
-    z[k] = y[k];
   }
   return e;
 }
@@ -371,8 +477,8 @@ Cost Tracker::cost() const {
   Cost c;
   c.evaluations = evaluations_;
   const WorkCount w = objective_.work();
-  c.assessments = w.assessments - work0_.assessments;
-  c.simulations = w.simulations - work0_.simulations;
+  c.assessments = w.assessments - work0_.assessments - discarded_.assessments;
+  c.simulations = w.simulations - work0_.simulations - discarded_.simulations;
   for (std::size_t i = 0; i < clones_.size(); ++i) {
     const WorkCount wc = clones_[i]->work();
     c.assessments += wc.assessments - clone_work0_[i].assessments;

@@ -108,9 +108,11 @@ class Objective {
   /// True when fitness() approximates what an exact (more expensive) computation decides, and
   /// confirm() offers that computation.
   virtual bool can_confirm() const { return false; }
-  /// The exact values at x, in the layout of fitness(). The gate calls it (on the thread that
-  /// records, in evaluation order) for a point fitness() found feasible that would become its
-  /// best, counts it (Cost::exact_checks) and ranks the point by these values instead.
+  /// The exact values at x, in the layout of fitness(); they must depend on x only. The gate
+  /// uses it for a point fitness() found feasible that would become its best, counts it
+  /// (Cost::exact_checks) and ranks the point by these values instead. With threads and
+  /// ThreadSafety::clone, it may call it on a clone from a worker thread, ahead of the commit,
+  /// also for points that then turn out not to need it (optimizer.hpp).
   virtual void confirm(const Eigen::VectorXd& x, Fitness& out) { fitness(x, out); }
 };
 

@@ -30,7 +30,14 @@
 //     would become the best, exactly, and ranks the point by the exact values (counted in
 //     Cost::exact_checks; the optimizer gets the exact values back); the last feasible bests
 //     form a pool (OptimizationResult::pool) from which run_design returns the best one the
-//     verification accepts.
+//     verification accepts. With more than one thread and a cloneable objective, a worker
+//     re-checks a batch point at once when it is feasible and better than the best at the
+//     start of the batch (a superset of the points the commit will re-check), so the re-checks
+//     run in parallel; the commit in index order uses exactly the re-checks a one-thread run
+//     makes and discards the others (their work is not counted: the cost record is the same
+//     for any thread count; their CPU time is in cpu_seconds);
+//   - evaluate_model() computes the point and its forward-difference perturbations as one
+//     batch on the threads, committed in index order like evaluate_batch().
 // The design's result is always the gate's best, never what the optimizer says it found.
 #include <atomic>
 #include <chrono>
@@ -197,9 +204,13 @@ class Tracker {
   long gradient_cost() const { return objective_.has_analytic_gradient() ? 0 : dimension_; }
   /// The exact values of the last point evaluated (domain callers, e.g. seeding, read them).
   const Fitness& last_fitness() const { return last_fitness_; }
-  /// The exact values of point `first + i` of the last evaluate_batch() call, for i below the
-  /// number of points it committed (the Python module hands them to Python optimizers).
+  /// The values the gate recorded for point `first + i` of the last evaluate_batch() call (the
+  /// exact re-check's when there was one), for i below the number of points it committed (the
+  /// Python module hands them to Python optimizers).
   const Fitness& batch_fitness(std::size_t i) const { return batch_fx_[i]; }
+  /// Re-checks computed ahead on a worker and then not needed (threads > 1 only; their work is
+  /// in no count, only in the CPU time).
+  long discarded_checks() const { return discarded_checks_; }
 
   /// Requests the gate refused (StopRequest). An optimizer that keeps asking after more than
   /// kMaxRefusals refusals ignores the stop: from then on every request throws OptimizerFault,
@@ -236,12 +247,30 @@ class Tracker {
   Evaluation exact(const Eigen::VectorXd& y);
   /// Computes one point's fitness on `objective`; "" or the failure in words (never throws).
   std::string compute(Objective& objective, const Eigen::VectorXd& y, Fitness& fx) const;
-  /// Checks sizes, judges and records (throws ObjectiveFault for inconsistent arrays).
-  Evaluation commit(const Eigen::VectorXd& y, const Fitness& fx);
+  static constexpr std::size_t kNoIndex = static_cast<std::size_t>(-1);
+  /// Checks sizes, judges (re-checking when needed) and records point `index` of the batch
+  /// (kNoIndex: not a batch point); `recorded` gets the values recorded. Throws ObjectiveFault
+  /// for inconsistent arrays.
+  Evaluation commit_recorded(const Eigen::VectorXd& y, const Fitness& fx, std::size_t index, const Fitness*& recorded);
   void record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e);
   Objective& worker_objective(int worker);
   void report_progress() const;
-  Evaluation judge_and_confirm(const Eigen::VectorXd& y, const Fitness& fx, const Fitness*& recorded);
+  Evaluation judge_and_confirm(const Eigen::VectorXd& y, const Fitness& fx, const Fitness*& recorded, std::size_t index);
+  /// objective.confirm(y) into out (starting from fx); "" or the failure in words (never throws).
+  std::string run_confirm(Objective& objective, const Eigen::VectorXd& y, const Fitness& fx, Fitness& out) const;
+  void reserve_batch(std::size_t k);
+  void compute_batch(std::size_t k, const std::function<std::string(Objective&, std::size_t)>& point);
+  template <typename Commit>
+  void commit_batch(std::size_t k, Commit&& commit_point);
+  void discard_ahead(std::size_t index);
+  /// An exact re-check computed ahead by a worker for a batch point (compute_batch).
+  struct Ahead {
+    enum State { none, done, used } state = none;
+    Evaluation fast;  ///< the point's judgement before the re-check
+    Fitness fx;
+    std::string error;
+    WorkCount work;  ///< what it cost (not counted when it is discarded)
+  };
   Objective& objective_;
   RunOptions options_;
   int dimension_ = 0;
@@ -268,6 +297,12 @@ class Tracker {
   std::vector<Eigen::VectorXd> batch_x_;        ///< clipped points of the batch
   std::vector<Fitness> batch_fx_;               ///< their values
   std::vector<std::string> batch_error_;        ///< their failures ("" when computed)
+  std::vector<Fitness> batch_model_;            ///< model values of evaluate_model's batch
+  std::vector<Ahead> batch_ahead_;              ///< re-checks computed ahead, by batch point
+  std::unique_ptr<std::atomic<bool>[]> batch_judged_;  ///< Ahead::fast is set, by batch point
+  std::size_t judged_capacity_ = 0;
+  WorkCount discarded_;                         ///< work of re-checks computed ahead and not needed
+  long discarded_checks_ = 0;
   std::atomic<std::size_t> batch_first_error_{0};
   WorkCount work0_;
   double cpu0_ = 0.0;
