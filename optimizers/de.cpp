@@ -23,9 +23,11 @@ void DeOptions::describe(sdk::OptionTable& t) {
          "a number in (0, 2]");
   t.real("F_upper", o.F_upper, [](double v) { return v >= 0.0 && v <= 2.0; },
          "a number in [0, 2]");
-  t.integer("stall_generations", o.stall_generations, [](long v) { return v >= 0; },
-            "an integer >= 0 (0 disables the stall stop)");
+  t.integer("stall_generations", o.stall_generations, [](long v) { return v >= -1; },
+            "an integer >= 0 (0 disables the stall stop), or -1 (the default rule)");
   t.real("stall_tol", o.stall_tol, [](double v) { return v >= 0.0; }, "a number >= 0");
+  t.real("collapse_tol", o.collapse_tol, [](double v) { return v >= 0.0 || v == -1.0; },
+         "a number >= 0 (0 disables the collapse stop), or -1 (the default rule)");
 }
 
 void DeOptions::validate() const {
@@ -68,9 +70,13 @@ OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
   std::vector<Eigen::VectorXd> trial(n, Eigen::VectorXd(dim));
   std::vector<double> trial_F(n), trial_CR(n);
   std::vector<Evaluation> te(n);
-  sdk::StallCounter stall(o.stall_generations, o.stall_tol);
+  sdk::StallCounter stall(sdk::rule_setting(tracker, o.stall_generations, sdk::kDefaultStallGenerations), o.stall_tol);
+  const double collapse = sdk::rule_setting(tracker, o.collapse_tol, sdk::kDefaultCollapseTol);
   for (;;) {
     if (stall.update(e[sdk::best_index(e)])) return tracker.result(stall.reason(), RunStatus::stalled);
+    if (collapse > 0.0 && sdk::population_spread(tracker, x) <= collapse)
+      return tracker.result("population collapsed (spread <= " + sdk::format_number(collapse) + " of the box)",
+                            RunStatus::converged);
 
     // Build every trial from the current generation.
     for (int i = 0; i < n; ++i) {

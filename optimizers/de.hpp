@@ -17,8 +17,13 @@
 //   (sdk::deb_better); generational (the whole generation's trials are built from the old one).
 // Population: `population` = 0 (default) means 10 * dimension clipped to [20, 100]. One
 // evaluation per trial, population per generation (plus population for generation 0).
-// Stops: budget / time limit (Tracker::done()), or optionally no improvement of the best in
-// stall_generations generations (sdk::StallCounter; 0, the default, disables it).
+// Stops: budget / time limit (Tracker::done()); and, by default when the run's stop rules are on
+// (RunOptions::stop_rules; the bench turns them off unless a suite asks), (a) no improvement of
+// the best (feasible value, or violation while infeasible) by more than stall_tol (1 + |best|)
+// in stall_generations = 30 generations (sdk::StallCounter; status stalled), (b) population
+// collapse: every coordinate's range over the population <= collapse_tol = 1e-9 of the box
+// width (status converged). An explicit stall_generations / collapse_tol (0: off) applies
+// whatever the stop rules.
 #include <receptune/sdk.hpp>
 
 namespace receptune {
@@ -33,8 +38,9 @@ struct DeOptions {
   double tau2 = 0.1;                 ///< jde: probability of resampling CR_i
   double F_lower = 0.1;              ///< jde: F_i' = F_lower + U(0,1) * F_upper
   double F_upper = 0.9;
-  long stall_generations = 0;        ///< optional stall stop, 0 disables
-  double stall_tol = 1e-12;          ///< relative improvement that counts for the stall stop
+  long stall_generations = -1;  ///< stall stop; -1: sdk::kDefaultStallGenerations when stop rules are on; 0: off
+  double stall_tol = 1e-9;      ///< relative improvement that counts for the stall stop
+  double collapse_tol = -1.0;   ///< collapse stop; -1: sdk::kDefaultCollapseTol when stop rules are on; 0: off
 
   /// Binds every field to its key and accepted range.
   void describe(sdk::OptionTable& table);

@@ -30,6 +30,12 @@ class TrackedNlp : public Ipopt::TNLP {
         x_(n_), grad_(n_), c_(m), jac_(m, n_) {}
 
   bool stopped() const { return stopped_; }
+  /// The next start from x0 (the same NLP object: IpoptApplication::ReOptimizeTNLP reuses the
+  /// algorithm's objects, MUMPS instance included).
+  void restart(const Eigen::VectorXd& x0) {
+    start_ = x0;
+    cached_ = false;
+  }
   std::exception_ptr error() const { return error_; }
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
@@ -152,6 +158,7 @@ class CaptureJournal : public Ipopt::Journal {
  public:
   CaptureJournal() : Ipopt::Journal("receptune-derivative-checker", Ipopt::J_NONE) {}
   const std::string& text() const { return text_; }
+  void clear() { text_.clear(); }
 
  protected:
   void PrintImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* s) override { text_ += s; }
@@ -212,6 +219,8 @@ void IpoptOptions::describe(sdk::OptionTable& t) {
             "an integer >= 1");
   t.integer("restarts", o.restarts, [](long v) { return v >= -1; },
             "an integer >= 0, or -1 (restart while the budget lasts)");
+  t.integer("stall_starts", o.stall_starts, [](long v) { return v >= -1; },
+            "an integer >= 0 (0 disables the stop), or -1 (the default rule)");
   t.choice("mu_strategy", o.mu_strategy, {"monotone", "adaptive"});
   t.integer("print_level", o.print_level, [](long v) { return v >= 0 && v <= 12; },
             "an integer in [0, 12]");
@@ -240,33 +249,72 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
   derivative_errors_ = -1;
 
   std::lock_guard<std::mutex> lock(ipopt_mutex());  // see the header: MUMPS is not thread-safe
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = new Ipopt::IpoptApplication(o.print_level > 0);
+  // One application per thread, reused by its runs (print_level 0; a console-printing run gets
+  // its own): the options are set again for every run.
+  thread_local Ipopt::SmartPtr<Ipopt::IpoptApplication> quiet_app;
+  thread_local Ipopt::SmartPtr<CaptureJournal> quiet_journal;
+  const bool reuse = o.print_level == 0;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  Ipopt::SmartPtr<CaptureJournal> journal;
+  if (reuse) {
+    app = quiet_app;
+    journal = quiet_journal;
+  }
+  if (Ipopt::IsNull(app)) {
+    app = new Ipopt::IpoptApplication(o.print_level > 0);
+    Ipopt::SmartPtr<Ipopt::OptionsList> options = app->Options();
+    bool ok = options->SetIntegerValue("print_level", static_cast<Index>(o.print_level));
+    options->SetStringValue("sb", "yes");  // banner off (an undocumented option of some versions)
+    ok = ok && options->SetStringValue("hessian_approximation", "limited-memory");
+    // Constraint values must really satisfy c(x) <= -margin at Ipopt's points, not a relaxed
+    // version of it: the Tracker ranks feasible points first with no tolerance.
+    ok = ok && options->SetNumericValue("bound_relax_factor", 0.0);
+    if (!ok) throw Error("ipopt: the installed Ipopt rejected one of the options");
+    std::istringstream no_options_file;  // never read ./ipopt.opt: results must not depend on cwd
+    if (app->Initialize(no_options_file) != Ipopt::Solve_Succeeded)
+      throw Error("ipopt: initialisation failed");
+    journal = new CaptureJournal();
+    journal->SetPrintLevel(Ipopt::J_NLP, Ipopt::J_WARNING);
+    app->Jnlst()->AddJournal(Ipopt::GetRawPtr(journal));
+    if (reuse) {
+      quiet_app = app;
+      quiet_journal = journal;
+    }
+  }
+  journal->clear();
   Ipopt::SmartPtr<Ipopt::OptionsList> options = app->Options();
-  bool ok = options->SetIntegerValue("print_level", static_cast<Index>(o.print_level));
-  options->SetStringValue("sb", "yes");  // banner off (an undocumented option of some versions)
-  ok = ok && options->SetStringValue("hessian_approximation", "limited-memory");
-  ok = ok && options->SetNumericValue("tol", o.tol);
+  bool ok = options->SetNumericValue("tol", o.tol);
   ok = ok && options->SetIntegerValue("max_iter", static_cast<Index>(o.max_iter));
   ok = ok && options->SetStringValue("mu_strategy", o.mu_strategy);
-  // Constraint values must really satisfy c(x) <= -margin at Ipopt's points, not a relaxed
-  // version of it: the Tracker ranks feasible points first with no tolerance.
-  ok = ok && options->SetNumericValue("bound_relax_factor", 0.0);
   ok = ok && options->SetStringValue("derivative_test", o.derivative_test);
   ok = ok && options->SetNumericValue("derivative_test_tol", o.derivative_test_tol);
   if (!ok) throw Error("ipopt: the installed Ipopt rejected one of the options");
-  std::istringstream no_options_file;  // never read ./ipopt.opt: results must not depend on cwd
-  if (app->Initialize(no_options_file) != Ipopt::Solve_Succeeded)
-    throw Error("ipopt: initialisation failed");
-  Ipopt::SmartPtr<CaptureJournal> journal = new CaptureJournal();
-  journal->SetPrintLevel(Ipopt::J_NLP, Ipopt::J_WARNING);
-  app->Jnlst()->AddJournal(Ipopt::GetRawPtr(journal));
 
   sdk::StartPoints starts(tracker, tracker.options().seed, "ipopt");
-  sdk::Restarts restarts(o.restarts);
+  sdk::Restarts restarts(o.restarts, sdk::rule_setting(tracker, o.stall_starts, sdk::kDefaultStallStarts));
+  Ipopt::SmartPtr<TrackedNlp> nlp;
   const RunStatus run_status = restarts.run(tracker, [&](long started) {
     if (started == 1) options->SetStringValue("derivative_test", "none");  // first start only
-    Ipopt::SmartPtr<TrackedNlp> nlp = new TrackedNlp(tracker, starts.next(), m, o.constraint_margin);
-    const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
+    Ipopt::ApplicationReturnStatus status;
+    // The first start builds Ipopt's algorithm (and the MUMPS instance, whose set-up cost more
+    // than the solve on small problems); the later ones reuse it: same NLP structure, new point.
+    const Eigen::VectorXd x0 = starts.next();
+    bool fresh = Ipopt::IsNull(nlp);
+    if (!fresh) {
+      nlp->restart(x0);
+      try {
+        status = app->ReOptimizeTNLP(Ipopt::GetRawPtr(nlp));
+      } catch (const Ipopt::IpoptException&) {
+        // Ipopt refused to re-optimise (seen after some ends of the previous start): build the
+        // algorithm again for this start (what the gate counted so far stays counted).
+        if (nlp->error()) std::rethrow_exception(nlp->error());
+        fresh = true;
+      }
+    }
+    if (fresh) {
+      nlp = new TrackedNlp(tracker, x0, m, o.constraint_margin);
+      status = app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
+    }
     if (nlp->error()) std::rethrow_exception(nlp->error());
     if (status == Ipopt::Invalid_Option || status == Ipopt::Invalid_Problem_Definition ||
         status == Ipopt::Insufficient_Memory || status == Ipopt::Internal_Error ||

@@ -12,7 +12,14 @@
 // |1 + L(jw_i)|^2 >= 1/Ms^2, is smooth in the gains because L is linear in them).
 //
 // Multi-start: from every RunOptions::initial_population point (the framework's detuned or
-// metaheuristic seeds), then from uniform random points of the box drawn from the seed, while the budget lasts and `restarts` allows. The Tracker keeps the best point
+// metaheuristic seeds), then from uniform random points of the box drawn from the seed, while the
+// budget lasts and `restarts` allows, and (default stop rule, RunOptions::stop_rules) until
+// stall_starts = 5 successive starts found no better point (status stalled). Each start ends by
+// Ipopt's own convergence test (tol, max_iter). One IpoptApplication per thread serves every
+// quiet run of that thread (options set again per run); within a run the later starts reuse the
+// first start's algorithm objects and MUMPS instance (ReOptimizeTNLP: same NLP structure, new
+// start point, cold multipliers: a start from another point has no multipliers to warm-start
+// from). The Tracker keeps the best point
 // seen over all starts (feasible first), so an Ipopt run that ends at a local or infeasible point
 // costs budget but cannot spoil the result.
 // Evaluation counting: Ipopt asks for f, grad f, g and the Jacobian in separate calls; the last
@@ -37,6 +44,9 @@ struct IpoptOptions {
   double tol = 1e-8;                  ///< Ipopt's relative convergence tolerance
   long max_iter = 500;                ///< iterations per start
   long restarts = -1;                 ///< extra starts; -1: while the budget lasts
+  /// Stop after this many successive starts without a better point (status stalled); -1: 5
+  /// (sdk::kDefaultStallStarts) when the run's stop rules are on, else off; 0: off.
+  long stall_starts = -1;
   /// monotone | adaptive; adaptive used 6-8 % fewer evaluations than Ipopt's default monotone
   /// on two_dof_tau05 (PID F5), mass_spring_1dof and three_dof_tau07 (RE F1), 5 starts each.
   std::string mu_strategy = "adaptive";

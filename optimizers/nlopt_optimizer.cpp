@@ -174,6 +174,8 @@ struct Callbacks {
   ModelDerivatives derivatives;
   double last_returned = 0.0;
   std::exception_ptr error;
+  sdk::EvaluationStall* stall = nullptr;  // a global method's stop rule (none for local searches)
+  bool stalled = false;
 
   Callbacks(Tracker& t, Mode mo, bool g, int n_, int m_, double rho)
       : tracker(t), mode(mo), gradient(g), n(n_), m(m_), penalty(rho), x(Eigen::VectorXd::Zero(n_)),
@@ -183,7 +185,8 @@ struct Callbacks {
   bool evaluate(const double* xp) {
     const Eigen::Map<const Eigen::VectorXd> point(xp, n);
     if (cached && point == x) return true;
-    if (tracker.done()) {
+    if (stall && stall->check(tracker)) stalled = true;
+    if (stalled || tracker.done()) {
       nlopt_force_stop(opt);
       return false;
     }
@@ -310,6 +313,10 @@ void NloptOptions::describe(sdk::OptionTable& t) {
   t.choice("constraints", o.constraints, {"auto", "native", "penalty"});
   t.integer("restarts", o.restarts, [](long v) { return v >= -1; },
             "an integer >= 0, or -1 (restart while the budget lasts)");
+  t.integer("stall_starts", o.stall_starts, [](long v) { return v >= -1; },
+            "an integer >= 0 (0 disables the stop), or -1 (the default rule)");
+  t.integer("stall_evaluations", o.stall_evaluations, [](long v) { return v >= -1; },
+            "an integer >= 0 (0 disables the stop), or -1 (the default rule)");
   t.integer("population", o.population, [](long v) { return v >= 0 && v <= sdk::kMaxPopulation; },
             "an integer in [0, 1000000] (0: NLopt's default)");
   t.real("xtol_rel", o.xtol_rel, nonnegative, "a number >= 0");
@@ -404,7 +411,13 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
 
   // Multi-start for local algorithms (the seeds first, then points drawn from the run's seed).
   sdk::StartPoints starts(tracker, tracker.options().seed, "nlopt");
-  sdk::Restarts restarts(plan.local_search ? o.restarts : 0);
+  sdk::Restarts restarts(plan.local_search ? o.restarts : 0,
+                         plan.local_search ? sdk::rule_setting(tracker, o.stall_starts, sdk::kDefaultStallStarts) : 0);
+  // Global methods: no better point in stall_evaluations evaluations (default 30 generations of
+  // the population: `population`, else 20 (n + 1), ISRES's default).
+  const long generation = o.population > 0 ? o.population : 20L * (n + 1);
+  sdk::EvaluationStall stall(plan.local_search ? 0 : sdk::rule_setting(tracker, o.stall_evaluations, 30 * generation), 1e-9);
+  if (stall.window() > 0) callbacks.stall = &stall;
   std::string label = plan.name + (plan.has_local ? "/" + plan.local_name : std::string()) + ", " +
                       (plan.handling == "none" ? std::string("no constraints")
                                                : plan.handling + " constraints");
@@ -423,6 +436,7 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
       const char* message = nlopt_get_errmsg(opt.get());
       throw Error("nlopt " + plan.name + ": " + (message ? message : nlopt_result_to_string(r)));
     }
+    if (callbacks.stalled) return sdk::StartOutcome{stall.reason(), RunStatus::stalled, false};
     const bool converged =
         r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED || r == NLOPT_SUCCESS || r == NLOPT_STOPVAL_REACHED;
     return sdk::StartOutcome{nlopt_result_to_string(r), converged ? RunStatus::converged : RunStatus::finished,

@@ -30,6 +30,10 @@
 //   RunOptions::initial_population point (else the box centre) and, while the budget lasts and
 //   `restarts` allows, again from the next initial points, then from uniform random points of
 //   the box (seeded). Global algorithms run once with the whole budget, from the same first point.
+// Default stop rules (RunOptions::stop_rules, on for design, off in the bench unless a suite asks):
+//   local algorithms stop after stall_starts = 5 successive starts that found no better point;
+//   global ones when the gate's best has not improved in stall_evaluations (30 generations of
+//   the population) evaluations; both end with status stalled.
 // Budget: the callbacks call nlopt_force_stop as soon as Tracker::done(), so the budget and the
 //   time limit are never exceeded. NLopt asks for f and for c(x) in separate callbacks at the
 //   same x, and some algorithms (DIRECT_L, ESCH) ask again for the point they just had: the last
@@ -53,6 +57,13 @@ struct NloptOptions {
   std::string local_algorithm = "auto";  ///< auto | any NLopt name
   std::string constraints = "auto";      ///< auto | native | penalty
   long restarts = -1;                    ///< extra starts of local algorithms; -1: while budget lasts
+  /// Local algorithms: stop after this many successive starts without a better point (status
+  /// stalled); -1: sdk::kDefaultStallStarts = 5 when the run's stop rules are on, else off; 0: off.
+  long stall_starts = -1;
+  /// Global algorithms: stop when the gate's best has not improved (relative 1e-9) in this many
+  /// evaluations (status stalled); -1: 30 x the population (20 (n + 1), ISRES's default, when
+  /// population = 0) when the run's stop rules are on, else off; 0: off.
+  long stall_evaluations = -1;
   long population = 0;                   ///< ISRES/ESCH/CRS2/MLSL population; 0: NLopt's default
   // Stopping tolerances of local searches (L*, AUGLAG*, and MLSL's local solver); NLopt's global
   // methods stop on the budget only (an ftol / xtol stop ends CRS2 or DIRECT far too early).

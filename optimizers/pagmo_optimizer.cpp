@@ -31,14 +31,24 @@ namespace {
 
 /// Thrown by the bridge once the Tracker is done; ends pagmo's evolve() at once.
 /// The formulation as a pagmo user-defined problem: penalised fitness through the Tracker.
+/// Thrown by the bridge when the stop rule on the gate's best holds; ends evolve() at once.
+struct Stalled {};
+
 struct TrackedProblem {
   Tracker* tracker = nullptr;  // pagmo copies the problem; all copies share the Tracker
+  sdk::EvaluationStall* stall = nullptr;  // ... and the stop rule (null: none)
+
+  void check_stall() const {
+    if (stall && stall->check(*tracker)) throw Stalled{};
+  }
   mutable std::vector<Eigen::VectorXd> points;   // batch buffers (reused)
   mutable std::vector<Evaluation> evaluations;
 
   pagmo::vector_double fitness(const pagmo::vector_double& x) const {
     const Eigen::Map<const Eigen::VectorXd> point(x.data(), static_cast<Eigen::Index>(x.size()));
-    return {tracker->evaluate(point).fitness};
+    const double f = tracker->evaluate(point).fitness;
+    check_stall();
+    return {f};
   }
   /// A generation as one batch of the gate (its threads; committed in order, so any thread count
   /// gives the same run). pagmo calls it through member_bfe (gaco, pso_gen) and for the initial
@@ -52,6 +62,7 @@ struct TrackedProblem {
     tracker->evaluate_batch(points, evaluations);
     pagmo::vector_double f(count);
     for (std::size_t i = 0; i < count; ++i) f[i] = evaluations[i].fitness;
+    check_stall();
     return f;
   }
   std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const {
@@ -123,6 +134,8 @@ void PagmoOptions::describe(sdk::OptionTable& t) {
             "an integer in [8, 1000000] (every algorithm here accepts 8 or more)");
   t.integer("restarts", o.restarts, [](long v) { return v >= -1; },
             "an integer >= 0, or -1 (restart while the budget lasts)");
+  t.integer("stall_generations", o.stall_generations, [](long v) { return v >= -1; },
+            "an integer >= 0 (0 disables the stop), or -1 (the default rule)");
   t.real("ftol", o.ftol, [](double v) { return v >= 0.0; }, "a number >= 0");
   t.real("xtol", o.xtol, [](double v) { return v >= 0.0; }, "a number >= 0");
   t.integer("variant", o.variant, [](long v) { return v >= 0 && v <= 18; },
@@ -153,8 +166,12 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
                   std::to_string(seeds[k].size()) + " components or is not finite, the problem has " +
                   std::to_string(tracker.dimension()));
 
+  // Default stop rule: no better point in stall_generations generations of the population.
+  const long window = sdk::rule_setting(tracker, o.stall_generations, sdk::kDefaultStallGenerations) * pop_size;
+  sdk::EvaluationStall stall(window, 1e-9);
   TrackedProblem bridge;
   bridge.tracker = &tracker;
+  if (window > 0) bridge.stall = &stall;
   const pagmo::problem problem(bridge);
   sdk::Restarts restarts(o.restarts);
   RunStatus status = RunStatus::finished;
@@ -187,10 +204,13 @@ OptimizationResult PagmoOptimizer::minimize(Tracker& tracker) {
       const long generations = (tracker.remaining() + pop_size - 1) / pop_size;
       pagmo::algorithm algorithm =
           make_algorithm(o, static_cast<unsigned>(std::min<long>(generations, UINT_MAX)), run_seed, pop_size);
+      stall = sdk::EvaluationStall(window, 1e-9);  // every start judged on its own
       try {
         algorithm.evolve(population);
       } catch (const std::invalid_argument& e) {
         throw Error("pagmo " + o.algorithm + ": " + e.what());
+      } catch (const Stalled&) {
+        return sdk::StartOutcome{stall.reason(), RunStatus::stalled, false};
       }
       return sdk::StartOutcome{"converged (pagmo's ftol / xtol)", RunStatus::converged, tracker.done()};
     });

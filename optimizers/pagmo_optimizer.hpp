@@ -14,6 +14,10 @@
 //   for every algorithm here (so the last one is cut short when the budget is not a multiple). The Tracker is the truth: once Tracker::done() (budget or time limit),
 //   the bridge's fitness() throws a private exception that ends evolve() at once, so neither the
 //   budget nor the time limit is ever exceeded whatever pagmo's own count says.
+// Default stop rule (RunOptions::stop_rules; off in the bench unless a suite asks): a run also
+//   ends (status stalled) when the gate's best has not improved in stall_generations = 30
+//   generations' worth of evaluations (checked by the bridge after every evaluation or batch),
+//   for every algorithm, besides pagmo's own ftol / xtol of de, sade, de1220, cmaes and xnes.
 // Restarts: an algorithm that stops by its own tolerances (de, sade, de1220, cmaes, xnes: ftol /
 //   xtol) leaves budget unused; with `restarts` > 0 (or -1: while the budget lasts) it starts
 //   again from a new random population (seed + restart). Default 0: pagmo's algorithm as it is.
@@ -35,6 +39,10 @@ struct PagmoOptions {
   std::string algorithm = "sade";
   long population = 40;
   long restarts = 0;        ///< extra runs after a convergence stop; -1: while budget lasts
+  /// Stop a run when the gate's best has not improved (relative 1e-9) in this many generations'
+  /// worth of evaluations (x population; status stalled); -1: 30 when the run's stop rules are
+  /// on, else off; 0: off.
+  long stall_generations = -1;
   double ftol = 1e-6;       ///< de, sade, de1220, cmaes, xnes stopping tolerance (pagmo's default)
   double xtol = 1e-6;       ///< idem
   long variant = 0;         ///< de (1..10), sade (1..18), pso / pso_gen (1..6); 0: pagmo's default

@@ -21,9 +21,11 @@ void PsoOptions::describe(sdk::OptionTable& t) {
   t.real("c2", o.c2, positive, "a number > 0");
   t.real("vmax_fraction", o.vmax_fraction, [](double v) { return v >= 0.0; },
          "a number >= 0 (0 disables clamping)");
-  t.integer("stall_generations", o.stall_generations, [](long v) { return v >= 0; },
-            "an integer >= 0 (0 disables the stall stop)");
+  t.integer("stall_generations", o.stall_generations, [](long v) { return v >= -1; },
+            "an integer >= 0 (0 disables the stall stop), or -1 (the default rule)");
   t.real("stall_tol", o.stall_tol, [](double v) { return v >= 0.0; }, "a number >= 0");
+  t.real("collapse_tol", o.collapse_tol, [](double v) { return v >= 0.0 || v == -1.0; },
+         "a number >= 0 (0 disables the collapse stop), or -1 (the default rule)");
 }
 
 void PsoOptions::validate() const {
@@ -62,11 +64,15 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
 
   std::vector<Evaluation> xe(n);  // evaluations of the current positions
   std::vector<int> guide(n);  // index of the neighbourhood best of each particle
-  sdk::StallCounter stall(o.stall_generations, o.stall_tol);
+  sdk::StallCounter stall(sdk::rule_setting(tracker, o.stall_generations, sdk::kDefaultStallGenerations), o.stall_tol);
+  const double collapse = sdk::rule_setting(tracker, o.collapse_tol, sdk::kDefaultCollapseTol);
   for (;;) {
     // Neighbourhood bests from the personal bests (gbest: one for everybody).
     const int global = sdk::best_index(pe);
     if (stall.update(pe[global])) return tracker.result(stall.reason(), RunStatus::stalled);
+    if (collapse > 0.0 && sdk::population_spread(tracker, p) <= collapse)
+      return tracker.result("swarm collapsed (personal bests within " + sdk::format_number(collapse) + " of the box)",
+                            RunStatus::converged);
     for (int i = 0; i < n; ++i) {
       if (o.topology == "gbest") {
         guide[i] = global;

@@ -15,8 +15,13 @@
 // (sdk::deb_better), a new position replacing the personal best when it is not worse.
 // The swarm moves synchronously: all particles move, then all are evaluated, then the bests are
 // updated; every position evaluated counts one evaluation, swarm_size per iteration.
-// Stops: budget / time limit (Tracker::done()), or optionally no improvement of the best in
-// stall_generations iterations (sdk::StallCounter; 0, the default, disables it).
+// Stops: budget / time limit (Tracker::done()); and, by default when the run's stop rules are on
+// (RunOptions::stop_rules; the bench turns them off unless a suite asks), (a) no improvement of
+// the swarm's best (feasible value, or violation while infeasible) by more than stall_tol
+// (1 + |best|) in stall_generations = 30 iterations (status stalled), (b) swarm collapse: every
+// coordinate's range over the personal bests <= collapse_tol = 1e-9 of the box width (status
+// converged). An explicit stall_generations / collapse_tol (0: off) applies whatever the stop
+// rules.
 #include <receptune/sdk.hpp>
 
 namespace receptune {
@@ -29,8 +34,9 @@ struct PsoOptions {
   double c1 = 2.05;                ///< cognitive acceleration
   double c2 = 2.05;                ///< social acceleration
   double vmax_fraction = 0.5;      ///< velocity clamp as a fraction of the box width; 0: none
-  long stall_generations = 0;      ///< optional stall stop, 0 disables
-  double stall_tol = 1e-12;        ///< relative improvement that counts for the stall stop
+  long stall_generations = -1;  ///< stall stop; -1: sdk::kDefaultStallGenerations when stop rules are on; 0: off
+  double stall_tol = 1e-9;      ///< relative improvement that counts for the stall stop
+  double collapse_tol = -1.0;   ///< collapse stop; -1: sdk::kDefaultCollapseTol when stop rules are on; 0: off
 
   /// Binds every field to its key and accepted range.
   void describe(sdk::OptionTable& table);

@@ -167,9 +167,12 @@ class WrongGradient : public DiscQuadratic {
   }
 };
 
+/// The default stopping rules off (RunOptions::stop_rules): these tests are about what the solvers
+/// reach and count within a fixed budget.
 OptimizationResult run(Optimizer& opt, Objective& objective, long budget, std::uint64_t seed = 1,
                        std::vector<VectorXd> initial = {}) {
   RunOptions options;
+  options.stop_rules = false;
   options.budget = budget;
   options.seed = seed;
   options.initial_population = std::move(initial);
@@ -515,6 +518,62 @@ TEST(Ipopt, UnconstrainedAndInParallelThreads) {
   for (const OptimizationResult& p : parallel) EXPECT_EQ(p.history, serial.history);
 }
 
+// ---------------------------------------------------------------- default stopping rules
+
+/// As run(), with the default stopping rules on (RunOptions::stop_rules, design's default).
+OptimizationResult run_with_rules(Optimizer& opt, Objective& objective, long budget, std::uint64_t seed = 1) {
+  RunOptions options;
+  options.budget = budget;
+  options.seed = seed;
+  Tracker tracker(objective, options);
+  return run_optimizer(opt, tracker);
+}
+
+TEST(DefaultStopRules, MultiStartsEndAfterFiveStartsWithoutABetterPoint) {
+  // On the disc every start of a local solver converges to the one optimum: after the first
+  // start no start finds a better point, so the run ends after 1 + 5 starts, far inside the
+  // budget, reported as stalled.
+  std::vector<std::unique_ptr<Optimizer>> local;
+  local.push_back(std::make_unique<IpoptOptimizer>());
+  local.push_back(std::make_unique<NloptOptimizer>(nlopt_with("LD_SLSQP")));
+  for (auto& opt : local) {
+    DiscQuadratic disc;
+    const OptimizationResult r = run_with_rules(*opt, disc, 100000);
+    SCOPED_TRACE(opt->name() + ": " + r.stop_reason);
+    EXPECT_EQ(r.status, RunStatus::stalled);
+    EXPECT_NE(r.stop_reason.find("6 starts"), std::string::npos);
+    EXPECT_NE(r.stop_reason.find("no better point in the last 5 starts"), std::string::npos);
+    EXPECT_LT(r.evaluations, 5000);
+    EXPECT_LT((r.best - DiscQuadratic::optimum()).lpNorm<Eigen::Infinity>(), 1e-6) << "as good as before";
+  }
+}
+
+TEST(DefaultStopRules, GlobalMethodsEndWhenTheBestStopsImproving) {
+  // NLopt's CRS2 on the disc reaches the optimum to rounding long before 100000 evaluations; the
+  // gate's best then stops improving and the run ends 30 x 60 = 1800 evaluations later.
+  DiscQuadratic disc;
+  NloptOptimizer crs = nlopt_with("GN_CRS2_LM");
+  const OptimizationResult r = run_with_rules(crs, disc, 100000);
+  SCOPED_TRACE(r.stop_reason);
+  EXPECT_EQ(r.status, RunStatus::stalled);
+  EXPECT_NE(r.stop_reason.find("no improvement in the last 1800 evaluations"), std::string::npos);
+  EXPECT_LT(r.evaluations, 100000);
+#ifdef RECEPTUNE_HAVE_PAGMO
+  // pso has no stop of its own in pagmo: the bridge's rule ends it (30 generations of 40).
+  Sphere sphere(3);
+  std::unique_ptr<Optimizer> pso = optimizer_registry().create("pagmo");
+  pso->set_option("algorithm", "pso");
+  const OptimizationResult p = run_with_rules(*pso, sphere, 1000000);
+  SCOPED_TRACE(p.stop_reason);
+  EXPECT_EQ(p.status, RunStatus::stalled);
+  EXPECT_NE(p.stop_reason.find("no improvement in the last 1200 evaluations"), std::string::npos);
+  EXPECT_LT(p.evaluations, 1000000);
+  // Improvements below 1e-9 (1 + |f|) do not count, so the run ends once the swarm's gains are
+  // that small: 8.7e-12 measured (seed 1); 1e-8 leaves room for other platforms' rounding.
+  EXPECT_LT(p.best_evaluation.fitness, 1e-8);
+#endif
+}
+
 TEST(AllThree, StopOnTheTimeLimit) {
   // A budget that would take hours and a 0.1 s limit: each returns, saying why.
   std::vector<std::unique_ptr<Optimizer>> optimizers;
@@ -528,6 +587,7 @@ TEST(AllThree, StopOnTheTimeLimit) {
   for (auto& opt : optimizers) {
     MsCircle circle;
     RunOptions options;
+    options.stop_rules = false;  // the time limit must be what ends the run
     options.budget = 1000000000L;
     options.time_limit_s = 0.1;
     Tracker tracker(circle, options);

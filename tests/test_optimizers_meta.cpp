@@ -183,10 +183,13 @@ std::unique_ptr<Optimizer> make(const std::string& name,
   return optimizer;
 }
 
+/// With the default stopping rules off unless `stop_rules` (RunOptions::stop_rules): most tests
+/// here are about what an optimizer does within a budget.
 OptimizationResult run(Optimizer& optimizer, Objective& objective, long budget,
                        std::uint64_t seed = 1, double time_limit = 0.0,
-                       std::vector<Eigen::VectorXd> initial = {}) {
+                       std::vector<Eigen::VectorXd> initial = {}, bool stop_rules = false) {
   RunOptions options;
+  options.stop_rules = stop_rules;
   options.budget = budget;
   options.seed = seed;
   options.time_limit_s = time_limit;
@@ -516,6 +519,60 @@ TEST(MetaheuristicsContract, DePopulationDefaultsToTenTimesTheDimensionInTwentyT
   const OptimizationResult r = run(*de, flat, 100000, 1);
   EXPECT_EQ(r.evaluations, 2 * 30);  // dimension 3 -> population 30, generations 0 and 1
   EXPECT_NE(r.stop_reason.find("no improvement"), std::string::npos);
+}
+
+// ------------------------------------------------------------------ default stopping rules
+
+TEST(DefaultStopRules, StallEndsDeAndPsoOnAFlatLandscapeAfterThirtyGenerations) {
+  // No point is ever better than the first generation's best: the stall counter starts after
+  // generation 0 and fires after 30 more generations (de: population 30 in 3-d, pso: 40).
+  for (const auto& [name, n] : {std::pair<std::string, long>{"de", 30}, {"pso", 40}}) {
+    Flat flat;
+    auto optimizer = make(name);
+    const OptimizationResult r = run(*optimizer, flat, 100000, 1, 0.0, {}, true);
+    EXPECT_EQ(r.status, RunStatus::stalled) << name << ": " << r.stop_reason;
+    EXPECT_EQ(r.stop_reason, "no improvement in 30 generations") << name;
+    EXPECT_EQ(r.evaluations, n * 31) << name;
+  }
+}
+
+TEST(DefaultStopRules, PopulationCollapseEndsDeAndPsoOnTheSphere) {
+  // The stall rule off: on the sphere both keep improving until the population (pso: the
+  // personal bests) shrinks to 1e-9 of the box, far inside the budget.
+  for (const std::string& name : {std::string("de"), std::string("pso")}) {
+    Sphere sphere;
+    auto optimizer = make(name, {{"stall_generations", "0"}});
+    const OptimizationResult r = run(*optimizer, sphere, 2000000, 1, 0.0, {}, true);
+    EXPECT_EQ(r.status, RunStatus::converged) << name << ": " << r.stop_reason;
+    EXPECT_NE(r.stop_reason.find("collapsed"), std::string::npos) << r.stop_reason;
+    EXPECT_LT(r.evaluations, 2000000) << name;
+    EXPECT_LT(r.best_evaluation.f, 1e-12) << name << ": collapsed at the optimum";
+  }
+}
+
+TEST(DefaultStopRules, OffTheBudgetIsTheOnlyStopButExplicitOptionsStillApply) {
+  for (const std::string& name : {std::string("de"), std::string("pso")}) {
+    Flat flat;
+    auto optimizer = make(name);
+    const OptimizationResult r = run(*optimizer, flat, 5000, 1, 0.0, {}, false);
+    EXPECT_EQ(r.status, RunStatus::budget_exhausted) << name << ": " << r.stop_reason;
+    EXPECT_EQ(r.evaluations, 5000) << name;
+    Flat flat5;
+    auto explicit_stall = make(name, {{"stall_generations", "5"}});
+    const OptimizationResult s = run(*explicit_stall, flat5, 5000, 1, 0.0, {}, false);
+    EXPECT_EQ(s.status, RunStatus::stalled) << name;
+    EXPECT_EQ(s.stop_reason, "no improvement in 5 generations") << name;
+  }
+}
+
+TEST(DefaultStopRules, OptionsAcceptTheDefaultRuleAndRefuseBelowIt) {
+  for (const std::string& name : {std::string("de"), std::string("pso")}) {
+    auto optimizer = make(name);
+    EXPECT_EQ(optimizer->options().at("stall_generations"), "-1") << name;
+    EXPECT_EQ(optimizer->options().at("collapse_tol"), "-1") << name;
+    EXPECT_THROW(optimizer->set_option("stall_generations", "-2"), Error) << name;
+    EXPECT_THROW(optimizer->set_option("collapse_tol", "-0.5"), Error) << name;
+  }
 }
 
 }  // namespace

@@ -91,6 +91,56 @@ TEST(Sdk, RestartLoopStopsAtItsLimitAndWithoutProgress) {
   EXPECT_EQ(gate.evaluations(), 100);
 }
 
+TEST(Sdk, RestartLoopStopsAfterStartsWithoutABetterPoint) {
+  // Starts at 0.5, 0.4, 0.45, 0.6, 0.7, 0.3, ... on f = x: the third start on does not beat 0.4,
+  // so with stall_starts = 3 the loop ends after the fifth start, as stalled.
+  Line line;
+  RunOptions ro;
+  ro.budget = 100;
+  Tracker gate(line, ro);
+  const std::vector<double> xs = {0.5, 0.4, 0.45, 0.6, 0.7, 0.3};
+  sdk::Restarts restarts(-1, 3);
+  const RunStatus s = restarts.run(gate, [&](long k) {
+    gate.evaluate(Eigen::VectorXd::Constant(1, xs[static_cast<std::size_t>(k)]));
+    return sdk::StartOutcome{"ok", RunStatus::converged, false};
+  });
+  EXPECT_EQ(s, RunStatus::stalled);
+  EXPECT_EQ(restarts.starts(), 5);
+  EXPECT_EQ(restarts.last(), "ok; no better point in the last 3 starts");
+  EXPECT_EQ(gate.best_evaluation().f, 0.4);
+}
+
+TEST(Sdk, EvaluationStallFiresAfterItsWindowWithoutImprovement) {
+  Line line;
+  RunOptions ro;
+  ro.budget = 100;
+  Tracker gate(line, ro);
+  sdk::EvaluationStall stall(4, 1e-9);
+  gate.evaluate(Eigen::VectorXd::Constant(1, 0.5));
+  EXPECT_FALSE(stall.check(gate));  // the reference: 0.5 at evaluation 1
+  for (int k = 0; k < 3; ++k) {
+    gate.evaluate(Eigen::VectorXd::Constant(1, 0.9));
+    EXPECT_FALSE(stall.check(gate)) << k;
+  }
+  gate.evaluate(Eigen::VectorXd::Constant(1, 0.5 - 1e-12));  // below the tolerance: no improvement
+  EXPECT_TRUE(stall.check(gate));
+  EXPECT_EQ(stall.reason(), "no improvement in the last 4 evaluations");
+  sdk::EvaluationStall off(0, 1e-9);
+  EXPECT_FALSE(off.check(gate));
+}
+
+TEST(Sdk, RuleSettingsAndSpread) {
+  Line line;
+  RunOptions ro;
+  Tracker on(line, ro);
+  ro.stop_rules = false;
+  Tracker off(line, ro);
+  EXPECT_EQ(sdk::rule_setting(on, -1L, 30L), 30);
+  EXPECT_EQ(sdk::rule_setting(off, -1L, 30L), 0);
+  EXPECT_EQ(sdk::rule_setting(off, 7L, 30L), 7) << "an explicit setting applies whatever the stop rules";
+  EXPECT_EQ(sdk::population_spread(on, {Eigen::VectorXd::Constant(1, 0.2), Eigen::VectorXd::Constant(1, 0.7)}), 0.5);
+}
+
 TEST(Sdk, OptionTableNamesTheKeyAndTheValue) {
   long population = 10;
   sdk::OptionTable t("mine");

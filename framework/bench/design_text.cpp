@@ -18,7 +18,7 @@ namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
                                      "scenario", "horizon", "derivative_on", "setpoint_weights", "budget", "time_limit", "seed",
                                      "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter",
-                                     "saturation", "anti_windup", "threads", "restarts", "exact_recheck"};
+                                     "saturation", "anti_windup", "threads", "restarts", "exact_recheck", "stop_rules"};
 }
 
 void merge(DesignText& base, const DesignText& over) {
@@ -127,6 +127,10 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
   if (auto v = get("exact_recheck")) {
     if (*v != "on" && *v != "off") throw Error("exact_recheck must be 'on' or 'off' (got '" + *v + "')");
     s.formulation.exact_recheck = *v == "on";
+  }
+  if (auto v = get("stop_rules")) {
+    if (*v != "on" && *v != "off") throw Error("stop_rules must be 'on' or 'off' (got '" + *v + "')");
+    s.run.stop_rules = *v == "on";
   }
   if (auto v = get("threads")) {
     const std::optional<unsigned long long> x = parse_whole(*v);
@@ -293,6 +297,7 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
   j["seeding_evaluations"] = out.seeding_evaluations;
   j["seeding"] = spec.seeding;
   j["restart_policy"] = spec.restarts;
+  j["stop_rules"] = spec.run.stop_rules ? "on" : "off";
   j["optimizer_restarts"] = out.restarts;
   j["exact_recheck"] = spec.formulation.exact_recheck;
   j["wall_time_s"] = out.wall_time_s;

@@ -73,6 +73,7 @@ nlohmann::json cell_config(const Suite& suite, const BenchCell& cell, const Prob
   c["optimizer_options"] = opt->options();  // every option, defaults filled in
   c["design"] = text.values;                 // every design option (seeding, Ms, scenario, ...)
   c["design"].erase("threads");              // not a configuration: results are the same for any
+  if (c["design"].value("stop_rules", "") == "off") c["design"].erase("stop_rules");  // the bench's default
   c["budget"] = text.values.at("budget");
   c["time_limit"] = text.values.at("time_limit");
   c["restarts"] = suite.restarts;

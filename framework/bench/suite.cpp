@@ -133,7 +133,7 @@ std::string problem_reference(const std::string& text, const std::string& base_d
 Suite parse_suite(const std::string& toml_text, const std::string& origin, const std::string& base_dir) {
   const SuiteReader rd(origin);
   const toml::table root = detail::parse_toml(toml_text, origin);
-  rd.check_keys(root, {"name", "description", "seeds", "restarts", "threads", "budget", "optimizers", "cells", "plugins"},
+  rd.check_keys(root, {"name", "description", "seeds", "restarts", "threads", "stop_rules", "budget", "optimizers", "cells", "plugins"},
                 "");
   // Plugins named by the suite (paths relative to the suite file) are loaded before the cells
   // are checked, so their controllers and optimizers can be used in them.
@@ -158,6 +158,10 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
     const auto* i = t->as_integer();
     if (!i || i->get() < 1 || i->get() > 1024) rd.fail("", "threads must be an integer in [1, 1024] (threads per run)");
     s.threads = static_cast<int>(i->get());
+  }
+  if (const toml::node* r = root.get("stop_rules")) {
+    s.stop_rules = rd.string(*r, "", "stop_rules");
+    if (s.stop_rules != "on" && s.stop_rules != "off") rd.fail("", "stop_rules must be \"on\" or \"off\" (got \"" + s.stop_rules + "\")");
   }
   if (const toml::node* r = root.get("restarts")) {
     s.restarts = rd.string(*r, "", "restarts");
@@ -306,6 +310,7 @@ DesignText run_design_text(const Problem& problem, const Suite& suite, const Ben
   t.values["seed"] = std::to_string(seed);
   t.values["threads"] = std::to_string(suite.threads);
   t.values["restarts"] = suite.restarts;
+  t.values["stop_rules"] = suite.stop_rules;
   return t;
 }
 

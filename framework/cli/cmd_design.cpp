@@ -36,7 +36,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
                       {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "setpoint-weights", "seed",
                        "budget", "time-limit", "threads", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
-                       "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup", "exact-recheck"},
+                       "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup", "exact-recheck", "stop-rules"},
                       {"json", "no-plots", "quiet", "full-horizon"});
   Setup s = make_setup(a);
   DesignText cli;
@@ -49,6 +49,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   put("ms", "ms");
   put("seed", "seed");
   put("seeding", "seeding");
+  put("stop-rules", "stop_rules");
   put("budget", "budget");
   put("time-limit", "time_limit");
   put("threads", "threads");
@@ -136,7 +137,7 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "         [--objective iae|ise|itae|itse|tangency] [--ms VALUE] [--alpha A]\n"
                       "         [--derivative-on measurement|error] [--setpoint-weights b,c] [--scenario tracking|regulation|load]\n"
                       "         [--horizon T] [--seed N] [--seeding detuned|none] [--budget EVALS] [--time-limit S]\n"
-                      "         [--threads N]\n"
+                      "         [--threads N] [--stop-rules on|off]\n"
                       "         [--mt VALUE] [--min-damping ZETA] [--max-effort U] [--noise-gain VALUE]\n"
                       "         [--noise-filter N]\n"
                       "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n"
@@ -154,7 +155,9 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "seeding and the search, not the problem set-up and the final verification (seconds for\n"
                       "chain_200, whose exact closed-loop roots dominate). --threads: threads that evaluate a\n"
                       "generation of a population optimizer (default: all cores); the result is bit-identical\n"
-                      "for any N.\n"
+                      "for any N. --stop-rules off: the budget (and --time-limit) are the only stops; on (default):\n"
+                      "each optimizer also ends by its documented default rules (no better point in 30\n"
+                      "generations, population collapse, 5 local starts without a better point; docs/optimizers.md).\n"
                       "Practical constraints, each optional, together with Ms (docs/practical-criteria.md):\n"
                       "--mt: sup|L/(1+L)| <= VALUE; --min-damping: every reported rightmost closed-loop root\n"
                       "has damping ratio >= ZETA (exact roots; costly, checked last); --max-effort: peak |u| of\n"

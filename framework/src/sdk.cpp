@@ -144,6 +144,44 @@ std::string StallCounter::reason() const {
   return "no improvement in " + std::to_string(generations_) + " generations";
 }
 
+bool improves(const Evaluation& now, const Evaluation& before, double tol) {
+  if (now.feasible() != before.feasible()) return better(now, before);
+  const double a = now.feasible() ? now.fitness : now.violation;
+  const double b = before.feasible() ? before.fitness : before.violation;
+  return a < b - tol * (1.0 + std::abs(b));
+}
+
+double population_spread(const Tracker& tracker, const std::vector<Eigen::VectorXd>& x) {
+  double spread = 0.0;
+  if (x.empty()) return spread;
+  for (int j = 0; j < tracker.dimension(); ++j) {
+    const double width = tracker.upper()[j] - tracker.lower()[j];
+    if (!(width > 0.0)) continue;
+    double lo = x[0][j], hi = x[0][j];
+    for (const Eigen::VectorXd& p : x) {
+      lo = std::min(lo, p[j]);
+      hi = std::max(hi, p[j]);
+    }
+    spread = std::max(spread, (hi - lo) / width);
+  }
+  return spread;
+}
+
+bool EvaluationStall::check(const Tracker& tracker) {
+  if (window_ <= 0 || !tracker.has_best()) return false;
+  if (!has_reference_ || improves(tracker.best_evaluation(), reference_, tol_)) {
+    has_reference_ = true;
+    reference_ = tracker.best_evaluation();
+    since_ = tracker.evaluations();
+    return false;
+  }
+  return tracker.evaluations() - since_ >= window_;
+}
+
+std::string EvaluationStall::reason() const {
+  return "no improvement in the last " + std::to_string(window_) + " evaluations";
+}
+
 bool StallCounter::update(const Evaluation& best) {
   if (generations_ <= 0) return false;
   if (!has_reference_) {
@@ -151,14 +189,7 @@ bool StallCounter::update(const Evaluation& best) {
     reference_ = best;
     return false;
   }
-  bool improved = false;
-  if (best.feasible() != reference_.feasible()) {
-    improved = better(best, reference_);
-  } else {
-    const double now = best.feasible() ? best.fitness : best.violation;
-    const double before = reference_.feasible() ? reference_.fitness : reference_.violation;
-    improved = now < before - tol_ * (1.0 + std::abs(before));
-  }
+  const bool improved = improves(best, reference_, tol_);
   if (improved) {
     reference_ = best;
     stalled_ = 0;
@@ -190,11 +221,21 @@ RunStatus Restarts::run(Tracker& tracker, const std::function<StartOutcome(long)
     }
     if (starts_ > 0 && restarts_ >= 0 && starts_ > restarts_) return status;
     const long before = tracker.evaluations();
+    const bool had_best = tracker.has_best();
+    const Evaluation best_before = tracker.best_evaluation();
     const StartOutcome outcome = start(starts_++);
     last_ = outcome.cut ? exhausted_reason(tracker) : outcome.text;
     status = outcome.cut ? tracker.exhausted().status : outcome.status;
     if (!outcome.cut) ++outcomes_[outcome.text];
     if (tracker.evaluations() == before) return status;  // a start that evaluates nothing: no progress
+    if (stall_starts_ > 0 && !outcome.cut) {
+      const bool improved = tracker.has_best() && (!had_best || improves(tracker.best_evaluation(), best_before, stall_tol_));
+      stalled_ = improved ? 0 : stalled_ + 1;
+      if (stalled_ >= stall_starts_) {
+        last_ = outcome.text + "; no better point in the last " + std::to_string(stall_starts_) + " starts";
+        return RunStatus::stalled;
+      }
+    }
   }
 }
 

@@ -131,6 +131,12 @@ struct RunOptions {
   std::function<void(const Progress&)> progress;
   double progress_interval_s = 0.25;
   int pool_size = 8;              ///< feasible bests kept (OptimizationResult::pool)
+  /// The optimizers' default stopping rules besides the budget (each optimizer's header and
+  /// docs/optimizers.md: no improvement of the best in a number of generations, population
+  /// collapse, no better point from several local starts). false: those default rules are off
+  /// and the budget and the time limit are the only stops (the bench's default: fixed-budget
+  /// comparisons); a rule an option sets explicitly still applies.
+  bool stop_rules = true;
 };
 
 struct OptimizationResult {

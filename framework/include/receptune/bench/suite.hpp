@@ -8,6 +8,7 @@
 //   seeds = [1, 2]                       # default seeds of every [[cells]] entry
 //   restarts = "none"                    # optional restart policy of every optimizer (see Suite)
 //   threads = 1                          # optional threads per run (batch evaluations; see Suite)
+//   stop_rules = "off"                   # optional: "on" lets the optimizers' default stops end runs (see Suite)
 //   [budget]
 //   evaluations = 1000                   # per run, seeding included (DesignSpec::run.budget)
 //   time_limit_s = 0                     # per run, 0 = none; a wall-time budget makes results machine-dependent
@@ -66,6 +67,10 @@ struct Suite {
   /// Threads of each run's batch evaluations (top-level key `threads`, default 1: `bench --jobs J`
   /// runs J runs side by side, one thread each). Results do not depend on it.
   int threads = 1;
+  /// The optimizers' default stopping rules (RunOptions::stop_rules; top-level key `stop_rules`):
+  /// "off" (default: the budget is the only stop, fixed-budget comparisons; not recorded in the
+  /// config, as before the key existed) or "on" (recorded).
+  std::string stop_rules = "off";
   std::vector<BenchCell> cells;
 };
 

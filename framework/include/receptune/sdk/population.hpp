@@ -33,6 +33,44 @@ inline std::string exhausted_reason(const Tracker& tracker) {
   return tracker.evaluations() >= tracker.options().budget ? "evaluation budget exhausted" : "time limit reached";
 }
 
+/// A default stopping rule's setting: `option` when the user set it (>= 0), else `fallback` when
+/// the run's stop rules are on (RunOptions::stop_rules), else 0 (off).
+template <typename T>
+T rule_setting(const Tracker& tracker, T option, T fallback) {
+  return option >= 0 ? option : (tracker.options().stop_rules ? fallback : T{0});
+}
+/// The default stall window (generations) and relative tolerance of the built-in optimizers.
+constexpr long kDefaultStallGenerations = 30;
+constexpr double kDefaultCollapseTol = 1e-9;
+
+/// The largest coordinate range of the points relative to the box width (0 when every point is
+/// the same; box coordinates of zero width are ignored).
+double population_spread(const Tracker& tracker, const std::vector<Eigen::VectorXd>& x);
+
+/// True when `now` is an improvement on `before`: feasible after infeasible, or (both feasible)
+/// f lower by more than tol (1 + |f_before|), or (both infeasible) the violation lower by more
+/// than tol (1 + violation_before).
+bool improves(const Evaluation& now, const Evaluation& before, double tol);
+
+/// Stop rule on the gate's best: true once it has not improved (improves(), tol) within the last
+/// `window` evaluations (window 0: never). For optimizers whose generations the SDK does not see
+/// (pagmo's algorithms, NLopt's global methods): call check() after evaluations.
+class EvaluationStall {
+ public:
+  EvaluationStall(long window, double tol) : window_(window), tol_(tol) {}
+  bool check(const Tracker& tracker);
+  long window() const { return window_; }
+  /// "no improvement in the last N evaluations"
+  std::string reason() const;
+
+ private:
+  long window_;
+  double tol_;
+  bool has_reference_ = false;
+  Evaluation reference_;
+  long since_ = 0;
+};
+
 /// Optional stop: no improvement of the best (better(), by more than tol * (1 + |value|) in
 /// fitness, or in violation while infeasible) in `generations` successive generations.
 /// generations = 0 disables it.

@@ -46,10 +46,16 @@ struct StartOutcome {
   bool cut = false;
 };
 
+/// Default of the multi-start stall rule (the stall_starts option of nlopt, ipopt and pagmo).
+constexpr long kDefaultStallStarts = 5;
+
 class Restarts {
  public:
-  /// restarts >= 0: at most 1 + restarts starts; -1: while the budget lasts.
-  explicit Restarts(long restarts) : restarts_(restarts) {}
+  /// restarts >= 0: at most 1 + restarts starts; -1: while the budget lasts. stall_starts > 0:
+  /// also stop (status stalled) after that many successive starts that did not improve the
+  /// gate's best (sdk::improves with stall_tol); 0: no such stop.
+  explicit Restarts(long restarts, long stall_starts = 0, double stall_tol = 1e-9)
+      : restarts_(restarts), stall_starts_(stall_starts), stall_tol_(stall_tol) {}
   /// Calls start(k) for k = 0, 1, ... until the tracker is done, the limit is reached, or a
   /// start evaluates nothing (no progress). Returns the status of the run: that of the last
   /// start, or the gate's when it was done before one. A StopRequest from the gate inside a
@@ -63,6 +69,9 @@ class Restarts {
 
  private:
   long restarts_;
+  long stall_starts_;
+  double stall_tol_;
+  long stalled_ = 0;
   long starts_ = 0;
   std::string last_ = "not started";
   std::map<std::string, long> outcomes_;
