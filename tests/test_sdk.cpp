@@ -138,7 +138,7 @@ TEST(Sdk, RuleSettingsAndSpread) {
   EXPECT_EQ(sdk::rule_setting(on, -1L, 30L), 30);
   EXPECT_EQ(sdk::rule_setting(off, -1L, 30L), 0);
   EXPECT_EQ(sdk::rule_setting(off, 7L, 30L), 7) << "an explicit setting applies whatever the stop rules";
-  EXPECT_EQ(sdk::population_spread(on, {Eigen::VectorXd::Constant(1, 0.2), Eigen::VectorXd::Constant(1, 0.7)}), 0.5);
+  EXPECT_DOUBLE_EQ(sdk::population_spread(on, {Eigen::VectorXd::Constant(1, 0.2), Eigen::VectorXd::Constant(1, 0.7)}), 0.5);
 }
 
 TEST(Sdk, OptionTableNamesTheKeyAndTheValue) {
