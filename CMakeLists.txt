@@ -35,6 +35,8 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_package(nlohmann_json REQUIRED)
 find_package(tomlplusplus QUIET)
 find_package(Threads REQUIRED)
+# LAPACK (dstemr): the modes of tridiagonal plants (framework/src/modal_form.cpp).
+find_package(LAPACK REQUIRED)
 
 # The framework: a shared library so that the registries are one instance shared by the
 # executable, the built-in plugins and out-of-tree plugins loaded at run time.

@@ -11,7 +11,7 @@ target_compile_options(framework PRIVATE -Wall -Wextra)
 if(TARGET tomlplusplus::tomlplusplus)
   target_link_libraries(framework PRIVATE tomlplusplus::tomlplusplus)
 endif()
-target_link_libraries(framework PRIVATE Boost::boost)
+target_link_libraries(framework PRIVATE Boost::boost LAPACK::LAPACK)
 # Where the bundled problems (benchmarks/problems) are: installed, relative to the library
 # (cmake/receptuneInstall.cmake puts them there), else in the source tree for a build-tree run.
 include(GNUInstallDirs)
@@ -29,4 +29,6 @@ if(RECEPTUNE_HAVE_OPENMP_SIMD)
   # The index kernel's per-step terms (index_kernel.cpp): lane-wise, no reduction, no contraction,
   # so its AVX2 and baseline versions give the same bits.
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/index_kernel.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-trapping-math;-ffp-contract=off")
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/modal_form.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/modal_simulation.cpp
+                              PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
 endif()

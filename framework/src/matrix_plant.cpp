@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "modal_form.hpp"
 #include "number_text.hpp"
 #include "tridiagonal.hpp"
 
@@ -70,46 +71,6 @@ bool is_tridiagonal(const Eigen::MatrixXd& A, bool diagonal_only) {
       if (off == 1 && A(i, j) != A(j, i)) return false;
     }
   return true;
-}
-
-// The two roots of mu^2 + c mu + k = 0, without cancellation.
-void monic_quadratic_roots(double c, double k, std::vector<cplx>& out) {
-  const double disc = c * c - 4.0 * k;
-  if (disc < 0) {
-    const double im = 0.5 * std::sqrt(-disc);
-    out.push_back(cplx(-0.5 * c, im));
-    out.push_back(cplx(-0.5 * c, -im));
-    return;
-  }
-  const double q = -0.5 * (c + (c >= 0 ? 1.0 : -1.0) * std::sqrt(disc));
-  out.push_back(q);
-  out.push_back(q != 0.0 ? k / q : 0.0);
-}
-
-std::vector<cplx> tridiagonal_poles(const TridiagonalForm& t) {
-  std::vector<cplx> out;
-  const Eigen::Index n = t.m.size();
-  out.reserve(static_cast<size_t>(2 * n));
-  if (t.decoupled) {
-    for (Eigen::Index i = 0; i < n; ++i) monic_quadratic_roots(t.c[i] / t.m[i], t.k[i] / t.m[i], out);
-  } else {
-    // omega^2 = eigenvalues of M^-1/2 K M^-1/2; each mode solves mu^2 + (alpha w2 + beta) mu + w2 = 0.
-    const Eigen::VectorXd sm = t.m.cwiseSqrt();
-    const Eigen::VectorXd diag = t.k.cwiseQuotient(t.m);
-    Eigen::VectorXd sub(n - 1);
-    for (Eigen::Index i = 0; i + 1 < n; ++i) sub[i] = t.k_off[i] / (sm[i] * sm[i + 1]);
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
-    es.computeFromTridiagonal(diag, sub, Eigen::EigenvaluesOnly);
-    if (es.info() != Eigen::Success) throw Error("tridiagonal eigenvalue problem did not converge");
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double w2 = es.eigenvalues()[i];
-      monic_quadratic_roots(t.alpha * w2 + t.beta, w2, out);
-    }
-  }
-  std::sort(out.begin(), out.end(), [](cplx x, cplx y) {
-    return x.real() != y.real() ? x.real() > y.real() : x.imag() > y.imag();
-  });
-  return out;
 }
 
 }  // namespace
@@ -269,33 +230,35 @@ OpenLoopPoles classify_poles(const std::vector<cplx>& poles, double axis_tol, do
   return p;
 }
 
-MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::move(data)) {
-  const Eigen::Index n = d_.M.rows();
+MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::make_shared<const MatrixPlantData>(std::move(data))) {
+  const Eigen::Index n = d_->M.rows();
   if (n < 1) throw Error("plant matrix M is empty");
-  if (d_.M.cols() != n) throw Error("plant matrix M is " + dims(d_.M) + ", expected square");
-  if (d_.C.rows() != n || d_.C.cols() != n)
-    throw Error("plant matrix C is " + dims(d_.C) + ", expected " + dims(d_.M));
-  if (d_.K.rows() != n || d_.K.cols() != n)
-    throw Error("plant matrix K is " + dims(d_.K) + ", expected " + dims(d_.M));
-  if (d_.b.size() != n)
-    throw Error("actuator b has " + std::to_string(d_.b.size()) + " entries, expected " + std::to_string(n));
-  if (d_.l.size() != n)
-    throw Error("sensor l has " + std::to_string(d_.l.size()) + " entries, expected " + std::to_string(n));
-  require_finite(d_.M, "M");
-  require_finite(d_.C, "C");
-  require_finite(d_.K, "K");
-  require_finite(d_.b, "b");
-  require_finite(d_.l, "l");
-  if (d_.b.isZero()) throw Error("actuator b is zero: the controller cannot act on the plant");
-  if (d_.l.isZero()) throw Error("sensor l is zero: there is no measurement to feed back");
-  check_scale(d_);
-  const FrequencyScaling sc = quadratic_scaling(d_.M, d_.C, d_.K);
-  check_regular_pencil(d_, sc.gamma);
+  if (d_->M.cols() != n) throw Error("plant matrix M is " + dims(d_->M) + ", expected square");
+  if (d_->C.rows() != n || d_->C.cols() != n)
+    throw Error("plant matrix C is " + dims(d_->C) + ", expected " + dims(d_->M));
+  if (d_->K.rows() != n || d_->K.cols() != n)
+    throw Error("plant matrix K is " + dims(d_->K) + ", expected " + dims(d_->M));
+  if (d_->b.size() != n)
+    throw Error("actuator b has " + std::to_string(d_->b.size()) + " entries, expected " + std::to_string(n));
+  if (d_->l.size() != n)
+    throw Error("sensor l has " + std::to_string(d_->l.size()) + " entries, expected " + std::to_string(n));
+  require_finite(d_->M, "M");
+  require_finite(d_->C, "C");
+  require_finite(d_->K, "K");
+  require_finite(d_->b, "b");
+  require_finite(d_->l, "l");
+  if (d_->b.isZero()) throw Error("actuator b is zero: the controller cannot act on the plant");
+  if (d_->l.isZero()) throw Error("sensor l is zero: there is no measurement to feed back");
+  check_scale(*d_);
+  const FrequencyScaling sc = quadratic_scaling(d_->M, d_->C, d_->K);
+  check_regular_pencil(*d_, sc.gamma);
   frequency_unit_ = std::min(1.0, sc.gamma);
 
-  tridiagonal_ = tridiagonal_proportional(d_);
-  poles_ = classify_poles(tridiagonal_ ? tridiagonal_poles(*tridiagonal_) : quadratic_eigenvalues(d_.M, d_.C, d_.K),
-                          1e-7, frequency_unit_);
+  tridiagonal_ = tridiagonal_proportional(*d_);
+  // The chain and other tridiagonal structures: the poles mode by mode (symmetric tridiagonal
+  // eigenproblem, O(n^2)) instead of the O(n^3) QZ of the 2n companion pencil.
+  if (tridiagonal_) modes_ = tridiagonal_modes(*d_, *tridiagonal_);
+  poles_ = classify_poles(modes_ ? modes_->poles() : quadratic_eigenvalues(d_->M, d_->C, d_->K), 1e-7, frequency_unit_);
   for (const cplx& p : poles_.all)
     if (std::abs(p) > kMaxPlantFrequency)
       throw Error("open-loop pole at |s| = " + detail::short_number(std::abs(p)) + " rad/s is beyond " +
@@ -303,20 +266,32 @@ MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::move(data)) {
                   " rad/s, where the analysis no longer resolves the loop: rescale the units of M, C, K");
   if (tridiagonal_) {
     // The chain and other tridiagonal structures: H(s) b by a banded solve, O(n) per frequency.
-    minv_b_ = d_.b.cwiseQuotient(d_.M.diagonal());
+    minv_b_ = d_->b.cwiseQuotient(d_->M.diagonal());
+    // l H(s) b by the modal sum, O(n) per frequency and vectorised, kept only if it reproduces
+    // the banded solve to 1e-10 at the modes (40 of them, spread) and between them, as the dense
+    // plants' modal expansion below.
+    double worst = 0.0;
+    const int nm = modes_->size();
+    for (int k = 0; k < nm; k += std::max(1, nm / 40))
+      for (double shift : {0.0, 0.5}) {
+        const cplx s(0.0, std::sqrt(std::max(0.0, modes_->omega2[k])) * (1.0 + shift * 1e-2) + shift);
+        const cplx ref = d_->l.cast<cplx>().dot(tridiagonal_solve(*tridiagonal_, s, d_->b.cast<cplx>()));
+        worst = std::max(worst, std::abs(modes_->output_receptance(s) - ref) / std::max(std::abs(ref), 1e-300));
+      }
+    use_modes_ = worst <= 1e-10;
     return;
   }
 
-  Eigen::FullPivLU<Eigen::MatrixXd> lu(d_.M);
+  Eigen::FullPivLU<Eigen::MatrixXd> lu(d_->M);
   if (lu.isInvertible()) {
-    minv_b_ = lu.solve(d_.b);
+    minv_b_ = lu.solve(d_->b);
     // Frequency responses of large plants: reduce the first-order form once to Hessenberg
     // form, so that each (s I - A)^-1 B costs O(n^2) instead of O(n^3) (Laub 1981).
     if (n > 6) {
       Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * n, 2 * n);
       A.topRightCorner(n, n).setIdentity();
-      A.bottomLeftCorner(n, n) = -lu.solve(d_.K);
-      A.bottomRightCorner(n, n) = -lu.solve(d_.C);
+      A.bottomLeftCorner(n, n) = -lu.solve(d_->K);
+      A.bottomRightCorner(n, n) = -lu.solve(d_->C);
       Eigen::VectorXd B = Eigen::VectorXd::Zero(2 * n);
       B.tail(n) = *minv_b_;
       Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(A);
@@ -334,13 +309,13 @@ MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::move(data)) {
         modal_lambda_ = es.eigenvalues();
         modal_beta_ = vlu.solve(B.cast<cplx>());
         modal_vx_ = V.topRows(n);
-        modal_out_ = modal_vx_.transpose() * d_.l.cast<cplx>();
+        modal_out_ = modal_vx_.transpose() * d_->l.cast<cplx>();
         use_modal_ = modal_beta_.allFinite();
         double worst = 0.0;
         for (int i = 0; i < modal_lambda_.size() && use_modal_; i += std::max<int>(1, static_cast<int>(modal_lambda_.size()) / 40)) {
           for (double shift : {0.0, 0.5}) {
             const cplx s(0.0, std::abs(modal_lambda_[i].imag()) * (1.0 + shift * 1e-2) + shift);
-            const cplx ref = d_.l.cast<cplx>().dot(hessenberg_column(s));
+            const cplx ref = d_->l.cast<cplx>().dot(hessenberg_column(s));
             use_modal_ = false;
             const cplx mod = output_receptance(s);
             use_modal_ = true;
@@ -354,11 +329,11 @@ MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::move(data)) {
 }
 
 Eigen::VectorXcd MatrixPlant::receptance_column(cplx s) const {
-  if (tridiagonal_) return tridiagonal_solve(*tridiagonal_, s, d_.b.cast<cplx>());
+  if (tridiagonal_) return tridiagonal_solve(*tridiagonal_, s, d_->b.cast<cplx>());
   if (use_modal_) return modal_vx_ * (modal_beta_.array() / (s - modal_lambda_.array())).matrix();
   if (use_hessenberg_) return hessenberg_column(s);
-  Eigen::MatrixXcd D = d_.M.cast<cplx>() * (s * s) + d_.C.cast<cplx>() * s + d_.K.cast<cplx>();
-  return D.partialPivLu().solve(d_.b.cast<cplx>());
+  Eigen::MatrixXcd D = d_->M.cast<cplx>() * (s * s) + d_->C.cast<cplx>() * s + d_->K.cast<cplx>();
+  return D.partialPivLu().solve(d_->b.cast<cplx>());
 }
 
 Eigen::VectorXcd MatrixPlant::hessenberg_column(cplx s) const {
@@ -391,12 +366,13 @@ Eigen::VectorXcd MatrixPlant::hessenberg_column(cplx s) const {
 }
 
 cplx MatrixPlant::output_receptance(cplx s) const {
+  if (use_modes_) return modes_->output_receptance(s);
   if (use_modal_) {
     cplx acc = 0.0;
     for (Eigen::Index k = 0; k < modal_lambda_.size(); ++k) acc += modal_out_[k] * modal_beta_[k] / (s - modal_lambda_[k]);
     return acc;
   }
-  return d_.l.cast<cplx>().dot(receptance_column(s));  // dot conjugates the first argument; l is real
+  return d_->l.cast<cplx>().dot(receptance_column(s));  // dot conjugates the first argument; l is real
 }
 
 std::string MatrixPlant::describe() const {

@@ -27,6 +27,8 @@
 #include <receptune/matrix_plant.hpp>
 #include <receptune/simulation.hpp>
 
+#include "modal_form.hpp"
+#include "modal_roots.hpp"
 #include "tridiagonal.hpp"
 
 namespace receptune {
@@ -61,6 +63,8 @@ struct CharacteristicMatrix {
   std::optional<TridiagonalForm> tri = std::nullopt;
   const Eigen::VectorXcd* open_loop = nullptr;  ///< eig F: the plant's and the controller's poles
   double unit = 1.0;
+  /// Set for large modal plants: the Newton correction mode by mode (modal_roots.hpp).
+  const ModalNewton* modal_newton = nullptr;
 
   Eigen::VectorXcd solve_q(cplx s, const Eigen::VectorXcd& rhs) const {
     if (tri) return tridiagonal_solve(*tri, s, rhs);
@@ -141,6 +145,7 @@ struct CharacteristicMatrix {
 
   /// Newton correction D / D' at s (0 when T(s) is exactly singular).
   cplx newton_step(cplx s, MatC& T, MatC& dT) const {
+    if (modal_newton) return modal_newton->step(s);
     if (tri) return factored_newton_step(s);
     build(s, T, &dT);
     Eigen::PartialPivLU<MatC> lu(T);
@@ -183,54 +188,159 @@ CharacteristicValue characteristic_function(const MatrixPlantData& plant, const 
   return out;
 }
 
+namespace {
+
+/// Above this many DOFs a tridiagonal (modal) plant gets its starting points from a reduced
+/// modal model and its open-loop poles instead of the dense (2n + nc + P) discretisation.
+constexpr int kDenseStartDofs = 40;
+/// Modes kept in the reduced model (those where the loop's |T(j w_k)| is largest): at most
+/// kDenseStartDofs, so that the reduced loop takes the dense path.
+constexpr int kReducedModes = kDenseStartDofs;
+
+/// Starting points for a large modal plant (the chain). The closed-loop roots are (a) the ones
+/// the loop moves far from the open loop, near where |T(jw)| is not small, and (b) those next to
+/// each open-loop pole. (a): the roots of the reduced loop on the kReducedModes modes where the
+/// loop's |T(j w_k)| is largest (dense discretisation, small), (b): every open-loop pole; Newton on
+/// the exact characteristic function then polishes all of them.
+Eigen::VectorXcd modal_starting_points(const MatrixPlantData& plant, const ControllerStateSpace& law, double tau,
+                                       const ModalForm& modes, const CharacteristicMatrix& cm,
+                                       const RootOptions& options) {
+  const int n = modes.size();
+  std::vector<std::pair<double, int>> rank;
+  for (int k = 0; k < n; ++k) {
+    const cplx t = cm.loop_transfer(cplx(0.0, std::sqrt(std::max(0.0, modes.omega2[k]))));
+    rank.push_back({std::isfinite(std::abs(t)) ? -std::abs(t) : -std::numeric_limits<double>::infinity(), k});
+  }
+  const int m = std::min(n, kReducedModes);
+  std::partial_sort(rank.begin(), rank.begin() + m, rank.end());
+  Eigen::MatrixXd phi(plant.M.rows(), m);
+  MatrixPlantData red;
+  red.M = Eigen::MatrixXd::Identity(m, m);
+  red.C = Eigen::MatrixXd::Zero(m, m);
+  red.K = Eigen::MatrixXd::Zero(m, m);
+  red.b.resize(m);
+  red.l.resize(m);
+  for (int j = 0; j < m; ++j) {
+    const int k = rank[j].second;
+    phi.col(j) = modes.phi.col(k);
+    red.C(j, j) = modes.damping[k];
+    red.K(j, j) = modes.omega2[k];
+    red.b[j] = modes.input[k];
+    red.l[j] = modes.output[k];
+  }
+  // The law on modal coordinates: z = [x; x'; x''] = blkdiag(Phi_S) [q; q'; q''].
+  const int N = static_cast<int>(plant.M.rows());
+  ControllerStateSpace rl = law;
+  rl.Dz.resize(3 * m);
+  rl.Bz.resize(law.Bz.rows(), 3 * m);
+  for (int part = 0; part < 3; ++part) {
+    rl.Dz.segment(part * m, m) = law.Dz.segment(part * N, N) * phi;
+    if (law.Bz.rows() > 0) rl.Bz.middleCols(part * m, m) = law.Bz.middleCols(part * N, N) * phi;
+  }
+  std::vector<cplx> starts;
+  try {
+    RootOptions ro = options;
+    ro.max_roots = std::numeric_limits<int>::max();
+    const RootReport r = closed_loop_roots(red, rl, tau, ro);
+    starts = r.roots;
+  } catch (const Error&) {
+    // No reduced root converged: the open-loop poles remain as starting points.
+  }
+  // (the controller's own poles are in the reduced loop, whose roots near them are among `starts`)
+  const std::vector<cplx> plant_poles = modes.poles();
+  Eigen::VectorXcd approx(static_cast<Eigen::Index>(starts.size() + plant_poles.size()));
+  for (size_t i = 0; i < starts.size(); ++i) approx[static_cast<Eigen::Index>(i)] = starts[i];
+  for (size_t i = 0; i < plant_poles.size(); ++i) approx[static_cast<Eigen::Index>(starts.size() + i)] = plant_poles[i];
+  return approx;
+}
+
+}  // namespace
+
 RootReport closed_loop_roots(const Loop& loop, const Eigen::VectorXd& theta, const RootOptions& options) {
   auto* mp = dynamic_cast<const MatrixPlant*>(&loop.plant());
   if (!mp) throw Error("closed-loop roots need a matrix plant (M, C, K), not measured data");
   loop.check_gains(theta);
   // The characteristic equation does not depend on where the derivative acts (reference path only).
   return closed_loop_roots(mp->data(), loop.controller().time_law(*mp, theta, SetpointWeights{}),
-                           loop.delay(), options);
+                           loop.delay(), options, mp->modes().get());
 }
 
 RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerStateSpace& law, double tau,
                              const RootOptions& options) {
+  return closed_loop_roots(plant, law, tau, options, nullptr);
+}
+
+RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerStateSpace& law, double tau,
+                             const RootOptions& options, const ModalForm* modes) {
   if (!std::isfinite(tau) || tau < 0) throw Error("closed-loop roots: the delay must be a finite number >= 0");
   if (options.max_roots < 1) throw Error("closed-loop roots: max_roots must be >= 1");
   if (options.collocation_points < 0) throw Error("closed-loop roots: collocation_points must be >= 0");
-  const AugmentedLoop al = augment(plant, law);  // validates the law, needs invertible M
-  const int n = al.n, nc = al.nc, N = 2 * n + nc;
+  const int n = static_cast<int>(plant.M.rows());
+  check_time_law(law, n);
+  const int nc = static_cast<int>(law.A.rows());
   CharacteristicMatrix cm{plant, law, tau, n, nc};
+  cm.tri = tridiagonal_proportional(plant);
+  // Large modal plants (the chain): nothing of size 2n is formed densely (no M^-1, no eig F).
+  std::shared_ptr<const ModalForm> own_modes;
+  const bool modal = cm.tri && n > kDenseStartDofs;
+  if (modal && !modes) {
+    own_modes = tridiagonal_modes(plant, *cm.tri);
+    modes = own_modes.get();
+  }
+  std::optional<AugmentedLoop> al;
+  if (!modal) al = augment(plant, law);  // validates the law, needs invertible M
+  std::optional<ModalNewton> modal_newton;
+  if (modal) {
+    modal_newton.emplace(*modes, law, tau);
+    cm.modal_newton = &*modal_newton;
+  }
+  const int N = 2 * n + nc;
   RootReport rep;
-  rep.high_frequency_gain = std::abs(al.J);
-  if (tau > 0 && al.J != 0.0) rep.essential_abscissa = std::log(std::abs(al.J)) / tau;
+  // J = Dz_acc M^-1 b, the neutral coefficient (M is diagonal for the modal path).
+  const double J = al ? al->J : law.Dz.segment(2 * n, n).dot(plant.b.cwiseQuotient(plant.M.diagonal()));
+  rep.high_frequency_gain = std::abs(J);
+  if (tau > 0 && J != 0.0) rep.essential_abscissa = std::log(std::abs(J)) / tau;
 
   // ---- approximate roots ----
   Eigen::VectorXcd approx;
-  const Eigen::VectorXcd open_loop = N > 0 ? Eigen::VectorXcd(Eigen::MatrixXd(al.F).eigenvalues()) : Eigen::VectorXcd();
+  Eigen::VectorXcd open_loop;
+  if (modal) {
+    // eig F = the plant's poles and the controller's (F is block triangular).
+    const std::vector<cplx> pp = modes->poles();
+    const Eigen::VectorXcd pc = nc > 0 ? Eigen::VectorXcd(law.A.eigenvalues()) : Eigen::VectorXcd();
+    open_loop.resize(static_cast<Eigen::Index>(pp.size()) + nc);
+    for (size_t i = 0; i < pp.size(); ++i) open_loop[static_cast<Eigen::Index>(i)] = pp[i];
+    open_loop.tail(nc) = pc;
+  } else if (N > 0) {
+    open_loop = Eigen::MatrixXd(al->F).eigenvalues();
+  }
   const double omega_F = N > 0 ? open_loop.cwiseAbs().maxCoeff() : 0.0;
   // Frequency unit of the loop (1 rad/s, or its largest scale when everything is slower): the
   // tolerances below written relative to max(unit, |s|) are then relative at any scale.
   const double fastest = std::max(omega_F, tau > 0 ? 1.0 / tau : 0.0);
   const double unit = fastest > 0 ? std::min(1.0, fastest) : 1.0;
-  cm.tri = tridiagonal_proportional(plant);
   cm.open_loop = &open_loop;
   cm.unit = unit;
   double omega_lo = tau > 0 ? 1.0 / tau : omega_F;
   for (Eigen::Index i = 0; i < open_loop.size(); ++i)
     if (std::abs(open_loop[i]) > 1e-9 * std::max(unit, omega_F)) omega_lo = std::min(omega_lo, std::abs(open_loop[i]));
   if (tau == 0.0) {
-    if (std::abs(1.0 - al.J) < 1e-12)
+    if (std::abs(1.0 - J) < 1e-12)
       throw Error("closed-loop roots: improper closed loop without delay (1 - J = 0, J = high-frequency gain)");
-    const Eigen::MatrixXd Fcl = al.F + al.G * al.H / (1.0 - al.J);
-    if (!Fcl.allFinite())
-      throw Error("closed-loop roots: the closed-loop matrix has non-finite entries (gains beyond double precision's range)");
-    approx = Fcl.eigenvalues();
     rep.resolved_frequency = std::numeric_limits<double>::max();
+    if (modal) {
+      approx = modal_starting_points(plant, law, tau, *modes, cm, options);
+    } else {
+      const Eigen::MatrixXd Fcl = al->F + al->G * al->H / (1.0 - al->J);
+      if (!Fcl.allFinite())
+        throw Error("closed-loop roots: the closed-loop matrix has non-finite entries (gains beyond double precision's range)");
+      approx = Fcl.eigenvalues();
+    }
   } else {
     // Frequency range holding the roots of interest: a root s satisfies e^{s tau} = T(s), so
     // Re s >= sigma needs |T(s)| >= e^{sigma tau}. Scan |T(jw)| and take the largest w where it
     // exceeds a threshold well below 1 (roots with Re s >~ -1.4 / tau), plus the plant modes.
-    const double absJ = std::abs(al.J);
+    const double absJ = std::abs(J);
     const double thr = absJ < 0.25 ? 0.25 : (absJ < 1.0 ? 0.5 * (1.0 + absJ) : 2.0);
     double omega = std::max(omega_F, 4.0 / tau);
     const double w_ref = std::max(omega_F, 1.0 / tau);
@@ -263,26 +373,30 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     // (A fast, well-damped open-loop pole, e.g. a derivative filter at -1e6, asks for many points
     // but holds no root near the axis: only the loop's own |T| >= thr band counts here.)
     if (rep.resolved_frequency < omega_loop) rep.unresolved_frequency = omega_loop;
-    Eigen::MatrixXd D = chebyshev_differentiation(P) * (2.0 / tau);
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(N + P, N + P);
-    A.topLeftCorner(N, N) = al.F;
-    A.block(0, N + P - 1, N, 1) = al.G;
-    A.block(N, 0, P, N) = D.block(1, 0, P, 1) * al.H;
-    A.block(N, N, P, P) = D.block(1, 1, P, P);
-    A.block(N, N + P - 1, P, 1) += D.block(1, 0, P, 1) * al.J;
-    // Gains near the double range overflow the generator (inf entries): the QR iteration would
-    // then spin without converging for minutes. No root can be computed for such a loop.
-    if (!A.allFinite())
-      throw Error("closed-loop roots: the discretised loop has non-finite entries (gains beyond double precision's range)");
-    Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
-    if (es.info() != Eigen::Success) throw Error("closed-loop roots: the eigenvalue solver did not converge");
-    approx = es.eigenvalues();
-    if (rep.unresolved_frequency) {
-      // Beyond the resolved band, Newton also starts from every open-loop mode: a closed-loop root
-      // next to a fast lightly damped mode is found there even when the discretisation cannot see it.
-      const Eigen::Index k = approx.size();
-      approx.conservativeResize(k + open_loop.size());
-      approx.tail(open_loop.size()) = open_loop;
+    if (modal) {
+      approx = modal_starting_points(plant, law, tau, *modes, cm, options);
+    } else {
+      Eigen::MatrixXd D = chebyshev_differentiation(P) * (2.0 / tau);
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(N + P, N + P);
+      A.topLeftCorner(N, N) = al->F;
+      A.block(0, N + P - 1, N, 1) = al->G;
+      A.block(N, 0, P, N) = D.block(1, 0, P, 1) * al->H;
+      A.block(N, N, P, P) = D.block(1, 1, P, P);
+      A.block(N, N + P - 1, P, 1) += D.block(1, 0, P, 1) * al->J;
+      // Gains near the double range overflow the generator (inf entries): the QR iteration would
+      // then spin without converging for minutes. No root can be computed for such a loop.
+      if (!A.allFinite())
+        throw Error("closed-loop roots: the discretised loop has non-finite entries (gains beyond double precision's range)");
+      Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
+      if (es.info() != Eigen::Success) throw Error("closed-loop roots: the eigenvalue solver did not converge");
+      approx = es.eigenvalues();
+      if (rep.unresolved_frequency) {
+        // Beyond the resolved band, Newton also starts from every open-loop mode: a closed-loop root
+        // next to a fast lightly damped mode is found there even when the discretisation cannot see it.
+        const Eigen::Index k = approx.size();
+        approx.conservativeResize(k + open_loop.size());
+        approx.tail(open_loop.size()) = open_loop;
+      }
     }
   }
 

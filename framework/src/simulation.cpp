@@ -50,6 +50,7 @@
 #include <receptune/error.hpp>
 
 #include "index_kernel.hpp"
+#include "modal_simulation.hpp"
 #include "number_text.hpp"
 #include "saturated_simulation.hpp"
 
@@ -353,10 +354,11 @@ Simulator::Simulator(const Loop& loop, SimulationOptions options)
 
 Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller> controller, double delay,
                      SimulationOptions options)
-    : d_(plant.data()), controller_(std::move(controller)), tau_(delay), opt_(std::move(options)) {
+    : d_(ModalSimulation::applies(plant, delay, options) ? MatrixPlantData{} : plant.data()),
+      controller_(std::move(controller)), tau_(delay), opt_(std::move(options)) {
   plant_holder_ = std::make_shared<MatrixPlant>(plant);
   plant_ = plant_holder_.get();
-  n_ = static_cast<int>(d_.M.rows());
+  n_ = plant.dofs();
   const int n = n_;
   if (!std::isfinite(tau_) || tau_ < 0) throw Error("simulation: the delay must be a finite number >= 0");
   if (!std::isfinite(opt_.horizon) || opt_.horizon <= 0)
@@ -391,6 +393,12 @@ Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller>
     throw Error("regulation from x0 = v0 = 0 scores every design 0: set x0 (or v0) in the problem file, or use "
                 "the load scenario");
 
+  if (ModalSimulation::applies(plant, tau_, opt_)) {
+    modal_ = ModalSimulation::make(plant, tau_, opt_);
+    h_ = modal_->step();
+    m_ = modal_->steps_per_delay();
+    return;
+  }
   Minv_ = checked_inverse(d_.M);
   Ap_ = Eigen::MatrixXd::Zero(2 * n, 2 * n);
   Ap_.topRightCorner(n, n).setIdentity();
@@ -483,6 +491,7 @@ SimulationResult Simulator::simulate(const Eigen::VectorXd& theta, const IndexCu
 SimulationResult Simulator::simulate(const ControllerStateSpace& law, const IndexCutoff* cutoff) {
   check_time_law(law, n_);
   if (opt_.saturation.active()) return simulate_saturated(d_, law, tau_, opt_, out_);  // nonlinear path
+  if (modal_) return modal_->run(law, cutoff);
   const Eigen::Index nc = law.A.rows();
   const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == law.A && cache_Bz_ == law.Bz &&
                     cache_Br_ == law.Br;

@@ -3,9 +3,13 @@
 // which is stable at any complex s (no explicit inverse, no modal truncation), and works for
 // non-symmetric C, K and singular M. Poles come from the quadratic eigenvalue problem through
 // a companion linearisation (generalised eigenproblem, so singular M is fine).
+#include <memory>
+
 #include <receptune/plant.hpp>
 
 namespace receptune {
+
+struct ModalForm;  // modes of a symmetric, modally damped plant (internal, framework/src/modal_form.hpp)
 
 /// Highest open-loop pole magnitude accepted (rad/s): beyond it the delay rotation and the
 /// magnitude scans of the analysis no longer resolve the loop in double precision.
@@ -37,27 +41,33 @@ class MatrixPlant final : public Plant {
   /// Validates sizes and finiteness; throws Error with a one-line message otherwise.
   explicit MatrixPlant(MatrixPlantData data);
 
-  int dofs() const override { return static_cast<int>(d_.M.rows()); }
+  int dofs() const override { return static_cast<int>(d_->M.rows()); }
   bool has_state_column() const override { return true; }
   Eigen::VectorXcd receptance_column(cplx s) const override;
   cplx output_receptance(cplx s) const override;
   bool evaluates_off_axis() const override { return true; }
   const OpenLoopPoles& poles() const override { return poles_; }
   std::optional<Eigen::VectorXd> inverse_mass_times_b() const override { return minv_b_; }
-  std::optional<Eigen::VectorXd> sensor() const override { return d_.l; }
-  std::optional<Eigen::VectorXd> actuator() const override { return d_.b; }
+  std::optional<Eigen::VectorXd> sensor() const override { return d_->l; }
+  std::optional<Eigen::VectorXd> actuator() const override { return d_->b; }
   std::string describe() const override;
 
-  const MatrixPlantData& data() const { return d_; }
+  const MatrixPlantData& data() const { return *d_; }
+  /// The modes when M, K are symmetric with modal damping and the structure is tridiagonal (the
+  /// chain): then the roots and the time-domain simulation work mode by mode. Null otherwise.
+  const std::shared_ptr<const ModalForm>& modes() const { return modes_; }
   /// min(1, the plant's balancing frequency): the unit below which tolerances become relative.
   double frequency_unit() const { return frequency_unit_; }
 
  private:
-  MatrixPlantData d_;
+  // Shared, immutable: copies of a plant (one per simulator, thread, loop) do not copy M, C, K.
+  std::shared_ptr<const MatrixPlantData> d_;
   OpenLoopPoles poles_;
   std::optional<Eigen::VectorXd> minv_b_;
   double frequency_unit_ = 1.0;
   std::optional<TridiagonalForm> tridiagonal_;
+  std::shared_ptr<const ModalForm> modes_;
+  bool use_modes_ = false;  // l H b by the modal sum (checked against the banded solve)
   // Hessenberg form of the first-order realisation (used for n > 6 with invertible M).
   bool use_hessenberg_ = false;
   Eigen::MatrixXd hess_, Q_;

@@ -66,6 +66,11 @@ RootReport closed_loop_roots(const Loop& loop, const Eigen::VectorXd& theta, con
 /// Roots for a time law given directly.
 RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerStateSpace& law, double delay,
                              const RootOptions& options = {});
+/// As above with the plant's modes (MatrixPlant::modes(), may be null). Above 40 DOFs a
+/// tridiagonal plant (the chain) is solved mode by mode: starting points from a reduced modal loop
+/// (the 40 modes where |L| is largest) and from every open-loop pole, nothing of size 2n dense.
+RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerStateSpace& law, double delay,
+                             const RootOptions& options, const ModalForm* modes);
 
 /// D(s) and D'(s) / D(s) of the characteristic function above (for tests and Newton).
 struct CharacteristicValue {

@@ -147,6 +147,8 @@ struct SimulationResult {
   long steps = 0;           ///< steps taken
 };
 
+class ModalSimulation;  // modal_simulation.hpp (internal)
+
 class Simulator {
  public:
   /// Throws Error for an unusable set-up: singular M (the explicit first-order form needs M^-1),
@@ -171,6 +173,9 @@ class Simulator {
   void build_discretisation(const ControllerStateSpace& law);
   SimulationResult run(const ControllerStateSpace& law, const IndexCutoff* cutoff);
 
+  // Plants known by their modes (the chain): the whole run mode by mode (modal_simulation.cpp);
+  // then d_ stays empty and nothing below is formed.
+  std::shared_ptr<ModalSimulation> modal_;
   MatrixPlantData d_;
   std::shared_ptr<const Controller> controller_;
   std::shared_ptr<const MatrixPlant> plant_holder_;  // for Controller::time_law
