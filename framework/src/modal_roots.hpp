@@ -23,6 +23,8 @@ class ModalNewton {
   ModalNewton(const ModalForm& modes, const ControllerStateSpace& law, double tau);
   /// D(s) / D'(s), or 0 when it cannot be formed (s on a controller pole, non-finite values).
   cplx step(cplx s) const;
+  /// The peak of mode k's term of g near its frequency (ranks the modes for the reduced loop).
+  double mode_peak(int k) const;
 
  private:
   const ModalForm& f_;

@@ -27,7 +27,7 @@ struct ModalSimulation::Discretisation {
   Eigen::MatrixXd A, Bz;  // the key: the law's (A, Bz, Br)
   Eigen::VectorXd Br;
   Eigen::VectorXd e00, e01, e10, e11;  // e^{A_k h}
-  Eigen::MatrixXd gq, gv;              // 4 x n: q, q' responses to (w0, h w0', w1, h w1')
+  Eigen::MatrixXd gq, gv;              // n x 4: q, q' responses to (w0, h w0', w1, h w1')
   Eigen::MatrixXd psi_q, psi_v;        // nc x n: xc(h) gets psi_q q + psi_v q'
   Eigen::MatrixXd eA;                  // e^{A h}
   Eigen::MatrixXd gam_c;               // nc x 5: xc responses to (w0, h w0', w1, h w1', r)
@@ -199,7 +199,7 @@ std::shared_ptr<const ModalSimulation::Discretisation> ModalSimulation::discreti
   D->Uv = Pv - Pa * f.damping.asDiagonal();
   D->gc = Pa * f.input;
   D->e00.resize(n), D->e01.resize(n), D->e10.resize(n), D->e11.resize(n);
-  D->gq.resize(4, n), D->gv.resize(4, n);
+  D->gq.resize(n, 4), D->gv.resize(n, 4);
   D->psi_q.resize(nc, n), D->psi_v.resize(nc, n);
   Eigen::MatrixXd xi_mono = Eigen::MatrixXd::Zero(nc, 4);  // controller responses to the monomials through the modes
   const int sz = 2 + nc + 4, w0 = 2 + nc;
@@ -221,8 +221,8 @@ std::shared_ptr<const ModalSimulation::Discretisation> ModalSimulation::discreti
     D->e00[k] = ex(0, 0), D->e01[k] = ex(0, 1), D->e10[k] = ex(1, 0), D->e11[k] = ex(1, 1);
     for (int j = 0; j < 4; ++j) R.col(j) = ex.block(0, w0 + j, 2, 1) * fact[j];
     hermite_basis(R, B);
-    D->gq.col(k) = B.row(0).transpose();
-    D->gv.col(k) = B.row(1).transpose();
+    D->gq.row(k) = B.row(0);
+    D->gv.row(k) = B.row(1);
     if (nc > 0) {
       D->psi_q.col(k) = ex.block(2, 0, nc, 1);
       D->psi_v.col(k) = ex.block(2, 1, nc, 1);
@@ -249,6 +249,49 @@ std::shared_ptr<const ModalSimulation::Discretisation> ModalSimulation::discreti
   cache_ = D;
   return cache_;
 }
+
+namespace {
+
+/// Rows of the outputs over the modes (q and q' parts): H X, (H F) X, y = y' row, and the bound.
+struct StepRows {
+  const double *hu, *hv, *r1q, *r1v, *out, *amp;
+};
+
+/// One step of every mode, q <- e^{A_k h} q + Gamma_k u, fused with the sums over the new state
+/// of the output rows (o[0..3], modal parts), of the divergence bounds sum amp |q|, sum amp |q'|,
+/// and (NC = 1, 2) of the controller's coupling psi_q q + psi_v q' of the OLD state into xacc.
+template <int NC>
+void modal_step(const ModalSimulation::Discretisation& D, const StepRows& R, int n, const double* u, double* Q,
+                double* Qd, double o[4], double& bx, double& bv, double* xacc) {
+  const double *e00 = D.e00.data(), *e01 = D.e01.data(), *e10 = D.e10.data(), *e11 = D.e11.data();
+  const double *g0 = D.gq.col(0).data(), *g1 = D.gq.col(1).data(), *g2 = D.gq.col(2).data(), *g3 = D.gq.col(3).data();
+  const double *k0 = D.gv.col(0).data(), *k1 = D.gv.col(1).data(), *k2 = D.gv.col(2).data(), *k3 = D.gv.col(3).data();
+  const double *pq = D.psi_q.data(), *pv = D.psi_v.data();
+  const double u0 = u[0], u1 = u[1], u2 = u[2], u3 = u[3];
+  double o0 = 0, o1 = 0, o2 = 0, o3 = 0, sx = 0, sv = 0, x0 = 0, x1 = 0;
+#pragma omp simd reduction(+ : o0, o1, o2, o3, sx, sv, x0, x1)
+  for (int i = 0; i < n; ++i) {
+    const double a = Q[i], b = Qd[i];
+    if constexpr (NC >= 1) x0 += pq[NC * i] * a + pv[NC * i] * b;
+    if constexpr (NC == 2) x1 += pq[2 * i + 1] * a + pv[2 * i + 1] * b;
+    const double na = e00[i] * a + e01[i] * b + g0[i] * u0 + g1[i] * u1 + g2[i] * u2 + g3[i] * u3;
+    const double nb = e10[i] * a + e11[i] * b + k0[i] * u0 + k1[i] * u1 + k2[i] * u2 + k3[i] * u3;
+    Q[i] = na;
+    Qd[i] = nb;
+    o0 += R.hu[i] * na + R.hv[i] * nb;
+    o1 += R.r1q[i] * na + R.r1v[i] * nb;
+    o2 += R.out[i] * na;
+    o3 += R.out[i] * nb;
+    sx += R.amp[i] * std::abs(na);
+    sv += R.amp[i] * std::abs(nb);
+  }
+  o[0] = o0, o[1] = o1, o[2] = o2, o[3] = o3;
+  bx = sx, bv = sv;
+  if constexpr (NC >= 1) xacc[0] = x0;
+  if constexpr (NC == 2) xacc[1] = x1;
+}
+
+}  // namespace
 
 SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const IndexCutoff* /*cutoff*/) {
   // (No early cut-off here: a run that completes is what the cut-off would give.)
@@ -328,8 +371,9 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   double vimp1 = imp1, vimp2 = imp2;
   if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({0.0, vimp1, vimp2});
   std::vector<double> ring(4 * static_cast<size_t>(m_), 0.0), trace(4 * static_cast<size_t>(steps_));
+  const StepRows rows{hu.data(), hv.data(), r1q.data(), r1v.data(), out_.data(), amp_.data()};
   Indices acc;
-  Eigen::VectorXd qn(n), qdn(n), xcn(nc);
+  Eigen::VectorXd xcn(nc), xacc = Eigen::VectorXd::Zero(nc);
   double v_s = 0, dv_s = 0, v_e = 0, dv_e = 0, w0 = 0, dw0 = 0, w1 = 0, dw1 = 0;
   Eigen::VectorXd q_last, qd_last;
   const long last = steps_ - 1;
@@ -356,27 +400,21 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
     if (ts && k % opt_.record_every == 0) record(tk, y_s, v_s, w0);
     if (ts && k == last) q_last = q, qd_last = qd;
     const double u[5] = {w0, h * dw0, w1, h * dw1, r};
+    double bx = 0.0, bv = 0.0;
+    if (nc > 2) xacc.noalias() = D.psi_q * q + D.psi_v * qd;  // (the kernel folds these in for nc <= 2)
+    switch (nc) {
+      case 0: modal_step<0>(D, rows, n, u, q.data(), qd.data(), o, bx, bv, xacc.data()); break;
+      case 1: modal_step<1>(D, rows, n, u, q.data(), qd.data(), o, bx, bv, xacc.data()); break;
+      case 2: modal_step<2>(D, rows, n, u, q.data(), qd.data(), o, bx, bv, xacc.data()); break;
+      default: modal_step<-1>(D, rows, n, u, q.data(), qd.data(), o, bx, bv, xacc.data()); break;
+    }
     if (nc > 0) {
-      xcn = D.eA * xc + D.psi_q * q + D.psi_v * qd;
+      xcn = D.eA * xc + xacc;
       for (int j = 0; j < 5; ++j) xcn += D.gam_c.col(j) * u[j];
       xc = xcn;
+      o[0] += Cc.dot(xc);
+      o[1] += r1c.dot(xc);
     }
-    double bx = 0.0, bv = 0.0;
-    const double *e00 = D.e00.data(), *e01 = D.e01.data(), *e10 = D.e10.data(), *e11 = D.e11.data();
-    const double *gq = D.gq.data(), *gv = D.gv.data(), *amp = amp_.data();
-    double* Q = q.data();
-    double* Qd = qd.data();
-#pragma omp simd reduction(+ : bx, bv)
-    for (int i = 0; i < n; ++i) {
-      const double a = Q[i], b = Qd[i];
-      const double na = e00[i] * a + e01[i] * b + gq[4 * i] * u[0] + gq[4 * i + 1] * u[1] + gq[4 * i + 2] * u[2] + gq[4 * i + 3] * u[3];
-      const double nb = e10[i] * a + e11[i] * b + gv[4 * i] * u[0] + gv[4 * i + 1] * u[1] + gv[4 * i + 2] * u[2] + gv[4 * i + 3] * u[3];
-      Q[i] = na;
-      Qd[i] = nb;
-      bx += amp[i] * std::abs(na);
-      bv += amp[i] * std::abs(nb);
-    }
-    outputs();
     v_e = o[0] + J * w1 + Dr * r;
     dv_e = o[1] + HG * w1 + HE * r + J * dw1;
     rs[0] = v_s, rs[1] = dv_s, rs[2] = v_e, rs[3] = dv_e;

@@ -193,24 +193,21 @@ namespace {
 /// Above this many DOFs a tridiagonal (modal) plant gets its starting points from a reduced
 /// modal model and its open-loop poles instead of the dense (2n + nc + P) discretisation.
 constexpr int kDenseStartDofs = 40;
-/// Modes kept in the reduced model (those where the loop's |T(j w_k)| is largest): at most
+/// Modes kept in the reduced model (those whose term of the loop peaks highest): at most
 /// kDenseStartDofs, so that the reduced loop takes the dense path.
 constexpr int kReducedModes = kDenseStartDofs;
 
 /// Starting points for a large modal plant (the chain). The closed-loop roots are (a) the ones
-/// the loop moves far from the open loop, near where |T(jw)| is not small, and (b) those next to
-/// each open-loop pole. (a): the roots of the reduced loop on the kReducedModes modes where the
-/// loop's |T(j w_k)| is largest (dense discretisation, small), (b): every open-loop pole; Newton on
-/// the exact characteristic function then polishes all of them.
+/// the loop moves far from the open loop, where |T(jw)| is not small, and (b) those next to each
+/// open-loop pole. (a): the roots of the reduced loop on the kReducedModes modes whose own term of
+/// the loop peaks highest (|c_k beta_k| / (d_k w_k); dense discretisation, small), (b): every
+/// open-loop pole; Newton on the exact characteristic function then polishes all of them.
 Eigen::VectorXcd modal_starting_points(const MatrixPlantData& plant, const ControllerStateSpace& law, double tau,
                                        const ModalForm& modes, const CharacteristicMatrix& cm,
                                        const RootOptions& options) {
   const int n = modes.size();
   std::vector<std::pair<double, int>> rank;
-  for (int k = 0; k < n; ++k) {
-    const cplx t = cm.loop_transfer(cplx(0.0, std::sqrt(std::max(0.0, modes.omega2[k]))));
-    rank.push_back({std::isfinite(std::abs(t)) ? -std::abs(t) : -std::numeric_limits<double>::infinity(), k});
-  }
+  for (int k = 0; k < n; ++k) rank.push_back({-cm.modal_newton->mode_peak(k), k});
   const int m = std::min(n, kReducedModes);
   std::partial_sort(rank.begin(), rank.begin() + m, rank.end());
   Eigen::MatrixXd phi(plant.M.rows(), m);
