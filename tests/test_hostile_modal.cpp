@@ -117,7 +117,7 @@ TEST(HostileModal, ModalSimulationAgreesWithTheDenseSimulation) {
     const std::string what = std::string(c.controller) + " " + to_string(c.scenario) +
                              (c.on == DerivativeOn::Error ? " (derivative on e)" : "");
     SimulationOptions o = simulation_options_for(p, c.scenario);
-    o.derivative_on = c.on;
+    o.setpoint = SetpointWeights::derivative_on(c.on);
     o.record = true;
     o.record_every = 50;
     SimulationOptions od = o;
