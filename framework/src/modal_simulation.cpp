@@ -293,8 +293,9 @@ void modal_step(const ModalSimulation::Discretisation& D, const StepRows& R, int
 
 }  // namespace
 
-SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const IndexCutoff* /*cutoff*/) {
-  // (No early cut-off here: a run that completes is what the cut-off would give.)
+SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const IndexCutoff* cutoff) {
+  // The cut-off as simulation.cpp's: tested every 64 steps, only a proof below the divergence penalty.
+  if (cutoff && !(cutoff->bound < opt_.divergence_penalty)) cutoff = nullptr;
   const std::shared_ptr<const Discretisation> Dp = discretisation(law);
   const Discretisation& D = *Dp;
   const ModalForm& f = *modes_;
@@ -429,6 +430,19 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
     if (diverged) {
       res.steps = k + 1;
       return fail(std::min(T, tk + h));
+    }
+    if (cutoff && k < last && k % 64 == 63) {
+      const double v = cutoff->index == IndexCutoff::Index::ISE    ? acc.ise
+                       : cutoff->index == IndexCutoff::Index::ITAE ? acc.itae
+                       : cutoff->index == IndexCutoff::Index::ITSE ? acc.itse
+                                                                   : acc.iae;
+      if (v > cutoff->bound) {
+        res.cut_off = true;
+        res.steps = k + 1;
+        ix.iae = acc.iae, ix.ise = acc.ise, ix.itae = acc.itae, ix.itse = acc.itse;
+        ix.stop_time = (k + 1) * h;
+        return res;
+      }
     }
   }
   res.steps = steps_;
