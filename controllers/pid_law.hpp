@@ -16,6 +16,16 @@
 
 namespace receptune::controllers {
 
+/// The PID family's plant-scaled box for kp, ki, kd (docs/problem-format.md, "Default search
+/// boxes"): upper bounds 10 k, 10 k w_ref, 10 k / w_ref with k = 1/|l H(0) b|, w_ref = min(lowest
+/// mode, 1/tau), so the loop gain at low frequency reaches 10 at the edge. Needs s.output_stiffness.
+inline Eigen::Vector3d pid_box_upper(const PlantScale& s) {
+  const double k = *s.output_stiffness, w = s.w_ref;
+  return Eigen::Vector3d(kBoxDecade * k, kBoxDecade * k * w, kBoxDecade * k / w);
+}
+inline constexpr const char* kPidBoxRule = "kp in +-10 k, ki in +-10 k w_ref, kd in +-10 k / w_ref";
+inline constexpr const char* kPidBoxScale = "; k = 1/|l H(0) b|, w_ref = min(lowest mode, 1/tau)";
+
 template <bool Acceleration>
 class PidLaw : public Controller {
  public:
@@ -78,16 +88,14 @@ class PidLaw : public Controller {
     if (!s.output_stiffness) return default_bounds(dofs, lower, upper);
     const double k = *s.output_stiffness, w = s.w_ref;
     upper.resize(Acceleration ? 4 : 3);
-    upper[0] = kBoxDecade * k;
-    upper[1] = kBoxDecade * k * w;
-    upper[2] = kBoxDecade * k / w;
+    upper.head(3) = pid_box_upper(s);
     if (Acceleration) upper[3] = s.output_inverse_mass ? 0.9 / *s.output_inverse_mass : kBoxDecade * k / (w * w);
     lower = -upper;
   }
   std::string default_box_rule() const override {
-    return std::string("kp in +-10 k, ki in +-10 k w_ref, kd in +-10 k / w_ref") +
+    return std::string(kPidBoxRule) +
            (Acceleration ? ", ka in +-0.9 / |l M^-1 b| (the neutral limit; +-10 k / w_ref^2 when M is unknown)" : "") +
-           "; k = 1/|l H(0) b|, w_ref = min(lowest mode, 1/tau)";
+           kPidBoxScale;
   }
 };
 

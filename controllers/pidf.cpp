@@ -20,6 +20,8 @@
 #include <receptune/error.hpp>
 #include <receptune/registry.hpp>
 
+#include "pid_law.hpp"
+
 namespace receptune::controllers {
 namespace {
 
@@ -103,6 +105,20 @@ class PidfController final : public Controller {
     }
     lower = Eigen::Vector4d(-10.0, -10.0, -10.0, 0.0);  // the PID's box, and Tf in [0, 10] s
     upper = Eigen::Vector4d(10.0, 10.0, 10.0, 10.0);
+  }
+  // From the plant's scale: kp, ki, kd as the PID's box (pid_law.hpp), and Tf in [0, 1/w_ref], so
+  // the filter's corner 1/Tf is never below the loop's frequency scale w_ref (a slower filter makes
+  // kd s/(1 + Tf s) a constant kd/Tf across the band, which kp already covers).
+  void default_box(const PlantScale& s, int dofs, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    if (!s.output_stiffness) return default_bounds(dofs, lower, upper);
+    upper.resize(n_ > 0 ? 3 : 4);
+    upper.head(3) = pid_box_upper(s);
+    if (n_ <= 0) upper[3] = 1.0 / s.w_ref;
+    lower = -upper;
+    if (n_ <= 0) lower[3] = 0.0;
+  }
+  std::string default_box_rule() const override {
+    return std::string(kPidBoxRule) + (n_ > 0 ? "" : ", Tf in [0, 1/w_ref]") + kPidBoxScale;
   }
 
   void validate(const Eigen::VectorXd& t) const override {

@@ -19,6 +19,7 @@
 #include <receptune/matrix_plant.hpp>
 #include <receptune/nyquist.hpp>
 #include <receptune/problem.hpp>
+#include <receptune/simulation.hpp>
 #include <receptune/verification.hpp>
 
 #include "test_support.hpp"
@@ -206,9 +207,13 @@ TEST(Pidf, ExportKeepsItsFilter) {
   EXPECT_NE(x.matlab[1].find("pid(1.416, 1.5225, 0.8718, 0.05)"), std::string::npos) << x.matlab[1];
 }
 
-// PIDF designs in every formulation and the winner is the exact analysis' figure.
+// PIDF designs in every formulation and the winner is the exact analysis' figure. The search box
+// is the problem's PID box with Tf in [0, 1/w_ref] = [0, 5] s: at this small budget F3's tangency
+// is not always reached in the plant-scaled default box, a decade wider each way (the default
+// budget reaches it: `design two_dof_colocated_tau5 --controller PIDF --formulation F3`).
 TEST(Pidf, DesignsInEveryFormulation) {
-  const Problem p = load_problem("two_dof_colocated_tau5");
+  Problem p = load_problem("two_dof_colocated_tau5");
+  p.bounds["PIDF"] = GainBounds{{0.0, 0.0, 0.0, 0.0}, {3.0, 2.0, 3.0, 5.0}};
   const auto loop = std::make_shared<Loop>(p.plant, ctrl("PIDF"), p.delay);
   for (const char* f : {"F1", "F2", "F3", "F4", "F5"}) {
     bench::DesignText text;
@@ -222,6 +227,80 @@ TEST(Pidf, DesignsInEveryFormulation) {
     const Verification again = verify_design(p, *loop, spec, r.gains);
     EXPECT_DOUBLE_EQ(again.nyquist.ms, r.verification.nyquist.ms) << f;
   }
+}
+
+// The simulation step follows the controller's own mode too (docs/method.md section 6): the
+// filter pole -1/Tf refines the plant's step (h omega <= 0.2) down to 1/16 of it. On
+// two_dof_colocated_tau5 (tau = 5 s; the plant alone gives 56 steps per delay, h = 0.0893 s) with
+// the published F3 gains, the IAE at the chosen step against a converged run (7168 steps per
+// delay; successive refinements there differ by < 2e-9 relative). With the plant's step alone the
+// errors were 1.6e-6 (Tf = 0.05 s), 5.7e-6 (0.01 s) and 1.4e-5 (1e-6 s), against 9e-9 for the PID
+// at that step. Now: Tf = 0.05 s is resolved (h = 0.01 s), measured 2.6e-10, limit 1e-8 (the PID's
+// own error); Tf = 0.01 and 1e-6 s are beyond the refinement limit (h = 0.0056 s): 2.2e-10 and
+// 4.7e-8 (the second-order boundary layer after each echo), limit 1e-6 (the doc's accuracy figure
+// for the reference problems). The PID keeps the plant's step.
+TEST(Pidf, SimulationStepResolvesTheFilter) {
+  const Problem p = load_problem("two_dof_colocated_tau5");
+  const auto plant = std::dynamic_pointer_cast<const MatrixPlant>(p.plant);
+  ASSERT_TRUE(plant);
+  SimulationOptions o;
+  o.horizon = p.tracking_horizon;
+  Simulator pid(*plant, ctrl("PID"), p.delay, o);
+  const SimulationResult rp = pid.simulate(vec({0.571, 0.2829, 0.4713}));
+  EXPECT_EQ(rp.steps_per_delay, 56);
+  const double h_plant = rp.step;
+  for (const double Tf : {0.05, 0.01, 1e-6}) {
+    SCOPED_TRACE(Tf);
+    const Eigen::VectorXd theta = vec({0.571, 0.2829, 0.4713, Tf});
+    Simulator sim(*plant, ctrl("PIDF"), p.delay, o);
+    const SimulationResult r = sim.simulate(theta);
+    SimulationOptions fine = o;
+    fine.steps_per_delay = 7168;
+    const SimulationResult c = Simulator(*plant, ctrl("PIDF"), p.delay, fine).simulate(theta);
+    const double err = std::abs(r.indices.iae - c.indices.iae) / c.indices.iae;
+    const bool resolved = 1.0 / Tf <= 16.0 * 0.2 / h_plant;  // Tf = 0.05 s only
+    if (resolved) {
+      EXPECT_LE(r.step / Tf, 0.2 * (1.0 + 1e-12));  // h |eigenvalue| <= step_accuracy
+      EXPECT_LT(err, 1e-8);
+    } else {
+      EXPECT_NEAR(r.step, h_plant / 16.0, 0.02 * h_plant / 16.0);  // the refinement limit (whole steps per delay)
+      EXPECT_LT(err, 1e-6);
+    }
+  }
+  // The same simulator goes back to the plant's step for a PID-like law (Tf = 0).
+  Simulator sim(*plant, ctrl("PIDF"), p.delay, o);
+  sim.simulate(vec({0.571, 0.2829, 0.4713, 1e-3}));
+  EXPECT_EQ(sim.simulate(vec({0.571, 0.2829, 0.4713, 0.0})).steps_per_delay, 56);
+}
+
+// PIDF's default box follows the plant's scale as the PID's does (docs/problem-format.md,
+// "Default search boxes"): kp, ki, kd exactly the PID's box, Tf in [0, 1/w_ref]; PIDF:N=10 is the
+// PID's box. mass_spring_1dof: k = 5 N/m, w_ref = sqrt(5) rad/s (its mode, below 1/tau = 10);
+// shear_building_4storey: 2000 N/m storeys, w_ref = 4.8977 rad/s (DefaultBox tests). The
+// boxes are computed, so 1e-12 relative is round-off.
+TEST(Pidf, DefaultBoxFollowsThePlantScale) {
+  double tf_top[2] = {0.0, 0.0};
+  int i = 0;
+  for (const char* name : {"mass_spring_1dof", "shear_building_4storey"}) {
+    SCOPED_TRACE(name);
+    Problem p = load_problem(name);
+    p.bounds.clear();
+    Eigen::VectorXd plo, phi, lo, hi, nlo, nhi;
+    search_box(p, Loop(p.plant, ctrl("PID"), p.delay), DesignSpec{}, plo, phi);
+    search_box(p, Loop(p.plant, ctrl("PIDF"), p.delay), DesignSpec{}, lo, hi);
+    search_box(p, Loop(p.plant, ctrl("PIDF:N=10"), p.delay), DesignSpec{}, nlo, nhi);
+    ASSERT_EQ(hi.size(), 4);
+    EXPECT_EQ(lo.head(3), plo);
+    EXPECT_EQ(hi.head(3), phi);
+    EXPECT_EQ(nlo, plo);
+    EXPECT_EQ(nhi, phi);
+    EXPECT_EQ(lo[3], 0.0);
+    const double w_ref = phi[1] / phi[0];  // ki's bound over kp's: w_ref
+    EXPECT_NEAR(hi[3], 1.0 / w_ref, 1e-12 / w_ref);
+    tf_top[i++] = hi[3];
+  }
+  EXPECT_NEAR(tf_top[0], 1.0 / std::sqrt(5.0), 1e-9);
+  EXPECT_NEAR(tf_top[1], 1.0 / 4.8977, 1e-3 / 4.8977);
 }
 
 TEST(Pidf, Cli) {

@@ -552,7 +552,16 @@ TEST(DesignPlots, PolesDrawBothRootsOfEachPair) {
   std::size_t n = 0;
   for (std::size_t pos = body.find("<path"); pos != std::string::npos; pos = body.find("<path", pos + 1)) ++n;
   EXPECT_EQ(n, 5u);
-  EXPECT_NE(s.find("essential spectrum, Re s = -0.2"), std::string::npos);
+  EXPECT_NE(s.find("essential spectrum, Re s = -0.2 rad/s"), std::string::npos);
+  // Axes in rad/s, as the Bode and sensitivity pictures; in both panels of the zoomed form.
+  EXPECT_NE(s.find("Re s [rad/s]"), std::string::npos);
+  EXPECT_NE(s.find("Im s [rad/s]"), std::string::npos);
+  const std::string two = poles_svg(roots, -0.2, "roots", {{0.0, 1.0}, {-0.01, 3.0}});
+  for (int panel : {0, 1}) {
+    EXPECT_NE(panel_text(two, panel).find("Re s [rad/s]"), std::string::npos) << panel;
+    EXPECT_NE(panel_text(two, panel).find("Im s [rad/s]"), std::string::npos) << panel;
+  }
+  EXPECT_NE(two.find("structural modes (|Im s| &lt;= 3.9 rad/s)"), std::string::npos);
 }
 
 TEST(DesignPlots, ResponseChecksSizesAndDrawsTwoPanels) {

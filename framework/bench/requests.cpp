@@ -89,6 +89,8 @@ nlohmann::json analysis_json(const Problem& problem, const Loop& loop, const Eig
                              const Verification& v) {
   nlohmann::json j = verification_json(v);
   j.update(gains_record(problem, loop, theta));
+  // The weights the time-domain indices were simulated with (as simulate --json gives them).
+  if (v.indices) put_setpoint_weights(j, loop.controller(), v.indices->setpoint.value_or(SetpointWeights{}));
   return j;
 }
 

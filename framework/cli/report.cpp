@@ -87,7 +87,10 @@ void print_verification(std::ostream& os, const Verification& v, const std::vect
   if (n.high_frequency_gain) os << "|L(j inf)|:         " << *n.high_frequency_gain << " (neutral structure)\n";
   if (v.indices) {
     const auto& i = *v.indices;
-    os << "time domain (" << i.scenario << ", T = " << i.horizon << " s): ";
+    os << "time domain (" << i.scenario << ", T = " << i.horizon << " s";
+    if (i.setpoint && !(*i.setpoint == SetpointWeights{}))
+      os << ", setpoint weights b = " << i.setpoint->b << ", c = " << i.setpoint->c;
+    os << "): ";
     if (i.diverged)
       os << "unstable or diverging closed loop: the indices are penalties, IAE " << i.iae << ", ISE " << i.ise
          << ", ITAE " << i.itae << ", ITSE " << i.itse << " (no overshoot, settling or peak |u| is meaningful)\n";

@@ -451,8 +451,8 @@ namespace {
 /// imaginary axis and the essential abscissa, in the window [x0, x1] x [-Y, Y].
 void fill_root_map(svg::Plot& p, const std::vector<std::complex<double>>& roots, std::optional<double> ess,
                    const std::vector<std::complex<double>>& open_loop, double x0, double x1, double Y) {
-  p.set_x_label("Re s");
-  p.set_y_label("Im s");
+  p.set_x_label("Re s [rad/s]");
+  p.set_y_label("Im s [rad/s]");
   p.set_x_range(x0, x1);
   p.set_y_range(-Y, Y);
   // Damping-ratio rays s = r (-zeta + j sqrt(1 - zeta^2)), drawn long and clipped.
@@ -473,7 +473,7 @@ void fill_root_map(svg::Plot& p, const std::vector<std::complex<double>>& roots,
   p.add_hline(0.0, LineStyle{"#b0b0b0", 1.0, "", 1.0});
   p.add_vline(0.0, LineStyle{"#333333", 2.0, "", 1.0}, "imaginary axis");
   if (ess && std::isfinite(*ess))
-    p.add_vline(*ess, LineStyle{"#ff7f0e", 1.6, "7 4", 1.0}, "essential spectrum, Re s = " + fmt("%.4g", *ess));
+    p.add_vline(*ess, LineStyle{"#ff7f0e", 1.6, "7 4", 1.0}, "essential spectrum, Re s = " + fmt("%.4g", *ess) + " rad/s");
   auto both = [](const std::vector<std::complex<double>>& z, std::vector<double>& re, std::vector<double>& im) {
     for (const auto& s : z) {
       if (!std::isfinite(s.real()) || !std::isfinite(s.imag())) continue;
@@ -545,7 +545,7 @@ std::string poles_svg(const std::vector<std::complex<double>>& roots, std::optio
   a.set_title("all reported roots");
   fill_root_map(a, roots, essential_abscissa, open_loop, x0, x1, Y);
   svg::Plot& b = fig.panel(0, 1);
-  b.set_title("structural modes (|Im s| <= " + fmt("%.3g", 1.3 * wmax) + ")");
+  b.set_title("structural modes (|Im s| <= " + fmt("%.3g", 1.3 * wmax) + " rad/s)");
   const bool ess_in = essential_abscissa && *essential_abscissa >= zx0 && *essential_abscissa <= zx1;
   fill_root_map(b, roots, ess_in ? essential_abscissa : std::nullopt, open_loop, zx0, zx1, zY);
   return fig.svg();

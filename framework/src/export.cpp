@@ -245,7 +245,7 @@ StateSpaceForm tf_to_ss(const TransferFunction& tf) {
   ss.D = Eigen::MatrixXd::Constant(1, 1, b[0] / a0);
   if (n > 0) ss.B(0, 0) = 1.0;
   for (int j = 0; j < n; ++j) {
-    ss.A(0, j) = -d[static_cast<std::size_t>(j) + 1] / a0;
+    ss.A(0, j) = -d[static_cast<std::size_t>(j) + 1] / a0 + 0.0;  // + 0.0: no "-0" in the printed matrix
     if (j + 1 < n) ss.A(j + 1, j) = 1.0;
     ss.C(0, j) = b[static_cast<std::size_t>(j) + 1] / a0 - d[static_cast<std::size_t>(j) + 1] / a0 * b[0] / a0;
   }

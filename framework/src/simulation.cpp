@@ -408,11 +408,23 @@ Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller>
   Bp_.tail(n) = Minv_ * d_.b;
   out_ = (opt_.output_row.size() ? opt_.output_row : d_.l).transpose();
 
-  // Fastest plant mode sets the step (h * omega_max <= step_accuracy): the Hermite interpolation
-  // error of the delayed input scales with (omega h)^4.
+  // The plant's fastest mode sets the first step; a law with faster modes of its own refines it
+  // (simulate(law), step_frequency).
   omega_plant_ = Ap_.eigenvalues().cwiseAbs().maxCoeff();
+  choose_step(omega_plant_);
+
+  // Static compliance ||K^-1 b||: the displacement scale of a unit force (divergence bound).
+  Eigen::FullPivLU<Eigen::MatrixXd> klu(d_.K);
+  compliance_ = klu.isInvertible() ? klu.solve(d_.b).cwiseAbs().maxCoeff() : 1.0;
+  if (!std::isfinite(compliance_)) compliance_ = 1.0;
+}
+
+// The step: h omega <= step_accuracy, omega the fastest mode of F (the Hermite interpolation error
+// of the delayed input scales with (omega h)^4), h <= max_step (default T/400), h = tau/m.
+void Simulator::choose_step(double omega) {
+  omega_step_ = omega;
   double hmax = opt_.max_step > 0 ? opt_.max_step : opt_.horizon / 400.0;
-  if (omega_plant_ > 0) hmax = std::min(hmax, opt_.step_accuracy / omega_plant_);
+  if (omega > 0) hmax = std::min(hmax, opt_.step_accuracy / omega);
   // Every size below comes from user numbers (delay, horizon, step options): bounded in floating
   // point before any integer conversion or allocation (4 doubles per step of the delay history
   // and of the output trace).
@@ -436,13 +448,22 @@ Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller>
                 detail::short_number(kMaxSteps) + "; shorten the horizon or increase the step (steps_per_delay/max_step)");
   steps_ = std::max(1L, static_cast<long>(nsteps));
 
-  // Static compliance ||K^-1 b||: the displacement scale of a unit force (divergence bound).
-  Eigen::FullPivLU<Eigen::MatrixXd> klu(d_.K);
-  compliance_ = klu.isInvertible() ? klu.solve(d_.b).cwiseAbs().maxCoeff() : 1.0;
-  if (!std::isfinite(compliance_)) compliance_ = 1.0;
-
   ring_.assign(static_cast<size_t>(4 * std::max(m_, 1)), 0.0);
   ytrace_.assign(static_cast<size_t>(4 * steps_), 0.0);
+}
+
+// F is block triangular (the law reads the plant; the plant reads only the delayed w), so its
+// eigenvalues are the plant's and those of the law's A. A controller mode faster than the plant's
+// refines the step up to kMaxStepRefinement times the plant's step (docs/method.md section 6: a
+// PIDF filter with Tf below that is a boundary layer the step does not resolve).
+double Simulator::step_frequency(const ControllerStateSpace& law) const {
+  if (opt_.steps_per_delay > 0 || law.A.rows() == 0) return omega_plant_;
+  // The plant's step as a frequency: h = step_accuracy / base.
+  const double h_default = opt_.max_step > 0 ? opt_.max_step : opt_.horizon / 400.0;
+  const double base = std::max(omega_plant_, opt_.step_accuracy / h_default);
+  const double omega_law = law.A.eigenvalues().cwiseAbs().maxCoeff();
+  if (!(omega_law > base)) return omega_plant_;  // the plant's step resolves the law too
+  return std::min(omega_law, kMaxStepRefinement * base);
 }
 
 void Simulator::build_discretisation(const ControllerStateSpace& law) {
@@ -495,7 +516,10 @@ SimulationResult Simulator::simulate(const ControllerStateSpace& law, const Inde
   const Eigen::Index nc = law.A.rows();
   const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == law.A && cache_Bz_ == law.Bz &&
                     cache_Br_ == law.Br;
-  if (!same) build_discretisation(law);
+  if (!same) {
+    if (const double w = step_frequency(law); w != omega_step_) choose_step(w);
+    build_discretisation(law);
+  }
   return run(law, cutoff);
 }
 

@@ -37,6 +37,7 @@ void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::Vect
   ix.settled = res.indices.settled;
   ix.peak_u = res.indices.peak_control;
   ix.diverged = res.indices.diverged;
+  if (loop.controller().feedback() == Feedback::Output) ix.setpoint = options.setpoint;
   v.indices = ix;
   // The load scenario, reported for every design.
   SimulationOptions lo = simulation_options_for(problem, Scenario::Load);

@@ -139,3 +139,37 @@ def test_saturation_keywords_match_the_cli(cli, tmp_path, anti_windup):
     # The text form is the CLI's, too.
     assert receptune.simulate("two_dof_tau05", "PID", gains, saturation=f"{-u!r},{u!r}",
                               anti_windup=anti_windup)["iae"] == py["iae"]
+
+
+def test_setpoint_weights_keywords_match_the_cli(cli):
+    """setpoint_weights=(b, c) or "b,c" as --setpoint-weights b,c (MATLAB pid2, docs/method.md
+    section 2): the same JSON as the CLI; the loop (verdict, Ms, margins) does not depend on b, c,
+    the tracking response does; derivative_on="error" is the shorthand of (1, 1), and a
+    contradicting pair is refused with the CLI's message."""
+    gains = [0.571, 0.2829, 0.4713]
+    g = ",".join(map(repr, gains))
+    c = cli_json(cli("simulate", "two_dof_colocated_tau5", "--controller", "PID", "--gains", g, "--json",
+                     "--setpoint-weights", "0.5,0.7"))
+    py = receptune.simulate("two_dof_colocated_tau5", "PID", gains, setpoint_weights=(0.5, 0.7))
+    assert py["setpoint_weights"] == [0.5, 0.7] and py["derivative_on"] is None
+    for k in ("t", "r", "y", "e", "u", "w", "x", "xdot"):
+        py.pop(k)
+    assert_same_record(c, py)
+    assert receptune.simulate("two_dof_colocated_tau5", "PID", gains, setpoint_weights="0.5,0.7")["iae"] == py["iae"]
+    plain = receptune.simulate("two_dof_colocated_tau5", "PID", gains)
+    assert plain["setpoint_weights"] == [1.0, 0.0] and plain["iae"] != py["iae"]
+    on_error = receptune.simulate("two_dof_colocated_tau5", "PID", gains, derivative_on="error")
+    assert on_error["iae"] == receptune.simulate("two_dof_colocated_tau5", "PID", gains,
+                                                 setpoint_weights=(1, 1))["iae"]
+    weighted = receptune.analyze("two_dof_colocated_tau5", "PID", gains, setpoint_weights=(0.5, 0.7))
+    base = receptune.analyze("two_dof_colocated_tau5", "PID", gains)
+    assert weighted["setpoint_weights"] == [0.5, 0.7] and base["setpoint_weights"] == [1.0, 0.0]
+    assert weighted["iae"] != base["iae"]
+    for k in ("stable", "ms", "gain_margins_db", "phase_margins_deg", "delay_margin"):
+        assert weighted[k] == base[k], k
+    assert_same_record(cli_json(cli("analyze", "two_dof_colocated_tau5", "--controller", "PID", "--gains", g,
+                                    "--json", "--setpoint-weights", "0.5,0.7")), weighted)
+    with pytest.raises(receptune.Error, match="give one of them"):
+        receptune.simulate("two_dof_colocated_tau5", "PID", gains, derivative_on="error", setpoint_weights=(1, 0))
+    with pytest.raises(receptune.Error, match="b,c"):
+        receptune.simulate("two_dof_colocated_tau5", "PID", gains, setpoint_weights=(1, 2, 3))

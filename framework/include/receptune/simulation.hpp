@@ -170,6 +170,8 @@ class Simulator {
   int steps_per_delay() const { return m_; }
 
  private:
+  void choose_step(double omega);
+  double step_frequency(const ControllerStateSpace& law) const;
   void build_discretisation(const ControllerStateSpace& law);
   SimulationResult run(const ControllerStateSpace& law, const IndexCutoff* cutoff);
 
@@ -188,6 +190,9 @@ class Simulator {
   Eigen::VectorXd Bp_;  // [0; M^-1 b]
   Eigen::RowVectorXd out_;  // output row over x
   double omega_plant_ = 0.0;
+  double omega_step_ = 0.0;  // the mode frequency the current step h_ resolves
+  /// A law's own modes refine the plant's step at most this many times (docs/method.md section 6).
+  static constexpr double kMaxStepRefinement = 16.0;
   double h_ = 0.0;
   int m_ = 0;
   long steps_ = 0;

@@ -39,6 +39,9 @@ struct Verification {
     double horizon = 0, iae = 0, ise = 0, itae = 0, itse = 0, overshoot = 0, settling_time = 0, peak_u = 0;
     bool settled = false;     ///< false: still outside the 2 % band at T (settling_time is then T)
     bool diverged = false;    ///< true also for a loop the exact analysis finds unstable (penalties)
+    /// The setpoint weights (b, c) the indices were simulated with; unset for state feedback
+    /// (RE/RD have no reference input).
+    std::optional<SetpointWeights> setpoint;
   };
   std::optional<Indices> indices;
   /// The load scenario (r = 0, unit step at the plant input), whatever the chosen scenario is.
