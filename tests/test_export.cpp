@@ -65,6 +65,7 @@ TEST(Export, PidTransferFunctionStateSpaceAndTustinByHand) {
   const double b0 = (kp * Tf + kd) / Tf, b1 = (kp + ki * Tf) / Tf, b2 = ki / Tf;
   EXPECT_NEAR(x.ss.A(0, 0), -1.0 / Tf, 1e-12);
   EXPECT_EQ(x.ss.A(0, 1), 0.0);
+  EXPECT_FALSE(std::signbit(x.ss.A(0, 1)));  // printed as 0, not -0
   EXPECT_EQ(x.ss.A(1, 0), 1.0);
   EXPECT_EQ(x.ss.A(1, 1), 0.0);
   EXPECT_EQ(x.ss.B(0, 0), 1.0);
@@ -144,6 +145,7 @@ TEST(Export, StateFeedbackIsAStaticGainRow) {
   EXPECT_EQ(x.ss.D(0, 1), -2.6097);
   EXPECT_EQ(x.ss.A.rows(), 0);
   EXPECT_NE(x.law.find("u(t) = f^T x'(t) + g^T x(t)"), std::string::npos);
+  EXPECT_NE(x.state_order.find("inputs [x1, x'1]"), std::string::npos) << x.state_order;  // one DOF: no "x1..x1"
   // No filter, so the implemented loop is the designed one: the verified Ms and delay margin.
   const NyquistReport r = analyze_nyquist(loop, vec({-2.6097, -5.9599}));
   EXPECT_NEAR(x.ms_continuous, r.ms, 1e-9 * r.ms);
@@ -193,6 +195,11 @@ TEST(Export, CommandLine) {
   const std::string slow = run("export " + file + " --format discrete --ts 0.5", code);
   ASSERT_EQ(code, 0) << slow;
   EXPECT_NE(slow.find("> 0.1/wc"), std::string::npos) << slow;
+  // zpk as MATLAB prints it: the integrator's pole as s, complex zeros as (s - (a+bj)).
+  const std::string zpk = run("export " + file + " --format zpk", code);
+  ASSERT_EQ(code, 0) << zpk;
+  EXPECT_NE(zpk.find("C(s) = 0.8718 (s - (-0.812113+"), std::string::npos) << zpk;
+  EXPECT_NE(zpk.find(" / s   (as designed)"), std::string::npos) << zpk;
   EXPECT_NE(run("export " + file + " --format discrete", code).find("needs --ts"), std::string::npos);
   EXPECT_NE(code, 0);
   EXPECT_NE(run("export " + file + " --format bode", code).find("--format must be"), std::string::npos);

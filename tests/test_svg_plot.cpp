@@ -16,6 +16,7 @@
 #include <receptune/design_plots.hpp>
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
+#include <receptune/margins.hpp>
 #include <receptune/nyquist.hpp>
 #include <receptune/registry.hpp>
 #include <receptune/svg_plot.hpp>
@@ -624,6 +625,11 @@ TEST(DesignPlots, BodeAndSensitivityCarryTheAnalysisFigures) {
   EXPECT_NE(b.find(buf), std::string::npos);
   std::snprintf(buf, sizeof buf, "PM %.3g°", r.phase_margins_deg.front());
   EXPECT_NE(b.find(buf), std::string::npos);
+  // The delay margin and the crossover attaining it (not the first one here: 0.953 s at 1.14 rad/s).
+  const DelayMargin dm = delay_margin(r);
+  std::snprintf(buf, sizeof buf, "delay margin %.4g s (crossover ω = %.4g rad/s)", dm.margin, dm.frequency);
+  EXPECT_NE(b.find(buf), std::string::npos);
+  EXPECT_GT(dm.frequency, r.phase_margin_frequencies.front());
   const std::string s = sensitivity_svg(r, 2.0, 1.5, "sens");
   expect_well_formed(s, "sens");
   expect_no_nan_inf(s, "sens");

@@ -104,11 +104,19 @@ void print_text(const ControllerExport& x, const std::string& format) {
                   << poly_text(x.reference_filtered.den, "s") << ")   (implemented, the same filter)\n";
     }
     if (format == "zpk") {
+      // One factor per root, as MATLAB's zpk prints them: s, (s + a), (s - (a+bj)).
+      const auto factor = [](std::complex<double> z) {
+        std::ostringstream f;
+        if (z == 0.0) f << " s";
+        else if (z.imag() == 0.0) f << " (s " << (z.real() < 0 ? "+ " : "- ") << std::abs(z.real()) << ")";
+        else f << " (s - (" << z.real() << (z.imag() >= 0 ? "+" : "") << z.imag() << "j))";
+        return f.str();
+      };
       std::cout << "C(s) = " << x.zpk_gain;
-      for (auto z : x.zeros) std::cout << " (s - (" << z.real() << (z.imag() >= 0 ? "+" : "") << z.imag() << "j))";
+      for (auto z : x.zeros) std::cout << factor(z);
       std::cout << " /";
       if (x.poles.empty()) std::cout << " 1";
-      for (auto p : x.poles) std::cout << " (s - " << p.real() << ")";
+      for (auto p : x.poles) std::cout << factor(p);
       std::cout << "   (as designed)\n";
     }
     if (format == "ss") {

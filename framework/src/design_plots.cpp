@@ -8,6 +8,7 @@
 #include <limits>
 
 #include <receptune/error.hpp>
+#include <receptune/margins.hpp>
 #include <receptune/svg_plot.hpp>
 
 namespace receptune {
@@ -212,6 +213,9 @@ std::string bode_svg(const NyquistReport& r, const std::string& title) {
     sub += ", gain crossover ω = " + fmt("%.4g", r.phase_margin_frequencies.front()) + " rad/s (PM " +
            fmt("%.3g", r.phase_margins_deg.front()) + "°)";
   if (!r.gain_margins_db.empty()) sub += ", GM = " + fmt("%.3g", r.gain_margins_db.front()) + " dB";
+  // The crossover that limits the extra delay is often not the first one (margins.hpp).
+  if (const DelayMargin dm = delay_margin(r); r.stable && std::isfinite(dm.margin))
+    sub += ", delay margin " + fmt("%.4g", dm.margin) + " s (crossover ω = " + fmt("%.4g", dm.frequency) + " rad/s)";
   fig.set_subtitle(sub);
   svg::Plot& top = fig.panel(0, 0);
   svg::Plot& bottom = fig.panel(1, 0);
@@ -239,7 +243,9 @@ std::string bode_svg(const NyquistReport& r, const std::string& title) {
   double plo = std::numeric_limits<double>::infinity(), phi = -plo;
   for (std::size_t i = 0; i < ph.size(); ++i)
     if (std::isfinite(ph[i]) && (f_hi <= 0.0 || w[i] <= 1.5 * f_hi)) plo = std::min(plo, ph[i]), phi = std::max(phi, ph[i]);
-  if (plo < phi) bottom.set_y_range(plo - 60.0, phi + 60.0);
+  // Room above the top crossover for its "PM" label whatever the span (a long delay spins the
+  // phase by thousands of degrees).
+  if (plo < phi) bottom.set_y_range(plo - 60.0, phi + std::max(60.0, 0.08 * (phi - plo)));
   // -180 degrees and its 360-degree repeats, the highest few (where the crossovers that matter are).
   const double k_top = std::floor((phi + 180.0) / 360.0);
   for (double k = k_top; k >= std::ceil((plo + 180.0) / 360.0) && k > k_top - 4; --k)

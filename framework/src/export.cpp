@@ -388,7 +388,8 @@ ControllerExport export_controller(const Loop& loop, const Eigen::VectorXd& thet
             (re ? "(s f + g)^T" : "(s^2 f + s g)^T") +
             " e^{-s tau}); the plant force is b u(t - tau). A static gain row K = [g^T f^T] on the measured vector [" + lo + "; " +
             hi + "]; in MATLAB's u = -K x convention (place, lqr) the gain is -K.";
-    x.state_order = "inputs [" + lo + "1.." + lo + std::to_string(n) + ", " + hi + "1.." + hi + std::to_string(n) +
+    const auto range = [n](const std::string& v) { return n == 1 ? v + "1" : v + "1.." + v + std::to_string(n); };
+    x.state_order = "inputs [" + range(lo) + ", " + range(hi) +
                     "] (the plant's degrees of freedom in the order of the rows of M), no controller state";
   }
 
