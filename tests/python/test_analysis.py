@@ -141,7 +141,7 @@ def test_saturation_keywords_match_the_cli(cli, tmp_path, anti_windup):
                               anti_windup=anti_windup)["iae"] == py["iae"]
 
 
-def test_setpoint_weights_keywords_match_the_cli(cli):
+def test_setpoint_weights_keywords_match_the_cli(cli, tmp_path):
     """setpoint_weights=(b, c) or "b,c" as --setpoint-weights b,c (MATLAB pid2, docs/method.md
     section 2): the same JSON as the CLI; the loop (verdict, Ms, margins) does not depend on b, c,
     the tracking response does; derivative_on="error" is the shorthand of (1, 1), and a
@@ -149,12 +149,12 @@ def test_setpoint_weights_keywords_match_the_cli(cli):
     gains = [0.571, 0.2829, 0.4713]
     g = ",".join(map(repr, gains))
     c = cli_json(cli("simulate", "two_dof_colocated_tau5", "--controller", "PID", "--gains", g, "--json",
-                     "--setpoint-weights", "0.5,0.7"))
+                     "--setpoint-weights", "0.5,0.7", "--csv", str(tmp_path / "s.csv")))  # recorded, as Python records
     py = receptune.simulate("two_dof_colocated_tau5", "PID", gains, setpoint_weights=(0.5, 0.7))
     assert py["setpoint_weights"] == [0.5, 0.7] and py["derivative_on"] is None
     for k in ("t", "r", "y", "e", "u", "w", "x", "xdot"):
         py.pop(k)
-    assert_same_record(c, py)
+    assert_same_record(c, py, ignore=("csv",))
     assert receptune.simulate("two_dof_colocated_tau5", "PID", gains, setpoint_weights="0.5,0.7")["iae"] == py["iae"]
     plain = receptune.simulate("two_dof_colocated_tau5", "PID", gains)
     assert plain["setpoint_weights"] == [1.0, 0.0] and plain["iae"] != py["iae"]
