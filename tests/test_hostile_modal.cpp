@@ -28,6 +28,22 @@ using receptune::testing_support::vec;
 
 namespace {
 
+// chain_200.toml with n DOFs instead of 200.
+Problem chain_problem(int n) {
+  std::ifstream in(std::string(RECEPTUNE_SOURCE_DIR) + "/benchmarks/problems/chain_200.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string toml = text.str();
+  toml.replace(toml.find("\nn = 200"), 8, "\nn = " + std::to_string(n));
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("receptune_chain" + std::to_string(n) + "_" + std::to_string(getpid()) + ".toml"))
+                               .string();
+  std::ofstream(path) << toml;
+  Problem p = load_problem(path);
+  std::filesystem::remove(path);
+  return p;
+}
+
 std::shared_ptr<MatrixPlant> shuffled(const MatrixPlant& p, unsigned seed, Eigen::PermutationMatrix<Eigen::Dynamic>& P) {
   const MatrixPlantData& d = p.data();
   const Eigen::Index n = d.M.rows();
@@ -91,7 +107,8 @@ TEST(HostileModal, ModalPolesAgreeWithTheCompanionPencil) {
 }
 
 TEST(HostileModal, ModalSimulationAgreesWithTheDenseSimulation) {
-  const Problem p = load_problem("chain_20");
+  // The modal simulation applies above 40 DOFs (ModalSimulation::kDenseSimulationDofs).
+  const Problem p = chain_problem(45);
   const auto& mp = dynamic_cast<const MatrixPlant&>(*p.plant);
   Eigen::PermutationMatrix<Eigen::Dynamic> P;
   const auto dense = shuffled(mp, 9, P);
@@ -145,15 +162,7 @@ TEST(HostileModal, ModalSimulationAgreesWithTheDenseSimulation) {
 // A chain above the dense start-point limit (40 DOFs): its roots start from a reduced modal loop
 // and from every open-loop pole; the shuffled copy takes the dense (2n + nc + P) discretisation.
 TEST(HostileModal, LargeChainRootsFromModesAgreeWithTheDenseRoots) {
-  std::ifstream in(std::string(RECEPTUNE_SOURCE_DIR) + "/benchmarks/problems/chain_200.toml");
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string toml = text.str();
-  toml.replace(toml.find("\nn = 200"), 8, "\nn = 70");
-  const std::string path = (std::filesystem::temp_directory_path() / ("receptune_chain70_" + std::to_string(getpid()) + ".toml")).string();
-  std::ofstream(path) << toml;
-  const Problem p = load_problem(path);
-  std::filesystem::remove(path);
+  const Problem p = chain_problem(70);
   const auto& mp = dynamic_cast<const MatrixPlant&>(*p.plant);
   ASSERT_EQ(mp.dofs(), 70);
   Eigen::PermutationMatrix<Eigen::Dynamic> P;

@@ -140,7 +140,10 @@ void hermite_basis(const Eigen::Ref<const Eigen::MatrixXd>& R, Eigen::Ref<Eigen:
 }  // namespace
 
 bool ModalSimulation::applies(const MatrixPlant& plant, double tau, const SimulationOptions& o) {
-  return plant.modes() && tau > 0 && std::isfinite(tau) && !o.saturation.active();
+  // Up to kDenseSimulationDofs the dense simulator is kept: its step also follows the control
+  // law's own modes (a fast PIDF filter), which this path's plant-only step does not.
+  return plant.dofs() > kDenseSimulationDofs && plant.modes() && tau > 0 && std::isfinite(tau) &&
+         !o.saturation.active();
 }
 
 std::shared_ptr<ModalSimulation> ModalSimulation::make(const MatrixPlant& plant, double tau, const SimulationOptions& o) {

@@ -16,8 +16,11 @@ namespace receptune {
 
 class ModalSimulation {
  public:
-  /// The modal path for (plant, tau, options), or null when it does not apply: the plant has no
-  /// modes, tau = 0 (the instantaneous closed loop couples every mode), or a saturation is active.
+  /// Plants with at most this many DOFs keep the dense simulator (the limit of the dense root
+  /// start points too, roots.cpp).
+  static constexpr int kDenseSimulationDofs = 40;
+  /// The modal path for (plant, tau, options), or null when it does not apply: the plant has at
+  /// most kDenseSimulationDofs DOFs or no modes, tau = 0 (the instantaneous closed loop couples every mode), or a saturation is active.
   /// Throws Error with simulation.cpp's messages when the step counts exceed their limits.
   static std::shared_ptr<ModalSimulation> make(const MatrixPlant& plant, double tau, const SimulationOptions& o);
   /// Whether make() gives the modal path (cheap; the options are validated by the Simulator).
