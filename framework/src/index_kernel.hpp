@@ -4,6 +4,7 @@
 // Hermite interpolant of (e, e') at the step's ends, and IAE, ISE, ITAE, ITSE integrate that cubic
 // exactly (|e| split at its real roots); the extremes of e and of the control |v| are the cubic's
 // (interior extrema included). Internal header.
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -34,6 +35,18 @@ int critical_points(const Cubic& p, double lo, double hi, double out[2]);
 /// Root of p in [lo, hi] where p is monotone and p(lo), p(hi) have opposite signs
 /// (safeguarded Newton: bisection whenever Newton leaves the bracket).
 double bracketed_root(const Cubic& p, double lo, double hi, double plo);
+
+/// A diverged run's indices (docs/method.md section 6): every index is the penalty
+/// divergence_penalty (1 + max(0, T - t_stop)), not settled, stopped at t_stop.
+inline void mark_diverged(TimeIndices& ix, double divergence_penalty, double T, double t_stop) {
+  const double pen = divergence_penalty * (1.0 + std::max(0.0, T - t_stop));
+  ix.iae = ix.ise = ix.itae = ix.itse = pen;
+  ix.overshoot = ix.settling_time = ix.peak_control = ix.peak_output = ix.peak_y = pen;
+  ix.final_value = ix.steady_state_error = pen;
+  ix.settled = false;
+  ix.diverged = true;
+  ix.stop_time = t_stop;
+}
 
 /// Running integrals and extremes of e (and peak |v|) over a run.
 struct Accumulator {

@@ -18,6 +18,7 @@
 
 #include <receptune/error.hpp>
 
+#include "index_kernel.hpp"
 #include "modal_form.hpp"
 #include "number_text.hpp"
 
@@ -343,13 +344,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   const double bound = opt_.divergence_factor * scale;
   const double y_target = tracking ? r : 0.0;
   auto fail = [&](double t_stop) {
-    const double pen = opt_.divergence_penalty * (1.0 + std::max(0.0, T - t_stop));
-    ix.iae = ix.ise = ix.itae = ix.itse = pen;
-    ix.overshoot = ix.settling_time = ix.peak_control = ix.peak_output = ix.peak_y = pen;
-    ix.final_value = ix.steady_state_error = pen;
-    ix.settled = false;
-    ix.diverged = true;
-    ix.stop_time = t_stop;
+    detail::mark_diverged(ix, opt_.divergence_penalty, T, t_stop);
     return res;
   };
   // Outputs at the current state: H X, (H F) X, y, y'.

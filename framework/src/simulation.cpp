@@ -564,13 +564,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   const Eigen::VectorXd FG = F_ * G_;
 
   auto fail = [&](double t_stop) {
-    const double pen = opt_.divergence_penalty * (1.0 + std::max(0.0, T - t_stop));
-    ix.iae = ix.ise = ix.itae = ix.itse = pen;
-    ix.overshoot = ix.settling_time = ix.peak_control = ix.peak_output = ix.peak_y = pen;
-    ix.final_value = ix.steady_state_error = pen;
-    ix.settled = false;
-    ix.diverged = true;
-    ix.stop_time = t_stop;
+    detail::mark_diverged(ix, opt_.divergence_penalty, T, t_stop);
     return res;
   };
 
