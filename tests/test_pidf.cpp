@@ -30,19 +30,9 @@ using testing_support::vec;
 
 namespace {
 
-struct CliRun {
-  int rc;
-  std::string out;
-};
-
-CliRun run(const std::string& args) {
-  const std::string file = ::testing::TempDir() + "pidf_cli_out.txt";
-  const std::string cmd = std::string(RECEPTUNE_BINARY) + " " + args + " >" + file + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(status), ss.str()};
+// The receptune binary with args, its stdout and stderr together.
+testing_support::CliRun run(const std::string& args) {
+  return testing_support::run_shell(std::string(RECEPTUNE_BINARY) + " " + args + " 2>&1");
 }
 
 }  // namespace
@@ -304,17 +294,17 @@ TEST(Pidf, DefaultBoxFollowsThePlantScale) {
 }
 
 TEST(Pidf, Cli) {
-  CliRun r = run("plugins");
-  EXPECT_EQ(r.rc, 0);
+  testing_support::CliRun r = run("plugins");
+  EXPECT_EQ(r.code, 0);
   EXPECT_NE(r.out.find("PIDF"), std::string::npos) << r.out;
   r = run("analyze two_dof_colocated_tau5 --controller PIDF --gains 0.571,0.2829,0.4713,-0.1");
-  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("Tf must be >= 0"), std::string::npos) << r.out;
   r = run("analyze two_dof_colocated_tau5 --controller PIDF:N=0 --gains 0.571,0.2829,0.4713");
-  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("N=<derivative filter ratio > 0>"), std::string::npos) << r.out;
   r = run("analyze two_dof_colocated_tau5 --controller PIDF:N=10 --gains 0.571,0.2829,0.4713 --json");
-  ASSERT_EQ(r.rc, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["controller"], "PIDF:N=10");
   EXPECT_TRUE(j["stable"].get<bool>());

@@ -27,19 +27,9 @@ using testing_support::vec;
 
 namespace {
 
-struct CliOut {
-  int rc;
-  std::string out;
-};
-
-CliOut cli(const std::string& args) {
-  const std::string file = ::testing::TempDir() + "setpoint_cli_out.txt";
-  const std::string cmd = std::string(RECEPTUNE_BINARY) + " " + args + " >" + file + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(status), ss.str()};
+// The receptune binary with args, its stdout and stderr together.
+testing_support::CliRun cli(const std::string& args) {
+  return testing_support::run_shell(std::string(RECEPTUNE_BINARY) + " " + args + " 2>&1");
 }
 
 }  // namespace
@@ -173,27 +163,27 @@ TEST(SetpointWeights, ExportPrintsBothPaths) {
 
 TEST(SetpointWeights, CliDesignAnalyzeAndExport) {
   const std::string pid = " two_dof_colocated_tau5 --controller PID --gains 0.5710,0.2829,0.4713";
-  CliOut r = cli("analyze" + pid + " --derivative-on error --setpoint-weights 1,0");
-  EXPECT_EQ(r.rc, 2) << r.out;
+  testing_support::CliRun r = cli("analyze" + pid + " --derivative-on error --setpoint-weights 1,0");
+  EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("give one of them"), std::string::npos) << r.out;
   EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;  // one line
   r = cli("simulate" + pid + " --setpoint-weights 0.5");
-  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_EQ(r.code, 2) << r.out;
   r = cli("simulate" + pid + " --setpoint-weights 0.5,0.5 --json");
-  ASSERT_EQ(r.rc, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   const nlohmann::json s = nlohmann::json::parse(r.out);
   EXPECT_EQ(s["setpoint_weights"], nlohmann::json::array({0.5, 0.5}));
   EXPECT_TRUE(s["derivative_on"].is_null());
   const std::string dir = ::testing::TempDir() + "setpoint_design";
   r = cli("design two_dof_colocated_tau5 --controller PID --optimizer de --formulation F5 --objective iae --budget 600"
           " --seed 1 --setpoint-weights 0.5,0 --no-plots --out " + dir);
-  ASSERT_EQ(r.rc, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   std::ifstream in(dir + "/result.json");
   const nlohmann::json d = nlohmann::json::parse(in);
   EXPECT_EQ(d["setpoint_weights"], nlohmann::json::array({0.5, 0.0}));
   EXPECT_EQ(d["derivative_on"], "measurement");
   r = cli("export " + dir + "/result.json --tf 0.1");
-  ASSERT_EQ(r.rc, 0) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("setpoint weights b = 0.5, c = 0"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("C_r(s) = "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("pid2("), std::string::npos) << r.out;
