@@ -242,19 +242,8 @@ TEST(HostileMemory, ChainRootsByBandedNewtonAgreeWithTheDenseNewton) {
   const Problem p = load_problem("chain_20");
   const auto* mp = dynamic_cast<const MatrixPlant*>(p.plant.get());
   ASSERT_NE(mp, nullptr);
-  const MatrixPlantData& d = mp->data();
-  const Eigen::Index n = d.M.rows();
-  Eigen::PermutationMatrix<Eigen::Dynamic> P(n);
-  P.setIdentity();
-  std::mt19937_64 rng(3);
-  std::shuffle(P.indices().data(), P.indices().data() + n, rng);
-  MatrixPlantData q;
-  q.M = P * d.M * P.transpose();
-  q.C = P * d.C * P.transpose();
-  q.K = P * d.K * P.transpose();
-  q.b = P * d.b;
-  q.l = P * d.l;
-  const auto shuffled = std::make_shared<MatrixPlant>(q);
+  Eigen::PermutationMatrix<Eigen::Dynamic> P;
+  const auto shuffled = testing_support::shuffled_plant(*mp, 3, P);
   for (const char* c : {"PID", "PIDA"}) {
     const Eigen::VectorXd g = std::string(c) == "PID" ? vec({1.0, 0.1, 1.0}) : vec({1.0, 0.1, 1.0, 0.3});
     const RootReport banded = closed_loop_roots(Loop(p.plant, ctrl(c), p.delay), g);

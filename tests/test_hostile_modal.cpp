@@ -44,22 +44,6 @@ Problem chain_problem(int n) {
   return p;
 }
 
-std::shared_ptr<MatrixPlant> shuffled(const MatrixPlant& p, unsigned seed, Eigen::PermutationMatrix<Eigen::Dynamic>& P) {
-  const MatrixPlantData& d = p.data();
-  const Eigen::Index n = d.M.rows();
-  P.resize(n);
-  P.setIdentity();
-  std::mt19937_64 rng(seed);
-  std::shuffle(P.indices().data(), P.indices().data() + n, rng);
-  MatrixPlantData q;
-  q.M = P * d.M * P.transpose();
-  q.C = P * d.C * P.transpose();
-  q.K = P * d.K * P.transpose();
-  q.b = P * d.b;
-  q.l = P * d.l;
-  return std::make_shared<MatrixPlant>(q);
-}
-
 // Relative agreement of two figures (absolute below 1).
 void expect_close(double a, double b, double tol, const std::string& what) {
   EXPECT_LE(std::abs(a - b), tol * std::max(1.0, std::max(std::abs(a), std::abs(b)))) << what << ": " << a << " vs " << b;
@@ -89,7 +73,7 @@ TEST(HostileModal, ModalPolesAgreeWithTheCompanionPencil) {
   const auto& mp = dynamic_cast<const MatrixPlant&>(*p.plant);
   ASSERT_NE(mp.modes(), nullptr);
   Eigen::PermutationMatrix<Eigen::Dynamic> P;
-  const auto dense = shuffled(mp, 5, P);
+  const auto dense = testing_support::shuffled_plant(mp, 5, P);
   EXPECT_EQ(dense->modes(), nullptr);
   const std::vector<cplx>& a = mp.poles().all;
   const std::vector<cplx>& b = dense->poles().all;
@@ -111,7 +95,7 @@ TEST(HostileModal, ModalSimulationAgreesWithTheDenseSimulation) {
   const Problem p = chain_problem(45);
   const auto& mp = dynamic_cast<const MatrixPlant&>(*p.plant);
   Eigen::PermutationMatrix<Eigen::Dynamic> P;
-  const auto dense = shuffled(mp, 9, P);
+  const auto dense = testing_support::shuffled_plant(mp, 9, P);
   const int n = mp.dofs();
   struct Case {
     const char* controller;
@@ -166,7 +150,7 @@ TEST(HostileModal, LargeChainRootsFromModesAgreeWithTheDenseRoots) {
   const auto& mp = dynamic_cast<const MatrixPlant&>(*p.plant);
   ASSERT_EQ(mp.dofs(), 70);
   Eigen::PermutationMatrix<Eigen::Dynamic> P;
-  const auto dense = shuffled(mp, 3, P);
+  const auto dense = testing_support::shuffled_plant(mp, 3, P);
   for (const char* c : {"PID", "PIDA"}) {
     const Eigen::VectorXd g = std::string(c) == "PID" ? vec({1.0, 0.1, 1.0}) : vec({1.0, 0.1, 1.0, 0.3});
     RootOptions ro;

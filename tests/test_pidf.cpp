@@ -103,12 +103,7 @@ TEST(Pidf, FilterFixedThroughN) {
 // u = [Cc (sI - A)^-1 Bz + Dz] z + [Cc (sI - A)^-1 Br + Dr + Dr1 s] r with z = [x; s x; s^2 x]
 // must be -C(s) l x + (kp + ki/s + c kd s/(1 + Tf s)) r, c = 1 for the derivative on the error.
 TEST(Pidf, TimeLawRealisesTheTransfer) {
-  MatrixPlantData d;
-  d.M = Eigen::Matrix2d::Identity();
-  d.C = (Eigen::Matrix2d() << 1, -1, -1, 1).finished();
-  d.K = (Eigen::Matrix2d() << 3, -2, -2, 3).finished();
-  d.b = Eigen::Vector2d(1, 0);
-  d.l = Eigen::Vector2d(0.6, 0.4);
+  const MatrixPlantData d = testing_support::two_dof_test_plant();
   const MatrixPlant plant(d);
   const auto c = ctrl("PIDF");
   for (const Eigen::VectorXd& theta : {vec({0.571, 0.2829, 0.4713, 0.37}), vec({0.571, 0.2829, 0.4713, 0.0})})

@@ -33,6 +33,8 @@
 #include <receptune/plugin_loader.hpp>
 #include <receptune/registry.hpp>
 
+#include "test_support.hpp"
+
 using namespace receptune;
 namespace fs = std::filesystem;
 
@@ -457,12 +459,7 @@ TEST_F(PluginSdk, PidfTimeLawRealisesItsTransfer) {
   const Eigen::Vector4d theta(0.571, 0.2829, 0.4713, 0.37);
   EXPECT_EQ(c->integrators(theta), 1);
   EXPECT_THROW(c->validate(Eigen::Vector4d(1, 1, 1, -0.1)), Error);
-  MatrixPlantData d;
-  d.M = Eigen::Matrix2d::Identity();
-  d.C = (Eigen::Matrix2d() << 1, -1, -1, 1).finished();
-  d.K = (Eigen::Matrix2d() << 3, -2, -2, 3).finished();
-  d.b = Eigen::Vector2d(1, 0);
-  d.l = Eigen::Vector2d(0.6, 0.4);
+  const MatrixPlantData d = testing_support::two_dof_test_plant();
   MatrixPlant plant(d);
   for (DerivativeOn on : {DerivativeOn::Measurement, DerivativeOn::Error}) {
     const ControllerStateSpace ss = c->time_law(plant, theta, SetpointWeights::derivative_on(on));

@@ -94,12 +94,7 @@ TEST(SetpointWeights, IntegratedErrorHasTheClosedForm) {
 // The reference path of the time law is C_r(s) = b kp + ki/s + c kd s (+ c ka s^2), for PIDF
 // c kd s/(1 + Tf s); the feedback path stays -C_y(s) l.
 TEST(SetpointWeights, TimeLawRealisesTheReferencePath) {
-  MatrixPlantData d;
-  d.M = Eigen::Matrix2d::Identity();
-  d.C = (Eigen::Matrix2d() << 1, -1, -1, 1).finished();
-  d.K = (Eigen::Matrix2d() << 3, -2, -2, 3).finished();
-  d.b = Eigen::Vector2d(1, 0);
-  d.l = Eigen::Vector2d(0.6, 0.4);
+  const MatrixPlantData d = testing_support::two_dof_test_plant();
   const MatrixPlant plant(d);
   const SetpointWeights w{0.3, 0.6};
   struct Case {

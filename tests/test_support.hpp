@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <initializer_list>
 #include <memory>
+#include <random>
 #include <string>
 
 #include <sys/wait.h>
@@ -12,6 +13,7 @@
 #include <Eigen/Dense>
 
 #include <receptune/controller.hpp>
+#include <receptune/matrix_plant.hpp>
 #include <receptune/registry.hpp>
 
 namespace receptune::testing_support {
@@ -32,6 +34,37 @@ inline CliRun run_shell(const std::string& command) {
   const int st = pclose(p);
   r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   return r;
+}
+
+/// The small 2-DOF plant of the time-law realisation tests: M = I, C = [1 -1; -1 1],
+/// K = [3 -2; -2 3], b = (1, 0), l = (0.6, 0.4).
+inline MatrixPlantData two_dof_test_plant() {
+  MatrixPlantData d;
+  d.M = Eigen::Matrix2d::Identity();
+  d.C = (Eigen::Matrix2d() << 1, -1, -1, 1).finished();
+  d.K = (Eigen::Matrix2d() << 3, -2, -2, 3).finished();
+  d.b = Eigen::Vector2d(1, 0);
+  d.l = Eigen::Vector2d(0.6, 0.4);
+  return d;
+}
+
+/// The plant p with its DOFs permuted by a seeded random P (M -> P M P^T, b -> P b, ...): the
+/// same system, no longer banded, so it takes the dense paths.
+inline std::shared_ptr<MatrixPlant> shuffled_plant(const MatrixPlant& p, unsigned seed,
+                                                   Eigen::PermutationMatrix<Eigen::Dynamic>& P) {
+  const MatrixPlantData& d = p.data();
+  const Eigen::Index n = d.M.rows();
+  P.resize(n);
+  P.setIdentity();
+  std::mt19937_64 rng(seed);
+  std::shuffle(P.indices().data(), P.indices().data() + n, rng);
+  MatrixPlantData q;
+  q.M = P * d.M * P.transpose();
+  q.C = P * d.C * P.transpose();
+  q.K = P * d.K * P.transpose();
+  q.b = P * d.b;
+  q.l = P * d.l;
+  return std::make_shared<MatrixPlant>(q);
 }
 
 /// A registered controller structure by name (RE, RD, PID, PIDA or a loaded plugin's).
