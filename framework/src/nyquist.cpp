@@ -94,24 +94,36 @@ std::vector<Sample> Analyzer::sample_segment(double a, double b, const std::vect
   s.reserve(w.size() * 2);
   for (double x : w) s.push_back({x, L(x)});
   points_ += static_cast<int>(s.size());
-  // Bisect every interval that fails the smoothness test, pass after pass.
+  // Bisect every interval that fails the smoothness test, pass after pass. An interval that
+  // passed (or cannot be resolved) keeps its two samples, so it passes again: only the halves
+  // made in the last pass are tested (settled[i] for the interval from s[i] to s[i + 1]).
+  std::vector<char> settled(s.size(), 0), next_settled;
+  std::vector<Sample> next;
   for (int pass = 0; pass < 60; ++pass) {
-    std::vector<Sample> next;
+    next.clear();
     next.reserve(s.size() * 2);
+    next_settled.clear();
+    next_settled.reserve(s.size() * 2);
     bool split_any = false;
     for (size_t i = 0; i + 1 < s.size(); ++i) {
       next.push_back(s[i]);
       const double wa = s[i].w, wb = s[i + 1].w;
-      const bool resolvable = (wb - wa) > 1e-13 * std::max(unit_, wb);
+      const bool resolvable = !settled[i] && (wb - wa) > 1e-13 * std::max(unit_, wb);
       if (resolvable && points_ < o_.max_points && needs_split(s[i], s[i + 1])) {
         const double wm = 0.5 * (wa + wb);
         next.push_back({wm, L(wm)});
         ++points_;
         split_any = true;
+        next_settled.push_back(0);
+        next_settled.push_back(0);
+      } else {
+        next_settled.push_back(1);
       }
     }
     next.push_back(s.back());
+    next_settled.push_back(1);
     s.swap(next);
+    settled.swap(next_settled);
     if (!split_any) break;
     if (points_ >= o_.max_points) {
       capped = true;
