@@ -17,6 +17,8 @@ endforeach()
 target_link_libraries(test_optimizers_gradient PRIVATE module_optimizer_objects)
 # The index kernel's own test reads its internal header.
 target_include_directories(test_simulation_kernel PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
+# The worker threads' test reads their internal header.
+target_include_directories(test_batch_pool PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
 
 # Hostile inputs against the tool (tests/hostile/run_hostile.sh): one-line errors, no signal, no
 # hang, the right verdicts on numeric abuse.

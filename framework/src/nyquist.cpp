@@ -17,6 +17,8 @@
 
 #include <receptune/error.hpp>
 
+#include "batch_pool.hpp"
+
 namespace receptune {
 
 namespace {
@@ -56,6 +58,7 @@ class Analyzer {
   double mag(double w) const { return f_.magnitude ? f_.magnitude(w) : std::abs(L(w)); }
   bool needs_split(const Sample& a, const Sample& b) const;
   std::vector<Sample> sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped);
+  std::vector<Sample> bisect(const double* w, std::size_t n, int& points, bool& capped) const;
   double indentation(double w0, int order_hint, const Sample& before, const Sample& after);
   double choose_upper_frequency(double low, double scale, std::vector<std::string>& warnings, double& tail_sup);
 
@@ -82,6 +85,8 @@ bool Analyzer::needs_split(const Sample& a, const Sample& b) const {
   return false;
 }
 
+// The samples of [a, b]: a, b and the seeds between them, each interval bisected until it is
+// smooth (at most max_points in all, counted in points_).
 std::vector<Sample> Analyzer::sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped) {
   std::vector<double> w;
   w.push_back(a);
@@ -90,13 +95,35 @@ std::vector<Sample> Analyzer::sample_segment(double a, double b, const std::vect
   w.push_back(b);
   std::sort(w.begin(), w.end());
   w.erase(std::unique(w.begin(), w.end()), w.end());
+  // Each interval is bisected on its own, so two halves of the seed grid (the second perhaps on
+  // another thread of the batch, batch_pool.hpp) give the samples of the whole, unless the point
+  // cap binds: then the whole is sampled again in one piece, the cap counted as one sweep does.
+  constexpr std::size_t kSplitFrom = 256;  // seed points below which the split does not pay
+  if (w.size() >= kSplitFrom && run_both_may_share()) {
+    const std::size_t m = w.size() / 2;
+    int left_points = points_, right_points = 0;
+    bool left_capped = false, right_capped = false;
+    std::vector<Sample> left, right;
+    run_both([&] { left = bisect(w.data(), m + 1, left_points, left_capped); },
+             [&] { right = bisect(w.data() + m, w.size() - m, right_points, right_capped); });
+    if (left_points + right_points - 1 < o_.max_points) {  // w[m] was sampled twice
+      points_ = left_points + right_points - 1;
+      left.insert(left.end(), right.begin() + 1, right.end());
+      return left;
+    }
+  }
+  return bisect(w.data(), w.size(), points_, capped);
+}
+
+// Samples at w[0..n-1] (ascending), then every interval that fails the smoothness test
+// bisected, pass after pass, while points < max_points (points counts every sample).
+std::vector<Sample> Analyzer::bisect(const double* w, std::size_t n, int& points, bool& capped) const {
   std::vector<Sample> s;
-  s.reserve(w.size() * 2);
-  for (double x : w) s.push_back({x, L(x)});
-  points_ += static_cast<int>(s.size());
-  // Bisect every interval that fails the smoothness test, pass after pass. An interval that
-  // passed (or cannot be resolved) keeps its two samples, so it passes again: only the halves
-  // made in the last pass are tested (settled[i] for the interval from s[i] to s[i + 1]).
+  s.reserve(n * 2);
+  for (std::size_t i = 0; i < n; ++i) s.push_back({w[i], L(w[i])});
+  points += static_cast<int>(s.size());
+  // An interval that passed (or cannot be resolved) keeps its two samples, so it passes again:
+  // only the halves made in the last pass are tested (settled[i]: the interval s[i], s[i + 1]).
   std::vector<char> settled(s.size(), 0), next_settled;
   std::vector<Sample> next;
   for (int pass = 0; pass < 60; ++pass) {
@@ -109,10 +136,10 @@ std::vector<Sample> Analyzer::sample_segment(double a, double b, const std::vect
       next.push_back(s[i]);
       const double wa = s[i].w, wb = s[i + 1].w;
       const bool resolvable = !settled[i] && (wb - wa) > 1e-13 * std::max(unit_, wb);
-      if (resolvable && points_ < o_.max_points && needs_split(s[i], s[i + 1])) {
+      if (resolvable && points < o_.max_points && needs_split(s[i], s[i + 1])) {
         const double wm = 0.5 * (wa + wb);
         next.push_back({wm, L(wm)});
-        ++points_;
+        ++points;
         split_any = true;
         next_settled.push_back(0);
         next_settled.push_back(0);
@@ -125,7 +152,7 @@ std::vector<Sample> Analyzer::sample_segment(double a, double b, const std::vect
     s.swap(next);
     settled.swap(next_settled);
     if (!split_any) break;
-    if (points_ >= o_.max_points) {
+    if (points >= o_.max_points) {
       capped = true;
       break;
     }
