@@ -55,6 +55,8 @@ class DifferentialEvolution : public sdk::TabledOptimizer<DeOptions> {
   std::string name() const override { return "de"; }
   void validate(const Objective&) const override { options_.validate(); }
   std::string description() const override;
+  /// Ranks by fitness and better() only (optimizer.hpp).
+  bool uses_infeasible_objective() const override { return false; }
   OptimizationResult minimize(Tracker& tracker) override;
 };
 

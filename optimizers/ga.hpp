@@ -66,6 +66,8 @@ class GeneticAlgorithm : public sdk::TabledOptimizer<GaOptions> {
  public:
   std::string name() const override { return "ga"; }
   std::string description() const override;
+  /// Ranks by fitness and better() only (optimizer.hpp).
+  bool uses_infeasible_objective() const override { return false; }
   void validate(const Objective&) const override { options_.validate(); }
   OptimizationResult minimize(Tracker& tracker) override;
 };

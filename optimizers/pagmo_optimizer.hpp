@@ -63,6 +63,8 @@ class PagmoOptimizer : public sdk::TabledOptimizer<PagmoOptions> {
  public:
   std::string name() const override { return "pagmo"; }
   std::string description() const override;
+  /// Sees the penalised fitness only (optimizer.hpp).
+  bool uses_infeasible_objective() const override { return false; }
   void validate(const Objective&) const override { options_.validate(); }
   OptimizationResult minimize(Tracker& tracker) override;
 

@@ -48,6 +48,8 @@ class ParticleSwarm : public sdk::TabledOptimizer<PsoOptions> {
  public:
   std::string name() const override { return "pso"; }
   std::string description() const override;
+  /// Ranks by fitness and better() only (optimizer.hpp).
+  bool uses_infeasible_objective() const override { return false; }
   void validate(const Objective&) const override { options_.validate(); }
   OptimizationResult minimize(Tracker& tracker) override;
 };

@@ -3,9 +3,11 @@
 // smooth-form gradients match finite differences; an unreachable Ms target is reported as failed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <sys/wait.h>
 
@@ -276,3 +278,73 @@ TEST(Design, InitialOutsideTheBoxAndHugePopulationsAreOneLineErrors) {
   }
 }
 }  // namespace
+
+// set_skip_infeasible_simulation: on 200 points of the box (F5-IAE, and F3 with its tangency band),
+// every fitness, violation, verdict and the IAE of every point the constraints accept equal those
+// of the objective that simulates everything, bit for bit; the refused stable points are not
+// simulated and report their penalised fitness as objective. run_design turns it on for the
+// fitness-ranking optimizers only (ga: fewer simulations than stable candidates evaluated).
+TEST(Design, RefusedCandidatesAreNotSimulatedForFitnessRankingOptimizers) {
+  Case0 s = setup("two_dof_colocated_tau5", "PID");
+  for (FormulationKind kind : {FormulationKind::F5, FormulationKind::F3}) {
+    DesignSpec d = spec_for(s, kind, PerformanceIndex::IAE, "ga", {}, 100, 1);
+    Eigen::VectorXd lo, hi;
+    search_box(s.problem, *s.loop, d, lo, hi);
+    // Points around a design of this formulation: +-30 % (mostly refused) and +-0.3 % (mostly met).
+    const Eigen::VectorXd centre = run_design(s.problem, s.loop, spec_for(s, kind, PerformanceIndex::IAE, "de", {}, 1500, 1)).gains;
+    DesignObjective full(s.loop, d.formulation, lo, hi), lazy(s.loop, d.formulation, lo, hi);
+    lazy.set_skip_infeasible_simulation(true);
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    int refused = 0, accepted = 0;
+    for (int i = 0; i < 200; ++i) {
+      const double spread = i % 2 ? 0.3 : 0.003;
+      Eigen::VectorXd x(lo.size());
+      for (int k = 0; k < x.size(); ++k) x[k] = std::clamp(centre[k] * (1.0 + spread * u(rng)), lo[k], hi[k]);
+      const DesignEvaluation a = full.evaluate(x), b = lazy.evaluate(x);
+      ASSERT_EQ(a.stable, b.stable);
+      EXPECT_EQ(a.fitness, b.fitness) << i;
+      EXPECT_EQ(a.violation, b.violation) << i;
+      EXPECT_EQ(a.min_distance, b.min_distance) << i;
+      if (a.stable && a.violation > 0.0) {
+        ++refused;
+        EXPECT_EQ(b.objective, b.fitness) << i;
+      } else {
+        accepted += a.stable;
+        EXPECT_EQ(a.objective, b.objective) << i;
+      }
+    }
+    // Both kinds of point occur in the box (else the comparison above proves little).
+    EXPECT_GT(refused, 10) << to_string(kind);
+    EXPECT_GT(accepted, 10) << to_string(kind);
+    EXPECT_EQ(full.work().simulations - lazy.work().simulations, refused) << to_string(kind);
+  }
+  // The optimizers' declarations and run_design's use of them.
+  EXPECT_FALSE(optimizer_registry().create("ga")->uses_infeasible_objective());
+  EXPECT_FALSE(optimizer_registry().create("de")->uses_infeasible_objective());
+  EXPECT_FALSE(optimizer_registry().create("pso")->uses_infeasible_objective());
+  EXPECT_TRUE(optimizer_registry().create("nlopt")->uses_infeasible_objective());
+  EXPECT_TRUE(optimizer_registry().create("ipopt")->uses_infeasible_objective());
+  // The same GA declaring that it reads refused candidates' objective: the same search (no exact
+  // tie in violation on this problem), every stable candidate simulated.
+  struct SimulatingGa : Optimizer {
+    std::unique_ptr<Optimizer> ga = optimizer_registry().create("ga");
+    std::string name() const override { return "ga"; }
+    std::string description() const override { return ga->description(); }
+    void set_option(const std::string& k, const std::string& v) override { ga->set_option(k, v); }
+    std::map<std::string, std::string> options() const override { return ga->options(); }
+    OptimizationResult minimize(Tracker& t) override { return ga->minimize(t); }
+  };
+  optimizer_registry().add("test-simulating-ga", "GA that reads every objective",
+                           [] { return std::make_unique<SimulatingGa>(); });
+  const DesignSpec lazy_spec = spec_for(s, FormulationKind::F5, PerformanceIndex::IAE, "ga", {}, 600, 1);
+  DesignSpec full_spec = lazy_spec;
+  full_spec.optimizer = "test-simulating-ga";
+  const DesignOutcome lazy = run_design(s.problem, s.loop, lazy_spec), full = run_design(s.problem, s.loop, full_spec);
+  optimizer_registry().remove("test-simulating-ga");
+  EXPECT_EQ(lazy.gains, full.gains);
+  ASSERT_TRUE(lazy.verification.indices && full.verification.indices);
+  EXPECT_EQ(lazy.verification.indices->iae, full.verification.indices->iae);
+  EXPECT_EQ(lazy.search.cost.evaluations, full.search.cost.evaluations);
+  EXPECT_LT(lazy.search.cost.simulations, full.search.cost.simulations);
+}

@@ -202,6 +202,9 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
 
   DesignObjective objective(loop, spec.formulation, out.lower, out.upper);
   opt->validate(objective);  // every option checked before the first evaluation
+  // An optimizer that ranks by fitness alone never reads the objective of a refused candidate:
+  // no simulation there (the clones of the gate's threads copy the setting; off again below).
+  objective.set_skip_infeasible_simulation(!opt->uses_infeasible_objective());
 
   // One gate for the seeding and the search: the budget counts both.
   Tracker gate(objective, spec.run);
@@ -254,6 +257,7 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
     return out;
   }
   out.gains = out.search.best;
+  objective.set_skip_infeasible_simulation(false);
   // Reporting, not search (like the verification): not counted against the budget.
   out.search_belief = objective.evaluate(out.gains);
 

@@ -297,6 +297,7 @@ DesignObjective::DesignObjective(const DesignObjective& other)
   init_practical();
   band_top_ = other.band_top_;
   phi_top_ = other.phi_top_;
+  skip_infeasible_sim_ = other.skip_infeasible_sim_;
 }
 
 void DesignObjective::init_practical() {
@@ -392,8 +393,51 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
   const int P = loop_->plant().poles().rhp_count;
   const double crossing = rule_crossing(a.leftmost_real_crossing, a.nearest_real_crossing, P);
   const double left_violation = real_axis_violation(crossing, o_.ms, P, P > 0 ? o_.ms_safety : 0.0);
-  // Time-domain indices only for stable candidates (an unstable one is ranked by its penalty).
-  const bool sim = needs_simulation() && e.stable;
+  // The constraint terms first: they need no simulation (J enters the objective only).
+  auto set_terms = [&](double J) {
+    switch (o_.kind) {
+      case FormulationKind::F1:
+        e.objective = e.tangency;
+        e.constraint = left_violation;
+        break;
+      case FormulationKind::F2: {
+        // The equality is a constraint, |offset| <= sqrt(tangency_tol) (what check_constraints
+        // verifies), kept to 90 % of that band on the grid; the offset also stays in the objective
+        // so that the search is drawn onto the circle from anywhere.
+        const double off = real_axis_offset(crossing, o_.ms, P);
+        e.objective = e.tangency + off * off;
+        e.constraint = left_violation + std::max(0.0, std::abs(off) - 0.9 * std::sqrt(o_.tangency_tol));
+        break;
+      }
+      case FormulationKind::F3:
+        e.objective = J;
+        e.constraint = e.tangency - o_.tangency_tol;
+        break;
+      case FormulationKind::F4:
+        e.objective = o_.alpha * e.tangency + (1.0 - o_.alpha) * J;
+        e.constraint = 0.0;
+        break;
+      case FormulationKind::F5:
+        e.objective = o_.objective == PerformanceIndex::Tangency ? e.tangency : J;
+        e.constraint = target * (1.0 + o_.ms_safety) - d;
+        break;
+    }
+    if (!std::isfinite(e.constraint)) e.constraint = 1.0;
+  };
+  set_terms(0.0);
+  e.violation = std::max(0.0, e.constraint);
+  e.band_top = band_top_violation(x);
+  e.violation += e.band_top;
+  figures_ = PracticalFigures{};
+  // Practical terms that need no simulation (all but max_effort) before it: the same values.
+  const bool practical_first = e.stable && !o_.max_effort;
+  if (practical_first) {
+    e.practical = practical_violation(x, a, nullptr, e.violation);
+    e.violation += e.practical;
+  }
+  // Time-domain indices only for stable candidates (an unstable one is ranked by its penalty), and
+  // with set_skip_infeasible_simulation only where the constraints above leave them a role.
+  const bool sim = needs_simulation() && e.stable && !(skip_infeasible_sim_ && practical_first && e.violation > 0.0);
   (void)exact;  // the re-check simulates again: the same count for any thread count
   last_time_valid_ = sim;
   if (sim) {
@@ -401,41 +445,10 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
     last_time_x_ = x;
     ++work_.simulations;
   }
-  const double J = sim && objective_is_time() ? pick_index(last_time_) : 0.0;
-  switch (o_.kind) {
-    case FormulationKind::F1:
-      e.objective = e.tangency;
-      e.constraint = left_violation;
-      break;
-    case FormulationKind::F2: {
-      // The equality is a constraint, |offset| <= sqrt(tangency_tol) (what check_constraints
-      // verifies), kept to 90 % of that band on the grid; the offset also stays in the objective
-      // so that the search is drawn onto the circle from anywhere.
-      const double off = real_axis_offset(crossing, o_.ms, P);
-      e.objective = e.tangency + off * off;
-      e.constraint = left_violation + std::max(0.0, std::abs(off) - 0.9 * std::sqrt(o_.tangency_tol));
-      break;
-    }
-    case FormulationKind::F3:
-      e.objective = J;
-      e.constraint = e.tangency - o_.tangency_tol;
-      break;
-    case FormulationKind::F4:
-      e.objective = o_.alpha * e.tangency + (1.0 - o_.alpha) * J;
-      e.constraint = 0.0;
-      break;
-    case FormulationKind::F5:
-      e.objective = o_.objective == PerformanceIndex::Tangency ? e.tangency : J;
-      e.constraint = target * (1.0 + o_.ms_safety) - d;
-      break;
-  }
-  if (!std::isfinite(e.constraint)) e.constraint = 1.0;
-  e.violation = std::max(0.0, e.constraint);
+  const bool time_skipped = needs_simulation() && e.stable && !sim;
+  if (sim && objective_is_time()) set_terms(pick_index(last_time_));
   if (!std::isfinite(e.objective)) e.objective = kInfeasible;
-  e.band_top = band_top_violation(x);
-  e.violation += e.band_top;
-  figures_ = PracticalFigures{};
-  if (e.stable) {
+  if (e.stable && !practical_first) {
     e.practical = practical_violation(x, a, sim ? &last_time_ : nullptr, e.violation);
     e.violation += e.practical;
   }
@@ -452,6 +465,7 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
     e.objective = objective_is_time() ? e.fitness : e.objective;
   } else if (e.violation > 0.0) {
     e.fitness = kInfeasible * (1.0 + e.violation);
+    if (time_skipped && objective_is_time()) e.objective = e.fitness;
   } else {
     e.fitness = e.objective;
   }

@@ -197,6 +197,11 @@ class DesignObjective final : public Objective {
   GridAssessment assess(const Eigen::VectorXd& x);
   /// True when the formulation needs a simulation per evaluation (J or max_effort).
   bool needs_simulation() const;
+  /// Off by default. On (run_design, for an optimizer whose uses_infeasible_objective() is false):
+  /// a stable candidate that the frequency-domain constraints already refuse is not simulated
+  /// when only the objective J would need it (no max_effort); its objective is its penalised
+  /// fitness, as for an unstable candidate. Its fitness and violation are the same either way.
+  void set_skip_infeasible_simulation(bool on) { skip_infeasible_sim_ = on; }
   /// Figures of the practical constraints at the last evaluate() (tests, diagnostics).
   const PracticalFigures& last_figures() const { return figures_; }
 
@@ -230,6 +235,7 @@ class DesignObjective final : public Objective {
   TimeIndices last_time_;           ///< indices of the last simulated evaluate()
   Eigen::VectorXd last_time_x_;     ///< ... and its point (confirm() reuses them)
   bool last_time_valid_ = false;
+  bool skip_infeasible_sim_ = false;  ///< set_skip_infeasible_simulation
   PracticalFigures figures_;
   // Measured data: |L| at the top of the band must be <= kCertifiableTopGain (docs/problem-format.md)
   double band_top_ = 0.0;           ///< 0: not a measured plant (or a neutral structure)

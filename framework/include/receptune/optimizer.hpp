@@ -336,6 +336,12 @@ class Optimizer {
   /// Capabilities (safe defaults): uses model gradients / explicit constraints.
   virtual bool uses_gradients() const { return false; }
   virtual bool uses_constraints() const { return false; }
+  /// False only for an optimizer that ranks points by Evaluation::fitness and better() alone
+  /// (feasible first, then lower violation, then lower f): the objective f of a point that
+  /// violates a constraint then matters only to break an exact tie in violation, and an objective
+  /// may report its penalised fitness there instead of computing f (run_design: no simulation of
+  /// a time-domain objective where the frequency-domain constraints already refuse a candidate).
+  virtual bool uses_infeasible_objective() const { return true; }
 };
 
 /// Runs optimizer.minimize(tracker) and makes its end clean whatever happens: a StopRequest
