@@ -292,6 +292,7 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
 
   sdk::StartPoints starts(tracker, tracker.options().seed, "ipopt");
   sdk::Restarts restarts(o.restarts, sdk::rule_setting(tracker, o.stall_starts, sdk::kDefaultStallStarts));
+  restarts.use_start_points(starts);
   Ipopt::SmartPtr<TrackedNlp> nlp;
   const RunStatus run_status = restarts.run(tracker, [&](long started) {
     if (started == 1) options->SetStringValue("derivative_test", "none");  // first start only

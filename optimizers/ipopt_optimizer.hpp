@@ -14,7 +14,8 @@
 // Multi-start: from every RunOptions::initial_population point (the framework's detuned or
 // metaheuristic seeds), then from uniform random points of the box drawn from the seed, while the
 // budget lasts and `restarts` allows, and (default stop rule, RunOptions::stop_rules) until
-// stall_starts = 5 successive starts found no better point (status stalled). Each start ends by
+// stall_starts = 5 successive starts found no better point (status stalled; with that rule, the
+// first seeded start that finds no better point ends the seeded starts). Each start ends by
 // Ipopt's own convergence test (tol, max_iter). One IpoptApplication per thread serves every
 // quiet run of that thread (options set again per run); within a run the later starts reuse the
 // first start's algorithm objects and MUMPS instance (ReOptimizeTNLP: same NLP structure, new

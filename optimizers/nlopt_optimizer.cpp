@@ -413,6 +413,7 @@ OptimizationResult NloptOptimizer::minimize(Tracker& tracker) {
   sdk::StartPoints starts(tracker, tracker.options().seed, "nlopt");
   sdk::Restarts restarts(plan.local_search ? o.restarts : 0,
                          plan.local_search ? sdk::rule_setting(tracker, o.stall_starts, sdk::kDefaultStallStarts) : 0);
+  restarts.use_start_points(starts);
   // Global methods: no better point in stall_evaluations evaluations (default 30 generations of
   // the population: `population`, else 20 (n + 1), ISRES's default).
   const long generation = o.population > 0 ? o.population : 20L * (n + 1);

@@ -31,7 +31,8 @@
 //   `restarts` allows, again from the next initial points, then from uniform random points of
 //   the box (seeded). Global algorithms run once with the whole budget, from the same first point.
 // Default stop rules (RunOptions::stop_rules, on for design, off in the bench unless a suite asks):
-//   local algorithms stop after stall_starts = 5 successive starts that found no better point;
+//   local algorithms stop after stall_starts = 5 successive starts that found no better point
+//   (the first seeded start that finds none ends the seeded starts: sdk::Restarts);
 //   global ones when the gate's best has not improved in stall_evaluations (30 generations of
 //   the population) evaluations; both end with status stalled.
 // Budget: the callbacks call nlopt_force_stop as soon as Tracker::done(), so the budget and the

@@ -4,6 +4,7 @@
 // the base and the crossed bound, the restart loop stops at its limit and on no progress.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <set>
 
 #include <receptune/sdk.hpp>
@@ -108,6 +109,48 @@ TEST(Sdk, RestartLoopStopsAfterStartsWithoutABetterPoint) {
   EXPECT_EQ(restarts.starts(), 5);
   EXPECT_EQ(restarts.last(), "ok; no better point in the last 3 starts");
   EXPECT_EQ(gate.best_evaluation().f, 0.4);
+}
+
+TEST(Sdk, AStartFromASeedWithoutABetterPointEndsTheSeededStarts) {
+  // Seeds 0.2, 0.21, 0.22, 0.23 (one cluster), evaluated by the "seeding" first; each start
+  // evaluates its point and a neighbour 0.01 lower. Start 1 (from 0.2) improves to 0.19; start 2
+  // (from 0.21) does not: the seeds 0.22 and 0.23 are skipped and start 3 draws from the box.
+  Line line;
+  RunOptions ro;
+  ro.budget = 100;
+  ro.initial_population = {Eigen::VectorXd::Constant(1, 0.2), Eigen::VectorXd::Constant(1, 0.21),
+                           Eigen::VectorXd::Constant(1, 0.22), Eigen::VectorXd::Constant(1, 0.23)};
+  Tracker gate(line, ro);
+  for (const Eigen::VectorXd& x : ro.initial_population) gate.evaluate(x);
+  sdk::StartPoints starts(gate, 1, "test");
+  sdk::Restarts restarts(-1, 3);
+  restarts.use_start_points(starts);
+  std::vector<double> begun;
+  restarts.run(gate, [&](long) {
+    const Eigen::VectorXd x = starts.next();
+    begun.push_back(x[0]);
+    gate.evaluate(x);
+    gate.evaluate(Eigen::VectorXd::Constant(1, std::max(0.0, x[0] - 0.01)));
+    return sdk::StartOutcome{"ok", RunStatus::converged, false};
+  });
+  ASSERT_GE(begun.size(), 3u);
+  EXPECT_EQ(begun[0], 0.2);
+  EXPECT_EQ(begun[1], 0.21);
+  EXPECT_TRUE(begun[2] != 0.22 && begun[2] != 0.23) << begun[2];
+  EXPECT_FALSE(starts.next_is_seed());
+  // Without the binding every seed is a start.
+  Tracker gate2(line, ro);
+  for (const Eigen::VectorXd& x : ro.initial_population) gate2.evaluate(x);
+  sdk::StartPoints starts2(gate2, 1, "test");
+  sdk::Restarts plain(3);
+  std::vector<double> begun2;
+  plain.run(gate2, [&](long) {
+    const Eigen::VectorXd x = starts2.next();
+    begun2.push_back(x[0]);
+    gate2.evaluate(x);
+    return sdk::StartOutcome{"ok", RunStatus::converged, false};
+  });
+  EXPECT_EQ(begun2, (std::vector<double>{0.2, 0.21, 0.22, 0.23}));
 }
 
 TEST(Sdk, EvaluationStallFiresAfterItsWindowWithoutImprovement) {

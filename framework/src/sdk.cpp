@@ -223,6 +223,7 @@ RunStatus Restarts::run(Tracker& tracker, const std::function<StartOutcome(long)
     const long before = tracker.evaluations();
     const bool had_best = tracker.has_best();
     const Evaluation best_before = tracker.best_evaluation();
+    const bool from_seed = points_ && points_->next_is_seed();
     const StartOutcome outcome = start(starts_++);
     last_ = outcome.cut ? exhausted_reason(tracker) : outcome.text;
     status = outcome.cut ? tracker.exhausted().status : outcome.status;
@@ -231,6 +232,7 @@ RunStatus Restarts::run(Tracker& tracker, const std::function<StartOutcome(long)
     if (stall_starts_ > 0 && !outcome.cut) {
       const bool improved = tracker.has_best() && (!had_best || improves(tracker.best_evaluation(), best_before, stall_tol_));
       stalled_ = improved ? 0 : stalled_ + 1;
+      if (!improved && from_seed) points_->drop_seeds();
       if (stalled_ >= stall_starts_) {
         last_ = outcome.text + "; no better point in the last " + std::to_string(stall_starts_) + " starts";
         return RunStatus::stalled;

@@ -30,6 +30,12 @@ class StartPoints {
   StartPoints(const Tracker& tracker, std::uint64_t seed, const std::string& optimizer);
   Eigen::VectorXd next();
   long used() const { return used_; }
+  /// True when next() would return a point of the initial population.
+  bool next_is_seed() const { return used_ < static_cast<long>(seeds_.size()); }
+  /// The initial population's points not used yet are skipped: next() draws from the box.
+  void drop_seeds() {
+    if (next_is_seed()) seeds_.resize(static_cast<std::size_t>(used_));
+  }
 
  private:
   const Tracker& tracker_;
@@ -61,6 +67,11 @@ class Restarts {
   /// start, or the gate's when it was done before one. A StopRequest from the gate inside a
   /// start ends the loop (and the run) as it should: it propagates.
   RunStatus run(Tracker& tracker, const std::function<StartOutcome(long)>& start);
+  /// With the stall rule on: a start from a point of the initial population (the design's seeds,
+  /// often clustered around one guess) that does not improve the best ends the seeded starts
+  /// (points.drop_seeds()), so the successive starts the stall rule counts are not all from one
+  /// cluster; the start callback must take its point from `points`.
+  void use_start_points(StartPoints& points) { points_ = &points; }
   long starts() const { return starts_; }
   /// "1 start" or "12 starts (XTOL_REACHED 9, FTOL_REACHED 2)".
   std::string summary() const;
@@ -73,6 +84,7 @@ class Restarts {
   double stall_tol_;
   long stalled_ = 0;
   long starts_ = 0;
+  StartPoints* points_ = nullptr;
   std::string last_ = "not started";
   std::map<std::string, long> outcomes_;
 };
