@@ -80,20 +80,27 @@ void record_sample(TimeSeries& ts, int n, double t, double r, double y, double u
 struct LoopState {
   // set-up
   long steps = 0;
-  int m = 0, n = 0;
+  int m = 0, n = 0, N = 0;
   bool delayed = true;
   double h = 0, T = 0, J = 0, Dr = 0, r = 0, dist = 0, HG = 0, HE = 0, cv0 = 0, cdv0 = 0, bound = 0;
-  const Eigen::VectorXd* G = nullptr;
-  const Eigen::VectorXd* FG = nullptr;
-  double* ring = nullptr;   // 4 per slot: v, v' at the start and at the end of a step
-  double* trace = nullptr;  // 4 per step: e, e' at the start and at the end
+  // The discretisation as plain arrays (N states): X_{k+1} = Phi X_k + Gam u_k + g0 with
+  // u_k = [w0, h w0', w1, h w1'] (tau > 0; tau = 0: Gam unused, g0 the closed loop's constant input).
+  const double* Phi = nullptr;  // N x N, column-major
+  const double* Gam = nullptr;  // N x 4, column-major
+  const double* g0 = nullptr;   // N
+  const double* Rv = nullptr;   // 2 x N, row-major: v = Rv0 X + ..., v' = Rv1 X + ... (H, H F)
+  const double* out = nullptr;  // n: the output row l (y = l x, y' = l x')
+  const double* G = nullptr;    // N: the state jump of a unit impulse delta in w
+  const double* FG = nullptr;   // N: the state jump of a unit delta' in w
+  double* ring = nullptr;       // 4 per slot: v, v' at the start and at the end of a step
+  double* trace = nullptr;      // 4 per step: e, e' at the start and at the end
   TimeSeries* ts = nullptr;
   int record_every = 1;
   const IndexCutoff* cutoff = nullptr;  // optional early exit
   // state in/out
   Eigen::VectorXd X;
   double vimp1 = 0, vimp2 = 0;  // pending impulse of v (delta, delta') at the last multiple of tau
-  Eigen::Vector4d q;            // H X, (H F) X, y, y' at the current grid point
+  double q[4] = {};             // Rv X, y and y' at the current grid point
   // results
   Accumulator acc;
   long k = 0;
@@ -103,147 +110,369 @@ struct LoopState {
   Eigen::VectorXd X_last_start;
 };
 
-/// The time loop, with the state size NS fixed at compile time for the common small loops
-/// (Eigen then unrolls and vectorises the small products per step) or Eigen::Dynamic.
-///   X_{k+1} = Phi X_k + Gam u_k,  u_k = [w0, h w0', w1, h w1', r]  (tau > 0)  or  [1, 0, 0, 0, 0].
-/// Delayed (tau > 0) and Record (time series kept) are template flags. The steps run in chunks of
-/// Accumulator::kMaxSteps: a step only propagates the state and stores the Hermite data of e (the
-/// trace) and of v (the chunk's buffer); the index kernel then takes the whole chunk at once
-/// (index_kernel.cpp), and the optional cut-off (LoopState::cutoff) is tested after it.
-/// On return the run's state and results are in L (the only copy run() reads).
-template <int NS, bool Delayed, bool Record>
-void time_loop(LoopState& L, const Eigen::MatrixXd& Phi_d, const Eigen::MatrixXd& Gam_d, const Eigen::MatrixXd& R_d) {
-  using Vec = Eigen::Matrix<double, NS, 1>;
-  const Eigen::Matrix<double, NS, NS> Phi = Phi_d;
-  const Eigen::Matrix<double, NS, 4> Gam = Gam_d.leftCols(4);  // the responses to w (Hermite data)
-  const double h = L.h, J = L.J, Dr = L.Dr, r = L.r, dist = L.dist, HG = L.HG, HE = L.HE;
-  // The constant part of the input: r (delayed), or the whole input of the undelayed closed loop.
-  const Vec g0 = Delayed ? Vec(Gam_d.col(4) * r) : Vec(Gam_d.col(0));
-  const Eigen::Matrix<double, 4, NS> R = R_d;
+constexpr int kChunk = Accumulator::kMaxSteps;
+
+/// One chunk's per-step data (index j = step k0 + j); e's Hermite data go straight to the trace.
+struct Chunk {
+  double* X = nullptr;  // kChunk + 1 columns of np doubles: the state at the start of step j (after an impulse's
+                        // jump); column c: the end state of the chunk's last step
+  int np = 0;           // column stride (the state size, padded to whole vectors for the fixed sizes)
+  alignas(32) double v[4 * kChunk];  // v, v' at the start and at the end of each step
+  alignas(32) double w[4 * kChunk];  // w, w' at the start and at the end (the delayed input)
+  double y0[kChunk];                 // y at the start of each step (recorded runs)
+  long long bad[kChunk];             // nonzero where the step's end state fails the divergence test
+};
+
+/// y = l x and y' = l x' of a state (l: the output row, n entries).
+inline void output_of(const LoopState& L, const double* x, double& y, double& dy) {
+  y = dy = 0.0;
+  for (int i = 0; i < L.n; ++i) {
+    y += L.out[i] * x[i];
+    dy += L.out[i] * x[L.n + i];
+  }
+}
+
+/// After the jump of an impulse at step k: v's new impulse (recorded in a time series).
+__attribute__((noinline)) void next_impulse(LoopState& L, long k) {
+  const double c1 = L.vimp1, c2 = L.vimp2;
+  L.vimp1 = L.HG * c2 + L.J * c1;
+  L.vimp2 = L.J * c2;
+  if (std::abs(L.vimp1) < 1e-300 && std::abs(L.vimp2) < 1e-300) L.vimp1 = L.vimp2 = 0.0;
+  if (L.ts && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) L.ts->impulses.push_back({k * L.h, L.vimp1, L.vimp2});
+}
+
+/// Four doubles (GCC vector extension): lane-wise IEEE arithmetic, so the AVX2 clone and the SSE2
+/// one (two halves) give the same bits. No fused multiply-add in either.
+using V4 = double __attribute__((vector_size(32)));
+using V4i = long long __attribute__((vector_size(32)));
+using V8 = double __attribute__((vector_size(64)));
+using V8i = long long __attribute__((vector_size(64)));
+template <int W>
+struct Vectors;  // W doubles and W integers of the same size
+template <>
+struct Vectors<4> {
+  using D = V4;
+  using I = V4i;
+};
+template <>
+struct Vectors<8> {
+  using D = V8;
+  using I = V8i;
+};
+
+/// The recursion of steps k0 .. k0 + c - 1, the only sequential part of a run, on the state padded
+/// to NV vectors of W rows (W = 4, or 8 for 5..8 states; kept in registers), each state entry also
+/// spread over a whole vector (xc, xs), every per-step quantity in whole vectors:
+///   w = [w0, w0', w1, w1'] = the ring slot of the step m steps earlier (+ the load), u = w [1 h 1 h];
+///   X_{k+1} = g0 + Gam u + Phi X_k, column by column (the Phi sum split in two halves of the
+///   columns: a shorter dependency chain from one step to the next);
+///   s = [Rv0 X, Rv1 X, y, y'] = sum over the columns of X's entries times [Rv0; Rv1; l; l'];
+///   [v_s, v_s', v_e, v_e'] = [s0, s1 at the start, s0, s1 at the end] + J w + HG [0, w0, 0, w1]
+///   + [Dr r, HE r, Dr r, HE r]   (tau = 0: + [cv0, cdv0, cv0, cdv0]);
+///   [e_s, e_s', e_e, e_e'] = [r, 0, r, 0] - [y, y' at the start, y, y' at the end]
+/// into the ring (read again m steps later), the chunk and the trace, and the divergence test of
+/// the end state (plant rows) into the chunk. The sums are formed in the same order as
+/// propagate_dynamic's. x: the state (NS doubles, in and out). Returns the ring slot of step k0 + c.
+template <int NS, bool Delayed>
+__attribute__((target_clones("avx2", "default"))) long propagate_fixed(LoopState& L, long k0, int c,
+                                                                                  long slot, double* x, Chunk& C) {
+  constexpr int W = 4;
+  using VW = typename Vectors<W>::D;
+  using VWi = typename Vectors<W>::I;
+  constexpr int NV = (NS + W - 1) / W, NP = W * NV, half = NS / 2;
+  static_assert(NP * sizeof(double) == sizeof(VW) * NV);
+  const double h = L.h, J = L.J, HG = L.HG, r = L.r;
+  VW P[NS][NV], Gm[4][NV], g0[NV], Gj[NV], FGj[NV], xv[NV];
+  VWi plant[NV];  // all ones on the plant's rows (the divergence test), zero elsewhere
+  V4 Rc[NS];      // column cc of [Rv0; Rv1; l (y); l (y')]
+  auto lane = [](const double* col, int i) { return i < NS ? col[i] : 0.0; };
   const int n = L.n;
-  Vec X = L.X, g = g0;
-  // 1 on the plant's states (displacements, velocities), 0 on the controller's: the divergence test.
-  const Vec plant = (Eigen::ArrayXd::LinSpaced(X.size(), 0, X.size() - 1) < 2 * n).template cast<double>().matrix();
-  Eigen::Vector4d u = Eigen::Vector4d::Zero();
-  Eigen::Vector4d q = L.q;
-  Accumulator acc = L.acc;
-  constexpr int kChunk = Accumulator::kMaxSteps;
-  double vt[4 * kChunk];  // v, v' at the start and at the end of each step of the chunk
-  double w0 = 0;
-  // One step k (slot = k mod m); its v data into vs[0..3]; false when it diverged.
-  auto step = [&](long k, long slot, double* vs) __attribute__((always_inline)) {
-    const double tk = k * h;
-    double* rs = nullptr;
-    double v_s, dv_s;
+  for (int v = 0; v < NV; ++v)
+    for (int l = 0; l < W; ++l) {
+      const int i = W * v + l;
+      for (int cc = 0; cc < NS; ++cc) P[cc][v][l] = lane(L.Phi + cc * NS, i);
+      for (int cc = 0; cc < 4; ++cc) Gm[cc][v][l] = Delayed ? lane(L.Gam + cc * NS, i) : 0.0;
+      g0[v][l] = lane(L.g0, i);
+      Gj[v][l] = lane(L.G, i);
+      FGj[v][l] = lane(L.FG, i);
+      plant[v][l] = i < 2 * n ? -1 : 0;
+      xv[v][l] = lane(x, i);
+    }
+  for (int cc = 0; cc < NS; ++cc)
+    Rc[cc] = V4{L.Rv[cc], L.Rv[NS + cc], cc < n ? L.out[cc] : 0.0, cc >= n && cc < 2 * n ? L.out[cc - n] : 0.0};
+  const V4 zero = {0, 0, 0, 0};
+  const VWi abs_bits = ~(VWi{} + (1LL << 63));
+  const VW bound = VW{} + L.bound;
+  const V4 wscale = {1.0, h, 1.0, h}, wshift = {L.dist, 0.0, L.dist, 0.0};
+  const V4 vconst = Delayed ? V4{L.Dr * r, L.HE * r, L.Dr * r, L.HE * r} : V4{L.cv0, L.cdv0, L.cv0, L.cdv0};
+  const V4 rzero = {r, 0.0, r, 0.0};
+  VW xc[NS];  // the state's entries, each in every lane of a W-vector ...
+  V4 xs[NS];  // ... and of a 4-vector
+  auto spread = [&] {
+    for (int cc = 0; cc < NS; ++cc) {
+      const double e = xv[cc / W][cc % W];
+      xc[cc] = VW{} + e;
+      xs[cc] = V4{} + e;
+    }
+  };
+  auto outputs = [&] {
+    V4 t = Rc[0] * xs[0];
+    for (int cc = 1; cc < NS; ++cc) t += Rc[cc] * xs[cc];
+    return t;
+  };
+  spread();
+  double* __restrict tr = L.trace + 4 * k0;
+  V4 s = {L.q[0], L.q[1], L.q[2], L.q[3]};
+  V4 w = zero, vv = zero;
+  VW xa[NV], xb[NV];
+  for (int j = 0; j < c; ++j) {
     if constexpr (Delayed) {
-      rs = L.ring + 4 * slot;
-      if (slot == 0 && k > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
-        // w carries the impulse v had one delay ago: exact state jump, new impulse of v.
-        const double c1 = L.vimp1, c2 = L.vimp2;
-        X += *L.G * c1 + *L.FG * c2;
-        q.noalias() = R * X;
-        L.vimp1 = HG * c2 + J * c1;
-        L.vimp2 = J * c2;
-        if (std::abs(L.vimp1) < 1e-300 && std::abs(L.vimp2) < 1e-300) L.vimp1 = L.vimp2 = 0.0;
-        if (Record && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) L.ts->impulses.push_back({tk, L.vimp1, L.vimp2});
+      if (slot == 0 && k0 + j > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
+        // The impulse of v one delay ago: the exact state jump X += G c1 + FG c2.
+        for (int v = 0; v < NV; ++v) xv[v] += Gj[v] * L.vimp1 + FGj[v] * L.vimp2;
+        spread();
+        s = outputs();
+        next_impulse(L, k0 + j);
       }
       // The delayed controller output over this step: v on the step m steps earlier (zero history).
-      w0 = rs[0] + dist;
-      L.dw0 = rs[1];
-      L.w1 = rs[2] + dist;
-      L.dw1 = rs[3];
-      v_s = q[0] + J * w0 + Dr * r;
-      dv_s = q[1] + HG * w0 + HE * r + J * L.dw0;
-      u << w0, h * L.dw0, L.w1, h * L.dw1;
+      __builtin_memcpy(&w, L.ring + 4 * slot, sizeof w);
+      w += wshift;
+      const V4 u = w * wscale;
+      const VW u0 = VW{} + u[0], u1 = VW{} + u[1], u2 = VW{} + u[2], u3 = VW{} + u[3];
+      for (int v = 0; v < NV; ++v) xa[v] = g0[v] + Gm[0][v] * u0 + Gm[1][v] * u1 + Gm[2][v] * u2 + Gm[3][v] * u3;
     } else {
-      v_s = q[0] + L.cv0;
-      dv_s = q[1] + L.cdv0;
-      w0 = v_s + dist;
+      for (int v = 0; v < NV; ++v) xa[v] = g0[v];
     }
-    const double y_s = q[2], dy_s = q[3];
-    if constexpr (Record) {
-      if (k % L.record_every == 0) record_sample(*L.ts, n, tk, r, y_s, v_s, w0, X);
-      if (k == L.steps - 1) L.X_last_start = X;
+    VW* col = reinterpret_cast<VW*>(C.X) + static_cast<std::ptrdiff_t>(j) * NV;
+    for (int v = 0; v < NV; ++v) col[v] = xv[v];
+    C.y0[j] = s[2];
+    for (int v = 0; v < NV; ++v) xb[v] = P[half][v] * xc[half];
+    for (int cc = 0; cc < half; ++cc)
+      for (int v = 0; v < NV; ++v) xa[v] += P[cc][v] * xc[cc];
+    for (int cc = half + 1; cc < NS; ++cc)
+      for (int v = 0; v < NV; ++v) xb[v] += P[cc][v] * xc[cc];
+    VWi out_of_bound = {};
+    for (int v = 0; v < NV; ++v) {
+      xv[v] = xa[v] + xb[v];
+      const VW ax = reinterpret_cast<VW>(reinterpret_cast<VWi>(xv[v]) & abs_bits);
+      out_of_bound |= ~(ax <= bound) & plant[v];  // (a NaN compares false: out of bound)
     }
+    spread();
+    const V4 s1 = outputs();
+    const V4 qq = __builtin_shuffle(s, s1, V4i{0, 1, 4, 5});
     if constexpr (Delayed) {
-      g.noalias() = Gam * u;  // independent of X: off the recursion's critical path
-      g += g0;
+      vv = qq + J * w + HG * __builtin_shuffle(w, zero, V4i{4, 0, 4, 2}) + vconst;
+      __builtin_memcpy(L.ring + 4 * slot, &vv, sizeof vv);  // this slot is read again m steps later
+      slot = slot + 1 == L.m ? 0 : slot + 1;
+    } else {
+      vv = qq + vconst;
+      w = vv + wshift;  // w = v + d (no delay)
     }
-    g.noalias() += Phi * X;
-    X = g;
-    if constexpr (!Delayed) g = g0;
-    q.noalias() = R * X;
-    double v_e, dv_e;
+    const V4 ee = rzero - __builtin_shuffle(s, s1, V4i{2, 3, 6, 7});
+    __builtin_memcpy(tr + 4 * j, &ee, sizeof ee);
+    __builtin_memcpy(C.v + 4 * j, &vv, sizeof vv);
+    __builtin_memcpy(C.w + 4 * j, &w, sizeof w);
+    // Not finite v at the end: out of bound too (x - x = 0 iff x is finite).
+    long long bad = (vv[2] - vv[2] == 0.0) ? 0 : 1;
+    for (int l = 0; l < W; ++l) bad |= out_of_bound[l];
+    C.bad[j] = bad;
+    s = s1;
+  }
+  VW* col = reinterpret_cast<VW*>(C.X) + static_cast<std::ptrdiff_t>(c) * NV;
+  for (int v = 0; v < NV; ++v) col[v] = xv[v];
+  for (int i = 0; i < NS; ++i) x[i] = xv[i / W][i % W];
+  for (int i = 0; i < 4; ++i) L.q[i] = s[i];
+  return slot;
+}
+
+/// The same recursion for a state size known at run time (column stride N; scratch: 2 N doubles).
+template <bool Delayed>
+long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restrict x, double* __restrict scratch,
+                       Chunk& C) {
+  const int N = L.N, half = N / 2, n = L.n;
+  const double h = L.h, J = L.J, Dr = L.Dr, r = L.r, dist = L.dist, HG = L.HG, HE = L.HE;
+  const double* __restrict Phi = L.Phi;
+  const double* __restrict Gam = L.Gam;
+  const double* __restrict g0 = L.g0;
+  const double* __restrict Rv = L.Rv;
+  double* __restrict xa = scratch;
+  double* __restrict xb = scratch + N;
+  double q0 = L.q[0], q1 = L.q[1], y = L.q[2], dy = L.q[3];
+  for (int j = 0; j < c; ++j) {
+    const long k = k0 + j;
+    double w0, dw0, w1, dw1, v_s, dv_s, v_e, dv_e;
     if constexpr (Delayed) {
-      v_e = q[0] + J * L.w1 + Dr * r;
-      dv_e = q[1] + HG * L.w1 + HE * r + J * L.dw1;
-      rs[0] = v_s;  // this slot is read again m steps later
+      if (slot == 0 && k > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
+        q0 = q1 = 0.0;
+        for (int i = 0; i < N; ++i) {
+          x[i] += L.G[i] * L.vimp1 + L.FG[i] * L.vimp2;
+          q0 += Rv[i] * x[i];
+          q1 += Rv[N + i] * x[i];
+        }
+        output_of(L, x, y, dy);
+        next_impulse(L, k);
+      }
+      const double* rs = L.ring + 4 * slot;
+      w0 = rs[0] + dist;
+      dw0 = rs[1];
+      w1 = rs[2] + dist;
+      dw1 = rs[3];
+      v_s = q0 + J * w0 + Dr * r;  // (the same order of sums as propagate_fixed)
+      dv_s = q1 + J * dw0 + HG * w0 + HE * r;
+      const double u1 = dw0 * h, u3 = dw1 * h;
+      for (int i = 0; i < N; ++i) xa[i] = g0[i] + Gam[i] * w0 + Gam[N + i] * u1 + Gam[2 * N + i] * w1 + Gam[3 * N + i] * u3;
+    } else {
+      v_s = q0 + L.cv0;
+      dv_s = q1 + L.cdv0;
+      for (int i = 0; i < N; ++i) xa[i] = g0[i];
+    }
+    double* col = C.X + static_cast<std::ptrdiff_t>(j) * N;
+    for (int i = 0; i < N; ++i) {
+      col[i] = x[i];
+      xb[i] = Phi[half * N + i] * x[half];
+    }
+    C.y0[j] = y;
+    double* tr = L.trace + 4 * k;
+    tr[0] = r - y;
+    tr[1] = -dy;
+    for (int cc = 0; cc < half; ++cc)
+      for (int i = 0; i < N; ++i) xa[i] += Phi[cc * N + i] * x[cc];
+    for (int cc = half + 1; cc < N; ++cc)
+      for (int i = 0; i < N; ++i) xb[i] += Phi[cc * N + i] * x[cc];
+    q0 = q1 = 0.0;
+    long long bad = 0;
+    for (int i = 0; i < N; ++i) {
+      x[i] = xa[i] + xb[i];
+      q0 += Rv[i] * x[i];
+      q1 += Rv[N + i] * x[i];
+      if (i < 2 * n && !(std::abs(x[i]) <= L.bound)) bad = 1;
+    }
+    output_of(L, x, y, dy);
+    tr[2] = r - y;
+    tr[3] = -dy;
+    if constexpr (Delayed) {
+      v_e = q0 + J * w1 + Dr * r;
+      dv_e = q1 + J * dw1 + HG * w1 + HE * r;
+      double* rs = L.ring + 4 * slot;
+      rs[0] = v_s;
       rs[1] = dv_s;
       rs[2] = v_e;
       rs[3] = dv_e;
+      slot = slot + 1 == L.m ? 0 : slot + 1;
     } else {
-      v_e = q[0] + L.cv0;
-      dv_e = q[1] + L.cdv0;
+      v_e = q0 + L.cv0;
+      dv_e = q1 + L.cdv0;
+      w0 = v_s + dist;
+      dw0 = dv_s;
+      w1 = v_e + dist;
+      dw1 = dv_e;
     }
-    vs[0] = v_s;
-    vs[1] = dv_s;
-    vs[2] = v_e;
-    vs[3] = dv_e;
-    double* tr = L.trace + 4 * k;
-    tr[0] = r - y_s;
-    tr[1] = -dy_s;
-    tr[2] = r - q[2];
-    tr[3] = -q[3];
-    // Divergence: the plant state (displacements, velocities) beyond the bound, or non-finite.
-    const double pm = X.cwiseAbs().cwiseProduct(plant).maxCoeff();
-    if (!(pm <= L.bound) || !std::isfinite(v_e)) {
-      L.diverged = true;
-      L.t_stop = std::min(L.T, tk + h);
-      return false;
+    const double vj[4] = {v_s, dv_s, v_e, dv_e}, wj[4] = {w0, dw0, w1, dw1};
+    for (int i = 0; i < 4; ++i) {
+      C.v[4 * j + i] = vj[i];
+      C.w[4 * j + i] = wj[i];
     }
-    return true;
-  };
+    C.bad[j] = bad != 0 || !std::isfinite(v_e) ? 1 : 0;
+  }
+  double* col = C.X + static_cast<std::ptrdiff_t>(c) * N;
+  for (int i = 0; i < N; ++i) col[i] = x[i];
+  L.q[0] = q0;
+  L.q[1] = q1;
+  L.q[2] = y;
+  L.q[3] = dy;
+  return slot;
+}
+
+/// The time loop, with the state size NS fixed at compile time for the common small loops or
+/// Eigen::Dynamic; Delayed (tau > 0) is a template flag. The steps run in chunks of
+/// Accumulator::kMaxSteps: propagate_*() runs the recursion (state, delayed input, v, the trace of
+/// e, the divergence test), then the chunk's recorded samples are formed, the index kernel takes the
+/// chunk at once (index_kernel.cpp), and the optional cut-off (LoopState::cutoff) is tested after
+/// it. On return the run's state and results are in L (the only copy run() reads).
+template <int NS, bool Delayed>
+void time_loop(LoopState& L) {
+  const int N = NS > 0 ? NS : L.N, n = L.n;
+  const double h = L.h, r = L.r;
+  Chunk C;
+  constexpr int W = 4, NP = NS > 0 ? W * ((NS + W - 1) / W) : 1;  // propagate_fixed's columns
+  C.np = NS > 0 ? NP : N;
+  alignas(64) double xs_fixed[NS > 0 ? NP * (kChunk + 1) : 1];
+  double x_fixed[NS > 0 ? NS : 1];
+  // (dynamic size: chunk states, the state, scratch)
+  std::vector<double> dyn(NS > 0 ? 0 : static_cast<std::size_t>(N) * (kChunk + 4));
+  C.X = NS > 0 ? xs_fixed : dyn.data();
+  double* x = NS > 0 ? x_fixed : dyn.data() + static_cast<std::size_t>(N) * (kChunk + 1);
+  double* scratch = x + N;
+  for (int i = 0; i < N; ++i) x[i] = L.X[i];
   const long steps = L.steps;
-  long k = 0, slot = 0, k0 = 0;
+  long k = 0, slot = 0;
+  int last_c = 0;
   while (k < steps) {
-    k0 = k;
-    const long end = std::min(steps, k + kChunk);
-    for (; k < end; ++k, slot = (slot + 1 == L.m ? 0 : slot + 1))
-      if (!step(k, slot, vt + 4 * (k - k0))) break;
-    if (L.diverged) break;  // the indices are not reported
+    const long k0 = k;
+    const int c = static_cast<int>(std::min<long>(kChunk, steps - k0));
+    if constexpr (NS > 0)
+      slot = propagate_fixed<NS, Delayed>(L, k0, c, slot, x, C);
+    else
+      slot = propagate_dynamic<Delayed>(L, k0, c, slot, x, scratch, C);
+    int done = c;  // the steps before the first diverged one
+    for (int j = 0; j < c; ++j)
+      if (C.bad[j] != 0) {
+        done = j;
+        break;
+      }
+    if (L.ts) {
+      for (int j = 0; j < std::min(c, done + 1); ++j) {
+        const long kj = k0 + j;
+        const Eigen::Map<const Eigen::VectorXd> Xj(C.X + static_cast<std::ptrdiff_t>(j) * C.np, N);
+        if (kj % L.record_every == 0) record_sample(*L.ts, n, kj * h, r, C.y0[j], C.v[4 * j], C.w[4 * j], Xj);
+        if (kj == steps - 1) L.X_last_start = Xj;
+      }
+      if (done < c) {  // impulses found after the diverged step are not part of the run
+        auto& imp = L.ts->impulses;
+        const double t_div = (k0 + done) * h;
+        while (!imp.empty() && imp.back().t > t_div) imp.pop_back();
+      }
+    }
+    if (done < c) {
+      L.diverged = true;
+      k = k0 + done;
+      L.t_stop = std::min(L.T, k * h + h);
+      break;
+    }
+    k = k0 + c;
+    last_c = c;
     // The last step may end past T: it counts over the fraction of it before T.
-    const double se_last = end == steps ? std::min(1.0, (L.T - (steps - 1) * h) / h) : 1.0;
-    acc.add_steps(L.trace + 4 * k0, vt, k0, static_cast<int>(k - k0), h, se_last);
-    if (k < steps && L.cutoff && acc.value(L.cutoff->index) > L.cutoff->bound) {
+    const double se_last = k == steps ? std::min(1.0, (L.T - (steps - 1) * h) / h) : 1.0;
+    L.acc.add_steps(L.trace + 4 * k0, C.v, k0, c, h, se_last);
+    if (k < steps && L.cutoff && L.acc.value(L.cutoff->index) > L.cutoff->bound) {
       L.cut_off = true;
       break;
     }
   }
   L.k = k;
-  L.X = X;
-  L.q = q;
-  L.acc = acc;
-  if (k > k0) {  // the last step's control data (the final sample at T of a recorded run)
-    const double* vs = vt + 4 * (k - 1 - k0);
-    L.v_s = vs[0];
-    L.dv_s = vs[1];
-    L.v_e = vs[2];
-    L.dv_e = vs[3];
+  L.X = Eigen::Map<const Eigen::VectorXd>(x, N);
+  if (last_c > 0) {  // the last step's control and input data (the final sample at T of a recorded run)
+    const double* vl = C.v + 4 * (last_c - 1);
+    const double* wl = C.w + 4 * (last_c - 1);
+    L.v_s = vl[0];
+    L.dv_s = vl[1];
+    L.v_e = vl[2];
+    L.dv_e = vl[3];
+    L.w0 = wl[0];
+    L.dw0 = wl[1];
+    L.w1 = wl[2];
+    L.dw1 = wl[3];
   }
-  L.w0 = w0;
 }
 
-// The hot path (delayed loop, no time series) gets the fixed state sizes; recording runs (for
-// pictures) and undelayed loops are rare and share the dynamic-size loop (compile time).
+// Delayed loops get the fixed state sizes (recorded or not: the same arithmetic); undelayed loops
+// are rare and use the dynamic-size loop.
 template <int NS>
-void time_loop_of_size(LoopState& L, const Eigen::MatrixXd& Phi, const Eigen::MatrixXd& Gam, const Eigen::MatrixXd& R) {
-  constexpr int D = Eigen::Dynamic;
-  if (L.ts)
-    L.delayed ? time_loop<D, true, true>(L, Phi, Gam, R) : time_loop<D, false, true>(L, Phi, Gam, R);
-  else if (!L.delayed)
-    time_loop<D, false, false>(L, Phi, Gam, R);
+void time_loop_of_size(LoopState& L) {
+  if (L.delayed)
+    time_loop<NS, true>(L);
   else
-    time_loop<NS, true, false>(L, Phi, Gam, R);
+    time_loop<Eigen::Dynamic, false>(L);
 }
 
 Eigen::MatrixXd checked_inverse(const Eigen::MatrixXd& M) {
@@ -625,8 +854,17 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   L.HG = H.dot(G_);
   L.HE = H.dot(E_);
   L.bound = bound;
-  L.G = &G_;
-  L.FG = &FG;
+  L.N = N;
+  // The discretisation as plain arrays (LoopState): the constant input's response, the v and y rows.
+  const Eigen::VectorXd g0 = tau_ > 0 ? Eigen::VectorXd(Gam.col(4) * r) : Eigen::VectorXd(Gam.col(0));
+  const Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor> Rv = R.topRows(2);
+  L.Phi = Phi.data();
+  L.Gam = Gam.data();
+  L.g0 = g0.data();
+  L.Rv = Rv.data();
+  L.out = out_.data();
+  L.G = G_.data();
+  L.FG = FG.data();
   L.ring = ring_.data();
   L.trace = ytrace_.data();
   L.ts = ts;
@@ -634,18 +872,19 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   // A cut-off is only a proof when every value the run could still report exceeds the bound:
   // the index itself (non-decreasing) and the divergence penalty (>= divergence_penalty).
   L.cutoff = cutoff && cutoff->bound < opt_.divergence_penalty ? cutoff : nullptr;
-  L.q = R * X;
+  const Eigen::Vector4d q = R * X;
+  for (int i = 0; i < 4; ++i) L.q[i] = q[i];
   L.t_stop = T;
-  const double e_first = r - L.q[2];
+  const double e_first = r - q[2];
   switch (N) {
-    case 2: time_loop_of_size<2>(L, Phi, Gam, R); break;
-    case 3: time_loop_of_size<3>(L, Phi, Gam, R); break;
-    case 4: time_loop_of_size<4>(L, Phi, Gam, R); break;
-    case 5: time_loop_of_size<5>(L, Phi, Gam, R); break;
-    case 6: time_loop_of_size<6>(L, Phi, Gam, R); break;
-    case 7: time_loop_of_size<7>(L, Phi, Gam, R); break;
-    case 8: time_loop_of_size<8>(L, Phi, Gam, R); break;
-    default: time_loop_of_size<Eigen::Dynamic>(L, Phi, Gam, R); break;
+    case 2: time_loop_of_size<2>(L); break;
+    case 3: time_loop_of_size<3>(L); break;
+    case 4: time_loop_of_size<4>(L); break;
+    case 5: time_loop_of_size<5>(L); break;
+    case 6: time_loop_of_size<6>(L); break;
+    case 7: time_loop_of_size<7>(L); break;
+    case 8: time_loop_of_size<8>(L); break;
+    default: time_loop_of_size<Eigen::Dynamic>(L); break;
   }
   const Accumulator& acc = L.acc;
   const double* trace = ytrace_.data();
@@ -701,15 +940,16 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     ix.settling_time = 0.0;
     ix.settled = true;
     for (long j = last; j >= 0; --j) {
-      const double* tr = trace + 4 * j;
       // |e| <= the largest Bezier control point of the step's cubic (convex hull): when that is
       // inside the band, so is the whole step (nearly every step of a settled response).
       const double third = h / 3.0;
-      if (std::max(std::max(std::abs(tr[0]), std::abs(tr[2])),
-                   std::max(std::abs(tr[0] + third * tr[1]), std::abs(tr[2] - third * tr[3]))) <= band)
+      const double* tr = trace + 4 * j;
+      const double e0 = tr[0], d0 = tr[1], e1 = tr[2], d1 = tr[3];
+      if (std::max(std::max(std::abs(e0), std::abs(e1)), std::max(std::abs(e0 + third * d0), std::abs(e1 - third * d1))) <=
+          band)
         continue;
       const double sej = j == last ? se_last : 1.0;
-      const Cubic c = hermite(tr[0], tr[1], tr[2], tr[3], h);
+      const Cubic c = hermite(e0, d0, e1, d1, h);
       double pts[4];
       int np = 0;
       pts[np++] = 0.0;
