@@ -12,7 +12,13 @@
 //                  + (m0^2 + m1^2)/105 - m0 m1/70
 //     int s p^2  = 3/35 e0^2 + 2/7 e1^2 + 9/70 e0 e1 + (e0 m0 + e1 m0)/30 - e0 m1/35 - e1 m1/14
 //                  + m0^2/280 + m1^2/168 - m0 m1/140
-// (the squares hold on every full step, regular or not). These are computed for a whole chunk of
+// (the squares hold on every full step, regular or not), or in the sums and differences
+// S = e0 + e1, D = e0 - e1, M- = m0 - m1, M+ = m0 + m1, with A = S/2 + M-/12 (= int p) and
+// B = D/10 + M+/120 (fewer products, the same values up to rounding):
+//     int s p    = A/2 - B
+//     int p^2    = A^2 + M-^2/720 + D (17 D + 3 M+)/140 + M+^2/840
+//     int s p^2  = (int p^2)/2 - S B - M- (3 D/280 + M+/840).
+// These are computed for a whole chunk of
 // steps lane by lane (a loop the compiler vectorises, with no reduction), then summed in step order;
 // the other steps (a sign change or an interior extremum, about one in twenty on a lightly damped
 // response, and the last, partial step) go through the general path: the cubic in monomial form,
@@ -140,22 +146,20 @@ __attribute__((target_clones("avx2", "default"))) void regular_terms(
 #pragma omp simd
   for (int j = 0; j < count; ++j) {
     const double e0 = e[4 * j], m0 = h * e[4 * j + 1], e1 = e[4 * j + 2], m1 = h * e[4 * j + 3];
-    const double b1 = 3.0 * (e1 - e0) - m0 - m1;
+    const double sum = e0 + e1, dif = e0 - e1, mdif = m0 - m1, msum = m0 + m1;
+    const double b1 = -3.0 * dif - msum;
     // (selects on doubles, no bool logic: the loop stays branch-free and vectorises)
     const double b_lo = std::min(std::min(m0, b1), m1), b_hi = std::max(std::max(m0, b1), m1);
     const double monotone = (b_lo >= 0.0 ? 1.0 : 0.0) + (b_hi <= 0.0 ? 1.0 : 0.0);
     const double one_sign = (std::min(e0, e1) > 0.0 ? 1.0 : 0.0) + (std::max(e0, e1) < 0.0 ? 1.0 : 0.0);
     regular[j] = monotone * one_sign;
     const double sg = e0 > 0.0 ? 1.0 : -1.0;
-    const double a1 = sg * (0.5 * (e0 + e1) + (m0 - m1) * (1.0 / 12));
-    const double a2 = sg * (0.15 * e0 + 0.35 * e1 + m0 * (1.0 / 30) - m1 * 0.05);
-    const double e00 = e0 * e0, e11 = e1 * e1, e01 = e0 * e1, m00 = m0 * m0, m11 = m1 * m1, m01 = m0 * m1;
-    const double e0m0 = e0 * m0, e1m1 = e1 * m1, e1m0 = e1 * m0, e0m1 = e0 * m1;
-    const double i0 = (13.0 / 35) * (e00 + e11) + (9.0 / 35) * e01 + (11.0 / 105) * (e0m0 - e1m1) +
-                      (13.0 / 210) * (e1m0 - e0m1) + (1.0 / 105) * (m00 + m11) - (1.0 / 70) * m01;
-    const double i1 = (3.0 / 35) * e00 + (2.0 / 7) * e11 + (9.0 / 70) * e01 + (1.0 / 30) * (e0m0 + e1m0) -
-                      (1.0 / 35) * e0m1 - (1.0 / 14) * e1m1 + (1.0 / 280) * m00 + (1.0 / 168) * m11 -
-                      (1.0 / 140) * m01;
+    // (the moments in sums and differences of the Hermite data: see the file's header)
+    const double mean = 0.5 * sum + mdif * (1.0 / 12), odd = dif * 0.1 + msum * (1.0 / 120);
+    const double a1 = sg * mean, a2 = sg * (0.5 * mean - odd);
+    const double i0 = mean * mean + mdif * mdif * (1.0 / 720) + dif * (17.0 * dif + 3.0 * msum) * (1.0 / 140) +
+                      msum * msum * (1.0 / 840);
+    const double i1 = 0.5 * i0 - sum * odd - mdif * (dif * (3.0 / 280) + msum * (1.0 / 840));
     const double t0 = (static_cast<double>(k0) + j) * h;  // = (k0 + j) h exactly; int -> double packs
     c_iae[j] = h * a1;
     c_itae[j] = h * (t0 * a1 + h * a2);
