@@ -34,6 +34,33 @@ double step_angle(cplx a, cplx b) { return std::arg(b * std::conj(a)); }
 
 bool finite(cplx z) { return std::isfinite(z.real()) && std::isfinite(z.imag()); }
 
+// body(i0, i1) over [0, n): as two halves, the second perhaps on another thread of the batch
+// (batch_pool.hpp), when n reaches min_n inside a batch; body writes only its own indices, and
+// the caller combines them in index order afterwards, so the result is the same either way.
+template <typename Body>
+void in_halves(std::size_t n, std::size_t min_n, Body&& body) {
+  if (n >= min_n && run_both_may_share()) {
+    const std::size_t m = n / 2;
+    run_both([&] { body(std::size_t{0}, m); }, [&] { body(m, n); });
+  } else {
+    body(std::size_t{0}, n);
+  }
+}
+
+// A bracketed root of g on [a, b] (ga, gb of opposite signs); if the solver gives up (values
+// overflowing to inf at absurd gains), the midpoint: a margin frequency to the bracket's width.
+template <typename G>
+double bracketed_root(G&& g, double a, double b, double ga, double gb) {
+  try {
+    boost::math::tools::eps_tolerance<double> tol(48);
+    std::uintmax_t it = 60;
+    const auto root = boost::math::tools::toms748_solve(g, a, b, ga, gb, tol, it);
+    return 0.5 * (root.first + root.second);
+  } catch (const std::exception&) {
+    return 0.5 * (a + b);
+  }
+}
+
 class Analyzer {
  public:
   Analyzer(const LoopFunction& f, const NyquistOptions& o) : f_(f), o_(o) {
@@ -59,6 +86,14 @@ class Analyzer {
   bool needs_split(const Sample& a, const Sample& b) const;
   std::vector<Sample> sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped);
   std::vector<Sample> bisect(const double* w, std::size_t n, int& points, bool& capped) const;
+  std::vector<double> magnitudes(const std::vector<double>& w) const;
+  void add_winding(const std::vector<Sample>& c, double& total) const;
+  void refine_minimum(const std::vector<Sample>& c, double& best, double& wbest) const;
+  struct Crossings {
+    std::vector<std::pair<double, double>> gain;  ///< (dB, w) where L crosses the negative real axis
+    std::vector<double> phase, phase_w;           ///< phase margins (deg) where |L| crosses 1
+  };
+  void crossings(const std::vector<Sample>& c, std::size_t i0, std::size_t i1, Crossings& out) const;
   double indentation(double w0, int order_hint, const Sample& before, const Sample& after);
   double choose_upper_frequency(double low, double scale, std::vector<std::string>& warnings, double& tail_sup);
 
@@ -223,9 +258,7 @@ double Analyzer::choose_upper_frequency(double low, double scale, std::vector<st
   std::sort(w.begin(), w.end());
   w.erase(std::remove_if(w.begin(), w.end(), [&](double x) { return !(x > 0) || x > top * 1.0000001; }), w.end());
   w.erase(std::unique(w.begin(), w.end()), w.end());
-  std::vector<double> m;
-  m.reserve(w.size());
-  for (double x : w) m.push_back(mag(x));
+  const std::vector<double> m = magnitudes(w);
   if (w.empty()) return std::min(scale, f_.band_hi);
   // suffix sup of the magnitude
   std::vector<double> sup(m.size());
@@ -278,6 +311,81 @@ double Analyzer::choose_upper_frequency(double low, double scale, std::vector<st
   return W;
 }
 
+std::vector<double> Analyzer::magnitudes(const std::vector<double>& w) const {
+  std::vector<double> m(w.size());
+  in_halves(w.size(), 256, [&](std::size_t i0, std::size_t i1) {
+    for (std::size_t i = i0; i < i1; ++i) m[i] = mag(w[i]);
+  });
+  return m;
+}
+
+// Adds the change of arg(1 + L) along a sampled curve, doubled (the negative half of the axis
+// too), to total, step by step in order.
+void Analyzer::add_winding(const std::vector<Sample>& c, double& total) const {
+  std::vector<double> step(c.empty() ? 0 : c.size() - 1);
+  in_halves(step.size(), 2048, [&](std::size_t i0, std::size_t i1) {
+    for (std::size_t i = i0; i < i1; ++i) step[i] = step_angle(1.0 + c[i].L, 1.0 + c[i + 1].L);
+  });
+  for (double a : step) total += 2.0 * a;
+}
+
+// The 40 deepest local minima of |1 + L| on a curve, each refined (Brent) between its neighbours;
+// best / wbest take the smallest found where it is below them (in that order).
+void Analyzer::refine_minimum(const std::vector<Sample>& c, double& best, double& wbest) const {
+  std::vector<std::pair<double, size_t>> minima;
+  for (size_t i = 0; i < c.size(); ++i) {
+    const double d = std::abs(1.0 + c[i].L);
+    const bool left = i == 0 || d <= std::abs(1.0 + c[i - 1].L);
+    const bool right = i + 1 == c.size() || d <= std::abs(1.0 + c[i + 1].L);
+    if (left && right) minima.push_back({d, i});
+  }
+  std::sort(minima.begin(), minima.end());
+  if (minima.size() > 40) minima.resize(40);
+  auto dist = [&](double w) { return std::abs(1.0 + L(w)); };
+  std::vector<std::pair<double, double>> refined(minima.size());  // (w, d)
+  in_halves(minima.size(), 8, [&](std::size_t k0, std::size_t k1) {
+    for (std::size_t k = k0; k < k1; ++k) {
+      const auto [d, i] = minima[k];
+      refined[k] = {c[i].w, d};
+      if (i > 0 && i + 1 < c.size()) {
+        auto res = boost::math::tools::brent_find_minima(dist, c[i - 1].w, c[i + 1].w,
+                                                         std::numeric_limits<double>::digits / 2 + 4);
+        if (res.second < d) refined[k] = {res.first, res.second};
+      }
+    }
+  });
+  for (const auto& [wm, dm] : refined)
+    if (dm < best) {
+      best = dm;
+      wbest = wm;
+    }
+}
+
+// Gain-margin crossings of the negative real axis and phase-margin crossings of |L| = 1 in the
+// intervals i0..i1-1 of a curve, appended in order.
+void Analyzer::crossings(const std::vector<Sample>& c, std::size_t i0, std::size_t i1, Crossings& out) const {
+  auto im_at = [&](double w) { return L(w).imag(); };
+  auto mag1_at = [&](double w) { return std::abs(L(w)) - 1.0; };
+  for (std::size_t i = i0; i < i1; ++i) {
+    const Sample &p = c[i], &q = c[i + 1];
+    if (p.w == 0.0) continue;
+    const double ip = p.L.imag(), iq = q.L.imag();
+    if ((ip < 0) != (iq < 0) && (p.L.real() < 0 || q.L.real() < 0)) {
+      const double w = bracketed_root(im_at, p.w, q.w, ip, iq);
+      const cplx Lw = L(w);
+      if (Lw.real() < 0) out.gain.push_back({-20 * std::log10(std::abs(Lw)), w});
+    }
+    const double mp = std::abs(p.L) - 1.0, mq = std::abs(q.L) - 1.0;
+    if ((mp < 0) != (mq < 0)) {
+      const double w = bracketed_root(mag1_at, p.w, q.w, mp, mq);
+      double pm = 180.0 + std::arg(L(w)) * 180.0 / kPi;
+      if (pm > 180.0) pm -= 360.0;
+      out.phase.push_back(pm);
+      out.phase_w.push_back(w);
+    }
+  }
+}
+
 NyquistReport Analyzer::run() {
   NyquistReport r;
   r.rhp_poles = f_.rhp_poles;
@@ -320,8 +428,11 @@ NyquistReport Analyzer::run() {
     // At most max_points of them: an axis pole far above the delay-resolved band (W >= 2 w_pole)
     // would otherwise ask for w_pole tau / (pi/4) seeds.
     const double w_seed_end = std::min(W, dw * o_.max_points);
-    for (double x = dw; x < w_seed_end; x += dw)
-      if (f_.neutral || mag(x) > 1e-3 * o_.tail_level) seeds.push_back(x);
+    std::vector<double> xs;
+    for (double x = dw; x < w_seed_end; x += dw) xs.push_back(x);
+    const std::vector<double> mx = f_.neutral ? std::vector<double>() : magnitudes(xs);
+    for (std::size_t i = 0; i < xs.size(); ++i)
+      if (f_.neutral || mx[i] > 1e-3 * o_.tail_level) seeds.push_back(xs[i]);
   }
   for (size_t i = 0; i < f_.hint_frequencies.size(); ++i) {
     const double w0 = f_.hint_frequencies[i];
@@ -369,8 +480,7 @@ NyquistReport Analyzer::run() {
 
   // ---- winding number ----
   double total = 0.0;
-  for (const auto& c : curves)
-    for (size_t i = 0; i + 1 < c.size(); ++i) total += 2.0 * step_angle(1.0 + c[i].L, 1.0 + c[i + 1].L);
+  for (const auto& c : curves) add_winding(c, total);
   if (f_.poles_at_origin > 0) {
     const Sample& after = curves.front().front();
     Sample before{-after.w, std::conj(after.L)};
@@ -411,33 +521,7 @@ NyquistReport Analyzer::run() {
 
   // ---- minimum distance to -1 (refined) ----
   double best = std::numeric_limits<double>::infinity(), wbest = 0.0;
-  auto dist = [&](double w) { return std::abs(1.0 + L(w)); };
-  for (const auto& c : curves) {
-    std::vector<std::pair<double, size_t>> minima;
-    for (size_t i = 0; i < c.size(); ++i) {
-      const double d = std::abs(1.0 + c[i].L);
-      const bool left = i == 0 || d <= std::abs(1.0 + c[i - 1].L);
-      const bool right = i + 1 == c.size() || d <= std::abs(1.0 + c[i + 1].L);
-      if (left && right) minima.push_back({d, i});
-    }
-    std::sort(minima.begin(), minima.end());
-    if (minima.size() > 40) minima.resize(40);
-    for (auto [d, i] : minima) {
-      double wm = c[i].w, dm = d;
-      if (i > 0 && i + 1 < c.size()) {
-        auto res = boost::math::tools::brent_find_minima(dist, c[i - 1].w, c[i + 1].w,
-                                                         std::numeric_limits<double>::digits / 2 + 4);
-        if (res.second < dm) {
-          wm = res.first;
-          dm = res.second;
-        }
-      }
-      if (dm < best) {
-        best = dm;
-        wbest = wm;
-      }
-    }
-  }
+  for (const auto& c : curves) refine_minimum(c, best, wbest);
   const bool sampled_through_minus_one = best <= 1e-12;
   if (constant_limit) {
     // No rotation: the tail stays at 1 + c.
@@ -462,41 +546,17 @@ NyquistReport Analyzer::run() {
 
   // ---- gain and phase margins ----
   std::vector<std::pair<double, double>> gms;  // (dB, w)
-  auto im_at = [&](double w) { return L(w).imag(); };
-  auto mag1_at = [&](double w) { return std::abs(L(w)) - 1.0; };
-  boost::math::tools::eps_tolerance<double> tol(48);
-  // A bracketed root of g on [a, b] (ga, gb of opposite signs); if the solver gives up (values
-  // overflowing to inf at absurd gains), the midpoint: a margin frequency to the bracket's width.
-  auto bracketed_root = [&](auto&& g, double a, double b, double ga, double gb) {
-    try {
-      std::uintmax_t it = 60;
-      const auto root = boost::math::tools::toms748_solve(g, a, b, ga, gb, tol, it);
-      return 0.5 * (root.first + root.second);
-    } catch (const std::exception&) {
-      return 0.5 * (a + b);
-    }
-  };
   for (const auto& c : curves) {
     if (&c == &curves.front() && c.front().w == 0.0 && c.front().L.real() < 0 &&
         std::abs(c.front().L.imag()) <= 1e-12 * std::abs(c.front().L))
       gms.push_back({-20 * std::log10(std::abs(c.front().L)), 0.0});
-    for (size_t i = 0; i + 1 < c.size(); ++i) {
-      const Sample &p = c[i], &q = c[i + 1];
-      if (p.w == 0.0) continue;
-      const double ip = p.L.imag(), iq = q.L.imag();
-      if ((ip < 0) != (iq < 0) && (p.L.real() < 0 || q.L.real() < 0)) {
-        const double w = bracketed_root(im_at, p.w, q.w, ip, iq);
-        const cplx Lw = L(w);
-        if (Lw.real() < 0) gms.push_back({-20 * std::log10(std::abs(Lw)), w});
-      }
-      const double mp = std::abs(p.L) - 1.0, mq = std::abs(q.L) - 1.0;
-      if ((mp < 0) != (mq < 0)) {
-        const double w = bracketed_root(mag1_at, p.w, q.w, mp, mq);
-        double pm = 180.0 + std::arg(L(w)) * 180.0 / kPi;
-        if (pm > 180.0) pm -= 360.0;
-        r.phase_margins_deg.push_back(pm);
-        r.phase_margin_frequencies.push_back(w);
-      }
+    Crossings part[2];
+    const std::size_t intervals = c.empty() ? 0 : c.size() - 1;
+    in_halves(intervals, 512, [&](std::size_t i0, std::size_t i1) { crossings(c, i0, i1, part[i0 == 0 ? 0 : 1]); });
+    for (const Crossings& x : part) {
+      gms.insert(gms.end(), x.gain.begin(), x.gain.end());
+      r.phase_margins_deg.insert(r.phase_margins_deg.end(), x.phase.begin(), x.phase.end());
+      r.phase_margin_frequencies.insert(r.phase_margin_frequencies.end(), x.phase_w.begin(), x.phase_w.end());
     }
   }
   std::sort(gms.begin(), gms.end());
