@@ -19,7 +19,7 @@
 //     int p^2    = A^2 + M-^2/720 + D (17 D + 3 M+)/140 + M+^2/840
 //     int s p^2  = (int p^2)/2 - S B - M- (3 D/280 + M+/840).
 // These are computed for a whole chunk of
-// steps lane by lane (a loop the compiler vectorises, with no reduction), then summed in step order;
+// steps lane by lane (a loop the compiler vectorises, with no reduction), then summed in a fixed order;
 // the other steps (a sign change or an interior extremum, about one in twenty on a lightly damped
 // response, and the last, partial step) go through the general path: the cubic in monomial form,
 // split at its critical points and roots.
@@ -202,13 +202,29 @@ void Accumulator::add_steps(const double* e, const double* v, long k0, int count
     }
     if (v && vregular[j] == 0.0) vm[j] = control_peak(v + 4 * j, h, j + 1 == count ? se_last : 1.0);
   }
-  // Sums in step order (their rounding does not depend on the vector width); extremes as reductions.
-  for (int j = 0; j < count; ++j) {
-    iae += c_iae[j];
-    itae += c_itae[j];
-    ise += c_ise[j];
-    itse += c_itse[j];
+  // Sums in a fixed order: four partial sums by step j mod 4, combined as (p0 + p1) + (p2 + p3) at
+  // the end of the chunk (their rounding does not depend on the vector width, and the four chains of
+  // additions run side by side); extremes as reductions.
+  double s_iae[4] = {}, s_itae[4] = {}, s_ise[4] = {}, s_itse[4] = {};
+  int j = 0;
+  for (; j + 4 <= count; j += 4)
+    for (int l = 0; l < 4; ++l) {
+      s_iae[l] += c_iae[j + l];
+      s_itae[l] += c_itae[j + l];
+      s_ise[l] += c_ise[j + l];
+      s_itse[l] += c_itse[j + l];
+    }
+  for (int l = 0; j < count; ++j, ++l) {
+    s_iae[l] += c_iae[j];
+    s_itae[l] += c_itae[j];
+    s_ise[l] += c_ise[j];
+    s_itse[l] += c_itse[j];
   }
+  auto combine = [](const double* p) { return (p[0] + p[1]) + (p[2] + p[3]); };
+  iae += combine(s_iae);
+  itae += combine(s_itae);
+  ise += combine(s_ise);
+  itse += combine(s_itse);
   double top = emax, bottom = emin, peak = vmax;
 #pragma omp simd reduction(max : top) reduction(min : bottom)
   for (int j = 0; j < count; ++j) {

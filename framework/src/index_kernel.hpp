@@ -72,7 +72,8 @@ struct Accumulator {
   /// step, e and e' at its start and at its end (one-sided values: a jump between steps is kept);
   /// `v`: the same for the control v (null: the control peak is not tracked). Every step is a full
   /// step except the last one, which covers the fraction `se_last` in (0, 1] of its length.
-  /// The sums are formed in step order, so the result does not depend on the vector width.
+  /// The sums are formed in a fixed order (four partial sums by step mod 4), so the result does not
+  /// depend on the vector width.
   void add_steps(const double* e, const double* v, long k0, int count, double h, double se_last);
 };
 
