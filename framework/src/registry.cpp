@@ -6,6 +6,8 @@
 #include <receptune/controller.hpp>
 #include <receptune/optimizer.hpp>
 
+#include "plugin_controller.hpp"
+
 namespace receptune {
 
 namespace {
@@ -70,11 +72,11 @@ bool Registry<Controller>::contains(const std::string& name) const {
 template <>
 std::unique_ptr<Controller> Registry<Controller>::create(const std::string& name) const {
   const std::size_t colon = name.find(':');
-  if (colon == std::string::npos) {
-    if (const Entry* e = find(name)) return e->make();
-  } else if (const Entry* e = find(name.substr(0, colon))) {
+  if (const Entry* e = find(name.substr(0, colon))) {
     std::unique_ptr<Controller> c = e->make();
-    c->configure(name.substr(colon + 1));
+    // A plugin's structure is called through a guard (plugin_controller.hpp).
+    if (e->origin != "built-in") c = detail::guard_plugin_controller(std::move(c), e->origin);
+    if (colon != std::string::npos) c->configure(name.substr(colon + 1));
     return c;
   }
   std::string known;
