@@ -24,8 +24,8 @@ double parse_number(const std::string& text, const std::string& what) {
   while (*b == ' ') ++b;
   double x = std::strtod(b, &end);
   while (end && *end == ' ') ++end;
-  if (end == b || *end != '\0') throw Error(what + ": '" + text + "' is not a number");
-  if (!std::isfinite(x)) throw Error(what + ": '" + text + "' is not a finite number");
+  if (end == b || *end != '\0') throw Error(what + ": " + detail::quoted_excerpt(text) + " is not a number");
+  if (!std::isfinite(x)) throw Error(what + ": " + detail::quoted_excerpt(text) + " is not a finite number");
   return x;
 }
 

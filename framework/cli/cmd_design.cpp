@@ -151,7 +151,7 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "one gate counts: every point where the objective or the constraints are computed, the\n"
                       "detuned seeding (at most a quarter of it) and every finite-difference perturbation\n"
                       "included (result.json: object cost). --seeding none starts the optimizer from its own\n"
-                      "points (detuned: factors drawn from --seed). --time-limit bounds the\n"
+                      "points (detuned: factors drawn from --seed). --time-limit (0: none) bounds the\n"
                       "seeding and the search, not the problem set-up and the final verification (seconds for\n"
                       "chain_200, whose exact closed-loop roots dominate). --threads: threads that evaluate a\n"
                       "generation of a population optimizer (default: all cores); the result is bit-identical\n"

@@ -322,7 +322,7 @@ ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::Vect
       if (gi < g(LL[i - 1], ww[i - 1]) || gi < g(LL[i + 1], ww[i + 1])) continue;
       if (straddles_pole(ww[i - 1], ww[i + 1], poles) || !std::isfinite(gi)) continue;
       auto neg = [&](double x) { return -g(L(x), x); };
-      auto res = boost::math::tools::brent_find_minima(neg, ww[i - 1], ww[i + 1], std::numeric_limits<double>::digits / 2 + 4);
+      auto res = detail::brent_min_frequency(neg, ww[i - 1], ww[i + 1]);
       if (-res.second > best) {
         best = -res.second;
         arg = res.first;

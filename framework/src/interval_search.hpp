@@ -4,8 +4,11 @@
 // the box (formulation.cpp: detuning population; loop_grid.cpp: probes of non-linear structures).
 // Internal to the framework: not installed.
 #include <algorithm>
+#include <boost/math/tools/minima.hpp>
 #include <cmath>
 #include <complex>
+#include <limits>
+#include <utility>
 
 namespace receptune::detail {
 
@@ -20,6 +23,23 @@ inline std::complex<double> cubic_through(const double* w, const std::complex<do
     acc += c * v[k];
   }
   return acc;
+}
+
+/// Brent's minimum of f(w) over the frequencies [a, b] (0 < a < b), searched in log w: Boost's
+/// Brent stops at an absolute tolerance of ~1e-10 as well as a relative one, so in w itself it
+/// stopped short for loops at 1e-9 rad/s and below (a minimum of |1 + L| 0.6 % off in w and the
+/// achieved Ms wrong in the fourth digit at 1e-12 rad/s). A bracket from w <= 0 is searched in w.
+/// Returns (w, f(w)).
+template <class F>
+std::pair<double, double> brent_min_frequency(F&& f, double a, double b) {
+  constexpr int kBits = std::numeric_limits<double>::digits / 2 + 4;
+  if (!(a > 0.0)) {  // a bracket from w = 0: linear in w
+    const auto r = boost::math::tools::brent_find_minima(f, a, b, kBits);
+    return {r.first, r.second};
+  }
+  auto g = [&](double x) { return f(std::exp(x)); };
+  const auto r = boost::math::tools::brent_find_minima(g, std::log(a), std::log(b), kBits);
+  return {std::exp(r.first), r.second};
 }
 
 /// Golden-section search for the minimum of f over [a, b] (f unimodal there). 40 steps shrink

@@ -138,7 +138,7 @@ Eigen::MatrixXd MeasuredPlant::parse_csv(std::istream& in, const std::string& pa
     const std::string where = path + ": line " + std::to_string(line_no) + ": ";
     if (bad != fields.size()) {
       if (rows == 0 && !header_seen) { header_seen = true; continue; }  // one header line
-      throw Error(where + "'" + fields[bad] + "' is not a number");
+      throw Error(where + detail::quoted_excerpt(fields[bad]) + " is not a number");
     }
     if (rows == 0) {
       cols = fields.size();
@@ -150,7 +150,7 @@ Eigen::MatrixXd MeasuredPlant::parse_csv(std::istream& in, const std::string& pa
                   " as on line " + std::to_string(first_data_line));
     }
     for (std::size_t k = 0; k < cols; ++k)
-      if (!std::isfinite(row[k])) throw Error(where + "'" + fields[k] + "' is not a finite number");
+      if (!std::isfinite(row[k])) throw Error(where + detail::quoted_excerpt(fields[k]) + " is not a finite number");
     values.insert(values.end(), row.begin(), row.end());
     ++rows;
   }

@@ -8,6 +8,7 @@
 // controller, and the controller's response to each mode's state, all from one (2 + nc + 4)-square
 // Van Loan exponential per mode (the 4: the input monomials 1, s, s^2, s^3 over the step) plus one
 // (nc + 5)-square for the controller's own inputs.
+#include "balance.hpp"
 #include "modal_simulation.hpp"
 
 #include <unsupported/Eigen/MatrixFunctions>
@@ -161,6 +162,7 @@ std::shared_ptr<ModalSimulation> ModalSimulation::make(const MatrixPlant& plant,
   for (const cplx& p : plant.poles().all) omega = std::max(omega, std::abs(p));
   double hmax = o.max_step > 0 ? o.max_step : o.horizon / 400.0;
   if (omega > 0) hmax = std::min(hmax, o.step_accuracy / omega);
+  s->velocity_scale_ = std::max(1.0, omega);
   constexpr double kMaxSteps = 2e7;
   const double m = o.steps_per_delay > 0 ? o.steps_per_delay : std::ceil(tau / hmax - 1e-9);
   if (!(m <= kMaxSteps))
@@ -221,7 +223,7 @@ std::shared_ptr<const ModalSimulation::Discretisation> ModalSimulation::discreti
       big.block(2, 2, nc, nc) = law.A * h;
     }
     for (int j = 0; j < 3; ++j) big(w0 + j, w0 + j + 1) = 1.0;
-    const Eigen::MatrixXd ex = big.exp();
+    const Eigen::MatrixXd ex = detail::balanced_exp(big, w0);
     D->e00[k] = ex(0, 0), D->e01[k] = ex(0, 1), D->e10[k] = ex(1, 0), D->e11[k] = ex(1, 1);
     for (int j = 0; j < 4; ++j) R.col(j) = ex.block(0, w0 + j, 2, 1) * fact[j];
     hermite_basis(R, B);
@@ -241,7 +243,7 @@ std::shared_ptr<const ModalSimulation::Discretisation> ModalSimulation::discreti
     bc.block(0, nc, nc, 1) = D->gc * h;
     bc.block(0, nc + 4, nc, 1) = law.Br * h;
     for (int j = 0; j < 3; ++j) bc(nc + j, nc + j + 1) = 1.0;
-    const Eigen::MatrixXd ex = bc.exp();
+    const Eigen::MatrixXd ex = detail::balanced_exp(bc, nc);
     D->eA = ex.topLeftCorner(nc, nc);
     Eigen::MatrixXd mono(nc, 4);
     for (int j = 0; j < 4; ++j) mono.col(j) = ex.block(0, nc + j, nc, 1) * fact[j] + xi_mono.col(j);
@@ -423,8 +425,9 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
     acc.add_control(hermite_cubic(v_s, dv_s, v_e, dv_e, h), se);
     // Divergence: max |x|, |x'| beyond the bound (the cheap modal bound first, exact if it fails).
     bool diverged = !std::isfinite(v_e) || !std::isfinite(bx + bv);
-    if (!diverged && std::max(bx, bv) > bound)
-      diverged = !((f.phi * q).cwiseAbs().maxCoeff() <= bound && (f.phi * qd).cwiseAbs().maxCoeff() <= bound);
+    if (!diverged && (bx > bound || bv > bound * velocity_scale_))
+      diverged = !((f.phi * q).cwiseAbs().maxCoeff() <= bound &&
+                   (f.phi * qd).cwiseAbs().maxCoeff() <= bound * velocity_scale_);
     if (diverged) {
       res.steps = k + 1;
       return fail(std::min(T, tk + h));

@@ -39,6 +39,7 @@ class ModalSimulation {
   std::shared_ptr<const ModalForm> modes_;
   Eigen::VectorXd mass_;  ///< diagonal of M (modal coordinates of x0, v0)
   double tau_ = 0.0, h_ = 0.0, compliance_ = 1.0;
+  double velocity_scale_ = 1.0;  // the divergence bound on |x'| is bound * velocity_scale_ (fastest mode)
   int m_ = 0;
   long steps_ = 0;
   SimulationOptions opt_;

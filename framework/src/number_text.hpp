@@ -32,4 +32,25 @@ inline std::string one_line(std::string s) {
   return s;
 }
 
+/// Untrusted text (a CSV field, a command-line value) quoted for a one-line message: control
+/// bytes as \xNN, and at most 60 characters of it ("... (N characters)" after a longer one), so
+/// that a NUL or a 2 MB "number" cannot break or flood the message.
+inline std::string quoted_excerpt(const std::string& text) {
+  constexpr std::size_t kShown = 60;
+  std::string out = "'";
+  for (std::size_t k = 0; k < text.size() && k < kShown; ++k) {
+    const unsigned char c = static_cast<unsigned char>(text[k]);
+    if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  out += "'";
+  if (text.size() > kShown) out += "... (" + std::to_string(text.size()) + " characters)";
+  return out;
+}
+
 }  // namespace receptune::detail

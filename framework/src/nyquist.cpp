@@ -18,6 +18,7 @@
 #include <receptune/error.hpp>
 
 #include "batch_pool.hpp"
+#include "interval_search.hpp"
 
 namespace receptune {
 
@@ -348,8 +349,7 @@ void Analyzer::refine_minimum(const std::vector<Sample>& c, double& best, double
       const auto [d, i] = minima[k];
       refined[k] = {c[i].w, d};
       if (i > 0 && i + 1 < c.size()) {
-        auto res = boost::math::tools::brent_find_minima(dist, c[i - 1].w, c[i + 1].w,
-                                                         std::numeric_limits<double>::digits / 2 + 4);
+        auto res = detail::brent_min_frequency(dist, c[i - 1].w, c[i + 1].w);
         if (res.second < d) refined[k] = {res.first, res.second};
       }
     }

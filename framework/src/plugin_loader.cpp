@@ -1,6 +1,8 @@
 // Plugin loading. Every way a file can fail to be a usable plugin ends in one Error line
 // naming the file; nothing of a refused plugin stays registered. Checks, cheapest and safest first:
-//   1. the file exists, is not a folder, and starts with an ELF header (a text file, a CSV...);
+//   1. the file exists, is not a folder, and starts with an ELF header (a text file, a CSV...) of
+//      this machine whose segments all lie inside the file (a truncated copy would die of SIGBUS
+//      inside dlopen);
 //   2. dlopen succeeds (RTLD_NOW: unresolved symbols are reported here, not at first call);
 //   3. the RECEPTUNE_PLUGIN entry points exist (libm.so.6 is a shared library but no plugin);
 //   4. the ABI number matches (an int returned by a C function: safe to call whatever the ABI);
@@ -11,6 +13,7 @@
 #include <receptune/plugin_loader.hpp>
 
 #include <dlfcn.h>
+#include <link.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -49,6 +52,46 @@ bool has_elf_header(const fs::path& p) {
   if (!f.read(magic, 4)) return false;
   return magic[0] == 0x7f && magic[1] == 'E' && magic[2] == 'L' && magic[3] == 'F';
 }
+
+#ifdef __ELF__
+/// What makes an ELF file unloadable before dlopen sees it, or "" when nothing does. dlopen maps
+/// the segments the program headers name: a truncated library (a copy cut short) is mapped past
+/// its end and the first access kills the process with SIGBUS. So: the header is this machine's
+/// class, byte order and architecture, and every program header, segment and the section table
+/// lie inside the file.
+std::string elf_problem(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  ElfW(Ehdr) eh{};
+  if (!f.read(reinterpret_cast<char*>(&eh), sizeof eh)) return "truncated ELF header";
+  ElfW(Ehdr) self{};
+  std::ifstream me("/proc/self/exe", std::ios::binary);
+  const bool know_self = static_cast<bool>(me.read(reinterpret_cast<char*>(&self), sizeof self));
+  if (eh.e_ident[EI_CLASS] != (sizeof(void*) == 8 ? ELFCLASS64 : ELFCLASS32))
+    return sizeof(void*) == 8 ? "a 32-bit ELF file, this receptune is 64-bit" : "a 64-bit ELF file, this receptune is 32-bit";
+  if (know_self && eh.e_ident[EI_DATA] != self.e_ident[EI_DATA]) return "ELF file of the other byte order";
+  if (know_self && eh.e_machine != self.e_machine)
+    return "built for another machine (ELF machine " + std::to_string(eh.e_machine) + ", this one is " +
+           std::to_string(self.e_machine) + ")";
+  if (eh.e_type != ET_DYN) return "not a shared library (ELF type " + std::to_string(eh.e_type) + ")";
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(p, ec);
+  if (ec) return "cannot read its size";
+  auto inside = [&](std::uintmax_t offset, std::uintmax_t bytes) { return offset <= size && bytes <= size - offset; };
+  if (eh.e_phentsize != sizeof(ElfW(Phdr)) || !inside(eh.e_phoff, std::uintmax_t{eh.e_phnum} * sizeof(ElfW(Phdr))))
+    return "truncated or corrupt ELF file (program headers beyond its " + std::to_string(size) + " bytes)";
+  if (eh.e_shoff != 0 && !inside(eh.e_shoff, std::uintmax_t{eh.e_shnum} * eh.e_shentsize))
+    return "truncated ELF file (section headers beyond its " + std::to_string(size) + " bytes)";
+  f.seekg(static_cast<std::streamoff>(eh.e_phoff));
+  for (int k = 0; k < eh.e_phnum; ++k) {
+    ElfW(Phdr) ph{};
+    if (!f.read(reinterpret_cast<char*>(&ph), sizeof ph)) return "truncated ELF program header";
+    if (ph.p_type == PT_LOAD && !inside(ph.p_offset, ph.p_filesz))
+      return "truncated ELF file (a segment ends at byte " + std::to_string(ph.p_offset + ph.p_filesz) + " of " +
+             std::to_string(size) + ")";
+  }
+  return "";
+}
+#endif
 
 std::string dl_error() {
   const char* e = dlerror();
@@ -105,6 +148,7 @@ void load_plugin(const std::string& path, const std::string& relative_to) {
   if (std::find(loaded().begin(), loaded().end(), canonical) != loaded().end()) return;
 #ifdef __ELF__
   if (!has_elf_header(canonical_path)) throw Error(what + ": not a shared library (no ELF header)");
+  if (const std::string why = elf_problem(canonical_path); !why.empty()) throw Error(what + ": cannot be loaded: " + why);
 #endif
 
   dlerror();  // clear a stale message

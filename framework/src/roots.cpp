@@ -27,6 +27,7 @@
 #include <receptune/matrix_plant.hpp>
 #include <receptune/simulation.hpp>
 
+#include "balance.hpp"
 #include "modal_form.hpp"
 #include "modal_roots.hpp"
 #include "tridiagonal.hpp"
@@ -309,7 +310,7 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     for (size_t i = 0; i < pp.size(); ++i) open_loop[static_cast<Eigen::Index>(i)] = pp[i];
     open_loop.tail(nc) = pc;
   } else if (N > 0) {
-    open_loop = Eigen::MatrixXd(al->F).eigenvalues();
+    open_loop = detail::balanced(al->F).eigenvalues();
   }
   const double omega_F = N > 0 ? open_loop.cwiseAbs().maxCoeff() : 0.0;
   // Frequency unit of the loop (1 rad/s, or its largest scale when everything is slower): the
@@ -331,7 +332,7 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
       const Eigen::MatrixXd Fcl = al->F + al->G * al->H / (1.0 - al->J);
       if (!Fcl.allFinite())
         throw Error("closed-loop roots: the closed-loop matrix has non-finite entries (gains beyond double precision's range)");
-      approx = Fcl.eigenvalues();
+      approx = detail::balanced(Fcl).eigenvalues();
     }
   } else {
     // Frequency range holding the roots of interest: a root s satisfies e^{s tau} = T(s), so
@@ -384,7 +385,7 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
       // then spin without converging for minutes. No root can be computed for such a loop.
       if (!A.allFinite())
         throw Error("closed-loop roots: the discretised loop has non-finite entries (gains beyond double precision's range)");
-      Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
+      Eigen::EigenSolver<Eigen::MatrixXd> es(detail::balanced(A), false);
       if (es.info() != Eigen::Success) throw Error("closed-loop roots: the eigenvalue solver did not converge");
       approx = es.eigenvalues();
       if (rep.unresolved_frequency) {

@@ -119,6 +119,8 @@ SimulationResult simulate_saturated(const MatrixPlantData& plant, const Controll
                        std::max({1.0, std::abs(r), std::abs(dist), std::isfinite(sat.hi) ? std::abs(sat.hi) : 1.0,
                                  std::isfinite(sat.lo) ? std::abs(sat.lo) : 1.0});
 
+  // Velocities are displacements times a frequency: their bound scales with the fastest mode.
+  const double velocity_scale = std::max(1.0, omega);
   std::vector<double> vh(static_cast<std::size_t>(steps) + 1, 0.0);
   // The actuator at t_k + c h (c in {0, 1/2, 1}); `right`: the right limit at a grid point.
   auto actuator = [&](long k, double c, const Eigen::VectorXd& Xs) -> double {
@@ -192,7 +194,8 @@ SimulationResult simulate_saturated(const MatrixPlantData& plant, const Controll
     ys[i] = out_row.dot(X.head(n));
     dys[i] = out_row.dot(X.segment(n, n));
     peak_u = std::max(peak_u, std::abs(wk - dist));
-    if (!std::isfinite(vh[i]) || !X.allFinite() || X.head(2 * n).cwiseAbs().maxCoeff() > bound || std::abs(vh[i]) > bound) {
+    if (!std::isfinite(vh[i]) || !X.allFinite() || X.head(n).cwiseAbs().maxCoeff() > bound ||
+        X.segment(n, n).cwiseAbs().maxCoeff() > bound * velocity_scale || std::abs(vh[i]) > bound) {
       diverged = true;
       t_stop = (k + 1) * h;
       last = k + 1;

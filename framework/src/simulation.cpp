@@ -49,6 +49,7 @@
 
 #include <receptune/error.hpp>
 
+#include "balance.hpp"
 #include "index_kernel.hpp"
 #include "modal_simulation.hpp"
 #include "number_text.hpp"
@@ -83,6 +84,9 @@ struct LoopState {
   int m = 0, n = 0, N = 0;
   bool delayed = true;
   double h = 0, T = 0, J = 0, Dr = 0, r = 0, dist = 0, HG = 0, HE = 0, cv0 = 0, cdv0 = 0, bound = 0;
+  // The divergence bound on |x'|: bound times the fastest mode (a velocity is a displacement
+  // times a frequency; a loop at 1e11 rad/s must not diverge by moving at its own speed).
+  double velocity_bound = 0;
   // The discretisation as plain arrays (N states): X_{k+1} = Phi X_k + Gam u_k + g0 with
   // u_k = [w0, h w0', w1, h w1'] (tau > 0; tau = 0: Gam unused, g0 the closed loop's constant input).
   const double* Phi = nullptr;  // N x N, column-major
@@ -184,6 +188,7 @@ __attribute__((target_clones("avx2", "default"))) long propagate_fixed(LoopState
   const double h = L.h, J = L.J, HG = L.HG, r = L.r;
   VW P[NS][NV], Gm[4][NV], g0[NV], Gj[NV], FGj[NV], xv[NV];
   VWi plant[NV];  // all ones on the plant's rows (the divergence test), zero elsewhere
+  VW bound[NV];   // the divergence bound of each row: displacements, velocities (velocity_bound)
   V4 Rc[NS];      // column cc of [Rv0; Rv1; l (y); l (y')]
   auto lane = [](const double* col, int i) { return i < NS ? col[i] : 0.0; };
   const int n = L.n;
@@ -196,13 +201,13 @@ __attribute__((target_clones("avx2", "default"))) long propagate_fixed(LoopState
       Gj[v][l] = lane(L.G, i);
       FGj[v][l] = lane(L.FG, i);
       plant[v][l] = i < 2 * n ? -1 : 0;
+      bound[v][l] = i < n ? L.bound : L.velocity_bound;
       xv[v][l] = lane(x, i);
     }
   for (int cc = 0; cc < NS; ++cc)
     Rc[cc] = V4{L.Rv[cc], L.Rv[NS + cc], cc < n ? L.out[cc] : 0.0, cc >= n && cc < 2 * n ? L.out[cc - n] : 0.0};
   const V4 zero = {0, 0, 0, 0};
   const VWi abs_bits = ~(VWi{} + (1LL << 63));
-  const VW bound = VW{} + L.bound;
   const V4 wscale = {1.0, h, 1.0, h}, wshift = {L.dist, 0.0, L.dist, 0.0};
   const V4 vconst = Delayed ? V4{L.Dr * r, L.HE * r, L.Dr * r, L.HE * r} : V4{L.cv0, L.cdv0, L.cv0, L.cdv0};
   const V4 rzero = {r, 0.0, r, 0.0};
@@ -255,7 +260,7 @@ __attribute__((target_clones("avx2", "default"))) long propagate_fixed(LoopState
     for (int v = 0; v < NV; ++v) {
       xv[v] = xa[v] + xb[v];
       const VW ax = reinterpret_cast<VW>(reinterpret_cast<VWi>(xv[v]) & abs_bits);
-      out_of_bound |= ~(ax <= bound) & plant[v];  // (a NaN compares false: out of bound)
+      out_of_bound |= ~(ax <= bound[v]) & plant[v];  // (a NaN compares false: out of bound)
     }
     spread();
     const V4 s1 = outputs();
@@ -345,7 +350,7 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
       x[i] = xa[i] + xb[i];
       q0 += Rv[i] * x[i];
       q1 += Rv[N + i] * x[i];
-      if (i < 2 * n && !(std::abs(x[i]) <= L.bound)) bad = 1;
+      if (i < 2 * n && !(std::abs(x[i]) <= (i < n ? L.bound : L.velocity_bound))) bad = 1;
     }
     output_of(L, x, y, dy);
     tr[2] = r - y;
@@ -712,7 +717,7 @@ void Simulator::build_discretisation(const ControllerStateSpace& law) {
     big(N + 1, N + 2) = 1.0;
     big(N + 2, N + 3) = 1.0;
     big.block(0, N + 4, N, 1) = E_ * h_;
-    Eigen::MatrixXd ex = big.exp();
+    Eigen::MatrixXd ex = detail::balanced_exp(big, N);
     Phi_ = ex.topLeftCorner(N, N);
     Eigen::VectorXd R0 = ex.block(0, N, N, 1), R1 = ex.block(0, N + 1, N, 1), R2 = 2.0 * ex.block(0, N + 2, N, 1),
                     R3 = 6.0 * ex.block(0, N + 3, N, 1);
@@ -816,7 +821,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     Eigen::MatrixXd big = Eigen::MatrixXd::Zero(N + 1, N + 1);
     big.topLeftCorner(N, N) = Fcl * h;
     big.topRightCorner(N, 1) = Ccl * h;
-    const Eigen::MatrixXd ex = big.exp();
+    const Eigen::MatrixXd ex = detail::balanced_exp(big, N);
     Phi_cl = ex.topLeftCorner(N, N);
     Gam_cl = Eigen::MatrixXd::Zero(N, 5);
     Gam_cl.col(0) = ex.topRightCorner(N, 1);
@@ -854,6 +859,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   L.HG = H.dot(G_);
   L.HE = H.dot(E_);
   L.bound = bound;
+  L.velocity_bound = bound * std::max(1.0, omega_plant_);
   L.N = N;
   // The discretisation as plain arrays (LoopState): the constant input's response, the v and y rows.
   const Eigen::VectorXd g0 = tau_ > 0 ? Eigen::VectorXd(Gam.col(4) * r) : Eigen::VectorXd(Gam.col(0));
