@@ -41,7 +41,7 @@ expect_error design-population-huge "expected an integer in" "$R" design mass_sp
 
 # ---- scale invariance: the plant M, C a, K a^2 (times m), tau / a with the gains scaled to match
 # has L(s) = L_1(s / a): the same verdict and achieved Ms, the roots scaled by a, the tracking IAE
-# divided by a. Checked from 1e-12 to 1e11 in time and 1e-30..1e30 in amplitude (tau = 0.1 / a
+# divided by a. Checked from 1e-12 to 1e12 in time and 1e-30..1e30 in amplitude (tau = 0.1 / a
 # reaches the 1e-13 s floor at a = 1e12).
 scaled() {  # a m -> n_scaled.toml (mass_spring_1dof scaled)
   awk -v a="$1" -v m="$2" 'BEGIN { printf "delay = %.17g\ntracking_horizon = %.17g\n[plant]\ntype = \"matrices\"\nM = [[%.17g]]\nC = [[%.17g]]\nK = [[%.17g]]\nb = [1.0]\nl = [1.0]\n", 0.1 / a, 100 / a, m, 0.01 * m * a, 5 * m * a * a }' > n_scaled.toml
@@ -51,7 +51,7 @@ re() { awk -v a="$1" -v m="$2" 'BEGIN { printf "%.17g,%.17g", -2.6097 * m * a, -
 scaled 1 1
 "$R" analyze ./n_scaled.toml --controller RE --gains "$(re 1 1)" > re1.txt 2>&1
 "$R" analyze ./n_scaled.toml --controller PID --gains "$(sg 1 1 1.7283 1.0606 1.9955)" > pid1.txt 2>&1
-for am in "1e-12 1" "1e-6 1e3" "1e6 1e-3" "1e11 1" "1 1e-30" "1 1e30"; do
+for am in "1e-12 1" "1e-6 1e3" "1e6 1e-3" "1e11 1" "1e12 1" "1 1e-30" "1 1e30"; do
   set -- $am
   scaled "$1" "$2"
   expect_verdict "scale-$1-$2-re" STABLE "$R" analyze ./n_scaled.toml --controller RE --gains "$(re "$1" "$2")"
