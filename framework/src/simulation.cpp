@@ -177,8 +177,19 @@ struct Vectors<8> {
 /// into the ring (read again m steps later), the chunk and the trace, and the divergence test of
 /// the end state (plant rows) into the chunk. The sums are formed in the same order as
 /// propagate_dynamic's. x: the state (NS doubles, in and out). Returns the ring slot of step k0 + c.
+// GCC builds an AVX2 clone of the kernel; clang (the fuzz and sanitizer builds) supports
+// neither target_clones on templates nor __builtin_shuffle: there the one plain version and
+// __builtin_shufflevector (the same lanes of the concatenated pair).
+#if defined(__clang__)
+#define RECEPTUNE_KERNEL_CLONES
+#define RECEPTUNE_SHUFFLE(a, b, i0, i1, i2, i3) __builtin_shufflevector(a, b, i0, i1, i2, i3)
+#else
+#define RECEPTUNE_KERNEL_CLONES __attribute__((target_clones("avx2", "default")))
+#define RECEPTUNE_SHUFFLE(a, b, i0, i1, i2, i3) __builtin_shuffle(a, b, V4i{i0, i1, i2, i3})
+#endif
+
 template <int NS, bool Delayed>
-__attribute__((target_clones("avx2", "default"))) long propagate_fixed(LoopState& L, long k0, int c,
+RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
                                                                                   long slot, double* x, Chunk& C) {
   constexpr int W = 4;
   using VW = typename Vectors<W>::D;
@@ -264,16 +275,16 @@ __attribute__((target_clones("avx2", "default"))) long propagate_fixed(LoopState
     }
     spread();
     const V4 s1 = outputs();
-    const V4 qq = __builtin_shuffle(s, s1, V4i{0, 1, 4, 5});
+    const V4 qq = RECEPTUNE_SHUFFLE(s, s1, 0, 1, 4, 5);
     if constexpr (Delayed) {
-      vv = qq + J * w + HG * __builtin_shuffle(w, zero, V4i{4, 0, 4, 2}) + vconst;
+      vv = qq + J * w + HG * RECEPTUNE_SHUFFLE(w, zero, 4, 0, 4, 2) + vconst;
       __builtin_memcpy(L.ring + 4 * slot, &vv, sizeof vv);  // this slot is read again m steps later
       slot = slot + 1 == L.m ? 0 : slot + 1;
     } else {
       vv = qq + vconst;
       w = vv + wshift;  // w = v + d (no delay)
     }
-    const V4 ee = rzero - __builtin_shuffle(s, s1, V4i{2, 3, 6, 7});
+    const V4 ee = rzero - RECEPTUNE_SHUFFLE(s, s1, 2, 3, 6, 7);
     __builtin_memcpy(tr + 4 * j, &ee, sizeof ee);
     __builtin_memcpy(C.v + 4 * j, &vv, sizeof vv);
     __builtin_memcpy(C.w + 4 * j, &w, sizeof w);
