@@ -19,6 +19,12 @@ option(RECEPTUNE_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
 if(RECEPTUNE_SANITIZE OR RECEPTUNE_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen frees with the allocator it believes allocated: under __SANITIZE_ADDRESS__ it switches to
+  # its hand-made aligned malloc, while uninstrumented code (libpagmo, a plugin built without the
+  # sanitizer) keeps glibc's malloc, so a matrix crossing that boundary is freed with the wrong
+  # function. ASan's malloc is 16-byte aligned on x86-64 like glibc's, which is all Eigen needs
+  # without AVX flags: tell every translation unit so, and all of them use plain malloc.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(RECEPTUNE_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")

@@ -56,8 +56,15 @@ if(RECEPTUNE_BUILD_TESTS)
     if(RECEPTUNE_SANITIZE)
       execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE _asan_runtime
                       OUTPUT_STRIP_TRAILING_WHITESPACE)
-      if(NOT IS_ABSOLUTE "${_asan_runtime}")
+      # libstdc++ too: ASan finds the real __cxa_throw when it starts, and the interpreter does
+      # not link libstdc++, so without it the first C++ exception aborts in ASan's interceptor.
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so OUTPUT_VARIABLE _cxx_runtime
+                      OUTPUT_STRIP_TRAILING_WHITESPACE)
+      if(NOT IS_ABSOLUTE "${_asan_runtime}" OR NOT IS_ABSOLUTE "${_cxx_runtime}")
         unset(_asan_runtime)
+      else()
+        get_filename_component(_cxx_runtime "${_cxx_runtime}" REALPATH)
+        set(_asan_runtime "${_asan_runtime}:${_cxx_runtime}")
       endif()
     endif()
     file(GLOB RECEPTUNE_PYTHON_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/python/test_*.py)
@@ -79,5 +86,9 @@ if(RECEPTUNE_BUILD_TESTS)
              COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples/python/scipy_de.py --budget 600 --seeds 2)
     set_tests_properties(python_example_scipy_de PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77
       ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+    if(RECEPTUNE_SANITIZE AND _asan_runtime)
+      set_property(TEST python_example_scipy_de APPEND PROPERTY ENVIRONMENT
+                   "LD_PRELOAD=${_asan_runtime};ASAN_OPTIONS=halt_on_error=1:abort_on_error=1:detect_leaks=0")
+    endif()
   endif()
 endif()

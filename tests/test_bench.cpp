@@ -402,8 +402,14 @@ TEST(Bench, MpiRanksWriteTheSameRecordsAsThreads) {
   if (help.find("with MPI.") == std::string::npos || std::system("command -v mpirun >/dev/null 2>&1") != 0)
     GTEST_SKIP() << "receptune built without MPI, or no mpirun";
   const fs::path d = temp_root() / "mpi";
+  std::string launcher = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
+#if defined(__SANITIZE_ADDRESS__)
+  // Open MPI keeps allocations until exit. .ci/lsan.supp names its libraries, which LeakSanitizer
+  // can match only on full allocation stacks (the fast unwinder stops at Open MPI's frames).
+  launcher += "ASAN_OPTIONS=\"${ASAN_OPTIONS}:fast_unwind_on_malloc=0\" ";
+#endif
   const Result r = run("bench " + kQuick + " --out " + d.string(),
-                       "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 timeout 300 mpirun --oversubscribe -np 2 ");
+                       launcher + "timeout 300 mpirun --oversubscribe -np 2 ");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("x 2 MPI ranks"), std::string::npos) << r.err;
   const auto a = records(reference_dir()), b = records(d);
