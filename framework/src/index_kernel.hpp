@@ -48,6 +48,33 @@ inline void mark_diverged(TimeIndices& ix, double divergence_penalty, double T, 
   ix.stop_time = t_stop;
 }
 
+/// The end-of-run indices that follow from the final error eT, the extremes emin, emax of the
+/// error e = r - y over the run, its first value e_first and the peak |v| (docs/method.md
+/// section 6): final value, steady-state error, peaks, and the overshoot beyond the side the
+/// response moved to first (or, when it did not move at first, the side of its larger excursion).
+inline void set_end_indices(TimeIndices& ix, double emin, double emax, double vmax, double eT, double e_first,
+                            double r, double y_target, double T) {
+  ix.final_value = r - eT;
+  ix.steady_state_error = y_target - ix.final_value;
+  ix.peak_control = vmax;
+  ix.stop_time = T;
+  // Deviation dev = y - y_target = -e.
+  const double devmax = -emin, devmin = -emax;
+  ix.peak_output = std::max(std::abs(devmax), std::abs(devmin));
+  ix.peak_y = std::max(std::abs(y_target + devmax), std::abs(y_target + devmin));
+  const double dev0 = -e_first;
+  double sigma, norm;
+  if (std::abs(dev0) > 1e-12 * std::max(1.0, ix.peak_output)) {
+    sigma = dev0 > 0 ? 1.0 : -1.0;
+    norm = std::abs(dev0);
+  } else {
+    sigma = std::abs(devmax) >= std::abs(devmin) ? 1.0 : -1.0;
+    norm = ix.peak_output;
+  }
+  const double beyond = sigma > 0 ? -devmin : devmax;  // excursion on the opposite side
+  ix.overshoot = norm > 0 ? 100.0 * std::max(0.0, beyond) / norm : 0.0;
+}
+
 /// Running integrals and extremes of e (and peak |v|) over a run.
 struct Accumulator {
   double iae = 0, ise = 0, itae = 0, itse = 0;

@@ -451,21 +451,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   const double tl = last * h, se_last = std::min(1.0, (T - tl) / h);
   const double* trl = trace.data() + 4 * last;
   const double eT = hermite_cubic(trl[0], trl[1], trl[2], trl[3], h)(se_last);
-  ix.final_value = r - eT;
-  ix.steady_state_error = y_target - ix.final_value;
-  ix.peak_control = acc.vmax;
-  ix.stop_time = T;
-  const double devmax = -acc.emin, devmin = -acc.emax;
-  ix.peak_output = std::max(std::abs(devmax), std::abs(devmin));
-  ix.peak_y = std::max(std::abs(y_target + devmax), std::abs(y_target + devmin));
-  {
-    const double dev0 = -e_first;
-    const bool moved = std::abs(dev0) > 1e-12 * std::max(1.0, ix.peak_output);
-    const double sigma = moved ? (dev0 > 0 ? 1.0 : -1.0) : (std::abs(devmax) >= std::abs(devmin) ? 1.0 : -1.0);
-    const double norm = moved ? std::abs(dev0) : ix.peak_output;
-    const double beyond = sigma > 0 ? -devmin : devmax;
-    ix.overshoot = norm > 0 ? 100.0 * std::max(0.0, beyond) / norm : 0.0;
-  }
+  detail::set_end_indices(ix, acc.emin, acc.emax, acc.vmax, eT, e_first, r, y_target, T);
   // Settling: the last time |e| leaves the band, from the last step backwards.
   const double band = opt_.settling_band * (tracking ? std::abs(r) : ix.peak_output);
   ix.settling_time = 0.0;

@@ -929,27 +929,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   ix.ise = acc.ise;
   ix.itae = acc.itae;
   ix.itse = acc.itse;
-  ix.final_value = r - eT;
-  ix.steady_state_error = y_target - ix.final_value;
-  ix.peak_control = acc.vmax;
-  ix.stop_time = T;
-  // Deviation dev = y - y_target = -e.
-  const double devmax = -acc.emin, devmin = -acc.emax;
-  ix.peak_output = std::max(std::abs(devmax), std::abs(devmin));
-  ix.peak_y = std::max(std::abs(y_target + devmax), std::abs(y_target + devmin));
-  {
-    const double dev0 = -e_first;
-    double sigma, norm;
-    if (std::abs(dev0) > 1e-12 * std::max(1.0, ix.peak_output)) {
-      sigma = dev0 > 0 ? 1.0 : -1.0;
-      norm = std::abs(dev0);
-    } else {
-      sigma = std::abs(devmax) >= std::abs(devmin) ? 1.0 : -1.0;
-      norm = ix.peak_output;
-    }
-    const double beyond = sigma > 0 ? -devmin : devmax;  // excursion on the opposite side
-    ix.overshoot = norm > 0 ? 100.0 * std::max(0.0, beyond) / norm : 0.0;
-  }
+  detail::set_end_indices(ix, acc.emin, acc.emax, acc.vmax, eT, e_first, r, y_target, T);
   // Settling: last time |e| exceeds the band, scanning the steps backwards.
   {
     const double sc = tracking ? std::abs(r) : ix.peak_output;
