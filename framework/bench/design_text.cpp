@@ -16,7 +16,7 @@ namespace receptune::bench {
 
 namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
-                                     "scenario", "horizon", "derivative_on", "setpoint_weights", "budget", "time_limit", "seed",
+                                     "scenario", "horizon", "derivative_on", "setpoint_weights", "budget", "time_limit", "idle_limit", "seed",
                                      "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter",
                                      "saturation", "anti_windup", "threads", "restarts", "exact_recheck", "stop_rules"};
 }
@@ -104,6 +104,11 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
   if (auto v = get("time_limit")) {
     s.run.time_limit_s = parse_number(*v, "time_limit");
     if (s.run.time_limit_s < 0) throw Error("time_limit must be >= 0");
+  }
+  if (auto v = get("idle_limit")) {
+    s.run.idle_limit_s = parse_number(*v, "idle_limit");
+    if (!(s.run.idle_limit_s >= 0) || !std::isfinite(s.run.idle_limit_s))
+      throw Error("idle_limit must be a finite number of seconds >= 0 (0: off; got '" + *v + "')");
   }
   if (auto v = get("seed")) {
     const std::optional<unsigned long long> x = parse_whole(*v);

@@ -172,20 +172,24 @@ Suite parse_suite(const std::string& toml_text, const std::string& origin, const
   const toml::table* budget = root.get("budget") ? root.get("budget")->as_table() : nullptr;
   if (!budget)
     rd.fail("", "missing [budget] table (evaluations = N and/or time_limit_s = SECONDS, shared by every run)");
-  rd.check_keys(*budget, {"evaluations", "time_limit_s"}, "[budget]");
+  rd.check_keys(*budget, {"evaluations", "time_limit_s", "idle_limit_s"}, "[budget]");
   if (const toml::node* e = budget->get("evaluations")) {
     const auto* i = e->as_integer();
     if (!i || i->get() < 1) rd.fail("[budget]", "evaluations must be a positive integer");
     s.budget.evaluations = static_cast<long>(i->get());
   }
-  if (const toml::node* t = budget->get("time_limit_s")) {
+  auto seconds = [&](const char* key, double& target) {
+    const toml::node* t = budget->get(key);
+    if (!t) return;
     double x = 0;
     if (const auto* i = t->as_integer()) x = static_cast<double>(i->get());
     else if (const auto* f = t->as_floating_point()) x = f->get();
-    else rd.fail("[budget]", "time_limit_s must be a number of seconds");
-    if (!(x >= 0) || !std::isfinite(x)) rd.fail("[budget]", "time_limit_s must be a finite number >= 0");
-    s.budget.time_limit_s = x;
-  }
+    else rd.fail("[budget]", std::string(key) + " must be a number of seconds");
+    if (!(x >= 0) || !std::isfinite(x)) rd.fail("[budget]", std::string(key) + " must be a finite number >= 0");
+    target = x;
+  };
+  seconds("time_limit_s", s.budget.time_limit_s);
+  seconds("idle_limit_s", s.budget.idle_limit_s);  // the hang watchdog; 0: off
   if (s.budget.evaluations == 0 && s.budget.time_limit_s == 0)
     rd.fail("[budget]", "give evaluations = N and/or time_limit_s = SECONDS (> 0)");
 
@@ -307,6 +311,7 @@ DesignText run_design_text(const Problem& problem, const Suite& suite, const Ben
   t.values["budget"] = budget_text(suite);
   // Always set: a problem's own [design] time_limit must not leak into a bench run.
   t.values["time_limit"] = exact_number_text(suite.budget.time_limit_s);
+  t.values["idle_limit"] = exact_number_text(suite.budget.idle_limit_s);
   t.values["seed"] = std::to_string(seed);
   t.values["threads"] = std::to_string(suite.threads);
   t.values["restarts"] = suite.restarts;

@@ -35,7 +35,7 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
 int run_design_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
                       {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "setpoint-weights", "seed",
-                       "budget", "time-limit", "threads", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
+                       "budget", "time-limit", "idle-limit", "threads", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
                        "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup", "exact-recheck", "stop-rules"},
                       {"json", "no-plots", "quiet", "full-horizon"});
   Setup s = make_setup(a);
@@ -52,6 +52,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   put("stop-rules", "stop_rules");
   put("budget", "budget");
   put("time-limit", "time_limit");
+  put("idle-limit", "idle_limit");
   put("threads", "threads");
   if (!a.get("threads")) cli.values["threads"] = std::to_string(std::max(1u, std::thread::hardware_concurrency()));
   put("scenario", "scenario");
@@ -137,7 +138,7 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "         [--objective iae|ise|itae|itse|tangency] [--ms VALUE] [--alpha A]\n"
                       "         [--derivative-on measurement|error] [--setpoint-weights b,c] [--scenario tracking|regulation|load]\n"
                       "         [--horizon T] [--seed N] [--seeding detuned|none] [--budget EVALS] [--time-limit S]\n"
-                      "         [--threads N] [--stop-rules on|off]\n"
+                      "         [--idle-limit S] [--threads N] [--stop-rules on|off]\n"
                       "         [--mt VALUE] [--min-damping ZETA] [--max-effort U] [--noise-gain VALUE]\n"
                       "         [--noise-filter N]\n"
                       "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n"
@@ -153,7 +154,10 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "included (result.json: object cost). --seeding none starts the optimizer from its own\n"
                       "points (detuned: factors drawn from --seed). --time-limit (0: none) bounds the\n"
                       "seeding and the search, not the problem set-up and the final verification (seconds for\n"
-                      "chain_200, whose exact closed-loop roots dominate). --threads: threads that evaluate a\n"
+                      "chain_200, whose exact closed-loop roots dominate). --idle-limit (default 300, 0: off): an\n"
+                      "optimizer that holds control that long without calling the objective, or a search still\n"
+                      "running max(30 s, 25%) after --time-limit, is taken as hung: one error line, exit code 2.\n"
+                      "--threads: threads that evaluate a\n"
                       "generation of a population optimizer (default: all cores); the result is bit-identical\n"
                       "for any N. --stop-rules off: the budget (and --time-limit) are the only stops; on (default):\n"
                       "each optimizer also ends by its documented default rules (no better point in 30\n"

@@ -2,6 +2,7 @@
 #include <receptune/optimizer.hpp>
 
 #include "batch_pool.hpp"
+#include "run_watchdog.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -19,7 +20,30 @@ std::string number(double v) {
   return buffer;
 }
 
+std::int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
 }  // namespace
+
+/// Marks a gate call in progress for the watchdog (Tracker::in_gate, seconds_since_gate).
+class GateScope {
+ public:
+  explicit GateScope(Tracker& t) : t_(t) {
+    t_.gate_time_ns_.store(now_ns(), std::memory_order_release);
+    t_.gate_depth_.fetch_add(1, std::memory_order_acq_rel);
+  }
+  ~GateScope() {
+    t_.gate_time_ns_.store(now_ns(), std::memory_order_release);
+    t_.gate_depth_.fetch_sub(1, std::memory_order_acq_rel);
+  }
+  GateScope(const GateScope&) = delete;
+  GateScope& operator=(const GateScope&) = delete;
+
+ private:
+  Tracker& t_;
+};
 
 std::string to_string(RunStatus s) {
   switch (s) {
@@ -63,9 +87,16 @@ Tracker::Tracker(Objective& objective, const RunOptions& options)
   cpu0_ = thread_cpu_seconds();
   start_ = std::chrono::steady_clock::now();
   last_progress_ = start_;
+  gate_time_ns_.store(now_ns(), std::memory_order_release);
+  if (!(options_.idle_limit_s >= 0.0) || !std::isfinite(options_.idle_limit_s))
+    throw Error("idle limit must be a finite number of seconds >= 0 (0: off)");
 }
 
 Tracker::~Tracker() = default;
+
+double Tracker::seconds_since_gate() const {
+  return 1e-9 * static_cast<double>(now_ns() - gate_time_ns_.load(std::memory_order_acquire));
+}
 
 double Tracker::elapsed() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -257,6 +288,7 @@ void Tracker::discard_ahead(std::size_t index) {
 }
 
 Evaluation Tracker::evaluate(const Eigen::VectorXd& x) {
+  GateScope scope(*this);
   check_point(x);
   refuse_if_done(1);
   if (batch_x_.empty()) batch_x_.emplace_back();
@@ -370,6 +402,7 @@ void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::vector<
 
 void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::size_t first, std::size_t count,
                              std::vector<Evaluation>& out) {
+  GateScope scope(*this);
   if (first > X.size() || count > X.size() - first)
     throw OptimizerFault("asked for points " + std::to_string(first) + ".." + std::to_string(first + count) +
                          " of a batch of " + std::to_string(X.size()));
@@ -403,6 +436,7 @@ Evaluation Tracker::commit_recorded(const Eigen::VectorXd& y, const Fitness& fx,
 }
 
 Evaluation Tracker::evaluate_model(const Eigen::VectorXd& x, Fitness& smooth, ModelDerivatives* derivatives) {
+  GateScope scope(*this);
   check_point(x);
   const bool analytic = objective_.has_analytic_gradient();
   const int n = dimension_;
@@ -519,6 +553,7 @@ OptimizationResult run_optimizer(Optimizer& optimizer, Tracker& tracker) {
   RunStatus failed = RunStatus::optimizer_failed;
   OptimizationResult r;
   try {
+    const RunWatchdog watchdog(tracker, optimizer.name());
     r = optimizer.minimize(tracker);
     if (r.best.size() != tracker.dimension() && (tracker.has_best() || r.best.size() != 0)) {
       failure = who + " returned a best point with " + std::to_string(r.best.size()) + " coordinates (the problem has " +

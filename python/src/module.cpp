@@ -205,6 +205,9 @@ py::dict design(const py::object& problem, const std::string& controller, const 
   // threads=None: all cores, as the CLI's design without --threads (the result is the same for any).
   put("threads", threads.is_none() ? py::object(py::int_(std::max(1u, std::thread::hardware_concurrency()))) : threads);
   for (const auto& [k, v] : options) put(py::str(k).cast<std::string>().c_str(), v);
+  // No hang watchdog unless asked for (options={"idle_limit": S}): it ends the process, which in
+  // an interpreter would end the user's session (a Python optimizer may sit in a debugger).
+  if (!over.values.count("idle_limit")) over.values["idle_limit"] = "0";
   for (const auto& [k, v] : optimizer_options) {
     const std::string key = py::str(k).cast<std::string>();
     over.optimizer_options.push_back({"option." + key, option_text(v, key)});

@@ -87,4 +87,19 @@ if [ -n "$PLUGINS" ] && [ -f "$PLUGINS/libhostile_controller.so" ]; then
     if grep -q "best point found verified" out.txt || grep -q "no point" out.txt; then :; else report "ho-$m-verified" 1 "no verification of the gate's best: $(tail -2 out.txt)"; fi
   done
   expect_error ho-option-bad "mode" "$R" --plugin "$HO" design mass_spring_1dof --controller PID --optimizer hostile --option mode=sleep --budget 100 --out "$PWD/d"
+  # A hung optimizer (never returns, never calls the gate again): the watchdog ends the process
+  # with one line, after the idle limit, or max(30 s, 25 %) after the time limit when not watched
+  # for idleness; a bench run the same (the suite's idle_limit_s).
+  HH="design mass_spring_1dof --controller PID --optimizer hostile --option mode=hangs --budget 100 --no-plots --threads 1 --out $PWD/d"
+  expect_error ho-hangs-idle "has not called the objective for 1 s (idle limit 1 s): it is taken as hung" "$R" --plugin "$HO" $HH --idle-limit 1
+  LIMIT=60 expect_error ho-hangs-time-limit "has not ended 30 s after its time limit of 0.2 s (the optimizer does not return)" "$R" --plugin "$HO" $HH --idle-limit 0 --time-limit 0.2
+  expect_error ho-idle-limit-bad "idle_limit must be a finite number of seconds >= 0" "$R" --plugin "$HO" $HH --idle-limit -1
+  printf 'name = "hang"\nseeds = [1]\nplugins = ["%s"]\n[budget]\nevaluations = 100\nidle_limit_s = 0.5\n[optimizers]\nh = { optimizer = "hostile", options = { mode = "hangs" } }\n[[cells]]\nproblem = "mass_spring_1dof"\ncontroller = "PID"\nformulation = "F1"\noptimizers = ["h"]\n' "$HO" > hang.toml
+  # (bench prints its plan on stderr first: the error is the last line)
+  timeout "$LIMIT" "$R" bench hang.toml --out "$PWD/hb" --quiet > out.txt 2> err.txt < /dev/null
+  rc=$?
+  if [ "$rc" = 2 ] && tail -1 err.txt | grep -q '^receptune: error: optimizer hostile has not called the objective for'; then
+    report ho-hangs-bench 0 ""; else report ho-hangs-bench 1 "exit $rc: $(tail -c 300 err.txt)"; fi
+  printf 'name = "hang"\nseeds = [1]\n[budget]\nevaluations = 100\nidle_limit_s = -2\n[[cells]]\nproblem = "mass_spring_1dof"\ncontroller = "PID"\nformulation = "F1"\noptimizers = ["pso"]\n' > hang2.toml
+  expect_error ho-idle-limit-suite-bad "idle_limit_s must be a finite number >= 0" "$R" bench hang2.toml --out "$PWD/hb2" --quiet
 fi

@@ -8,7 +8,10 @@
 //   best_outside     returns a best point outside the box
 //   best_wrong_size  returns a best point of the wrong size
 //   throws_int       throws an int
+//   hangs            never returns and never calls the gate again (the watchdog's case)
+#include <chrono>
 #include <limits>
+#include <thread>
 
 #include <receptune/plugin.hpp>
 #include <receptune/sdk.hpp>
@@ -22,7 +25,7 @@ struct HostileOptions {
   long after = 3;
   void describe(sdk::OptionTable& t) {
     t.choice("mode", mode, {"empty", "wrong_size", "nan", "inf", "batch_wrong_size", "ignores_stop", "best_outside",
-                            "best_wrong_size", "throws_int"});
+                            "best_wrong_size", "throws_int", "hangs"});
     t.integer("after", after, [](long v) { return v >= 0 && v <= 1000; }, "an integer in [0, 1000]");
   }
 };
@@ -57,6 +60,8 @@ class Hostile final : public sdk::TabledOptimizer<HostileOptions> {
       return tracker.result("finished, it says", RunStatus::converged);
     }
     if (mode == "throws_int") throw 7;
+    if (mode == "hangs")
+      for (;;) std::this_thread::sleep_for(std::chrono::seconds(1));
     OptimizationResult r = tracker.result("done, it says", RunStatus::converged);
     if (mode == "best_outside") r.best = tracker.upper() + Eigen::VectorXd::Ones(n);
     if (mode == "best_wrong_size") r.best = Eigen::VectorXd::Zero(n + 2);

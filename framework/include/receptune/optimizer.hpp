@@ -21,6 +21,10 @@
 //     not a std::exception, so a plugin's catch (std::exception&) does not swallow it), which
 //     run_optimizer() turns into a clean end of the run. An optimizer may also poll done() and
 //     return on its own;
+//   - it WATCHES the optimizer (run_optimizer): an optimizer that holds control without calling
+//     the gate for RunOptions::idle_limit_s, or a run that has not ended idle_grace_s() after its
+//     time limit (a hung optimizer or objective), ends the process with one error line and exit
+//     code 2: no thread can be stopped safely from outside, and a hang is never an answer;
 //   - it DISTRUSTS the optimizer: a point of the wrong size or with a NaN / inf coordinate ends
 //     the run with status optimizer_failed; coordinates outside the box are clipped into it
 //     (the clipped point is the one evaluated and recorded);
@@ -137,7 +141,17 @@ struct RunOptions {
   /// and the budget and the time limit are the only stops (the bench's default: fixed-budget
   /// comparisons); a rule an option sets explicitly still applies.
   bool stop_rules = true;
+  /// Seconds an optimizer may hold control without calling the gate (before its first call,
+  /// between two calls, after its last one) before run_optimizer takes it as hung and ends the
+  /// process (one error line, exit code 2). 0: not watched. Time inside an evaluation does not
+  /// count here; with a time limit, a run still going idle_grace_s(time_limit_s) after it is
+  /// taken as hung as well.
+  double idle_limit_s = 300.0;
 };
+
+/// The time a run may overrun its time limit (the evaluations in progress finish, the optimizer
+/// returns) before the watchdog takes it as hung: max(30 s, 25 % of the limit).
+double idle_grace_s(double time_limit_s);
 
 struct OptimizationResult {
   Eigen::VectorXd best;            ///< the gate's best point (empty when nothing was evaluated)
@@ -226,6 +240,11 @@ class Tracker {
   /// True once the budget or the time limit is used up: the optimizer should return promptly.
   bool done() const;
   long evaluations() const { return evaluations_; }
+  /// Whether a gate call (evaluate, evaluate_batch, evaluate_model) is in progress, and the
+  /// seconds since the last one began or ended (the watchdog of run_optimizer reads both from
+  /// another thread).
+  bool in_gate() const { return gate_depth_.load(std::memory_order_acquire) > 0; }
+  double seconds_since_gate() const;
   long remaining() const { return options_.budget - evaluations_; }
   double elapsed() const;
   const RunOptions& options() const { return options_; }
@@ -314,6 +333,9 @@ class Tracker {
   double cpu0_ = 0.0;
   std::chrono::steady_clock::time_point start_;
   mutable std::chrono::steady_clock::time_point last_progress_;
+  friend class GateScope;
+  std::atomic<int> gate_depth_{0};
+  std::atomic<std::int64_t> gate_time_ns_{0};  ///< steady_clock time of the last gate entry or exit
 };
 
 class Optimizer {

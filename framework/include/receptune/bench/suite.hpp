@@ -12,6 +12,7 @@
 //   [budget]
 //   evaluations = 1000                   # per run, seeding included (DesignSpec::run.budget)
 //   time_limit_s = 0                     # per run, 0 = none; a wall-time budget makes results machine-dependent
+//   idle_limit_s = 300                   # optional hang watchdog of every run (RunOptions::idle_limit_s; 0 = off)
 //   [optimizers]                         # named variants; any other name is a registry name, default options
 //   nlopt-isres = { optimizer = "nlopt", options = { algorithm = "GN_ISRES" } }
 //   [[cells]]
@@ -54,6 +55,7 @@ struct BenchCell {
 struct BenchBudget {
   long evaluations = 0;      ///< 0 = not given (wall time only)
   double time_limit_s = 0.0;  ///< 0 = none
+  double idle_limit_s = 300.0;  ///< the hang watchdog (RunOptions::idle_limit_s); 0 = off
 };
 
 struct Suite {

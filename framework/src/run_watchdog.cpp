@@ -1,0 +1,67 @@
+// The watchdog of run_optimizer (run_watchdog.hpp).
+#include "run_watchdog.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+
+namespace receptune {
+
+namespace {
+
+std::string seconds(double s) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g", s);
+  return buffer;
+}
+
+}  // namespace
+
+double idle_grace_s(double time_limit_s) { return std::max(30.0, 0.25 * time_limit_s); }
+
+std::string RunWatchdog::diagnose(const Tracker& tracker, const std::string& optimizer) {
+  const RunOptions& o = tracker.options();
+  if (o.idle_limit_s > 0.0 && !tracker.in_gate() && tracker.seconds_since_gate() > o.idle_limit_s)
+    return "optimizer " + optimizer + " has not called the objective for " + seconds(tracker.seconds_since_gate()) +
+           " s (idle limit " + seconds(o.idle_limit_s) + " s): it is taken as hung and the process ends";
+  if (o.time_limit_s > 0.0 && tracker.elapsed() > o.time_limit_s + idle_grace_s(o.time_limit_s))
+    return "the run of optimizer " + optimizer + " has not ended " + seconds(idle_grace_s(o.time_limit_s)) +
+           " s after its time limit of " + seconds(o.time_limit_s) + " s (" +
+           (tracker.in_gate() ? "an evaluation does not return" : "the optimizer does not return") +
+           "): it is taken as hung and the process ends";
+  return "";
+}
+
+RunWatchdog::RunWatchdog(const Tracker& tracker, std::string optimizer)
+    : tracker_(tracker), optimizer_(std::move(optimizer)) {
+  const RunOptions& o = tracker.options();
+  if (o.idle_limit_s > 0.0 || o.time_limit_s > 0.0) thread_ = std::thread([this] { watch(); });
+}
+
+RunWatchdog::~RunWatchdog() {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_one();
+  thread_.join();
+}
+
+void RunWatchdog::watch() {
+  const RunOptions& o = tracker_.options();
+  double period = 0.5;
+  if (o.idle_limit_s > 0.0) period = std::min(period, 0.1 * o.idle_limit_s);
+  const auto step = std::chrono::duration<double>(std::max(period, 0.01));
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!wake_.wait_for(lock, step, [this] { return stop_; })) {
+    const std::string hung = diagnose(tracker_, optimizer_);
+    if (hung.empty()) continue;
+    std::fprintf(stderr, "receptune: error: %s\n", hung.c_str());
+    std::fflush(stderr);
+    std::_Exit(2);
+  }
+}
+
+}  // namespace receptune
