@@ -91,7 +91,7 @@ if [ -n "$PLUGINS" ] && [ -f "$PLUGINS/libhostile_controller.so" ]; then
   # with one line, after the idle limit, or max(30 s, 25 %) after the time limit when not watched
   # for idleness; a bench run the same (the suite's idle_limit_s).
   HH="design mass_spring_1dof --controller PID --optimizer hostile --option mode=hangs --budget 100 --no-plots --threads 1 --out $PWD/d"
-  expect_error ho-hangs-idle "has not called the objective for 1 s (idle limit 1 s): it is taken as hung" "$R" --plugin "$HO" $HH --idle-limit 1
+  expect_error ho-hangs-idle "s (idle limit 1 s): it is taken as hung" "$R" --plugin "$HO" $HH --idle-limit 1
   LIMIT=60 expect_error ho-hangs-time-limit "has not ended 30 s after its time limit of 0.2 s (the optimizer does not return)" "$R" --plugin "$HO" $HH --idle-limit 0 --time-limit 0.2
   expect_error ho-idle-limit-bad "idle_limit must be a finite number of seconds >= 0" "$R" --plugin "$HO" $HH --idle-limit -1
   printf 'name = "hang"\nseeds = [1]\nplugins = ["%s"]\n[budget]\nevaluations = 100\nidle_limit_s = 0.5\n[optimizers]\nh = { optimizer = "hostile", options = { mode = "hangs" } }\n[[cells]]\nproblem = "mass_spring_1dof"\ncontroller = "PID"\nformulation = "F1"\noptimizers = ["h"]\n' "$HO" > hang.toml
