@@ -1,9 +1,10 @@
 // The gate's worker threads (framework/src/batch_pool.hpp): items of uneven cost are each
-// computed once, whatever the thread count; run_both hands its second part to a thread that has
-// no items left (the first part waits for it here, so this is checked without any timing); the
-// parts' exceptions reach the caller; and the exact Nyquist analysis, whose sampling splits in
-// two halves inside a batch, gives the same report, bit for bit, inside a batch as outside one
-// (also where the point cap binds and the halves give way to one sweep).
+// computed once, whatever the thread count, also over thousands of short batches in a row (no
+// late thread claims past a batch's end); run_parts hands parts to a thread that has no items left
+// (part 0 waits for part 1 here, so this is checked without any timing) and runs each part of
+// several items once; the parts' exceptions reach the caller; and the exact Nyquist analysis,
+// whose loops split into parts inside a batch, gives the same report, bit for bit, inside a batch
+// as outside one (also where the point cap binds and the parts give way to one sweep).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -43,68 +44,111 @@ TEST(BatchPool, UnevenItemsAreEachComputedOnceForAnyThreadCount) {
   }
 }
 
-TEST(BatchPool, RunBothGivesItsSecondPartToAThreadWithoutItems) {
+TEST(BatchPool, ManyShortBatchesInARowEachItemOnceAndNoneLate) {
+  // A thread that wakes late for a batch (or never gets an item of it) must not claim past its
+  // end or run its task after run() returned: 3000 batches of 2..5 items, each item checked.
   for (const int workers : {2, 3}) {
     BatchPool pool(workers);
-    std::atomic<bool> second_started{false};
-    std::thread::id first_thread, second_thread;
+    std::atomic<int> open{-1}, late{0};
+    for (int b = 0; b < 3000; ++b) {
+      const std::size_t n = 2 + static_cast<std::size_t>(b % 4);
+      std::vector<std::atomic<int>> seen(n);
+      open = b;
+      pool.run(n, [&, b](int, std::size_t i) {
+        if (open.load() != b) ++late;
+        ++seen[i];
+      });
+      open = -1;
+      for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(seen[i].load(), 1) << workers << " workers, batch " << b << ", item " << i;
+    }
+    EXPECT_EQ(late.load(), 0);
+  }
+}
+
+TEST(BatchPool, RunPartsGivesPartsToAThreadWithoutItems) {
+  for (const int workers : {2, 3}) {
+    BatchPool pool(workers);
+    std::atomic<bool> part1_started{false};
+    std::thread::id part0_thread, part1_thread;
     bool shared = false, waited = false;
     pool.run(2, [&](int, std::size_t i) {
       if (i != 0) return;  // item 1: nothing, so its thread is soon without items
-      shared = run_both_may_share();
-      run_both(
-          [&] {
-            first_thread = std::this_thread::get_id();
-            // Blocks until another thread has started the second part (10 s: a safety net only).
-            const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-            while (!second_started && std::chrono::steady_clock::now() < end) std::this_thread::yield();
-            waited = second_started;
-          },
-          [&] {
-            second_thread = std::this_thread::get_id();
-            second_started = true;
-          });
+      shared = parts_may_share();
+      run_parts(2, [&](std::size_t k) {
+        if (k == 1) {
+          part1_thread = std::this_thread::get_id();
+          part1_started = true;
+          return;
+        }
+        part0_thread = std::this_thread::get_id();
+        // Blocks until another thread has started part 1 (10 s: a safety net only).
+        const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+        while (!part1_started && std::chrono::steady_clock::now() < end) std::this_thread::yield();
+        waited = part1_started;
+      });
     });
     EXPECT_TRUE(shared) << workers;
-    EXPECT_TRUE(waited) << "the second part was started while the first still ran";
-    EXPECT_NE(first_thread, second_thread);
+    EXPECT_TRUE(waited) << "part 1 was started while part 0 still ran";
+    EXPECT_NE(part0_thread, part1_thread);
   }
   // Outside a batch, or with one thread, the parts run in turn on the caller.
   BatchPool one(1);
+  std::vector<std::size_t> order;
   std::vector<std::thread::id> ids;
   one.run(2, [&](int, std::size_t) {
-    EXPECT_FALSE(run_both_may_share());
-    run_both([&] { ids.push_back(std::this_thread::get_id()); }, [&] { ids.push_back(std::this_thread::get_id()); });
+    EXPECT_FALSE(parts_may_share());
+    run_parts(3, [&](std::size_t k) {
+      order.push_back(k);
+      ids.push_back(std::this_thread::get_id());
+    });
   });
-  ASSERT_EQ(ids.size(), 4u);
+  EXPECT_EQ(order, (std::vector<std::size_t>{0, 1, 2, 0, 1, 2}));
   for (const auto& id : ids) EXPECT_EQ(id, std::this_thread::get_id());
-  EXPECT_FALSE(run_both_may_share());
+  EXPECT_FALSE(parts_may_share());
 }
 
-TEST(BatchPool, RunBothPassesTheExceptionOfEitherPartOn) {
+TEST(BatchPool, PartsOfUnevenCostFromSeveralItemsAreEachRunOnce) {
+  // Every item splits into 23 parts of uneven cost (0..240 us), some items at the same time on
+  // different threads: each part of each item runs exactly once, for any thread count.
+  for (const int workers : {1, 2, 3}) {
+    BatchPool pool(workers);
+    constexpr std::size_t items = 9, parts = 23;
+    std::vector<std::atomic<int>> seen(items * parts);
+    pool.run(items, [&](int, std::size_t i) {
+      run_parts(parts, [&](std::size_t k) {
+        std::this_thread::sleep_for(std::chrono::microseconds((i * 31 + k * 7919) % 7 * 40));
+        ++seen[i * parts + k];
+      });
+    });
+    for (std::size_t j = 0; j < items * parts; ++j) EXPECT_EQ(seen[j].load(), 1) << workers << " workers, " << j;
+  }
+}
+
+TEST(BatchPool, RunPartsPassesTheExceptionOfAPartOn) {
   BatchPool pool(2);
-  std::vector<std::string> caught(6);
-  std::vector<int> second_ran(6, 0);
-  pool.run(6, [&](int, std::size_t i) {
+  std::vector<std::string> caught(9);
+  std::vector<int> part1_ran(9, 0);
+  pool.run(9, [&](int, std::size_t i) {
     try {
-      run_both(
-          [&] {
-            if (i % 3 == 0) throw std::runtime_error("first " + std::to_string(i));
-          },
-          [&] {
-            ++second_ran[i];
-            if (i % 3 != 2) throw std::runtime_error("second " + std::to_string(i));
-          });
+      run_parts(2, [&](std::size_t k) {
+        if (k == 1) ++part1_ran[i];
+        // i % 3 == 0: part 0 throws; 1: part 1 throws; 2: neither (i >= 6: both throw).
+        if ((k == 0 && (i % 3 == 0 || i >= 6)) || (k == 1 && (i % 3 == 1 || i >= 6)))
+          throw std::runtime_error("part " + std::to_string(k) + " of " + std::to_string(i));
+      });
     } catch (const std::exception& e) {
       caught[i] = e.what();
     }
   });
-  for (std::size_t i = 0; i < 6; ++i) {
-    // i % 3 == 0: first throws (its exception wins); 1: second throws; 2: neither.
-    const std::string expected = i % 3 == 0 ? "first " + std::to_string(i) : i % 3 == 1 ? "second " + std::to_string(i) : "";
-    EXPECT_EQ(caught[i], expected) << i;
-    EXPECT_LE(second_ran[i], 1);
-    if (i % 3 != 0) EXPECT_EQ(second_ran[i], 1);
+  for (std::size_t i = 0; i < 9; ++i) {
+    const std::string p0 = "part 0 of " + std::to_string(i), p1 = "part 1 of " + std::to_string(i);
+    if (i >= 6) {
+      EXPECT_TRUE(caught[i] == p0 || caught[i] == p1) << caught[i];  // whichever threw first
+      continue;
+    }
+    EXPECT_EQ(caught[i], i % 3 == 0 ? p0 : i % 3 == 1 ? p1 : "") << i;
+    EXPECT_LE(part1_ran[i], 1);
+    if (i % 3 != 0) EXPECT_EQ(part1_ran[i], 1);
   }
 }
 
@@ -132,7 +176,7 @@ TEST(BatchPool, ExactNyquistInsideABatchIsTheOneOutside) {
     bool binds = false;  // the cap binds for every gain of the case
   };
   // The point cap binds with max_points 3000 (where the seed grid is too small to be split) and
-  // 11000 (where at t = 0.7 the two halves need 11053 samples: they give way to one sweep).
+  // 11000 (where at t = 0.7 the parts need 11053 samples together: they give way to one sweep).
   const std::vector<Case> cases = {{"two_dof_colocated_tau5", "PID", 0},
                                    {"two_dof_colocated_tau5", "PID", 3000, true},
                                    {"two_dof_colocated_tau5", "PID", 11000},

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <ctime>
+#include <limits>
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #endif
@@ -12,8 +13,14 @@ namespace receptune {
 
 namespace {
 
-// How long a thread with nothing to do polls before it blocks on a condition variable.
+// How long a thread with nothing to do polls before it blocks on the condition variable.
 constexpr std::chrono::microseconds kSpin(50);
+
+// claims_ holds a batch's item count in its high and the next item in its low 32 bits, so one
+// compare-and-swap both checks that an item is left and claims it (a thread holding a value read
+// during an earlier batch cannot claim past the end of the current one).
+constexpr std::uint64_t kLow = 0xffffffffu;
+constexpr std::size_t kMaxItems = 0xffffffffu;
 
 void pause() {
 #if defined(__x86_64__) || defined(__i386__)
@@ -34,7 +41,7 @@ bool spin_until(Ready&& ready) {
   }
 }
 
-// The pool whose batch item this thread is computing (run_both offers its second part there).
+// The pool whose batch item (or part of one) this thread is computing: run_parts offers there.
 thread_local BatchPool* current_pool = nullptr;
 
 // Sets current_pool for a scope.
@@ -56,144 +63,131 @@ BatchPool::BatchPool(int workers) : account_(current_cpu_account()) {
 }
 
 BatchPool::~BatchPool() {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    stop_ = true;
-  }
-  wake_.notify_all();
+  stop_.store(true);
+  notify();
   for (std::thread& t : threads_) t.join();
 }
 
-// Takes the first open offer and runs it (lock held on entry and on return); false if none.
-bool BatchPool::help_one(std::unique_lock<std::mutex>& lock) {
-  if (offers_.empty()) return false;
-  Offer* o = offers_.front();
-  offers_.erase(offers_.begin());
-  --open_offers_;
-  o->taken = true;
-  lock.unlock();
-  try {
-    (*o->job)();
-  } catch (...) {
-    o->error = std::current_exception();
+// Wakes the blocked threads after a change of the state they wait on (made before the call): a
+// thread checks that state under mutex_ before it blocks, so no change is missed.
+void BatchPool::notify() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (sleepers_ > 0) wake_.notify_all();
+}
+
+// Spins, then blocks, until ready() (which reads atomics only).
+template <typename Ready>
+void BatchPool::wait_until(Ready&& ready) {
+  if (spin_until(ready)) return;
+  std::unique_lock<std::mutex> lock(mutex_);
+  ++sleepers_;
+  wake_.wait(lock, ready);
+  --sleepers_;
+}
+
+// Claims and computes one item of the current batch; false if none is left.
+bool BatchPool::claim_item(int worker) {
+  std::uint64_t c = claims_.load(std::memory_order_acquire);
+  do {
+    if ((c & kLow) >= (c >> 32)) return false;
+  } while (!claims_.compare_exchange_weak(c, c + 1, std::memory_order_acq_rel, std::memory_order_acquire));
+  const std::size_t i = static_cast<std::size_t>(c & kLow);
+  {
+    CurrentPool scope(this);
+    (*task_)(worker, i);
   }
-  lock.lock();
-  o->done = true;
-  taken_done_.notify_all();
+  if (left_.fetch_sub(1, std::memory_order_acq_rel) == 1) notify();
   return true;
 }
 
-// A thread without items: runs offered parts until no thread computes items any more.
-void BatchPool::help() {
-  std::unique_lock<std::mutex> lock(help_mutex_);
-  if (--active_ == 0) {
-    offered_.notify_all();
-    return;
+void BatchPool::run_part(Job& job, std::size_t i) {
+  if (!job.failed.load(std::memory_order_acquire)) {
+    try {
+      (*job.part)(i);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!job.error || i < job.error_index) {
+        job.error = std::current_exception();
+        job.error_index = i;
+      }
+      job.failed.store(true, std::memory_order_release);
+    }
   }
-  for (;;) {
-    if (help_one(lock)) continue;
-    if (active_ == 0) return;
-    lock.unlock();
-    spin_until([&] { return open_offers_.load() > 0 || active_.load() == 0; });
-    lock.lock();
-    offered_.wait(lock, [&] { return !offers_.empty() || active_ == 0; });
-  }
+  if (job.left.fetch_sub(1, std::memory_order_acq_rel) == 1) notify();
 }
 
-void BatchPool::drain(int worker) {
+// Takes parts of the oldest open job until none is left to claim; false if no job was open.
+bool BatchPool::help() {
+  if (open_jobs_.load(std::memory_order_acquire) == 0) return false;
+  std::shared_ptr<Job> job;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (jobs_.empty()) return false;
+    job = jobs_.front();
+  }
   {
     CurrentPool scope(this);
-    for (std::size_t i = next_.fetch_add(1); i < count_; i = next_.fetch_add(1)) {
-      (*task_)(worker, i);
-      if (open_offers_.load() > 0) {  // a part offered by a longer item comes before new items
-        std::unique_lock<std::mutex> lock(help_mutex_);
-        help_one(lock);
-      }
-    }
+    for (std::size_t i = job->next.fetch_add(1); i < job->count; i = job->next.fetch_add(1)) run_part(*job, i);
   }
-  help();
+  withdraw(job.get());  // every part is claimed: no other thread need look at it
+  return true;
 }
 
-void BatchPool::fork(const std::function<void()>& first, const std::function<void()>& second) {
-  Offer offer;
-  offer.job = &second;
+void BatchPool::withdraw(const Job* job) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = std::find_if(jobs_.begin(), jobs_.end(), [&](const std::shared_ptr<Job>& j) { return j.get() == job; });
+  if (it == jobs_.end()) return;
+  jobs_.erase(it);
+  open_jobs_.store(static_cast<int>(jobs_.size()), std::memory_order_release);
+}
+
+// The owner's side of run_parts: offers the job, claims parts itself, waits for the parts that
+// other threads took.
+void BatchPool::share(const std::shared_ptr<Job>& job) {
   {
-    std::lock_guard<std::mutex> lock(help_mutex_);
-    offers_.push_back(&offer);
-    ++open_offers_;
+    std::lock_guard<std::mutex> lock(mutex_);
+    jobs_.push_back(job);
+    open_jobs_.store(static_cast<int>(jobs_.size()), std::memory_order_release);
+    if (sleepers_ > 0) wake_.notify_all();
   }
-  offered_.notify_one();
-  std::exception_ptr error;
-  try {
-    first();
-  } catch (...) {
-    error = std::current_exception();
-  }
-  bool mine = false;
-  {
-    std::lock_guard<std::mutex> lock(help_mutex_);
-    if (!offer.taken) {
-      offers_.erase(std::find(offers_.begin(), offers_.end(), &offer));
-      --open_offers_;
-      mine = true;
-    }
-  }
-  if (mine) {
-    if (!error) second();  // may throw: nothing of the offer is left to wait for
-  } else {
-    spin_until([&] { return offer.done.load(); });
-    std::unique_lock<std::mutex> lock(help_mutex_);
-    taken_done_.wait(lock, [&] { return offer.done.load(); });
-  }
-  if (error) std::rethrow_exception(error);
-  if (offer.error) std::rethrow_exception(offer.error);
+  for (std::size_t i = job->next.fetch_add(1); i < job->count; i = job->next.fetch_add(1)) run_part(*job, i);
+  withdraw(job.get());
+  wait_until([&] { return job->left.load(std::memory_order_acquire) == 0; });
+  if (job->error) std::rethrow_exception(job->error);
 }
 
 void BatchPool::work(int worker) {
-  long seen = 0;
   for (;;) {
-    spin_until([&] { return stop_.load() || generation_.load() != seen; });
-    {
-      std::unique_lock<std::mutex> lock(mutex_);
-      wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
-      if (stop_) {
-        if (account_) account_->add(thread_cpu_seconds());  // this thread's whole life
-        return;
-      }
-      seen = generation_;
-    }
-    drain(worker);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (busy_.fetch_sub(1) == 1) finished_.notify_one();
-    }
+    if (help() || claim_item(worker)) continue;  // offered parts before new items
+    if (stop_.load()) break;
+    wait_until([&] {
+      const std::uint64_t c = claims_.load(std::memory_order_acquire);
+      return stop_.load() || open_jobs_.load(std::memory_order_acquire) > 0 || (c & kLow) < (c >> 32);
+    });
   }
+  if (account_) account_->add(thread_cpu_seconds());  // this thread's whole life
 }
 
 void BatchPool::run(std::size_t count, const std::function<void(int, std::size_t)>& task) {
   if (threads_.empty() || count < 2) {
-    CurrentPool scope(nullptr);  // one thread: run_both runs its parts in turn
+    CurrentPool scope(nullptr);  // one thread: run_parts runs its parts in turn
     for (std::size_t i = 0; i < count; ++i) task(0, i);
     return;
   }
-  {
-    std::lock_guard<std::mutex> lock(help_mutex_);
-    active_ = workers();
+  if (count > kMaxItems) {  // more than claims_ can hold: in slices
+    for (std::size_t first = 0; first < count; first += kMaxItems)
+      run(std::min(kMaxItems, count - first), [&](int worker, std::size_t i) { task(worker, first + i); });
+    return;
   }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    task_ = &task;
-    count_ = count;
-    next_.store(0);
-    busy_ = static_cast<int>(threads_.size());
-    ++generation_;
+  task_ = &task;
+  left_.store(count, std::memory_order_relaxed);
+  claims_.store(static_cast<std::uint64_t>(count) << 32, std::memory_order_release);
+  notify();
+  for (;;) {
+    if (help() || claim_item(0)) continue;
+    if (left_.load(std::memory_order_acquire) == 0) break;
+    wait_until([&] { return left_.load(std::memory_order_acquire) == 0 || open_jobs_.load(std::memory_order_acquire) > 0; });
   }
-  wake_.notify_all();
-  drain(0);
-  spin_until([&] { return busy_.load() == 0; });
-  std::unique_lock<std::mutex> lock(mutex_);
-  finished_.wait(lock, [&] { return busy_ == 0; });
-  task_ = nullptr;
 }
 
 double BatchPool::cpu_seconds() const {
@@ -208,15 +202,18 @@ double BatchPool::cpu_seconds() const {
   return total;
 }
 
-void run_both(const std::function<void()>& first, const std::function<void()>& second) {
-  if (!run_both_may_share()) {
-    first();
-    second();
+void run_parts(std::size_t count, const std::function<void(std::size_t)>& part) {
+  if (count < 2 || !parts_may_share()) {
+    for (std::size_t i = 0; i < count; ++i) part(i);
     return;
   }
-  current_pool->fork(first, second);
+  auto job = std::make_shared<BatchPool::Job>();
+  job->part = &part;
+  job->count = count;
+  job->left.store(count, std::memory_order_relaxed);
+  current_pool->share(job);
 }
 
-bool run_both_may_share() { return current_pool != nullptr && current_pool->workers() > 1; }
+bool parts_may_share() { return current_pool != nullptr && current_pool->workers() > 1; }
 
 }  // namespace receptune

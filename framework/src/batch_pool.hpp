@@ -1,22 +1,27 @@
 #pragma once
 // Worker threads for the gate's batch evaluations (optimizer.hpp, Tracker::evaluate_batch). The
 // calling thread takes part as worker 0; `workers - 1` threads wait between batches (created once
-// per gate, not per batch). Items are handed out by an atomic counter, so which worker computes
-// which item depends on timing: the caller must make results depend on the item only (one
+// per gate, not per batch). Items are claimed one at a time from an atomic counter, so which worker
+// computes which item depends on timing: the caller must make results depend on the item only (one
 // objective per worker, results stored by index, committed afterwards in index order).
-// A thread that has finished its part spins a few tens of microseconds before it blocks, so the
-// hand-off between the short batches of a population's generations (and of a batch's last item)
-// is not paid with a sleeping thread's wake-up.
-// An item may split its own work in two with run_both (below): a thread left without items
-// takes the second part, so one long item (the gate's exact re-check of a new best point) does
-// not keep the batch waiting for a single thread.
+// A batch ends when its last item is done: the caller does not wait for a thread that never got
+// an item (one woken late, or still starting), and such a thread joins the next batch instead.
+// A thread without work spins a few tens of microseconds before it blocks, so the hand-off between
+// the short batches of a population's generations (and of a batch's last item) is not paid with a
+// sleeping thread's wake-up.
+// An item may split its own work into parts with run_parts (below): a thread without items takes
+// parts, one at a time, while the item's own thread takes them too, so one long item (the gate's
+// exact re-check of a new best point) does not keep the batch waiting for a single thread, and
+// parts of uneven cost still end together. A thread takes offered parts before new items.
 // The CPU time of each extra thread goes, when the thread ends, to the CpuAccount installed on the
 // thread that created the pool (receptune/cpu_time.hpp), so a run's CPU time counts its workers.
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
+#include <cstdint>
 #include <exception>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -40,47 +45,51 @@ class BatchPool {
   double cpu_seconds() const;
 
  private:
-  friend void run_both(const std::function<void()>&, const std::function<void()>&);
-  friend bool run_both_may_share();
-  struct Offer {
-    const std::function<void()>* job = nullptr;
-    bool taken = false;          ///< help_mutex_
-    std::atomic<bool> done{false};  ///< set under help_mutex_ (read without it while spinning)
-    std::exception_ptr error;
+  friend void run_parts(std::size_t, const std::function<void(std::size_t)>&);
+  /// The parts of one run_parts call, offered to the pool's threads. Shared by its owner and the
+  /// threads that took it from jobs_, so a helper that finds nothing left to claim after the
+  /// owner has returned still holds valid memory.
+  struct Job {
+    const std::function<void(std::size_t)>* part = nullptr;  ///< valid while left > 0
+    std::size_t count = 0;
+    std::atomic<std::size_t> next{0};  ///< the next part to claim
+    std::atomic<std::size_t> left{0};  ///< parts not finished (or skipped)
+    std::atomic<bool> failed{false};   ///< a part threw: parts not started yet are skipped
+    std::size_t error_index = 0;       ///< the lowest part that threw (mutex_)
+    std::exception_ptr error;          ///< its exception (mutex_)
   };
   void work(int worker);
-  void drain(int worker);
-  void help();
-  bool help_one(std::unique_lock<std::mutex>& lock);
-  void fork(const std::function<void()>& first, const std::function<void()>& second);
+  bool claim_item(int worker);
+  bool help();
+  void run_part(Job& job, std::size_t i);
+  void share(const std::shared_ptr<Job>& job);
+  void withdraw(const Job* job);
+  void notify();
+  template <typename Ready>
+  void wait_until(Ready&& ready);
+
   std::vector<std::thread> threads_;
   std::mutex mutex_;
-  std::condition_variable wake_, finished_;
-  const std::function<void(int, std::size_t)>* task_ = nullptr;
-  std::size_t count_ = 0;
-  std::atomic<std::size_t> next_{0};
-  std::atomic<long> generation_{0};  ///< changed under mutex_ (read without it while spinning)
-  std::atomic<int> busy_{0};         ///< likewise
-  std::atomic<bool> stop_{false};    ///< likewise
-  // Second parts offered by run_both (help_mutex_): threads still computing items (active_) may
-  // offer; a thread without items takes offers until no thread computes items any more.
-  std::mutex help_mutex_;
-  std::condition_variable offered_, taken_done_;
-  std::vector<Offer*> offers_;
-  std::atomic<int> open_offers_{0};
-  std::atomic<int> active_{0};  ///< changed under help_mutex_
+  std::condition_variable wake_;  ///< a batch, an offer, a batch's or a job's end, the stop
+  int sleepers_ = 0;              ///< threads blocked on wake_ (mutex_)
+  const std::function<void(int, std::size_t)>* task_ = nullptr;  ///< set before claims_ publishes a batch
+  std::atomic<std::uint64_t> claims_{0};  ///< (items of the batch << 32) | next item to claim
+  std::atomic<std::size_t> left_{0};      ///< items of the batch not finished
+  std::atomic<bool> stop_{false};
+  std::vector<std::shared_ptr<Job>> jobs_;  ///< jobs whose parts may not all be claimed yet (mutex_)
+  std::atomic<int> open_jobs_{0};  ///< jobs_.size(), read without the lock
   CpuAccount* account_ = nullptr;  ///< the creator's account (current_cpu_account()), or none
 };
 
-/// Runs first() and then second(), or, when the calling thread is computing an item of a
-/// BatchPool batch with more than one thread, second() possibly at the same time on a thread of
-/// that batch that has no items left. Returns when both have finished; an exception of either
-/// propagates (first()'s if both throw; second() is skipped when first() throws and no other
-/// thread has started it). The two must not share mutable state.
-void run_both(const std::function<void()>& first, const std::function<void()>& second);
+/// part(i) for every i in [0, count). On the calling thread in order, or, when it is computing an
+/// item of a BatchPool batch with more than one thread, the parts claimed one at a time by this
+/// thread and by the batch's threads that have no items left. Returns when all have finished; the
+/// exception of the lowest part that threw propagates (parts not started by then are skipped).
+/// Parts must not share mutable state.
+void run_parts(std::size_t count, const std::function<void(std::size_t)>& part);
 
-/// Whether run_both, called here, could run its parts at the same time (to skip a split that
+/// Whether run_parts, called here, could run its parts at the same time (to skip a split that
 /// only pays off in parallel).
-bool run_both_may_share();
+bool parts_may_share();
 
 }  // namespace receptune

@@ -35,18 +35,62 @@ double step_angle(cplx a, cplx b) { return std::arg(b * std::conj(a)); }
 
 bool finite(cplx z) { return std::isfinite(z.real()) && std::isfinite(z.imag()); }
 
-// body(i0, i1) over [0, n): as two halves, the second perhaps on another thread of the batch
-// (batch_pool.hpp), when n reaches min_n inside a batch; body writes only its own indices, and
-// the caller combines them in index order afterwards, so the result is the same either way.
+// Inside a batch (batch_pool.hpp) the long loops of an analysis are cut into up to kMaxParts
+// parts of at least min_part elements, claimed one at a time by this thread and the batch's threads
+// without items (parts of uneven cost then still end together); outside, one part.
+constexpr std::size_t kMaxParts = 16;
+
+std::size_t part_count(std::size_t n, std::size_t min_part) {
+  return parts_may_share() ? std::max<std::size_t>(1, std::min(kMaxParts, n / min_part)) : 1;
+}
+
+// body(i0, i1, k) for the parts k of [0, n) (part_count above; part k is [k n / p, (k + 1) n / p));
+// body writes only its own indices (or part k's own output), and the caller combines them in
+// order afterwards, so the result is the same however the parts were run.
 template <typename Body>
-void in_halves(std::size_t n, std::size_t min_n, Body&& body) {
-  if (n >= min_n && run_both_may_share()) {
-    const std::size_t m = n / 2;
-    run_both([&] { body(std::size_t{0}, m); }, [&] { body(m, n); });
-  } else {
-    body(std::size_t{0}, n);
+void in_parts(std::size_t n, std::size_t min_part, Body&& body) {
+  const std::size_t p = part_count(n, min_part);
+  if (p < 2) {
+    body(std::size_t{0}, n, std::size_t{0});
+    return;
+  }
+  run_parts(p, [&](std::size_t k) { body(k * n / p, (k + 1) * n / p, k); });
+}
+
+// Sorts v ascending. The frequency lists here are a few ascending runs (log grid, delay grid,
+// points around each mode) put one after the other: merged run by run, in linear time per merge,
+// instead of a general sort of the thousands of points on the serial path of an exact re-check.
+// (Sorted doubles are one sequence whichever way they were sorted; these are > 0 and not NaN.)
+void sort_runs(std::vector<double>& v) {
+  std::vector<std::size_t> start{0};
+  for (std::size_t i = 1; i < v.size(); ++i)
+    if (v[i] < v[i - 1]) start.push_back(i);
+  if (start.size() > 64) {
+    std::sort(v.begin(), v.end());
+    return;
+  }
+  start.push_back(v.size());
+  while (start.size() > 2) {  // merge neighbouring runs pairwise until one is left
+    std::vector<std::size_t> merged{0};
+    for (std::size_t r = 0; r + 2 < start.size(); r += 2) {
+      std::inplace_merge(v.begin() + static_cast<long>(start[r]), v.begin() + static_cast<long>(start[r + 1]),
+                         v.begin() + static_cast<long>(start[r + 2]));
+      merged.push_back(start[r + 2]);
+    }
+    if (start.size() % 2 == 0) merged.push_back(start.back());  // an odd run left over
+    start.swap(merged);
   }
 }
+
+// Sample storage kept by each thread between analyses: a search runs thousands of them, and
+// vectors of a few hundred kB given back to the system and taken again each time cost page
+// faults (about 8000 in a 4000-evaluation run). Taken by swapping, so a nested use is safe.
+struct SampleScratch {
+  std::vector<Sample> a, b;
+  std::vector<char> settled_a, settled_b;
+  std::vector<std::vector<Sample>> curves;
+};
+thread_local SampleScratch scratch;
 
 // A bracketed root of g on [a, b] (ga, gb of opposite signs); if the solver gives up (values
 // overflowing to inf at absurd gains), the midpoint: a margin frequency to the bracket's width.
@@ -85,8 +129,8 @@ class Analyzer {
   }
   double mag(double w) const { return f_.magnitude ? f_.magnitude(w) : std::abs(L(w)); }
   bool needs_split(const Sample& a, const Sample& b) const;
-  std::vector<Sample> sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped);
-  std::vector<Sample> bisect(const double* w, std::size_t n, int& points, bool& capped) const;
+  void sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped, std::vector<Sample>& out);
+  void bisect(const double* w, std::size_t n, int& points, bool& capped, std::vector<Sample>& out) const;
   std::vector<double> magnitudes(const std::vector<double>& w) const;
   void add_winding(const std::vector<Sample>& c, double& total) const;
   void refine_minimum(const std::vector<Sample>& c, double& best, double& wbest) const;
@@ -121,47 +165,60 @@ bool Analyzer::needs_split(const Sample& a, const Sample& b) const {
   return false;
 }
 
-// The samples of [a, b]: a, b and the seeds between them, each interval bisected until it is
-// smooth (at most max_points in all, counted in points_).
-std::vector<Sample> Analyzer::sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped) {
+// The samples of [a, b] (into out): a, b and the seeds between them, each interval bisected until
+// it is smooth (at most max_points in all, counted in points_).
+void Analyzer::sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped,
+                              std::vector<Sample>& out) {
   std::vector<double> w;
   w.push_back(a);
   for (double x : seeds)
     if (x > a && x < b) w.push_back(x);
   w.push_back(b);
-  std::sort(w.begin(), w.end());
+  sort_runs(w);
   w.erase(std::unique(w.begin(), w.end()), w.end());
-  // Each interval is bisected on its own, so two halves of the seed grid (the second perhaps on
-  // another thread of the batch, batch_pool.hpp) give the samples of the whole, unless the point
-  // cap binds: then the whole is sampled again in one piece, the cap counted as one sweep does.
-  constexpr std::size_t kSplitFrom = 256;  // seed points below which the split does not pay
-  if (w.size() >= kSplitFrom && run_both_may_share()) {
-    const std::size_t m = w.size() / 2;
-    int left_points = points_, right_points = 0;
-    bool left_capped = false, right_capped = false;
-    std::vector<Sample> left, right;
-    run_both([&] { left = bisect(w.data(), m + 1, left_points, left_capped); },
-             [&] { right = bisect(w.data() + m, w.size() - m, right_points, right_capped); });
-    if (left_points + right_points - 1 < o_.max_points) {  // w[m] was sampled twice
-      points_ = left_points + right_points - 1;
-      left.insert(left.end(), right.begin() + 1, right.end());
-      return left;
+  // Each interval is bisected on its own, so parts of the seed grid (in_parts: run by the batch's
+  // threads, batch_pool.hpp) give the samples of the whole, unless the point cap binds: then the
+  // whole is sampled again in one sweep, the cap counted as one sweep does. Part k takes the
+  // intervals [e_k, e_k+1) of the seed grid, so its last seed is the next part's first.
+  const std::size_t intervals = w.empty() ? 0 : w.size() - 1;
+  const std::size_t p = part_count(intervals, 128);
+  if (p >= 2) {
+    std::vector<std::vector<Sample>> piece(p);
+    std::vector<int> points(p, 0);
+    points[0] = points_;
+    run_parts(p, [&](std::size_t k) {
+      const std::size_t e0 = k * intervals / p, e1 = (k + 1) * intervals / p;
+      bool part_capped = false;  // then the total reaches the cap too (below)
+      bisect(w.data() + e0, e1 - e0 + 1, points[k], part_capped, piece[k]);
+    });
+    long total = -static_cast<long>(p - 1);  // the p - 1 shared seeds were sampled twice
+    for (int n : points) total += n;
+    if (total < o_.max_points) {
+      points_ = static_cast<int>(total);
+      out.clear();
+      out.reserve(static_cast<std::size_t>(total));
+      for (std::size_t k = 0; k < p; ++k) out.insert(out.end(), piece[k].begin() + (k == 0 ? 0 : 1), piece[k].end());
+      return;
     }
   }
-  return bisect(w.data(), w.size(), points_, capped);
+  bisect(w.data(), w.size(), points_, capped, out);
 }
 
 // Samples at w[0..n-1] (ascending), then every interval that fails the smoothness test
-// bisected, pass after pass, while points < max_points (points counts every sample).
-std::vector<Sample> Analyzer::bisect(const double* w, std::size_t n, int& points, bool& capped) const {
-  std::vector<Sample> s;
-  s.reserve(n * 2);
+// bisected, pass after pass, while points < max_points (points counts every sample); into out.
+void Analyzer::bisect(const double* w, std::size_t n, int& points, bool& capped, std::vector<Sample>& out) const {
+  std::vector<Sample> s, next;
+  std::vector<char> settled, next_settled;
+  s.swap(scratch.a);
+  next.swap(scratch.b);
+  settled.swap(scratch.settled_a);
+  next_settled.swap(scratch.settled_b);
+  s.clear();
   for (std::size_t i = 0; i < n; ++i) s.push_back({w[i], L(w[i])});
   points += static_cast<int>(s.size());
   // An interval that passed (or cannot be resolved) keeps its two samples, so it passes again:
   // only the halves made in the last pass are tested (settled[i]: the interval s[i], s[i + 1]).
-  std::vector<char> settled(s.size(), 0), next_settled;
-  std::vector<Sample> next;
+  settled.assign(s.size(), 0);
   for (int pass = 0; pass < 60; ++pass) {
     next.clear();
     next.reserve(s.size() * 2);
@@ -193,7 +250,11 @@ std::vector<Sample> Analyzer::bisect(const double* w, std::size_t n, int& points
       break;
     }
   }
-  return s;
+  out.assign(s.begin(), s.end());
+  s.swap(scratch.a);
+  next.swap(scratch.b);
+  settled.swap(scratch.settled_a);
+  next_settled.swap(scratch.settled_b);
 }
 
 // Winding of 1 + L along the right half-circle s = j w0 + eps e^{j phi}, phi: -pi/2 -> pi/2.
@@ -256,7 +317,7 @@ double Analyzer::choose_upper_frequency(double low, double scale, std::vector<st
   }
   for (double wp : f_.axis_poles)
     for (double r : {1.0 - 1e-6, 1.0 + 1e-6}) w.push_back(wp * r);
-  std::sort(w.begin(), w.end());
+  sort_runs(w);
   w.erase(std::remove_if(w.begin(), w.end(), [&](double x) { return !(x > 0) || x > top * 1.0000001; }), w.end());
   w.erase(std::unique(w.begin(), w.end()), w.end());
   const std::vector<double> m = magnitudes(w);
@@ -314,7 +375,7 @@ double Analyzer::choose_upper_frequency(double low, double scale, std::vector<st
 
 std::vector<double> Analyzer::magnitudes(const std::vector<double>& w) const {
   std::vector<double> m(w.size());
-  in_halves(w.size(), 256, [&](std::size_t i0, std::size_t i1) {
+  in_parts(w.size(), 128, [&](std::size_t i0, std::size_t i1, std::size_t) {
     for (std::size_t i = i0; i < i1; ++i) m[i] = mag(w[i]);
   });
   return m;
@@ -324,7 +385,7 @@ std::vector<double> Analyzer::magnitudes(const std::vector<double>& w) const {
 // too), to total, step by step in order.
 void Analyzer::add_winding(const std::vector<Sample>& c, double& total) const {
   std::vector<double> step(c.empty() ? 0 : c.size() - 1);
-  in_halves(step.size(), 2048, [&](std::size_t i0, std::size_t i1) {
+  in_parts(step.size(), 1024, [&](std::size_t i0, std::size_t i1, std::size_t) {
     for (std::size_t i = i0; i < i1; ++i) step[i] = step_angle(1.0 + c[i].L, 1.0 + c[i + 1].L);
   });
   for (double a : step) total += 2.0 * a;
@@ -333,18 +394,22 @@ void Analyzer::add_winding(const std::vector<Sample>& c, double& total) const {
 // The 40 deepest local minima of |1 + L| on a curve, each refined (Brent) between its neighbours;
 // best / wbest take the smallest found where it is below them (in that order).
 void Analyzer::refine_minimum(const std::vector<Sample>& c, double& best, double& wbest) const {
+  std::vector<double> dist_at(c.size());  // |1 + L| at each sample, once
+  in_parts(c.size(), 512, [&](std::size_t i0, std::size_t i1, std::size_t) {
+    for (std::size_t i = i0; i < i1; ++i) dist_at[i] = std::abs(1.0 + c[i].L);
+  });
   std::vector<std::pair<double, size_t>> minima;
   for (size_t i = 0; i < c.size(); ++i) {
-    const double d = std::abs(1.0 + c[i].L);
-    const bool left = i == 0 || d <= std::abs(1.0 + c[i - 1].L);
-    const bool right = i + 1 == c.size() || d <= std::abs(1.0 + c[i + 1].L);
+    const double d = dist_at[i];
+    const bool left = i == 0 || d <= dist_at[i - 1];
+    const bool right = i + 1 == c.size() || d <= dist_at[i + 1];
     if (left && right) minima.push_back({d, i});
   }
   std::sort(minima.begin(), minima.end());
   if (minima.size() > 40) minima.resize(40);
   auto dist = [&](double w) { return std::abs(1.0 + L(w)); };
   std::vector<std::pair<double, double>> refined(minima.size());  // (w, d)
-  in_halves(minima.size(), 8, [&](std::size_t k0, std::size_t k1) {
+  in_parts(minima.size(), 3, [&](std::size_t k0, std::size_t k1, std::size_t) {
     for (std::size_t k = k0; k < k1; ++k) {
       const auto [d, i] = minima[k];
       refined[k] = {c[i].w, d};
@@ -462,7 +527,10 @@ NyquistReport Analyzer::run() {
 
   bool capped = false;
   std::vector<std::vector<Sample>> curves;
-  for (const auto& sg : segs) {
+  curves.swap(scratch.curves);
+  curves.resize(segs.size());
+  for (std::size_t k = 0; k < segs.size(); ++k) {
+    const Segment& sg = segs[k];
     // Near an indentation |L| blows up: add log-spaced points approaching the pole.
     std::vector<double> sd = seeds;
     for (double wp : poles) {
@@ -474,7 +542,7 @@ NyquistReport Analyzer::run() {
     }
     if (f_.poles_at_origin > 0)
       for (double d = eps0; d < w_start; d *= 2.0) sd.push_back(d);
-    curves.push_back(sample_segment(sg.a, sg.b, sd, capped));
+    sample_segment(sg.a, sg.b, sd, capped, curves[k]);
   }
   if (capped) r.warnings.push_back("grid capped at " + std::to_string(o_.max_points) + " points");
 
@@ -550,9 +618,9 @@ NyquistReport Analyzer::run() {
     if (&c == &curves.front() && c.front().w == 0.0 && c.front().L.real() < 0 &&
         std::abs(c.front().L.imag()) <= 1e-12 * std::abs(c.front().L))
       gms.push_back({-20 * std::log10(std::abs(c.front().L)), 0.0});
-    Crossings part[2];
+    std::vector<Crossings> part(kMaxParts);
     const std::size_t intervals = c.empty() ? 0 : c.size() - 1;
-    in_halves(intervals, 512, [&](std::size_t i0, std::size_t i1) { crossings(c, i0, i1, part[i0 == 0 ? 0 : 1]); });
+    in_parts(intervals, 256, [&](std::size_t i0, std::size_t i1, std::size_t k) { crossings(c, i0, i1, part[k]); });
     for (const Crossings& x : part) {
       gms.insert(gms.end(), x.gain.begin(), x.gain.end());
       r.phase_margins_deg.insert(r.phase_margins_deg.end(), x.phase.begin(), x.phase.end());
@@ -625,6 +693,7 @@ NyquistReport Analyzer::run() {
         r.w.push_back(s.w);
         r.curve.push_back(s.L);
       }
+  curves.swap(scratch.curves);  // the storage, for the next analysis on this thread
   if (f_.band_lo > 0) {
     std::ostringstream os;
     os << "below the measured band (w < " << f_.band_lo << ") the plant is held at its value at the band edge";
@@ -669,7 +738,8 @@ NyquistReport analyze_nyquist(const LoopFunction& loop, const NyquistOptions& op
   if (!(options.max_angle_deg > 0) || !(options.max_relative_step > 0) || !(options.indentation_radius > 0))
     throw Error("Nyquist options must be positive");
   Analyzer a(loop, options);
-  return a.run();
+  NyquistReport rr = a.run();
+  return rr;
 }
 
 LoopFunction make_loop_function(const Loop& loop, const Eigen::VectorXd& theta) {
