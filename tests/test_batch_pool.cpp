@@ -4,7 +4,8 @@
 // (part 0 waits for part 1 here, so this is checked without any timing) and runs each part of
 // several items once; the parts' exceptions reach the caller; and the exact Nyquist analysis,
 // whose loops split into parts inside a batch, gives the same report, bit for bit, inside a batch
-// as outside one (also where the point cap binds and the parts give way to one sweep).
+// as outside one (also where the point cap binds and the parts give way to one sweep), as do a
+// verification and its pictures run on several threads.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -15,6 +16,8 @@
 #include <receptune/design.hpp>
 #include <receptune/nyquist.hpp>
 #include <receptune/problem.hpp>
+#include <receptune/report_pictures.hpp>
+#include <receptune/verification.hpp>
 
 #include "batch_pool.hpp"
 #include "test_support.hpp"
@@ -202,6 +205,51 @@ TEST(BatchPool, ExactNyquistInsideABatchIsTheOneOutside) {
         pool.run(3, [&](int, std::size_t i) { r[i] = analyze_nyquist(loop, gains, o); });
         for (const NyquistReport& ri : r)
           expect_same_report(alone, ri, c.problem + " " + c.controller + " t=" + std::to_string(t));
+      }
+    }
+  }
+}
+
+TEST(BatchPool, VerificationAndPicturesOnThreadsAreTheOnesOnOne) {
+  // A design's verification runs its pieces (exact analysis, roots, time domain) and the
+  // analyses' parts on the run's threads, its pictures one per thread: the same figures, notes
+  // and SVG documents as on one thread (a matrix plant with all pieces, an unstable loop, and a
+  // measured plant without roots or simulation).
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"two_dof_colocated_tau5", "PID"}, {"unstable_two_dof_tau05", "PIDA"}, {"mass_spring_1dof_measured", "PID"}};
+  for (const auto& [name, structure] : cases) {
+    const Problem p = load_problem(name);
+    const Loop loop(p.plant, ctrl(structure), p.delay);
+    Eigen::VectorXd lower, upper;
+    DesignSpec spec;
+    search_box(p, loop, spec, lower, upper);
+    for (const double t : {0.2, 0.5}) {
+      const Eigen::VectorXd gains = lower + t * (upper - lower);
+      const std::string what = name + " t=" + std::to_string(t);
+      VerificationOptions vo;
+      vo.nyquist.keep_curve = true;
+      const Verification alone = verify(p, loop, gains, vo);
+      BatchPool pool(3);
+      Verification shared;
+      pool.run_one([&] { shared = verify(p, loop, gains, vo); });
+      expect_same_report(alone.nyquist, shared.nyquist, what);
+      EXPECT_EQ(alone.notes, shared.notes) << what;
+      EXPECT_EQ(alone.closed_loop.mt, shared.closed_loop.mt) << what;
+      EXPECT_EQ(alone.filtered_ms, shared.filtered_ms) << what;
+      ASSERT_EQ(alone.roots.has_value(), shared.roots.has_value()) << what;
+      if (alone.roots) EXPECT_EQ(alone.roots->dominant, shared.roots->dominant) << what;
+      ASSERT_EQ(alone.indices.has_value(), shared.indices.has_value()) << what;
+      if (alone.indices) EXPECT_EQ(alone.indices->iae, shared.indices->iae) << what;
+      if (alone.load) EXPECT_EQ(alone.load->iae, shared.load->iae) << what;
+      PictureOptions one, three;
+      three.threads = 3;
+      const std::vector<Picture> a = verification_pictures(p, loop, gains, alone, one);
+      const std::vector<Picture> b = verification_pictures(p, loop, gains, alone, three);
+      ASSERT_EQ(a.size(), b.size()) << what;
+      EXPECT_GE(a.size(), 3u) << what;
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        EXPECT_EQ(a[k].file, b[k].file) << what;
+        EXPECT_TRUE(a[k].svg == b[k].svg) << what << " " << a[k].file;
       }
     }
   }

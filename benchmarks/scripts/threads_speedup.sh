@@ -1,69 +1,86 @@
 #!/usr/bin/env bash
-# Wall time of the search (cost.wall_seconds: seeding + search, the part the threads run) with
-# `design --threads 1` and `--threads 2` for de and pso on two_dof_colocated_tau5 PID F5-IAE
-# (the default stop rules off, so both run the whole budget), REPS repetitions run as interleaved
-# pairs (1 then 2 threads, so slow phases of a shared machine hit both alike). Prints, per
-# optimizer: the median and the minimum wall of each variant, the speed-up of the medians and of
-# the minima (the minimum is the least disturbed run: on a loaded machine it is the better
-# estimate of what an idle one gives), the range of the per-pair ratios, the CPU seconds (a
-# second thread that only waits for a core shows as wall, not CPU), whether the results are
-# identical, and the load average before and after (the ratios mean most on an idle machine).
+# Wall time of `design --threads 1` and `--threads 2` for de and pso on two_dof_colocated_tau5 PID
+# F5-IAE (the default stop rules off, so both run the whole budget): the search (cost.wall_seconds:
+# seeding + search, the part the threads run) and the whole process (start to exit, pictures
+# written to a fresh folder), REPS repetitions run as interleaved pairs (1 then 2 threads, so slow
+# phases of a shared machine hit both alike). BINARY may be several binaries separated by ':'
+# (e.g. before:after); they are interleaved too, so an A/B comparison sees the same moments.
+# Prints, per optimizer and binary: the median and the minimum wall of each variant, the speed-up
+# of the medians and of the minima (the minimum is the least disturbed run), the range of the
+# per-pair ratios, the CPU seconds (a second thread that only waits for a core shows as wall, not
+# CPU), whether the results are identical, and the load average before and after.
 # Virtual cores need not run at one speed (a host core shared with another guest runs this work
 # up to 2x slower, and which core is slow changes): each pair is therefore followed by a 1-thread
 # run pinned to each of the first two cores (taskset), and the 2-thread wall is compared with the
-# mean of the two (what an unpinned 1-thread run takes on average) and with the faster one (the
-# conservative figure: a 2-thread run on cores of speeds a >= b is at most (a + b) / a faster).
-# Cores may also slow each other down when both are busy (a host sharing them): two independent
-# 1-thread runs are then started together, and 2 x (the mean pinned 1-thread wall) / (the later
-# one's wall) is what the machine itself gives two cores' worth of this work at that moment, the
-# ceiling of the 2-thread run; its speed-up over that ceiling is the threads' own efficiency.
-# Usage: threads_speedup.sh BINARY [BUDGET] [REPS]
+# mean of the two (what an unpinned 1-thread run takes on average). Cores may also slow each other
+# down when both are busy (a host sharing them): two independent 1-thread runs are then started
+# together. Their walls t0, t1 give what the two cores together do at that moment: 1/t0 + 1/t1
+# runs per second, so a perfectly shared 2-thread run would take 1 / (1/t0 + 1/t1). That is the
+# ceiling of the 2-thread run, as a speed-up over the mean pinned core; the ideal wall divided by
+# the measured 2-thread wall is the threads' own efficiency (100 %: nothing lost to the code).
+# On two equal, independent cores the ceiling is 2x and the speed-up is 2 x the efficiency.
+# Usage: threads_speedup.sh BINARY[:BINARY...] [BUDGET] [REPS]
 set -eu
-bin="$1"; budget="${2:-6000}"; reps="${3:-5}"
+bins="$1"; budget="${2:-6000}"; reps="${3:-5}"
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for opt in de pso; do
-  python3 - "$bin" "$opt" "$budget" "$reps" <<'PY'
-import json, statistics, subprocess, sys, tempfile
-binary, opt, budget, reps = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
-wall, cpu, results, pinned, both = {1: [], 2: []}, {1: [], 2: []}, {}, [], []
-def start(threads, prefix=()):
+  python3 - "$bins" "$opt" "$budget" "$reps" <<'PY'
+import json, statistics, subprocess, sys, tempfile, time
+binaries, opt, budget, reps = sys.argv[1].split(":"), sys.argv[2], sys.argv[3], int(sys.argv[4])
+def start(binary, threads, prefix=(), plots=False):
     return subprocess.Popen(list(prefix) + [binary, "design", "two_dof_colocated_tau5", "--controller", "PID",
                             "--formulation", "F5", "--objective", "iae", "--optimizer", opt, "--budget", budget,
-                            "--seed", "1", "--stop-rules", "off", "--threads", str(threads), "--json", "--no-plots",
-                            "--quiet", "--out", tempfile.mkdtemp()], stdout=subprocess.PIPE, text=True)
+                            "--seed", "1", "--stop-rules", "off", "--threads", str(threads), "--json", "--quiet",
+                            "--out", tempfile.mkdtemp()] + ([] if plots else ["--no-plots"]),
+                            stdout=subprocess.PIPE, text=True)
 def finish(process):
     return json.loads(process.communicate()[0])
+def whole(binary, threads):  # the process's wall, pictures written
+    t0 = time.perf_counter()
+    finish(start(binary, threads, plots=True))
+    return time.perf_counter() - t0
+def med(v):
+    return statistics.median(v)
+rec = {b: {"wall": {1: [], 2: []}, "cpu": {1: [], 2: []}, "proc": {1: [], 2: []}, "results": {}, "pinned": [],
+           "both": []} for b in binaries}
 for _ in range(reps):
-    for threads in (1, 2):
-        j = finish(start(threads))
-        wall[threads].append(j["cost"]["wall_seconds"])
-        cpu[threads].append(j["cost"]["cpu_seconds"])
-        results[threads] = (j["gains"], j["history"], j["cost"]["evaluations"], j["cost"]["simulations"],
-                            j["cost"]["assessments"], j["cost"]["exact_checks"])
-    pinned.append([finish(start(1, ("taskset", "-c", str(c))))["cost"]["wall_seconds"] for c in (0, 1)])
-    pair = [start(1), start(1)]
-    both.append(max(finish(p)["cost"]["wall_seconds"] for p in pair))
-m1, m2 = statistics.median(wall[1]), statistics.median(wall[2])
-b1, b2 = min(wall[1]), min(wall[2])
-pairs = sorted(a / b for a, b in zip(wall[1], wall[2]))
-print("%s: budget %s, %d pairs; search wall median %.3f / %.3f s, minimum %.3f / %.3f s (1 / 2 threads); "
-      "speed-up of medians %.2fx, of minima %.2fx, per-pair ratios %.2f..%.2f; CPU median %.3f / %.3f s; "
-      "identical results: %s"
-      % (opt, budget, reps, m1, m2, b1, b2, m1 / m2, b1 / b2, pairs[0], pairs[-1],
-         statistics.median(cpu[1]), statistics.median(cpu[2]), results[1] == results[2]))
-mean = sorted(0.5 * (a + b) / w for (a, b), w in zip(pinned, wall[2]))
-fast = sorted(min(a, b) / w for (a, b), w in zip(pinned, wall[2]))
-skew = statistics.median(max(a, b) / min(a, b) for a, b in pinned)
-ceiling = sorted((a + b) / t for (a, b), t in zip(pinned, both))
-efficiency = sorted(0.5 * t / w for t, w in zip(both, wall[2]))  # (speed-up over the mean core) / ceiling
-print("%s: 1 thread pinned to core 0 / 1, median %.3f / %.3f s (slower core %.2fx the faster, median per pair); "
-      "2 threads vs the mean of the two cores: median %.2fx (%.2f..%.2f), vs the faster core: median %.2fx (%.2f..%.2f)"
-      % (opt, statistics.median(p[0] for p in pinned), statistics.median(p[1] for p in pinned), skew,
-         statistics.median(mean), mean[0], mean[-1], statistics.median(fast), fast[0], fast[-1]))
-print("%s: two independent 1-thread runs at once: the machine gives median %.2fx (%.2f..%.2f); "
-      "the 2-thread speed-up over the mean core is median %.0f %% of that (%.0f..%.0f %%)"
-      % (opt, statistics.median(ceiling), ceiling[0], ceiling[-1], 100 * statistics.median(efficiency),
-         100 * efficiency[0], 100 * efficiency[-1]))
+    for b in binaries:
+        r = rec[b]
+        for threads in (1, 2):
+            j = finish(start(b, threads))
+            r["wall"][threads].append(j["cost"]["wall_seconds"])
+            r["cpu"][threads].append(j["cost"]["cpu_seconds"])
+            r["results"].setdefault(threads, set()).add(json.dumps((j["gains"], j["history"], j["cost"]["evaluations"],
+                j["cost"]["simulations"], j["cost"]["assessments"], j["cost"]["exact_checks"])))
+        for threads in (1, 2):
+            r["proc"][threads].append(whole(b, threads))
+        r["pinned"].append([finish(start(b, 1, ("taskset", "-c", str(c))))["cost"]["wall_seconds"] for c in (0, 1)])
+        pair = [start(b, 1), start(b, 1)]
+        r["both"].append([finish(p)["cost"]["wall_seconds"] for p in pair])
+for b in binaries:
+    r = rec[b]
+    w1, w2 = r["wall"][1], r["wall"][2]
+    name = "%s %s" % (opt, b) if len(binaries) > 1 else opt
+    pairs = sorted(a / c for a, c in zip(w1, w2))
+    same = len(r["results"][1]) == 1 and r["results"][1] == r["results"][2]
+    print("%s: budget %s, %d pairs; search wall median %.3f / %.3f s, minimum %.3f / %.3f s (1 / 2 threads); "
+          "speed-up of medians %.2fx, of minima %.2fx, per-pair ratios %.2f..%.2f; CPU median %.3f / %.3f s; "
+          "identical results: %s" % (name, budget, reps, med(w1), med(w2), min(w1), min(w2), med(w1) / med(w2),
+                                     min(w1) / min(w2), pairs[0], pairs[-1], med(r["cpu"][1]), med(r["cpu"][2]), same))
+    p1, p2 = r["proc"][1], r["proc"][2]
+    print("%s: whole process (pictures written) median %.3f / %.3f s, minimum %.3f / %.3f s; speed-up of medians "
+          "%.2fx, of minima %.2fx" % (name, med(p1), med(p2), min(p1), min(p2), med(p1) / med(p2), min(p1) / min(p2)))
+    mean = sorted(0.5 * (a + c) / w for (a, c), w in zip(r["pinned"], w2))
+    skew = med(max(a, c) / min(a, c) for a, c in r["pinned"])
+    print("%s: 1 thread pinned to core 0 / 1, median %.3f / %.3f s (slower core %.2fx the faster, median per pair); "
+          "2 threads vs the mean of the two cores: median %.2fx (%.2f..%.2f)"
+          % (name, med(p[0] for p in r["pinned"]), med(p[1] for p in r["pinned"]), skew, med(mean), mean[0], mean[-1]))
+    ceiling = sorted(0.5 * (a + c) * (1.0 / t0 + 1.0 / t1) for (a, c), (t0, t1) in zip(r["pinned"], r["both"]))
+    efficiency = sorted(1.0 / (1.0 / t0 + 1.0 / t1) / w for (t0, t1), w in zip(r["both"], w2))
+    print("%s: two independent 1-thread runs at once: the two cores give median %.2fx a mean core (%.2f..%.2f); "
+          "the 2-thread run reaches median %.0f %% of that ideal (%.0f..%.0f %%)"
+          % (name, med(ceiling), ceiling[0], ceiling[-1], 100 * med(efficiency), 100 * efficiency[0],
+             100 * efficiency[-1]))
 PY
 done
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -28,6 +28,7 @@ void write_pictures(const std::filesystem::path& dir, const Problem& problem, co
   po.scenario = spec.formulation.simulation;
   po.full_horizon = full_horizon;
   po.title = problem.name + " / " + loop.controller().name() + " / " + out.optimizer;
+  po.threads = std::max(1, spec.run.threads);
   for (const Picture& pic : verification_pictures(problem, loop, out.gains, out.verification, po))
     write_file(dir / pic.file, pic.svg);
 }

@@ -190,6 +190,11 @@ void BatchPool::run(std::size_t count, const std::function<void(int, std::size_t
   }
 }
 
+void BatchPool::run_one(const std::function<void()>& f) {
+  CurrentPool scope(this);
+  f();
+}
+
 double BatchPool::cpu_seconds() const {
   double total = 0.0;
   for (const std::thread& t : threads_) {

@@ -41,6 +41,9 @@ class BatchPool {
   /// task(worker, item) for every item in [0, count), each exactly once; returns when all are
   /// done. task must not throw (it stores its failures by item).
   void run(std::size_t count, const std::function<void(int, std::size_t)>& task);
+  /// f() on the calling thread, the pool's threads taking parts of its run_parts calls (work
+  /// outside a batch, e.g. a design's verification). f's exception propagates.
+  void run_one(const std::function<void()>& f);
   /// CPU seconds the extra threads have used since they started (not the caller's).
   double cpu_seconds() const;
 

@@ -8,6 +8,8 @@
 #include <receptune/registry.hpp>
 #include <receptune/sdk/random.hpp>
 
+#include "batch_pool.hpp"
+
 namespace receptune {
 
 void search_box(const Problem& problem, const Loop& loop, const DesignSpec& spec, Eigen::VectorXd& lower,
@@ -261,7 +263,9 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   // Reporting, not search (like the verification): not counted against the budget.
   out.search_belief = objective.evaluate(out.gains);
 
-  out.verification = verify_design(problem, *loop, spec, out.gains);
+  // The verification's independent pieces and the parts of its exact analyses on the run's threads.
+  BatchPool threads(std::max(1, spec.run.threads));
+  threads.run_one([&] { out.verification = verify_design(problem, *loop, spec, out.gains); });
   ++out.verifications;
   out.failure = check_constraints(out.verification, spec.formulation);
   // The search judged its best feasible and the verification did not: try the pool's other
@@ -280,7 +284,8 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
     refused(out.gains, out.verification, out.failure);
     for (size_t k = 0; k < pool.size(); ++k) {
       if (pool[k] == out.gains) continue;
-      Verification v = verify_design(problem, *loop, spec, pool[k]);
+      Verification v;
+      threads.run_one([&] { v = verify_design(problem, *loop, spec, pool[k]); });
       ++out.verifications;
       const std::string why = check_constraints(v, spec.formulation);
       if (why.empty()) {

@@ -181,7 +181,7 @@ void Analyzer::sample_segment(double a, double b, const std::vector<double>& see
   // whole is sampled again in one sweep, the cap counted as one sweep does. Part k takes the
   // intervals [e_k, e_k+1) of the seed grid, so its last seed is the next part's first.
   const std::size_t intervals = w.empty() ? 0 : w.size() - 1;
-  const std::size_t p = part_count(intervals, 128);
+  const std::size_t p = part_count(intervals, 16);
   if (p >= 2) {
     std::vector<std::vector<Sample>> piece(p);
     std::vector<int> points(p, 0);

@@ -3,10 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include <receptune/design_plots.hpp>
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
+
+#include "batch_pool.hpp"
 
 namespace receptune {
 
@@ -50,41 +53,60 @@ bool response_picture(const Loop& loop, const Eigen::VectorXd& theta, Simulation
 
 std::vector<Picture> verification_pictures(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
                                            const Verification& v, const PictureOptions& o) {
-  std::vector<Picture> out;
+  // Each picture is drawn by one job (jobs[k] fills slot k, or leaves it empty); the jobs run on
+  // o.threads threads and the pictures come out in the jobs' order.
   const std::string& title = o.title;
-  out.push_back({"nyquist.svg", nyquist_svg(v.nyquist, o.ms_target, "Nyquist: " + title)});
-  out.push_back({"bode.svg", bode_svg(v.nyquist, "Bode diagram of L: " + title)});
-  out.push_back({"sensitivity.svg", sensitivity_svg(v.nyquist, o.ms_target, v.closed_loop.mt, "Sensitivities: " + title)});
+  std::vector<std::function<void(Picture&)>> jobs;
+  jobs.push_back([&](Picture& p) { p = {"nyquist.svg", nyquist_svg(v.nyquist, o.ms_target, "Nyquist: " + title)}; });
+  jobs.push_back([&](Picture& p) { p = {"bode.svg", bode_svg(v.nyquist, "Bode diagram of L: " + title)}; });
+  jobs.push_back([&](Picture& p) {
+    p = {"sensitivity.svg", sensitivity_svg(v.nyquist, o.ms_target, v.closed_loop.mt, "Sensitivities: " + title)};
+  });
   if (v.roots)
-    out.push_back({"poles.svg", poles_svg(v.roots->dominant, v.roots->essential_abscissa,
-                                          "Rightmost closed-loop roots: " + title, loop.plant().poles().all)});
-  if (!dynamic_cast<const MatrixPlant*>(&loop.plant())) return out;
+    jobs.push_back([&](Picture& p) {
+      p = {"poles.svg", poles_svg(v.roots->dominant, v.roots->essential_abscissa, "Rightmost closed-loop roots: " + title,
+                                  loop.plant().poles().all)};
+    });
   auto response = [&](const std::string& file, const SimulationOptions& so, const std::string& what) {
-    std::string svg;
-    if (response_picture(loop, theta, so, o.full_horizon, what + ": " + title, svg)) out.push_back({file, svg});
+    jobs.push_back([&, file, so, what](Picture& p) {
+      std::string svg;
+      if (response_picture(loop, theta, so, o.full_horizon, what + ": " + title, svg)) p = {file, svg};
+    });
   };
-  const SimulationOptions& so = o.scenario;
-  response("response.svg", so, "Response");
-  // The other practical view: the load-disturbance response of every design, and the setpoint
-  // (or regulation) response of a load-optimised design.
-  SimulationOptions other = so;
-  if (so.scenario != Scenario::Load) {
-    other = simulation_options_for(problem, Scenario::Load);
-    other.setpoint = so.setpoint;
-    response("response_load.svg", other, "Load step at the plant input");
-  } else if (loop.controller().feedback() == Feedback::Output) {
-    other = simulation_options_for(problem, Scenario::Tracking);
-    other.setpoint = so.setpoint;
-    response("response_tracking.svg", other, "Setpoint step");
-  } else {
-    other = simulation_options_for(problem, Scenario::Regulation);
-    other.setpoint = so.setpoint;
-    try {
-      response("response_regulation.svg", other, "Regulation from x0");
-    } catch (const Error&) {
-      // x0 = v0 = 0 (the simulator refuses it): no regulation scenario to draw
+  if (dynamic_cast<const MatrixPlant*>(&loop.plant())) {
+    const SimulationOptions& so = o.scenario;
+    response("response.svg", so, "Response");
+    // The other practical view: the load-disturbance response of every design, and the setpoint
+    // (or regulation) response of a load-optimised design.
+    SimulationOptions other = so;
+    if (so.scenario != Scenario::Load) {
+      other = simulation_options_for(problem, Scenario::Load);
+      other.setpoint = so.setpoint;
+      response("response_load.svg", other, "Load step at the plant input");
+    } else if (loop.controller().feedback() == Feedback::Output) {
+      other = simulation_options_for(problem, Scenario::Tracking);
+      other.setpoint = so.setpoint;
+      response("response_tracking.svg", other, "Setpoint step");
+    } else {
+      other = simulation_options_for(problem, Scenario::Regulation);
+      other.setpoint = so.setpoint;
+      jobs.push_back([&, other](Picture& p) {
+        std::string svg;
+        try {
+          if (response_picture(loop, theta, other, o.full_horizon, "Regulation from x0: " + title, svg))
+            p = {"response_regulation.svg", svg};
+        } catch (const Error&) {
+          // x0 = v0 = 0 (the simulator refuses it): no regulation scenario to draw
+        }
+      });
     }
   }
+  std::vector<Picture> slot(jobs.size());
+  BatchPool pool(std::max(1, o.threads));
+  pool.run_one([&] { run_parts(jobs.size(), [&](std::size_t k) { jobs[k](slot[k]); }); });
+  std::vector<Picture> out;
+  for (Picture& p : slot)
+    if (!p.file.empty()) out.push_back(std::move(p));
   return out;
 }
 

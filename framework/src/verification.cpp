@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <sstream>
 
+#include "batch_pool.hpp"
+
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
 #include <receptune/roots.hpp>
@@ -72,15 +74,10 @@ void add_filtered_ms(const Loop& loop, const Eigen::VectorXd& theta, const Nyqui
   v.filtered_ms = r.stable ? r.ms : std::numeric_limits<double>::infinity();
 }
 
-}  // namespace
-
-Verification verify(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
-                    const VerificationOptions& options) {
-  loop.check_gains(theta);
-  // A bad scenario name, or one that means nothing for the structure, is an error for every plant.
-  const Scenario sc = options.scenario.empty() ? default_scenario(loop.controller()) : scenario_from_string(options.scenario);
-  check_scenario(loop.controller(), sc);
-  Verification v;
+// The frequency-domain half of a verification: the exact Nyquist analysis with its curve, the
+// exact closed-loop gains refined from it and the filtered PID's Ms.
+void add_frequency_domain(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
+                          const VerificationOptions& options, Verification& v) {
   NyquistOptions no = options.nyquist;
   no.keep_curve = true;  // Mt and the noise gain are refined from the curve
   v.nyquist = analyze_nyquist(loop, theta, no);
@@ -107,41 +104,75 @@ Verification verify(const Problem& problem, const Loop& loop, const Eigen::Vecto
     v.nyquist.w.clear();
     v.nyquist.curve.clear();
   }
+}
+
+// Closed-loop roots: an independent stability verdict (method.md section 7), with its notes.
+void add_roots(const RootReport& rr, Verification& v) {
+  Verification::Roots r;
+  r.dominant = rr.roots;
+  r.damping = rr.damping;
+  r.spectral_abscissa = rr.spectral_abscissa;
+  r.essential_abscissa = rr.essential_abscissa;
+  r.stable = rr.stable;
+  for (double d : rr.damping) r.min_damping = std::min(r.min_damping, d);
+  v.roots = r;
+  if (rr.unresolved_frequency && rr.spectral_abscissa < 0) {
+    std::ostringstream os;
+    os << "closed-loop roots searched only for |Im s| < " << rr.resolved_frequency << " rad/s while |L| is not small up to "
+       << *rr.unresolved_frequency << " rad/s: the roots give no independent stability verdict";
+    v.notes.push_back(os.str());
+  } else if (r.stable != v.nyquist.stable)
+    v.notes.push_back(std::string("roots and Nyquist disagree (roots say ") + (r.stable ? "stable" : "unstable") +
+                      ", spectral abscissa " + std::to_string(r.spectral_abscissa) +
+                      "): the design is within numerical reach of the stability boundary");
+}
+
+}  // namespace
+
+Verification verify(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
+                    const VerificationOptions& options) {
+  loop.check_gains(theta);
+  // A bad scenario name, or one that means nothing for the structure, is an error for every plant.
+  const Scenario sc = options.scenario.empty() ? default_scenario(loop.controller()) : scenario_from_string(options.scenario);
+  check_scenario(loop.controller(), sc);
+  const bool matrix = dynamic_cast<const MatrixPlant*>(&loop.plant()) != nullptr;
+  const bool time_domain = options.time_domain && matrix;
+  // The three pieces are independent: inside a BatchPool (batch_pool.hpp) they run at the same
+  // time; their results and notes are put together below in one fixed order.
+  Verification v, timed;
+  std::optional<RootReport> roots;
+  std::string roots_error, time_error;
+  run_parts(time_domain ? 3 : 1, [&](std::size_t part) {
+    if (part == 0) {
+      add_frequency_domain(problem, loop, theta, options, v);
+    } else if (part == 1) {
+      try {
+        roots = closed_loop_roots(loop, theta);
+      } catch (const Error& e) {
+        roots_error = e.what();
+      }
+    } else {
+      // Time-domain indices of the scenario (a plant the simulator cannot take, e.g. a singular
+      // M, keeps its frequency-domain verdict with a note).
+      try {
+        add_time_domain(problem, loop, theta, sc, options, timed);
+      } catch (const Error& e) {
+        time_error = e.what();
+      }
+    }
+  });
   if (!options.time_domain) return v;
-  if (!dynamic_cast<const MatrixPlant*>(&loop.plant())) {
+  if (!matrix) {
     v.notes.push_back("measured plant: no closed-loop roots or time-domain simulation (they need M, C, K)");
     return v;
   }
-  // Closed-loop roots: an independent stability verdict (method.md section 7).
-  try {
-    RootReport rr = closed_loop_roots(loop, theta);
-    Verification::Roots r;
-    r.dominant = rr.roots;
-    r.damping = rr.damping;
-    r.spectral_abscissa = rr.spectral_abscissa;
-    r.essential_abscissa = rr.essential_abscissa;
-    r.stable = rr.stable;
-    for (double d : rr.damping) r.min_damping = std::min(r.min_damping, d);
-    v.roots = r;
-    if (rr.unresolved_frequency && rr.spectral_abscissa < 0) {
-      std::ostringstream os;
-      os << "closed-loop roots searched only for |Im s| < " << rr.resolved_frequency << " rad/s while |L| is not small up to "
-         << *rr.unresolved_frequency << " rad/s: the roots give no independent stability verdict";
-      v.notes.push_back(os.str());
-    } else if (r.stable != v.nyquist.stable)
-      v.notes.push_back(std::string("roots and Nyquist disagree (roots say ") + (r.stable ? "stable" : "unstable") +
-                        ", spectral abscissa " + std::to_string(r.spectral_abscissa) +
-                        "): the design is within numerical reach of the stability boundary");
-  } catch (const Error& e) {
-    v.notes.push_back(std::string("closed-loop roots not computed: ") + e.what());
-  }
-  // Time-domain indices of the scenario (a plant the simulator cannot take, e.g. a singular M,
-  // keeps its frequency-domain verdict with a note).
-  try {
-    add_time_domain(problem, loop, theta, sc, options, v);
-  } catch (const Error& e) {
-    v.notes.push_back(std::string("time-domain indices not computed: ") + e.what());
-  }
+  if (roots)
+    add_roots(*roots, v);
+  else
+    v.notes.push_back("closed-loop roots not computed: " + roots_error);
+  v.indices = timed.indices;
+  v.load = timed.load;
+  if (!time_error.empty()) v.notes.push_back("time-domain indices not computed: " + time_error);
   // A loop the exact analysis finds unstable may grow too slowly to diverge within the horizon;
   // its indices are then the documented penalty (as a diverged simulation's at t = T), never
   // figures that look like a good design.

@@ -26,6 +26,8 @@ struct PictureOptions {
   bool full_horizon = false;
   /// Common title suffix, e.g. "mass_spring_1dof / PID / ga".
   std::string title;
+  /// Threads that draw the pictures (each picture on one; the same pictures for any count).
+  int threads = 1;
 };
 
 /// The verification must carry the Nyquist curve (NyquistOptions::keep_curve).
