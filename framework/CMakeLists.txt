@@ -29,6 +29,8 @@ if(RECEPTUNE_HAVE_OPENMP_SIMD)
   # The index kernel's per-step terms (index_kernel.cpp): lane-wise, no reduction, no contraction,
   # so its AVX2 and baseline versions give the same bits.
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/index_kernel.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-trapping-math;-ffp-contract=off")
-  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/modal_form.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/modal_simulation.cpp
-                              PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/modal_form.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
+  # The modal simulation's step kernel (modal_simulation.cpp): no contraction, so its AVX-512,
+  # AVX2 and baseline versions give the same bits.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/modal_simulation.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 endif()

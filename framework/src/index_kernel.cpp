@@ -67,6 +67,58 @@ double bracketed_root(const Cubic& p, double lo, double hi, double plo) {
   return x;
 }
 
+void set_settling_time(TimeIndices& ix, const double* trace, long last, double h, double se_last, double band,
+                       double T) {
+  ix.settling_time = 0.0;
+  ix.settled = true;
+  const double third = h / 3.0;
+  for (long j = last; j >= 0; --j) {
+    // |e| <= the largest Bezier control point of the step's cubic (convex hull): when that is
+    // inside the band, so is the whole step (nearly every step of a settled response).
+    const double* tr = trace + 4 * j;
+    const double e0 = tr[0], d0 = tr[1], e1 = tr[2], d1 = tr[3];
+    if (std::max(std::max(std::abs(e0), std::abs(e1)), std::max(std::abs(e0 + third * d0), std::abs(e1 - third * d1))) <=
+        band)
+      continue;
+    const double sej = j == last ? se_last : 1.0;
+    const Cubic c = hermite(e0, d0, e1, d1, h);
+    double pts[4];
+    int np = 0;
+    pts[np++] = 0.0;
+    double cp[2];
+    const int ncp = critical_points(c, 0.0, sej, cp);
+    for (int i = 0; i < ncp; ++i) pts[np++] = cp[i];
+    pts[np++] = sej;
+    bool exceeds = false;
+    for (int i = 0; i < np; ++i) exceeds = exceeds || std::abs(c(pts[i])) > band;
+    if (!exceeds) continue;
+    if (j == last && std::abs(c(sej)) > band) {
+      ix.settling_time = T;
+      ix.settled = false;
+      return;
+    }
+    // Last crossing of |e| = band inside this step: search the monotone pieces from the right.
+    double tcross = j * h;
+    for (int i = np - 2; i >= 0; --i) {
+      const double u0 = pts[i], u1 = pts[i + 1];
+      const double p0 = std::abs(c(u0)), p1 = std::abs(c(u1));
+      if (p1 > band) {
+        tcross = j * h + u1 * h;
+        break;
+      }
+      if (p0 > band) {
+        const double sg = c(u0) > 0 ? 1.0 : -1.0;
+        Cubic shifted = c;
+        shifted.a -= sg * band;
+        tcross = j * h + h * bracketed_root(shifted, u0, u1, shifted(u0));
+        break;
+      }
+    }
+    ix.settling_time = std::min(T, tcross);
+    return;
+  }
+}
+
 namespace {
 
 /// int_0^se |p| ds, int_0^se s |p| ds and the extremes of p on [0, se]: p split at its critical
@@ -139,7 +191,7 @@ using Chunk = double[Accumulator::kMaxSteps];
 /// The regular-step contributions of every step of a chunk to the four integrals (h and the step's
 /// start time t0 = (k0 + j) h folded in), its extremes, and the control's end-value peak, lane by
 /// lane: no reduction, so the same bits for any vector width, and no fused multiply-add in either
-/// clone. `regular[j]` > 0 marks a regular step, `vregular[j]` > 0 one where v' keeps its sign.
+/// clone. `regular[j]` > 0 marks a regular step, `vregular[j]` > 0 one where v is monotone.
 __attribute__((target_clones("avx2", "default"))) void regular_terms(
     const double* e, const double* v, long k0, int count, double h, Chunk regular, Chunk c_iae, Chunk c_itae,
     Chunk c_ise, Chunk c_itse, Chunk hi, Chunk lo, Chunk vregular, Chunk vm) {
@@ -171,7 +223,12 @@ __attribute__((target_clones("avx2", "default"))) void regular_terms(
   if (!v) return;
 #pragma omp simd
   for (int j = 0; j < count; ++j) {
-    vregular[j] = v[4 * j + 1] * v[4 * j + 3] >= 0.0 ? 1.0 : 0.0;
+    // v monotone on the step (the Bernstein coefficients of v' share a sign, as e's above): its
+    // peak is at an end. (v' of one sign at both ends is not enough: v' may dip in between.)
+    const double m0 = h * v[4 * j + 1], m1 = h * v[4 * j + 3];
+    const double b1 = 3.0 * (v[4 * j + 2] - v[4 * j]) - m0 - m1;
+    const double b_lo = std::min(std::min(m0, b1), m1), b_hi = std::max(std::max(m0, b1), m1);
+    vregular[j] = (b_lo >= 0.0 ? 1.0 : 0.0) + (b_hi <= 0.0 ? 1.0 : 0.0);
     vm[j] = std::max(std::abs(v[4 * j]), std::abs(v[4 * j + 2]));
   }
 }

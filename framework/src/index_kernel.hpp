@@ -75,6 +75,13 @@ inline void set_end_indices(TimeIndices& ix, double emin, double emax, double vm
   ix.overshoot = norm > 0 ? 100.0 * std::max(0.0, beyond) / norm : 0.0;
 }
 
+/// The settling time (docs/method.md section 6): the last time |e| exceeds `band`, scanning the
+/// steps last, last - 1, ... of `trace` (e, e' at both ends of each step, as Accumulator::add_steps;
+/// the last step covers the fraction se_last of its length). Sets ix.settling_time and ix.settled:
+/// T and not settled when |e| is still outside the band at T, 0 when it never leaves it.
+void set_settling_time(TimeIndices& ix, const double* trace, long last, double h, double se_last, double band,
+                       double T);
+
 /// Running integrals and extremes of e (and peak |v|) over a run.
 struct Accumulator {
   double iae = 0, ise = 0, itae = 0, itse = 0;

@@ -8,6 +8,11 @@
 // controller, and the controller's response to each mode's state, all from one (2 + nc + 4)-square
 // Van Loan exponential per mode (the 4: the input monomials 1, s, s^2, s^3 over the step) plus one
 // (nc + 5)-square for the controller's own inputs.
+//
+// A step of all modes is one pass over them in groups of four (modal_step: about 44 vector
+// operations per group, the state update fused with every sum the step needs); the indices, the
+// control peak and the settling time come from the dense path's kernel (index_kernel.hpp), chunk
+// by chunk, so both paths integrate the same cubics the same way.
 #include "balance.hpp"
 #include "modal_simulation.hpp"
 
@@ -15,6 +20,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include <receptune/error.hpp>
@@ -22,6 +28,7 @@
 #include "index_kernel.hpp"
 #include "modal_form.hpp"
 #include "number_text.hpp"
+#include "vector4.hpp"
 
 namespace receptune {
 
@@ -38,98 +45,6 @@ struct ModalSimulation::Discretisation {
 };
 
 namespace {
-
-/// p(s) = a + b s + c s^2 + d s^3 on one step, s in [0, 1].
-struct Cubic {
-  double a, b, c, d;
-  double operator()(double s) const { return a + s * (b + s * (c + s * d)); }
-  double slope(double s) const { return b + s * (2.0 * c + 3.0 * d * s); }
-  double P1(double s) const { return s * (a + s * (b / 2 + s * (c / 3 + s * d / 4))); }
-  double P2(double s) const { return s * s * (a / 2 + s * (b / 3 + s * (c / 4 + s * d / 5))); }
-};
-
-Cubic hermite_cubic(double p0, double dp0, double p1, double dp1, double h) {
-  const double m0 = h * dp0, m1 = h * dp1;
-  return {p0, m0, -3.0 * p0 - 2.0 * m0 + 3.0 * p1 - m1, 2.0 * p0 + m0 - 2.0 * p1 + m1};
-}
-
-// Points in [0, se] where p can change monotonicity or sign: ends, critical points, roots on
-// the monotone pieces (bisection, 100 halvings at most). Ascending, at most 7.
-int breakpoints(const Cubic& p, double se, double out[8]) {
-  double pts[4];
-  int np = 0;
-  pts[np++] = 0.0;
-  const double A = 3.0 * p.d, B = 2.0 * p.c, C = p.b;
-  double r[2];
-  int k = 0;
-  if (std::abs(A) > 1e-14 * (std::abs(A) + std::abs(B) + std::abs(C))) {
-    const double disc = B * B - 4.0 * A * C;
-    if (disc >= 0.0) {
-      const double q = -0.5 * (B + std::copysign(std::sqrt(disc), B));
-      r[k++] = q / A;
-      if (q != 0.0) r[k++] = C / q;
-    }
-  } else if (B != 0.0) {
-    r[k++] = -C / B;
-  }
-  std::sort(r, r + k);
-  for (int i = 0; i < k; ++i)
-    if (r[i] > 0.0 && r[i] < se) pts[np++] = r[i];
-  pts[np++] = se;
-  int m = 0;
-  for (int i = 0; i + 1 < np; ++i) {
-    out[m++] = pts[i];
-    double lo = pts[i], hi = pts[i + 1];
-    const double flo = p(lo);
-    if ((flo < 0.0 && p(hi) > 0.0) || (flo > 0.0 && p(hi) < 0.0)) {
-      for (int it = 0; it < 100 && hi - lo > 1e-16; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        ((p(mid) < 0.0) == (flo < 0.0) ? lo : hi) = mid;
-      }
-      out[m++] = 0.5 * (lo + hi);
-    }
-  }
-  out[m++] = se;
-  return m;
-}
-
-struct Indices {
-  double iae = 0, ise = 0, itae = 0, itse = 0, vmax = 0;
-  double emax = -std::numeric_limits<double>::infinity(), emin = std::numeric_limits<double>::infinity();
-
-  // Step [t0, t0 + h se] of e = p: |e| and t |e| piecewise between sign changes, e^2 exactly.
-  void add(const Cubic& p, double t0, double h, double se) {
-    double b[8];
-    const int nb = breakpoints(p, se, b);
-    double a1 = 0, a2 = 0;
-    for (int i = 0; i < nb; ++i) {
-      const double v = p(b[i]);
-      emax = std::max(emax, v);
-      emin = std::min(emin, v);
-      if (i + 1 < nb) {
-        const double sg = p(0.5 * (b[i] + b[i + 1])) >= 0.0 ? 1.0 : -1.0;
-        a1 += sg * (p.P1(b[i + 1]) - p.P1(b[i]));
-        a2 += sg * (p.P2(b[i + 1]) - p.P2(b[i]));
-      }
-    }
-    iae += h * a1;
-    itae += h * (t0 * a1 + h * a2);
-    const double q[7] = {p.a * p.a, 2 * p.a * p.b, p.b * p.b + 2 * p.a * p.c, 2 * p.a * p.d + 2 * p.b * p.c,
-                         p.c * p.c + 2 * p.b * p.d, 2 * p.c * p.d, p.d * p.d};
-    double i0 = 0, i1 = 0, sp = se;
-    for (int i = 0; i < 7; ++i, sp *= se) {
-      i0 += q[i] * sp / (i + 1);
-      i1 += q[i] * sp * se / (i + 2);
-    }
-    ise += h * i0;
-    itse += h * (t0 * i0 + h * i1);
-  }
-  void add_control(const Cubic& c, double se) {
-    double b[8];
-    const int nb = breakpoints(c, se, b);
-    for (int i = 0; i < nb; ++i) vmax = std::max(vmax, std::abs(c(b[i])));
-  }
-};
 
 // The Hermite basis (w0, h w0', w1, h w1') from the responses R_j to the monomials s^j.
 void hermite_basis(const Eigen::Ref<const Eigen::MatrixXd>& R, Eigen::Ref<Eigen::MatrixXd> out) {
@@ -258,49 +173,83 @@ std::shared_ptr<const ModalSimulation::Discretisation> ModalSimulation::discreti
 
 namespace {
 
-/// Rows of the outputs over the modes (q and q' parts): H X, (H F) X, y = y' row, and the bound.
-struct StepRows {
-  const double *hu, *hv, *r1q, *r1v, *out, *amp;
+using detail::hermite;
+using detail::hsum;
+using detail::V4;
+using detail::V4i;
+// The packed arrays' element: a V4 that may sit at any 8-byte boundary (std::vector does not
+// promise 32-byte storage everywhere), read and written with unaligned moves.
+typedef double V4u __attribute__((vector_size(32), aligned(8)));
+
+/// The modes in groups of four (one lane each; the last group padded with zero modes, which stay
+/// zero): every per-mode coefficient of a step as one V4 per group, in this order, then for each
+/// controller state j the rows psi_q(j, .) and psi_v(j, .) (kPsi + 2 j, kPsi + 2 j + 1).
+enum Coefficient { kE00, kE01, kE10, kE11, kG0, kG1, kG2, kG3, kK0, kK1, kK2, kK3, kHu, kHv, kR1q, kR1v, kOut, kAmp, kPsi };
+
+/// One step of every mode, q <- e^{A_k h} q + Gamma_k u (u: w0, h w0', w1, h w1'), with the sums over
+/// the new state of the output rows (o[0..3], modal parts) and of the divergence bounds
+/// sum amp |q|, sum amp |q'| (bx, bv), and the controller's coupling psi_q q + psi_v q' of the OLD
+/// state (xacc, nc entries). NC: nc when 0, 1 or 2 (folded into the one pass), -1 for any other nc
+/// (its own pass first). Q: the state, two V4 per group (q, then q'). Every sum is four lane sums
+/// (vector4.hpp): the same bits in both clones.
+template <int NC>
+RECEPTUNE_KERNEL_CLONES void modal_step(const V4u* __restrict pack, int groups, int stride, int nc, const double* u,
+                                        V4u* __restrict Q, double* o, double* bx, double* bv, double* xacc) {
+  const double u0 = u[0], u1 = u[1], u2 = u[2], u3 = u[3];
+  if constexpr (NC < 0) {
+    for (int j = 0; j < nc; ++j) {
+      V4 x{};
+      for (int g = 0; g < groups; ++g) {
+        const V4u* c = pack + static_cast<std::ptrdiff_t>(g) * stride;
+        x += c[kPsi + 2 * j] * Q[2 * g] + c[kPsi + 2 * j + 1] * Q[2 * g + 1];
+      }
+      xacc[j] = hsum(x);
+    }
+  }
+  const V4i abs_bits = ~(V4i{} + (1LL << 63));  // |x|: the sign bit cleared
+  V4 o0{}, o1{}, o2{}, o3{}, sx{}, sv{}, x0{}, x1{};
+  for (int g = 0; g < groups; ++g) {
+    const V4u* c = pack + static_cast<std::ptrdiff_t>(g) * stride;
+    const V4 a = Q[2 * g], b = Q[2 * g + 1];
+    if constexpr (NC >= 1) x0 += c[kPsi] * a + c[kPsi + 1] * b;
+    if constexpr (NC == 2) x1 += c[kPsi + 2] * a + c[kPsi + 3] * b;
+    const V4 na = c[kE00] * a + c[kE01] * b + c[kG0] * u0 + c[kG1] * u1 + c[kG2] * u2 + c[kG3] * u3;
+    const V4 nb = c[kE10] * a + c[kE11] * b + c[kK0] * u0 + c[kK1] * u1 + c[kK2] * u2 + c[kK3] * u3;
+    Q[2 * g] = na;
+    Q[2 * g + 1] = nb;
+    o0 += c[kHu] * na + c[kHv] * nb;
+    o1 += c[kR1q] * na + c[kR1v] * nb;
+    o2 += c[kOut] * na;
+    o3 += c[kOut] * nb;
+    sx += c[kAmp] * reinterpret_cast<V4>(reinterpret_cast<V4i>(na) & abs_bits);
+    sv += c[kAmp] * reinterpret_cast<V4>(reinterpret_cast<V4i>(nb) & abs_bits);
+  }
+  o[0] = hsum(o0), o[1] = hsum(o1), o[2] = hsum(o2), o[3] = hsum(o3);
+  *bx = hsum(sx), *bv = hsum(sv);
+  if constexpr (NC >= 1) xacc[0] = hsum(x0);
+  if constexpr (NC == 2) xacc[1] = hsum(x1);
+}
+
+/// `count` zero V4u on a 32-byte boundary (whole cache-line halves for the kernel's moves).
+struct PackedArray {
+  std::vector<double> raw;
+  V4u* data;
+  explicit PackedArray(std::size_t count) : raw(4 * count + 3, 0.0) {
+    const auto misalign = reinterpret_cast<std::uintptr_t>(raw.data()) % 32;
+    data = reinterpret_cast<V4u*>(raw.data() + (misalign ? (32 - misalign) / 8 : 0));
+  }
 };
 
-/// One step of every mode, q <- e^{A_k h} q + Gamma_k u, fused with the sums over the new state
-/// of the output rows (o[0..3], modal parts), of the divergence bounds sum amp |q|, sum amp |q'|,
-/// and (NC = 1, 2) of the controller's coupling psi_q q + psi_v q' of the OLD state into xacc.
-template <int NC>
-void modal_step(const ModalSimulation::Discretisation& D, const StepRows& R, int n, const double* u, double* Q,
-                double* Qd, double o[4], double& bx, double& bv, double* xacc) {
-  const double *e00 = D.e00.data(), *e01 = D.e01.data(), *e10 = D.e10.data(), *e11 = D.e11.data();
-  const double *g0 = D.gq.col(0).data(), *g1 = D.gq.col(1).data(), *g2 = D.gq.col(2).data(), *g3 = D.gq.col(3).data();
-  const double *k0 = D.gv.col(0).data(), *k1 = D.gv.col(1).data(), *k2 = D.gv.col(2).data(), *k3 = D.gv.col(3).data();
-  const double *pq = D.psi_q.data(), *pv = D.psi_v.data();
-  const double u0 = u[0], u1 = u[1], u2 = u[2], u3 = u[3];
-  double o0 = 0, o1 = 0, o2 = 0, o3 = 0, sx = 0, sv = 0, x0 = 0, x1 = 0;
-#pragma omp simd reduction(+ : o0, o1, o2, o3, sx, sv, x0, x1)
-  for (int i = 0; i < n; ++i) {
-    const double a = Q[i], b = Qd[i];
-    if constexpr (NC >= 1) x0 += pq[NC * i] * a + pv[NC * i] * b;
-    if constexpr (NC == 2) x1 += pq[2 * i + 1] * a + pv[2 * i + 1] * b;
-    const double na = e00[i] * a + e01[i] * b + g0[i] * u0 + g1[i] * u1 + g2[i] * u2 + g3[i] * u3;
-    const double nb = e10[i] * a + e11[i] * b + k0[i] * u0 + k1[i] * u1 + k2[i] * u2 + k3[i] * u3;
-    Q[i] = na;
-    Qd[i] = nb;
-    o0 += R.hu[i] * na + R.hv[i] * nb;
-    o1 += R.r1q[i] * na + R.r1v[i] * nb;
-    o2 += R.out[i] * na;
-    o3 += R.out[i] * nb;
-    sx += R.amp[i] * std::abs(na);
-    sv += R.amp[i] * std::abs(nb);
-  }
-  o[0] = o0, o[1] = o1, o[2] = o2, o[3] = o3;
-  bx = sx, bv = sv;
-  if constexpr (NC >= 1) xacc[0] = x0;
-  if constexpr (NC == 2) xacc[1] = x1;
+/// Lane i % 4 of group i / 4 (the packed layout of modal_step).
+inline double& lane(V4u* v, int i, int per_group, int slot) {
+  return reinterpret_cast<double*>(v + static_cast<std::ptrdiff_t>(i / 4) * per_group + slot)[i % 4];
 }
 
 }  // namespace
 
 SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const IndexCutoff* cutoff) {
-  // The cut-off as simulation.cpp's: tested every 64 steps, only a proof below the divergence penalty.
+  // The cut-off as simulation.cpp's: tested after every chunk of steps, only a proof below the
+  // divergence penalty.
   if (cutoff && !(cutoff->bound < opt_.divergence_penalty)) cutoff = nullptr;
   const std::shared_ptr<const Discretisation> Dp = discretisation(law);
   const Discretisation& D = *Dp;
@@ -327,6 +276,37 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   const Eigen::VectorXd fgv = -f.damping.cwiseProduct(f.input);
   const Eigen::VectorXd fgc = nc > 0 ? Eigen::VectorXd(D.Uv * f.input + law.A * D.gc) : Eigen::VectorXd();
 
+  // The step's coefficients and the state in modal_step's packed layout.
+  const int groups = (n + 3) / 4, stride = kPsi + 2 * nc;
+  PackedArray packed(static_cast<std::size_t>(groups) * stride);
+  V4u* const pack = packed.data;
+  {
+    const Eigen::VectorXd* cols[kPsi] = {&D.e00, &D.e01, &D.e10, &D.e11, nullptr, nullptr, nullptr, nullptr,
+                                         nullptr, nullptr, nullptr, nullptr, &hu,    &hv,    &r1q,   &r1v,
+                                         &out_,  &amp_};
+    for (int i = 0; i < n; ++i) {
+      for (int cc = 0; cc < kPsi; ++cc) {
+        double v;
+        if (cc >= kG0 && cc <= kG3) v = D.gq(i, cc - kG0);
+        else if (cc >= kK0 && cc <= kK3) v = D.gv(i, cc - kK0);
+        else v = (*cols[cc])[i];
+        lane(pack, i, stride, cc) = v;
+      }
+      for (int j = 0; j < nc; ++j) {
+        lane(pack, i, stride, kPsi + 2 * j) = D.psi_q(j, i);
+        lane(pack, i, stride, kPsi + 2 * j + 1) = D.psi_v(j, i);
+      }
+    }
+  }
+  PackedArray packed_state(2 * static_cast<std::size_t>(groups));
+  V4u* const Q = packed_state.data;
+  auto q_of = [&](int i) -> double& { return lane(Q, i, 2, 0); };
+  auto qd_of = [&](int i) -> double& { return lane(Q, i, 2, 1); };
+  auto unpack = [&](Eigen::VectorXd& q, Eigen::VectorXd& qd) {
+    q.resize(n), qd.resize(n);
+    for (int i = 0; i < n; ++i) q[i] = q_of(i), qd[i] = qd_of(i);
+  };
+
   SimulationResult res;
   res.step = h;
   res.steps_per_delay = m_;
@@ -336,11 +316,13 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   TimeSeries* ts = nullptr;
   if (opt_.record) ts = &res.series.emplace();
 
-  Eigen::VectorXd q = Eigen::VectorXd::Zero(n), qd = Eigen::VectorXd::Zero(n), xc = Eigen::VectorXd::Zero(nc);
+  Eigen::VectorXd q, qd, xc = Eigen::VectorXd::Zero(nc);
   double x0max = 0.0;
   if (opt_.scenario == Scenario::Regulation) {
-    if (opt_.x0.size()) q = f.phi.transpose() * mass_.cwiseProduct(opt_.x0), x0max = opt_.x0.cwiseAbs().maxCoeff();
-    if (opt_.v0.size()) qd = f.phi.transpose() * mass_.cwiseProduct(opt_.v0), x0max = std::max(x0max, opt_.v0.cwiseAbs().maxCoeff());
+    Eigen::VectorXd q0 = Eigen::VectorXd::Zero(n), qd0 = Eigen::VectorXd::Zero(n);
+    if (opt_.x0.size()) q0 = f.phi.transpose() * mass_.cwiseProduct(opt_.x0), x0max = opt_.x0.cwiseAbs().maxCoeff();
+    if (opt_.v0.size()) qd0 = f.phi.transpose() * mass_.cwiseProduct(opt_.v0), x0max = std::max(x0max, opt_.v0.cwiseAbs().maxCoeff());
+    for (int i = 0; i < n; ++i) q_of(i) = q0[i], qd_of(i) = qd0[i];
   }
   const double scale = std::max(1.0, x0max) * std::max(1.0, compliance_) * std::max({1.0, std::abs(r), std::abs(dist)});
   const double bound = opt_.divergence_factor * scale;
@@ -352,10 +334,15 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   // Outputs at the current state: H X, (H F) X, y, y'.
   double o[4];
   auto outputs = [&]() {
-    o[0] = hu.dot(q) + hv.dot(qd) + (nc > 0 ? Cc.dot(xc) : 0.0);
-    o[1] = r1q.dot(q) + r1v.dot(qd) + (nc > 0 ? r1c.dot(xc) : 0.0);
-    o[2] = out_.dot(q);
-    o[3] = out_.dot(qd);
+    o[0] = o[1] = o[2] = o[3] = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const double a = q_of(i), b = qd_of(i);
+      o[0] += hu[i] * a + hv[i] * b;
+      o[1] += r1q[i] * a + r1v[i] * b;
+      o[2] += out_[i] * a;
+      o[3] += out_[i] * b;
+    }
+    if (nc > 0) o[0] += Cc.dot(xc), o[1] += r1c.dot(xc);
   };
   auto record = [&](double t, double y, double u, double w) {
     ts->t.push_back(t);
@@ -371,126 +358,111 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   const double e_first = r - o[2];
   double vimp1 = imp1, vimp2 = imp2;
   if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({0.0, vimp1, vimp2});
+  constexpr int kChunk = detail::Accumulator::kMaxSteps;
   std::vector<double> ring(4 * static_cast<size_t>(m_), 0.0), trace(4 * static_cast<size_t>(steps_));
-  const StepRows rows{hu.data(), hv.data(), r1q.data(), r1v.data(), out_.data(), amp_.data()};
-  Indices acc;
-  Eigen::VectorXd xcn(nc), xacc = Eigen::VectorXd::Zero(nc);
+  double vchunk[4 * kChunk];  // v, v' at both ends of the chunk's steps (the control peak)
+  detail::Accumulator acc;
+  Eigen::VectorXd xacc = Eigen::VectorXd::Zero(nc);
   double v_s = 0, dv_s = 0, v_e = 0, dv_e = 0, w0 = 0, dw0 = 0, w1 = 0, dw1 = 0;
   Eigen::VectorXd q_last, qd_last;
   const long last = steps_ - 1;
-  long k = 0;
-  for (long slot = 0; k <= last; ++k, slot = (slot + 1 == m_ ? 0 : slot + 1)) {
-    const double tk = k * h, se = k == last ? std::min(1.0, (T - tk) / h) : 1.0;
-    double* rs = ring.data() + 4 * slot;
-    if (slot == 0 && k > 0 && (vimp1 != 0.0 || vimp2 != 0.0)) {
-      // w carries the impulse v had one delay ago: exact state jump, new impulse of v.
-      qd += f.input * vimp1 + fgv * vimp2;
-      q += f.input * vimp2;
-      if (nc > 0) xc += D.gc * vimp1 + fgc * vimp2;
-      outputs();
-      const double c1 = vimp1, c2 = vimp2;
-      vimp1 = HG * c2 + J * c1;
-      vimp2 = J * c2;
-      if (std::abs(vimp1) < 1e-300 && std::abs(vimp2) < 1e-300) vimp1 = vimp2 = 0.0;
-      if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({tk, vimp1, vimp2});
-    }
-    w0 = rs[0] + dist, dw0 = rs[1], w1 = rs[2] + dist, dw1 = rs[3];
-    v_s = o[0] + J * w0 + Dr * r;
-    dv_s = o[1] + HG * w0 + HE * r + J * dw0;
-    const double y_s = o[2], dy_s = o[3];
-    if (ts && k % opt_.record_every == 0) record(tk, y_s, v_s, w0);
-    if (ts && k == last) q_last = q, qd_last = qd;
-    const double u[5] = {w0, h * dw0, w1, h * dw1, r};
-    double bx = 0.0, bv = 0.0;
-    if (nc > 2) xacc.noalias() = D.psi_q * q + D.psi_v * qd;  // (the kernel folds these in for nc <= 2)
-    switch (nc) {
-      case 0: modal_step<0>(D, rows, n, u, q.data(), qd.data(), o, bx, bv, xacc.data()); break;
-      case 1: modal_step<1>(D, rows, n, u, q.data(), qd.data(), o, bx, bv, xacc.data()); break;
-      case 2: modal_step<2>(D, rows, n, u, q.data(), qd.data(), o, bx, bv, xacc.data()); break;
-      default: modal_step<-1>(D, rows, n, u, q.data(), qd.data(), o, bx, bv, xacc.data()); break;
-    }
-    if (nc > 0) {
-      xcn = D.eA * xc + xacc;
-      for (int j = 0; j < 5; ++j) xcn += D.gam_c.col(j) * u[j];
-      xc = xcn;
-      o[0] += Cc.dot(xc);
-      o[1] += r1c.dot(xc);
-    }
-    v_e = o[0] + J * w1 + Dr * r;
-    dv_e = o[1] + HG * w1 + HE * r + J * dw1;
-    rs[0] = v_s, rs[1] = dv_s, rs[2] = v_e, rs[3] = dv_e;
-    double* tr = trace.data() + 4 * k;
-    tr[0] = r - y_s, tr[1] = -dy_s, tr[2] = r - o[2], tr[3] = -o[3];
-    acc.add(hermite_cubic(tr[0], tr[1], tr[2], tr[3], h), tk, h, se);
-    acc.add_control(hermite_cubic(v_s, dv_s, v_e, dv_e, h), se);
-    // Divergence: max |x|, |x'| beyond the bound (the cheap modal bound first, exact if it fails).
-    bool diverged = !std::isfinite(v_e) || !std::isfinite(bx + bv);
-    if (!diverged && (bx > bound || bv > bound * velocity_scale_))
-      diverged = !((f.phi * q).cwiseAbs().maxCoeff() <= bound &&
-                   (f.phi * qd).cwiseAbs().maxCoeff() <= bound * velocity_scale_);
-    if (diverged) {
-      res.steps = k + 1;
-      return fail(std::min(T, tk + h));
-    }
-    if (cutoff && k < last && k % 64 == 63) {
-      const double v = cutoff->index == IndexCutoff::Index::ISE    ? acc.ise
-                       : cutoff->index == IndexCutoff::Index::ITAE ? acc.itae
-                       : cutoff->index == IndexCutoff::Index::ITSE ? acc.itse
-                                                                   : acc.iae;
-      if (v > cutoff->bound) {
-        res.cut_off = true;
-        res.steps = k + 1;
-        ix.iae = acc.iae, ix.ise = acc.ise, ix.itae = acc.itae, ix.itse = acc.itse;
-        ix.stop_time = (k + 1) * h;
-        return res;
+  const double se_last = std::min(1.0, (T - last * h) / h);  // the last step may end past T
+  long slot = 0;
+  for (long k0 = 0; k0 <= last; k0 += kChunk) {
+    const int count = static_cast<int>(std::min<long>(kChunk, steps_ - k0));
+    for (int j = 0; j < count; ++j, slot = (slot + 1 == m_ ? 0 : slot + 1)) {
+      const long k = k0 + j;
+      const double tk = k * h;
+      double* rs = ring.data() + 4 * slot;
+      if (slot == 0 && k > 0 && (vimp1 != 0.0 || vimp2 != 0.0)) {
+        // w carries the impulse v had one delay ago: exact state jump, new impulse of v.
+        for (int i = 0; i < n; ++i) {
+          qd_of(i) += f.input[i] * vimp1 + fgv[i] * vimp2;
+          q_of(i) += f.input[i] * vimp2;
+        }
+        if (nc > 0) xc += D.gc * vimp1 + fgc * vimp2;
+        outputs();
+        const double c1 = vimp1, c2 = vimp2;
+        vimp1 = HG * c2 + J * c1;
+        vimp2 = J * c2;
+        if (std::abs(vimp1) < 1e-300 && std::abs(vimp2) < 1e-300) vimp1 = vimp2 = 0.0;
+        if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({tk, vimp1, vimp2});
       }
+      w0 = rs[0] + dist, dw0 = rs[1], w1 = rs[2] + dist, dw1 = rs[3];
+      v_s = o[0] + J * w0 + Dr * r;
+      dv_s = o[1] + HG * w0 + HE * r + J * dw0;
+      const double y_s = o[2], dy_s = o[3];
+      if (ts && (k % opt_.record_every == 0 || k == last)) unpack(q, qd);
+      if (ts && k % opt_.record_every == 0) record(tk, y_s, v_s, w0);
+      if (ts && k == last) q_last = q, qd_last = qd;
+      const double u[5] = {w0, h * dw0, w1, h * dw1, r};
+      double bx = 0.0, bv = 0.0;
+      switch (nc) {
+        case 0: modal_step<0>(pack, groups, stride, nc, u, Q, o, &bx, &bv, xacc.data()); break;
+        case 1: modal_step<1>(pack, groups, stride, nc, u, Q, o, &bx, &bv, xacc.data()); break;
+        case 2: modal_step<2>(pack, groups, stride, nc, u, Q, o, &bx, &bv, xacc.data()); break;
+        default: modal_step<-1>(pack, groups, stride, nc, u, Q, o, &bx, &bv, xacc.data()); break;
+      }
+      if (nc > 0) {
+        // xc <- e^{Ah} xc + (the modes' coupling) + the inputs' responses.
+        for (int i = 0; i < nc; ++i) {
+          double x = xacc[i];
+          for (int l = 0; l < nc; ++l) x += D.eA(i, l) * xc[l];
+          for (int l = 0; l < 5; ++l) x += D.gam_c(i, l) * u[l];
+          xacc[i] = x;
+        }
+        xc.swap(xacc);
+        o[0] += Cc.dot(xc);
+        o[1] += r1c.dot(xc);
+      }
+      v_e = o[0] + J * w1 + Dr * r;
+      dv_e = o[1] + HG * w1 + HE * r + J * dw1;
+      rs[0] = v_s, rs[1] = dv_s, rs[2] = v_e, rs[3] = dv_e;
+      double* vc = vchunk + 4 * j;
+      vc[0] = v_s, vc[1] = dv_s, vc[2] = v_e, vc[3] = dv_e;
+      double* tr = trace.data() + 4 * k;
+      tr[0] = r - y_s, tr[1] = -dy_s, tr[2] = r - o[2], tr[3] = -o[3];
+      // Divergence: max |x|, |x'| beyond the bound (the cheap modal bound first, exact if it fails).
+      bool diverged = !std::isfinite(v_e) || !std::isfinite(bx + bv);
+      if (!diverged && (bx > bound || bv > bound * velocity_scale_)) {
+        unpack(q, qd);
+        diverged = !((f.phi * q).cwiseAbs().maxCoeff() <= bound &&
+                     (f.phi * qd).cwiseAbs().maxCoeff() <= bound * velocity_scale_);
+      }
+      if (diverged) {
+        res.steps = k + 1;
+        return fail(std::min(T, tk + h));
+      }
+    }
+    acc.add_steps(trace.data() + 4 * k0, vchunk, k0, count, h, k0 + count == steps_ ? se_last : 1.0);
+    if (cutoff && k0 + count < steps_ && acc.value(cutoff->index) > cutoff->bound) {
+      res.cut_off = true;
+      res.steps = k0 + count;
+      ix.iae = acc.iae, ix.ise = acc.ise, ix.itae = acc.itae, ix.itse = acc.itse;
+      ix.stop_time = (k0 + count) * h;
+      return res;
     }
   }
   res.steps = steps_;
   ix.iae = acc.iae, ix.ise = acc.ise, ix.itae = acc.itae, ix.itse = acc.itse;
-  const double tl = last * h, se_last = std::min(1.0, (T - tl) / h);
   const double* trl = trace.data() + 4 * last;
-  const double eT = hermite_cubic(trl[0], trl[1], trl[2], trl[3], h)(se_last);
+  const double eT = hermite(trl[0], trl[1], trl[2], trl[3], h)(se_last);
   detail::set_end_indices(ix, acc.emin, acc.emax, acc.vmax, eT, e_first, r, y_target, T);
-  // Settling: the last time |e| leaves the band, from the last step backwards.
-  const double band = opt_.settling_band * (tracking ? std::abs(r) : ix.peak_output);
-  ix.settling_time = 0.0;
-  ix.settled = true;
-  for (long j = last; j >= 0; --j) {
-    const double* tr = trace.data() + 4 * j;
-    const double sej = j == last ? se_last : 1.0;
-    const Cubic c = hermite_cubic(tr[0], tr[1], tr[2], tr[3], h);
-    Cubic up = c, dn = c;
-    up.a -= band;
-    dn.a += band;
-    double bu[8], bd[8];
-    const int nu = breakpoints(up, sej, bu), nd = breakpoints(dn, sej, bd);
-    double out = -1.0;  // last s in [0, sej] with |e| > band
-    for (int i = 0; i < nu; ++i)
-      if (i + 1 < nu && up(0.5 * (bu[i] + bu[i + 1])) > 0.0) out = std::max(out, bu[i + 1]);
-    for (int i = 0; i < nd; ++i)
-      if (i + 1 < nd && dn(0.5 * (bd[i] + bd[i + 1])) < 0.0) out = std::max(out, bd[i + 1]);
-    if (out < 0.0) continue;
-    if (j == last && std::abs(c(sej)) > band) {
-      ix.settling_time = T;
-      ix.settled = false;
-    } else {
-      ix.settling_time = std::min(T, j * h + out * h);
-    }
-    break;
-  }
+  detail::set_settling_time(ix, trace.data(), last, h, se_last,
+                            opt_.settling_band * (tracking ? std::abs(r) : ix.peak_output), T);
   if (ts && (ts->t.empty() || ts->t.back() < T)) {
     // Last sample at T: cubic Hermite interpolation of q (with q') and q' (with q'') over the last step.
-    const double wT = hermite_cubic(w0, dw0, w1, dw1, h)(se_last);
+    unpack(q, qd);
+    const double wT = hermite(w0, dw0, w1, dw1, h)(se_last);
     Eigen::VectorXd qT(n), qdT(n);
     for (int i = 0; i < n; ++i) {
       const double a0 = f.input[i] * w0 - f.damping[i] * qd_last[i] - f.omega2[i] * q_last[i];
       const double a1 = f.input[i] * w1 - f.damping[i] * qd[i] - f.omega2[i] * q[i];
-      qT[i] = hermite_cubic(q_last[i], qd_last[i], q[i], qd[i], h)(se_last);
-      qdT[i] = hermite_cubic(qd_last[i], a0, qd[i], a1, h)(se_last);
+      qT[i] = hermite(q_last[i], qd_last[i], q[i], qd[i], h)(se_last);
+      qdT[i] = hermite(qd_last[i], a0, qd[i], a1, h)(se_last);
     }
     q = qT, qd = qdT;
-    record(T, r - eT, hermite_cubic(v_s, dv_s, v_e, dv_e, h)(se_last), wT);
+    record(T, r - eT, hermite(v_s, dv_s, v_e, dv_e, h)(se_last), wT);
   }
   return res;
 }

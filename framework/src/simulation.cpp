@@ -54,16 +54,17 @@
 #include "modal_simulation.hpp"
 #include "number_text.hpp"
 #include "saturated_simulation.hpp"
+#include "vector4.hpp"
 
 namespace receptune {
 
 namespace {
 
 using detail::Accumulator;
-using detail::bracketed_root;
-using detail::critical_points;
 using detail::Cubic;
 using detail::hermite;
+using detail::V4;
+using detail::V4i;
 
 void record_sample(TimeSeries& ts, int n, double t, double r, double y, double u, double w,
                    const Eigen::Ref<const Eigen::VectorXd>& X) {
@@ -145,10 +146,7 @@ __attribute__((noinline)) void next_impulse(LoopState& L, long k) {
   if (L.ts && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) L.ts->impulses.push_back({k * L.h, L.vimp1, L.vimp2});
 }
 
-/// Four doubles (GCC vector extension): lane-wise IEEE arithmetic, so the AVX2 clone and the SSE2
-/// one (two halves) give the same bits. No fused multiply-add in either.
-using V4 = double __attribute__((vector_size(32)));
-using V4i = long long __attribute__((vector_size(32)));
+// Four-double lanes (V4, vector4.hpp); eight for the wider variant of propagate_fixed.
 using V8 = double __attribute__((vector_size(64)));
 using V8i = long long __attribute__((vector_size(64)));
 template <int W>
@@ -177,16 +175,7 @@ struct Vectors<8> {
 /// into the ring (read again m steps later), the chunk and the trace, and the divergence test of
 /// the end state (plant rows) into the chunk. The sums are formed in the same order as
 /// propagate_dynamic's. x: the state (NS doubles, in and out). Returns the ring slot of step k0 + c.
-// GCC builds an AVX2 clone of the kernel; clang (the fuzz and sanitizer builds) supports
-// neither target_clones on templates nor __builtin_shuffle: there the one plain version and
-// __builtin_shufflevector (the same lanes of the concatenated pair).
-#if defined(__clang__)
-#define RECEPTUNE_KERNEL_CLONES
-#define RECEPTUNE_SHUFFLE(a, b, i0, i1, i2, i3) __builtin_shufflevector(a, b, i0, i1, i2, i3)
-#else
-#define RECEPTUNE_KERNEL_CLONES __attribute__((target_clones("avx2", "default")))
-#define RECEPTUNE_SHUFFLE(a, b, i0, i1, i2, i3) __builtin_shuffle(a, b, V4i{i0, i1, i2, i3})
-#endif
+// (an AVX2 clone under GCC: RECEPTUNE_KERNEL_CLONES, vector4.hpp)
 
 template <int NS, bool Delayed>
 RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
@@ -930,59 +919,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   ix.itae = acc.itae;
   ix.itse = acc.itse;
   detail::set_end_indices(ix, acc.emin, acc.emax, acc.vmax, eT, e_first, r, y_target, T);
-  // Settling: last time |e| exceeds the band, scanning the steps backwards.
-  {
-    const double sc = tracking ? std::abs(r) : ix.peak_output;
-    const double band = opt_.settling_band * sc;
-    ix.settling_time = 0.0;
-    ix.settled = true;
-    for (long j = last; j >= 0; --j) {
-      // |e| <= the largest Bezier control point of the step's cubic (convex hull): when that is
-      // inside the band, so is the whole step (nearly every step of a settled response).
-      const double third = h / 3.0;
-      const double* tr = trace + 4 * j;
-      const double e0 = tr[0], d0 = tr[1], e1 = tr[2], d1 = tr[3];
-      if (std::max(std::max(std::abs(e0), std::abs(e1)), std::max(std::abs(e0 + third * d0), std::abs(e1 - third * d1))) <=
-          band)
-        continue;
-      const double sej = j == last ? se_last : 1.0;
-      const Cubic c = hermite(e0, d0, e1, d1, h);
-      double pts[4];
-      int np = 0;
-      pts[np++] = 0.0;
-      double cp[2];
-      const int ncp = critical_points(c, 0.0, sej, cp);
-      for (int i = 0; i < ncp; ++i) pts[np++] = cp[i];
-      pts[np++] = sej;
-      bool exceeds = false;
-      for (int i = 0; i < np; ++i) exceeds = exceeds || std::abs(c(pts[i])) > band;
-      if (!exceeds) continue;
-      if (j == last && std::abs(c(sej)) > band) {
-        ix.settling_time = T;
-        ix.settled = false;
-        break;
-      }
-      // Last crossing of |e| = band inside this step: search the monotone pieces from the right.
-      double tcross = j * h;
-      for (int i = np - 2; i >= 0; --i) {
-        const double u0 = pts[i], u1 = pts[i + 1];
-        const double p0 = std::abs(c(u0)), p1 = std::abs(c(u1));
-        if (p1 > band) {
-          tcross = j * h + u1 * h;
-          break;
-        }
-        if (p0 > band) {
-          const double sg = c(u0) > 0 ? 1.0 : -1.0;
-          Cubic shifted = c;
-          shifted.a -= sg * band;
-          tcross = j * h + h * bracketed_root(shifted, u0, u1, shifted(u0));
-          break;
-        }
-      }
-      ix.settling_time = std::min(T, tcross);
-      break;
-    }
-  }
+  detail::set_settling_time(ix, trace, last, h, se_last, opt_.settling_band * (tracking ? std::abs(r) : ix.peak_output), T);
   if (ts) {
     // Last sample exactly at T: cubic Hermite interpolation over the last step (x with x', x' with
     // x'' = M^-1 (b w - C x' - K x)), consistent with the scheme.

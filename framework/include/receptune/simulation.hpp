@@ -75,8 +75,11 @@ struct SimulationOptions {
   double step_accuracy = 0.2;
 
   // ---- divergence ----
-  /// The run stops as diverged when |x|, |x'| or |v| exceeds divergence_factor * scale
-  /// (scale: see simulation.cpp, from the initial state, the inputs and the static compliance).
+  /// The run stops as diverged when a displacement |x_i| exceeds B = divergence_factor * scale, a
+  /// velocity |x_i'| exceeds B * max(1, omega_max) (omega_max: the plant's fastest mode; a
+  /// velocity is a displacement times a frequency), or v is not finite. scale = max(1, |x0|, |v0|)
+  /// * max(1, static compliance |K^-1 b|) * max(1, |r|, |d|) (the initial state, the static
+  /// displacement of a unit input, the input steps).
   double divergence_factor = 1e6;
   /// Every index of a diverged run is divergence_penalty * (1 + T - t_stop): finite, large, and
   /// larger the earlier the response blew up.
