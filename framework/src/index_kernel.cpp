@@ -52,8 +52,10 @@ int critical_points(const Cubic& p, double lo, double hi, double out[2]) {
   return m;
 }
 
-double bracketed_root(const Cubic& p, double lo, double hi, double plo) {
-  double x = 0.5 * (lo + hi);
+double bracketed_root(const Cubic& p, double lo, double hi, double plo, double phi) {
+  // Start at the secant point of the bracket (a few Newton steps from there, not from the middle).
+  double x = lo + (hi - lo) * (plo / (plo - phi));
+  if (!(x > lo && x < hi)) x = 0.5 * (lo + hi);
   for (int it = 0; it < 60; ++it) {
     const double fx = p(x);
     if (fx == 0.0) return x;
@@ -72,14 +74,30 @@ void set_settling_time(TimeIndices& ix, const double* trace, long last, double h
   ix.settling_time = 0.0;
   ix.settled = true;
   const double third = h / 3.0;
+  // |e| <= the largest Bezier control point of the step's cubic (convex hull): when that is inside
+  // the band, so is the whole step (nearly every step of a settled response).
+  auto hull = [third](const double* tr) {
+    return std::max(std::max(std::abs(tr[0]), std::abs(tr[2])),
+                    std::max(std::abs(tr[0] + third * tr[1]), std::abs(tr[2] - third * tr[3])));
+  };
+  constexpr int kBlock = 16;
   for (long j = last; j >= 0; --j) {
-    // |e| <= the largest Bezier control point of the step's cubic (convex hull): when that is
-    // inside the band, so is the whole step (nearly every step of a settled response).
+    // Whole blocks of steps inside the band first (one vectorised max; the same test per step).
+    while (j + 1 >= kBlock) {
+      const double* tb = trace + 4 * (j + 1 - kBlock);
+      double m = 0.0;
+#pragma omp simd reduction(max : m)
+      for (int i = 0; i < kBlock; ++i) {
+        const double a = hull(tb + 4 * i);
+        m = a > m ? a : m;
+      }
+      if (!(m <= band)) break;
+      j -= kBlock;
+    }
+    if (j < 0) break;
     const double* tr = trace + 4 * j;
     const double e0 = tr[0], d0 = tr[1], e1 = tr[2], d1 = tr[3];
-    if (std::max(std::max(std::abs(e0), std::abs(e1)), std::max(std::abs(e0 + third * d0), std::abs(e1 - third * d1))) <=
-        band)
-      continue;
+    if (hull(tr) <= band) continue;
     const double sej = j == last ? se_last : 1.0;
     const Cubic c = hermite(e0, d0, e1, d1, h);
     double pts[4];
@@ -110,7 +128,7 @@ void set_settling_time(TimeIndices& ix, const double* trace, long last, double h
         const double sg = c(u0) > 0 ? 1.0 : -1.0;
         Cubic shifted = c;
         shifted.a -= sg * band;
-        tcross = j * h + h * bracketed_root(shifted, u0, u1, shifted(u0));
+        tcross = j * h + h * bracketed_root(shifted, u0, u1, shifted(u0), shifted(u1));
         break;
       }
     }
@@ -144,7 +162,7 @@ void absolute_terms(const Cubic& p, double se, double& a1, double& a2, double& h
   for (int i = 0; i + 1 < ns; ++i) {
     const double u0 = split[i], u1 = split[i + 1], p0 = val[i], p1 = val[i + 1];
     if ((p0 < 0.0 && p1 > 0.0) || (p0 > 0.0 && p1 < 0.0)) {
-      const double rho = bracketed_root(p, u0, u1, p0);
+      const double rho = bracketed_root(p, u0, u1, p0, p1);
       const double sg0 = p0 > 0 ? 1.0 : -1.0;
       a1 += sg0 * (p.P1(rho) - p.P1(u0)) - sg0 * (p.P1(u1) - p.P1(rho));
       a2 += sg0 * (p.P2(rho) - p.P2(u0)) - sg0 * (p.P2(u1) - p.P2(rho));

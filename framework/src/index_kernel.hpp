@@ -32,9 +32,9 @@ inline Cubic hermite(double p0, double dp0, double p1, double dp1, double h) {
 /// Interior critical points of p in (lo, hi), ascending. Returns how many (0..2).
 int critical_points(const Cubic& p, double lo, double hi, double out[2]);
 
-/// Root of p in [lo, hi] where p is monotone and p(lo), p(hi) have opposite signs
-/// (safeguarded Newton: bisection whenever Newton leaves the bracket).
-double bracketed_root(const Cubic& p, double lo, double hi, double plo);
+/// Root of p in [lo, hi] where p is monotone and plo = p(lo), phi = p(hi) have opposite signs
+/// (safeguarded Newton from the secant point: bisection whenever Newton leaves the bracket).
+double bracketed_root(const Cubic& p, double lo, double hi, double plo, double phi);
 
 /// A diverged run's indices (docs/method.md section 6): every index is the penalty
 /// divergence_penalty (1 + max(0, T - t_stop)), not settled, stopped at t_stop.
