@@ -348,3 +348,38 @@ TEST(Design, RefusedCandidatesAreNotSimulatedForFitnessRankingOptimizers) {
   EXPECT_EQ(lazy.search.cost.evaluations, full.search.cost.evaluations);
   EXPECT_LT(lazy.search.cost.simulations, full.search.cost.simulations);
 }
+
+// chain_200, PID, F5: the box centre is stable but misses Ms, and the ray from it to zero gain
+// leaves the stable set and enters it again (integral action on 200 lightly damped modes), so
+// detuning to the first stable point seeds only unstable points (the default GA then never found
+// a feasible design); detuning until feasible (run_design's choice for F5) seeds feasible ones.
+TEST(Design, F5DetuningShrinksUntilFeasible) {
+  Case0 s = setup("chain_200", "PID");
+  const DesignSpec d = spec_for(s, FormulationKind::F5, PerformanceIndex::IAE, "ga", {}, 1000, 1);
+  Eigen::VectorXd lo, hi;
+  search_box(s.problem, *s.loop, d, lo, hi);
+  DesignObjective obj(s.loop, d.formulation, lo, hi);
+  obj.set_skip_infeasible_simulation(true);
+  RunOptions ro;
+  ro.budget = 2000;
+  const Eigen::VectorXd theta0 = 0.5 * (lo + hi);
+  Tracker gate(obj, ro);
+  const auto stable = [&](const Eigen::VectorXd& x) {
+    gate.evaluate(x);
+    return gate.last_fitness().c_ineq[0] <= 0.0;
+  };
+  ASSERT_TRUE(stable(theta0));
+  ASSERT_FALSE(gate.evaluate(theta0).feasible());
+  // count 4: the first two points are the ray's alpha * anchor, the others from the box sample.
+  Tracker first_stable(obj, ro), first_feasible(obj, ro);
+  const auto old_seeds = detuned_population(first_stable, theta0, 4, 1000, 1, 0.7, false);
+  const auto new_seeds = detuned_population(first_feasible, theta0, 4, 1000, 1, 0.7, true);
+  ASSERT_GE(old_seeds.size(), 2u);
+  ASSERT_GE(new_seeds.size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_FALSE(stable(old_seeds[k])) << k;
+    EXPECT_TRUE(gate.evaluate(new_seeds[k]).feasible()) << k;
+    // The same direction, scaled further towards zero gain.
+    EXPECT_LT(new_seeds[k].norm(), old_seeds[k].norm()) << k;
+  }
+}

@@ -223,8 +223,10 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
     }
     const long seeding_cap = spec.run.budget / 4;
     try {
+      // F5: detuned until feasible, not only stable (a stable but non-robust anchor can have no
+      // stable point between it and zero gain, and then seeds nothing the search can start from).
       seeds = detuned_population(gate, theta0, std::max(0, std::min<int>(spec.seeds, static_cast<int>(seeding_cap))),
-                                 seeding_cap, spec.run.seed);
+                                 seeding_cap, spec.run.seed, 0.7, spec.formulation.kind == FormulationKind::F5);
     } catch (const StopRequest&) {  // the time limit ended the seeding: search with what we have
     }
   } else if (spec.initial) {

@@ -786,7 +786,8 @@ void DesignObjective::model(const Eigen::VectorXd& x, Fitness& exact, Fitness& s
 }
 
 std::vector<Eigen::VectorXd> detuned_population(Tracker& gate, const Eigen::VectorXd& theta0, int count,
-                                                long max_evaluations, std::uint64_t seed, double shrink) {
+                                                long max_evaluations, std::uint64_t seed, double shrink,
+                                                bool until_feasible) {
   const long cap = gate.evaluations() + std::max(0L, max_evaluations);
   std::vector<Eigen::VectorXd> pop;
   const Eigen::VectorXd& lo = gate.lower();
@@ -796,20 +797,28 @@ std::vector<Eigen::VectorXd> detuned_population(Tracker& gate, const Eigen::Vect
     return t;
   };
   // Stable on the grid: c_0 (instability) is 0 (formulation.hpp).
-  auto stable = [&](const Eigen::VectorXd& x) {
-    gate.evaluate(x);
-    return gate.last_fitness().c_ineq.size() > 0 && gate.last_fitness().c_ineq[0] <= 0.0;
-  };
+  auto stable = [&](const Fitness& fx) { return fx.c_ineq.size() > 0 && fx.c_ineq[0] <= 0.0; };
   sdk::Random random(sdk::derive_seed(seed, 0x5eed));
   Eigen::VectorXd theta = clip(theta0);
+  // The ray's first stable point; with until_feasible, its first feasible one when the ray has
+  // one (the ray may leave the stable set and enter it again: a lightly damped plant under
+  // integral action), else the first stable one.
+  Eigen::VectorXd anchor;
   bool found = false;
   for (int k = 0; k < 60 && count > 0 && gate.evaluations() < cap && !gate.done(); ++k) {
-    if (stable(theta)) {
+    const Evaluation e = gate.evaluate(theta);
+    if (stable(gate.last_fitness()) && !found) {
       found = true;
+      anchor = theta;
+      if (!until_feasible) break;
+    }
+    if (until_feasible && e.feasible()) {
+      anchor = theta;
       break;
     }
     theta = clip(theta * shrink);
   }
+  theta = anchor;
   if (found) {
     const int m = std::max(1, count / 2);
     for (int j = m; j >= 1; --j) {

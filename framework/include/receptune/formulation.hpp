@@ -279,7 +279,10 @@ struct MsRequirement {
 MsRequirement ms_requirement(const NyquistReport& n, const FormulationOptions& f);
 
 /// Initial population by detuning (method.md section 5): from theta0, shrink by `shrink` until
-/// stable on the grid (at most 60 times), then alpha_k * theta for factors alpha_k in (0, 1];
+/// stable on the grid (at most 60 times) — with `until_feasible`, until the gate judges the point
+/// feasible (F5: every constraint is an inequality that zero gain meets for an open-loop stable
+/// plant), keeping the first stable point when no point of the 60 is feasible — then
+/// alpha_k * theta for factors alpha_k in (0, 1];
 /// completed by stable points of a low-discrepancy sample of the box (open-loop unstable plants,
 /// where zero gain is not stabilising). With seed != 0 the factors are drawn from the seed
 /// (stratified: alpha_k uniform in ((k-1)/m, k/m]) and the Halton sample is scrambled by a
@@ -288,6 +291,6 @@ MsRequirement ms_requirement(const NyquistReport& n, const FormulationOptions& f
 /// its best-so-far); at most `max_evaluations` are used. Returns at most `count` points.
 std::vector<Eigen::VectorXd> detuned_population(Tracker& gate, const Eigen::VectorXd& theta0, int count,
                                                 long max_evaluations, std::uint64_t seed = 0,
-                                                double shrink = 0.7);
+                                                double shrink = 0.7, bool until_feasible = false);
 
 }  // namespace receptune
