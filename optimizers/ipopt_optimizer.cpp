@@ -11,6 +11,7 @@
 #include <exception>
 #include <mutex>
 #include <sstream>
+#include <vector>
 
 #include <receptune/error.hpp>
 #include <receptune/registry.hpp>
@@ -25,16 +26,20 @@ using Ipopt::Number;
 /// The formulation as an Ipopt TNLP: n gains, m constraints c_i(x) <= 0, a dense Jacobian.
 class TrackedNlp : public Ipopt::TNLP {
  public:
-  TrackedNlp(Tracker& tracker, const Eigen::VectorXd& start, int m, double margin)
+  TrackedNlp(Tracker& tracker, const Eigen::VectorXd& start, int m, double margin, long stall_iterations)
       : tracker_(tracker), start_(start), n_(tracker.dimension()), m_(m), margin_(margin),
-        x_(n_), grad_(n_), c_(m), jac_(m, n_) {}
+        stall_iterations_(stall_iterations), x_(n_), grad_(n_), c_(m), jac_(m, n_) {}
 
   bool stopped() const { return stopped_; }
+  /// This start ended by the progress rule (IpoptOptions::stall_iterations).
+  bool stalled() const { return stalled_; }
   /// The next start from x0 (the same NLP object: IpoptApplication::ReOptimizeTNLP reuses the
   /// algorithm's objects, MUMPS instance included).
   void restart(const Eigen::VectorXd& x0) {
     start_ = x0;
     cached_ = false;
+    stalled_ = false;
+    objective_.clear();
   }
   std::exception_ptr error() const { return error_; }
 
@@ -102,10 +107,29 @@ class TrackedNlp : public Ipopt::TNLP {
                          Index, const Number*, const Number*, Number, const Ipopt::IpoptData*,
                          Ipopt::IpoptCalculatedQuantities*) override {}
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index, Number, Number, Number, Number, Number,
-                             Number, Number, Number, Index, const Ipopt::IpoptData*,
+  bool intermediate_callback(Ipopt::AlgorithmMode mode, Index, Number obj_value, Number inf_pr, Number, Number,
+                             Number, Number, Number, Number, Index, const Ipopt::IpoptData*,
                              Ipopt::IpoptCalculatedQuantities*) override {
-    return !stopped_ && !tracker_.done();
+    if (stopped_ || tracker_.done()) return false;
+    // The progress rule: a start whose last stall_iterations iterates were all feasible (inf_pr <=
+    // kFeasible) and whose objective fell by less than kStallDecrease of its value over them ends
+    // here (a crawl on a kink of the sampled min|1+L|: at that pace the
+    // 500 iterations of max_iter gain at most ~10 %); restoration-phase iterations reset the window.
+    if (stall_iterations_ <= 0) return true;
+    if (mode != Ipopt::RegularMode || !(inf_pr <= kFeasible)) {
+      objective_.clear();
+      return true;
+    }
+    objective_.push_back(obj_value);
+    const std::size_t w = static_cast<std::size_t>(stall_iterations_);
+    if (objective_.size() > w) {
+      const double then = objective_[objective_.size() - 1 - w];
+      if (!(then - obj_value > kStallDecrease * std::abs(then))) {
+        stalled_ = true;
+        return false;
+      }
+    }
+    return true;
   }
 
  private:
@@ -139,11 +163,16 @@ class TrackedNlp : public Ipopt::TNLP {
     }
   }
 
+  static constexpr double kFeasible = 1e-8;        // inf_pr of an iterate the rule judges
+  static constexpr double kStallDecrease = 1e-2;  // relative decrease over the window
+
   Tracker& tracker_;
   Eigen::VectorXd start_;
   int n_, m_;
   double margin_;
-  bool cached_ = false, stopped_ = false;
+  long stall_iterations_;
+  std::vector<double> objective_;  // objective at the feasible iterates of the current window
+  bool cached_ = false, stopped_ = false, stalled_ = false;
   Eigen::VectorXd x_;
   double f_ = 0.0;
   Eigen::VectorXd grad_, c_;
@@ -221,6 +250,8 @@ void IpoptOptions::describe(sdk::OptionTable& t) {
             "an integer >= 0, or -1 (restart while the budget lasts)");
   t.integer("stall_starts", o.stall_starts, [](long v) { return v >= -1; },
             "an integer >= 0 (0 disables the stop), or -1 (the default rule)");
+  t.integer("stall_iterations", o.stall_iterations, [](long v) { return v >= -1; },
+            "an integer >= 0 (0 disables the rule), or -1 (the default rule)");
   t.choice("mu_strategy", o.mu_strategy, {"monotone", "adaptive"});
   t.integer("print_level", o.print_level, [](long v) { return v >= 0 && v <= 12; },
             "an integer in [0, 12]");
@@ -292,6 +323,7 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
 
   sdk::StartPoints starts(tracker, tracker.options().seed, "ipopt");
   sdk::Restarts restarts(o.restarts, sdk::rule_setting(tracker, o.stall_starts, sdk::kDefaultStallStarts));
+  const long stall_iterations = sdk::rule_setting(tracker, o.stall_iterations, kDefaultStallIterations);
   restarts.use_start_points(starts);
   Ipopt::SmartPtr<TrackedNlp> nlp;
   const RunStatus run_status = restarts.run(tracker, [&](long started) {
@@ -313,7 +345,7 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
       }
     }
     if (fresh) {
-      nlp = new TrackedNlp(tracker, x0, m, o.constraint_margin);
+      nlp = new TrackedNlp(tracker, x0, m, o.constraint_margin, stall_iterations);
       status = app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
     }
     if (nlp->error()) std::rethrow_exception(nlp->error());
@@ -322,6 +354,9 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
         status == Ipopt::Unrecoverable_Exception || status == Ipopt::NonIpopt_Exception_Thrown)
       throw Error("ipopt: " + status_text(status));
     if (started == 0 && o.derivative_test != "none") derivative_errors_ = checker_errors(journal->text());
+    if (nlp->stalled() && !nlp->stopped())
+      return sdk::StartOutcome{"no progress in " + std::to_string(stall_iterations) + " iterations",
+                               RunStatus::stalled, false};
     const bool solved = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
     return sdk::StartOutcome{status_text(status), solved ? RunStatus::converged : RunStatus::finished,
                              nlp->stopped() || status == Ipopt::User_Requested_Stop};

@@ -16,7 +16,11 @@
 // budget lasts and `restarts` allows, and (default stop rule, RunOptions::stop_rules) until
 // stall_starts = 5 successive starts found no better point (status stalled; with that rule, the
 // first seeded start that finds no better point ends the seeded starts). Each start ends by
-// Ipopt's own convergence test (tol, max_iter). One IpoptApplication per thread serves every
+// Ipopt's own convergence test (tol, max_iter) or (default stop rule) the progress rule: a start
+// whose feasible iterates lowered the objective by less than 1 % of its value over the last
+// stall_iterations = 50 iterations ends (a crawl along a kink of the sampled min|1+L|: on
+// mass_spring_1dof RD F2 a third of the starts used all 500 iterations for a few per cent).
+// One IpoptApplication per thread serves every
 // quiet run of that thread (options set again per run); within a run the later starts reuse the
 // first start's algorithm objects and MUMPS instance (ReOptimizeTNLP: same NLP structure, new
 // start point, cold multipliers: a start from another point has no multipliers to warm-start
@@ -41,6 +45,9 @@
 
 namespace receptune {
 
+/// Default window of the progress rule (IpoptOptions::stall_iterations).
+constexpr long kDefaultStallIterations = 50;
+
 struct IpoptOptions {
   double tol = 1e-8;                  ///< Ipopt's relative convergence tolerance
   long max_iter = 500;                ///< iterations per start
@@ -48,6 +55,10 @@ struct IpoptOptions {
   /// Stop after this many successive starts without a better point (status stalled); -1: 5
   /// (sdk::kDefaultStallStarts) when the run's stop rules are on, else off; 0: off.
   long stall_starts = -1;
+  /// End a start whose feasible iterates lowered the objective by less than 1 % of its value
+  /// over this many iterations; -1: kDefaultStallIterations when the run's stop rules are on,
+  /// else off; 0: off.
+  long stall_iterations = -1;
   /// monotone | adaptive; adaptive used 6-8 % fewer evaluations than Ipopt's default monotone
   /// on two_dof_tau05 (PID F5), mass_spring_1dof and three_dof_tau07 (RE F1), 5 starts each.
   std::string mu_strategy = "adaptive";
