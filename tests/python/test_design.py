@@ -55,7 +55,8 @@ def test_gil_is_released_during_design():
 
     def work():
         t0 = time.perf_counter()
-        receptune.design("two_dof_tau05", "PID", "de", "F5", "iae", budget=6000, seed=1)
+        # The budget alone as the stop (the design's own rules end it in ~0.15 s, too short to tell).
+        receptune.design("two_dof_tau05", "PID", "de", "F5", "iae", budget=20000, seed=1, stop_rules="off")
         span["call"] = time.perf_counter() - t0
         done.set()
 
