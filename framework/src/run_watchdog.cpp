@@ -1,6 +1,8 @@
 // The watchdog of run_optimizer (run_watchdog.hpp).
 #include "run_watchdog.hpp"
 
+#include "number_text.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -10,7 +12,8 @@ namespace receptune {
 
 namespace {
 
-std::string seconds(double s) {
+// Measured seconds to 3 digits; the limits are printed as given (detail::short_number, 8 digits).
+std::string measured(double s) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.3g", s);
   return buffer;
@@ -23,11 +26,11 @@ double idle_grace_s(double time_limit_s) { return std::max(30.0, 0.25 * time_lim
 std::string RunWatchdog::diagnose(const Tracker& tracker, const std::string& optimizer) {
   const RunOptions& o = tracker.options();
   if (o.idle_limit_s > 0.0 && !tracker.in_gate() && tracker.seconds_since_gate() > o.idle_limit_s)
-    return "optimizer " + optimizer + " has not called the objective for " + seconds(tracker.seconds_since_gate()) +
-           " s (idle limit " + seconds(o.idle_limit_s) + " s): it is taken as hung and the process ends";
+    return "optimizer " + optimizer + " has not called the objective for " + measured(tracker.seconds_since_gate()) +
+           " s (idle limit " + detail::short_number(o.idle_limit_s) + " s): it is taken as hung and the process ends";
   if (o.time_limit_s > 0.0 && tracker.elapsed() > o.time_limit_s + idle_grace_s(o.time_limit_s))
-    return "the run of optimizer " + optimizer + " has not ended " + seconds(idle_grace_s(o.time_limit_s)) +
-           " s after its time limit of " + seconds(o.time_limit_s) + " s (" +
+    return "the run of optimizer " + optimizer + " has not ended " + detail::short_number(idle_grace_s(o.time_limit_s)) +
+           " s after its time limit of " + detail::short_number(o.time_limit_s) + " s (" +
            (tracker.in_gate() ? "an evaluation does not return" : "the optimizer does not return") +
            "): it is taken as hung and the process ends";
   return "";

@@ -24,7 +24,7 @@ class RunWatchdog {
   RunWatchdog(const RunWatchdog&) = delete;
   RunWatchdog& operator=(const RunWatchdog&) = delete;
 
-  /// The hang message for the current state, or "" when the run is not hung (tests call it).
+  /// The hang message for the current state, or "" when the run is not hung.
   static std::string diagnose(const Tracker& tracker, const std::string& optimizer);
 
  private:
