@@ -412,17 +412,24 @@ struct StepScan {
   double left = kInf, right_of = kInf, left_of = -kInf;
 };
 
-RECEPTUNE_SIMD_CLONES
-StepScan scan_steps(const double* re, const double* im, int first, int last) {
+#if defined(__GNUC__)
+#define RECEPTUNE_INLINE inline __attribute__((always_inline))
+#else
+#define RECEPTUNE_INLINE inline
+#endif
+
+// The terms above for the steps b..e-1, added to `out` (every lane computes them; the sums are
+// of small whole numbers and the rest are min/max, so the order of the lanes does not matter).
+RECEPTUNE_INLINE void crossing_terms(const double* re, const double* im, int b, int e, StepScan& out) {
   constexpr double kAmbiguous = 1e-9;
   double cuts = 0.0, ambiguous = 0.0, left = kInf, right_of = kInf, left_of = -kInf;
 #pragma omp simd reduction(+ : cuts, ambiguous) reduction(min : left, right_of) reduction(max : left_of)
-  for (int i = first; i < last; ++i) {
-    const double a = im[i], b = im[i + 1];
+  for (int i = b; i < e; ++i) {
+    const double a = im[i], bb = im[i + 1];
     const double x0 = 1.0 + re[i], x1 = 1.0 + re[i + 1];
-    const bool s = (a < 0) != (b < 0);
-    const double dab = a - b;
-    const double c = a * x1 - b * x0;  // (a - b) Re z at the crossing; a - b has the sign of a
+    const bool s = (a < 0) != (bb < 0);
+    const double dab = a - bb;
+    const double c = a * x1 - bb * x0;  // (a - b) Re z at the crossing; a - b has the sign of a
     const double cut = a >= 0 ? (c < 0 ? 1.0 : 0.0) : (c > 0 ? -1.0 : 0.0);
     cuts += s ? cut : 0.0;
     ambiguous += s && std::abs(c) <= kAmbiguous * std::abs(dab) * (std::abs(x0) + std::abs(x1)) ? 1.0 : 0.0;
@@ -431,7 +438,48 @@ StepScan scan_steps(const double* re, const double* im, int first, int last) {
     right_of = std::min(right_of, s && x >= -1.0 ? x : kInf);
     left_of = std::max(left_of, s && x < -1.0 ? x : -kInf);
   }
-  return {cuts, ambiguous, left, right_of, left_of};
+  out.cuts += cuts;
+  out.ambiguous += ambiguous;
+  out.left = std::min(out.left, left);
+  out.right_of = std::min(out.right_of, right_of);
+  out.left_of = std::max(out.left_of, left_of);
+}
+
+// Number of sign changes of Im among the steps b..e-1.
+RECEPTUNE_INLINE double sign_changes(const double* im, int b, int e) {
+  double n = 0.0;
+#pragma omp simd reduction(+ : n)
+  for (int i = b; i < e; ++i) n += (im[i] < 0) != (im[i + 1] < 0) ? 1.0 : 0.0;
+  return n;
+}
+
+// Crossings are rare (a few dozen per curve): blocks of kScanBlock steps without a sign change
+// of Im are skipped after one vectorised test, and only the others pay for the terms.
+RECEPTUNE_SIMD_CLONES
+StepScan scan_steps(const double* re, const double* im, int first, int last) {
+  constexpr int kScanBlock = 16;
+  StepScan out;
+  int b = first;
+  for (; b + kScanBlock <= last; b += kScanBlock)
+    if (sign_changes(im, b, b + kScanBlock) > 0.0) crossing_terms(re, im, b, b + kScanBlock, out);
+  if (b < last && sign_changes(im, b, last) > 0.0) crossing_terms(re, im, b, last, out);
+  return out;
+}
+
+// Start of the first block of kMinBlock samples, from sample b on (b, b + kMinBlock, ...), that
+// holds a sample d2[i] <= threshold; N when none does (the last block may be shorter).
+constexpr int kMinBlock = 16;
+RECEPTUNE_SIMD_CLONES
+int next_block_below(const double* d2, int b, int N, double threshold) {
+  for (; b + kMinBlock <= N; b += kMinBlock) {
+    double n = 0.0;
+#pragma omp simd reduction(+ : n)
+    for (int i = b; i < b + kMinBlock; ++i) n += d2[i] <= threshold ? 1.0 : 0.0;
+    if (n > 0.0) return b;
+  }
+  for (int i = b; i < N; ++i)
+    if (d2[i] <= threshold) return b;
+  return N;
 }
 
 // Principal argument of z = 1 + L in (-pi, pi], with Im = -0 on the upper side (the side the
@@ -588,17 +636,14 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
   out.encirclements_ccw = std::isfinite(turns) ? static_cast<int>(std::lround(turns)) : 0;
   out.winding_residual = std::isfinite(turns) ? std::abs(turns - out.encirclements_ccw) : std::numeric_limits<double>::infinity();
   // Minimum: the first grid minimum, then the refinement around every local grid minimum within
-  // 5% of it (in squared distances: 1.05^2). Blocks of 8 samples are skipped by one vectorisable
-  // test when none is below the threshold (almost all of them).
+  // 5% of it (in squared distances: 1.05^2). Blocks of kMinBlock samples are skipped by one
+  // vectorised test when none is below the threshold (almost all of them).
   const double* d2 = ws.d2.data();
   const double threshold = 1.1025 * d2min, dgrid = std::sqrt(d2min);
   double dmin = dgrid;
   int igrid = -1, irefined = -1;
-  for (int b = 0; b < N; b += 8) {
-    const int e = std::min(N, b + 8);
-    bool hit = false;
-    for (int i = b; i < e; ++i) hit |= d2[i] <= threshold;
-    if (!hit) continue;
+  for (int b = next_block_below(d2, 0, N, threshold); b < N; b = next_block_below(d2, b + kMinBlock, N, threshold)) {
+    const int e = std::min(N, b + kMinBlock);
     for (int i = b; i < e; ++i) {
       if (igrid < 0 && d2[i] == d2min) igrid = i;
       if (i == 0 || i + 1 == N || d2[i] > threshold || d2[i] > d2[i - 1] || d2[i] > d2[i + 1]) continue;
