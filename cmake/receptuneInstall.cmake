@@ -32,6 +32,10 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/framework/include/receptune DESTINATION 
 install(TARGETS receptune_bench LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 # The built-in optimizers that link Ipopt and pagmo, opened on first use from beside libreceptune.so.
 install(TARGETS receptune_optimizer_module LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# The bench's MPI calls, opened from beside libreceptune.so by a bench started by an MPI launcher.
+if(TARGET receptune_bench_mpi)
+  install(TARGETS receptune_bench_mpi LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
 
 # The command-line tool, finding libreceptune.so next to it after installation.
 install(TARGETS receptune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

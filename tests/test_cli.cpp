@@ -21,13 +21,15 @@ struct Outcome {
   std::string out, err;
 };
 
-Outcome run(const std::string& args) {
+/// The tool run with `args`, and with the environment variables `env` ("A=1 B=2") when given.
+Outcome run_with_env(const std::string& env, const std::string& args) {
   // Each test runs in its own process (gtest_discover_tests) and ctest -j runs them in parallel:
   // the pid keeps their files apart.
   static int counter = 0;
   const std::string base =
       ::testing::TempDir() + "/receptune_cli_" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
-  const std::string cmd = "timeout 120 " + std::string(RECEPTUNE_BINARY) + " " + args + " > " + base + ".out 2> " + base + ".err";
+  const std::string cmd = "timeout 120 " + (env.empty() ? std::string() : "env " + env + " ") +
+                          std::string(RECEPTUNE_BINARY) + " " + args + " > " + base + ".out 2> " + base + ".err";
   const int rc = std::system(cmd.c_str());
   auto slurp = [](const std::string& p) {
     std::ifstream f(p);
@@ -37,6 +39,8 @@ Outcome run(const std::string& args) {
   };
   return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(base + ".out"), slurp(base + ".err")};
 }
+
+Outcome run(const std::string& args) { return run_with_env("", args); }
 
 std::string write_problem(const std::string& name, const std::string& text) {
   const std::string p = ::testing::TempDir() + "/" + name + "_" + std::to_string(::getpid()) + ".toml";
@@ -106,6 +110,18 @@ TEST(Cli, PluginsListsBuiltIns) {
     EXPECT_NE(r.out.find(std::string("  ") + n + "  "), std::string::npos) << n;
 }
 
+
+// Start-up: the tool does not link the libraries it opens on demand - Ipopt (with MUMPS), pagmo
+// (with TBB), MPI (only a bench under an MPI launcher) - so a design with ga, de or pso does not
+// pay their loading. The dynamic loader lists what a process loads at start
+// (LD_TRACE_LOADED_OBJECTS, what ldd reads; set through env, so `timeout` itself runs normally).
+TEST(Cli, StartUpLoadsNoOnDemandLibrary) {
+  const Outcome r = run_with_env("LD_TRACE_LOADED_OBJECTS=1", "--version");
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_NE(r.out.find("libreceptune"), std::string::npos) << "no list of loaded objects: " << r.out;
+  for (const char* lib : {"libmpi", "libopen-pal", "libopen-rte", "libhwloc", "libipopt", "mumps", "libpagmo", "libtbb"})
+    EXPECT_EQ(r.out.find(lib), std::string::npos) << lib << " is loaded at start-up:\n" << r.out;
+}
 // --json: each structure's gains in --gains order (method.md section 2) and each optimizer's
 // options with the defaults its Options struct documents.
 TEST(Cli, PluginsJsonListsGainsAndOptionDefaults) {

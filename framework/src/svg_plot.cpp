@@ -16,6 +16,8 @@
 
 #include <receptune/error.hpp>
 
+#include "batch_pool.hpp"
+
 namespace receptune::svg {
 
 namespace {
@@ -941,10 +943,15 @@ std::string Figure::svg() const {
   if (!subtitle_.empty())
     s += "<text class=\"figure-subtitle\" x=\"" + num(0.5 * W) + "\" y=\"" + num(y + 14) +
          "\" text-anchor=\"middle\" font-size=\"12\" fill=\"#444444\">" + escape_xml(subtitle_) + "</text>\n";
-  for (int r = 0; r < rows_; ++r)
-    for (int c = 0; c < cols_; ++c)
-      s += panel(r, c).render(c * panel_width_, header_height() + r * panel_height_, panel_width_, panel_height_,
-                              "p" + std::to_string(r * cols_ + c));
+  // Each panel is drawn as one part (on the threads of the BatchPool this runs in, if any: a
+  // picture's two panels need not wait for one thread), and the panels joined in their order.
+  std::vector<std::string> panels(static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_));
+  run_parts(panels.size(), [&](std::size_t k) {
+    const int r = static_cast<int>(k) / cols_, c = static_cast<int>(k) % cols_;
+    panels[k] = panel(r, c).render(c * panel_width_, header_height() + r * panel_height_, panel_width_, panel_height_,
+                                   "p" + std::to_string(k));
+  });
+  for (const std::string& p : panels) s += p;
   s += "</svg>\n";
   return s;
 }

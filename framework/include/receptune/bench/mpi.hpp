@@ -2,12 +2,18 @@
 // `mpirun -np K receptune bench SUITE`: rank r runs pending runs r, r + K, r + 2K, ...
 // and sends each finished record to rank 0, which writes runs.jsonl exactly as a threaded run
 // does. Only the main thread of each rank calls MPI (MPI_THREAD_FUNNELED); worker threads hand
-// their records over through a queue. Without RECEPTUNE_HAVE_MPI, or when not started by an MPI
-// launcher, this is a single rank and MPI is never initialised.
+// their records over through a queue. The MPI calls live in the module receptune_bench_mpi,
+// opened only when the process was started by an MPI launcher: any other process does not load
+// MPI. Built without MPI, or not started by an MPI launcher, this is a single rank and MPI is
+// never initialised.
 #include <string>
 #include <vector>
 
 namespace receptune::bench {
+
+namespace detail {
+class MpiBackend;
+}
 
 class MpiSession {
  public:
@@ -35,6 +41,7 @@ class MpiSession {
   [[noreturn]] void abort(int code) const;
 
  private:
+  detail::MpiBackend* mpi_ = nullptr;  ///< the module's (active_ only)
   bool active_ = false;
   int rank_ = 0, size_ = 1;
 };
