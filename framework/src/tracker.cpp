@@ -265,6 +265,13 @@ Evaluation Tracker::judge_and_confirm(const Eigen::VectorXd& y, const Fitness& f
     a.state = Ahead::used;
     if (!a.error.empty()) throw ObjectiveFault(a.error);
     exact_fx = &a.fx;
+  } else if (threads_ > 1) {
+    // On this thread, the gate's other threads taking parts of the re-check's analyses
+    // (run_parts): a re-check at the commit or of a single point is no longer one thread's work.
+    if (!pool_) pool_ = std::make_unique<BatchPool>(threads_);
+    std::string failure;
+    pool_->run_one([&] { failure = run_confirm(objective_, y, fx, confirmed_); });
+    if (!failure.empty()) throw ObjectiveFault(failure);
   } else {
     const std::string failure = run_confirm(objective_, y, fx, confirmed_);
     if (!failure.empty()) throw ObjectiveFault(failure);
@@ -359,7 +366,7 @@ void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objec
     a.state = Ahead::done;
   };
   if (parallel) {
-    if (!pool_) {
+    if (clones_.empty()) {
       if (objective_.thread_safety() == ThreadSafety::clone) {
         for (int w = 1; w < threads_; ++w) {
           std::unique_ptr<Objective> copy;
@@ -372,8 +379,8 @@ void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objec
           clones_.push_back(std::move(copy));
         }
       }
-      pool_ = std::make_unique<BatchPool>(threads_);
     }
+    if (!pool_) pool_ = std::make_unique<BatchPool>(threads_);
     pool_->run(k, task);
   } else {
     for (std::size_t i = 0; i < k && i <= batch_first_error_.load(); ++i) task(0, i);

@@ -316,7 +316,7 @@ class Tracker {
   Fitness scratch_;                             ///< evaluate()'s values (reused: no allocation)
   std::vector<std::pair<long, double>> history_;
   int threads_ = 1;
-  std::unique_ptr<BatchPool> pool_;             ///< created at the first batch of >= 2 points
+  std::unique_ptr<BatchPool> pool_;             ///< created at the first batch of >= 2 points or re-check on >= 2 threads
   std::vector<std::unique_ptr<Objective>> clones_;  ///< workers 1.. (ThreadSafety::clone)
   std::vector<WorkCount> clone_work0_;          ///< their work() when cloned
   std::vector<Eigen::VectorXd> batch_x_;        ///< clipped points of the batch
