@@ -130,9 +130,9 @@ TEST(LoopGridKernel, SameWindingAsTheAngleSumOnEveryReferenceProblem) {
       ASSERT_EQ(a.leftmost_real_crossing, left);
       ASSERT_EQ(std::abs(a.nearest_real_crossing + 1.0), std::abs(nearest + 1.0));
       // ws.L (used for gradients and the closed-loop gains) is the same loop.
-      for (Eigen::Index i = 0; i < ws.L.size(); i += 97) {
-        ASSERT_EQ(ws.L[i].real(), ws.re[i]);
-        ASSERT_EQ(ws.L[i].imag(), ws.im[i]);
+      for (Eigen::Index i = 0; i < ws.L().size(); i += 97) {
+        ASSERT_EQ(ws.L()[i].real(), ws.re[i]);
+        ASSERT_EQ(ws.L()[i].imag(), ws.im[i]);
       }
       if (t % 24 == 0) {  // the exact analysis is ~1000x slower: a sample of the vectors
         const NyquistReport exact = analyze_nyquist(*loop, g);

@@ -357,7 +357,7 @@ DesignEvaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
 // rest as in evaluate(); the time-domain indices are reused when x was the last point simulated.
 void DesignObjective::confirm(const Eigen::VectorXd& x, Fitness& out) {
   GridAssessment a;
-  grid_->assess(x, ws_, a);  // ws_.L for the practical constraints
+  grid_->assess(x, ws_, a);  // ws_.L() for the practical constraints
   ++work_.assessments;
   NyquistOptions no = o_.grid.nyquist;
   no.keep_curve = false;
@@ -473,7 +473,7 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
   return e;
 }
 
-// Relative violations of the practical constraints of a stable candidate (ws_.L holds L for x).
+// Relative violations of the practical constraints of a stable candidate (ws_.L() holds L for x).
 // Cheap ones first; the roots only when everything else is met (the expensive one, see the header).
 double DesignObjective::practical_violation(const Eigen::VectorXd& x, const GridAssessment& a, const TimeIndices* t,
                                             double violation_so_far) {
@@ -485,13 +485,13 @@ double DesignObjective::practical_violation(const Eigen::VectorXd& x, const Grid
   };
   double v = 0.0;
   if (o_.mt) {
-    const double m = cl_->mt(ws_.L, a.high_frequency_gain);
+    const double m = cl_->mt(ws_.L(), a.high_frequency_gain);
     figures_.mt = m;
     v += excess(m, *o_.mt);
   }
   if (o_.noise_gain) {
-    noise_->set_gains(x, cl_->crossover(ws_.L));
-    const double g = cl_->noise_gain(ws_.L, *noise_, a.high_frequency_gain, tail_loop(x));
+    noise_->set_gains(x, cl_->crossover(ws_.L()));
+    const double g = cl_->noise_gain(ws_.L(), *noise_, a.high_frequency_gain, tail_loop(x));
     figures_.noise_gain = g;
     v += excess(g, *o_.noise_gain);
   }
@@ -527,8 +527,8 @@ double DesignObjective::smooth_noise_at(const Eigen::VectorXd& x, LoopGrid::Work
   GridAssessment a;
   grid_->assess(x, ws, a);
   ++work_.assessments;
-  noise_->set_gains(x, cl_->crossover(ws.L));
-  return cl_->smooth_noise_gain(ws.L, *noise_, a.high_frequency_gain, o_.softmin_rho, tail_loop(x));
+  noise_->set_gains(x, cl_->crossover(ws.L()));
+  return cl_->smooth_noise_gain(ws.L(), *noise_, a.high_frequency_gain, o_.softmin_rho, tail_loop(x));
 }
 
 int DesignObjective::constraint_count() const {
@@ -544,18 +544,19 @@ int DesignObjective::constraint_count() const {
   return extra;
 }
 
-// Soft-min of d_i = |1 + L_i| over the grid (ws_.L must hold L for x), with its exact gradient.
+// Soft-min of d_i = |1 + L_i| over the grid (ws_.L() must hold L for x), with its exact gradient.
 double DesignObjective::smooth_distance(const Eigen::VectorXd& x, Eigen::VectorXd* grad) {
   const Eigen::MatrixXcd& phi = grid_->regressor();
   if (!grid_->linear()) grad = nullptr;  // gradients by differences (evaluate_constrained)
-  const Eigen::Index N = ws_.L.size();
+  const Eigen::VectorXcd& L = ws_.L();
+  const Eigen::Index N = L.size();
   double dmin = std::numeric_limits<double>::infinity();
-  for (Eigen::Index i = 0; i < N; ++i) dmin = std::min(dmin, std::abs(1.0 + ws_.L[i]));
+  for (Eigen::Index i = 0; i < N; ++i) dmin = std::min(dmin, std::abs(1.0 + L[i]));
   const double rho = o_.softmin_rho;
   double S = 0.0;
   if (grad) grad->setZero(x.size());
   for (Eigen::Index i = 0; i < N; ++i) {
-    const cplx z = 1.0 + ws_.L[i];
+    const cplx z = 1.0 + L[i];
     const double di = std::abs(z);
     const double wi = std::exp(-rho * (di - dmin));
     if (wi < 1e-300) continue;
@@ -592,7 +593,7 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
     figures_ = f0;
     return;
   }
-  DesignEvaluation e = evaluate(x);  // also leaves L(jw_i) for x in ws_.L and the indices in last_time_
+  DesignEvaluation e = evaluate(x);  // also leaves L(jw_i) for x in ws_.L() and the indices in last_time_
   const PracticalFigures figures_x = figures_;
   Eigen::VectorXd gd(p);
   const double ds = smooth_distance(x, &gd);
@@ -696,7 +697,7 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
   if (o_.mt) {
     const double bound = *o_.mt * keep;
     Eigen::VectorXd gm = Eigen::VectorXd::Zero(p);
-    const double m = cl_->smooth_mt(ws_.L, grid_->regressor(), o_.softmin_rho, jac ? &gm : nullptr);
+    const double m = cl_->smooth_mt(ws_.L(), grid_->regressor(), o_.softmin_rho, jac ? &gm : nullptr);
     set(std::min(kCap, m / bound - 1.0), gm / bound);
   }
   if (o_.noise_gain) {

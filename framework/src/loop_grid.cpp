@@ -308,12 +308,19 @@ cplx LoopGrid::nonlinear_L(int i, const Eigen::VectorXd& theta, bool probe) cons
 LoopGrid::Workspace LoopGrid::make_workspace() const {
   Workspace ws;
   const Eigen::Index N = static_cast<Eigen::Index>(w_.size());
-  ws.L.resize(N);
+  ws.L_.resize(N);
   ws.re.resize(N);
   ws.im.resize(N);
   ws.d2.resize(N);
   ws.theta.resize(p_);
   return ws;
+}
+
+const Eigen::VectorXcd& LoopGrid::Workspace::L() {
+  if (!L_current_)
+    for (Eigen::Index i = 0; i < L_.size(); ++i) L_[i] = cplx(re[i], im[i]);
+  L_current_ = true;
+  return L_;
 }
 
 bool LoopGrid::crosses_indentation(Eigen::Index first, Eigen::Index last) const {
@@ -338,17 +345,15 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 #define RECEPTUNE_SIMD_CLONES
 #endif
 
-// |1 + L|^2 from Re L, Im L, the interleaved complex copy, their minimum and the number of
-// non-finite samples (a NaN is ignored by the min reduction, so it is counted apart).
+// |1 + L|^2 from Re L, Im L, their minimum and the number of non-finite samples (a NaN is
+// ignored by the min reduction, so it is counted apart).
 RECEPTUNE_SIMD_CLONES
-double squared_distances(const double* re, const double* im, int N, double* d2, double* L, double& dmin) {
+double squared_distances(const double* re, const double* im, int N, double* d2, double& dmin) {
   double bad = 0.0, m = kInf;
 #pragma omp simd reduction(min : m) reduction(+ : bad)
   for (int i = 0; i < N; ++i) {
     const double x = 1.0 + re[i], d = x * x + im[i] * im[i];
     d2[i] = d;
-    L[2 * i] = re[i];
-    L[2 * i + 1] = im[i];
     m = std::min(m, d);
     bad += d < kInf ? 0.0 : 1.0;
   }
@@ -361,7 +366,7 @@ double squared_distances(const double* re, const double* im, int N, double* d2, 
 // gains unrolls); P = 0 reads it at run time.
 template <int P>
 RECEPTUNE_SIMD_CLONES double loop_values(const double* pr, const double* pi, const double* theta, int N, int p,
-                                         double* re, double* im, double* d2, double* L, double& dmin) {
+                                         double* re, double* im, double* d2, double& dmin) {
   if constexpr (P == 0) {
     for (int i = 0; i < N; ++i) re[i] = im[i] = 0.0;
     for (int k = 0; k < p; ++k) {
@@ -373,7 +378,7 @@ RECEPTUNE_SIMD_CLONES double loop_values(const double* pr, const double* pi, con
         im[i] += sk[i] * tk;
       }
     }
-    return squared_distances(re, im, N, d2, L, dmin);
+    return squared_distances(re, im, N, d2, dmin);
   } else {
     double t[P];
     for (int k = 0; k < P; ++k) t[k] = theta[k];
@@ -389,8 +394,6 @@ RECEPTUNE_SIMD_CLONES double loop_values(const double* pr, const double* pi, con
       re[i] = a;
       im[i] = b;
       d2[i] = d;
-      L[2 * i] = a;
-      L[2 * i + 1] = b;
       m = std::min(m, d);
       bad += d < kInf ? 0.0 : 1.0;
     }
@@ -548,7 +551,7 @@ double LoopGrid::refine_min(const Workspace& ws, int i, double dmin) const {
     cplx z[4];
     for (int k = 0; k < 4; ++k) {
       u[k] = (w_[static_cast<size_t>(j0 + k)] - wa) / width;
-      z[k] = 1.0 + ws.L[j0 + k];
+      z[k] = cplx(1.0 + ws.re[j0 + k], ws.im[j0 + k]);
     }
     dmin = std::min(dmin, cubic_min_modulus(u, z));
   }
@@ -572,22 +575,22 @@ double LoopGrid::unresolved_gain(const Eigen::VectorXd& theta, const Workspace& 
 
 void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessment& out) const {
   ws.theta = theta.cast<cplx>();  // preallocated: no allocation
+  ws.L_current_ = false;
   const int N = size();
   double* re = ws.re.data();
   double* im = ws.im.data();
-  double* Lri = reinterpret_cast<double*>(ws.L.data());  // std::complex is layout-compatible with double[2]
   double d2min = kInf;
   double bad = 0.0;
   if (linear_) {
     const double *pr = phi_re_.data(), *pi = phi_im_.data(), *t = theta.data();
     switch (p_) {
-      case 1: bad = loop_values<1>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
-      case 2: bad = loop_values<2>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
-      case 3: bad = loop_values<3>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
-      case 4: bad = loop_values<4>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
-      case 5: bad = loop_values<5>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
-      case 6: bad = loop_values<6>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
-      default: bad = loop_values<0>(pr, pi, t, N, p_, re, im, ws.d2.data(), Lri, d2min); break;
+      case 1: bad = loop_values<1>(pr, pi, t, N, p_, re, im, ws.d2.data(), d2min); break;
+      case 2: bad = loop_values<2>(pr, pi, t, N, p_, re, im, ws.d2.data(), d2min); break;
+      case 3: bad = loop_values<3>(pr, pi, t, N, p_, re, im, ws.d2.data(), d2min); break;
+      case 4: bad = loop_values<4>(pr, pi, t, N, p_, re, im, ws.d2.data(), d2min); break;
+      case 5: bad = loop_values<5>(pr, pi, t, N, p_, re, im, ws.d2.data(), d2min); break;
+      case 6: bad = loop_values<6>(pr, pi, t, N, p_, re, im, ws.d2.data(), d2min); break;
+      default: bad = loop_values<0>(pr, pi, t, N, p_, re, im, ws.d2.data(), d2min); break;
     }
   } else {
     for (int i = 0; i < N; ++i) {
@@ -595,7 +598,7 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
       re[i] = Li.real();
       im[i] = Li.imag();
     }
-    bad = squared_distances(re, im, N, ws.d2.data(), Lri, d2min);
+    bad = squared_distances(re, im, N, ws.d2.data(), d2min);
   }
   // Winding: per segment, the turns between its ends (2x: the mirror image w < 0 too), the
   // indentations, and the closing arc at infinity, -2 arg(1 + L(jW)). The end of the last
@@ -623,8 +626,8 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
   if (w_.front() == 0.0 && std::abs(re[0] + 1.0) < std::abs(nearest + 1.0)) nearest = re[0];
   for (size_t k = 0; k < indentations_.size(); ++k) {
     const Indentation& ind = indentations_[k];
-    const cplx after = ws.L[ind.after];
-    const cplx before = ind.before < 0 ? std::conj(after) : ws.L[ind.before];
+    const cplx after(re[ind.after], im[ind.after]);
+    const cplx before = ind.before < 0 ? std::conj(after) : cplx(re[ind.before], im[ind.before]);
     const cplx probe = linear_ ? phi_probe_.row(ind.order_probe).transpose().cwiseProduct(ws.theta).sum()
                                : nonlinear_L(ind.order_probe, theta, true);
     const int order = local_pole_order(std::abs(after), std::abs(probe));

@@ -72,13 +72,20 @@ class LoopGrid {
 
   /// Per-thread scratch space (sized once).
   struct Workspace {
-    Eigen::VectorXcd L;
     Eigen::VectorXcd theta;
     Eigen::VectorXd re, im, d2;  ///< Re L, Im L and |1 + L|^2 on the grid (structure of arrays)
+    /// L(jw_i) of the last assessment as complex numbers (gradients, closed-loop gains): copied
+    /// from re and im on the first call after each assessment (the kernel itself does not need it).
+    const Eigen::VectorXcd& L();
+
+   private:
+    friend class LoopGrid;
+    Eigen::VectorXcd L_;
+    bool L_current_ = false;
   };
   Workspace make_workspace() const;
 
-  /// Fills `out`; `ws.L` holds L(jw_i) afterwards (used for gradients). No allocation.
+  /// Fills `out`, and ws.re, ws.im, ws.d2 (ws.L() on demand). No allocation.
   void assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessment& out) const;
 
  private:
