@@ -92,6 +92,7 @@ void BM_Pictures(benchmark::State& state, std::string problem, std::string contr
 
 BENCHMARK_CAPTURE(BM_LoadProblem, mass_spring_1dof, "mass_spring_1dof")->Unit(benchmark::kMillisecond);
 RECEPTUNE_DESIGN_PHASES(mass_spring_1dof, RD);
+RECEPTUNE_DESIGN_PHASES(two_dof_colocated_tau5, PID);
 
 }  // namespace
 

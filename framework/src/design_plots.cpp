@@ -56,9 +56,14 @@ void add_arrow(svg::Plot& p, cplx at, cplx dir, double size, const LineStyle& st
 void add_direction_arrows(svg::Plot& p, const std::vector<double>& x, const std::vector<double>& y, bool reverse,
                           double x0, double x1, double y0, double y1, const LineStyle& style) {
   auto inside = [&](std::size_t i) { return std::isfinite(x[i]) && x[i] >= x0 && x[i] <= x1 && y[i] >= y0 && y[i] <= y1; };
+  // The length of each segment inside the window (0: not inside), computed once.
+  std::vector<double> length(x.empty() ? 0 : x.size() - 1, 0.0);
   double total = 0.0;
   for (std::size_t i = 0; i + 1 < x.size(); ++i)
-    if (inside(i) && inside(i + 1)) total += std::hypot(x[i + 1] - x[i], y[i + 1] - y[i]);
+    if (inside(i) && inside(i + 1)) {
+      length[i] = std::hypot(x[i + 1] - x[i], y[i + 1] - y[i]);
+      total += length[i];
+    }
   if (!(total > 0.0)) return;
   const double size = 0.03 * std::max(x1 - x0, y1 - y0);
   int k = 0;
@@ -66,7 +71,7 @@ void add_direction_arrows(svg::Plot& p, const std::vector<double>& x, const std:
   double run = 0.0;
   for (std::size_t i = 0; i + 1 < x.size() && k < 3; ++i) {
     if (!(inside(i) && inside(i + 1))) continue;
-    const double seg = std::hypot(x[i + 1] - x[i], y[i + 1] - y[i]);
+    const double seg = length[i];
     while (k < 3 && run + seg >= targets[k]) {
       const double t = seg > 0 ? (targets[k] - run) / seg : 0.0;
       const cplx at(x[i] + t * (x[i + 1] - x[i]), y[i] + t * (y[i + 1] - y[i]));
@@ -323,11 +328,13 @@ std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::str
   // The view holds every finite resonance loop - local maxima of |L| up to 1e3 - and at least
   // |L| <= 4, which shows the unit circle, the Ms circle and how the curve approaches them.
   const std::size_t n = r.w.size();
+  std::vector<double> mag(n);  // |L|, once per point
+  for (std::size_t i = 0; i < n; ++i) mag[i] = std::abs(r.curve[i]);
   double cap = 4.0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double m = std::abs(r.curve[i]);
+    const double m = mag[i];
     if (!std::isfinite(m) || m > 1e3) continue;
-    const bool peak = (i == 0 || m >= std::abs(r.curve[i - 1])) && (i + 1 == n || m >= std::abs(r.curve[i + 1]));
+    const bool peak = (i == 0 || m >= mag[i - 1]) && (i + 1 == n || m >= mag[i + 1]);
     if (peak) cap = std::max(cap, 1.05 * m);
   }
   const double far = 100.0 * cap;
@@ -335,7 +342,7 @@ std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::str
   double xlo = -1.0 - rc - 0.1, xhi = 1.1, yhi = 1.1;  // unit circle, -1 and the Ms circle
   for (std::size_t i = 0; i < n; ++i) {
     const cplx L = r.curve[i];
-    const double m = std::abs(L);
+    const double m = mag[i];
     if (!std::isfinite(m) || m > far) {
       x[i] = y[i] = ym[i] = kNaN;
       continue;

@@ -27,13 +27,20 @@ constexpr double kCharWidth = 0.58;   // average advance of a sans-serif glyph, 
 constexpr double kMinStepPx = 0.35;   // polyline points closer than this (pixels) are merged
 constexpr double kHugePx = 2.0e4;     // beyond this a circle is drawn as a clipped polygon
 
-std::string num(double x) {
+/// Appends x with 2 decimals to `out` (no temporary string: a path appends thousands of them).
+void append_num(std::string& out, double x) {
   char buf[352];  // the longest finite double in fixed notation with 2 decimals, and more
   if (std::fabs(x) < 5e-3) x = 0.0;  // no "-0.00"
   // The same characters as printf("%.2f") (std::to_chars is specified so), without printf's
   // arbitrary-precision path: it was a sixth of a whole `design` process's CPU time.
   const std::to_chars_result r = std::to_chars(buf, buf + sizeof buf, x, std::chars_format::fixed, 2);
-  return std::string(buf, r.ptr);
+  out.append(buf, r.ptr);
+}
+
+std::string num(double x) {
+  std::string s;
+  append_num(s, x);
+  return s;
 }
 
 /// Width of a text in pixels, estimated from its code points (no font metrics in SVG).
@@ -248,12 +255,13 @@ class PathBuilder {
       : left_(left), top_(top), w_(w), h_(h), occ_(occupancy) {}
 
   /// Add the segment (u0,v0)-(u1,v1) (normalised, already clipped).
+  // Distances are compared squared (no hypot per point: pixel coordinates are far from overflow).
   void segment(double u0, double v0, double u1, double v1) {
     const double x0 = left_ + u0 * w_, y0 = top_ + (1.0 - v0) * h_;
     const double x1 = left_ + u1 * w_, y1 = top_ + (1.0 - v1) * h_;
-    if (!open_ || std::hypot(x0 - end_x_, y0 - end_y_) > 1e-6) {
+    if (!open_ || squared(x0 - end_x_, y0 - end_y_) > 1e-12) {
       finish();
-      d_ += "M" + num(x0) + " " + num(y0);
+      point('M', x0, y0);
       last_x_ = x0;
       last_y_ = y0;
       open_ = true;
@@ -261,9 +269,9 @@ class PathBuilder {
     }
     end_x_ = x1;
     end_y_ = y1;
-    if (std::hypot(x1 - last_x_, y1 - last_y_) >= kMinStepPx) {
+    if (squared(x1 - last_x_, y1 - last_y_) >= kMinStepPx * kMinStepPx) {
       note(last_x_, last_y_, x1, y1);
-      d_ += "L" + num(x1) + " " + num(y1);
+      point('L', x1, y1);
       last_x_ = x1;
       last_y_ = y1;
     }
@@ -276,10 +284,17 @@ class PathBuilder {
   }
 
  private:
+  static double squared(double dx, double dy) { return dx * dx + dy * dy; }
+  void point(char command, double x, double y) {
+    d_ += command;
+    append_num(d_, x);
+    d_ += ' ';
+    append_num(d_, y);
+  }
   void finish() {
     if (open_ && (end_x_ != last_x_ || end_y_ != last_y_)) {
       note(last_x_, last_y_, end_x_, end_y_);
-      d_ += "L" + num(end_x_) + " " + num(end_y_);
+      point('L', end_x_, end_y_);
     }
     open_ = false;
   }
