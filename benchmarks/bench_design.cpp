@@ -2,6 +2,7 @@
 // optimizer, in-process: problem loading, grid set-up, the whole design (seeding + search +
 // exact verification), the verification alone, and the pictures' SVG text (the exact Nyquist
 // report is the verification's; the response needs one recorded simulation).
+// BM_AllPictures: every picture of a design on 1 and 2 threads.
 // Run: build/benchmarks/bench_design   (the whole process: benchmarks/process_times.py)
 #include <benchmark/benchmark.h>
 
@@ -10,6 +11,7 @@
 #include <receptune/loop_grid.hpp>
 #include <receptune/problem.hpp>
 #include <receptune/registry.hpp>
+#include <receptune/report_pictures.hpp>
 #include <receptune/simulation.hpp>
 
 using namespace receptune;
@@ -83,6 +85,20 @@ void BM_Pictures(benchmark::State& state, std::string problem, std::string contr
     benchmark::DoNotOptimize(bytes);
   }
 }
+
+// Every picture of a design, as `receptune design` draws them (verification_pictures), on
+// state.range(0) threads (wall time: the threads share the pictures and the Nyquist panels).
+void BM_AllPictures(benchmark::State& state, std::string problem, std::string controller) {
+  Setup s = make(problem, controller);
+  const DesignOutcome out = run_design(s.problem, s.loop, s.spec);
+  PictureOptions po;
+  po.ms_target = s.spec.formulation.ms;
+  po.scenario = s.spec.formulation.simulation;
+  po.threads = static_cast<int>(state.range(0));
+  for (auto _ : state) benchmark::DoNotOptimize(verification_pictures(s.problem, *s.loop, out.gains, out.verification, po).size());
+}
+BENCHMARK_CAPTURE(BM_AllPictures, two_dof_colocated_tau5_PID, "two_dof_colocated_tau5", "PID")
+    ->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 #define RECEPTUNE_DESIGN_PHASES(problem, controller)                                                                \
   BENCHMARK_CAPTURE(BM_GridSetup, problem##_##controller, #problem, #controller)->Unit(benchmark::kMillisecond);    \

@@ -96,13 +96,13 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   require_writable_folder(dir);
   DesignOutcome out = run_design(s.problem, s.loop, spec);
   if (progress) std::cerr << "\r\x1b[K" << std::flush;
-  nlohmann::json j = design_json(s.problem, *s.loop, spec, out);
-  write_file(dir / "result.json", j.dump(2) + "\n");
+  const std::string json_text = design_json(s.problem, *s.loop, spec, out).dump(2) + "\n";
+  write_file(dir / "result.json", json_text);
   write_file(dir / "search_report.txt", full_report(out.search));
   if (!a.has("no-plots")) write_pictures(dir, s.problem, *s.loop, spec, out, a.has("full-horizon"));
 
   if (a.has("json")) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << json_text;
   } else {
     std::cout << "problem " << s.problem.name << ", controller " << s.controller->name() << ", optimizer "
               << out.optimizer << ", formulation " << to_string(spec.formulation.kind);
