@@ -9,6 +9,8 @@
 
 #include <receptune/error.hpp>
 
+#include "batch_pool.hpp"
+
 #include "interval_search.hpp"
 
 namespace receptune {
@@ -333,63 +335,69 @@ ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::Vect
   const double J = r.high_frequency_gain.value_or(0.0);
   const bool neutral = loop.controller().neutral();
 
-  out.mt = peak([](cplx l, double) { return t_mag(l); }, w, r.curve, out.w_mt);
-  if (neutral && J > 0) {
-    const double tail = J < 1.0 ? J / (1.0 - J) : kInf;
-    if (tail > out.mt) {
-      out.mt = tail;
-      out.w_mt = kInf;
-    }
-  }
-
-  // Noise gain: the curve plus a sampled tail of three decades beyond it (K may still grow there),
-  // then the w -> inf limit.
-  out.crossover = sampled_crossover(w.data(), r.curve.data(), static_cast<long>(N));
-  // Refine the crossover on the exact |L| (bisection in log w between the bracketing samples).
-  for (size_t i = N - 1; i-- > 0;) {
-    const double a = std::abs(r.curve[i]), b = std::abs(r.curve[i + 1]);
-    if ((a >= 1.0) != (b >= 1.0) && w[i] > 0 && !straddles_pole(w[i], w[i + 1], poles)) {
-      double lo = w[i], hi = w[i + 1];
-      const bool a_above = a >= 1.0;
-      for (int it = 0; it < 60; ++it) {
-        const double m = std::sqrt(lo * hi);
-        ((std::abs(L(m)) >= 1.0) == a_above ? lo : hi) = m;
+  // Mt and the noise gain are independent (distinct fields of out): two parts, on two threads
+  // inside a BatchPool (batch_pool.hpp), in turn otherwise; the same figures either way.
+  run_parts(2, [&](std::size_t part) {
+    if (part == 0) {
+      out.mt = peak([](cplx l, double) { return t_mag(l); }, w, r.curve, out.w_mt);
+      if (neutral && J > 0) {
+        const double tail = J < 1.0 ? J / (1.0 - J) : kInf;
+        if (tail > out.mt) {
+          out.mt = tail;
+          out.w_mt = kInf;
+        }
       }
-      out.crossover = std::sqrt(lo * hi);
-      break;
+      return;
     }
-  }
-  NoiseTransfer K(loop, filter_factor);
-  K.set_crossover_found(!r.phase_margins_deg.empty());
-  try {
-    K.set_gains(theta, out.crossover);
-  } catch (const Error& e) {
-    out.noise_assumption = std::string("noise gain not computed: ") + e.what();
-    return out;
-  }
-  out.filter_time_constant = K.filter_time_constant();
-  out.noise_assumption = K.assumption();
-  std::vector<double> ww = w;
-  std::vector<cplx> LL = r.curve;
-  const double top = w.back();
-  for (int k = 1; k <= 3 * 20; ++k) {
-    const double x = top * std::pow(10.0, k / 20.0);
-    ww.push_back(x);
-    LL.push_back(L(x));
-  }
-  out.noise_gain = peak(
-      [&K](cplx l, double x) {
-        const double d = std::abs(1.0 + l);
-        return d > 0 ? K.magnitude(x) / d : kInf;
-      },
-      ww, LL, out.w_noise_gain);
-  // Beyond: |S| -> 1 (strictly proper) or sup |S| = 1 / (1 - |J|) (neutral: e^{-jw tau} rotates).
-  const double s_tail = neutral ? (J < 1.0 ? 1.0 / (1.0 - J) : kInf) : 1.0;
-  const double tail = K.limit() * s_tail;
-  if (tail > out.noise_gain) {
-    out.noise_gain = tail;
-    out.w_noise_gain = kInf;
-  }
+    // Noise gain: the curve plus a sampled tail of three decades beyond it (K may still grow there),
+    // then the w -> inf limit.
+    out.crossover = sampled_crossover(w.data(), r.curve.data(), static_cast<long>(N));
+    // Refine the crossover on the exact |L| (bisection in log w between the bracketing samples).
+    for (size_t i = N - 1; i-- > 0;) {
+      const double a = std::abs(r.curve[i]), b = std::abs(r.curve[i + 1]);
+      if ((a >= 1.0) != (b >= 1.0) && w[i] > 0 && !straddles_pole(w[i], w[i + 1], poles)) {
+        double lo = w[i], hi = w[i + 1];
+        const bool a_above = a >= 1.0;
+        for (int it = 0; it < 60; ++it) {
+          const double m = std::sqrt(lo * hi);
+          ((std::abs(L(m)) >= 1.0) == a_above ? lo : hi) = m;
+        }
+        out.crossover = std::sqrt(lo * hi);
+        break;
+      }
+    }
+    NoiseTransfer K(loop, filter_factor);
+    K.set_crossover_found(!r.phase_margins_deg.empty());
+    try {
+      K.set_gains(theta, out.crossover);
+    } catch (const Error& e) {
+      out.noise_assumption = std::string("noise gain not computed: ") + e.what();
+      return;
+    }
+    out.filter_time_constant = K.filter_time_constant();
+    out.noise_assumption = K.assumption();
+    std::vector<double> ww = w;
+    std::vector<cplx> LL = r.curve;
+    const double top = w.back();
+    for (int k = 1; k <= 3 * 20; ++k) {
+      const double x = top * std::pow(10.0, k / 20.0);
+      ww.push_back(x);
+      LL.push_back(L(x));
+    }
+    out.noise_gain = peak(
+        [&K](cplx l, double x) {
+          const double d = std::abs(1.0 + l);
+          return d > 0 ? K.magnitude(x) / d : kInf;
+        },
+        ww, LL, out.w_noise_gain);
+    // Beyond: |S| -> 1 (strictly proper) or sup |S| = 1 / (1 - |J|) (neutral: e^{-jw tau} rotates).
+    const double s_tail = neutral ? (J < 1.0 ? 1.0 / (1.0 - J) : kInf) : 1.0;
+    const double tail = K.limit() * s_tail;
+    if (tail > out.noise_gain) {
+      out.noise_gain = tail;
+      out.w_noise_gain = kInf;
+    }
+  });
   return out;
 }
 
