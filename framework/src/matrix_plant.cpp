@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "first_order_form.hpp"
 #include "modal_form.hpp"
 #include "number_text.hpp"
 #include "tridiagonal.hpp"
@@ -283,96 +284,70 @@ MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::make_shared<const Matri
   }
 
   Eigen::FullPivLU<Eigen::MatrixXd> lu(d_->M);
-  if (lu.isInvertible()) {
-    minv_b_ = lu.solve(d_->b);
-    // Frequency responses of large plants: reduce the first-order form once to Hessenberg
-    // form, so that each (s I - A)^-1 B costs O(n^2) instead of O(n^3) (Laub 1981).
-    if (n > 6) {
-      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * n, 2 * n);
-      A.topRightCorner(n, n).setIdentity();
-      A.bottomLeftCorner(n, n) = -lu.solve(d_->K);
-      A.bottomRightCorner(n, n) = -lu.solve(d_->C);
-      Eigen::VectorXd B = Eigen::VectorXd::Zero(2 * n);
-      B.tail(n) = *minv_b_;
-      Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(A);
-      hess_ = hd.matrixH();
-      Q_ = hd.matrixQ();
-      qtb_ = Q_.transpose() * B;
-      use_hessenberg_ = true;
-      // Faster still, when the modes are well conditioned: the modal expansion
-      // H(s) b = sum_k v_k beta_k / (s - lambda_k), O(n) per evaluation of l H b. It is only kept
-      // if it reproduces the Hessenberg solve to 1e-10 at the modes and between them.
-      Eigen::EigenSolver<Eigen::MatrixXd> es(A);
-      if (es.info() == Eigen::Success) {
-        const Eigen::MatrixXcd V = es.eigenvectors();
-        Eigen::PartialPivLU<Eigen::MatrixXcd> vlu(V);
-        modal_lambda_ = es.eigenvalues();
-        modal_beta_ = vlu.solve(B.cast<cplx>());
-        modal_vx_ = V.topRows(n);
-        modal_out_ = modal_vx_.transpose() * d_->l.cast<cplx>();
-        use_modal_ = modal_beta_.allFinite();
-        double worst = 0.0;
-        for (int i = 0; i < modal_lambda_.size() && use_modal_; i += std::max<int>(1, static_cast<int>(modal_lambda_.size()) / 40)) {
-          for (double shift : {0.0, 0.5}) {
-            const cplx s(0.0, std::abs(modal_lambda_[i].imag()) * (1.0 + shift * 1e-2) + shift);
-            const cplx ref = d_->l.cast<cplx>().dot(hessenberg_column(s));
-            use_modal_ = false;
-            const cplx mod = output_receptance(s);
-            use_modal_ = true;
-            worst = std::max(worst, std::abs(mod - ref) / std::max(std::abs(ref), 1e-300));
-          }
-        }
-        if (worst > 1e-10) use_modal_ = false;
-      }
-    }
-  }
+  if (!lu.isInvertible()) return;
+  minv_b_ = lu.solve(d_->b);
+  if (n <= 6) return;
+  // Frequency responses of large plants: reduce the first-order form once to Hessenberg form, so
+  // that each (s I - A)^-1 B costs O(n^2) instead of O(n^3) (Laub 1981).
+  Eigen::MatrixXd A;
+  Eigen::VectorXd B;
+  first_order_realisation(d_->M, d_->C, d_->K, d_->b, A, B);
+  double radius = 0.0;
+  for (const cplx& p : poles_.all) radius = std::max(radius, std::abs(p));
+  hessenberg_ = hessenberg_form(A, B, radius);
+  // Faster still, when the modes are well conditioned: the modal expansion, O(n) per evaluation
+  // of l H b, kept only if it reproduces the Hessenberg solve everywhere the analysis looks.
+  dense_modes_ = dense_modes(A, B, d_->l);
+  if (dense_modes_ && expansion_error(*dense_modes_) > 1e-10) dense_modes_.reset();
 }
 
-Eigen::VectorXcd MatrixPlant::receptance_column(cplx s) const {
-  if (tridiagonal_) return tridiagonal_solve(*tridiagonal_, s, d_->b.cast<cplx>());
-  if (use_modal_) return modal_vx_ * (modal_beta_.array() / (s - modal_lambda_.array())).matrix();
-  if (use_hessenberg_) return hessenberg_column(s);
+// The largest relative error of the modal expansion against the solve (l H b, and H b in the
+// max norm) at the modes (40 of them, spread), just beside them, and on every decade from 1e-4 of
+// the lowest mode to 1e15 above the spectral radius: beyond the top of the analysis' magnitude
+// scan (1e9 x the highest feature) and the neutral limit it evaluates (1e6 x the band's top).
+double MatrixPlant::expansion_error(const DenseModes& modes) const {
+  std::vector<cplx> pts{cplx(0.0)};
+  const Eigen::Index m = modes.lambda.size();
+  double lowest = frequency_unit_;
+  for (Eigen::Index i = 0; i < m; i += std::max<Eigen::Index>(1, m / 40))
+    for (double shift : {0.0, 0.5}) pts.push_back(cplx(0.0, std::abs(modes.lambda[i].imag()) * (1.0 + shift * 1e-2) + shift));
+  for (Eigen::Index i = 0; i < m; ++i)
+    if (std::abs(modes.lambda[i]) > 0) lowest = std::min(lowest, std::abs(modes.lambda[i]));
+  for (double w = 1e-4 * lowest; w <= 1e15 * std::max(1.0, modes.radius); w *= 10.0) pts.push_back(cplx(0.0, w));
+  double worst = 0.0;
+  for (const cplx& s : pts) {
+    const Eigen::VectorXcd ref = solve_column(s);
+    const cplx ref_out = d_->l.cast<cplx>().dot(ref);
+    if (!ref.allFinite() || ref_out == cplx(0.0)) continue;  // at a pole (s = 0 of a rigid body)
+    worst = std::max(worst, std::abs(modes.output(s) - ref_out) / std::abs(ref_out));
+    worst = std::max(worst, (modes.column(s) - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff());
+  }
+  return worst;
+}
+
+Eigen::VectorXcd MatrixPlant::solve_column(cplx s) const {
+  if (hessenberg_) return hessenberg_->column(s);
   Eigen::MatrixXcd D = d_->M.cast<cplx>() * (s * s) + d_->C.cast<cplx>() * s + d_->K.cast<cplx>();
   return D.partialPivLu().solve(d_->b.cast<cplx>());
 }
 
-Eigen::VectorXcd MatrixPlant::hessenberg_column(cplx s) const {
-  const Eigen::Index n = dofs();
-  {
-    // Solve (s I - H) y = Q^T B by Gaussian elimination with pivoting between adjacent rows,
-    // then x = [I 0] Q y.
-    const Eigen::Index m = 2 * n;
-    Eigen::MatrixXcd T = -hess_.cast<cplx>();
-    T.diagonal().array() += s;
-    Eigen::VectorXcd y = qtb_.cast<cplx>();
-    for (Eigen::Index k = 0; k + 1 < m; ++k) {
-      if (std::abs(T(k + 1, k)) > std::abs(T(k, k))) {
-        T.row(k).segment(k, m - k).swap(T.row(k + 1).segment(k, m - k));
-        std::swap(y[k], y[k + 1]);
-      }
-      if (T(k + 1, k) != cplx(0.0)) {
-        const cplx f = T(k + 1, k) / T(k, k);
-        T.row(k + 1).segment(k, m - k) -= f * T.row(k).segment(k, m - k);
-        y[k + 1] -= f * y[k];
-      }
-    }
-    for (Eigen::Index k = m - 1; k >= 0; --k) {
-      cplx acc = y[k];
-      for (Eigen::Index j = k + 1; j < m; ++j) acc -= T(k, j) * y[j];
-      y[k] = acc / T(k, k);
-    }
-    return Q_.topRows(n).cast<cplx>() * y;
-  }
+Eigen::VectorXcd MatrixPlant::receptance_column(cplx s) const {
+  if (tridiagonal_) return tridiagonal_solve(*tridiagonal_, s, d_->b.cast<cplx>());
+  if (dense_modes_) return dense_modes_->column(s);
+  return solve_column(s);
 }
 
 cplx MatrixPlant::output_receptance(cplx s) const {
   if (use_modes_) return modes_->output_receptance(s);
-  if (use_modal_) {
-    cplx acc = 0.0;
-    for (Eigen::Index k = 0; k < modal_lambda_.size(); ++k) acc += modal_out_[k] * modal_beta_[k] / (s - modal_lambda_[k]);
-    return acc;
-  }
+  if (dense_modes_) return dense_modes_->output(s);
   return d_->l.cast<cplx>().dot(receptance_column(s));  // dot conjugates the first argument; l is real
+}
+
+const char* MatrixPlant::receptance_method() const {
+  if (use_modes_) return "chain modes";
+  if (tridiagonal_) return "banded";
+  if (dense_modes_) return "modal";
+  return hessenberg_ ? "hessenberg" : "lu";
 }
 
 std::string MatrixPlant::describe() const {

@@ -1,7 +1,8 @@
 #pragma once
 // A plant given by its matrices. H(s) b is obtained by an LU solve of (M s^2 + C s + K) x = b,
 // which is stable at any complex s (no explicit inverse, no modal truncation), and works for
-// non-symmetric C, K and singular M. Poles come from the quadratic eigenvalue problem through
+// non-symmetric C, K and singular M; large plants use a Hessenberg solve or, where it reproduces
+// the solve at every frequency, the modal expansion (framework/src/first_order_form.hpp). Poles come from the quadratic eigenvalue problem through
 // a companion linearisation (generalised eigenproblem, so singular M is fine).
 #include <memory>
 
@@ -10,6 +11,8 @@
 namespace receptune {
 
 struct ModalForm;  // modes of a symmetric, modally damped plant (internal, framework/src/modal_form.hpp)
+struct HessenbergForm;  // dense plants' fast paths (internal, framework/src/first_order_form.hpp)
+struct DenseModes;
 
 /// Highest open-loop pole magnitude accepted (rad/s): beyond it the delay rotation and the
 /// magnitude scans of the analysis no longer resolve the loop in double precision.
@@ -58,6 +61,9 @@ class MatrixPlant final : public Plant {
   const std::shared_ptr<const ModalForm>& modes() const { return modes_; }
   /// min(1, the plant's balancing frequency): the unit below which tolerances become relative.
   double frequency_unit() const { return frequency_unit_; }
+  /// How l H(s) b is evaluated: "chain modes", "banded" (tridiagonal structures), "modal" (dense
+  /// modal expansion), "hessenberg" or "lu" (dense solves).
+  const char* receptance_method() const;
 
  private:
   // Shared, immutable: copies of a plant (one per simulator, thread, loop) do not copy M, C, K.
@@ -68,15 +74,12 @@ class MatrixPlant final : public Plant {
   std::optional<TridiagonalForm> tridiagonal_;
   std::shared_ptr<const ModalForm> modes_;
   bool use_modes_ = false;  // l H b by the modal sum (checked against the banded solve)
-  // Hessenberg form of the first-order realisation (used for n > 6 with invertible M).
-  bool use_hessenberg_ = false;
-  Eigen::MatrixXd hess_, Q_;
-  Eigen::VectorXd qtb_;
-  Eigen::VectorXcd hessenberg_column(cplx s) const;
-  // Modal expansion (n > 6, well-conditioned modes): H(s) b = Vx diag(1/(s - lambda)) beta.
-  bool use_modal_ = false;
-  Eigen::VectorXcd modal_lambda_, modal_beta_, modal_out_;
-  Eigen::MatrixXcd modal_vx_;
+  // Dense plants with invertible M: the Hessenberg form of the first-order realisation (n > 6),
+  // and the modal expansion where it reproduces the solves (null when not used).
+  std::shared_ptr<const HessenbergForm> hessenberg_;
+  std::shared_ptr<const DenseModes> dense_modes_;
+  Eigen::VectorXcd solve_column(cplx s) const;  // H(s) b without the modal expansion
+  double expansion_error(const DenseModes& modes) const;
 };
 
 /// Roots of det(M s^2 + C s + K) (finite ones only), via the generalised eigenproblem of the
