@@ -26,7 +26,9 @@
 # serial start-up, set-up and output count as lost). On two equal, independent, idle cores the
 # ceiling is 2x and the speed-up 2 x the efficiency: that figure is printed as what this code
 # would give there (an estimate: it assumes the losses scale with the cores' speed).
-# Every repetition is used (no run is dropped); the ranges printed are over all of them.
+# Every repetition is used (no run is dropped); the ranges printed are over all of them. The last
+# line per optimizer states the goal (>= 1.7x as the ratio of the median walls, search and whole
+# process) and the ceiling of the window beside it.
 # Usage: threads_speedup.sh BINARY[:BINARY...] [BUDGET] [REPS]
 set -eu
 bins="$1"; budget="${2:-6000}"; reps="${3:-5}"
@@ -95,6 +97,7 @@ def report(name, what, w1, w2, both, reference, reference_name):
           "(%.2f..%.2f); the 2-thread run reaches median %.0f %% of that ideal (%.0f..%.0f %%), i.e. an estimated "
           "%.2fx on two equal idle cores" % (name, what, med(ceiling), reference_name, ceiling[0], ceiling[-1],
                                              100 * med(eff), 100 * eff[0], 100 * eff[-1], 2 * med(eff)))
+    return med(w1) / med(w2), med(ceiling)
 for b in binaries:
     r = rec[b]
     name = "%s %s" % (opt, b) if len(binaries) > 1 else opt
@@ -106,13 +109,18 @@ for b in binaries:
     print("%s: search, 1 thread pinned to core 0 / 1, median %.3f / %.3f s (slower core %.2fx the faster, median "
           "per pair); 2 threads vs the mean of the two cores: median %.2fx (%.2f..%.2f)"
           % (name, med(p[0] for p in r["pinned"]), med(p[1] for p in r["pinned"]), skew, med(mean), mean[0], mean[-1]))
-    report(name, "search", r["wall"][1], r["wall"][2], r["both"], [0.5 * (a + c) for a, c in r["pinned"]],
-           "a mean pinned core")
-    report(name, "whole process", r["proc"][1], r["proc"][2], r["both_proc"], r["proc"][1], "its 1-thread run")
+    search, search_ceiling = report(name, "search", r["wall"][1], r["wall"][2], r["both"],
+                                    [0.5 * (a + c) for a, c in r["pinned"]], "a mean pinned core")
+    whole_, whole_ceiling = report(name, "whole process", r["proc"][1], r["proc"][2], r["both_proc"], r["proc"][1],
+                                   "its 1-thread run")
     o1, o2 = r["outside"][1], r["outside"][2]
     print("%s: whole process outside the search (start-up, set-up, verification, pictures, exit): median %.1f / "
           "%.1f ms, minimum %.1f / %.1f ms (1 / 2 threads)" % (name, 1e3 * med(o1), 1e3 * med(o2), 1e3 * min(o1),
                                                                1e3 * min(o2)))
+    # The goal as stated (1.7x, plain ratio of the median walls), beside what the window allowed.
+    print("%s: goal >= 1.7x (ratio of the median walls): search %.2fx (%s), whole process %.2fx (%s); the two cores "
+          "of this window allowed %.2fx / %.2fx" % (name, search, "met" if search >= 1.7 else "not met", whole_,
+                                                   "met" if whole_ >= 1.7 else "not met", search_ceiling, whole_ceiling))
 PY
 done
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
