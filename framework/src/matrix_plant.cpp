@@ -74,6 +74,25 @@ bool is_tridiagonal(const Eigen::MatrixXd& A, bool diagonal_only) {
   return true;
 }
 
+// Plants up to 6 DOFs: H(s) b by a partial-pivot LU of M s^2 + C s + K held in fixed storage, so an
+// evaluation allocates nothing. Eigen's own kernels (the unblocked LU of PartialPivLU, the same
+// triangular solves), so the values are those of D.partialPivLu().solve(b) to the bit; without
+// the decomposition object, which also computes an l1 norm of D (9 complex moduli at 3 DOFs) that
+// nothing here reads.
+constexpr Eigen::Index kSmallDofs = 6;
+using SmallMatrix = Eigen::Matrix<cplx, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kSmallDofs, kSmallDofs>;
+using SmallVector = Eigen::Matrix<cplx, Eigen::Dynamic, 1, Eigen::ColMajor, kSmallDofs, 1>;
+
+void small_solve(const MatrixPlantData& d, cplx s, SmallVector& x) {
+  SmallMatrix D = d.M.cast<cplx>() * (s * s) + d.C.cast<cplx>() * s + d.K.cast<cplx>();
+  Eigen::Transpositions<Eigen::Dynamic, kSmallDofs, int> rows(D.rows());
+  int swaps = 0;
+  Eigen::internal::partial_lu_inplace(D, rows, swaps);
+  x = rows * d.b.cast<cplx>();
+  D.triangularView<Eigen::UnitLower>().solveInPlace(x);
+  D.triangularView<Eigen::Upper>().solveInPlace(x);
+}
+
 }  // namespace
 
 // M diagonal positive, K and C symmetric tridiagonal with C = alpha K + beta M (Rayleigh damping,
@@ -327,6 +346,12 @@ double MatrixPlant::expansion_error(const DenseModes& modes) const {
 
 Eigen::VectorXcd MatrixPlant::solve_column(cplx s) const {
   if (hessenberg_) return hessenberg_->column(s);
+  const Eigen::Index n = dofs();
+  if (n <= kSmallDofs) {
+    SmallVector x;
+    small_solve(*d_, s, x);
+    return x;
+  }
   Eigen::MatrixXcd D = d_->M.cast<cplx>() * (s * s) + d_->C.cast<cplx>() * s + d_->K.cast<cplx>();
   return D.partialPivLu().solve(d_->b.cast<cplx>());
 }
@@ -340,6 +365,11 @@ Eigen::VectorXcd MatrixPlant::receptance_column(cplx s) const {
 cplx MatrixPlant::output_receptance(cplx s) const {
   if (use_modes_) return modes_->output_receptance(s);
   if (dense_modes_) return dense_modes_->output(s);
+  if (!tridiagonal_ && !hessenberg_ && dofs() <= kSmallDofs) {
+    SmallVector x;
+    small_solve(*d_, s, x);
+    return d_->l.cast<cplx>().dot(x);
+  }
   return d_->l.cast<cplx>().dot(receptance_column(s));  // dot conjugates the first argument; l is real
 }
 
