@@ -106,11 +106,25 @@ double bracketed_root(G&& g, double a, double b, double ga, double gb) {
   }
 }
 
+struct StepTests {
+  static constexpr double kMargin = 1e-9;
+  static constexpr double kTiny = 1e-150, kHuge = 1e150;  // squared moduli resolved relatively
+  StepTests(double max_angle, double max_relative_step);
+  /// |arg(b conj a)| > max angle.
+  bool angle_exceeds(cplx a, cplx b) const;
+  /// |zb - za| > max_relative_step max(|za|, |zb|).
+  bool difference_exceeds(cplx za, cplx zb) const;
+  /// ||b| - |a|| > max_relative_step max(|a|, |b|), given |a|^2 and |b|^2 too.
+  bool magnitude_step_exceeds(cplx a, cplx b, double a2, double b2) const;
+  double angle, step;
+  bool fast_angle = false, fast_magnitude = false;
+  double tan_lo = 0, tan_hi = 0, step2_lo = 0, step2_hi = 0, keep2_lo = 0, keep2_hi = 0;
+};
+
 class Analyzer {
  public:
-  Analyzer(const LoopFunction& f, const NyquistOptions& o) : f_(f), o_(o) {
-    max_angle_ = o.max_angle_deg * kPi / 180.0;
-  }
+  Analyzer(const LoopFunction& f, const NyquistOptions& o)
+      : f_(f), o_(o), max_angle_(o.max_angle_deg * kPi / 180.0), tests_(max_angle_, o.max_relative_step) {}
 
   NyquistReport run();
 
@@ -145,22 +159,79 @@ class Analyzer {
   const LoopFunction& f_;
   const NyquistOptions& o_;
   double max_angle_;
+  StepTests tests_;
   int points_ = 0;
   // Frequency unit: 1 rad/s, or the lowest feature of a loop whose features all lie far below it,
   // so that every tolerance written as "relative to max(unit, w)" is relative at any scale.
   double unit_ = 1.0;
 };
 
+// needs_split's four tests, each first decided without transcendental functions where that is
+// certain: from squared moduli, and from |Im p| against tan(max angle) Re p for the angle of
+// p = b conj(a), each with a relative margin of 1e-9 (far above the few units in the last place
+// that separate these from hypot, atan2 and the products in the exact test). Only inside the
+// margin (or for zero, non-finite or extreme values) the exact test runs; so the answer is the
+// exact test's to the bit, and the grid the same as without the shortcut.
+StepTests::StepTests(double max_angle, double max_relative_step)
+    : angle(max_angle), step(max_relative_step) {
+  fast_angle = max_angle > 0 && max_angle < 1.4;  // below 80 degrees: |arg p| > angle needs Re p > 0
+  tan_lo = std::tan(max_angle * (1 - kMargin));
+  tan_hi = std::tan(max_angle * (1 + kMargin));
+  step2_lo = step * step * (1 - kMargin);
+  step2_hi = step * step * (1 + kMargin);
+  fast_magnitude = step < 0.5;
+  keep2_lo = (1 - step) * (1 - step) * (1 - kMargin);
+  keep2_hi = (1 - step) * (1 - step) * (1 + kMargin);
+}
+
+bool StepTests::angle_exceeds(cplx a, cplx b) const {
+  if (fast_angle) {
+    const cplx p = b * std::conj(a);  // as step_angle forms it
+    const double x = p.real(), y = std::abs(p.imag());
+    if (x < 0) return true;  // |arg p| > 90 degrees
+    if (x > 0) {
+      if (y < tan_lo * x) return false;
+      if (y > tan_hi * x) return true;
+    }
+  }
+  return std::abs(step_angle(a, b)) > angle;
+}
+
+bool StepTests::difference_exceeds(cplx za, cplx zb) const {
+  const cplx d = zb - za;
+  const double d2 = d.real() * d.real() + d.imag() * d.imag();
+  const double m2 = std::max(std::norm(za), std::norm(zb));
+  if (m2 > kTiny && m2 < kHuge) {
+    if (d2 > step2_hi * m2) return true;
+    if (d2 < step2_lo * m2) return false;
+  }
+  return std::abs(d) > step * std::max(std::abs(za), std::abs(zb));
+}
+
+bool StepTests::magnitude_step_exceeds(cplx a, cplx b, double a2, double b2) const {
+  // |lb - la| > step max(la, lb)  <=>  min < (1 - step) max  <=>  min^2 < (1 - step)^2 max^2.
+  const double lo = std::min(a2, b2), hi = std::max(a2, b2);
+  if (fast_magnitude && hi > kTiny && hi < kHuge) {
+    if (lo < keep2_lo * hi) return true;
+    if (lo > keep2_hi * hi) return false;
+  }
+  const double la = std::abs(a), lb = std::abs(b);
+  return std::abs(lb - la) > step * std::max(la, lb);
+}
+
 bool Analyzer::needs_split(const Sample& a, const Sample& b) const {
   const cplx za = 1.0 + a.L, zb = 1.0 + b.L;
-  const double ma = std::abs(za), mb = std::abs(zb);
-  if (std::abs(step_angle(za, zb)) > max_angle_) return true;
-  if (std::abs(zb - za) > o_.max_relative_step * std::max(ma, mb)) return true;
+  if (tests_.angle_exceeds(za, zb)) return true;
+  if (tests_.difference_exceeds(za, zb)) return true;
   // L itself where it matters for margins (crossings of the negative real axis and of |L| = 1).
-  const double la = std::abs(a.L), lb = std::abs(b.L);
-  if (std::max(la, lb) > 1e-2) {
-    if (std::abs(step_angle(a.L, b.L)) > max_angle_) return true;
-    if (std::abs(lb - la) > o_.max_relative_step * std::max(la, lb)) return true;
+  const double la2 = std::norm(a.L), lb2 = std::norm(b.L), big2 = std::max(la2, lb2);
+  bool matters;
+  if (big2 > 1e-4 * (1 + StepTests::kMargin) && big2 < StepTests::kHuge) matters = true;
+  else if (big2 < 1e-4 * (1 - StepTests::kMargin) && big2 > StepTests::kTiny) matters = false;
+  else matters = std::max(std::abs(a.L), std::abs(b.L)) > 1e-2;
+  if (matters) {
+    if (tests_.angle_exceeds(a.L, b.L)) return true;
+    if (tests_.magnitude_step_exceeds(a.L, b.L, la2, lb2)) return true;
   }
   return false;
 }
