@@ -23,12 +23,22 @@ std::string measured(double s) {
 
 double idle_grace_s(double time_limit_s) { return std::max(30.0, 0.25 * time_limit_s); }
 
-std::string RunWatchdog::diagnose(const Tracker& tracker, const std::string& optimizer) {
+double CreditedSeconds::update(double reading) {
+  if (reading < last_)
+    credited_ = std::min(reading, cap_);
+  else
+    credited_ += std::min(reading - last_, cap_);
+  last_ = reading;
+  return credited_;
+}
+
+std::string RunWatchdog::diagnose(const Tracker& tracker, const std::string& optimizer, double idle_s,
+                                  double overrun_s) {
   const RunOptions& o = tracker.options();
-  if (o.idle_limit_s > 0.0 && !tracker.in_gate() && tracker.seconds_since_gate() > o.idle_limit_s)
-    return "optimizer " + optimizer + " has not called the objective for " + measured(tracker.seconds_since_gate()) +
+  if (o.idle_limit_s > 0.0 && !tracker.in_gate() && idle_s > o.idle_limit_s)
+    return "optimizer " + optimizer + " has not called the objective for " + measured(idle_s) +
            " s (idle limit " + detail::short_number(o.idle_limit_s) + " s): it is taken as hung and the process ends";
-  if (o.time_limit_s > 0.0 && tracker.elapsed() > o.time_limit_s + idle_grace_s(o.time_limit_s))
+  if (o.time_limit_s > 0.0 && overrun_s > idle_grace_s(o.time_limit_s))
     return "the run of optimizer " + optimizer + " has not ended " + detail::short_number(idle_grace_s(o.time_limit_s)) +
            " s after its time limit of " + detail::short_number(o.time_limit_s) + " s (" +
            (tracker.in_gate() ? "an evaluation does not return" : "the optimizer does not return") +
@@ -56,10 +66,14 @@ void RunWatchdog::watch() {
   const RunOptions& o = tracker_.options();
   double period = 0.5;
   if (o.idle_limit_s > 0.0) period = std::min(period, 0.1 * o.idle_limit_s);
-  const auto step = std::chrono::duration<double>(std::max(period, 0.01));
+  const double tick = std::max(period, 0.01);
+  CreditedSeconds idle(4.0 * tick), overrun(4.0 * tick);
   std::unique_lock<std::mutex> lock(mutex_);
-  while (!wake_.wait_for(lock, step, [this] { return stop_; })) {
-    const std::string hung = diagnose(tracker_, optimizer_);
+  while (!wake_.wait_for(lock, std::chrono::duration<double>(tick), [this] { return stop_; })) {
+    const double idle_s = idle.update(tracker_.in_gate() ? 0.0 : tracker_.seconds_since_gate());
+    const double overrun_s =
+        o.time_limit_s > 0.0 ? overrun.update(std::max(0.0, tracker_.elapsed() - o.time_limit_s)) : 0.0;
+    const std::string hung = diagnose(tracker_, optimizer_, idle_s, overrun_s);
     if (hung.empty()) continue;
     std::fprintf(stderr, "receptune: error: %s\n", hung.c_str());
     std::fflush(stderr);

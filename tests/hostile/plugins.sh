@@ -94,6 +94,29 @@ if [ -n "$PLUGINS" ] && [ -f "$PLUGINS/libhostile_controller.so" ]; then
   expect_error ho-hangs-idle "s (idle limit 1 s): it is taken as hung" "$R" --plugin "$HO" $HH --idle-limit 1
   LIMIT=60 expect_error ho-hangs-time-limit "has not ended 30 s after its time limit of 0.2 s (the optimizer does not return)" "$R" --plugin "$HO" $HH --idle-limit 0 --time-limit 0.2
   expect_error ho-idle-limit-bad "idle_limit must be a finite number of seconds >= 0" "$R" --plugin "$HO" $HH --idle-limit -1
+  # A process stopped (SIGSTOP, Ctrl-Z) for longer than the idle limit while its optimizer
+  # computes outside the gate, then continued, is not taken as hung: the watchdog credits only
+  # the time it saw the process run (run_watchdog.hpp, CreditedSeconds). Idle limit 4 s: looks
+  # every 0.4 s credited up to 1.6 s each, so the 4.5 s stop counts 1.6 s, plus the rest of the
+  # 0.2 s of CPU outside the gate (under 2 s of wall time even at 8x overload): < 4 s. The
+  # watchdog before this rule read ~4.5 s at the continue, with the optimizer still computing,
+  # and ended the run. The stop comes as soon as the optimizer announces its 0.2 s (mark file).
+  rm -f naps.mark
+  HOSTILE_NAPS_MARK="$PWD/naps.mark" "$R" --plugin "$HO" design mass_spring_1dof --controller PID --optimizer hostile \
+    --option mode=naps --budget 100 --no-plots --threads 1 --idle-limit 4 --out "$PWD/dn" > out.txt 2> err.txt < /dev/null &
+  pid=$!
+  for _ in $(seq 2000); do [ -e naps.mark ] && break; sleep 0.01; done
+  kill -STOP "$pid" 2> /dev/null
+  sleep 0.1
+  state=$(ps -o stat= -p "$pid" 2> /dev/null | cut -c1)
+  sleep 4.4
+  kill -CONT "$pid" 2> /dev/null
+  wait "$pid"
+  rc=$?
+  if [ "$state" != T ]; then report ho-stopped-not-hung 1 "the run was not stopped (state '$state')"
+  elif [ "$rc" = 2 ] || grep -q "taken as hung" err.txt; then report ho-stopped-not-hung 1 "exit $rc: $(tail -c 300 err.txt)"
+  elif grep -q "^RESULT" out.txt; then report ho-stopped-not-hung 0 ""
+  else report ho-stopped-not-hung 1 "exit $rc, no RESULT line: $(tail -c 300 out.txt) $(tail -c 200 err.txt)"; fi
   printf 'name = "hang"\nseeds = [1]\nplugins = ["%s"]\n[budget]\nevaluations = 100\nidle_limit_s = 0.5\n[optimizers]\nh = { optimizer = "hostile", options = { mode = "hangs" } }\n[[cells]]\nproblem = "mass_spring_1dof"\ncontroller = "PID"\nformulation = "F1"\noptimizers = ["h"]\n' "$HO" > hang.toml
   # (bench prints its plan on stderr first: the error is the last line)
   timeout "$LIMIT" "$R" bench hang.toml --out "$PWD/hb" --quiet > out.txt 2> err.txt < /dev/null

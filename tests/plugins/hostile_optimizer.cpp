@@ -9,7 +9,14 @@
 //   best_wrong_size  returns a best point of the wrong size
 //   throws_int       throws an int
 //   hangs            never returns and never calls the gate again (the watchdog's case)
+//   naps             well-behaved but slow: 3 evaluations, each followed by 0.2 s of its thread's
+//                    CPU time spent outside the gate, announced by creating the file named by the
+//                    environment variable HOSTILE_NAPS_MARK if set (a process stopped and
+//                    continued during it must not be taken as hung)
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <limits>
 #include <thread>
 
@@ -20,12 +27,19 @@ namespace {
 
 using namespace receptune;
 
+// CPU seconds of the calling thread: they do not advance while the process is stopped.
+double thread_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 struct HostileOptions {
   std::string mode = "empty";
   long after = 3;
   void describe(sdk::OptionTable& t) {
     t.choice("mode", mode, {"empty", "wrong_size", "nan", "inf", "batch_wrong_size", "ignores_stop", "best_outside",
-                            "best_wrong_size", "throws_int", "hangs"});
+                            "best_wrong_size", "throws_int", "hangs", "naps"});
     t.integer("after", after, [](long v) { return v >= 0 && v <= 1000; }, "an integer in [0, 1000]");
   }
 };
@@ -62,6 +76,14 @@ class Hostile final : public sdk::TabledOptimizer<HostileOptions> {
     if (mode == "throws_int") throw 7;
     if (mode == "hangs")
       for (;;) std::this_thread::sleep_for(std::chrono::seconds(1));
+    if (mode == "naps")
+      for (int k = 0; k < 3; ++k) {
+        tracker.evaluate(centre);
+        const double until = thread_seconds() + 0.2;
+        if (const char* mark = std::getenv("HOSTILE_NAPS_MARK")) std::fclose(std::fopen(mark, "w"));
+        while (thread_seconds() < until) {
+        }
+      }
     OptimizationResult r = tracker.result("done, it says", RunStatus::converged);
     if (mode == "best_outside") r.best = tracker.upper() + Eigen::VectorXd::Ones(n);
     if (mode == "best_wrong_size") r.best = Eigen::VectorXd::Zero(n + 2);
