@@ -14,6 +14,7 @@
 #include <thread>
 
 #include <receptune/design.hpp>
+#include <receptune/loop_grid.hpp>
 #include <receptune/nyquist.hpp>
 #include <receptune/problem.hpp>
 #include <receptune/report_pictures.hpp>
@@ -235,6 +236,8 @@ TEST(BatchPool, VerificationAndPicturesOnThreadsAreTheOnesOnOne) {
       expect_same_report(alone.nyquist, shared.nyquist, what);
       EXPECT_EQ(alone.notes, shared.notes) << what;
       EXPECT_EQ(alone.closed_loop.mt, shared.closed_loop.mt) << what;
+      EXPECT_EQ(alone.closed_loop.noise_gain, shared.closed_loop.noise_gain) << what;
+      EXPECT_EQ(alone.closed_loop.crossover, shared.closed_loop.crossover) << what;
       EXPECT_EQ(alone.filtered_ms, shared.filtered_ms) << what;
       ASSERT_EQ(alone.roots.has_value(), shared.roots.has_value()) << what;
       if (alone.roots) EXPECT_EQ(alone.roots->dominant, shared.roots->dominant) << what;
@@ -251,6 +254,39 @@ TEST(BatchPool, VerificationAndPicturesOnThreadsAreTheOnesOnOne) {
         EXPECT_EQ(a[k].file, b[k].file) << what;
         EXPECT_TRUE(a[k].svg == b[k].svg) << what << " " << a[k].file;
       }
+    }
+  }
+}
+
+// The search grid's samples are computed as parts inside a pool (loop_grid.cpp): the same
+// frequencies, regressor rows and assessments as a grid built on one thread, for structures linear
+// in their gains (regressor) and not (PIDF: L evaluated per point), with and without axis poles.
+TEST(BatchPool, SearchGridBuiltOnThreadsIsTheOneBuiltAlone) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"two_dof_colocated_tau5", "PID"}, {"mass_spring_1dof", "RD"}, {"unstable_two_dof_tau05", "PIDA"},
+      {"chain_10", "PID"}, {"mass_spring_1dof", "PIDF"}, {"mass_spring_1dof_measured", "PID"}};
+  for (const auto& [name, structure] : cases) {
+    const Problem p = load_problem(name);
+    auto loop = std::make_shared<Loop>(p.plant, ctrl(structure), p.delay);
+    LoopGridOptions go;
+    search_box(p, *loop, DesignSpec{}, go.lower, go.upper);
+    const LoopGrid alone(loop, go);
+    std::unique_ptr<LoopGrid> shared;
+    BatchPool pool(3);
+    pool.run_one([&] { shared = std::make_unique<LoopGrid>(loop, go); });
+    const std::string what = name + " " + structure;
+    EXPECT_GT(alone.size(), 100) << what;
+    ASSERT_EQ(alone.frequencies(), shared->frequencies()) << what;
+    EXPECT_TRUE(alone.regressor() == shared->regressor()) << what;
+    auto wa = alone.make_workspace(), wb = shared->make_workspace();
+    for (const double t : {0.1, 0.4, 0.7}) {
+      const Eigen::VectorXd gains = go.lower + t * (go.upper - go.lower);
+      GridAssessment a, b;
+      alone.assess(gains, wa, a);
+      shared->assess(gains, wb, b);
+      EXPECT_EQ(a.stable, b.stable) << what;
+      EXPECT_EQ(a.min_distance, b.min_distance) << what;
+      EXPECT_EQ(a.encirclements_ccw, b.encirclements_ccw) << what;
     }
   }
 }

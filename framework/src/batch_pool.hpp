@@ -15,6 +15,7 @@
 // parts of uneven cost still end together. A thread takes offered parts before new items.
 // The CPU time of each extra thread goes, when the thread ends, to the CpuAccount installed on the
 // thread that created the pool (receptune/cpu_time.hpp), so a run's CPU time counts its workers.
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
@@ -94,5 +95,27 @@ void run_parts(std::size_t count, const std::function<void(std::size_t)>& part);
 /// Whether run_parts, called here, could run its parts at the same time (to skip a split that
 /// only pays off in parallel).
 bool parts_may_share();
+
+/// Inside a batch (or BatchPool::run_one) a long loop is cut into up to kMaxParts parts of at
+/// least min_part elements, claimed one at a time by this thread and the pool's threads without
+/// items (parts of uneven cost then still end together); elsewhere, one part.
+inline constexpr std::size_t kMaxParts = 16;
+
+inline std::size_t part_count(std::size_t n, std::size_t min_part) {
+  return parts_may_share() ? std::max<std::size_t>(1, std::min(kMaxParts, n / min_part)) : 1;
+}
+
+/// body(i0, i1, k) for the parts k of [0, n) (part_count above; part k is [k n / p, (k + 1) n / p));
+/// body writes only its own indices (or part k's own output), and the caller combines them in
+/// order afterwards, so the result is the same however the parts were run.
+template <typename Body>
+void in_parts(std::size_t n, std::size_t min_part, Body&& body) {
+  const std::size_t p = part_count(n, min_part);
+  if (p < 2) {
+    body(std::size_t{0}, n, std::size_t{0});
+    return;
+  }
+  run_parts(p, [&](std::size_t k) { body(k * n / p, (k + 1) * n / p, k); });
+}
 
 }  // namespace receptune

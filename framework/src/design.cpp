@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include <receptune/error.hpp>
@@ -202,7 +203,12 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
     if (s.size() != loop->gains() || outside(s) >= 0)
       throw Error("an initial population point has the wrong size or lies outside the search box");
 
-  DesignObjective objective(loop, spec.formulation, out.lower, out.upper);
+  // The run's threads outside the gate's batches: the search grid's samples are computed as parts
+  // on them (loop_grid.cpp), and so are the verification's pieces below.
+  BatchPool threads(std::max(1, spec.run.threads));
+  std::optional<DesignObjective> made;
+  threads.run_one([&] { made.emplace(loop, spec.formulation, out.lower, out.upper); });
+  DesignObjective& objective = *made;
   opt->validate(objective);  // every option checked before the first evaluation
   // An optimizer that ranks by fitness alone never reads the objective of a refused candidate:
   // no simulation there (the clones of the gate's threads copy the setting; off again below).
@@ -266,7 +272,6 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   out.search_belief = objective.evaluate(out.gains);
 
   // The verification's independent pieces and the parts of its exact analyses on the run's threads.
-  BatchPool threads(std::max(1, spec.run.threads));
   threads.run_one([&] { out.verification = verify_design(problem, *loop, spec, out.gains); });
   ++out.verifications;
   out.failure = check_constraints(out.verification, spec.formulation);

@@ -7,6 +7,7 @@
 #include <receptune/error.hpp>
 #include <receptune/sdk/sampling.hpp>
 
+#include "batch_pool.hpp"
 #include "interval_search.hpp"
 
 namespace receptune {
@@ -221,25 +222,34 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
       if (x > segs[si].a && x < segs[si].b) ws.push_back(x);
     std::sort(ws.begin(), ws.end());
     ws.erase(std::unique(ws.begin(), ws.end()), ws.end());
-    std::vector<std::pair<double, Eigen::VectorXcd>> s;
-    for (double x : ws) s.push_back({x, phi_at(x)});
+    // The samples of a pass are computed as parts (on the pool's threads when the grid is built
+    // inside one, batch_pool.hpp): which intervals split depends only on the samples before the
+    // pass, so the grid is the same however the parts ran.
+    std::vector<std::pair<double, Eigen::VectorXcd>> s(ws.size());
+    for (size_t i = 0; i < ws.size(); ++i) s[i].first = ws[i];
+    in_parts(s.size(), 16, [&](std::size_t i0, std::size_t i1, std::size_t) {
+      for (std::size_t i = i0; i < i1; ++i) s[i].second = phi_at(s[i].first);
+    });
+    std::vector<std::size_t> added;  // indices of a pass's new samples in `next`
     for (int pass = 0; pass < 40; ++pass) {
       std::vector<std::pair<double, Eigen::VectorXcd>> next;
-      bool split = false;
+      added.clear();
       for (size_t i = 0; i + 1 < s.size(); ++i) {
         next.push_back(s[i]);
         const double wa = s[i].first, wb = s[i + 1].first;
         if (wb - wa > 1e-13 * std::max(unit, wb) &&
             static_cast<int>(rows.size() + s.size() + next.size()) < 4 * o.max_points &&
             rough(s[i].second, s[i + 1].second, scale, max_angle, o.nyquist.max_relative_step)) {
-          const double wm = 0.5 * (wa + wb);
-          next.push_back({wm, phi_at(wm)});
-          split = true;
+          added.push_back(next.size());
+          next.push_back({0.5 * (wa + wb), Eigen::VectorXcd()});
         }
       }
       next.push_back(s.back());
+      in_parts(added.size(), 16, [&](std::size_t i0, std::size_t i1, std::size_t) {
+        for (std::size_t k = i0; k < i1; ++k) next[added[k]].second = phi_at(next[added[k]].first);
+      });
       s.swap(next);
-      if (!split) break;
+      if (added.empty()) break;
     }
     const int first = static_cast<int>(w_.size());
     for (auto& [x, r] : s) {

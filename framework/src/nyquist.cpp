@@ -35,28 +35,6 @@ double step_angle(cplx a, cplx b) { return std::arg(b * std::conj(a)); }
 
 bool finite(cplx z) { return std::isfinite(z.real()) && std::isfinite(z.imag()); }
 
-// Inside a batch (batch_pool.hpp) the long loops of an analysis are cut into up to kMaxParts
-// parts of at least min_part elements, claimed one at a time by this thread and the batch's threads
-// without items (parts of uneven cost then still end together); outside, one part.
-constexpr std::size_t kMaxParts = 16;
-
-std::size_t part_count(std::size_t n, std::size_t min_part) {
-  return parts_may_share() ? std::max<std::size_t>(1, std::min(kMaxParts, n / min_part)) : 1;
-}
-
-// body(i0, i1, k) for the parts k of [0, n) (part_count above; part k is [k n / p, (k + 1) n / p));
-// body writes only its own indices (or part k's own output), and the caller combines them in
-// order afterwards, so the result is the same however the parts were run.
-template <typename Body>
-void in_parts(std::size_t n, std::size_t min_part, Body&& body) {
-  const std::size_t p = part_count(n, min_part);
-  if (p < 2) {
-    body(std::size_t{0}, n, std::size_t{0});
-    return;
-  }
-  run_parts(p, [&](std::size_t k) { body(k * n / p, (k + 1) * n / p, k); });
-}
-
 // Sorts v ascending. The frequency lists here are a few ascending runs (log grid, delay grid,
 // points around each mode) put one after the other: merged run by run, in linear time per merge,
 // instead of a general sort of the thousands of points on the serial path of an exact re-check.
