@@ -29,19 +29,30 @@ Case make(const std::string& problem, const PublishedDesign& d) {
 }
 
 // The Simulator is built once (what an optimizer does); each iteration is one gain vector.
-// Horizon 100 s (the figure), default scenario of the structure.
-void BM_Iae(benchmark::State& state, std::string problem, PublishedDesign d) {
+// Horizon 100 s (the figure), default scenario of the structure. BM_Iae computes every
+// figure (what `simulate` and the verification report); BM_IaeObjective only the IAE, the request
+// of an F5-IAE design's objective (SimulationFigures; the same IAE bits).
+void run_iae(benchmark::State& state, const std::string& problem, const PublishedDesign& d,
+             const SimulationFigures& figures) {
   Case c = make(problem, d);
   SimulationOptions o = simulation_options_for(c.problem, default_scenario(c.loop->controller()));
   o.horizon = 100.0;
   Simulator sim(*c.loop, o);
   double iae = 0;
   for (auto _ : state) {
-    iae = sim.simulate(c.gains).indices.iae;
+    iae = sim.simulate(c.gains, figures).indices.iae;
     benchmark::DoNotOptimize(iae);
   }
   state.counters["steps"] = static_cast<double>(sim.simulate(c.gains).steps);
   state.counters["iae"] = iae;
+}
+
+void BM_Iae(benchmark::State& state, std::string problem, PublishedDesign d) {
+  run_iae(state, problem, d, SimulationFigures{});
+}
+
+void BM_IaeObjective(benchmark::State& state, std::string problem, PublishedDesign d) {
+  run_iae(state, problem, d, SimulationFigures::only(IndexCutoff::Index::IAE));
 }
 
 void BM_Roots(benchmark::State& state, std::string problem, PublishedDesign d) {
@@ -65,6 +76,8 @@ const int registered = [] {
       seen[d.controller] = true;
       const std::string tag = name + "/" + d.controller + "/" + d.label;
       benchmark::RegisterBenchmark(("BM_Iae/" + tag).c_str(), BM_Iae, name, d)->Unit(benchmark::kMicrosecond);
+      benchmark::RegisterBenchmark(("BM_IaeObjective/" + tag).c_str(), BM_IaeObjective, name, d)
+          ->Unit(benchmark::kMicrosecond);
       benchmark::RegisterBenchmark(("BM_Roots/" + tag).c_str(), BM_Roots, name, d)->Unit(benchmark::kMicrosecond);
     }
   }

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The kernel figures in one run: assessment time per grid point and per assessment for every
 reference problem x controller, the numpy peer's fitness timed in the same run (ratio printed),
-and IAE time per evaluation.
+and IAE time per evaluation (every figure, and the IAE alone as an F5-IAE objective asks).
 
     /usr/bin/python3 benchmarks/kernel_figures.py [--build build] [--min-time 0.5]
 
@@ -68,11 +68,14 @@ def main():
                 break
             print(f"numpy peer, mass_spring_1dof RD F2 fitness on {points} points: {peer:.2f} us/eval; "
                   f"receptune {rd[0]:.2f} us on its {rd[1]}-point certified grid: ratio {peer / rd[0]:.1f}x")
-    iae = run_bench(os.path.join(bench, "bench_time_domain"), "BM_Iae", a.min_time)
-    print("IAE, one evaluation (exact delayed simulation, T = 100 s)")
-    for name, (us, b) in iae.items():
-        print(f"  {name.split('/', 1)[1]:44s} {int(b['steps']):6d} steps {us:9.2f} us/eval "
-              f"{1e3 * us / b['steps']:7.1f} ns/step")
+    # BM_Iae: every figure (simulate, the verification); BM_IaeObjective: the IAE alone, what an
+    # F5-IAE design's objective asks a run for (the same IAE bits).
+    for pattern, title in (("BM_Iae/", "every figure"), ("BM_IaeObjective/", "the IAE alone: the objective's request")):
+        iae = run_bench(os.path.join(bench, "bench_time_domain"), pattern, a.min_time)
+        print(f"IAE, one evaluation (exact delayed simulation, T = 100 s), {title}")
+        for name, (us, b) in iae.items():
+            print(f"  {name.split('/', 1)[1]:44s} {int(b['steps']):6d} steps {us:9.2f} us/eval "
+                  f"{1e3 * us / b['steps']:7.1f} ns/step")
     return 0
 
 

@@ -79,18 +79,17 @@ TEST(SimulationKernel, CutOffNeverChangesACompletedRunAndStopsAProvablyWorseOne)
 // (exact for polynomials up to degree 7: s e^2 is degree 7), so it shares no formula with the
 // kernel. Tolerance 1e-12 relative to the sum of the magnitudes of the steps' contributions: both
 // sides are exact up to rounding (a few ulps per step over 130 steps; roots by bisection to 1e-15).
-TEST(SimulationKernel, IndexKernelMatchesAnIndependentQuadrature) {
-  using detail::Accumulator;
-  using detail::Cubic;
-  using detail::hermite;
+namespace {
+
+/// Hermite data of e and v for `count` steps of length h (kernel tests): a lightly damped
+/// oscillation (mostly regular steps) with random kicks and a jump at k = 40.
+void kernel_test_data(int count, double h, std::vector<double>& e, std::vector<double>& v) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
-  const double h = 0.07, se_last = 0.37;
-  const int count = 130;
-  std::vector<double> e(4 * count), v(4 * count);
+  e.assign(4 * count, 0.0);
+  v.assign(4 * count, 0.0);
   double ek = 0.8, dk = -2.0;
   for (int k = 0; k < count; ++k) {
-    // A lightly damped oscillation (mostly regular steps) with random kicks and a jump at k = 40.
     const double t1 = (k + 1) * h;
     const double e1 = std::exp(-0.05 * t1) * std::cos(2.3 * t1) + 0.05 * uni(rng);
     const double d1 = -2.3 * std::exp(-0.05 * t1) * std::sin(2.3 * t1) + 0.5 * uni(rng);
@@ -103,11 +102,32 @@ TEST(SimulationKernel, IndexKernelMatchesAnIndependentQuadrature) {
     ek = e1;
     dk = d1;
   }
+}
+
+/// The kernel over the data in chunks, accumulating `figures` (SimulationFigures bits).
+detail::Accumulator accumulate(const std::vector<double>& e, const std::vector<double>& v, double h, double se_last,
+                               unsigned figures) {
+  using detail::Accumulator;
   Accumulator acc;
+  acc.figures = figures;
+  const int count = static_cast<int>(e.size() / 4);
   for (int k0 = 0; k0 < count; k0 += Accumulator::kMaxSteps) {
     const int n = std::min(Accumulator::kMaxSteps, count - k0);
     acc.add_steps(e.data() + 4 * k0, v.data() + 4 * k0, k0, n, h, k0 + n == count ? se_last : 1.0);
   }
+  return acc;
+}
+
+}  // namespace
+
+TEST(SimulationKernel, IndexKernelMatchesAnIndependentQuadrature) {
+  using detail::Cubic;
+  using detail::hermite;
+  const double h = 0.07, se_last = 0.37;
+  const int count = 130;
+  std::vector<double> e, v;
+  kernel_test_data(count, h, e, v);
+  const detail::Accumulator acc = accumulate(e, v, h, se_last, SimulationFigures::All);
   // Oracle.
   const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526};
   const double gw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538};
@@ -159,4 +179,73 @@ TEST(SimulationKernel, IndexKernelMatchesAnIndependentQuadrature) {
   EXPECT_GE(acc.emin, emin - 1e-5);
   EXPECT_GE(acc.vmax, vmax - 1e-15);
   EXPECT_LE(acc.vmax, vmax + 1e-4);
+}
+
+// A request (SimulationFigures) computes the figures it asks for bit for bit as a full run, in
+// the kernel (every variant of Accumulator::add_steps against the full one) and in both
+// simulators (dense: the 2-DOF PID, regulation with RD; modal: chain_50), and leaves the others
+// NaN. Exact equality: the variants perform the same operations on each requested value.
+TEST(SimulationKernel, RequestComputesItsFiguresBitForBitAndNothingElse) {
+  using Q = SimulationFigures;
+  std::vector<double> e, v;
+  kernel_test_data(130, 0.07, e, v);
+  const detail::Accumulator full = accumulate(e, v, 0.07, 0.37, Q::All);
+  for (unsigned f : std::vector<unsigned>{Q::IAE, Q::ISE, Q::ITAE, Q::ITSE, Q::IAE | Q::ControlPeak,
+                                          Q::ITSE | Q::ControlPeak, Q::Extremes, Q::IAE | Q::ISE}) {
+    const detail::Accumulator a = accumulate(e, v, 0.07, 0.37, f);
+    if (f & Q::IAE) EXPECT_EQ(a.iae, full.iae) << f;
+    if (f & Q::ISE) EXPECT_EQ(a.ise, full.ise) << f;
+    if (f & Q::ITAE) EXPECT_EQ(a.itae, full.itae) << f;
+    if (f & Q::ITSE) EXPECT_EQ(a.itse, full.itse) << f;
+    if (f & Q::ControlPeak) EXPECT_EQ(a.vmax, full.vmax) << f;
+    if (f & Q::Extremes) EXPECT_EQ(a.emax, full.emax) << f;
+    if (f & Q::Extremes) EXPECT_EQ(a.emin, full.emin) << f;
+  }
+  struct Case {
+    const char* problem;
+    const char* controller;
+    std::vector<double> gains;  // empty: the published design
+    double horizon;             // 0: the problem's
+  };
+  const Case cases[] = {{"two_dof_colocated_tau5", "PID", {}, 0.0},
+                        {"unstable_two_dof_tau05", "PID", {}, 0.0},
+                        {"mass_spring_1dof", "RD", {}, 0.0},
+                        {"chain_50", "PID", {5.0, 1.0, 2.0}, 20.0}};
+  for (const Case& c : cases) {
+    const Problem problem = load_problem(c.problem);
+    Loop loop(problem.plant, ctrl(c.controller), problem.delay);
+    SimulationOptions o = simulation_options_for(problem, default_scenario(loop.controller()));
+    if (c.horizon > 0) o.horizon = c.horizon;
+    Simulator sim(loop, o);
+    const Eigen::VectorXd g = c.gains.empty() ? published(problem, c.controller)
+                                              : Eigen::Map<const Eigen::VectorXd>(c.gains.data(), 3);
+    ASSERT_GT(g.size(), 0) << c.problem;
+    const SimulationResult all = sim.simulate(g);
+    ASSERT_FALSE(all.indices.diverged) << c.problem;
+    for (unsigned f : std::vector<unsigned>{Q::IAE, Q::ISE, Q::ITAE, Q::ITSE, Q::IAE | Q::ControlPeak, Q::Settling,
+                                            Q::Extremes}) {
+      Q request;
+      request.figures = f;
+      const SimulationResult r = sim.simulate(g, request);
+      const TimeIndices &a = all.indices, &b = r.indices;
+      auto same_or_nan = [&](unsigned figure, double x, double y, const char* what) {
+        if (f & figure) EXPECT_EQ(y, x) << c.problem << " " << what << " request " << f;
+        else EXPECT_TRUE(std::isnan(y)) << c.problem << " " << what << " request " << f;
+      };
+      same_or_nan(Q::IAE, a.iae, b.iae, "iae");
+      same_or_nan(Q::ISE, a.ise, b.ise, "ise");
+      same_or_nan(Q::ITAE, a.itae, b.itae, "itae");
+      same_or_nan(Q::ITSE, a.itse, b.itse, "itse");
+      same_or_nan(Q::Extremes, a.overshoot, b.overshoot, "overshoot");
+      same_or_nan(Q::Extremes, a.peak_output, b.peak_output, "peak_output");
+      same_or_nan(Q::Extremes, a.peak_y, b.peak_y, "peak_y");
+      same_or_nan(Q::ControlPeak, a.peak_control, b.peak_control, "peak_control");
+      same_or_nan(Q::Settling, a.settling_time, b.settling_time, "settling_time");
+      if (f & Q::Settling) EXPECT_EQ(b.settled, a.settled) << c.problem;
+      EXPECT_EQ(b.final_value, a.final_value) << c.problem;
+      EXPECT_EQ(b.steady_state_error, a.steady_state_error) << c.problem;
+      EXPECT_EQ(b.stop_time, a.stop_time) << c.problem;
+      EXPECT_EQ(r.steps, all.steps) << c.problem;
+    }
+  }
 }

@@ -336,6 +336,23 @@ GridAssessment DesignObjective::assess(const Eigen::VectorXd& x) {
   return a;
 }
 
+// The figures the formulation reads from a run (pick_index, practical_violation's max_effort, the
+// time gradients of evaluate_constrained): the objective's index and the control peak, nothing
+// else (the verification simulates in full).
+SimulationFigures DesignObjective::time_request() const {
+  IndexCutoff::Index index = IndexCutoff::Index::IAE;
+  switch (o_.objective) {
+    case PerformanceIndex::ISE: index = IndexCutoff::Index::ISE; break;
+    case PerformanceIndex::ITAE: index = IndexCutoff::Index::ITAE; break;
+    case PerformanceIndex::ITSE: index = IndexCutoff::Index::ITSE; break;
+    default: break;
+  }
+  SimulationFigures q = SimulationFigures::only(index, o_.max_effort.has_value());
+  if (!objective_is_time()) q.figures &= ~(SimulationFigures::IAE | SimulationFigures::ISE |
+                                           SimulationFigures::ITAE | SimulationFigures::ITSE);
+  return q;
+}
+
 double DesignObjective::pick_index(const TimeIndices& t) const {
   switch (o_.objective) {
     case PerformanceIndex::ISE: return t.ise;
@@ -441,7 +458,7 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
   (void)exact;  // the re-check simulates again: the same count for any thread count
   last_time_valid_ = sim;
   if (sim) {
-    last_time_ = sim_->simulate(x).indices;
+    last_time_ = sim_->simulate(x, time_request()).indices;
     last_time_x_ = x;
     ++work_.simulations;
   }
@@ -619,7 +636,7 @@ void DesignObjective::evaluate_constrained(const Eigen::VectorXd& x, double& f, 
       Eigen::VectorXd y = x;
       hk[static_cast<size_t>(k)] = 1e-4 * std::max(1.0, std::abs(x[k]));
       y[k] += hk[static_cast<size_t>(k)];
-      tk[static_cast<size_t>(k)] = sim_->simulate(y).indices;
+      tk[static_cast<size_t>(k)] = sim_->simulate(y, time_request()).indices;
       ++work_.simulations;
     }
   }

@@ -139,8 +139,9 @@ void set_settling_time(TimeIndices& ix, const double* trace, long last, double h
 
 namespace {
 
-/// int_0^se |p| ds, int_0^se s |p| ds and the extremes of p on [0, se]: p split at its critical
-/// points, and each monotone piece at its sign change.
+/// int_0^se |p| ds, int_0^se s |p| ds (when Moment) and the extremes of p on [0, se]: p split at
+/// its critical points, and each monotone piece at its sign change.
+template <bool Moment>
 void absolute_terms(const Cubic& p, double se, double& a1, double& a2, double& hi, double& lo) {
   double split[4];
   int ns = 0;
@@ -165,11 +166,11 @@ void absolute_terms(const Cubic& p, double se, double& a1, double& a2, double& h
       const double rho = bracketed_root(p, u0, u1, p0, p1);
       const double sg0 = p0 > 0 ? 1.0 : -1.0;
       a1 += sg0 * (p.P1(rho) - p.P1(u0)) - sg0 * (p.P1(u1) - p.P1(rho));
-      a2 += sg0 * (p.P2(rho) - p.P2(u0)) - sg0 * (p.P2(u1) - p.P2(rho));
+      if constexpr (Moment) a2 += sg0 * (p.P2(rho) - p.P2(u0)) - sg0 * (p.P2(u1) - p.P2(rho));
     } else {
       const double sg = (p0 + p1) >= 0.0 ? 1.0 : -1.0;
       a1 += sg * (p.P1(u1) - p.P1(u0));
-      a2 += sg * (p.P2(u1) - p.P2(u0));
+      if constexpr (Moment) a2 += sg * (p.P2(u1) - p.P2(u0));
     }
   }
 }
@@ -205,11 +206,18 @@ double control_peak(const double* v, double h, double se) {
 }
 
 using Chunk = double[Accumulator::kMaxSteps];
+using Request = SimulationFigures;
 
-/// The regular-step contributions of every step of a chunk to the four integrals (h and the step's
+/// The figures of a kernel variant F (Request bits; Extremes and ControlPeak included).
+constexpr bool has(unsigned F, unsigned figure) { return (F & figure) != 0; }
+constexpr bool has_square(unsigned F) { return has(F, Request::ISE | Request::ITSE); }
+
+/// The regular-step contributions of every step of a chunk to the integrals of F (h and the step's
 /// start time t0 = (k0 + j) h folded in), its extremes, and the control's end-value peak, lane by
 /// lane: no reduction, so the same bits for any vector width, and no fused multiply-add in either
-/// clone. `regular[j]` > 0 marks a regular step, `vregular[j]` > 0 one where v is monotone.
+/// clone; each value by the same operations in every variant F. `regular[j]` > 0 marks a regular
+/// step, `vregular[j]` > 0 one where v is monotone.
+template <unsigned F>
 __attribute__((target_clones("avx2", "default"))) void regular_terms(
     const double* e, const double* v, long k0, int count, double h, Chunk regular, Chunk c_iae, Chunk c_itae,
     Chunk c_ise, Chunk c_itse, Chunk hi, Chunk lo, Chunk vregular, Chunk vm) {
@@ -231,14 +239,16 @@ __attribute__((target_clones("avx2", "default"))) void regular_terms(
                       msum * msum * (1.0 / 840);
     const double i1 = 0.5 * i0 - sum * odd - mdif * (dif * (3.0 / 280) + msum * (1.0 / 840));
     const double t0 = (static_cast<double>(k0) + j) * h;  // = (k0 + j) h exactly; int -> double packs
-    c_iae[j] = h * a1;
-    c_itae[j] = h * (t0 * a1 + h * a2);
-    c_ise[j] = h * i0;
-    c_itse[j] = h * (t0 * i0 + h * i1);
-    hi[j] = std::max(e0, e1);
-    lo[j] = std::min(e0, e1);
+    if constexpr (has(F, Request::IAE)) c_iae[j] = h * a1;
+    if constexpr (has(F, Request::ITAE)) c_itae[j] = h * (t0 * a1 + h * a2);
+    if constexpr (has(F, Request::ISE)) c_ise[j] = h * i0;
+    if constexpr (has(F, Request::ITSE)) c_itse[j] = h * (t0 * i0 + h * i1);
+    if constexpr (has(F, Request::Extremes)) {
+      hi[j] = std::max(e0, e1);
+      lo[j] = std::min(e0, e1);
+    }
   }
-  if (!v) return;
+  if (!has(F, Request::ControlPeak) || !v) return;
 #pragma omp simd
   for (int j = 0; j < count; ++j) {
     // v monotone on the step (the Bernstein coefficients of v' share a sign, as e's above): its
@@ -253,9 +263,28 @@ __attribute__((target_clones("avx2", "default"))) void regular_terms(
 
 }  // namespace
 
+// The variants of the kernel (every figure, or one integral with or without the control peak);
+// any other request runs the full kernel (a run computes at least what it is asked for).
 void Accumulator::add_steps(const double* e, const double* v, long k0, int count, double h, double se_last) {
+  constexpr unsigned C = Request::ControlPeak;
+  switch (figures & (Request::IAE | Request::ISE | Request::ITAE | Request::ITSE | Request::Extremes | C)) {
+    case Request::IAE: return add_steps_of<Request::IAE>(e, v, k0, count, h, se_last);
+    case Request::ISE: return add_steps_of<Request::ISE>(e, v, k0, count, h, se_last);
+    case Request::ITAE: return add_steps_of<Request::ITAE>(e, v, k0, count, h, se_last);
+    case Request::ITSE: return add_steps_of<Request::ITSE>(e, v, k0, count, h, se_last);
+    case Request::IAE | C: return add_steps_of<Request::IAE | C>(e, v, k0, count, h, se_last);
+    case Request::ISE | C: return add_steps_of<Request::ISE | C>(e, v, k0, count, h, se_last);
+    case Request::ITAE | C: return add_steps_of<Request::ITAE | C>(e, v, k0, count, h, se_last);
+    case Request::ITSE | C: return add_steps_of<Request::ITSE | C>(e, v, k0, count, h, se_last);
+    default: return add_steps_of<Request::All>(e, v, k0, count, h, se_last);
+  }
+}
+
+template <unsigned F>
+void Accumulator::add_steps_of(const double* e, const double* v, long k0, int count, double h, double se_last) {
+  constexpr bool control = has(F, Request::ControlPeak), extremes = has(F, Request::Extremes);
   Chunk regular, c_iae, c_itae, c_ise, c_itse, hi, lo, vregular, vm;
-  regular_terms(e, v, k0, count, h, regular, c_iae, c_itae, c_ise, c_itse, hi, lo, vregular, vm);
+  regular_terms<F>(e, v, k0, count, h, regular, c_iae, c_itae, c_ise, c_itse, hi, lo, vregular, vm);
   // The other steps: the general path (the same contributions, formed the same way).
   if (se_last != 1.0) regular[count - 1] = vregular[count - 1] = 0.0;
   for (int j = 0; j < count; ++j) {
@@ -263,56 +292,84 @@ void Accumulator::add_steps(const double* e, const double* v, long k0, int count
       const double se = j + 1 == count ? se_last : 1.0;
       const double* ej = e + 4 * j;
       const Cubic p = hermite(ej[0], ej[1], ej[2], ej[3], h);
-      double a1, a2;
-      absolute_terms(p, se, a1, a2, hi[j], lo[j]);
+      double a1, a2 = 0.0, top, bottom;
+      absolute_terms<has(F, Request::ITAE)>(p, se, a1, a2, top, bottom);
+      if constexpr (extremes) hi[j] = top, lo[j] = bottom;
       const double t0 = static_cast<double>(k0 + j) * h;
-      c_iae[j] = h * a1;
-      c_itae[j] = h * (t0 * a1 + h * a2);
-      if (se != 1.0) {
+      if constexpr (has(F, Request::IAE)) c_iae[j] = h * a1;
+      if constexpr (has(F, Request::ITAE)) c_itae[j] = h * (t0 * a1 + h * a2);
+      if (has_square(F) && se != 1.0) {
         double i0, i1;
         square_terms(p, se, i0, i1);
-        c_ise[j] = h * i0;
-        c_itse[j] = h * (t0 * i0 + h * i1);
+        if constexpr (has(F, Request::ISE)) c_ise[j] = h * i0;
+        if constexpr (has(F, Request::ITSE)) c_itse[j] = h * (t0 * i0 + h * i1);
       }
     }
-    if (v && vregular[j] == 0.0) vm[j] = control_peak(v + 4 * j, h, j + 1 == count ? se_last : 1.0);
+    if (control && v && vregular[j] == 0.0) vm[j] = control_peak(v + 4 * j, h, j + 1 == count ? se_last : 1.0);
   }
   // Sums in a fixed order: four partial sums by step j mod 4, combined as (p0 + p1) + (p2 + p3) at
   // the end of the chunk (their rounding does not depend on the vector width, and the four chains of
   // additions run side by side); extremes as reductions.
-  double s_iae[4] = {}, s_itae[4] = {}, s_ise[4] = {}, s_itse[4] = {};
-  int j = 0;
-  for (; j + 4 <= count; j += 4)
-    for (int l = 0; l < 4; ++l) {
-      s_iae[l] += c_iae[j + l];
-      s_itae[l] += c_itae[j + l];
-      s_ise[l] += c_ise[j + l];
-      s_itse[l] += c_itse[j + l];
-    }
-  for (int l = 0; j < count; ++j, ++l) {
-    s_iae[l] += c_iae[j];
-    s_itae[l] += c_itae[j];
-    s_ise[l] += c_ise[j];
-    s_itse[l] += c_itse[j];
-  }
-  auto combine = [](const double* p) { return (p[0] + p[1]) + (p[2] + p[3]); };
-  iae += combine(s_iae);
-  itae += combine(s_itae);
-  ise += combine(s_ise);
-  itse += combine(s_itse);
-  double top = emax, bottom = emin, peak = vmax;
+  auto add = [count](double& total, const Chunk c) {
+    double s[4] = {};
+    int j = 0;
+    for (; j + 4 <= count; j += 4)
+      for (int l = 0; l < 4; ++l) s[l] += c[j + l];
+    for (int l = 0; j < count; ++j, ++l) s[l] += c[j];
+    total += (s[0] + s[1]) + (s[2] + s[3]);
+  };
+  if constexpr (has(F, Request::IAE)) add(iae, c_iae);
+  if constexpr (has(F, Request::ITAE)) add(itae, c_itae);
+  if constexpr (has(F, Request::ISE)) add(ise, c_ise);
+  if constexpr (has(F, Request::ITSE)) add(itse, c_itse);
+  if constexpr (extremes) {
+    double top = emax, bottom = emin;
 #pragma omp simd reduction(max : top) reduction(min : bottom)
-  for (int j = 0; j < count; ++j) {
-    top = hi[j] > top ? hi[j] : top;
-    bottom = lo[j] < bottom ? lo[j] : bottom;
+    for (int j = 0; j < count; ++j) {
+      top = hi[j] > top ? hi[j] : top;
+      bottom = lo[j] < bottom ? lo[j] : bottom;
+    }
+    emax = top;
+    emin = bottom;
   }
-  if (v) {
+  if (control && v) {
+    double peak = vmax;
 #pragma omp simd reduction(max : peak)
     for (int j = 0; j < count; ++j) peak = vm[j] > peak ? vm[j] : peak;
+    vmax = peak;
   }
-  emax = top;
-  emin = bottom;
-  vmax = peak;
+}
+
+void set_integrals(TimeIndices& ix, const Accumulator& acc, unsigned figures) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  ix.iae = figures & Request::IAE ? acc.iae : nan;
+  ix.ise = figures & Request::ISE ? acc.ise : nan;
+  ix.itae = figures & Request::ITAE ? acc.itae : nan;
+  ix.itse = figures & Request::ITSE ? acc.itse : nan;
+}
+
+void set_run_indices(TimeIndices& ix, const Accumulator& acc, const double* trace, long last, double h,
+                     double se_last, double e_first, double r, double y_target, double T, double settling_band,
+                     bool tracking, unsigned figures) {
+  const double* trl = trace + 4 * last;
+  const double eT = hermite(trl[0], trl[1], trl[2], trl[3], h)(se_last);
+  set_end_indices(ix, acc.emin, acc.emax, acc.vmax, eT, e_first, r, y_target, T);
+  if (figures & Request::Settling)
+    set_settling_time(ix, trace, last, h, se_last, settling_band * (tracking ? std::abs(r) : ix.peak_output), T);
+  set_integrals(ix, acc, figures);
+  // The figures not asked for: NaN, never a plausible number.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto unless = [figures, nan](unsigned figure, double& field) {
+    if (!(figures & figure)) field = nan;
+  };
+  unless(Request::Extremes, ix.overshoot);
+  unless(Request::Extremes, ix.peak_output);
+  unless(Request::Extremes, ix.peak_y);
+  unless(Request::ControlPeak, ix.peak_control);
+  if (!(figures & Request::Settling)) {
+    ix.settling_time = nan;
+    ix.settled = false;
+  }
 }
 
 }  // namespace receptune::detail

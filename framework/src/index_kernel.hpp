@@ -82,12 +82,22 @@ inline void set_end_indices(TimeIndices& ix, double emin, double emax, double vm
 void set_settling_time(TimeIndices& ix, const double* trace, long last, double h, double se_last, double band,
                        double T);
 
-/// Running integrals and extremes of e (and peak |v|) over a run.
+/// Running integrals and extremes of e (and peak |v|) over a run; only those of `figures`
+/// (SimulationFigures bits: the integrals, Extremes, ControlPeak; the others stay at their start
+/// values), each formed the same way whatever else is asked.
 struct Accumulator {
   double iae = 0, ise = 0, itae = 0, itse = 0;
   double emax = -std::numeric_limits<double>::infinity();
   double emin = std::numeric_limits<double>::infinity();
   double vmax = 0;  // max |v|
+  unsigned figures = SimulationFigures::All;
+
+  /// What a run asking for `figures` accumulates: the settling band of a regulation or load run is
+  /// relative to the peak |y|, so its settling time needs the extremes.
+  static unsigned needs(unsigned figures, bool tracking) {
+    const bool band_from_peak = !tracking && (figures & SimulationFigures::Settling);
+    return figures | (band_from_peak ? SimulationFigures::Extremes : 0u);
+  }
 
   /// Steps per call of add_steps (the simulation loop's chunk).
   static constexpr int kMaxSteps = 64;
@@ -109,6 +119,32 @@ struct Accumulator {
   /// The sums are formed in a fixed order (four partial sums by step mod 4), so the result does not
   /// depend on the vector width.
   void add_steps(const double* e, const double* v, long k0, int count, double h, double se_last);
+
+ private:
+  template <unsigned F>
+  void add_steps_of(const double* e, const double* v, long k0, int count, double h, double se_last);
 };
+
+/// The request bit of an integral index.
+inline unsigned figure_of(IndexCutoff::Index index) {
+  switch (index) {
+    case IndexCutoff::Index::ISE: return SimulationFigures::ISE;
+    case IndexCutoff::Index::ITAE: return SimulationFigures::ITAE;
+    case IndexCutoff::Index::ITSE: return SimulationFigures::ITSE;
+    default: return SimulationFigures::IAE;
+  }
+}
+
+/// The integrals of `figures` from the accumulator into ix (the others NaN).
+void set_integrals(TimeIndices& ix, const Accumulator& acc, unsigned figures);
+
+/// The indices of a completed run (not diverged, not cut off) from its accumulator and its trace
+/// (4 numbers per step, as Accumulator::add_steps; steps 0 .. last, the last one covering the
+/// fraction se_last): the integrals, the end values, the extremes and the overshoot
+/// (set_end_indices), the settling time (set_settling_time; band relative to |r| when tracking, to
+/// the peak |y - y_target| otherwise), each only when `figures` asks for it: the others NaN.
+void set_run_indices(TimeIndices& ix, const Accumulator& acc, const double* trace, long last, double h,
+                     double se_last, double e_first, double r, double y_target, double T, double settling_band,
+                     bool tracking, unsigned figures);
 
 }  // namespace receptune::detail

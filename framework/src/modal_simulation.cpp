@@ -247,7 +247,7 @@ inline double& lane(V4u* v, int i, int per_group, int slot) {
 
 }  // namespace
 
-SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const IndexCutoff* cutoff) {
+SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures) {
   // The cut-off as simulation.cpp's: tested after every chunk of steps, only a proof below the
   // divergence penalty.
   if (cutoff && !(cutoff->bound < opt_.divergence_penalty)) cutoff = nullptr;
@@ -362,6 +362,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   std::vector<double> ring(4 * static_cast<size_t>(m_), 0.0), trace(4 * static_cast<size_t>(steps_));
   double vchunk[4 * kChunk];  // v, v' at both ends of the chunk's steps (the control peak)
   detail::Accumulator acc;
+  acc.figures = detail::Accumulator::needs(figures, tracking);
   Eigen::VectorXd xacc = Eigen::VectorXd::Zero(nc);
   double v_s = 0, dv_s = 0, v_e = 0, dv_e = 0, w0 = 0, dw0 = 0, w1 = 0, dw1 = 0;
   Eigen::VectorXd q_last, qd_last;
@@ -438,19 +439,17 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
     if (cutoff && k0 + count < steps_ && acc.value(cutoff->index) > cutoff->bound) {
       res.cut_off = true;
       res.steps = k0 + count;
-      ix.iae = acc.iae, ix.ise = acc.ise, ix.itae = acc.itae, ix.itse = acc.itse;
+      detail::set_integrals(ix, acc, figures);
       ix.stop_time = (k0 + count) * h;
       return res;
     }
   }
   res.steps = steps_;
-  ix.iae = acc.iae, ix.ise = acc.ise, ix.itae = acc.itae, ix.itse = acc.itse;
-  const double* trl = trace.data() + 4 * last;
-  const double eT = hermite(trl[0], trl[1], trl[2], trl[3], h)(se_last);
-  detail::set_end_indices(ix, acc.emin, acc.emax, acc.vmax, eT, e_first, r, y_target, T);
-  detail::set_settling_time(ix, trace.data(), last, h, se_last,
-                            opt_.settling_band * (tracking ? std::abs(r) : ix.peak_output), T);
+  detail::set_run_indices(ix, acc, trace.data(), last, h, se_last, e_first, r, y_target, T, opt_.settling_band,
+                          tracking, figures);
   if (ts && (ts->t.empty() || ts->t.back() < T)) {
+    const double* trl = trace.data() + 4 * last;
+    const double eT = hermite(trl[0], trl[1], trl[2], trl[3], h)(se_last);
     // Last sample at T: cubic Hermite interpolation of q (with q') and q' (with q'') over the last step.
     unpack(q, qd);
     const double wT = hermite(w0, dw0, w1, dw1, h)(se_last);

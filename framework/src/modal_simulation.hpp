@@ -27,7 +27,8 @@ class ModalSimulation {
   static bool applies(const MatrixPlant& plant, double tau, const SimulationOptions& o);
 
   /// One run (thread-safe: the discretisation is cached under a lock, the run's buffers are its own).
-  SimulationResult run(const ControllerStateSpace& law, const IndexCutoff* cutoff);
+  /// `figures`: the SimulationFigures bits the run must produce (the cut-off's index among them).
+  SimulationResult run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures);
   double step() const { return h_; }
   int steps_per_delay() const { return m_; }
 

@@ -743,10 +743,24 @@ SimulationResult Simulator::simulate(const Eigen::VectorXd& theta, const IndexCu
   return simulate(controller_->time_law(*plant_, theta, opt_.setpoint), &cutoff);
 }
 
-SimulationResult Simulator::simulate(const ControllerStateSpace& law, const IndexCutoff* cutoff) {
+SimulationResult Simulator::simulate(const Eigen::VectorXd& theta, const SimulationFigures& request) {
+  return simulate(controller_->time_law(*plant_, theta, opt_.setpoint), nullptr, request);
+}
+
+SimulationFigures SimulationFigures::only(IndexCutoff::Index index, bool control_peak) {
+  SimulationFigures q;
+  q.figures = detail::figure_of(index) | (control_peak ? ControlPeak : 0u);
+  return q;
+}
+
+SimulationResult Simulator::simulate(const ControllerStateSpace& law, const IndexCutoff* cutoff,
+                                     const SimulationFigures& request) {
   check_time_law(law, n_);
+  // (the saturated path computes every figure: a request is what a run must produce at least)
   if (opt_.saturation.active()) return simulate_saturated(d_, law, tau_, opt_, out_);  // nonlinear path
-  if (modal_) return modal_->run(law, cutoff);
+  // A cut-off tests its index: the run accumulates it.
+  const unsigned figures = request.figures | (cutoff ? detail::figure_of(cutoff->index) : 0u);
+  if (modal_) return modal_->run(law, cutoff, figures);
   const Eigen::Index nc = law.A.rows();
   const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == law.A && cache_Bz_ == law.Bz &&
                     cache_Br_ == law.Br;
@@ -754,10 +768,10 @@ SimulationResult Simulator::simulate(const ControllerStateSpace& law, const Inde
     if (const double w = step_frequency(law); w != omega_step_) choose_step(w);
     build_discretisation(law);
   }
-  return run(law, cutoff);
+  return run(law, cutoff, figures);
 }
 
-SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCutoff* cutoff) {
+SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures) {
   const int n = n_, N = N_;
   const double h = h_, T = opt_.horizon;
   const bool tracking = opt_.scenario == Scenario::Tracking;
@@ -881,6 +895,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   const Eigen::Vector4d q = R * X;
   for (int i = 0; i < 4; ++i) L.q[i] = q[i];
   L.t_stop = T;
+  L.acc.figures = Accumulator::needs(figures, tracking);
   const double e_first = r - q[2];
   switch (N) {
     case 2: time_loop_of_size<2>(L); break;
@@ -899,10 +914,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   if (L.cut_off) {
     // Worse than the bound: the integrals so far (lower bounds of the run's), nothing else.
     res.cut_off = true;
-    ix.iae = acc.iae;
-    ix.ise = acc.ise;
-    ix.itae = acc.itae;
-    ix.itse = acc.itse;
+    detail::set_integrals(ix, acc, figures);
     ix.stop_time = L.k * h;
     return res;
   }
@@ -911,16 +923,11 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   const long last = steps_ - 1;
   const double tl = last * h;
   const double se_last = std::min(1.0, (T - tl) / h);
-  const double* trl = trace + 4 * last;
-  const Cubic elast = hermite(trl[0], trl[1], trl[2], trl[3], h);
-  const double eT = elast(se_last);
-  ix.iae = acc.iae;
-  ix.ise = acc.ise;
-  ix.itae = acc.itae;
-  ix.itse = acc.itse;
-  detail::set_end_indices(ix, acc.emin, acc.emax, acc.vmax, eT, e_first, r, y_target, T);
-  detail::set_settling_time(ix, trace, last, h, se_last, opt_.settling_band * (tracking ? std::abs(r) : ix.peak_output), T);
+  detail::set_run_indices(ix, acc, trace, last, h, se_last, e_first, r, y_target, T, opt_.settling_band, tracking,
+                          figures);
   if (ts) {
+    const double* trl = trace + 4 * last;
+    const double eT = hermite(trl[0], trl[1], trl[2], trl[3], h)(se_last);
     // Last sample exactly at T: cubic Hermite interpolation over the last step (x with x', x' with
     // x'' = M^-1 (b w - C x' - K x)), consistent with the scheme.
     const double se = se_last;

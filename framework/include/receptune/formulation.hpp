@@ -209,6 +209,7 @@ class DesignObjective final : public Objective {
   bool objective_is_time() const;
   DesignEvaluation judged(const Eigen::VectorXd& x, const GridAssessment& a, bool exact);
   double pick_index(const TimeIndices& t) const;
+  SimulationFigures time_request() const;
   double smooth_distance(const Eigen::VectorXd& x, Eigen::VectorXd* grad);
   double practical_violation(const Eigen::VectorXd& x, const GridAssessment& a, const TimeIndices* t,
                              double violation_so_far);

@@ -91,7 +91,8 @@ struct SimulationOptions {
   int record_every = 1;
 };
 
-/// Performance of one run. All fields finite. On divergence every index is the penalty.
+/// Performance of one run. Every field a run computed (SimulationFigures) is finite; the fields of the
+/// figures a request left out are NaN. On divergence every index is the penalty.
 struct TimeIndices {
   double iae = 0.0;   ///< int_0^T |e| dt
   double ise = 0.0;   ///< int e^2
@@ -139,6 +140,28 @@ struct IndexCutoff {
   double bound = 0.0;
 };
 
+/// The figures a run computes (Simulator::simulate with a request of figures; by default every one, what
+/// `simulate` and the verification report). A run computes at least the requested figures, each
+/// the same, bit for bit, as a full run; the TimeIndices fields of the others are NaN. Always set:
+/// diverged, stop_time, final_value, steady_state_error, impulsive_control. A search that ranks by
+/// one index asks for that index alone (formulation.cpp): the run then skips the settling scan,
+/// the extremes of e and the control peak, and the other integrals.
+struct SimulationFigures {
+  enum Figure : unsigned {
+    IAE = 1u << 0,
+    ISE = 1u << 1,
+    ITAE = 1u << 2,
+    ITSE = 1u << 3,
+    Extremes = 1u << 4,     ///< overshoot, peak_output, peak_y
+    ControlPeak = 1u << 5,  ///< peak_control
+    Settling = 1u << 6,     ///< settling_time, settled
+    All = (1u << 7) - 1
+  };
+  unsigned figures = All;
+  /// One integral index alone (with the control peak when `control_peak`).
+  static SimulationFigures only(IndexCutoff::Index index, bool control_peak = false);
+};
+
 struct SimulationResult {
   /// True when the run stopped at a cut-off: then only iae/ise/itae/itse are set, to their values
   /// at indices.stop_time (lower bounds of the full run's, the chosen one above the bound).
@@ -165,8 +188,11 @@ class Simulator {
   SimulationResult simulate(const Eigen::VectorXd& theta);
   /// One run that stops early once the candidate is provably worse than `cutoff` (IndexCutoff).
   SimulationResult simulate(const Eigen::VectorXd& theta, const IndexCutoff& cutoff);
+  /// One run that computes (at least) the figures of `request` (SimulationFigures).
+  SimulationResult simulate(const Eigen::VectorXd& theta, const SimulationFigures& request);
   /// One run with a time law given directly (tests, structures outside the registry).
-  SimulationResult simulate(const ControllerStateSpace& law, const IndexCutoff* cutoff = nullptr);
+  SimulationResult simulate(const ControllerStateSpace& law, const IndexCutoff* cutoff = nullptr,
+                            const SimulationFigures& request = {});
 
   const SimulationOptions& options() const { return opt_; }
   double step() const { return h_; }
@@ -176,7 +202,7 @@ class Simulator {
   void choose_step(double omega);
   double step_frequency(const ControllerStateSpace& law) const;
   void build_discretisation(const ControllerStateSpace& law);
-  SimulationResult run(const ControllerStateSpace& law, const IndexCutoff* cutoff);
+  SimulationResult run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures);
 
   // Plants known by their modes (the chain): the whole run mode by mode (modal_simulation.cpp);
   // then d_ stays empty and nothing below is formed.
