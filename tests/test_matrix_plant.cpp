@@ -223,3 +223,47 @@ TEST(MatrixPlant, DensePlantAnalysisEqualsTheDirectSolve) {
     }
   }
 }
+
+// Plants up to 6 DOFs solve M s^2 + C s + K by a fixed-storage LU that claims the values of
+// Eigen's PartialPivLU to the bit (framework/src/small_solve.cpp), so that designs do not change
+// with it: checked exactly (==) on random dense plants, singular M included, and at s = 0, on
+// the real axis and with signed zeros.
+TEST(MatrixPlant, SmallPlantSolveEqualsPartialPivLuToTheBit) {
+  for (int n = 1; n <= 6; ++n)
+    for (unsigned seed = 1; seed <= 3; ++seed) {
+      std::mt19937_64 rng(100 * seed + n);
+      std::normal_distribution<double> normal(0.0, 1.0);
+      MatrixPlantData d;
+      d.M.resize(n, n);
+      d.C.resize(n, n);
+      d.K.resize(n, n);
+      d.b.resize(n);
+      d.l.resize(n);
+      for (int i = 0; i < n; ++i) {
+        d.b[i] = normal(rng);
+        d.l[i] = normal(rng);
+        for (int j = 0; j < n; ++j) {
+          d.M(i, j) = normal(rng);
+          d.C(i, j) = normal(rng);
+          d.K(i, j) = 10 * normal(rng);
+        }
+      }
+      if (seed == 3) d.M.row(0).setZero();
+      const MatrixPlant p(d);
+      ASSERT_STREQ(p.receptance_method(), "lu");
+      std::uniform_real_distribution<double> u(-3.0, 3.0);
+      int differ = 0;
+      for (int i = 0; i < 2000; ++i) {
+        const double re = i % 4 == 0 ? 0.0 : i % 4 == 1 ? -0.0 : std::pow(10.0, u(rng)) * (u(rng) > 0 ? 1 : -1);
+        const double im = i % 7 == 0 ? 0.0 : std::pow(10.0, 2 * u(rng)) * (u(rng) > 0 ? 1 : -1);
+        const cplx s(re, im);
+        Eigen::MatrixXcd D = d.M.cast<cplx>() * (s * s) + d.C.cast<cplx>() * s + d.K.cast<cplx>();
+        const Eigen::VectorXcd ref = D.partialPivLu().solve(d.b.cast<cplx>());
+        const Eigen::VectorXcd x = p.receptance_column(s);
+        for (int k = 0; k < n; ++k) differ += !(x[k] == ref[k] || (std::isnan(std::abs(x[k])) && std::isnan(std::abs(ref[k]))));
+        const cplx out = p.output_receptance(s), ref_out = d.l.cast<cplx>().dot(ref);
+        differ += !(out == ref_out || (std::isnan(std::abs(out)) && std::isnan(std::abs(ref_out))));
+      }
+      EXPECT_EQ(differ, 0) << "n = " << n << " seed " << seed;
+    }
+}

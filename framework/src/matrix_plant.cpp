@@ -7,6 +7,7 @@
 
 #include "first_order_form.hpp"
 #include "modal_form.hpp"
+#include "small_solve.hpp"
 #include "number_text.hpp"
 #include "tridiagonal.hpp"
 
@@ -72,25 +73,6 @@ bool is_tridiagonal(const Eigen::MatrixXd& A, bool diagonal_only) {
       if (off == 1 && A(i, j) != A(j, i)) return false;
     }
   return true;
-}
-
-// Plants up to 6 DOFs: H(s) b by a partial-pivot LU of M s^2 + C s + K held in fixed storage, so an
-// evaluation allocates nothing. Eigen's own kernels (the unblocked LU of PartialPivLU, the same
-// triangular solves), so the values are those of D.partialPivLu().solve(b) to the bit; without
-// the decomposition object, which also computes an l1 norm of D (9 complex moduli at 3 DOFs) that
-// nothing here reads.
-constexpr Eigen::Index kSmallDofs = 6;
-using SmallMatrix = Eigen::Matrix<cplx, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kSmallDofs, kSmallDofs>;
-using SmallVector = Eigen::Matrix<cplx, Eigen::Dynamic, 1, Eigen::ColMajor, kSmallDofs, 1>;
-
-void small_solve(const MatrixPlantData& d, cplx s, SmallVector& x) {
-  SmallMatrix D = d.M.cast<cplx>() * (s * s) + d.C.cast<cplx>() * s + d.K.cast<cplx>();
-  Eigen::Transpositions<Eigen::Dynamic, kSmallDofs, int> rows(D.rows());
-  int swaps = 0;
-  Eigen::internal::partial_lu_inplace(D, rows, swaps);
-  x = rows * d.b.cast<cplx>();
-  D.triangularView<Eigen::UnitLower>().solveInPlace(x);
-  D.triangularView<Eigen::Upper>().solveInPlace(x);
 }
 
 }  // namespace
@@ -349,7 +331,7 @@ Eigen::VectorXcd MatrixPlant::solve_column(cplx s) const {
   const Eigen::Index n = dofs();
   if (n <= kSmallDofs) {
     SmallVector x;
-    small_solve(*d_, s, x);
+    small_solve(d_->M, d_->C, d_->K, d_->b, s, x);
     return x;
   }
   Eigen::MatrixXcd D = d_->M.cast<cplx>() * (s * s) + d_->C.cast<cplx>() * s + d_->K.cast<cplx>();
@@ -367,7 +349,7 @@ cplx MatrixPlant::output_receptance(cplx s) const {
   if (dense_modes_) return dense_modes_->output(s);
   if (!tridiagonal_ && !hessenberg_ && dofs() <= kSmallDofs) {
     SmallVector x;
-    small_solve(*d_, s, x);
+    small_solve(d_->M, d_->C, d_->K, d_->b, s, x);
     return d_->l.cast<cplx>().dot(x);
   }
   return d_->l.cast<cplx>().dot(receptance_column(s));  // dot conjugates the first argument; l is real
