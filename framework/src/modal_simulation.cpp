@@ -9,10 +9,14 @@
 // Van Loan exponential per mode (the 4: the input monomials 1, s, s^2, s^3 over the step) plus one
 // (nc + 5)-square for the controller's own inputs.
 //
-// A step of all modes is one pass over them in groups of four (modal_step: about 44 vector
-// operations per group, the state update fused with every sum the step needs); the indices, the
-// control peak and the settling time come from the dense path's kernel (index_kernel.hpp), chunk
-// by chunk, so both paths integrate the same cubics the same way.
+// A step of all modes is one pass over them in groups of four (modal_step: 30 vector operations
+// per group with a PID's one controller state, the state update fused with every sum the step
+// needs; the state is kept shifted by its response to the step's end input, so the update reads two
+// inputs, not four: see Coefficient). The divergence test costs a few scalar operations per step
+// (an energy-norm recursion, Discretisation::energy_bound), the modal sums only when that bound
+// comes near the limit. The indices, the control peak and the settling time come from the dense
+// path's kernel (index_kernel.hpp), chunk by chunk, so both paths integrate the same cubics the
+// same way.
 #include "balance.hpp"
 #include "modal_simulation.hpp"
 
@@ -42,6 +46,13 @@ struct ModalSimulation::Discretisation {
   Eigen::MatrixXd gam_c;               // nc x 5: xc responses to (w0, h w0', w1, h w1', r)
   Eigen::MatrixXd Uq, Uv;              // nc x n
   Eigen::VectorXd gc;                  // nc
+  // The divergence pre-test (ModalSimulation::run): in the energy norm e_k = |(w_k q_k, q_k')| of
+  // each mode, a step gives e <- rho_k e + sum_c g_kc |u_c| (rho_k, g_kc: the norms of its e^{A_k h}
+  // and input columns in that norm), so sum amp_k e_k / w_k and sum amp_k e_k, upper bounds of
+  // sum amp |q| and sum amp |q'|, follow one scalar recursion each: U <- rho U + sum_c a_c |u_c|.
+  bool energy_bound = false;  // every mode has w_k > 0 (a rigid-body mode has no such norm)
+  double rho = 1.0;           // max_k rho_k
+  double ax[4] = {}, av[4] = {};  // sum_k amp_k g_kc / w_k and sum_k amp_k g_kc
 };
 
 namespace {
@@ -167,8 +178,32 @@ std::shared_ptr<const ModalSimulation::Discretisation> ModalSimulation::discreti
   }
   if (!D->gq.allFinite() || !D->gv.allFinite() || !D->gam_c.allFinite() || !D->psi_q.allFinite())
     throw Error("simulation: the modal discretisation has non-finite entries (step too large for the plant's scale)");
+  energy_bounds(*D);
   cache_ = D;
   return cache_;
+}
+
+void ModalSimulation::energy_bounds(Discretisation& D) const {
+  const ModalForm& f = *modes_;
+  D.energy_bound = (f.omega2.array() > 0.0).all() && f.omega2.allFinite();
+  if (!D.energy_bound) return;
+  // Norms rounded up: 1e-12 relative covers the rounding of these few operations.
+  constexpr double up = 1.0 + 1e-12;
+  for (int k = 0; k < f.size(); ++k) {
+    const double w = std::sqrt(f.omega2[k]);
+    // W E W^-1 with W = diag(w, 1); its spectral norm from the 2 x 2 Gram matrix.
+    const double a = D.e00[k], b = D.e01[k] * w, c = D.e10[k] / w, d = D.e11[k];
+    const double p = a * a + c * c, q = b * b + d * d, x = a * b + c * d;
+    const double top = 0.5 * (p + q) + std::sqrt(0.25 * (p - q) * (p - q) + x * x);
+    D.rho = std::max(D.rho, std::sqrt(top) * up);
+    for (int col = 0; col < 4; ++col) {
+      const double g = std::hypot(w * D.gq(k, col), D.gv(k, col)) * up;
+      D.ax[col] += amp_[k] * g / w * up;
+      D.av[col] += amp_[k] * g * up;
+    }
+  }
+  if (!std::isfinite(D.rho) || !std::isfinite(D.ax[0] + D.ax[1] + D.ax[2] + D.ax[3] + D.av[0] + D.av[1] + D.av[2] + D.av[3]))
+    D.energy_bound = false;
 }
 
 namespace {
@@ -184,18 +219,30 @@ typedef double V4u __attribute__((vector_size(32), aligned(8)));
 /// The modes in groups of four (one lane each; the last group padded with zero modes, which stay
 /// zero): every per-mode coefficient of a step as one V4 per group, in this order, then for each
 /// controller state j the rows psi_q(j, .) and psi_v(j, .) (kPsi + 2 j, kPsi + 2 j + 1).
-enum Coefficient { kE00, kE01, kE10, kE11, kG0, kG1, kG2, kG3, kK0, kK1, kK2, kK3, kHu, kHv, kR1q, kR1v, kOut, kAmp, kPsi };
+///
+/// The state kept is not the mode's s = (q, q') but z = s - Gb u1, u1 = (w1, h w1') the end data of
+/// the step just taken (Gb: the response to it, Gamma_k's last two columns; Ga: the first two). A
+/// step s <- E s + Ga u0 + Gb u1 (E = e^{A_k h}) is then z <- E z + C u0 + Dj (u1_prev - u0) with
+/// C = E Gb + Ga, Dj = E Gb: two inputs instead of four, and the jump term only where the input
+/// jumps at the grid point (u0 != u1 of the step before, at t = j tau). Every linear function of s
+/// is the same of z plus a scalar term in u1 (ModalSimulation::run).
+enum Coefficient {
+  kE00, kE01, kE10, kE11,  // E
+  kC0, kC1, kC2, kC3,      // C: row q (w0, h w0'), row q'
+  kD0, kD1, kD2, kD3,      // Dj, the same layout
+  kB0, kB1, kB2, kB3,      // Gb, the same layout (s = z + Gb u1)
+  kHu, kHv, kR1q, kR1v, kOut, kAmp, kPsi
+};
 
-/// One step of every mode, q <- e^{A_k h} q + Gamma_k u (u: w0, h w0', w1, h w1'), with the sums over
-/// the new state of the output rows (o[0..3], modal parts) and of the divergence bounds
-/// sum amp |q|, sum amp |q'| (bx, bv), and the controller's coupling psi_q q + psi_v q' of the OLD
-/// state (xacc, nc entries). NC: nc when 0, 1 or 2 (folded into the one pass), -1 for any other nc
-/// (its own pass first). Q: the state, two V4 per group (q, then q'). Every sum is four lane sums
-/// (vector4.hpp): the same bits in both clones.
-template <int NC>
+/// One step of every mode, z <- E z + C u0 (+ Dj d when Jump; u: w0, h w0', d0, d1), with the sums
+/// over the new z of the output rows (o[0..3]) and the controller's coupling psi_q z + psi_v z' of
+/// the OLD z (xacc, nc entries). NC: nc when 0, 1 or 2 (folded into the one pass), -1 for any
+/// other nc (its own pass first). Q: the state, two V4 per group (z, then z'). Every sum is four
+/// lane sums (vector4.hpp): the same bits in both clones.
+template <int NC, bool Jump>
 RECEPTUNE_KERNEL_CLONES void modal_step(const V4u* __restrict pack, int groups, int stride, int nc, const double* u,
-                                        V4u* __restrict Q, double* o, double* bx, double* bv, double* xacc) {
-  const double u0 = u[0], u1 = u[1], u2 = u[2], u3 = u[3];
+                                        V4u* __restrict Q, double* o, double* xacc) {
+  const double u0 = u[0], u1 = u[1], d0 = u[2], d1 = u[3];
   if constexpr (NC < 0) {
     for (int j = 0; j < nc; ++j) {
       V4 x{};
@@ -206,28 +253,54 @@ RECEPTUNE_KERNEL_CLONES void modal_step(const V4u* __restrict pack, int groups, 
       xacc[j] = hsum(x);
     }
   }
-  const V4i abs_bits = ~(V4i{} + (1LL << 63));  // |x|: the sign bit cleared
-  V4 o0{}, o1{}, o2{}, o3{}, sx{}, sv{}, x0{}, x1{};
+  V4 o0{}, o1{}, o2{}, o3{}, x0{}, x1{};
   for (int g = 0; g < groups; ++g) {
     const V4u* c = pack + static_cast<std::ptrdiff_t>(g) * stride;
     const V4 a = Q[2 * g], b = Q[2 * g + 1];
     if constexpr (NC >= 1) x0 += c[kPsi] * a + c[kPsi + 1] * b;
     if constexpr (NC == 2) x1 += c[kPsi + 2] * a + c[kPsi + 3] * b;
-    const V4 na = c[kE00] * a + c[kE01] * b + c[kG0] * u0 + c[kG1] * u1 + c[kG2] * u2 + c[kG3] * u3;
-    const V4 nb = c[kE10] * a + c[kE11] * b + c[kK0] * u0 + c[kK1] * u1 + c[kK2] * u2 + c[kK3] * u3;
+    V4 na = c[kE00] * a + c[kE01] * b + c[kC0] * u0 + c[kC1] * u1;
+    V4 nb = c[kE10] * a + c[kE11] * b + c[kC2] * u0 + c[kC3] * u1;
+    if constexpr (Jump) {
+      na += c[kD0] * d0 + c[kD1] * d1;
+      nb += c[kD2] * d0 + c[kD3] * d1;
+    }
     Q[2 * g] = na;
     Q[2 * g + 1] = nb;
     o0 += c[kHu] * na + c[kHv] * nb;
     o1 += c[kR1q] * na + c[kR1v] * nb;
     o2 += c[kOut] * na;
     o3 += c[kOut] * nb;
-    sx += c[kAmp] * reinterpret_cast<V4>(reinterpret_cast<V4i>(na) & abs_bits);
-    sv += c[kAmp] * reinterpret_cast<V4>(reinterpret_cast<V4i>(nb) & abs_bits);
   }
   o[0] = hsum(o0), o[1] = hsum(o1), o[2] = hsum(o2), o[3] = hsum(o3);
-  *bx = hsum(sx), *bv = hsum(sv);
   if constexpr (NC >= 1) xacc[0] = hsum(x0);
   if constexpr (NC == 2) xacc[1] = hsum(x1);
+}
+
+template <bool Jump>
+void modal_step_of(int nc, const V4u* pack, int groups, int stride, const double* u, V4u* Q, double* o,
+                   double* xacc) {
+  switch (nc) {
+    case 0: return modal_step<0, Jump>(pack, groups, stride, nc, u, Q, o, xacc);
+    case 1: return modal_step<1, Jump>(pack, groups, stride, nc, u, Q, o, xacc);
+    case 2: return modal_step<2, Jump>(pack, groups, stride, nc, u, Q, o, xacc);
+    default: return modal_step<-1, Jump>(pack, groups, stride, nc, u, Q, o, xacc);
+  }
+}
+
+/// The divergence bounds sum amp |q| and sum amp |q'| of the state s = z + Gb u1 (bx, bv; four
+/// lane sums).
+void amplitude_sums(const V4u* __restrict pack, int groups, int stride, const V4u* __restrict Q, const double* u1,
+                    double& bx, double& bv) {
+  const V4i abs_bits = ~(V4i{} + (1LL << 63));  // |x|: the sign bit cleared
+  V4 sx{}, sv{};
+  for (int g = 0; g < groups; ++g) {
+    const V4u* c = pack + static_cast<std::ptrdiff_t>(g) * stride;
+    const V4 a = Q[2 * g] + c[kB0] * u1[0] + c[kB1] * u1[1], b = Q[2 * g + 1] + c[kB2] * u1[0] + c[kB3] * u1[1];
+    sx += c[kAmp] * reinterpret_cast<V4>(reinterpret_cast<V4i>(a) & abs_bits);
+    sv += c[kAmp] * reinterpret_cast<V4>(reinterpret_cast<V4i>(b) & abs_bits);
+  }
+  bx = hsum(sx), bv = hsum(sv);
 }
 
 /// `count` zero V4u on a 32-byte boundary (whole cache-line halves for the kernel's moves).
@@ -245,6 +318,166 @@ inline double& lane(V4u* v, int i, int per_group, int slot) {
   return reinterpret_cast<double*>(v + static_cast<std::ptrdiff_t>(i / 4) * per_group + slot)[i % 4];
 }
 
+/// The gain-dependent rows of a law in modal coordinates: v = Cc xc + hu q + hv q' + J w + Dr r,
+/// its derivative v' = r1c xc + r1q q + r1v q' + HG w + HE r + J w', and the state jumps of an
+/// impulse in w (q' gets beta, q gets beta and q' -d beta for a delta', xc gets gc and fgc).
+struct LawRows {
+  Eigen::VectorXd hu, hv, r1q, r1v, fgv, fgc;
+  Eigen::RowVectorXd Cc, r1c;
+  double J = 0.0, Dr = 0.0, HG = 0.0, HE = 0.0;
+  LawRows(const ModalForm& f, const ModalSimulation::Discretisation& D, const ControllerStateSpace& law) {
+    const int n = f.size(), nc = static_cast<int>(law.A.rows());
+    const Eigen::VectorXd dx = f.phi.transpose() * law.Dz.head(n).transpose(),
+                          dv = f.phi.transpose() * law.Dz.segment(n, n).transpose(),
+                          da = f.phi.transpose() * law.Dz.tail(n).transpose();
+    hu = dx - da.cwiseProduct(f.omega2);
+    hv = dv - da.cwiseProduct(f.damping);
+    J = da.dot(f.input);
+    Dr = law.Dr;
+    Cc = law.C.transpose();
+    r1q = (nc > 0 ? Eigen::VectorXd((Cc * D.Uq).transpose()) : Eigen::VectorXd::Zero(n)) - hv.cwiseProduct(f.omega2);
+    r1v = (nc > 0 ? Eigen::VectorXd((Cc * D.Uv).transpose()) : Eigen::VectorXd::Zero(n)) + hu -
+          hv.cwiseProduct(f.damping);
+    r1c = nc > 0 ? Eigen::RowVectorXd(Cc * law.A) : Eigen::RowVectorXd();
+    HG = hv.dot(f.input) + (nc > 0 ? Cc.dot(D.gc) : 0.0);
+    HE = nc > 0 ? Cc.dot(law.Br) : 0.0;
+    fgv = -f.damping.cwiseProduct(f.input);
+    fgc = nc > 0 ? Eigen::VectorXd(D.Uv * f.input + law.A * D.gc) : Eigen::VectorXd();
+  }
+};
+
+/// sum_i (a_i Gb_i(q, .) + b_i Gb_i(q', .)): the term in u1 = (w1, h w1') of the row (a, b) evaluated
+/// on s = z + Gb u1 (the coefficients of w1 and of h w1').
+void gb_term(const ModalSimulation::Discretisation& D, const Eigen::Ref<const Eigen::VectorXd>& a,
+             const Eigen::Ref<const Eigen::VectorXd>& b, double out[2]) {
+  out[0] = a.dot(D.gq.col(2)) + b.dot(D.gv.col(2));
+  out[1] = a.dot(D.gq.col(3)) + b.dot(D.gv.col(3));
+}
+
+/// The modes of one run: the step's coefficients and the state z in modal_step's packed layout
+/// (Coefficient), u1p (the end data of the last step: the true state is s = z + Gb u1p), and the
+/// terms in u1 of the outputs and of the controller coupling.
+class ModalState {
+ public:
+  ModalState(const ModalSimulation::Discretisation& D, const LawRows& L, const Eigen::VectorXd& out,
+             const Eigen::VectorXd& amp, int n, int nc)
+      : n_(n), nc_(nc), groups_((n + 3) / 4), stride_(kPsi + 2 * nc),
+        packed_(static_cast<std::size_t>(groups_) * stride_), state_(2 * static_cast<std::size_t>(groups_)) {
+    for (int i = 0; i < n; ++i) {
+      const double e00 = D.e00[i], e01 = D.e01[i], e10 = D.e10[i], e11 = D.e11[i];
+      const double b[4] = {D.gq(i, 2), D.gq(i, 3), D.gv(i, 2), D.gv(i, 3)};
+      const double ga[4] = {D.gq(i, 0), D.gq(i, 1), D.gv(i, 0), D.gv(i, 1)};
+      const double dj[4] = {e00 * b[0] + e01 * b[2], e00 * b[1] + e01 * b[3], e10 * b[0] + e11 * b[2],
+                            e10 * b[1] + e11 * b[3]};
+      const double values[kPsi] = {e00,   e01,   e10,   e11,   dj[0] + ga[0], dj[1] + ga[1], dj[2] + ga[2],
+                                   dj[3] + ga[3], dj[0], dj[1], dj[2], dj[3], b[0], b[1], b[2], b[3],
+                                   L.hu[i], L.hv[i], L.r1q[i], L.r1v[i], out[i], amp[i]};
+      for (int cc = 0; cc < kPsi; ++cc) coefficient(i, cc) = values[cc];
+      for (int j = 0; j < nc; ++j) {
+        coefficient(i, kPsi + 2 * j) = D.psi_q(j, i);
+        coefficient(i, kPsi + 2 * j + 1) = D.psi_v(j, i);
+      }
+    }
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
+    gb_term(D, L.hu, L.hv, beta_[0]);
+    gb_term(D, L.r1q, L.r1v, beta_[1]);
+    gb_term(D, out, zero, beta_[2]);
+    gb_term(D, zero, out, beta_[3]);
+    beta_psi_.resize(nc, 2);
+    for (int j = 0; j < nc; ++j) {
+      double t[2];
+      gb_term(D, D.psi_q.row(j).transpose(), D.psi_v.row(j).transpose(), t);
+      beta_psi_(j, 0) = t[0], beta_psi_(j, 1) = t[1];
+    }
+  }
+  /// z and z' of mode i (the true state when no step has been taken, or after adding a jump).
+  double& z(int i) { return lane(state_.data, i, 2, 0); }
+  double& zd(int i) { return lane(state_.data, i, 2, 1); }
+  /// The true state q, q' of mode i.
+  double q(int i) { return z(i) + (coefficient(i, kB0) * u1p_[0] + coefficient(i, kB1) * u1p_[1]); }
+  double qd(int i) { return zd(i) + (coefficient(i, kB2) * u1p_[0] + coefficient(i, kB3) * u1p_[1]); }
+  void unpack(Eigen::VectorXd& q_out, Eigen::VectorXd& qd_out) {
+    q_out.resize(n_), qd_out.resize(n_);
+    for (int i = 0; i < n_; ++i) q_out[i] = q(i), qd_out[i] = qd(i);
+  }
+  /// One step of every mode, u = (w0, h w0', w1, h w1'): o[0..3] the modal parts of the outputs of
+  /// the new state, xacc the coupling psi_q q + psi_v q' of the old one.
+  void step(const double* u, double* o, double* xacc) {
+    const double ku[4] = {u[0], u[1], u1p_[0] - u[0], u1p_[1] - u[1]};
+    if (ku[2] != 0.0 || ku[3] != 0.0)  // the input jumps at this grid point
+      modal_step_of<true>(nc_, packed_.data, groups_, stride_, ku, state_.data, o, xacc);
+    else
+      modal_step_of<false>(nc_, packed_.data, groups_, stride_, ku, state_.data, o, xacc);
+    for (int j = 0; j < nc_; ++j) xacc[j] += beta_psi_(j, 0) * u1p_[0] + beta_psi_(j, 1) * u1p_[1];
+    u1p_[0] = u[2], u1p_[1] = u[3];
+    for (int c = 0; c < 4; ++c) o[c] += beta_[c][0] * u1p_[0] + beta_[c][1] * u1p_[1];
+  }
+  /// sum amp |q| and sum amp |q'| of the true state.
+  void amplitudes(double& bx, double& bv) const {
+    amplitude_sums(packed_.data, groups_, stride_, state_.data, u1p_, bx, bv);
+  }
+
+ private:
+  double& coefficient(int i, int slot) { return lane(packed_.data, i, stride_, slot); }
+  int n_, nc_, groups_, stride_;
+  PackedArray packed_, state_;
+  double beta_[4][2];
+  Eigen::MatrixXd beta_psi_;
+  double u1p_[2] = {0.0, 0.0};
+};
+
+/// The divergence test of every step (simulation.hpp: max |x| > bound or max |x'| > bound * vs, or v
+/// not finite), cheap: an energy-norm recursion (Discretisation::energy_bound) of upper bounds of
+/// sum amp |q| and sum amp |q'| (a few flops a step), the modal sums themselves only when those
+/// come near the bounds, x = Phi q only when the sums exceed them: the verdict of the exact test.
+class DivergenceTest {
+ public:
+  DivergenceTest(const ModalSimulation::Discretisation& D, const ModalForm& f, const Eigen::VectorXd& amp,
+                 double bound, double velocity_bound)
+      : D_(D), f_(f), amp_(amp), bound_(bound), vbound_(velocity_bound),
+        // below these the sums (rounding below 1e-9 relative) cannot exceed the bounds
+        pre_x_(bound * (1.0 - 1e-9)), pre_v_(velocity_bound * (1.0 - 1e-9)) {}
+  /// Exact bounds from the state (at the start, after an impulse, after every exact test).
+  void restart(ModalState& s) {
+    if (!D_.energy_bound) return;
+    ux_ = uv_ = 0.0;
+    for (int i = 0; i < f_.size(); ++i) {
+      const double w = std::sqrt(f_.omega2[i]), wq = w * s.q(i), qd = s.qd(i), e = std::sqrt(wq * wq + qd * qd);
+      ux_ += amp_[i] * e / w;
+      uv_ += amp_[i] * e;
+    }
+    constexpr double up = 1.0 + 1e-12;  // the rounding of these sums
+    ux_ *= up, uv_ *= up;
+  }
+  /// After a step with input u (w0, h w0', w1, h w1') to the state s, v_e the new control.
+  bool diverged(const double* u, double v_e, ModalState& s) {
+    if (!std::isfinite(v_e)) return true;  // a NaN or an infinity in the state reaches v
+    if (D_.energy_bound) {
+      const double au[4] = {std::abs(u[0]), std::abs(u[1]), std::abs(u[2]), std::abs(u[3])};
+      ux_ = D_.rho * ux_ + ((D_.ax[0] * au[0] + D_.ax[1] * au[1]) + (D_.ax[2] * au[2] + D_.ax[3] * au[3]));
+      uv_ = D_.rho * uv_ + ((D_.av[0] * au[0] + D_.av[1] * au[1]) + (D_.av[2] * au[2] + D_.av[3] * au[3]));
+      if (ux_ <= pre_x_ && uv_ <= pre_v_) return false;
+    }
+    double bx, bv;
+    s.amplitudes(bx, bv);
+    if (!std::isfinite(bx + bv)) return true;
+    if (bx > bound_ || bv > vbound_) {
+      Eigen::VectorXd q, qd;
+      s.unpack(q, qd);
+      if (!((f_.phi * q).cwiseAbs().maxCoeff() <= bound_ && (f_.phi * qd).cwiseAbs().maxCoeff() <= vbound_))
+        return true;
+    }
+    restart(s);
+    return false;
+  }
+
+ private:
+  const ModalSimulation::Discretisation& D_;
+  const ModalForm& f_;
+  const Eigen::VectorXd& amp_;
+  double bound_, vbound_, pre_x_, pre_v_, ux_ = 0.0, uv_ = 0.0;
+};
+
 }  // namespace
 
 SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures) {
@@ -259,53 +492,8 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   const bool tracking = opt_.scenario == Scenario::Tracking;
   const double r = tracking ? opt_.reference : 0.0;
   const double dist = opt_.scenario == Scenario::Load ? opt_.disturbance : 0.0;
-  // Gain-dependent rows: v = Cc xc + hu q + hv q' + J w + Dr r, its derivative rows (H F).
-  const Eigen::VectorXd dx = f.phi.transpose() * law.Dz.head(n).transpose(),
-                        dv = f.phi.transpose() * law.Dz.segment(n, n).transpose(),
-                        da = f.phi.transpose() * law.Dz.tail(n).transpose();
-  const Eigen::VectorXd hu = dx - da.cwiseProduct(f.omega2), hv = dv - da.cwiseProduct(f.damping);
-  const double J = da.dot(f.input), Dr = law.Dr;
-  const Eigen::RowVectorXd Cc = law.C.transpose();
-  const Eigen::VectorXd r1q = (nc > 0 ? Eigen::VectorXd((Cc * D.Uq).transpose()) : Eigen::VectorXd::Zero(n)) -
-                              hv.cwiseProduct(f.omega2);
-  const Eigen::VectorXd r1v = (nc > 0 ? Eigen::VectorXd((Cc * D.Uv).transpose()) : Eigen::VectorXd::Zero(n)) + hu -
-                              hv.cwiseProduct(f.damping);
-  const Eigen::RowVectorXd r1c = nc > 0 ? Eigen::RowVectorXd(Cc * law.A) : Eigen::RowVectorXd();
-  const double HG = hv.dot(f.input) + (nc > 0 ? Cc.dot(D.gc) : 0.0), HE = nc > 0 ? Cc.dot(law.Br) : 0.0;
-  // G and F G (impulses) in modal coordinates: q gets (0, beta), (beta, -d beta).
-  const Eigen::VectorXd fgv = -f.damping.cwiseProduct(f.input);
-  const Eigen::VectorXd fgc = nc > 0 ? Eigen::VectorXd(D.Uv * f.input + law.A * D.gc) : Eigen::VectorXd();
-
-  // The step's coefficients and the state in modal_step's packed layout.
-  const int groups = (n + 3) / 4, stride = kPsi + 2 * nc;
-  PackedArray packed(static_cast<std::size_t>(groups) * stride);
-  V4u* const pack = packed.data;
-  {
-    const Eigen::VectorXd* cols[kPsi] = {&D.e00, &D.e01, &D.e10, &D.e11, nullptr, nullptr, nullptr, nullptr,
-                                         nullptr, nullptr, nullptr, nullptr, &hu,    &hv,    &r1q,   &r1v,
-                                         &out_,  &amp_};
-    for (int i = 0; i < n; ++i) {
-      for (int cc = 0; cc < kPsi; ++cc) {
-        double v;
-        if (cc >= kG0 && cc <= kG3) v = D.gq(i, cc - kG0);
-        else if (cc >= kK0 && cc <= kK3) v = D.gv(i, cc - kK0);
-        else v = (*cols[cc])[i];
-        lane(pack, i, stride, cc) = v;
-      }
-      for (int j = 0; j < nc; ++j) {
-        lane(pack, i, stride, kPsi + 2 * j) = D.psi_q(j, i);
-        lane(pack, i, stride, kPsi + 2 * j + 1) = D.psi_v(j, i);
-      }
-    }
-  }
-  PackedArray packed_state(2 * static_cast<std::size_t>(groups));
-  V4u* const Q = packed_state.data;
-  auto q_of = [&](int i) -> double& { return lane(Q, i, 2, 0); };
-  auto qd_of = [&](int i) -> double& { return lane(Q, i, 2, 1); };
-  auto unpack = [&](Eigen::VectorXd& q, Eigen::VectorXd& qd) {
-    q.resize(n), qd.resize(n);
-    for (int i = 0; i < n; ++i) q[i] = q_of(i), qd[i] = qd_of(i);
-  };
+  const LawRows L(f, D, law);
+  ModalState S(D, L, out_, amp_, n, nc);
 
   SimulationResult res;
   res.step = h;
@@ -322,27 +510,24 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
     Eigen::VectorXd q0 = Eigen::VectorXd::Zero(n), qd0 = Eigen::VectorXd::Zero(n);
     if (opt_.x0.size()) q0 = f.phi.transpose() * mass_.cwiseProduct(opt_.x0), x0max = opt_.x0.cwiseAbs().maxCoeff();
     if (opt_.v0.size()) qd0 = f.phi.transpose() * mass_.cwiseProduct(opt_.v0), x0max = std::max(x0max, opt_.v0.cwiseAbs().maxCoeff());
-    for (int i = 0; i < n; ++i) q_of(i) = q0[i], qd_of(i) = qd0[i];
+    for (int i = 0; i < n; ++i) S.z(i) = q0[i], S.zd(i) = qd0[i];
   }
   const double scale = std::max(1.0, x0max) * std::max(1.0, compliance_) * std::max({1.0, std::abs(r), std::abs(dist)});
   const double bound = opt_.divergence_factor * scale;
   const double y_target = tracking ? r : 0.0;
-  auto fail = [&](double t_stop) {
-    detail::mark_diverged(ix, opt_.divergence_penalty, T, t_stop);
-    return res;
-  };
+  DivergenceTest divergence(D, f, amp_, bound, bound * velocity_scale_);
   // Outputs at the current state: H X, (H F) X, y, y'.
   double o[4];
   auto outputs = [&]() {
     o[0] = o[1] = o[2] = o[3] = 0.0;
     for (int i = 0; i < n; ++i) {
-      const double a = q_of(i), b = qd_of(i);
-      o[0] += hu[i] * a + hv[i] * b;
-      o[1] += r1q[i] * a + r1v[i] * b;
+      const double a = S.q(i), b = S.qd(i);
+      o[0] += L.hu[i] * a + L.hv[i] * b;
+      o[1] += L.r1q[i] * a + L.r1v[i] * b;
       o[2] += out_[i] * a;
       o[3] += out_[i] * b;
     }
-    if (nc > 0) o[0] += Cc.dot(xc), o[1] += r1c.dot(xc);
+    if (nc > 0) o[0] += L.Cc.dot(xc), o[1] += L.r1c.dot(xc);
   };
   auto record = [&](double t, double y, double u, double w) {
     ts->t.push_back(t);
@@ -355,6 +540,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
     ts->xdot.push_back(f.phi * qd);
   };
   outputs();
+  divergence.restart(S);
   const double e_first = r - o[2];
   double vimp1 = imp1, vimp2 = imp2;
   if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({0.0, vimp1, vimp2});
@@ -378,32 +564,27 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
       if (slot == 0 && k > 0 && (vimp1 != 0.0 || vimp2 != 0.0)) {
         // w carries the impulse v had one delay ago: exact state jump, new impulse of v.
         for (int i = 0; i < n; ++i) {
-          qd_of(i) += f.input[i] * vimp1 + fgv[i] * vimp2;
-          q_of(i) += f.input[i] * vimp2;
+          S.zd(i) += f.input[i] * vimp1 + L.fgv[i] * vimp2;
+          S.z(i) += f.input[i] * vimp2;
         }
-        if (nc > 0) xc += D.gc * vimp1 + fgc * vimp2;
+        if (nc > 0) xc += D.gc * vimp1 + L.fgc * vimp2;
         outputs();
+        divergence.restart(S);
         const double c1 = vimp1, c2 = vimp2;
-        vimp1 = HG * c2 + J * c1;
-        vimp2 = J * c2;
+        vimp1 = L.HG * c2 + L.J * c1;
+        vimp2 = L.J * c2;
         if (std::abs(vimp1) < 1e-300 && std::abs(vimp2) < 1e-300) vimp1 = vimp2 = 0.0;
         if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({tk, vimp1, vimp2});
       }
       w0 = rs[0] + dist, dw0 = rs[1], w1 = rs[2] + dist, dw1 = rs[3];
-      v_s = o[0] + J * w0 + Dr * r;
-      dv_s = o[1] + HG * w0 + HE * r + J * dw0;
+      v_s = o[0] + L.J * w0 + L.Dr * r;
+      dv_s = o[1] + L.HG * w0 + L.HE * r + L.J * dw0;
       const double y_s = o[2], dy_s = o[3];
-      if (ts && (k % opt_.record_every == 0 || k == last)) unpack(q, qd);
+      if (ts && (k % opt_.record_every == 0 || k == last)) S.unpack(q, qd);
       if (ts && k % opt_.record_every == 0) record(tk, y_s, v_s, w0);
       if (ts && k == last) q_last = q, qd_last = qd;
       const double u[5] = {w0, h * dw0, w1, h * dw1, r};
-      double bx = 0.0, bv = 0.0;
-      switch (nc) {
-        case 0: modal_step<0>(pack, groups, stride, nc, u, Q, o, &bx, &bv, xacc.data()); break;
-        case 1: modal_step<1>(pack, groups, stride, nc, u, Q, o, &bx, &bv, xacc.data()); break;
-        case 2: modal_step<2>(pack, groups, stride, nc, u, Q, o, &bx, &bv, xacc.data()); break;
-        default: modal_step<-1>(pack, groups, stride, nc, u, Q, o, &bx, &bv, xacc.data()); break;
-      }
+      S.step(u, o, xacc.data());
       if (nc > 0) {
         // xc <- e^{Ah} xc + (the modes' coupling) + the inputs' responses.
         for (int i = 0; i < nc; ++i) {
@@ -413,26 +594,20 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
           xacc[i] = x;
         }
         xc.swap(xacc);
-        o[0] += Cc.dot(xc);
-        o[1] += r1c.dot(xc);
+        o[0] += L.Cc.dot(xc);
+        o[1] += L.r1c.dot(xc);
       }
-      v_e = o[0] + J * w1 + Dr * r;
-      dv_e = o[1] + HG * w1 + HE * r + J * dw1;
+      v_e = o[0] + L.J * w1 + L.Dr * r;
+      dv_e = o[1] + L.HG * w1 + L.HE * r + L.J * dw1;
       rs[0] = v_s, rs[1] = dv_s, rs[2] = v_e, rs[3] = dv_e;
       double* vc = vchunk + 4 * j;
       vc[0] = v_s, vc[1] = dv_s, vc[2] = v_e, vc[3] = dv_e;
       double* tr = trace.data() + 4 * k;
       tr[0] = r - y_s, tr[1] = -dy_s, tr[2] = r - o[2], tr[3] = -o[3];
-      // Divergence: max |x|, |x'| beyond the bound (the cheap modal bound first, exact if it fails).
-      bool diverged = !std::isfinite(v_e) || !std::isfinite(bx + bv);
-      if (!diverged && (bx > bound || bv > bound * velocity_scale_)) {
-        unpack(q, qd);
-        diverged = !((f.phi * q).cwiseAbs().maxCoeff() <= bound &&
-                     (f.phi * qd).cwiseAbs().maxCoeff() <= bound * velocity_scale_);
-      }
-      if (diverged) {
+      if (divergence.diverged(u, v_e, S)) {
         res.steps = k + 1;
-        return fail(std::min(T, tk + h));
+        detail::mark_diverged(ix, opt_.divergence_penalty, T, std::min(T, tk + h));
+        return res;
       }
     }
     acc.add_steps(trace.data() + 4 * k0, vchunk, k0, count, h, k0 + count == steps_ ? se_last : 1.0);
@@ -451,7 +626,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
     const double* trl = trace.data() + 4 * last;
     const double eT = hermite(trl[0], trl[1], trl[2], trl[3], h)(se_last);
     // Last sample at T: cubic Hermite interpolation of q (with q') and q' (with q'') over the last step.
-    unpack(q, qd);
+    S.unpack(q, qd);
     const double wT = hermite(w0, dw0, w1, dw1, h)(se_last);
     Eigen::VectorXd qT(n), qdT(n);
     for (int i = 0; i < n; ++i) {

@@ -36,6 +36,8 @@ class ModalSimulation {
 
  private:
   std::shared_ptr<const Discretisation> discretisation(const ControllerStateSpace& law);
+  /// The divergence pre-test's constants of a discretisation (Discretisation::energy_bound).
+  void energy_bounds(Discretisation& D) const;
 
   std::shared_ptr<const ModalForm> modes_;
   Eigen::VectorXd mass_;  ///< diagonal of M (modal coordinates of x0, v0)
