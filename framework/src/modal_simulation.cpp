@@ -109,7 +109,8 @@ std::shared_ptr<ModalSimulation> ModalSimulation::make(const MatrixPlant& plant,
     const double c = (f.phi * f.input.cwiseQuotient(f.omega2)).cwiseAbs().maxCoeff();
     if (std::isfinite(c)) s->compliance_ = c;
   }
-  s->out_ = f.phi.transpose() * (o.output_row.size() ? o.output_row : d.l);
+  s->row_ = o.output_row.size() ? o.output_row : d.l;
+  s->out_ = f.phi.transpose() * s->row_;
   s->amp_ = f.phi.cwiseAbs().colwise().maxCoeff().transpose();
   return s;
 }
@@ -235,11 +236,11 @@ enum Coefficient {
 };
 
 /// One step of every mode, z <- E z + C u0 (+ Dj d when Jump; u: w0, h w0', d0, d1), with the sums
-/// over the new z of the output rows (o[0..3]) and the controller's coupling psi_q z + psi_v z' of
-/// the OLD z (xacc, nc entries). NC: nc when 0, 1 or 2 (folded into the one pass), -1 for any
+/// over the new z of the output rows (o[0..3]; OutputFeedback: not o[0], the caller forms it from
+/// o[2] and o[3]) and the controller's coupling psi_q z + psi_v z' of the OLD z (xacc, nc entries). NC: nc when 0, 1 or 2 (folded into the one pass), -1 for any
 /// other nc (its own pass first). Q: the state, two V4 per group (z, then z'). Every sum is four
 /// lane sums (vector4.hpp): the same bits in both clones.
-template <int NC, bool Jump>
+template <int NC, bool Jump, bool OutputFeedback>
 RECEPTUNE_KERNEL_CLONES void modal_step(const V4u* __restrict pack, int groups, int stride, int nc, const double* u,
                                         V4u* __restrict Q, double* o, double* xacc) {
   const double u0 = u[0], u1 = u[1], d0 = u[2], d1 = u[3];
@@ -267,7 +268,7 @@ RECEPTUNE_KERNEL_CLONES void modal_step(const V4u* __restrict pack, int groups, 
     }
     Q[2 * g] = na;
     Q[2 * g + 1] = nb;
-    o0 += c[kHu] * na + c[kHv] * nb;
+    if constexpr (!OutputFeedback) o0 += c[kHu] * na + c[kHv] * nb;
     o1 += c[kR1q] * na + c[kR1v] * nb;
     o2 += c[kOut] * na;
     o3 += c[kOut] * nb;
@@ -277,14 +278,14 @@ RECEPTUNE_KERNEL_CLONES void modal_step(const V4u* __restrict pack, int groups, 
   if constexpr (NC == 2) xacc[1] = hsum(x1);
 }
 
-template <bool Jump>
+template <bool Jump, bool F>
 void modal_step_of(int nc, const V4u* pack, int groups, int stride, const double* u, V4u* Q, double* o,
                    double* xacc) {
   switch (nc) {
-    case 0: return modal_step<0, Jump>(pack, groups, stride, nc, u, Q, o, xacc);
-    case 1: return modal_step<1, Jump>(pack, groups, stride, nc, u, Q, o, xacc);
-    case 2: return modal_step<2, Jump>(pack, groups, stride, nc, u, Q, o, xacc);
-    default: return modal_step<-1, Jump>(pack, groups, stride, nc, u, Q, o, xacc);
+    case 0: return modal_step<0, Jump, F>(pack, groups, stride, nc, u, Q, o, xacc);
+    case 1: return modal_step<1, Jump, F>(pack, groups, stride, nc, u, Q, o, xacc);
+    case 2: return modal_step<2, Jump, F>(pack, groups, stride, nc, u, Q, o, xacc);
+    default: return modal_step<-1, Jump, F>(pack, groups, stride, nc, u, Q, o, xacc);
   }
 }
 
@@ -325,8 +326,15 @@ struct LawRows {
   Eigen::VectorXd hu, hv, r1q, r1v, fgv, fgc;
   Eigen::RowVectorXd Cc, r1c;
   double J = 0.0, Dr = 0.0, HG = 0.0, HE = 0.0;
-  LawRows(const ModalForm& f, const ModalSimulation::Discretisation& D, const ControllerStateSpace& law) {
+  /// Output feedback (PID): the law reads x and x' only through the output, Dz = [cx row, cv row, 0]
+  /// (to 1e-15 relative): then v's modal part is cx y + cv y' (hu = cx out, hv = cv out).
+  bool output_feedback = false;
+  double cx = 0.0, cv = 0.0;
+  LawRows(const ModalForm& f, const ModalSimulation::Discretisation& D, const ControllerStateSpace& law,
+          const Eigen::VectorXd& row) {
     const int n = f.size(), nc = static_cast<int>(law.A.rows());
+    output_feedback = law.Dz.tail(n).isZero(0.0) && multiple_of(law.Dz.head(n).transpose(), row, cx) &&
+                      multiple_of(law.Dz.segment(n, n).transpose(), row, cv);
     const Eigen::VectorXd dx = f.phi.transpose() * law.Dz.head(n).transpose(),
                           dv = f.phi.transpose() * law.Dz.segment(n, n).transpose(),
                           da = f.phi.transpose() * law.Dz.tail(n).transpose();
@@ -343,6 +351,14 @@ struct LawRows {
     HE = nc > 0 ? Cc.dot(law.Br) : 0.0;
     fgv = -f.damping.cwiseProduct(f.input);
     fgc = nc > 0 ? Eigen::VectorXd(D.Uv * f.input + law.A * D.gc) : Eigen::VectorXd();
+  }
+  /// a = c row to 1e-15 relative (c from the largest entry of row); false when row is zero.
+  static bool multiple_of(const Eigen::VectorXd& a, const Eigen::VectorXd& row, double& c) {
+    Eigen::Index i = 0;
+    const double top = row.cwiseAbs().maxCoeff(&i);
+    if (!(top > 0.0)) return false;
+    c = a[i] / row[i];
+    return ((a - c * row).cwiseAbs().array() <= 1e-15 * (c * row).cwiseAbs().array()).all();
   }
 };
 
@@ -361,7 +377,8 @@ class ModalState {
  public:
   ModalState(const ModalSimulation::Discretisation& D, const LawRows& L, const Eigen::VectorXd& out,
              const Eigen::VectorXd& amp, int n, int nc)
-      : n_(n), nc_(nc), groups_((n + 3) / 4), stride_(kPsi + 2 * nc),
+      : n_(n), nc_(nc), groups_((n + 3) / 4), stride_(kPsi + 2 * nc), output_feedback_(L.output_feedback),
+        cx_(L.cx), cv_(L.cv),
         packed_(static_cast<std::size_t>(groups_) * stride_), state_(2 * static_cast<std::size_t>(groups_)) {
     for (int i = 0; i < n; ++i) {
       const double e00 = D.e00[i], e01 = D.e01[i], e10 = D.e10[i], e11 = D.e11[i];
@@ -404,13 +421,16 @@ class ModalState {
   /// the new state, xacc the coupling psi_q q + psi_v q' of the old one.
   void step(const double* u, double* o, double* xacc) {
     const double ku[4] = {u[0], u[1], u1p_[0] - u[0], u1p_[1] - u[1]};
-    if (ku[2] != 0.0 || ku[3] != 0.0)  // the input jumps at this grid point
-      modal_step_of<true>(nc_, packed_.data, groups_, stride_, ku, state_.data, o, xacc);
-    else
-      modal_step_of<false>(nc_, packed_.data, groups_, stride_, ku, state_.data, o, xacc);
+    const bool jump = ku[2] != 0.0 || ku[3] != 0.0;  // the input jumps at this grid point
+    const V4u* p = packed_.data;
+    if (jump && output_feedback_) modal_step_of<true, true>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
+    else if (jump) modal_step_of<true, false>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
+    else if (output_feedback_) modal_step_of<false, true>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
+    else modal_step_of<false, false>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
     for (int j = 0; j < nc_; ++j) xacc[j] += beta_psi_(j, 0) * u1p_[0] + beta_psi_(j, 1) * u1p_[1];
     u1p_[0] = u[2], u1p_[1] = u[3];
     for (int c = 0; c < 4; ++c) o[c] += beta_[c][0] * u1p_[0] + beta_[c][1] * u1p_[1];
+    if (output_feedback_) o[0] = cx_ * o[2] + cv_ * o[3];  // (hu, hv) = (cx out, cv out)
   }
   /// sum amp |q| and sum amp |q'| of the true state.
   void amplitudes(double& bx, double& bv) const {
@@ -420,6 +440,8 @@ class ModalState {
  private:
   double& coefficient(int i, int slot) { return lane(packed_.data, i, stride_, slot); }
   int n_, nc_, groups_, stride_;
+  bool output_feedback_;
+  double cx_, cv_;
   PackedArray packed_, state_;
   double beta_[4][2];
   Eigen::MatrixXd beta_psi_;
@@ -492,7 +514,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   const bool tracking = opt_.scenario == Scenario::Tracking;
   const double r = tracking ? opt_.reference : 0.0;
   const double dist = opt_.scenario == Scenario::Load ? opt_.disturbance : 0.0;
-  const LawRows L(f, D, law);
+  const LawRows L(f, D, law, row_);
   ModalState S(D, L, out_, amp_, n, nc);
 
   SimulationResult res;

@@ -46,6 +46,7 @@ class ModalSimulation {
   int m_ = 0;
   long steps_ = 0;
   SimulationOptions opt_;
+  Eigen::VectorXd row_;  ///< the output row (y = row . x)
   Eigen::VectorXd out_;  ///< Phi^T (output row)
   Eigen::VectorXd amp_;  ///< max_i |Phi_ik|: |x|_inf <= sum_k amp_k |q_k|
   std::mutex mutex_;
