@@ -34,3 +34,9 @@ if(RECEPTUNE_HAVE_OPENMP_SIMD)
   # AVX2 and baseline versions give the same bits.
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/modal_simulation.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 endif()
+# The small plants' LU (small_solve.cpp) performs Eigen's PartialPivLU operations to the bit: no
+# contraction into fused multiply-adds, whatever flags the build adds (-march=native).
+check_cxx_compiler_flag(-ffp-contract=off RECEPTUNE_HAVE_FP_CONTRACT_OFF)
+if(RECEPTUNE_HAVE_FP_CONTRACT_OFF)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/small_solve.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+endif()
