@@ -49,13 +49,29 @@ class PidfController final : public Controller {
   cplx output_transfer(cplx s, const Eigen::VectorXd& t, int) const override {
     const Terms k = terms(t);
     if (s.real() == 0.0 && s.imag() != 0.0) {  // s = jw, the search grid's case: real arithmetic
-      const double w = s.imag(), wt = w * k.Tf, den = 1.0 + wt * wt;
-      // kd jw/(1 + jw Tf) = kd (w^2 Tf + jw)/(1 + w^2 Tf^2),  ki/(jw) = -j ki/w
-      return -cplx(k.kp + k.kd * w * wt / den, k.kd * w / den - (k.ki != 0.0 ? k.ki / w : 0.0));
+      return on_axis(k, s.imag());
     }
     cplx q = k.kp + k.kd * s / (1.0 + k.Tf * s);
     if (k.ki != 0.0) q += k.ki / s;  // ki = 0: no integrator (and no 0 * inf at s = 0)
     return -q;
+  }
+  // The search grid's call: one pass the compiler vectorises (w = 0 as output_transfer has it).
+  void output_transfer_on_axis(const double* w, int n, const Eigen::VectorXd& t, int dofs, double* re,
+                               double* im) const override {
+    const Terms k = terms(t);
+    for (int i = 0; i < n; ++i) {
+      const cplx c = on_axis(k, w[i]);
+      re[i] = c.real();
+      im[i] = c.imag();
+    }
+    long long zeros = 0;  // a count as wide as w: a loop the compiler vectorises
+    for (int i = 0; i < n; ++i) zeros += w[i] == 0.0 ? 1 : 0;
+    for (int i = 0; zeros > 0 && i < n; ++i)
+      if (w[i] == 0.0) {
+        const cplx c = output_transfer(cplx(0.0), t, dofs);
+        re[i] = c.real();
+        im[i] = c.imag();
+      }
   }
   Eigen::RowVectorXcd transfer(cplx s, const Eigen::VectorXd& t, int dofs) const override {
     Eigen::RowVectorXcd c(1);
@@ -153,6 +169,12 @@ class PidfController final : public Controller {
     if (n_ <= 0) return {t[0], t[1], t[2], t[3]};
     if (t[0] == 0.0) return {0.0, t[1], 0.0, 0.0};
     return {t[0], t[1], t[2], std::abs(t[2] / t[0]) / n_};
+  }
+  // C(jw) = -q(jw) for w != 0 in real arithmetic: kd jw/(1 + jw Tf) = kd (w^2 Tf + jw)/(1 + w^2 Tf^2),
+  // ki/(jw) = -j ki/w.
+  static cplx on_axis(const Terms& k, double w) {
+    const double wt = w * k.Tf, den = 1.0 + wt * wt;
+    return -cplx(k.kp + k.kd * w * wt / den, k.kd * w / den - (k.ki != 0.0 ? k.ki / w : 0.0));
   }
   double n_ = 0.0;      ///< > 0: Tf fixed through N
   std::string n_text_;  ///< N as the user wrote it (the name re-creates the structure)

@@ -53,6 +53,12 @@ cplx extended_L(const Loop& loop, double w, const Eigen::VectorXd& theta) {
   return v;
 }
 
+// -(c g), written out: std::complex's product checks for inf/NaN (a library call per point).
+inline void minus_product(double cr, double ci, double gr, double gi, double& re, double& im) {
+  re = -(cr * gr - ci * gi);
+  im = -(cr * gi + ci * gr);
+}
+
 }  // namespace
 
 LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) : loop_(std::move(loop)) {
@@ -311,8 +317,9 @@ cplx LoopGrid::nonlinear_L(int i, const Eigen::VectorXd& theta, bool probe) cons
   const size_t k = static_cast<size_t>(i);
   if (g.empty()) return extended_L(*loop_, probe ? probe_w_[k] : w_[k], theta);
   const cplx c = loop_->controller().output_transfer(cplx(0.0, wc[k]), theta, p_dofs_);
-  // -c g written out: std::complex's product checks for inf/NaN (a library call per point).
-  return {-(c.real() * g[k].real() - c.imag() * g[k].imag()), -(c.real() * g[k].imag() + c.imag() * g[k].real())};
+  double re, im;
+  minus_product(c.real(), c.imag(), g[k].real(), g[k].imag(), re, im);
+  return {re, im};
 }
 
 LoopGrid::Workspace LoopGrid::make_workspace() const {
@@ -343,7 +350,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// The three grid passes below are written for the auto-vectoriser: `omp simd` reductions
+// The grid passes below are written for the auto-vectoriser: `omp simd` reductions
 // (-fopenmp-simd, min and sums that may be reordered: exact here, every sum is of small whole
 // numbers and min is order-free), counts and selections in doubles (same lane width as the data),
 // and -fno-trapping-math (loop_grid.cpp only) so the crossing division may be computed on every
@@ -354,18 +361,41 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 #else
 #define RECEPTUNE_SIMD_CLONES
 #endif
+// Helpers of the passes, inlined into each clone.
+#if defined(__GNUC__)
+#define RECEPTUNE_INLINE inline __attribute__((always_inline))
+#else
+#define RECEPTUNE_INLINE inline
+#endif
 
-// |1 + L|^2 from Re L, Im L, their minimum and the number of non-finite samples (a NaN is
-// ignored by the min reduction, so it is counted apart).
+// One sample's share of a grid pass: d2 = |1 + L|^2, its running minimum m and the count of
+// non-finite samples (a NaN is ignored by the min reduction, so it is counted apart).
+RECEPTUNE_INLINE void distance_terms(double re, double im, double& d2, double& m, double& bad) {
+  const double x = 1.0 + re, d = x * x + im * im;
+  d2 = d;
+  m = std::min(m, d);
+  bad += d < kInf ? 0.0 : 1.0;
+}
+
+// |1 + L|^2 from Re L and Im L, their minimum (dmin) and the number of non-finite samples.
 RECEPTUNE_SIMD_CLONES
 double squared_distances(const double* re, const double* im, int N, double* d2, double& dmin) {
   double bad = 0.0, m = kInf;
 #pragma omp simd reduction(min : m) reduction(+ : bad)
+  for (int i = 0; i < N; ++i) distance_terms(re[i], im[i], d2[i], m, bad);
+  dmin = m;
+  return bad;
+}
+
+// Output feedback, not linear in the gains: L_i = -C_i g_i in place (re, im hold C on entry, g is
+// the plant part, interleaved), then as squared_distances, fused.
+RECEPTUNE_SIMD_CLONES
+double output_loop_values(const double* g, int N, double* re, double* im, double* d2, double& dmin) {
+  double bad = 0.0, m = kInf;
+#pragma omp simd reduction(min : m) reduction(+ : bad)
   for (int i = 0; i < N; ++i) {
-    const double x = 1.0 + re[i], d = x * x + im[i] * im[i];
-    d2[i] = d;
-    m = std::min(m, d);
-    bad += d < kInf ? 0.0 : 1.0;
+    minus_product(re[i], im[i], g[2 * i], g[2 * i + 1], re[i], im[i]);
+    distance_terms(re[i], im[i], d2[i], m, bad);
   }
   dmin = m;
   return bad;
@@ -400,12 +430,9 @@ RECEPTUNE_SIMD_CLONES double loop_values(const double* pr, const double* pi, con
         a += pr[k * N + i] * t[k];
         b += pi[k * N + i] * t[k];
       }
-      const double x = 1.0 + a, d = x * x + b * b;
       re[i] = a;
       im[i] = b;
-      d2[i] = d;
-      m = std::min(m, d);
-      bad += d < kInf ? 0.0 : 1.0;
+      distance_terms(a, b, d2[i], m, bad);
     }
     dmin = m;
     return bad;
@@ -424,12 +451,6 @@ struct StepScan {
   double cuts = 0.0, ambiguous = 0.0;
   double left = kInf, right_of = kInf, left_of = -kInf;
 };
-
-#if defined(__GNUC__)
-#define RECEPTUNE_INLINE inline __attribute__((always_inline))
-#else
-#define RECEPTUNE_INLINE inline
-#endif
 
 // The terms above for the steps b..e-1, added to `out` (every lane computes them; the sums are
 // of small whole numbers and the rest are min/max, so the order of the lanes does not matter).
@@ -603,12 +624,17 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
       default: bad = loop_values<0>(pr, pi, t, N, p_, re, im, ws.d2.data(), d2min); break;
     }
   } else {
-    for (int i = 0; i < N; ++i) {
-      const cplx Li = nonlinear_L(i, theta, false);
-      re[i] = Li.real();
-      im[i] = Li.imag();
+    if (!plant_part_.empty()) {  // C on the whole grid in one call, then the plant part
+      loop_->controller().output_transfer_on_axis(controller_w_.data(), N, theta, p_dofs_, re, im);
+      bad = output_loop_values(reinterpret_cast<const double*>(plant_part_.data()), N, re, im, ws.d2.data(), d2min);
+    } else {
+      for (int i = 0; i < N; ++i) {
+        const cplx Li = nonlinear_L(i, theta, false);
+        re[i] = Li.real();
+        im[i] = Li.imag();
+      }
+      bad = squared_distances(re, im, N, ws.d2.data(), d2min);
     }
-    bad = squared_distances(re, im, N, ws.d2.data(), d2min);
   }
   // Winding: per segment, the turns between its ends (2x: the mirror image w < 0 too), the
   // indentations, and the closing arc at infinity, -2 arg(1 + L(jW)). The end of the last

@@ -34,6 +34,12 @@ class PluginController final : public Controller {
     if (s != cplx(0.0) && !(std::isfinite(c.real()) && std::isfinite(c.imag()))) refuse_transfer(s);
     return c;
   }
+  void output_transfer_on_axis(const double* w, int n, const Eigen::VectorXd& theta, int dofs, double* re,
+                               double* im) const override {
+    call("output_transfer_on_axis", [&] { inner_->output_transfer_on_axis(w, n, theta, dofs, re, im); });
+    for (int i = 0; i < n; ++i)
+      if (w[i] != 0.0 && !(std::isfinite(re[i]) && std::isfinite(im[i]))) refuse_transfer(cplx(0.0, w[i]));
+  }
   bool linear_in_gains() const override { return call("linear_in_gains", [&] { return inner_->linear_in_gains(); }); }
   int integrators(const Eigen::VectorXd& theta) const override {
     const int k = call("integrators", [&] { return inner_->integrators(theta); });

@@ -77,6 +77,12 @@ class Controller {
   /// is not linear in its gains calls it at every grid point (loop_grid.hpp): override it without
   /// allocating when that speed matters (the default goes through transfer()).
   virtual cplx output_transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const { return transfer(s, theta, dofs)(0); }
+  /// output_transfer(j w[i]) for i = 0..n-1 at once, as re[i] + j im[i] (w[i] >= 0): the search
+  /// grid of a structure that is not linear in its gains calls it once per assessment. The default
+  /// calls output_transfer point by point; an override (a loop the compiler vectorises) must give
+  /// the same values bit for bit.
+  virtual void output_transfer_on_axis(const double* w, int n, const Eigen::VectorXd& theta, int dofs, double* re,
+                                       double* im) const;
   /// When true, C is linear in theta, so L(s; theta) = phi(s)^T theta with phi_k = L(s; e_k).
   virtual bool linear_in_gains() const { return true; }
   /// Order of the pole of C(s) at s = 0 (1 for an integrator), for the theta at hand.

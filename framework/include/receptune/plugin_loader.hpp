@@ -10,7 +10,7 @@
 namespace receptune {
 
 /// ABI version of the plugin interface; bumped whenever Controller/Optimizer/Objective change.
-constexpr int kPluginAbiVersion = 2;
+constexpr int kPluginAbiVersion = 3;
 
 /// Loads one plugin. Throws Error when the file is missing, is not a shared library, has no
 /// RECEPTUNE_PLUGIN entry points, was built for another ABI or framework major.minor version,
