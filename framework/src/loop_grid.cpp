@@ -364,49 +364,74 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // Helpers of the passes, inlined into each clone.
 #if defined(__GNUC__)
 #define RECEPTUNE_INLINE inline __attribute__((always_inline))
+#define RECEPTUNE_LAMBDA_INLINE __attribute__((always_inline))
 #else
 #define RECEPTUNE_INLINE inline
+#define RECEPTUNE_LAMBDA_INLINE
 #endif
 
-// One sample's share of a grid pass: d2 = |1 + L|^2, its running minimum m and the count of
-// non-finite samples (a NaN is ignored by the min reduction, so it is counted apart).
-RECEPTUNE_INLINE void distance_terms(double re, double im, double& d2, double& m, double& bad) {
-  const double x = 1.0 + re, d = x * x + im * im;
-  d2 = d;
-  m = std::min(m, d);
-  bad += d < kInf ? 0.0 : 1.0;
+// |1 + L|^2 of one sample (the one formula of every pass and of the refinement's scan).
+RECEPTUNE_INLINE double squared_distance(double re, double im) {
+  const double x = 1.0 + re;
+  return x * x + im * im;
 }
 
-// |1 + L|^2 from Re L and Im L, their minimum (dmin) and the number of non-finite samples.
-RECEPTUNE_SIMD_CLONES
-double squared_distances(const double* re, const double* im, int N, double* d2, double& dmin) {
-  double bad = 0.0, m = kInf;
-#pragma omp simd reduction(min : m) reduction(+ : bad)
-  for (int i = 0; i < N; ++i) distance_terms(re[i], im[i], d2[i], m, bad);
-  dmin = m;
+// The grid passes store Re L and Im L, and instead of |1 + L|^2 per sample only its minimum over
+// each block of kMinBlock samples (bmin[i / kMinBlock]): the refinement's scan reads those and
+// recomputes |1 + L|^2 in the few blocks near the minimum. value(i, a, b) gives L_i = a + jb.
+// Returns the count of non-finite samples (a NaN is ignored by the min reduction, so it is counted
+// apart); dmin = the minimum of |1 + L|^2.
+constexpr int kMinBlock = 16;
+template <class Value>
+RECEPTUNE_INLINE double distance_blocks(int N, double* re, double* im, double* bmin, double& dmin, Value value) {
+  double bad = 0.0, all = kInf;
+  auto block = [&](int b, int n) RECEPTUNE_LAMBDA_INLINE {
+    double m = kInf, nb = 0.0;
+#pragma omp simd reduction(min : m) reduction(+ : nb)
+    for (int i = b; i < b + n; ++i) {
+      double a, c;
+      value(i, a, c);
+      re[i] = a;
+      im[i] = c;
+      const double d = squared_distance(a, c);
+      m = std::min(m, d);
+      nb += d < kInf ? 0.0 : 1.0;
+    }
+    bmin[b / kMinBlock] = m;
+    all = std::min(all, m);
+    bad += nb;
+  };
+  int b = 0;
+  for (; b + kMinBlock <= N; b += kMinBlock) block(b, kMinBlock);
+  if (b < N) block(b, N - b);
+  dmin = all;
   return bad;
 }
 
-// Output feedback, not linear in the gains: L_i = -C_i g_i in place (re, im hold C on entry, g is
-// the plant part, interleaved), then as squared_distances, fused.
+// Output feedback, not linear in the gains: L_i = -C_i g_i (re, im hold C on entry, g is the plant
+// part, interleaved), then the distances.
 RECEPTUNE_SIMD_CLONES
-double output_loop_values(const double* g, int N, double* re, double* im, double* d2, double& dmin) {
-  double bad = 0.0, m = kInf;
-#pragma omp simd reduction(min : m) reduction(+ : bad)
-  for (int i = 0; i < N; ++i) {
-    minus_product(re[i], im[i], g[2 * i], g[2 * i + 1], re[i], im[i]);
-    distance_terms(re[i], im[i], d2[i], m, bad);
-  }
-  dmin = m;
-  return bad;
+double output_loop_values(const double* g, int N, double* re, double* im, double* bmin, double& dmin) {
+  return distance_blocks(N, re, im, bmin, dmin, [&](int i, double& a, double& b) RECEPTUNE_LAMBDA_INLINE {
+    minus_product(re[i], im[i], g[2 * i], g[2 * i + 1], a, b);
+  });
 }
 
-// Pass 1 of the assessment: L = phi theta (theta real, phi by columns), then as
-// squared_distances, fused. P > 0 fixes the number of gains at compile time (the loop over the
-// gains unrolls); P = 0 reads it at run time.
+// The distances of L given in re, im.
+RECEPTUNE_SIMD_CLONES
+double squared_distances(int N, double* re, double* im, double* bmin, double& dmin) {
+  return distance_blocks(N, re, im, bmin, dmin, [&](int i, double& a, double& b) RECEPTUNE_LAMBDA_INLINE {
+    a = re[i];
+    b = im[i];
+  });
+}
+
+// Pass 1 of the assessment: L = phi theta (theta real, phi by columns), and the distances, fused.
+// P > 0 fixes the number of gains at compile time (the loop over the gains unrolls); P = 0 reads
+// it at run time.
 template <int P>
 RECEPTUNE_SIMD_CLONES double loop_values(const double* pr, const double* pi, const double* theta, int N, int p,
-                                         double* re, double* im, double* d2, double& dmin) {
+                                         double* re, double* im, double* bmin, double& dmin) {
   if constexpr (P == 0) {
     for (int i = 0; i < N; ++i) re[i] = im[i] = 0.0;
     for (int k = 0; k < p; ++k) {
@@ -418,24 +443,18 @@ RECEPTUNE_SIMD_CLONES double loop_values(const double* pr, const double* pi, con
         im[i] += sk[i] * tk;
       }
     }
-    return squared_distances(re, im, N, d2, dmin);
+    return squared_distances(N, re, im, bmin, dmin);
   } else {
     double t[P];
     for (int k = 0; k < P; ++k) t[k] = theta[k];
-    double bad = 0.0, m = kInf;
-#pragma omp simd reduction(min : m) reduction(+ : bad)
-    for (int i = 0; i < N; ++i) {
-      double a = 0.0, b = 0.0;
+    return distance_blocks(N, re, im, bmin, dmin, [&](int i, double& a, double& b) RECEPTUNE_LAMBDA_INLINE {
+      a = 0.0;
+      b = 0.0;
       for (int k = 0; k < P; ++k) {
         a += pr[k * N + i] * t[k];
         b += pi[k * N + i] * t[k];
       }
-      re[i] = a;
-      im[i] = b;
-      distance_terms(a, b, d2[i], m, bad);
-    }
-    dmin = m;
-    return bad;
+    });
   }
 }
 
@@ -498,22 +517,6 @@ StepScan scan_steps(const double* re, const double* im, int first, int last) {
     if (sign_changes(im, b, b + kScanBlock) > 0.0) crossing_terms(re, im, b, b + kScanBlock, out);
   if (b < last && sign_changes(im, b, last) > 0.0) crossing_terms(re, im, b, last, out);
   return out;
-}
-
-// Start of the first block of kMinBlock samples, from sample b on (b, b + kMinBlock, ...), that
-// holds a sample d2[i] <= threshold; N when none does (the last block may be shorter).
-constexpr int kMinBlock = 16;
-RECEPTUNE_SIMD_CLONES
-int next_block_below(const double* d2, int b, int N, double threshold) {
-  for (; b + kMinBlock <= N; b += kMinBlock) {
-    double n = 0.0;
-#pragma omp simd reduction(+ : n)
-    for (int i = b; i < b + kMinBlock; ++i) n += d2[i] <= threshold ? 1.0 : 0.0;
-    if (n > 0.0) return b;
-  }
-  for (int i = b; i < N; ++i)
-    if (d2[i] <= threshold) return b;
-  return N;
 }
 
 // Principal argument of z = 1 + L in (-pi, pi], with Im = -0 on the upper side (the side the
@@ -633,7 +636,7 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
         re[i] = Li.real();
         im[i] = Li.imag();
       }
-      bad = squared_distances(re, im, N, ws.d2.data(), d2min);
+      bad = squared_distances(N, re, im, ws.d2.data(), d2min);
     }
   }
   // Winding: per segment, the turns between its ends (2x: the mirror image w < 0 too), the
@@ -677,15 +680,18 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
   // Minimum: the first grid minimum, then the refinement around every local grid minimum within
   // 5% of it (in squared distances: 1.05^2). Blocks of kMinBlock samples are skipped by one
   // vectorised test when none is below the threshold (almost all of them).
-  const double* d2 = ws.d2.data();
+  const double* bmin = ws.d2.data();
   const double threshold = 1.1025 * d2min, dgrid = std::sqrt(d2min);
+  auto d2 = [&](int i) { return squared_distance(re[i], im[i]); };
   double dmin = dgrid;
   int igrid = -1, irefined = -1;
-  for (int b = next_block_below(d2, 0, N, threshold); b < N; b = next_block_below(d2, b + kMinBlock, N, threshold)) {
+  for (int b = 0; b < N; b += kMinBlock) {
+    if (!(bmin[b / kMinBlock] <= threshold)) continue;
     const int e = std::min(N, b + kMinBlock);
     for (int i = b; i < e; ++i) {
-      if (igrid < 0 && d2[i] == d2min) igrid = i;
-      if (i == 0 || i + 1 == N || d2[i] > threshold || d2[i] > d2[i - 1] || d2[i] > d2[i + 1]) continue;
+      const double di = d2(i);
+      if (igrid < 0 && di == d2min) igrid = i;
+      if (i == 0 || i + 1 == N || di > threshold || di > d2(i - 1) || di > d2(i + 1)) continue;
       const double dv = refine_min(ws, i, dgrid);
       if (dv < dmin) {
         dmin = dv;

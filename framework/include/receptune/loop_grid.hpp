@@ -73,7 +73,7 @@ class LoopGrid {
   /// Per-thread scratch space (sized once).
   struct Workspace {
     Eigen::VectorXcd theta;
-    Eigen::VectorXd re, im, d2;  ///< Re L, Im L and |1 + L|^2 on the grid (structure of arrays)
+    Eigen::VectorXd re, im, d2;  ///< Re L, Im L on the grid; d2: min |1 + L|^2 per block of 16 samples
     /// L(jw_i) of the last assessment as complex numbers (gradients, closed-loop gains): copied
     /// from re and im on the first call after each assessment (the kernel itself does not need it).
     const Eigen::VectorXcd& L();
