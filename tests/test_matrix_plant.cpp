@@ -144,8 +144,22 @@ struct DenseCase {
   int n;
   unsigned seed;
   double w_lo, w_hi;
+  double time_scale = 1.0;  ///< the plant in units of time time_scale times shorter (see below)
 };
+
+// dense_plant in units of time `time_scale` times shorter: s -> s / a scales K by a^2 and C by a,
+// so every mode and pole is `a` times higher and H(a s) of the scaled plant is H(s) / a^2.
+MatrixPlantData scaled_plant(const DenseCase& c) {
+  MatrixPlantData d = dense_plant(c.n, c.seed, c.w_lo, c.w_hi);
+  d.K *= c.time_scale * c.time_scale;
+  d.C *= c.time_scale;
+  return d;
+}
 const DenseCase kDenseCases[] = {{7, 1, 0.5, 20.0}, {8, 2, 0.5, 20.0}, {10, 3, 0.5, 20.0}, {9, 4, 0.05, 200.0}};
+// The same kind of plants in other units of time: modes near 1e6 and 1e8 rad/s and near 1e-4 rad/s
+// (the first-order form unbalanced by the frequency scale lost 1e-4 relative at 1e6 rad/s and every
+// digit at 1e8 rad/s).
+const DenseCase kScaledDenseCases[] = {{8, 2, 0.5, 20.0, 1e6}, {8, 5, 0.5, 20.0, 1e8}, {7, 1, 0.5, 20.0, 1e-4}};
 
 }  // namespace
 
@@ -157,15 +171,18 @@ const DenseCase kDenseCases[] = {{7, 1, 0.5, 20.0}, {8, 2, 0.5, 20.0}, {10, 3, 0
 // The reference's own error, n kappa 1e-19 with kappa <= 1e5 on these lightly damped plants, is
 // far below it; so is a backward-stable solve's (n kappa eps ~ 1e-10 at worst on the resonance of
 // the 0.05 rad/s mode, where the error is measured relative to a peak |H| of 1e3).
+// The plants in other units of time are checked on the same points relative to their modes.
 TEST(MatrixPlant, DensePlantReceptanceAccurateOverTheWholeAxis) {
   int modal = 0;
-  for (const DenseCase& c : kDenseCases) {
-    const MatrixPlantData d = dense_plant(c.n, c.seed, c.w_lo, c.w_hi);
+  std::vector<DenseCase> cases(std::begin(kDenseCases), std::end(kDenseCases));
+  cases.insert(cases.end(), std::begin(kScaledDenseCases), std::end(kScaledDenseCases));
+  for (const DenseCase& c : cases) {
+    const MatrixPlantData d = scaled_plant(c);
     const MatrixPlant p(d);
     const std::string method = p.receptance_method();
     modal += method == "modal";
     std::vector<cplx> pts;
-    for (double w = 1e-4 * c.w_lo; w <= 1e13; w *= 1.7) {
+    for (double w = 1e-4 * c.w_lo * c.time_scale; w <= 1e13 * c.time_scale; w *= 1.7) {
       pts.push_back(cplx(0.0, w));
       pts.push_back(cplx(0.3 * w, w));
       pts.push_back(cplx(-0.01 * w, w));
@@ -185,8 +202,8 @@ TEST(MatrixPlant, DensePlantReceptanceAccurateOverTheWholeAxis) {
       worst_col = std::max(worst_col, err / size);
       worst_out = std::max(worst_out, std::abs(p.output_receptance(s) - to_double(ref_out)) / std::abs(to_double(ref_out)));
     }
-    EXPECT_LE(worst_out, 1e-10) << "n = " << c.n << " seed " << c.seed << " (" << method << ")";
-    EXPECT_LE(worst_col, 1e-10) << "n = " << c.n << " seed " << c.seed << " (" << method << ")";
+    EXPECT_LE(worst_out, 1e-10) << "n = " << c.n << " seed " << c.seed << " x" << c.time_scale << " (" << method << ")";
+    EXPECT_LE(worst_col, 1e-10) << "n = " << c.n << " seed " << c.seed << " x" << c.time_scale << " (" << method << ")";
   }
   EXPECT_GE(modal, 3);  // the modal expansion is what these well-conditioned plants use
 }

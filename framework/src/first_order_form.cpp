@@ -8,15 +8,15 @@
 namespace receptune {
 
 void first_order_realisation(const Eigen::MatrixXd& M, const Eigen::MatrixXd& C, const Eigen::MatrixXd& K,
-                             const Eigen::VectorXd& b, Eigen::MatrixXd& A, Eigen::VectorXd& B) {
+                             const Eigen::VectorXd& b, double omega0, Eigen::MatrixXd& A, Eigen::VectorXd& B) {
   const Eigen::Index n = M.rows();
   Eigen::FullPivLU<Eigen::MatrixXd> lu(M);
   A = Eigen::MatrixXd::Zero(2 * n, 2 * n);
-  A.topRightCorner(n, n).setIdentity();
-  A.bottomLeftCorner(n, n) = -lu.solve(K);
+  A.topRightCorner(n, n) = omega0 * Eigen::MatrixXd::Identity(n, n);
+  A.bottomLeftCorner(n, n) = -lu.solve(K) / omega0;
   A.bottomRightCorner(n, n) = -lu.solve(C);
   B = Eigen::VectorXd::Zero(2 * n);
-  B.tail(n) = lu.solve(b);
+  B.tail(n) = lu.solve(b) / omega0;
 }
 
 std::shared_ptr<const HessenbergForm> hessenberg_form(const Eigen::MatrixXd& A, const Eigen::VectorXd& B,
@@ -27,9 +27,9 @@ std::shared_ptr<const HessenbergForm> hessenberg_form(const Eigen::MatrixXd& A, 
   f->hs = hd.matrixH();
   const Eigen::MatrixXd Q = hd.matrixQ();
   f->q_top = Q.topRows(n);
-  f->a2q = A.bottomRows(n) * Q;
+  f->a2q = (A.topRows(n) * A) * Q;
   f->qtb = Q.transpose() * B;
-  f->minv_b = B.tail(n);
+  f->minv_b = A.topRows(n) * B;
   f->radius = radius;
   return f;
 }
@@ -76,7 +76,7 @@ std::shared_ptr<const DenseModes> dense_modes(const Eigen::MatrixXd& A, const Ei
   f->vx = V.topRows(n);
   f->residue = ((f->vx.transpose() * l.cast<cplx>()).array() * f->beta.array()).matrix();
   f->residue_hf = (f->residue.array() * lambda2).matrix();
-  f->minv_b = B.tail(n);
+  f->minv_b = A.topRows(n) * B;
   f->l_minv_b = l.dot(f->minv_b);
   f->radius = f->lambda.cwiseAbs().maxCoeff();
   return f;

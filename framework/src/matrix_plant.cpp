@@ -6,6 +6,8 @@
 #include <sstream>
 
 #include "first_order_form.hpp"
+
+#include <limits>
 #include "modal_form.hpp"
 #include "small_solve.hpp"
 #include "number_text.hpp"
@@ -292,9 +294,14 @@ MatrixPlant::MatrixPlant(MatrixPlantData data) : d_(std::make_shared<const Matri
   // that each (s I - A)^-1 B costs O(n^2) instead of O(n^3) (Laub 1981).
   Eigen::MatrixXd A;
   Eigen::VectorXd B;
-  first_order_realisation(d_->M, d_->C, d_->K, d_->b, A, B);
-  double radius = 0.0;
-  for (const cplx& p : poles_.all) radius = std::max(radius, std::abs(p));
+  // Balanced by the geometric mean of the plant's lowest and highest |pole| (first_order_form.hpp).
+  double radius = 0.0, lowest = std::numeric_limits<double>::infinity();
+  for (const cplx& p : poles_.all) {
+    radius = std::max(radius, std::abs(p));
+    if (std::abs(p) > 0.0) lowest = std::min(lowest, std::abs(p));
+  }
+  const double omega0 = std::isfinite(lowest) && radius > 0.0 ? std::sqrt(lowest * radius) : 1.0;
+  first_order_realisation(d_->M, d_->C, d_->K, d_->b, omega0, A, B);
   hessenberg_ = hessenberg_form(A, B, radius);
   // Faster still, when the modes are well conditioned: the modal expansion, O(n) per evaluation
   // of l H b, kept only if it reproduces the Hessenberg solve everywhere the analysis looks.
