@@ -80,7 +80,8 @@ class Hostile final : public sdk::TabledOptimizer<HostileOptions> {
       for (int k = 0; k < 3; ++k) {
         tracker.evaluate(centre);
         const double until = thread_seconds() + 0.2;
-        if (const char* mark = std::getenv("HOSTILE_NAPS_MARK")) std::fclose(std::fopen(mark, "w"));
+        if (const char* mark = std::getenv("HOSTILE_NAPS_MARK"))
+          if (std::FILE* f = std::fopen(mark, "w")) std::fclose(f);
         while (thread_seconds() < until) {
         }
       }
