@@ -35,16 +35,21 @@ bins="$1"; budget="${2:-6000}"; reps="${3:-5}"
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for opt in de pso; do
   python3 - "$bins" "$opt" "$budget" "$reps" <<'PY'
-import json, statistics, subprocess, sys, tempfile, threading, time
+import atexit, json, shutil, statistics, subprocess, sys, tempfile, threading, time
 binaries, opt, budget, reps = sys.argv[1].split(":"), sys.argv[2], sys.argv[3], int(sys.argv[4])
+scratch = tempfile.mkdtemp(prefix="threads_speedup.")  # every run's --out folder, removed at the end
+atexit.register(shutil.rmtree, scratch, True)
 def start(binary, threads, prefix=(), plots=False):
     return subprocess.Popen(list(prefix) + [binary, "design", "two_dof_colocated_tau5", "--controller", "PID",
                             "--formulation", "F5", "--objective", "iae", "--optimizer", opt, "--budget", budget,
                             "--seed", "1", "--stop-rules", "off", "--threads", str(threads), "--json", "--quiet",
-                            "--out", tempfile.mkdtemp()] + ([] if plots else ["--no-plots"]),
+                            "--out", tempfile.mkdtemp(dir=scratch)] + ([] if plots else ["--no-plots"]),
                             stdout=subprocess.PIPE, text=True)
-def finish(process):
-    return json.loads(process.communicate()[0])
+def finish(process):  # the run's JSON; a run that failed ends the measurement (its time means nothing)
+    out = process.communicate()[0]
+    if process.returncode != 0:
+        sys.exit(f"threads_speedup: `{' '.join(process.args)}` exited with code {process.returncode}")
+    return json.loads(out)
 def whole(binary, threads):  # the process's wall, pictures written, and the search's within it
     t0 = time.perf_counter()
     j = finish(start(binary, threads, plots=True))
