@@ -3,11 +3,10 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "first_order_form.hpp"
-
-#include <limits>
 #include "modal_form.hpp"
 #include "small_solve.hpp"
 #include "number_text.hpp"

@@ -30,32 +30,32 @@ inline cplx packet_quotient(cplx a, cplx b) {
   return {(a.real() * b.real() + a.imag() * b.imag()) / den, (a.imag() * b.real() - a.real() * b.imag()) / den};
 }
 
-// Row k..n-1 of column c with the largest modulus, the first of equals.
-Eigen::Index pivot_row(const cplx* c, Eigen::Index k, Eigen::Index n) {
-  constexpr double kMargin = 1e-9, kTiny = 1e-150, kHuge = 1e150;
+// Row k..n-1 of column c where size(c[i]) is largest, the first of equals; `largest` its size.
+template <class Size>
+Eigen::Index first_largest(const cplx* c, Eigen::Index k, Eigen::Index n, Size size, double& largest) {
   Eigen::Index best = k;
-  double best2 = std::norm(c[k]);
+  largest = size(c[k]);
   for (Eigen::Index i = k + 1; i < n; ++i) {
-    const double v = std::norm(c[i]);
-    if (v > best2) {
-      best2 = v;
-      best = i;
-    }
-  }
-  bool certain = best2 > kTiny && best2 < kHuge;
-  for (Eigen::Index i = k; i < n && certain; ++i)
-    if (i != best && !(std::norm(c[i]) < best2 * (1 - kMargin))) certain = false;
-  if (certain) return best;
-  best = k;
-  double top = std::abs(c[k]);
-  for (Eigen::Index i = k + 1; i < n; ++i) {
-    const double v = std::abs(c[i]);
-    if (v > top) {
-      top = v;
+    const double v = size(c[i]);
+    if (v > largest) {
+      largest = v;
       best = i;
     }
   }
   return best;
+}
+
+// Row k..n-1 of column c with the largest modulus, the first of equals.
+Eigen::Index pivot_row(const cplx* c, Eigen::Index k, Eigen::Index n) {
+  constexpr double kMargin = 1e-9, kTiny = 1e-150, kHuge = 1e150;
+  double best2 = 0.0;
+  const Eigen::Index best = first_largest(c, k, n, [](cplx z) { return std::norm(z); }, best2);
+  bool certain = best2 > kTiny && best2 < kHuge;
+  for (Eigen::Index i = k; i < n && certain; ++i)
+    if (i != best && !(std::norm(c[i]) < best2 * (1 - kMargin))) certain = false;
+  if (certain) return best;
+  double top = 0.0;
+  return first_largest(c, k, n, [](cplx z) { return std::abs(z); }, top);
 }
 
 }  // namespace
