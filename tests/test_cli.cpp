@@ -122,6 +122,30 @@ TEST(Cli, StartUpLoadsNoOnDemandLibrary) {
   for (const char* lib : {"libmpi", "libopen-pal", "libopen-rte", "libhwloc", "libipopt", "mumps", "libpagmo", "libtbb"})
     EXPECT_EQ(r.out.find(lib), std::string::npos) << lib << " is loaded at start-up:\n" << r.out;
 }
+// `bench --help` describes this installation: a build with MPI whose module is not beside
+// libreceptune.so (a copy of the library alone, loaded first through LD_LIBRARY_PATH) says that
+// the module is missing instead of "with MPI".
+TEST(Cli, BenchHelpSaysWhenTheMpiModuleIsMissing) {
+  const Outcome normal = run("bench --help");
+  ASSERT_EQ(normal.code, 0) << normal.err;
+  const Outcome trace = run_with_env("LD_TRACE_LOADED_OBJECTS=1", "--version");
+  const size_t at = trace.out.find("=> ", trace.out.find("libreceptune.so"));
+  ASSERT_NE(at, std::string::npos) << trace.out;
+  const std::string lib = trace.out.substr(at + 3, trace.out.find(' ', at + 3) - at - 3);
+  const std::string dir = ::testing::TempDir() + "/receptune_lib_alone_" + std::to_string(::getpid());
+  ASSERT_EQ(std::system(("mkdir -p " + dir + " && cp " + lib + " " + dir + "/").c_str()), 0) << lib;
+  const Outcome alone = run_with_env("LD_LIBRARY_PATH=" + dir, "bench --help");
+  std::system(("rm -rf " + dir).c_str());
+  ASSERT_EQ(alone.code, 0) << alone.err;
+  if (normal.out.find("This build: without MPI.") != std::string::npos) {
+    EXPECT_NE(alone.out.find("This build: without MPI."), std::string::npos) << alone.out;
+  } else {
+    EXPECT_NE(normal.out.find("This build: with MPI.\n"), std::string::npos) << normal.out;
+    EXPECT_NE(alone.out.find("libreceptune_bench_mpi"), std::string::npos) << alone.out;
+    EXPECT_NE(alone.out.find("is missing"), std::string::npos) << alone.out;
+  }
+}
+
 // --json: each structure's gains in --gains order (method.md section 2) and each optimizer's
 // options with the defaults its Options struct documents.
 TEST(Cli, PluginsJsonListsGainsAndOptionDefaults) {

@@ -1,6 +1,8 @@
 #include <receptune/bench/mpi.hpp>
 
 #include <cstdlib>
+#include <filesystem>
+#include <string>
 
 #include <receptune/error.hpp>
 #include <receptune/plugin_loader.hpp>
@@ -23,9 +25,14 @@ bool launched_by_mpi() {
 }  // namespace
 
 #ifdef RECEPTUNE_BENCH_MPI_MODULE
-bool mpi_available() { return true; }
+std::string mpi_build_description() {
+  const std::string path = builtin_module_path(RECEPTUNE_BENCH_MPI_MODULE);
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(path, ec)) return "with MPI";
+  return "with MPI, but its module " + path + " is missing (reinstall receptune; runs without mpirun work)";
+}
 #else
-bool mpi_available() { return false; }
+std::string mpi_build_description() { return "without MPI"; }
 #endif
 
 MpiSession::MpiSession() {

@@ -139,7 +139,7 @@ std::string bench_help() {
              "the problem files' [[reference]] values, pairwise tests, published designs), ecdf.svg,\n"
              "profiles.svg, fixed-budget-CELL.svg, convergence-PROBLEM.svg, improvements.csv and\n"
              "DIR/iohprofiler/ (IOHanalyzer's format). See docs/bench.md.\n") +
-         (bench::mpi_available() ? "This build: with MPI.\n" : "This build: without MPI.\n");
+         "This build: " + bench::mpi_build_description() + ".\n";
 }
 
 }  // namespace

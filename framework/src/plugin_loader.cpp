@@ -108,15 +108,19 @@ void roll_back(const std::string& origin) {
 
 const std::vector<std::string>& loaded_plugins() { return loaded(); }
 
+std::string builtin_module_path(const std::string& file_name) {
+  Dl_info info;
+  if (dladdr(reinterpret_cast<void*>(&builtin_module_symbol), &info) && info.dli_fname)
+    return (fs::path(info.dli_fname).parent_path() / file_name).string();
+  return file_name;
+}
+
 void* builtin_module_symbol(const std::string& file_name, const std::string& symbol) {
   static std::mutex mutex;
   static std::map<std::string, void*> handles;  // never closed: their objects may outlive any scope
   const std::lock_guard<std::mutex> lock(mutex);
   void*& h = handles[file_name];
-  std::string path = file_name;
-  Dl_info info;
-  if (dladdr(reinterpret_cast<void*>(&builtin_module_symbol), &info) && info.dli_fname)
-    path = (fs::path(info.dli_fname).parent_path() / file_name).string();
+  const std::string path = builtin_module_path(file_name);
   const std::string what = "built-in module '" + path + "'";
   if (!h) {
     dlerror();

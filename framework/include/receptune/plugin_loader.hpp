@@ -33,4 +33,8 @@ const std::vector<std::string>& loaded_plugins();
 /// Throws Error naming the file when it cannot be opened or has no such symbol.
 void* builtin_module_symbol(const std::string& file_name, const std::string& symbol);
 
+/// Where builtin_module_symbol looks for the built-in module `file_name` (beside libreceptune.so),
+/// without opening it.
+std::string builtin_module_path(const std::string& file_name);
+
 }  // namespace receptune

@@ -46,7 +46,8 @@ class MpiSession {
   int rank_ = 0, size_ = 1;
 };
 
-/// True when built with MPI support.
-bool mpi_available();
+/// "with MPI", "without MPI", or, built with MPI but its module missing beside libreceptune.so,
+/// a sentence naming the missing file (what `bench --help` says of this installation).
+std::string mpi_build_description();
 
 }  // namespace receptune::bench
