@@ -14,6 +14,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <sstream>
 
 #include <receptune/controller.hpp>
@@ -21,6 +22,7 @@
 #include <receptune/registry.hpp>
 
 #include "pid_law.hpp"
+#include "simd_clones.hpp"
 
 namespace receptune::controllers {
 namespace {
@@ -49,7 +51,9 @@ class PidfController final : public Controller {
   cplx output_transfer(cplx s, const Eigen::VectorXd& t, int) const override {
     const Terms k = terms(t);
     if (s.real() == 0.0 && s.imag() != 0.0) {  // s = jw, the search grid's case: real arithmetic
-      return on_axis(k, s.imag());
+      double re, im;
+      if (on_axis(k, s.imag(), re, im)) return {re, im};
+      return on_axis_wide(k, s.imag());
     }
     cplx q = k.kp + k.kd * s / (1.0 + k.Tf * s);
     if (k.ki != 0.0) q += k.ki / s;  // ki = 0: no integrator (and no 0 * inf at s = 0)
@@ -59,16 +63,10 @@ class PidfController final : public Controller {
   void output_transfer_on_axis(const double* w, int n, const Eigen::VectorXd& t, int dofs, double* re,
                                double* im) const override {
     const Terms k = terms(t);
-    for (int i = 0; i < n; ++i) {
-      const cplx c = on_axis(k, w[i]);
-      re[i] = c.real();
-      im[i] = c.imag();
-    }
-    long long zeros = 0;  // a count as wide as w: a loop the compiler vectorises
-    for (int i = 0; i < n; ++i) zeros += w[i] == 0.0 ? 1 : 0;
-    for (int i = 0; zeros > 0 && i < n; ++i)
-      if (w[i] == 0.0) {
-        const cplx c = output_transfer(cplx(0.0), t, dofs);
+    const double others = axis_values(k, w, n, re, im);
+    for (int i = 0; others > 0 && i < n; ++i)  // w = 0 or outside the one-division range
+      if (double a, b; !on_axis(k, w[i], a, b)) {
+        const cplx c = output_transfer(cplx(0.0, w[i]), t, dofs);
         re[i] = c.real();
         im[i] = c.imag();
       }
@@ -170,9 +168,35 @@ class PidfController final : public Controller {
     if (t[0] == 0.0) return {0.0, t[1], 0.0, 0.0};
     return {t[0], t[1], t[2], std::abs(t[2] / t[0]) / n_};
   }
-  // C(jw) = -q(jw) for w != 0 in real arithmetic: kd jw/(1 + jw Tf) = kd (w^2 Tf + jw)/(1 + w^2 Tf^2),
-  // ki/(jw) = -j ki/w.
-  static cplx on_axis(const Terms& k, double w) {
+  // C(jw) = -q(jw) in real arithmetic with one division (the search grid's cost per point):
+  // kd jw/(1 + jw Tf) = kd (w wt + jw)/den and ki/(jw) = -j ki/w, with wt = w Tf, den = 1 + wt^2;
+  // r = 1/(w den) gives both 1/den = w r and 1/w = den r (ki = 0: r = 1/den). Each is within
+  // 2 ulp of the quotient, so C is within a few ulp of the quotient formula. False (re, im
+  // unspecified) where r or its inverse would not be a normal number (w = 0, |w den| outside
+  // [2^-1022, 2^1022], NaN): there on_axis_wide's quotients decide.
+  RECEPTUNE_INLINE static bool on_axis(const Terms& k, double w, double& re, double& im) {
+    const double wt = w * k.Tf, den = 1.0 + wt * wt;
+    const double d = k.ki != 0.0 ? w * den : den, r = 1.0 / d;
+    const double inv_den = k.ki != 0.0 ? w * r : r, inv_w = den * r;
+    re = -(k.kp + k.kd * w * wt * inv_den);
+    im = -(k.kd * w * inv_den - (k.ki != 0.0 ? k.ki * inv_w : 0.0));
+    const double m = std::abs(d), normal = std::numeric_limits<double>::min();  // 2^-1022
+    return (w != 0.0) & (m >= normal) & (m * normal <= 1.0);  // r and 1/r normal
+  }
+  // on_axis for w[0..n-1] into re, im; returns the count of points outside its range (a count as
+  // wide as w: one loop the compiler vectorises).
+  RECEPTUNE_SIMD_CLONES static double axis_values(const Terms k, const double* w, int n, double* re, double* im) {
+    double others = 0.0;
+    for (int i = 0; i < n; ++i) {
+      double a, b;
+      others += on_axis(k, w[i], a, b) ? 0.0 : 1.0;
+      re[i] = a;
+      im[i] = b;
+    }
+    return others;
+  }
+  // The same with three divisions, for w != 0 outside on_axis' range.
+  static cplx on_axis_wide(const Terms& k, double w) {
     const double wt = w * k.Tf, den = 1.0 + wt * wt;
     return -cplx(k.kp + k.kd * w * wt / den, k.kd * w / den - (k.ki != 0.0 ? k.ki / w : 0.0));
   }

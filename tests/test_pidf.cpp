@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <limits>
 #include <fstream>
 #include <sstream>
 
@@ -98,6 +100,52 @@ TEST(Pidf, FilterFixedThroughN) {
   }
   for (const char* bad : {"PIDF:N=0", "PIDF:N=-3", "PIDF:N=abc", "PIDF:M=3", "PIDF:N=1e999", "PID:N=10"})
     EXPECT_THROW(ctrl(bad), Error) << bad;
+}
+
+// The search grid's pass (output_transfer_on_axis, one division per point, an AVX2 clone) gives
+// output_transfer(jw)'s bits at every point (the plugin contract, controller.hpp): the grid of a
+// problem, w = 0, the subnormal and the huge frequencies that leave the one-division range
+// (|w (1 + w^2 Tf^2)| outside [2^-1022, 2^1022]), for ki = 0, Tf = 0 and PIDF:N=10 with
+// kp = 0. And C(jw) is the quotient formula's to round-off: each part within 8 eps of the sum of
+// its terms' moduli (r = 1/(w den) and the products taken from it: 3 roundings of 2^-53, then a
+// sum of two or three terms; a long double reference).
+TEST(Pidf, OnAxisPassIsOutputTransferBitForBit) {
+  const Problem p = load_problem("two_dof_colocated_tau5");
+  const auto loop = std::make_shared<Loop>(p.plant, ctrl("PIDF"), p.delay);
+  LoopGridOptions o;
+  loop->controller().default_bounds(p.plant->dofs(), o.lower, o.upper);
+  std::vector<double> w = LoopGrid(loop, o).frequencies();
+  for (double x : {0.0, 1e-310, 4e-308, 1e-200, 1e100, 1e120, 1e160, 1e300, 1.7e308})
+    for (int k = 0; k < 7; ++k) w.insert(w.begin() + static_cast<long>((w.size() * (2 * k + 1)) / 14), x);
+  const int n = static_cast<int>(w.size());
+  const auto same = [](double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; };
+  const auto pidf = ctrl("PIDF"), n10 = ctrl("PIDF:N=10");
+  struct Case {
+    std::shared_ptr<const Controller> c;
+    Eigen::VectorXd theta;
+  };
+  for (const Case& cs : {Case{pidf, vec({0.57, 0.28, 0.47, 0.05})}, Case{pidf, vec({-1.5, 0.0, 2.0, 3.0})},
+                         Case{pidf, vec({0.57, -0.28, 0.47, 0.0})}, Case{pidf, vec({2.0, 7.0, -9.0, 10.0})},
+                         Case{n10, vec({0.6, 0.3, -0.45})}, Case{n10, vec({0.0, 0.3, 0.45})}}) {
+    std::vector<double> re(w.size()), im(w.size());
+    cs.c->output_transfer_on_axis(w.data(), n, cs.theta, 2, re.data(), im.data());
+    const PidForm f = *cs.c->pid_form(cs.theta);
+    int checked = 0;
+    for (int i = 0; i < n; ++i) {
+      const cplx c = cs.c->output_transfer(cplx(0.0, w[i]), cs.theta, 2);
+      ASSERT_TRUE(same(re[i], c.real()) && same(im[i], c.imag())) << cs.theta.transpose() << " w = " << w[i];
+      if (!(w[i] >= 1e-300 && w[i] <= 1e150)) continue;  // no reference: the pole, subnormal or overflowing quotients
+      const long double x = w[i], wt = x * f.tf, den = 1.0L + wt * wt;
+      const long double d_re = f.kd * x * wt / den, d_im = f.kd * x / den, i_im = f.ki != 0.0 ? f.ki / x : 0.0L;
+      const long double eps = std::numeric_limits<double>::epsilon();
+      EXPECT_LE(std::fabs(static_cast<long double>(re[i]) + f.kp + d_re), 8 * eps * (std::fabs(f.kp) + std::fabs(d_re)))
+          << cs.theta.transpose() << " w = " << w[i];
+      EXPECT_LE(std::fabs(static_cast<long double>(im[i]) + d_im - i_im), 8 * eps * (std::fabs(d_im) + std::fabs(i_im)))
+          << cs.theta.transpose() << " w = " << w[i];
+      ++checked;
+    }
+    EXPECT_GT(checked, 1000);
+  }
 }
 
 // u = [Cc (sI - A)^-1 Bz + Dz] z + [Cc (sI - A)^-1 Br + Dr + Dr1 s] r with z = [x; s x; s^2 x]

@@ -9,6 +9,7 @@
 
 #include "batch_pool.hpp"
 #include "interval_search.hpp"
+#include "simd_clones.hpp"
 
 namespace receptune {
 
@@ -354,21 +355,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // (-fopenmp-simd, min and sums that may be reordered: exact here, every sum is of small whole
 // numbers and min is order-free), counts and selections in doubles (same lane width as the data),
 // and -fno-trapping-math (loop_grid.cpp only) so the crossing division may be computed on every
-// lane. With GCC on x86-64 each pass is also compiled for AVX2 and picked at load time;
-// -ffp-contract=off keeps both versions bit-identical (no fused multiply-add in either).
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__)
-#define RECEPTUNE_SIMD_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define RECEPTUNE_SIMD_CLONES
-#endif
-// Helpers of the passes, inlined into each clone.
-#if defined(__GNUC__)
-#define RECEPTUNE_INLINE inline __attribute__((always_inline))
-#define RECEPTUNE_LAMBDA_INLINE __attribute__((always_inline))
-#else
-#define RECEPTUNE_INLINE inline
-#define RECEPTUNE_LAMBDA_INLINE
-#endif
+// lane. Each pass also has an AVX2 clone (simd_clones.hpp) with the same bits.
 
 // |1 + L|^2 of one sample (the one formula of every pass and of the refinement's scan).
 RECEPTUNE_INLINE double squared_distance(double re, double im) {
@@ -379,31 +366,50 @@ RECEPTUNE_INLINE double squared_distance(double re, double im) {
 // The grid passes store Re L and Im L, and instead of |1 + L|^2 per sample only its minimum over
 // each block of kMinBlock samples (bmin[i / kMinBlock]): the refinement's scan reads those and
 // recomputes |1 + L|^2 in the few blocks near the minimum. value(i, a, b) gives L_i = a + jb.
-// Returns the count of non-finite samples (a NaN is ignored by the min reduction, so it is counted
-// apart); dmin = the minimum of |1 + L|^2.
+// Returns the count of non-finite samples (infinite or NaN |1 + L|^2); dmin = the minimum of the
+// finite ones (+inf when none). The pass itself takes a non-finite sample as -1 in the minimum (a
+// sum per block would chain its additions from block to block): a negative minimum sends the
+// samples, as stored, to `finite_blocks`, which gives the minima and the count (rare: NaN gains).
 constexpr int kMinBlock = 16;
+double finite_blocks(int N, const double* re, const double* im, double* bmin, double& dmin);
 template <class Value>
 RECEPTUNE_INLINE double distance_blocks(int N, double* re, double* im, double* bmin, double& dmin, Value value) {
-  double bad = 0.0, all = kInf;
+  double all = kInf;
   auto block = [&](int b, int n) RECEPTUNE_LAMBDA_INLINE {
-    double m = kInf, nb = 0.0;
-#pragma omp simd reduction(min : m) reduction(+ : nb)
+    double m = kInf;
+#pragma omp simd reduction(min : m)
     for (int i = b; i < b + n; ++i) {
       double a, c;
       value(i, a, c);
       re[i] = a;
       im[i] = c;
       const double d = squared_distance(a, c);
-      m = std::min(m, d);
-      nb += d < kInf ? 0.0 : 1.0;
+      m = std::min(m, d < kInf ? d : -1.0);
     }
     bmin[b / kMinBlock] = m;
     all = std::min(all, m);
-    bad += nb;
   };
   int b = 0;
   for (; b + kMinBlock <= N; b += kMinBlock) block(b, kMinBlock);
   if (b < N) block(b, N - b);
+  dmin = all;
+  return all < 0.0 ? finite_blocks(N, re, im, bmin, dmin) : 0.0;
+}
+
+// The block minima of the finite |1 + L|^2 and the count of the others (a NaN is ignored by the
+// minimum: min(m, NaN) = m).
+double finite_blocks(int N, const double* re, const double* im, double* bmin, double& dmin) {
+  double bad = 0.0, all = kInf;
+  for (int b = 0; b < N; b += kMinBlock) {
+    double m = kInf;
+    for (int i = b; i < std::min(N, b + kMinBlock); ++i) {
+      const double d = squared_distance(re[i], im[i]);
+      m = std::min(m, d);
+      bad += d < kInf ? 0.0 : 1.0;
+    }
+    bmin[b / kMinBlock] = m;
+    all = std::min(all, m);
+  }
   dmin = all;
   return bad;
 }
