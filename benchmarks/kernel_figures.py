@@ -35,8 +35,8 @@ def run_bench(binary, pattern, min_time):
     return best
 
 
-def numpy_peer(points):
-    r = subprocess.run(["/usr/bin/python3", os.path.join(HERE, "numpy_fitness.py"), "mass_spring_1dof", "RD",
+def numpy_peer(points, problem="mass_spring_1dof", controller="RD"):
+    r = subprocess.run(["/usr/bin/python3", os.path.join(HERE, "numpy_fitness.py"), problem, controller,
                         str(points), "2000"], capture_output=True, text=True)
     if r.returncode != 0:
         return None, r.stdout.strip() or r.stderr.strip()
@@ -53,20 +53,23 @@ def main():
     grid = run_bench(os.path.join(bench, "bench_assessment"), "BM_GridAssessment", a.min_time)
     print("assessment (certified grid, one gain vector)")
     print(f"  {'problem/controller':44s} {'points':>6s} {'us/assess':>10s} {'ns/point':>9s}")
-    rd = None
+    mine = {}
     for name, (us, b) in grid.items():
         pts = int(b["grid_points"])
         tag = name.split("/", 1)[1]
         print(f"  {tag:44s} {pts:6d} {us:10.2f} {1e3 * us / pts:9.2f}")
-        if tag == "mass_spring_1dof_RD":
-            rd = (us, pts)
-    if rd:
+        mine[tag] = (us, pts)
+    # The peer on a linear pair and on the non-linear PIDF (its q(jw) evaluated at every point).
+    for problem, controller in (("mass_spring_1dof", "RD"), ("two_dof_colocated_tau5", "PIDF")):
+        rd = mine.get(f"{problem}_{controller}")
+        if not rd:
+            continue
         for points in (2000, rd[1]):
-            peer, line = numpy_peer(points)
+            peer, line = numpy_peer(points, problem, controller)
             if peer is None:
                 print(f"numpy peer absent: {line}")
                 break
-            print(f"numpy peer, mass_spring_1dof RD F2 fitness on {points} points: {peer:.2f} us/eval; "
+            print(f"numpy peer, {problem} {controller} F2 fitness on {points} points: {peer:.2f} us/eval; "
                   f"receptune {rd[0]:.2f} us on its {rd[1]}-point certified grid: ratio {peer / rd[0]:.1f}x")
     # BM_Iae: every figure (simulate, the verification); BM_IaeObjective: the IAE alone, what an
     # F5-IAE design's objective asks a run for (the same IAE bits).

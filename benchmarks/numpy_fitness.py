@@ -1,12 +1,15 @@
 #!/usr/bin/python3
 """What a user would write instead of receptune's assessment: a plain vectorised numpy F2
-fitness (docs/method.md section 5) for a delayed single-input loop L(jw) = phi(jw)^T theta.
+fitness (docs/method.md section 5) for a delayed single-input loop L(jw) = phi(jw)^T theta, or
+for PIDF, L(jw) = q(jw) g(jw) with q(s) = kp + ki/s + kd s/(1 + Tf s) (not linear in Tf).
 
     /usr/bin/python3 benchmarks/numpy_fitness.py [PROBLEM [CONTROLLER [POINTS [CALLS]]]]
 
 Reads the plant (M, C, K, b, l) and the delay from benchmarks/problems/PROBLEM.toml, builds the
-regressor of RE (u = f x' + g x) or RD (u = f x'' + g x') on a POINTS-point log grid once, then
-times CALLS fitness evaluations at the problem's published F2 gains of that structure (else its first):
+regressor of RE (u = f x' + g x) or RD (u = f x'' + g x') on a POINTS-point log grid once (PIDF:
+the plant part g = l H b e^{-s tau}), then times CALLS fitness evaluations at the problem's
+published F2 gains of that structure (else its first; PIDF: the published PID's with Tf = 0.05 s,
+as bench_assessment takes them):
     h    = (min_i |1 + L_i| - 1/Ms)^2
     m    = leftmost crossing of the real axis (Re L where Im L changes sign, interpolated)
     F2   = h + (m - (-1 + 1/Ms))^2 + 10 * sum of the crossings left of -1 + 1/Ms
@@ -35,8 +38,10 @@ def regressor(problem, controller, n):
     M, C, K = (np.array(pl[k], dtype=float) for k in ("M", "C", "K"))
     b, l = np.array(pl["b"], dtype=float), np.array(pl["l"], dtype=float)
     tau, ms = float(p["delay"]), float(p.get("ms", 1.66))
-    designs = [d for d in p.get("published", []) if d["controller"] == controller]
+    designs = [d for d in p.get("published", []) if d["controller"] == ("PID" if controller == "PIDF" else controller)]
     gains = next((d["gains"] for d in designs if d.get("label") == "F2"), designs[0]["gains"])
+    if controller == "PIDF":
+        gains = list(gains) + [0.05]
     modes = np.sqrt(np.abs(np.linalg.eigvals(np.linalg.solve(M, K))))
     # The range a user would pick (the reference peer: 1e-2 .. 1e3 rad/s for mass_spring_1dof).
     w = np.logspace(np.log10(modes.min() / 200), np.log10(max(10 * modes.max(), 100 / tau)), n)
@@ -50,10 +55,23 @@ def regressor(problem, controller, n):
         phi = np.stack([s * x, x], axis=1)
     elif controller == "RD":
         phi = np.stack([s**2 * x, s * x], axis=1)
+    elif controller == "PIDF":
+        return PidfLoop(s, x * delay), np.array(gains, dtype=float), ms
     else:
-        raise SystemExit("numpy peer: RE or RD only")
+        raise SystemExit("numpy peer: RE, RD or PIDF only")
     # u = theta^T z and positive feedback into the plant input: L = -phi^T theta e^{-s tau}.
     return -(phi * delay[:, None]), np.array(gains, dtype=float), ms
+
+
+class PidfLoop:
+    """L = q(s) g on the grid (C = -q, u = q(s) e: L = q l H b e^{-s tau}); `phi @ theta` evaluates it."""
+
+    def __init__(self, s, g):
+        self.s, self.g = s, g
+
+    def __matmul__(self, theta):
+        kp, ki, kd, tf = theta
+        return (kp + ki / self.s + kd * self.s / (1.0 + tf * self.s)) * self.g
 
 
 def f2(theta, phi, ms):

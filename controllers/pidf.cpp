@@ -63,7 +63,7 @@ class PidfController final : public Controller {
   void output_transfer_on_axis(const double* w, int n, const Eigen::VectorXd& t, int dofs, double* re,
                                double* im) const override {
     const Terms k = terms(t);
-    const double others = axis_values(k, w, n, re, im);
+    const long long others = axis_values(k, w, n, re, im);
     for (int i = 0; others > 0 && i < n; ++i)  // w = 0 or outside the one-division range
       if (double a, b; !on_axis(k, w[i], a, b)) {
         const cplx c = output_transfer(cplx(0.0, w[i]), t, dofs);
@@ -180,16 +180,16 @@ class PidfController final : public Controller {
     const double inv_den = k.ki != 0.0 ? w * r : r, inv_w = den * r;
     re = -(k.kp + k.kd * w * wt * inv_den);
     im = -(k.kd * w * inv_den - (k.ki != 0.0 ? k.ki * inv_w : 0.0));
-    const double m = std::abs(d), normal = std::numeric_limits<double>::min();  // 2^-1022
-    return (w != 0.0) & (m >= normal) & (m * normal <= 1.0);  // r and 1/r normal
+    const double m = std::abs(d);  // r and 1/r normal (no scaling: a subnormal product is slow)
+    return (w != 0.0) & (m >= std::numeric_limits<double>::min()) & (m <= 0x1p1022);
   }
-  // on_axis for w[0..n-1] into re, im; returns the count of points outside its range (a count as
-  // wide as w: one loop the compiler vectorises).
-  RECEPTUNE_SIMD_CLONES static double axis_values(const Terms k, const double* w, int n, double* re, double* im) {
-    double others = 0.0;
+  // on_axis for w[0..n-1] into re, im; returns the count of points outside its range (an integer
+  // as wide as w: one loop the compiler vectorises, a sum it may reorder).
+  RECEPTUNE_SIMD_CLONES static long long axis_values(const Terms k, const double* w, int n, double* re, double* im) {
+    long long others = 0;
     for (int i = 0; i < n; ++i) {
       double a, b;
-      others += on_axis(k, w[i], a, b) ? 0.0 : 1.0;
+      others += on_axis(k, w[i], a, b) ? 0 : 1;
       re[i] = a;
       im[i] = b;
     }
