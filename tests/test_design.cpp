@@ -401,3 +401,34 @@ TEST(Design, IpoptEndsStartsThatStopProgressing) {
   EXPECT_TRUE(on.success) << on.failure;
   EXPECT_TRUE(off.success) << off.failure;
 }
+
+// FormulationOptions::search_step_accuracy (docs/method.md section 6): the search simulates a
+// chain's PID at one step per delay, and every reported index is the verification's at the
+// documented step. search_belief is the search's own value, within the search step's error of the
+// verified one; with 0 the search uses the documented step and its belief is the verified value.
+TEST(Design, SearchStepIsCoarserAndTheReportedIndicesAreTheDocumentedSteps) {
+  const Case0 s = setup("chain_50", "PID");
+  DesignSpec coarse = spec_for(s, FormulationKind::F5, PerformanceIndex::IAE, "ga", {}, 800, 1), fine = coarse;
+  fine.formulation.search_step_accuracy = 0.0;
+  const DesignOutcome a = run_design(s.problem, s.loop, coarse), b = run_design(s.problem, s.loop, fine);
+  ASSERT_TRUE(a.success) << a.failure;
+  ASSERT_TRUE(b.success) << b.failure;
+  ASSERT_TRUE(a.verification.indices && b.verification.indices);
+  SimulationOptions documented = simulation_options_for(s.problem, Scenario::Tracking), one = documented;
+  one.steps_per_delay = 1;  // h w_max = 0.9995 on chain_50: the step search_step_accuracy 1 gives
+  EXPECT_EQ(a.verification.indices->iae, Simulator(*s.loop, documented).simulate(a.gains).indices.iae);
+  EXPECT_EQ(a.search_belief.objective, Simulator(*s.loop, one).simulate(a.gains).indices.iae);
+  // 1e-5: docs/method.md's measured bound for the chains' PID at this step (IAE at most 6.9e-6).
+  EXPECT_LT(std::abs(a.search_belief.objective - a.verification.indices->iae), 1e-5 * a.verification.indices->iae);
+  EXPECT_EQ(b.search_belief.objective, b.verification.indices->iae);
+  // Not with max_effort: the search's peak |u| must be the documented step's.
+  DesignSpec effort = coarse;
+  effort.formulation.max_effort = 1e3;
+  effort.run.budget = 60;
+  const DesignOutcome c = run_design(s.problem, s.loop, effort);
+  ASSERT_TRUE(c.verification.indices);
+  EXPECT_EQ(c.search_belief.objective, Simulator(*s.loop, documented).simulate(c.gains).indices.iae);
+  FormulationOptions bad;
+  bad.search_step_accuracy = -1.0;
+  EXPECT_THROW(bad.validate(), Error);
+}

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <random>
 #include <vector>
@@ -247,5 +248,67 @@ TEST(SimulationKernel, RequestComputesItsFiguresBitForBitAndNothingElse) {
       EXPECT_EQ(b.stop_time, a.stop_time) << c.problem;
       EXPECT_EQ(r.steps, all.steps) << c.problem;
     }
+  }
+}
+
+// SimulationOptions::retarded_step_accuracy (docs/method.md section 6): on the modal path a law
+// without acceleration feedback and without a mode of its own faster than the coarse step takes
+// the coarser step; every other law, every dense plant and an explicit steps_per_delay keep the
+// documented step, bit for bit.
+TEST(SimulationKernel, RetardedLawsTakeTheCoarserStepOnTheModalPathOnly) {
+  const Problem chain = load_problem("chain_50");  // modes up to 19.9 rad/s, tau = 0.05 s
+  const SimulationOptions base = simulation_options_for(chain, Scenario::Tracking);
+  SimulationOptions coarse_o = base, one_o = base;
+  coarse_o.retarded_step_accuracy = 1.0;
+  one_o.steps_per_delay = 1;
+  auto run = [](const Problem& p, const char* controller, const SimulationOptions& o, const Eigen::VectorXd& g) {
+    Loop loop(p.plant, ctrl(controller), p.delay);
+    return Simulator(loop, o).simulate(g);
+  };
+  const Eigen::Vector3d pid(5.0, 0.05, 2.0);
+  const SimulationResult fine = run(chain, "PID", base, pid), coarse = run(chain, "PID", coarse_o, pid),
+                         one = run(chain, "PID", one_o, pid);
+  ASSERT_FALSE(fine.indices.diverged);
+  EXPECT_EQ(fine.steps_per_delay, 5);    // h w_max <= 0.2
+  EXPECT_EQ(coarse.steps_per_delay, 1);  // h w_max = 0.9995 <= 1
+  EXPECT_EQ(coarse.steps, 2000);
+  // The coarse run is the run with one step per delay (the same discretisation).
+  EXPECT_EQ(coarse.indices.iae, one.indices.iae);
+  EXPECT_EQ(coarse.indices.itae, one.indices.itae);
+  EXPECT_EQ(coarse.indices.peak_control, one.indices.peak_control);
+  // Its error: O(h^4) of the cubic input; docs/method.md measured at most 6.9e-6 relative on the
+  // chains' PID (random gains over the box, against 20 steps per delay).
+  EXPECT_LT(std::abs(coarse.indices.iae - fine.indices.iae), 1e-5 * fine.indices.iae);
+  EXPECT_NE(coarse.indices.iae, fine.indices.iae);
+  // Acceleration feedback (PIDA, ka != 0: a neutral loop, w echoes its own jumps): the documented step.
+  const Eigen::Vector4d pida(5.0, 0.05, 2.0, 0.3);
+  const SimulationResult a_fine = run(chain, "PIDA", base, pida), a_coarse = run(chain, "PIDA", coarse_o, pida);
+  EXPECT_EQ(a_coarse.steps_per_delay, 5);
+  EXPECT_EQ(a_coarse.indices.iae, a_fine.indices.iae);
+  // PIDF: a filter faster than the coarse step resolves (|A|_inf h = h / Tf > 1) keeps the
+  // documented step; a slow one takes the coarse step.
+  const Eigen::Vector4d fast(5.0, 0.05, 2.0, 0.01), slow(5.0, 0.05, 2.0, 0.5);
+  EXPECT_EQ(run(chain, "PIDF", coarse_o, fast).indices.iae, run(chain, "PIDF", base, fast).indices.iae);
+  EXPECT_EQ(run(chain, "PIDF", coarse_o, fast).steps_per_delay, 5);
+  EXPECT_EQ(run(chain, "PIDF", coarse_o, slow).steps_per_delay, 1);
+  // An explicit steps_per_delay wins.
+  SimulationOptions three = coarse_o;
+  three.steps_per_delay = 3;
+  EXPECT_EQ(run(chain, "PID", three, pid).steps_per_delay, 3);
+  // The dense path (up to 40 DOFs) ignores it.
+  const Problem two = load_problem("two_dof_colocated_tau5");
+  SimulationOptions two_o = simulation_options_for(two, Scenario::Tracking), two_c = two_o;
+  two_c.retarded_step_accuracy = 1.0;
+  const Eigen::VectorXd g2 = published(two, "PID");
+  ASSERT_EQ(g2.size(), 3);
+  const SimulationResult d_fine = run(two, "PID", two_o, g2), d_coarse = run(two, "PID", two_c, g2);
+  EXPECT_EQ(d_coarse.steps_per_delay, d_fine.steps_per_delay);
+  EXPECT_EQ(d_coarse.indices.iae, d_fine.indices.iae);
+  // Bad values: one clear error.
+  for (double bad : {-1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    SimulationOptions o = base;
+    o.retarded_step_accuracy = bad;
+    Loop loop(chain.plant, ctrl("PID"), chain.delay);
+    EXPECT_THROW(Simulator(loop, o), Error) << bad;
   }
 }

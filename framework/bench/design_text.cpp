@@ -18,7 +18,8 @@ namespace {
 const std::set<std::string> kKeys = {"optimizer", "formulation", "objective", "ms", "alpha", "tangency_tol",
                                      "scenario", "horizon", "derivative_on", "setpoint_weights", "budget", "time_limit", "idle_limit", "seed",
                                      "seeds", "seeding", "mt", "min_damping", "max_effort", "noise_gain", "noise_filter",
-                                     "saturation", "anti_windup", "threads", "restarts", "exact_recheck", "stop_rules"};
+                                     "saturation", "anti_windup", "threads", "restarts", "exact_recheck", "stop_rules",
+                                     "search_step_accuracy"};
 }
 
 void merge(DesignText& base, const DesignText& over) {
@@ -94,6 +95,7 @@ DesignSpec make_design_spec(const Problem& problem, const Loop& loop, const Desi
   bound("max_effort", f.max_effort);
   bound("noise_gain", f.noise_gain);
   if (auto v = get("noise_filter")) f.noise_filter = parse_number(*v, "noise_filter");
+  if (auto v = get("search_step_accuracy")) f.search_step_accuracy = parse_number(*v, "search_step_accuracy");
   f.validate();
   if (auto v = get("budget")) {
     const std::optional<unsigned long long> b = parse_whole(*v);
@@ -296,6 +298,7 @@ nlohmann::json design_json(const Problem& problem, const Loop& loop, const Desig
     j["saturation"] = {{"lo", sat.lo}, {"hi", sat.hi}, {"anti_windup", to_string(sat.anti_windup)},
                        {"tracking_time", sat.tracking_time > 0 ? nlohmann::json(sat.tracking_time) : nlohmann::json(nullptr)}};
   j["noise_filter"] = f.noise_filter;
+  j["search_step_accuracy"] = f.search_step_accuracy;
   j["seed"] = spec.run.seed;
   j["budget"] = spec.run.budget;
   j["evaluations"] = out.evaluations;

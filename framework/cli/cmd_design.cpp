@@ -37,7 +37,8 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   Args a = parse_args(argv,
                       {"controller", "optimizer", "formulation", "objective", "ms", "derivative-on", "setpoint-weights", "seed",
                        "budget", "time-limit", "idle-limit", "threads", "out", "option", "scenario", "horizon", "initial", "alpha", "mt", "seeding",
-                       "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup", "exact-recheck", "stop-rules"},
+                       "min-damping", "max-effort", "noise-gain", "noise-filter", "saturation", "anti-windup", "exact-recheck", "stop-rules",
+                       "search-step-accuracy"},
                       {"json", "no-plots", "quiet", "full-horizon"});
   Setup s = make_setup(a);
   DesignText cli;
@@ -69,6 +70,7 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   put("saturation", "saturation");
   put("anti-windup", "anti_windup");
   put("exact-recheck", "exact_recheck");
+  put("search-step-accuracy", "search_step_accuracy");
   for (const auto& kv : a.all("option")) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos || eq == 0) throw Error("--option expects key=value (got '" + kv + "')");
@@ -144,7 +146,7 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "         [--noise-filter N]\n"
                       "         [--option key=value]... [--initial v1,v2,...] [--out DIR] [--json] [--no-plots]\n"
                       "         [--full-horizon] [--saturation U|lo,hi [--anti-windup none|clamping|back-calculation[:Tt]]]\n"
-                      "         [--exact-recheck on|off]\n\n"
+                      "         [--exact-recheck on|off] [--search-step-accuracy A]\n\n"
                       "Formulations (method.md section 5): F1 tangency, F2 tangency on the real axis, F3 IAE with\n"
                       "h <= 1e-5 (the papers' GA), F4 alpha*h + (1-alpha)*IAE, F5 minimise the objective subject to\n"
                       "min|1+L| >= 1/Ms (default). Defaults come from the problem's [design] table; the command line\n"
@@ -175,6 +177,10 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "analysis (cost.exact_checks; --exact-recheck off only to measure it), and when the\n"
                       "verification refuses the best, the search's other feasible bests are verified in turn\n"
                       "(docs/method.md section 8); disagreements are printed and in result.json.\n"
+                      "--search-step-accuracy A (default 1, 0: the documented step): the search simulates a PID\n"
+                      "without acceleration feedback on a plant above 40 DOFs (the chains) with h w_max <= A\n"
+                      "instead of 0.2; the verification recomputes every reported index at the documented step,\n"
+                      "and result.json's search_belief holds the search's own value (docs/method.md section 6).\n"
                       "Writes DIR/result.json, DIR/nyquist.svg, DIR/bode.svg, DIR/sensitivity.svg, DIR/response.svg,\n"
                       "DIR/poles.svg, and DIR/response_load.svg (for a load design: response_tracking.svg, or\n"
                       "response_regulation.svg for RE/RD); responses end where they have settled (--full-horizon: all)\n"

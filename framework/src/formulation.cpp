@@ -73,6 +73,8 @@ void FormulationOptions::validate() const {
     throw Error("min_damping must be in [0, 1) (got " + detail::exact_number(*min_damping) + ")");
   if (!(noise_filter > 1.0) || !std::isfinite(noise_filter))
     throw Error("noise_filter (the N of the PID derivative filter) must be a finite number > 1");
+  if (!(search_step_accuracy >= 0.0) || !std::isfinite(search_step_accuracy))
+    throw Error("search_step_accuracy must be a finite number >= 0 (0: the documented step)");
 }
 
 int FormulationOptions::practical_count() const {
@@ -213,7 +215,9 @@ DesignObjective::DesignObjective(std::shared_ptr<const Loop> loop, FormulationOp
                   "(measured FRF data cannot be simulated); use --objective tangency or F1/F2");
     if (!matrices) throw Error("max_effort needs a matrix plant (measured FRF data cannot be simulated)");
     check_scenario(loop_->controller(), o_.simulation.scenario);
-    sim_ = std::make_unique<Simulator>(*loop_, o_.simulation);
+    SimulationOptions so = o_.simulation;
+    if (!o_.max_effort) so.retarded_step_accuracy = o_.search_step_accuracy;
+    sim_ = std::make_unique<Simulator>(*loop_, so);
   }
   if (o_.min_damping && !matrices)
     throw Error("min_damping needs a matrix plant (closed-loop roots need M, C, K, not measured data)");

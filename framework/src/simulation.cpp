@@ -613,6 +613,8 @@ Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller>
   if (!(opt_.max_step >= 0) || !std::isfinite(opt_.max_step)) throw Error("simulation: max_step must be >= 0");
   if (!(opt_.step_accuracy > 0) || !std::isfinite(opt_.step_accuracy))
     throw Error("simulation: step_accuracy must be > 0");
+  if (!(opt_.retarded_step_accuracy >= 0) || !std::isfinite(opt_.retarded_step_accuracy))
+    throw Error("simulation: retarded_step_accuracy must be >= 0 (0: step_accuracy)");
   if (!(opt_.divergence_factor > 1) || !std::isfinite(opt_.divergence_factor))
     throw Error("simulation: divergence_factor must be > 1");
   if (!(opt_.divergence_penalty > 0) || !std::isfinite(opt_.divergence_penalty))
@@ -631,6 +633,12 @@ Simulator::Simulator(const MatrixPlant& plant, std::shared_ptr<const Controller>
     modal_ = ModalSimulation::make(plant, tau_, opt_);
     h_ = modal_->step();
     m_ = modal_->steps_per_delay();
+    if (opt_.retarded_step_accuracy > opt_.step_accuracy) {
+      SimulationOptions coarse = opt_;
+      coarse.step_accuracy = opt_.retarded_step_accuracy;
+      auto r = ModalSimulation::make(plant, tau_, coarse);
+      if (r->steps_per_delay() < m_) modal_retarded_ = std::move(r);
+    }
     return;
   }
   Minv_ = checked_inverse(d_.M);
@@ -760,7 +768,14 @@ SimulationResult Simulator::simulate(const ControllerStateSpace& law, const Inde
   if (opt_.saturation.active()) return simulate_saturated(d_, law, tau_, opt_, out_);  // nonlinear path
   // A cut-off tests its index: the run accumulates it.
   const unsigned figures = request.figures | (cutoff ? detail::figure_of(cutoff->index) : 0u);
-  if (modal_) return modal_->run(law, cutoff, figures);
+  if (modal_) {
+    // A retarded law (SimulationOptions::retarded_step_accuracy) at the coarser step: no
+    // acceleration feedback, and the law's own modes within the bound (|A|_inf >= |eigenvalues|).
+    const bool retarded = modal_retarded_ && law.Dz.tail(n_).isZero(0.0) &&
+                          (law.A.rows() == 0 || law.A.cwiseAbs().rowwise().sum().maxCoeff() * modal_retarded_->step() <=
+                                                    opt_.retarded_step_accuracy);
+    return (retarded ? *modal_retarded_ : *modal_).run(law, cutoff, figures);
+  }
   const Eigen::Index nc = law.A.rows();
   const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == law.A && cache_Bz_ == law.Bz &&
                     cache_Br_ == law.Br;

@@ -107,6 +107,12 @@ struct FormulationOptions {
   /// ln(number of near-minimal samples) / rho, about 1e-3 at 2000.
   double softmin_rho = 2000.0;
   SimulationOptions simulation;     ///< scenario, horizon, derivative on measurement/error
+  /// The search's simulations of a retarded law on the modal path take h omega_max <= this
+  /// (SimulationOptions::retarded_step_accuracy; the PID without acceleration feedback on a
+  /// chain: one step per delay), not step_accuracy; every figure the design reports comes from
+  /// the verification at the documented step. 0: the documented step. Not applied when max_effort
+  /// is set (the search then reads peak |u| from its runs). docs/method.md section 6.
+  double search_step_accuracy = 1.0;
   // ---- optional practical constraints; unset = not imposed ----
   std::optional<double> mt;           ///< bound on sup_w |L/(1+L)| (> 0)
   std::optional<double> min_damping;  ///< floor on the damping ratio of the rightmost roots, in [0, 1)

@@ -73,6 +73,14 @@ struct SimulationOptions {
   /// matrix F (fastest plant/controller mode). 0.2 keeps the O(h^4) error of IAE below ~5e-6 on the
   /// reference problems (halving the step changes it by that much; see tests/test_simulation.cpp).
   double step_accuracy = 0.2;
+  /// A coarser bound on h * omega_max for the runs of a retarded law on the modal path (plants
+  /// above 40 DOFs known by their modes, e.g. the chains); 0 (default): step_accuracy for every
+  /// run. A law is retarded here when it has no acceleration feedback (the x'' block of Dz is
+  /// zero: v has no neutral term J w, so w carries no echoes of its own jumps) and no mode of its
+  /// own that the coarse step leaves below this bound (|A|_inf h). Other laws keep step_accuracy.
+  /// A design's search sets it (FormulationOptions::search_step_accuracy); the verification, the
+  /// pictures and `simulate` leave it at 0 (docs/method.md section 6).
+  double retarded_step_accuracy = 0.0;
 
   // ---- divergence ----
   /// The run stops as diverged when a displacement |x_i| exceeds B = divergence_factor * scale, a
@@ -207,6 +215,8 @@ class Simulator {
   // Plants known by their modes (the chain): the whole run mode by mode (modal_simulation.cpp);
   // then d_ stays empty and nothing below is formed.
   std::shared_ptr<ModalSimulation> modal_;
+  /// The modal path at the coarser step of retarded_step_accuracy (null when it is not coarser).
+  std::shared_ptr<ModalSimulation> modal_retarded_;
   MatrixPlantData d_;
   std::shared_ptr<const Controller> controller_;
   std::shared_ptr<const MatrixPlant> plant_holder_;  // for Controller::time_law
