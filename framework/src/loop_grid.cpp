@@ -504,6 +504,24 @@ RECEPTUNE_INLINE void crossing_terms(const double* re, const double* im, int b, 
   out.left_of = std::max(out.left_of, left_of);
 }
 
+// crossing_terms, skipping a block that cannot change `out`. If every sample b..e has |Re L| <= r
+// <= 0.5, 1 + L stays in the right half-plane (Re >= 0.5): no cut, no ambiguous step, no
+// crossing left of -1; its crossings lie in [-r, r] (up to 5 roundings of the interpolation:
+// the margin 1e-12), so they lower neither `left` nor `right_of` once both are <= -r. Both only
+// decrease and min is order-free, so the skip changes nothing. It drops most blocks of a long
+// delay's spiral around the origin at high frequency. Only for finite samples (a NaN would be
+// ignored by the maximum).
+RECEPTUNE_INLINE void block_terms(const double* re, const double* im, int b, int e, StepScan& out) {
+  if (out.left <= 0.0 && out.right_of <= 0.0) {
+    double r = 0.0;
+#pragma omp simd reduction(max : r)
+    for (int i = b; i <= e; ++i) r = std::max(r, std::abs(re[i]));
+    const double bound = -r * (1.0 + 1e-12);
+    if (r <= 0.5 && out.left <= bound && out.right_of <= bound) return;
+  }
+  crossing_terms(re, im, b, e, out);
+}
+
 // Number of sign changes of Im among the steps b..e-1.
 RECEPTUNE_INLINE double sign_changes(const double* im, int b, int e) {
   double n = 0.0;
@@ -512,15 +530,21 @@ RECEPTUNE_INLINE double sign_changes(const double* im, int b, int e) {
   return n;
 }
 
-// Crossings are rare (a few dozen per curve): blocks of kScanBlock steps without a sign change
-// of Im are skipped after one vectorised test, and only the others pay for the terms.
+// Crossings are rare on most curves (a few dozen): blocks of kScanBlock steps without a sign
+// change of Im are skipped after one vectorised test, and only the others pay for the terms; with
+// `finite` samples (the grid's pass counted no other) they go through block_terms' skip.
 RECEPTUNE_SIMD_CLONES
-StepScan scan_steps(const double* re, const double* im, int first, int last) {
+StepScan scan_steps(const double* re, const double* im, int first, int last, bool finite = false) {
   constexpr int kScanBlock = 16;
   StepScan out;
   int b = first;
   for (; b + kScanBlock <= last; b += kScanBlock)
-    if (sign_changes(im, b, b + kScanBlock) > 0.0) crossing_terms(re, im, b, b + kScanBlock, out);
+    if (sign_changes(im, b, b + kScanBlock) > 0.0) {
+      if (finite)
+        block_terms(re, im, b, b + kScanBlock, out);
+      else
+        crossing_terms(re, im, b, b + kScanBlock, out);
+    }
   if (b < last && sign_changes(im, b, last) > 0.0) crossing_terms(re, im, b, last, out);
   return out;
 }
@@ -652,7 +676,7 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
   int first = 0;
   for (size_t sg = 0; sg < segment_end_.size(); ++sg) {
     const int last = segment_end_[sg];
-    const StepScan s = scan_steps(re, im, first, last);
+    const StepScan s = scan_steps(re, im, first, last, bad == 0.0);
     left = std::min(left, s.left);
     right_of = std::min(right_of, s.right_of);
     left_of = std::max(left_of, s.left_of);
