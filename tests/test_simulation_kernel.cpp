@@ -6,11 +6,14 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <receptune/error.hpp>
 #include <receptune/problem.hpp>
+#include <receptune/saturation.hpp>
 #include <receptune/simulation.hpp>
 
 #include "index_kernel.hpp"  // framework/src: the kernel itself
@@ -310,5 +313,58 @@ TEST(SimulationKernel, RetardedLawsTakeTheCoarserStepOnTheModalPathOnly) {
     o.retarded_step_accuracy = bad;
     Loop loop(chain.plant, ctrl("PID"), chain.delay);
     EXPECT_THROW(Simulator(loop, o), Error) << bad;
+  }
+}
+
+// SimulationOptions::record_states = false (the response pictures): x and xdot stay empty, every
+// other series, the impulses and the indices are those of a run that records the states, bit for
+// bit, on the modal, the dense and the saturated paths.
+TEST(SimulationKernel, RecordWithoutStatesKeepsEveryOtherSeries) {
+  struct Case {
+    const char* problem;
+    std::vector<double> gains;
+    bool saturated;
+    bool derivative_on_error;
+  };
+  const Case cases[] = {{"chain_50", {5.0, 0.05, 2.0}, false, false},
+                        {"chain_50", {5.0, 0.05, 2.0}, false, true},
+                        {"two_dof_colocated_tau5", {}, false, true},
+                        {"two_dof_colocated_tau5", {}, true, false}};
+  for (const Case& c : cases) {
+    const Problem problem = load_problem(c.problem);
+    Loop loop(problem.plant, ctrl("PID"), problem.delay);
+    SimulationOptions with = simulation_options_for(problem, Scenario::Tracking);
+    with.record = true;
+    with.record_every = 3;
+    if (c.saturated) with.saturation = saturation_from_text(std::string("0.5"), std::nullopt);
+    if (c.derivative_on_error) with.setpoint.c = 1.0;
+    SimulationOptions without = with;
+    without.record_states = false;
+    const Eigen::VectorXd g = c.gains.empty() ? published(problem, "PID")
+                                              : Eigen::Map<const Eigen::VectorXd>(c.gains.data(), 3);
+    ASSERT_EQ(g.size(), 3) << c.problem;
+    const SimulationResult a = Simulator(loop, with).simulate(g), b = Simulator(loop, without).simulate(g);
+    ASSERT_TRUE(a.series && b.series) << c.problem;
+    const TimeSeries &sa = *a.series, &sb = *b.series;
+    EXPECT_EQ(sa.x.size(), sa.t.size()) << c.problem;
+    EXPECT_EQ(sa.xdot.size(), sa.t.size()) << c.problem;
+    EXPECT_TRUE(sb.x.empty() && sb.xdot.empty()) << c.problem;
+    EXPECT_GT(sb.t.size(), 100u) << c.problem;
+    EXPECT_EQ(sb.t, sa.t) << c.problem;
+    EXPECT_EQ(sb.r, sa.r) << c.problem;
+    EXPECT_EQ(sb.y, sa.y) << c.problem;
+    EXPECT_EQ(sb.e, sa.e) << c.problem;
+    EXPECT_EQ(sb.u, sa.u) << c.problem;
+    EXPECT_EQ(sb.w, sa.w) << c.problem;
+    ASSERT_EQ(sb.impulses.size(), sa.impulses.size()) << c.problem;
+    for (size_t i = 0; i < sa.impulses.size(); ++i) {
+      EXPECT_EQ(sb.impulses[i].t, sa.impulses[i].t) << c.problem;
+      EXPECT_EQ(sb.impulses[i].delta, sa.impulses[i].delta) << c.problem;
+      EXPECT_EQ(sb.impulses[i].delta_prime, sa.impulses[i].delta_prime) << c.problem;
+    }
+    EXPECT_EQ(b.indices.iae, a.indices.iae) << c.problem;
+    EXPECT_EQ(b.indices.settling_time, a.indices.settling_time) << c.problem;
+    EXPECT_EQ(b.indices.peak_control, a.indices.peak_control) << c.problem;
+    if (c.derivative_on_error && !c.saturated) EXPECT_FALSE(sa.impulses.empty()) << c.problem;
   }
 }

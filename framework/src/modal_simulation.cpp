@@ -551,6 +551,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
     }
     if (nc > 0) o[0] += L.Cc.dot(xc), o[1] += L.r1c.dot(xc);
   };
+  const bool states = ts && opt_.record_states;  // x = Phi q and x' = Phi q' of every sample
   auto record = [&](double t, double y, double u, double w) {
     ts->t.push_back(t);
     ts->r.push_back(r);
@@ -558,6 +559,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
     ts->e.push_back(r - y);
     ts->u.push_back(u);
     ts->w.push_back(w);
+    if (!states) return;
     ts->x.push_back(f.phi * q);
     ts->xdot.push_back(f.phi * qd);
   };
@@ -602,9 +604,9 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
       v_s = o[0] + L.J * w0 + L.Dr * r;
       dv_s = o[1] + L.HG * w0 + L.HE * r + L.J * dw0;
       const double y_s = o[2], dy_s = o[3];
-      if (ts && (k % opt_.record_every == 0 || k == last)) S.unpack(q, qd);
+      if (states && (k % opt_.record_every == 0 || k == last)) S.unpack(q, qd);
       if (ts && k % opt_.record_every == 0) record(tk, y_s, v_s, w0);
-      if (ts && k == last) q_last = q, qd_last = qd;
+      if (states && k == last) q_last = q, qd_last = qd;
       const double u[5] = {w0, h * dw0, w1, h * dw1, r};
       S.step(u, o, xacc.data());
       if (nc > 0) {
@@ -647,17 +649,19 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   if (ts && (ts->t.empty() || ts->t.back() < T)) {
     const double* trl = trace.data() + 4 * last;
     const double eT = hermite(trl[0], trl[1], trl[2], trl[3], h)(se_last);
-    // Last sample at T: cubic Hermite interpolation of q (with q') and q' (with q'') over the last step.
-    S.unpack(q, qd);
     const double wT = hermite(w0, dw0, w1, dw1, h)(se_last);
-    Eigen::VectorXd qT(n), qdT(n);
-    for (int i = 0; i < n; ++i) {
-      const double a0 = f.input[i] * w0 - f.damping[i] * qd_last[i] - f.omega2[i] * q_last[i];
-      const double a1 = f.input[i] * w1 - f.damping[i] * qd[i] - f.omega2[i] * q[i];
-      qT[i] = hermite(q_last[i], qd_last[i], q[i], qd[i], h)(se_last);
-      qdT[i] = hermite(qd_last[i], a0, qd[i], a1, h)(se_last);
+    if (states) {
+      // Last sample at T: cubic Hermite interpolation of q (with q') and q' (with q'') over the last step.
+      S.unpack(q, qd);
+      Eigen::VectorXd qT(n), qdT(n);
+      for (int i = 0; i < n; ++i) {
+        const double a0 = f.input[i] * w0 - f.damping[i] * qd_last[i] - f.omega2[i] * q_last[i];
+        const double a1 = f.input[i] * w1 - f.damping[i] * qd[i] - f.omega2[i] * q[i];
+        qT[i] = hermite(q_last[i], qd_last[i], q[i], qd[i], h)(se_last);
+        qdT[i] = hermite(qd_last[i], a0, qd[i], a1, h)(se_last);
+      }
+      q = qT, qd = qdT;
     }
-    q = qT, qd = qdT;
     record(T, r - eT, hermite(v_s, dv_s, v_e, dv_e, h)(se_last), wT);
   }
   return res;

@@ -22,6 +22,7 @@ bool response_picture(const Loop& loop, const Eigen::VectorXd& theta, Simulation
                       const std::string& title, std::string& svg) {
   so.record = true;
   so.record_every = 1;
+  so.record_states = false;  // the picture draws y and u only
   Simulator sim(loop, so);
   const SimulationResult res = sim.simulate(theta);
   if (!res.series) return false;

@@ -765,7 +765,13 @@ SimulationResult Simulator::simulate(const ControllerStateSpace& law, const Inde
                                      const SimulationFigures& request) {
   check_time_law(law, n_);
   // (the saturated path computes every figure: a request is what a run must produce at least)
-  if (opt_.saturation.active()) return simulate_saturated(d_, law, tau_, opt_, out_);  // nonlinear path
+  // The dense and saturated paths record x, x' as they go (n <= 40 or a nonlinear loop: cheap); the
+  // modal path forms them only with record_states.
+  auto without_states = [&](SimulationResult res) {
+    if (res.series && !opt_.record_states) res.series->x.clear(), res.series->xdot.clear();
+    return res;
+  };
+  if (opt_.saturation.active()) return without_states(simulate_saturated(d_, law, tau_, opt_, out_));  // nonlinear path
   // A cut-off tests its index: the run accumulates it.
   const unsigned figures = request.figures | (cutoff ? detail::figure_of(cutoff->index) : 0u);
   if (modal_) {
@@ -783,7 +789,7 @@ SimulationResult Simulator::simulate(const ControllerStateSpace& law, const Inde
     if (const double w = step_frequency(law); w != omega_step_) choose_step(w);
     build_discretisation(law);
   }
-  return run(law, cutoff, figures);
+  return without_states(run(law, cutoff, figures));
 }
 
 SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures) {

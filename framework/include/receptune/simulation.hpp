@@ -97,6 +97,10 @@ struct SimulationOptions {
   /// Keep the time series (every `record_every` steps, plus the last point). Off in the hot path.
   bool record = false;
   int record_every = 1;
+  /// With `record`: also the displacements and velocities (TimeSeries::x, xdot; n each per point,
+  /// for a plant known by its modes two products with the mode shapes per point). false: x and
+  /// xdot stay empty, the other series are the same (the response pictures need only t, r, y, u).
+  bool record_states = true;
 };
 
 /// Performance of one run. Every field a run computed (SimulationFigures) is finite; the fields of the
@@ -130,7 +134,7 @@ struct TimeIndices {
 /// (steps, impulses) the value after the jump is recorded.
 struct TimeSeries {
   std::vector<double> t, r, y, e, u, w;
-  std::vector<Eigen::VectorXd> x, xdot;  ///< displacements and velocities (n each)
+  std::vector<Eigen::VectorXd> x, xdot;  ///< displacements and velocities (n each; empty without record_states)
   /// Impulses of u: time, coefficient of delta, coefficient of delta'.
   struct Impulse { double t, delta, delta_prime; };
   std::vector<Impulse> impulses;
