@@ -319,6 +319,21 @@ inline double& lane(V4u* v, int i, int per_group, int slot) {
   return reinterpret_cast<double*>(v + static_cast<std::ptrdiff_t>(i / 4) * per_group + slot)[i % 4];
 }
 
+/// Phi^T a^T, bit for bit the dense product, without it when a has at most one nonzero entry a_j
+/// (a sensor on one DOF, e.g. the chain's end mass; or no feedback of that kind): every sum of the
+/// product is then the one term phi_jk a_j among exact zeros (+ 0.0: the dense sum's +0 when that
+/// term is a zero). A run's rows were three 200 x 200 products on chain_200.
+Eigen::VectorXd modal_coordinates(const Eigen::MatrixXd& phi, const Eigen::Ref<const Eigen::RowVectorXd>& a) {
+  Eigen::Index j = -1;
+  for (Eigen::Index i = 0; i < a.size(); ++i)
+    if (a[i] != 0.0) {
+      if (j >= 0) return phi.transpose() * a.transpose();
+      j = i;
+    }
+  if (j < 0) return Eigen::VectorXd::Zero(phi.cols());
+  return (phi.row(j).transpose() * a[j]).array() + 0.0;
+}
+
 /// The gain-dependent rows of a law in modal coordinates: v = Cc xc + hu q + hv q' + J w + Dr r,
 /// its derivative v' = r1c xc + r1q q + r1v q' + HG w + HE r + J w', and the state jumps of an
 /// impulse in w (q' gets beta, q gets beta and q' -d beta for a delta', xc gets gc and fgc).
@@ -335,9 +350,8 @@ struct LawRows {
     const int n = f.size(), nc = static_cast<int>(law.A.rows());
     output_feedback = law.Dz.tail(n).isZero(0.0) && multiple_of(law.Dz.head(n).transpose(), row, cx) &&
                       multiple_of(law.Dz.segment(n, n).transpose(), row, cv);
-    const Eigen::VectorXd dx = f.phi.transpose() * law.Dz.head(n).transpose(),
-                          dv = f.phi.transpose() * law.Dz.segment(n, n).transpose(),
-                          da = f.phi.transpose() * law.Dz.tail(n).transpose();
+    const Eigen::VectorXd dx = modal_coordinates(f.phi, law.Dz.head(n)), dv = modal_coordinates(f.phi, law.Dz.segment(n, n)),
+                          da = modal_coordinates(f.phi, law.Dz.tail(n));
     hu = dx - da.cwiseProduct(f.omega2);
     hv = dv - da.cwiseProduct(f.damping);
     J = da.dot(f.input);
