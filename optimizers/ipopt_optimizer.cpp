@@ -253,6 +253,12 @@ void IpoptOptions::describe(sdk::OptionTable& t) {
   t.integer("stall_iterations", o.stall_iterations, [](long v) { return v >= -1; },
             "an integer >= 0 (0 disables the rule), or -1 (the default rule)");
   t.choice("mu_strategy", o.mu_strategy, {"monotone", "adaptive"});
+  t.choice("mu_oracle", o.mu_oracle, {"quality-function", "probing", "loqo"});
+  t.integer("limited_memory_max_history", o.limited_memory_max_history,
+            [](long v) { return v >= 0 && v <= 1000; }, "an integer in [0, 1000]");
+  t.choice("limited_memory_aug_solver", o.limited_memory_aug_solver, {"extended", "sherman-morrison"});
+  t.integer("min_refinement_steps", o.min_refinement_steps, [](long v) { return v >= 0 && v <= 10; },
+            "an integer in [0, 10] (Ipopt's max_refinement_steps)");
   t.integer("print_level", o.print_level, [](long v) { return v >= 0 && v <= 12; },
             "an integer in [0, 12]");
   t.real("constraint_margin", o.constraint_margin, [](double v) { return v >= 0.0; },
@@ -317,6 +323,10 @@ OptimizationResult IpoptOptimizer::minimize(Tracker& tracker) {
   bool ok = options->SetNumericValue("tol", o.tol);
   ok = ok && options->SetIntegerValue("max_iter", static_cast<Index>(o.max_iter));
   ok = ok && options->SetStringValue("mu_strategy", o.mu_strategy);
+  ok = ok && options->SetStringValue("mu_oracle", o.mu_oracle);
+  ok = ok && options->SetIntegerValue("limited_memory_max_history", static_cast<Index>(o.limited_memory_max_history));
+  ok = ok && options->SetStringValue("limited_memory_aug_solver", o.limited_memory_aug_solver);
+  ok = ok && options->SetIntegerValue("min_refinement_steps", static_cast<Index>(o.min_refinement_steps));
   ok = ok && options->SetStringValue("derivative_test", o.derivative_test);
   ok = ok && options->SetNumericValue("derivative_test_tol", o.derivative_test_tol);
   if (!ok) throw Error("ipopt: the installed Ipopt rejected one of the options");

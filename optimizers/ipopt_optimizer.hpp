@@ -31,8 +31,16 @@
 // point is cached, so each distinct point costs one Tracker evaluation.
 // Budget: when Tracker::done() the eval_* callbacks return false and intermediate_callback stops
 // Ipopt at the next iteration (User_Requested_Stop), so the budget is never exceeded.
+// Linear algebra: Ipopt solves each Newton system with MUMPS, whose every call costs a fixed
+// ~40 us here (MUMPS 5.5 sizes its whole structure for a "save" at the end of each call) against
+// microseconds of arithmetic for a KKT system of a few gains; the defaults therefore minimise the
+// calls: the L-BFGS update enters the augmented system as extra rows (limited_memory_aug_solver
+// extended: one solve per right-hand side instead of one per update column and factorisation)
+// and no refinement step is forced (min_refinement_steps 0: Ipopt still refines when the
+// residual asks for it). Same steps up to rounding; docs/optimizers.md has the figures.
 // Options (defaults in IpoptOptions): tol, max_iter (per start), restarts, mu_strategy
-// (monotone | adaptive), print_level (0..12, 0 = quiet; the banner is always suppressed),
+// (monotone | adaptive), mu_oracle, limited_memory_max_history, limited_memory_aug_solver,
+// min_refinement_steps, print_level (0..12, 0 = quiet; the banner is always suppressed),
 // constraint_margin, derivative_test (none | first-order: Ipopt's finite-difference check of the
 // gradients at the first start; the number of errors it reports is appended to the stop reason,
 // and derivative_test_tol sets its relative tolerance).
@@ -62,6 +70,19 @@ struct IpoptOptions {
   /// monotone | adaptive; adaptive used 6-8 % fewer evaluations than Ipopt's default monotone
   /// on two_dof_tau05 (PID F5), mass_spring_1dof and three_dof_tau07 (RE F1), 5 starts each.
   std::string mu_strategy = "adaptive";
+  /// Ipopt's oracle for the barrier parameter of the adaptive strategy: quality-function |
+  /// probing | loqo (Ipopt's default: quality-function).
+  std::string mu_oracle = "quality-function";
+  /// Pairs (s, y) kept by the L-BFGS Hessian (Ipopt's default 6).
+  long limited_memory_max_history = 6;
+  /// How Ipopt solves the Newton system with the L-BFGS Hessian: extended (the low-rank update
+  /// as extra rows of the augmented system, one sparse solve per right-hand side) |
+  /// sherman-morrison (Ipopt's default: one sparse solve per column of the update at every
+  /// factorisation, then per right-hand side); the same step up to rounding (docs/optimizers.md).
+  std::string limited_memory_aug_solver = "extended";
+  /// Iterative-refinement steps Ipopt always takes on a Newton step (Ipopt's default 1); more
+  /// follow whenever the residual is above Ipopt's residual_ratio_max.
+  long min_refinement_steps = 0;
   long print_level = 0;               ///< Ipopt's console output, 0..12
   double constraint_margin = 0.0;     ///< asks c_i(x) <= -margin (a feasibility cushion)
   std::string derivative_test = "none";  ///< none | first-order

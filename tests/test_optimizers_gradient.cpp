@@ -456,6 +456,49 @@ TEST(Ipopt, ConvergesToTheKnownOptima) {
   }
 }
 
+TEST(Ipopt, BothLowRankSolversTakeTheSameSteps) {
+  // limited_memory_aug_solver only changes how Ipopt solves its Newton system with the L-BFGS
+  // Hessian (an extended augmented system, the default, or Sherman-Morrison's formula, Ipopt's
+  // default), and min_refinement_steps 0 only skips a refinement step that Ipopt's residual test
+  // does not ask for: the steps agree up to rounding, so one start (restarts 0) takes the same
+  // iterations and ends at the same point. On the disc and on MsCircle (64 constraints, the
+  // Ms-circle shape) the rounding differences (~1e-15) never flip a line-search decision, so the
+  // evaluation counts are equal; the optima agree to tol = 1e-8 (1e-7 allows Ipopt's scaling).
+  struct Case {
+    std::unique_ptr<Toy> problem;
+    VectorXd start;
+  };
+  std::vector<Case> cases;
+  cases.push_back({std::make_unique<DiscQuadratic>(), v2(-1.5, 1.5)});
+  cases.push_back({std::make_unique<MsCircle>(), v2(0.1, 0.1)});
+  for (Case& c : cases) {
+    std::vector<OptimizationResult> results;
+    for (const char* solver : {"extended", "sherman-morrison"})
+      for (const char* refinement : {"0", "1"}) {
+        IpoptOptimizer opt;
+        opt.set_option("restarts", "0");
+        opt.set_option("limited_memory_aug_solver", solver);
+        opt.set_option("min_refinement_steps", refinement);
+        results.push_back(run(opt, *c.problem, 2000, 1, {c.start}));
+        SCOPED_TRACE(std::string(solver) + ", min_refinement_steps " + refinement + ": " +
+                     results.back().stop_reason);
+        EXPECT_NE(results.back().stop_reason.find("solved"), std::string::npos);
+      }
+    for (const OptimizationResult& r : results) {
+      EXPECT_EQ(r.evaluations, results[0].evaluations);
+      EXPECT_LT((r.best - results[0].best).lpNorm<Eigen::Infinity>(), 1e-7);
+    }
+  }
+  IpoptOptimizer defaults;
+  EXPECT_EQ(defaults.options().at("limited_memory_aug_solver"), "extended");
+  EXPECT_EQ(defaults.options().at("min_refinement_steps"), "0");
+  EXPECT_EQ(defaults.options().at("limited_memory_max_history"), "6");
+  EXPECT_THROW(defaults.set_option("limited_memory_aug_solver", "woodbury"), Error);
+  EXPECT_THROW(defaults.set_option("min_refinement_steps", "11"), Error);
+  EXPECT_THROW(defaults.set_option("limited_memory_max_history", "-1"), Error);
+  EXPECT_THROW(defaults.set_option("mu_oracle", "mehrotra"), Error);
+}
+
 TEST(Ipopt, DerivativeCheckerCatchesAWrongGradient) {
   DiscQuadratic right;
   WrongGradient wrong;
