@@ -387,16 +387,22 @@ TEST(Design, F5DetuningShrinksUntilFeasible) {
 // Ipopt's progress rule (docs/optimizers.md): on mass_spring_1dof RD F2 several starts crawl along
 // a kink of the sampled min|1+L| for all of max_iter's 500 iterations; the rule ends such a start
 // after 50 iterations that gained less than 1 %, so the run costs fewer evaluations and still
-// verifies (F2's tangency to its tolerance, which is what success checks).
+// verifies (F2's tangency to its tolerance, which is what success checks). Five starts each (the
+// same start points: seeded), so that both runs end within the budget and report their starts'
+// outcomes (a run cut by the budget reports the gate's reason instead).
 TEST(Design, IpoptEndsStartsThatStopProgressing) {
   const Case0 s = setup("mass_spring_1dof", "RD");
-  const DesignOutcome on = run_design(s.problem, s.loop, spec_for(s, FormulationKind::F2, PerformanceIndex::Tangency, "ipopt", {}, 20000, 1));
+  const DesignOutcome on = run_design(
+      s.problem, s.loop, spec_for(s, FormulationKind::F2, PerformanceIndex::Tangency, "ipopt", {{"restarts", "4"}}, 20000, 1));
   const DesignOutcome off = run_design(
       s.problem, s.loop,
-      spec_for(s, FormulationKind::F2, PerformanceIndex::Tangency, "ipopt", {{"stall_iterations", "0"}}, 20000, 1));
+      spec_for(s, FormulationKind::F2, PerformanceIndex::Tangency, "ipopt", {{"restarts", "4"}, {"stall_iterations", "0"}},
+               20000, 1));
   EXPECT_NE(off.search.stop_reason.find("maximum iterations"), std::string::npos) << off.search.stop_reason;
   EXPECT_NE(on.search.stop_reason.find("no progress in 50 iterations"), std::string::npos) << on.search.stop_reason;
   EXPECT_EQ(on.search.stop_reason.find("maximum iterations"), std::string::npos) << on.search.stop_reason;
+  EXPECT_NE(on.search.stop_reason.find("5 starts"), std::string::npos) << on.search.stop_reason;
+  EXPECT_NE(off.search.stop_reason.find("5 starts"), std::string::npos) << off.search.stop_reason;
   EXPECT_LT(on.evaluations, off.evaluations);
   EXPECT_TRUE(on.success) << on.failure;
   EXPECT_TRUE(off.success) << off.failure;
