@@ -31,11 +31,13 @@ Fixture make(const std::string& problem, const std::string& controller) {
       break;
     }
   // PIDF: the published PID with a filter Tf = 0.05 s (the box centre is a loop with |L| << 1,
-  // where every sample is a near-minimum and the refinement dominates: not a design's case).
-  if (f.gains.size() == 0 && controller == "PIDF")
+  // where every sample is a near-minimum and the refinement dominates: not a design's case);
+  // PIDF:N=10: the published PID (its filter Tf = |kd/kp|/10).
+  if (f.gains.size() == 0 && controller.rfind("PIDF", 0) == 0)
     for (const auto& d : f.problem.published)
       if (d.controller == "PID") {
-        f.gains = Eigen::Vector4d(d.gains[0], d.gains[1], d.gains[2], 0.05);
+        f.gains = controller == "PIDF" ? Eigen::VectorXd(Eigen::Vector4d(d.gains[0], d.gains[1], d.gains[2], 0.05))
+                                       : Eigen::VectorXd(Eigen::Vector3d(d.gains[0], d.gains[1], d.gains[2]));
         break;
       }
   if (f.gains.size() == 0) f.gains = 0.5 * (f.lower + f.upper);
@@ -90,6 +92,11 @@ RECEPTUNE_BENCH_PAIR(two_dof_tau05, PIDA);
 RECEPTUNE_BENCH_PAIR(unstable_1dof_tau015, PID);
 RECEPTUNE_BENCH_PAIR(two_dof_colocated_tau5, PIDF);
 RECEPTUNE_BENCH_PAIR(unstable_two_dof_tau05, PIDF);
+// PIDF with its filter fixed through N (MATLAB's pidstd N), not linear in the gains either.
+BENCHMARK_CAPTURE(BM_GridAssessment, two_dof_colocated_tau5_PIDF_N10, "two_dof_colocated_tau5", "PIDF:N=10")
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_ExactNyquist, two_dof_colocated_tau5_PIDF_N10, "two_dof_colocated_tau5", "PIDF:N=10")
+    ->Unit(benchmark::kMillisecond);
 
 // What a grid assessment of a structure that is not linear in its gains cost before the plant
 // part was cached on the grid: the exact L(jw_i; theta) (a plant solve) at every grid point.
