@@ -409,11 +409,18 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
   const double d = a.min_distance;
   e.min_distance = d;
   e.tangency = (d - target) * (d - target);
+  // The search's safety margins (ms_safety; F2's 90 % band) are the grid's allowance for its own
+  // error: the grid's figures keep them, the exact re-check's (exact) are judged by the
+  // formulation's constraints themselves, as the verification judges them. A candidate the grid
+  // finds feasible is then feasible for the exact analysis whenever the grid errs by less than
+  // the margin, and an optimizer that converges onto a constraint's edge is not refused by the
+  // re-check at every improvement (docs/method.md section 8).
+  const double safety = exact ? 0.0 : o_.ms_safety;
   // F1/F2's real-axis rule (rule_crossing): the safety margin only where P > 0, whose
   // crossings F2 drives onto the circle from either side; P = 0 keeps the published rule.
   const int P = loop_->plant().poles().rhp_count;
   const double crossing = rule_crossing(a.leftmost_real_crossing, a.nearest_real_crossing, P);
-  const double left_violation = real_axis_violation(crossing, o_.ms, P, P > 0 ? o_.ms_safety : 0.0);
+  const double left_violation = real_axis_violation(crossing, o_.ms, P, P > 0 ? safety : 0.0);
   // The constraint terms first: they need no simulation (J enters the objective only).
   auto set_terms = [&](double J) {
     switch (o_.kind) {
@@ -427,12 +434,13 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
         // so that the search is drawn onto the circle from anywhere.
         const double off = real_axis_offset(crossing, o_.ms, P);
         e.objective = e.tangency + off * off;
-        e.constraint = left_violation + std::max(0.0, std::abs(off) - 0.9 * std::sqrt(o_.tangency_tol));
+        e.constraint = left_violation + std::max(0.0, std::abs(off) - (exact ? 1.0 : 0.9) * std::sqrt(o_.tangency_tol));
         break;
       }
       case FormulationKind::F3:
+        // h <= tangency_tol, kept to h <= tangency_tol (1 - ms_safety) on the grid.
         e.objective = J;
-        e.constraint = e.tangency - o_.tangency_tol;
+        e.constraint = e.tangency - o_.tangency_tol * (1.0 - safety);
         break;
       case FormulationKind::F4:
         e.objective = o_.alpha * e.tangency + (1.0 - o_.alpha) * J;
@@ -440,7 +448,7 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
         break;
       case FormulationKind::F5:
         e.objective = o_.objective == PerformanceIndex::Tangency ? e.tangency : J;
-        e.constraint = target * (1.0 + o_.ms_safety) - d;
+        e.constraint = target * (1.0 + safety) - d;
         break;
     }
     if (!std::isfinite(e.constraint)) e.constraint = 1.0;
@@ -459,7 +467,7 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
   // Time-domain indices only for stable candidates (an unstable one is ranked by its penalty), and
   // with set_skip_infeasible_simulation only where the constraints above leave them a role.
   const bool sim = needs_simulation() && e.stable && !(skip_infeasible_sim_ && practical_first && e.violation > 0.0);
-  (void)exact;  // the re-check simulates again: the same count for any thread count
+  // (the re-check simulates again: the same count for any thread count)
   last_time_valid_ = sim;
   if (sim) {
     last_time_ = sim_->simulate(x, time_request()).indices;

@@ -64,6 +64,21 @@ bool better(const Evaluation& a, const Evaluation& b) {
   return a.f < b.f;
 }
 
+namespace {
+
+// Whether a point whose fast values judge it `fast` is re-checked (when feasible) and can become
+// the best (optimizer.hpp, "RE-CHECKS"): it must beat the best's recorded values and, when the
+// best is feasible, also the fast values of that same point (best_fast), so that the fast
+// figures' own error at the best (a copy of the best judged by its fast values, or a point no
+// better than it by more than that error) is not taken for an improvement.
+bool may_become_best(const Evaluation& fast, bool has_best, const Evaluation& best, const Evaluation& best_fast) {
+  if (!has_best) return true;
+  if (!better(fast, best)) return false;
+  return !best.feasible() || better(fast, best_fast);
+}
+
+}  // namespace
+
 Tracker::Tracker(Objective& objective, const RunOptions& options)
     : objective_(objective), options_(options) {
   dimension_ = objective_.dimension();
@@ -155,13 +170,17 @@ Evaluation Tracker::judge(const Fitness& fx) const {
   return e;
 }
 
-void Tracker::record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e) {
+void Tracker::record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e, const Evaluation& fast,
+                     bool rechecked) {
   ++evaluations_;
   if (e.feasible()) ++feasible_points_;
   last_fitness_ = fx;
-  if (!has_best_ || better(e, best_)) {
+  // A re-checked point is ranked by its exact values against the best's (like with like); any
+  // other point by its fast values under the re-check's own rule.
+  if (rechecked ? !has_best_ || better(e, best_) : may_become_best(e, has_best_, best_, best_fast_)) {
     has_best_ = true;
     best_ = e;
+    best_fast_ = fast;
     best_x_ = x;
     best_fitness_ = fx;
     history_.emplace_back(evaluations_, e.fitness);
@@ -246,15 +265,17 @@ std::string Tracker::run_confirm(Objective& objective, const Eigen::VectorXd& y,
   return {};
 }
 
-// A feasible point that would become the best is re-checked exactly when the objective can;
-// `recorded` is set to the values to record (fx, or the re-check's). Point `index` of a batch
-// uses the re-check computed ahead on a worker (compute_batch) when there is one.
+// A feasible point that may become the best (may_become_best) is re-checked exactly when the
+// objective can; `recorded` is set to the values to record (fx, or the re-check's), `fast` to the
+// judgement of fx. Point `index` of a batch uses the re-check computed ahead on a worker
+// (compute_batch) when there is one.
 Evaluation Tracker::judge_and_confirm(const Eigen::VectorXd& y, const Fitness& fx, const Fitness*& recorded,
-                                      std::size_t index) {
+                                      std::size_t index, Evaluation& fast) {
   recorded = &fx;
   const Evaluation e = judge(fx);
+  fast = e;
   const bool ahead = index != kNoIndex && index < batch_ahead_.size() && batch_ahead_[index].state != Ahead::none;
-  if (!e.feasible() || !objective_.can_confirm() || (has_best_ && !better(e, best_))) {
+  if (!e.feasible() || !objective_.can_confirm() || !may_become_best(e, has_best_, best_, best_fast_)) {
     if (ahead) discard_ahead(index);  // computed ahead, not needed: its work is not counted
     return e;
   }
@@ -335,7 +356,7 @@ void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objec
   const bool parallel = threads_ > 1 && k > 1;
   const bool ahead = parallel && objective_.can_confirm() && objective_.thread_safety() == ThreadSafety::clone;
   const bool had_best = has_best_;
-  const Evaluation start_best = best_;
+  const Evaluation start_best = best_, start_best_fast = best_fast_;
   const auto task = [&](int worker, std::size_t i) {
     if (i > batch_first_error_.load()) return;  // an earlier point failed: this one is discarded
     Objective& objective = worker_objective(worker);
@@ -351,7 +372,7 @@ void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objec
     Ahead& a = batch_ahead_[i];
     a.fast = judge(fx);
     batch_judged_[i].store(true, std::memory_order_release);
-    if (!a.fast.feasible() || (had_best && !better(a.fast, start_best))) return;
+    if (!a.fast.feasible() || !may_become_best(a.fast, had_best, start_best, start_best_fast)) return;
     // An earlier point of the batch already known to be better makes this re-check unlikely to
     // be needed (the commit computes it then, should it be after all).
     for (std::size_t j = 0; j < i; ++j)
@@ -437,8 +458,9 @@ Evaluation Tracker::commit_recorded(const Eigen::VectorXd& y, const Fitness& fx,
     throw ObjectiveFault("the objective returned " + std::to_string(fx.c_ineq.size()) + " inequality and " +
                          std::to_string(fx.c_eq.size()) + " equality values; it declares " +
                          std::to_string(m_ineq_) + " and " + std::to_string(m_eq_));
-  const Evaluation e = judge_and_confirm(y, fx, recorded, index);
-  record(y, *recorded, e);
+  Evaluation fast;
+  const Evaluation e = judge_and_confirm(y, fx, recorded, index, fast);
+  record(y, *recorded, e, fast, recorded != &fx);
   return e;
 }
 

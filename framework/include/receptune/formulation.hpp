@@ -27,7 +27,10 @@
 //        candidate before every unstable one;
 //   c_1  the formulation's constraint (<= 0 when met; absent for F4): F1 the real-axis rule's
 //        violation (>= 0), F2 that plus the excess of |crossing offset| over 0.9 sqrt(tangency_tol)
-//        (>= 0), F3 h - tangency_tol, F5 (1/Ms)(1 + ms_safety) - min|1 + L| (signed);
+//        (>= 0), F3 h - tangency_tol (1 - ms_safety), F5 (1/Ms)(1 + ms_safety) - min|1 + L|
+//        (signed). These margins (ms_safety, F2's 90 %; for P > 0 the real-axis rule's) are the
+//        search grid's: the exact re-check (confirm) judges its exact figures by the constraints
+//        themselves (F2 sqrt(tangency_tol), F3 tangency_tol, F5 1/Ms), as the verification does;
 //   c_2  the practical constraints' total relative excess (>= 0; present when any is set);
 //   c_3  measured data, strictly proper loops: the band-top rule's excess (|L_top| - 0.1) / 0.1
 //        (>= 0; present for such plants, docs/problem-format.md).
@@ -100,8 +103,9 @@ struct FormulationOptions {
   double ms = 2.0;                  ///< target Ms
   double tangency_tol = 1e-5;       ///< F3's eps on h; also F2's on the crossing's offset squared
   double alpha = 0.5;               ///< F4's weight
-  /// F5 keeps min|1+L| >= (1/Ms)(1 + ms_safety) on the search grid, so that the exact
-  /// verification on a denser grid still meets the target.
+  /// F5 keeps min|1+L| >= (1/Ms)(1 + ms_safety) on the search grid, F3 h <= tangency_tol
+  /// (1 - ms_safety), so that the exact analysis (re-check and verification) still meets the
+  /// target where the grid errs a little (the re-check judges the target itself).
   double ms_safety = 2e-4;
   /// Sharpness of the smooth minimum (per unit distance): its conservative bias is at most
   /// ln(number of near-minimal samples) / rho, about 1e-3 at 2000.

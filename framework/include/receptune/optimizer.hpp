@@ -31,12 +31,17 @@
 //   - it records the feasibility of every point, the best-so-far by ONE rule (better():
 //     feasible first, then lower total violation, then lower f) and the history of improvements;
 //   - it RE-CHECKS, when the objective offers it (Objective::confirm), every feasible point that
-//     would become the best, exactly, and ranks the point by the exact values (counted in
-//     Cost::exact_checks; the optimizer gets the exact values back); the last feasible bests
-//     form a pool (OptimizationResult::pool) from which run_design returns the best one the
-//     verification accepts. With more than one thread and a cloneable objective, a worker
-//     re-checks a batch point at once when it is feasible and better than the best at the
-//     start of the batch (a superset of the points the commit will re-check), so the re-checks
+//     may become the best, exactly, and ranks the point by the exact values (counted in
+//     Cost::exact_checks; the optimizer gets the exact values back). A point may become the best
+//     when its fast values beat the best's recorded (exact) values and, once the best is
+//     feasible, also the fast values of the best point itself: like is compared with like, so
+//     the fast figures' own error at the best (a copy of the best, re-evaluated, or a point
+//     better than the best only by that error) is no improvement and costs no re-check; a point
+//     that is not re-checked never becomes a feasible best. The last feasible bests form a pool
+//     (OptimizationResult::pool) from which run_design returns the best one the verification
+//     accepts. With more than one thread and a cloneable objective, a worker re-checks a batch
+//     point at once when it is feasible and may become the best at the start of the batch (a
+//     superset of the points the commit will re-check), so the re-checks
 //     run in parallel; the commit in index order uses exactly the re-checks a one-thread run
 //     makes and discards the others (their work is not counted: the cost record is the same
 //     for any thread count; their CPU time is in cpu_seconds);
@@ -277,10 +282,13 @@ class Tracker {
   /// (kNoIndex: not a batch point); `recorded` gets the values recorded. Throws ObjectiveFault
   /// for inconsistent arrays.
   Evaluation commit_recorded(const Eigen::VectorXd& y, const Fitness& fx, std::size_t index, const Fitness*& recorded);
-  void record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e);
+  /// Counts and records a point: fx its recorded values, e their judgement, fast the judgement of
+  /// its fast values (e itself unless `rechecked`).
+  void record(const Eigen::VectorXd& x, const Fitness& fx, const Evaluation& e, const Evaluation& fast, bool rechecked);
   Objective& worker_objective(int worker);
   void report_progress() const;
-  Evaluation judge_and_confirm(const Eigen::VectorXd& y, const Fitness& fx, const Fitness*& recorded, std::size_t index);
+  Evaluation judge_and_confirm(const Eigen::VectorXd& y, const Fitness& fx, const Fitness*& recorded, std::size_t index,
+                               Evaluation& fast);
   /// objective.confirm(y) into out (starting from fx); "" or the failure in words (never throws).
   std::string run_confirm(Objective& objective, const Eigen::VectorXd& y, const Fitness& fx, Fitness& out) const;
   void reserve_batch(std::size_t k);
@@ -312,6 +320,7 @@ class Tracker {
   bool has_best_ = false;
   Eigen::VectorXd best_x_;
   Evaluation best_;
+  Evaluation best_fast_;                    ///< the best point judged by its fast values (before its re-check)
   Fitness best_fitness_, last_fitness_;
   Fitness scratch_;                             ///< evaluate()'s values (reused: no allocation)
   std::vector<std::pair<long, double>> history_;
