@@ -140,7 +140,8 @@ TEST(GateBatches, AFailingPointCommitsTheOnesBeforeIt) {
 /// f = |x|^2 on [-1, 1]^2, feasible when x0 <= 0.5 (c = x0 - 0.5); the exact re-check (confirm)
 /// refuses points with x1 > 0.25 (its c is 1: the fast values under-resolved them) and counts
 /// its own work, so both the re-checks computed ahead and the ones the commit computes itself
-/// (after a refusal) occur.
+/// (after a refusal) occur. The fast f is 1e-3 below the exact one, so that re-evaluated copies
+/// of the best exercise the like-with-like rule (optimizer.hpp, RE-CHECKS) on threads too.
 class Rechecked : public Objective {
  public:
   int dimension() const override { return 2; }
@@ -152,7 +153,7 @@ class Rechecked : public Objective {
   void fitness(const Eigen::VectorXd& x, Fitness& out) override {
     ++work_.assessments;
     std::this_thread::sleep_for(std::chrono::microseconds(50));  // make the threads overlap
-    out.f = x.squaredNorm();
+    out.f = x.squaredNorm() - 1e-3;
     out.c_ineq.resize(1);
     out.c_ineq[0] = x[0] - 0.5;
   }

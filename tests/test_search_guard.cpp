@@ -290,6 +290,104 @@ TEST(ExactRecheck, TheGateRechecksWouldBeBestsAndKeepsAPool) {
   EXPECT_DOUBLE_EQ(r2.pool[1][0], 0.7);
 }
 
+namespace {
+
+// f = x0 on [0, 1], always feasible; the fast values under-estimate it by 0.01 (fitness() gives
+// x0 - 0.01, confirm() the exact x0), as the search grid's tangency does near its optimum.
+class Biased : public Objective {
+ public:
+  int dimension() const override { return 1; }
+  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    lower = Eigen::VectorXd::Zero(1);
+    upper = Eigen::VectorXd::Ones(1);
+  }
+  int inequality_count() const override { return 1; }
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
+    out.f = x[0] - 0.01;
+    out.c_ineq = Eigen::VectorXd::Constant(1, -1.0);
+  }
+  bool can_confirm() const override { return true; }
+  void confirm(const Eigen::VectorXd& x, Fitness& out) override {
+    ++confirmed;
+    out.f = x[0];
+    out.c_ineq = Eigen::VectorXd::Constant(1, -1.0);
+  }
+  int confirmed = 0;
+};
+
+}  // namespace
+
+// Like with like: a point is re-checked (and may become the best) only when its fast values beat
+// both the best's exact values and the best's own fast values. A copy of the best (fast 0.49
+// against the best's exact 0.5) and a point better only by the fast values' error (0.504: fast
+// 0.494 < 0.5 exact, but > 0.485, the fast value of the best 0.495) get no re-check, are not the
+// best and come back with their fast values; a real improvement (0.48) is re-checked.
+TEST(ExactRecheck, TheFastValuesErrorAtTheBestIsNoImprovement) {
+  Biased obj;
+  RunOptions ro;
+  ro.budget = 10;
+  Tracker gate(obj, ro);
+  EXPECT_DOUBLE_EQ(gate.evaluate(vec({0.5})).f, 0.5);  // first best: re-checked
+  EXPECT_DOUBLE_EQ(gate.evaluate(vec({0.5})).f, 0.49);  // its copy: fast 0.49 is not below 0.49
+  EXPECT_EQ(obj.confirmed, 1);
+  EXPECT_DOUBLE_EQ(gate.evaluate(vec({0.495})).f, 0.495);  // fast 0.485 < 0.49: re-checked, best
+  EXPECT_EQ(obj.confirmed, 2);
+  EXPECT_DOUBLE_EQ(gate.evaluate(vec({0.504})).f, 0.504 - 0.01);  // fast 0.494 >= 0.485: no re-check
+  EXPECT_EQ(obj.confirmed, 2);
+  EXPECT_DOUBLE_EQ(gate.best()[0], 0.495);
+  EXPECT_DOUBLE_EQ(gate.best_evaluation().f, 0.495);
+  EXPECT_DOUBLE_EQ(gate.evaluate(vec({0.48})).f, 0.48);  // fast 0.47: re-checked, the best
+  EXPECT_EQ(obj.confirmed, 3);
+  const OptimizationResult r = gate.result("done");
+  EXPECT_EQ(r.cost.exact_checks, 3);
+  EXPECT_EQ(r.history.size(), 3u);
+  EXPECT_DOUBLE_EQ(r.best[0], 0.48);
+}
+
+// The search's margins are the grid's; the exact re-check judges the constraints themselves
+// (docs/method.md sections 5 and 8). two_dof_colocated_tau5 PID F3's reference design lies on
+// the upper edge of F3's band, h = tangency_tol to ~1e-9 relatively (its min|1+L| = 1/Ms + 3.16e-3):
+// the grid keeps h <= tangency_tol (1 - ms_safety), so it refuses the design by
+// tangency_tol ms_safety = 2e-9 in c_1 (up to the grid's error there, ~1e-10 in h), while the
+// re-check accepts it; F5 (the reference of F5-IAE, its Ms constraint inactive) differs by the
+// margin (1/Ms) ms_safety = 1e-4 between the grid's c_1 and the re-check's, up to the grid's
+// error in min|1+L| (~1e-8 there).
+TEST(ExactRecheck, MarginsAreTheGridsAndTheRecheckJudgesTheConstraint) {
+  const Problem p = load_problem("two_dof_colocated_tau5");
+  auto loop = std::make_shared<Loop>(p.plant, ctrl("PID"), p.delay);
+  const Eigen::VectorXd lo = vec({0.0, 0.0, 0.0}), hi = vec({3.0, 2.0, 3.0});  // the file's PID box
+  auto reference = [&](const std::string& kind) -> Eigen::VectorXd {
+    for (const ReferenceValue& r : p.references)
+      if (r.controller == "PID" && r.formulation == kind)
+        return Eigen::Map<const Eigen::VectorXd>(r.gains.data(), static_cast<Eigen::Index>(r.gains.size()));
+    ADD_FAILURE() << "no PID " << kind << " reference";
+    return vec({0.5, 0.2, 0.4});
+  };
+  FormulationOptions fo;
+  fo.ms = p.ms;
+  fo.kind = FormulationKind::F3;
+  DesignObjective f3(loop, fo, lo, hi);
+  Fitness grid, exact;
+  const Eigen::VectorXd x3 = reference("F3");
+  f3.fitness(x3, grid);
+  f3.confirm(x3, exact);
+  ASSERT_EQ(grid.c_ineq.size(), 2);
+  ASSERT_EQ(exact.c_ineq.size(), 2);
+  EXPECT_EQ(grid.c_ineq[0], 0.0);  // stable for both
+  EXPECT_EQ(exact.c_ineq[0], 0.0);
+  EXPECT_LE(exact.c_ineq[1], 0.0) << "the re-check accepts the reference";
+  EXPECT_NEAR(exact.c_ineq[1], 0.0, 1e-13) << "on the band's edge";
+  EXPECT_GT(grid.c_ineq[1], 0.0) << "the grid keeps its margin";
+  EXPECT_NEAR(grid.c_ineq[1] - exact.c_ineq[1], fo.tangency_tol * fo.ms_safety, 1e-10);
+  fo.kind = FormulationKind::F5;
+  DesignObjective f5(loop, fo, lo, hi);
+  const Eigen::VectorXd x5 = reference("F5");
+  f5.fitness(x5, grid);
+  f5.confirm(x5, exact);
+  EXPECT_LT(exact.c_ineq[1], 0.0);
+  EXPECT_NEAR(grid.c_ineq[1] - exact.c_ineq[1], fo.ms_safety / fo.ms, 1e-7);
+}
+
 // ---- default search boxes from the plant's scale ----
 
 // Every published design of the bundled problems lies inside its structure's default box (so a

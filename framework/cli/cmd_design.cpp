@@ -173,7 +173,7 @@ RECEPTUNE_CLI_COMMAND(design_cmd, "design", "search gains with an optimizer plug
                       "--scenario load: unit step disturbance at the plant input (r = 0), e.g. with --objective iae.\n"
                       "--saturation: every time-domain index (objective, max_effort, verification) is that of the\n"
                       "loop with a saturated actuator and the chosen anti-windup (docs/method.md section 6).\n"
-                      "Every candidate the search grid finds feasible and best so far is re-checked by the exact\n"
+                      "Every candidate the search grid finds feasible and better than the best is re-checked by the exact\n"
                       "analysis (cost.exact_checks; --exact-recheck off only to measure it), and when the\n"
                       "verification refuses the best, the search's other feasible bests are verified in turn\n"
                       "(docs/method.md section 8); disagreements are printed and in result.json.\n"

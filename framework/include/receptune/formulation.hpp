@@ -124,7 +124,7 @@ struct FormulationOptions {
   std::optional<double> noise_gain;   ///< bound on sup_w |K S| (> 0)
   double noise_filter = 10.0;         ///< N of the PID derivative filter the noise gain assumes (> 1)
   LoopGridOptions grid;             ///< thresholds; the box is filled in by the objective
-  /// The exact re-check (DesignObjective::confirm) of every grid-feasible candidate that would
+  /// The exact re-check (DesignObjective::confirm) of every grid-feasible candidate that may
   /// become the gate's best; off only to measure what it costs and what it prevents.
   bool exact_recheck = true;
   /// Throws Error naming the defect (Ms <= 1, alpha outside [0,1], ...).

@@ -109,7 +109,7 @@ class Objective {
   /// confirm() offers that computation.
   virtual bool can_confirm() const { return false; }
   /// The exact values at x, in the layout of fitness(); they must depend on x only. The gate
-  /// uses it for a point fitness() found feasible that would become its best, counts it
+  /// uses it for a point fitness() found feasible that may become its best (optimizer.hpp), counts it
   /// (Cost::exact_checks) and ranks the point by these values instead. With threads and
   /// ThreadSafety::clone, it may call it on a clone from a worker thread, ahead of the commit,
   /// also for points that then turn out not to need it (optimizer.hpp).
