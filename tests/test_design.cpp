@@ -424,7 +424,8 @@ TEST(Design, SearchStepIsCoarserAndTheReportedIndicesAreTheDocumentedSteps) {
   one.steps_per_delay = 1;  // h w_max = 0.9995 on chain_50: the step search_step_accuracy 1 gives
   EXPECT_EQ(a.verification.indices->iae, Simulator(*s.loop, documented).simulate(a.gains).indices.iae);
   EXPECT_EQ(a.search_belief.objective, Simulator(*s.loop, one).simulate(a.gains).indices.iae);
-  // 1e-5: docs/method.md's measured bound for the chains' PID at this step (IAE at most 6.9e-6).
+  // 1e-5: docs/method.md's measured bound for the chains' PID at this step (IAE at most 8.8e-6 on
+  // stable loops).
   EXPECT_LT(std::abs(a.search_belief.objective - a.verification.indices->iae), 1e-5 * a.verification.indices->iae);
   EXPECT_EQ(b.search_belief.objective, b.verification.indices->iae);
   // Not with max_effort: the search's peak |u| must be the documented step's.

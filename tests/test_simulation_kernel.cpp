@@ -279,8 +279,8 @@ TEST(SimulationKernel, RetardedLawsTakeTheCoarserStepOnTheModalPathOnly) {
   EXPECT_EQ(coarse.indices.iae, one.indices.iae);
   EXPECT_EQ(coarse.indices.itae, one.indices.itae);
   EXPECT_EQ(coarse.indices.peak_control, one.indices.peak_control);
-  // Its error: O(h^4) of the cubic input; docs/method.md measured at most 6.9e-6 relative on the
-  // chains' PID (random gains over the box, against 20 steps per delay).
+  // Its error: O(h^4) of the cubic input; docs/method.md measured at most 8.8e-6 relative on the
+  // chains' PID (random stable gains over the box, against 20 steps per delay).
   EXPECT_LT(std::abs(coarse.indices.iae - fine.indices.iae), 1e-5 * fine.indices.iae);
   EXPECT_NE(coarse.indices.iae, fine.indices.iae);
   // Acceleration feedback (PIDA, ka != 0: a neutral loop, w echoes its own jumps): the documented step.
