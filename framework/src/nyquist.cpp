@@ -255,7 +255,11 @@ void Analyzer::sample_segment(double a, double b, const std::vector<double>& see
 
 // Samples at w[0..n-1] (ascending), then every interval that fails the smoothness test
 // bisected, pass after pass, while points < max_points (points counts every sample); into out.
-void Analyzer::bisect(const double* w, std::size_t n, int& points, bool& capped, std::vector<Sample>& out) const {
+// The count is kept in a local and stored once at the end: the callers' counts of the parts of
+// one sweep (sample_segment) are neighbours in memory, and a count updated in place at every
+// interval would bounce their cache line between the threads running the parts.
+void Analyzer::bisect(const double* w, std::size_t n, int& points_out, bool& capped, std::vector<Sample>& out) const {
+  int points = points_out;
   std::vector<Sample> s, next;
   std::vector<char> settled, next_settled;
   s.swap(scratch.a);
@@ -300,6 +304,7 @@ void Analyzer::bisect(const double* w, std::size_t n, int& points, bool& capped,
     }
   }
   out.assign(s.begin(), s.end());
+  points_out = points;
   s.swap(scratch.a);
   next.swap(scratch.b);
   settled.swap(scratch.settled_a);
@@ -669,7 +674,11 @@ NyquistReport Analyzer::run() {
       gms.push_back({-20 * std::log10(std::abs(c.front().L)), 0.0});
     std::vector<Crossings> part(kMaxParts);
     const std::size_t intervals = c.empty() ? 0 : c.size() - 1;
-    in_parts(intervals, 256, [&](std::size_t i0, std::size_t i1, std::size_t k) { crossings(c, i0, i1, part[k]); });
+    in_parts(intervals, 256, [&](std::size_t i0, std::size_t i1, std::size_t k) {
+      Crossings mine;  // filled here, stored once: part[k] and part[k + 1] share cache lines
+      crossings(c, i0, i1, mine);
+      part[k] = std::move(mine);
+    });
     for (const Crossings& x : part) {
       gms.insert(gms.end(), x.gain.begin(), x.gain.end());
       r.phase_margins_deg.insert(r.phase_margins_deg.end(), x.phase.begin(), x.phase.end());
