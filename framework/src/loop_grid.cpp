@@ -592,6 +592,25 @@ double cubic_min_modulus(const double u[4], const cplx z[4]) {
   return std::min(end, std::abs(q(x)));
 }
 
+// Samples i-2..i+2 all equal (L constant there: theta = 0 makes every sample such a local
+// minimum). Both cubics of refine_min are then constant: their minimum is |z_i|, exactly the end
+// value cubic_min_modulus returns (the divided differences are zeros). The modulus is kept for the
+// run of equal samples, so a flat curve costs one hypot instead of two cubics per sample.
+struct FlatRun {
+  double re = std::numeric_limits<double>::quiet_NaN(), im = re, modulus = 0.0;
+  bool at(const double* r, const double* m, int i, int N) {
+    if (i < 2 || i + 2 >= N) return false;
+    for (int k = i - 2; k <= i + 2; ++k)
+      if (!(r[k] == r[i] && m[k] == m[i])) return false;
+    if (!(r[i] == re && m[i] == im)) {
+      re = r[i];
+      im = m[i];
+      modulus = std::abs(cplx(1.0 + re, im));
+    }
+    return true;
+  }
+};
+
 }  // namespace
 
 double polyline_turns(const double* re, const double* im, int first, int last) {
@@ -715,6 +734,13 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
   auto d2 = [&](int i) { return squared_distance(re[i], im[i]); };
   double dmin = dgrid;
   int igrid = -1, irefined = -1;
+  FlatRun flat;
+  auto flat_refined = [&](int i) {  // refine_min's two sides (stencils i-2..i+1, i-1..i+2) on a flat run
+    double dv = dgrid;
+    if (!crosses_indentation(i - 2, i + 1)) dv = std::min(dv, flat.modulus);
+    if (!crosses_indentation(i - 1, i + 2)) dv = std::min(dv, flat.modulus);
+    return dv;
+  };
   for (int b = 0; b < N; b += kMinBlock) {
     if (!(bmin[b / kMinBlock] <= threshold)) continue;
     const int e = std::min(N, b + kMinBlock);
@@ -722,7 +748,7 @@ void LoopGrid::assess(const Eigen::VectorXd& theta, Workspace& ws, GridAssessmen
       const double di = d2(i);
       if (igrid < 0 && di == d2min) igrid = i;
       if (i == 0 || i + 1 == N || di > threshold || di > d2(i - 1) || di > d2(i + 1)) continue;
-      const double dv = refine_min(ws, i, dgrid);
+      const double dv = flat.at(re, im, i, N) ? flat_refined(i) : refine_min(ws, i, dgrid);
       if (dv < dmin) {
         dmin = dv;
         irefined = i;
