@@ -207,6 +207,33 @@ TEST(RootsPublished, PublishedDesignsAreStableRootsAreExact) {
   }
 }
 
+// Plants above 40 DOFs known by their modes take the modal root path (modal_roots.cpp), whose
+// controller term C (sI - A)^-1 must hold for any number of controller states: PID and PIDA have
+// one, PIDF two (the filtered derivative). Every root reported for chain_50 is a zero of 1 + L
+// (relative residual 1e-8, as for the published designs above: Newton converges quadratically,
+// so a root is either exact to rounding or far off), and PIDF with Tf = 1e-6 has the PID's
+// dominant root within 1e-5 (L moves by O(w Tf) ~ 1e-6 near the crossover at w ~ 0.3).
+TEST(RootsModal, ChainRootsAreZerosOfOnePlusLForEveryControllerStateCount) {
+  const Problem p = load_problem("chain_50");
+  const std::vector<std::pair<std::string, std::vector<double>>> cases = {
+      {"PID", {0.0989, 0.0308, 0.318}}, {"PIDF", {0.0989, 0.0308, 0.318, 1e-6}}, {"PIDF", {0.0989, 0.0308, 0.318, 0.5}},
+      {"PIDA", {0.0989, 0.0308, 0.318, 0.01}}};
+  std::vector<cplx> dominant;
+  for (const auto& [name, g] : cases) {
+    Loop loop(p.plant, ctrl(name), p.delay);
+    const Eigen::VectorXd theta = Eigen::Map<const Eigen::VectorXd>(g.data(), static_cast<Eigen::Index>(g.size()));
+    const RootReport r = closed_loop_roots(loop, theta);
+    SCOPED_TRACE(name + " Tf/ka " + std::to_string(g.back()));
+    ASSERT_FALSE(r.roots.empty());
+    for (const cplx& s : r.roots) {
+      const cplx L = loop.L(s, theta);
+      EXPECT_LT(std::abs(1.0 + L), 1e-8 * (1.0 + std::abs(L))) << s;
+    }
+    dominant.push_back(r.roots.front());
+  }
+  EXPECT_LT(std::abs(dominant[1] - dominant[0]), 1e-5 * std::abs(dominant[0])) << dominant[1] << " vs " << dominant[0];
+}
+
 // The root verdict (spectral abscissa < 0) and the exact Nyquist verdict agree on >= 1000 random
 // gain vectors per reference problem: half drawn in the problem's search box, half in a +-60% box
 // around a published design (mostly stable there). Vectors within 1e-6 of the stability boundary

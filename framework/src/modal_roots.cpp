@@ -24,7 +24,7 @@ cplx ModalNewton::step(cplx s) const {
   Eigen::RowVectorXcd wc, wcp;
   if (nc > 0) {
     const MatC Si = (s * MatC::Identity(nc, nc) - law_.A.cast<cplx>()).partialPivLu().inverse();
-    wc = law_.C.transpose().cast<cplx>() * Si;
+    wc = law_.C.cast<cplx>() * Si;
     wcp = -(wc * Si);
     if (!wc.allFinite() || !wcp.allFinite()) return 0.0;
   }
@@ -77,7 +77,7 @@ double ModalNewton::mode_peak(int k) const {
   cplx c = dx_[k] + s * (dv_[k] + s * da_[k]);
   if (nc > 0) {
     const Eigen::RowVectorXcd wc =
-        law_.C.transpose().cast<cplx>() * (s * Eigen::MatrixXcd::Identity(nc, nc) - law_.A.cast<cplx>()).partialPivLu().inverse();
+        law_.C.cast<cplx>() * (s * Eigen::MatrixXcd::Identity(nc, nc) - law_.A.cast<cplx>()).partialPivLu().inverse();
     const Eigen::VectorXcd bk = bx_.col(k).cast<cplx>() + s * (bv_.col(k).cast<cplx>() + s * ba_.col(k).cast<cplx>());
     c += (wc * bk)(0);
   }
