@@ -37,7 +37,10 @@
 // calls: the L-BFGS update enters the augmented system as extra rows (limited_memory_aug_solver
 // extended: one solve per right-hand side instead of one per update column and factorisation)
 // and no refinement step is forced (min_refinement_steps 0: Ipopt still refines when the
-// residual asks for it). Same steps up to rounding; docs/optimizers.md has the figures.
+// residual asks for it). Same steps up to rounding. The adaptive barrier parameter comes from
+// LOQO's rule (mu_oracle loqo) instead of Ipopt's quality function, which costs an extra solve
+// and ~8 evaluations of the quality function per iteration, each timed by Ipopt 3.11 with four
+// getrusage system calls (that rule changes the iterates: docs/optimizers.md has the figures).
 // Options (defaults in IpoptOptions): tol, max_iter (per start), restarts, mu_strategy
 // (monotone | adaptive), mu_oracle, limited_memory_max_history, limited_memory_aug_solver,
 // min_refinement_steps, print_level (0..12, 0 = quiet; the banner is always suppressed),
@@ -70,9 +73,11 @@ struct IpoptOptions {
   /// monotone | adaptive; adaptive used 6-8 % fewer evaluations than Ipopt's default monotone
   /// on two_dof_tau05 (PID F5), mass_spring_1dof and three_dof_tau07 (RE F1), 5 starts each.
   std::string mu_strategy = "adaptive";
-  /// Ipopt's oracle for the barrier parameter of the adaptive strategy: quality-function |
-  /// probing | loqo (Ipopt's default: quality-function).
-  std::string mu_oracle = "quality-function";
+  /// Ipopt's oracle for the barrier parameter of the adaptive strategy: loqo (LOQO's centrality
+  /// rule, from the current complementarity alone) | probing (Mehrotra's, one extra solve) |
+  /// quality-function (Ipopt's default: one extra solve and a golden-section search per
+  /// iteration); the same verified quality on the papers' cells, docs/optimizers.md.
+  std::string mu_oracle = "loqo";
   /// Pairs (s, y) kept by the L-BFGS Hessian (Ipopt's default 6).
   long limited_memory_max_history = 6;
   /// How Ipopt solves the Newton system with the L-BFGS Hessian: extended (the low-rank update

@@ -493,10 +493,30 @@ TEST(Ipopt, BothLowRankSolversTakeTheSameSteps) {
   EXPECT_EQ(defaults.options().at("limited_memory_aug_solver"), "extended");
   EXPECT_EQ(defaults.options().at("min_refinement_steps"), "0");
   EXPECT_EQ(defaults.options().at("limited_memory_max_history"), "6");
+  EXPECT_EQ(defaults.options().at("mu_oracle"), "loqo");
   EXPECT_THROW(defaults.set_option("limited_memory_aug_solver", "woodbury"), Error);
   EXPECT_THROW(defaults.set_option("min_refinement_steps", "11"), Error);
   EXPECT_THROW(defaults.set_option("limited_memory_max_history", "-1"), Error);
   EXPECT_THROW(defaults.set_option("mu_oracle", "mehrotra"), Error);
+}
+
+TEST(Ipopt, EveryBarrierOracleReachesTheKnownOptima) {
+  // mu_oracle changes the iterates (the barrier parameter of each iteration), not the problem:
+  // from the same start, one start of each reaches the known optimum (tol 1e-8; 1e-6 as above).
+  for (const char* oracle : {"loqo", "probing", "quality-function"}) {
+    DiscQuadratic disc;
+    MsCircle circle;
+    IpoptOptimizer opt;
+    opt.set_option("restarts", "0");
+    opt.set_option("mu_oracle", oracle);
+    const OptimizationResult d = run(opt, disc, 2000, 1, {v2(-1.5, 1.5)});
+    const OptimizationResult c = run(opt, circle, 2000, 1, {v2(0.1, 0.1)});
+    SCOPED_TRACE(std::string(oracle) + ": " + d.stop_reason + "; " + c.stop_reason);
+    EXPECT_LT((d.best - DiscQuadratic::optimum()).lpNorm<Eigen::Infinity>(), 1e-6);
+    EXPECT_LT((c.best - MsCircle::optimum()).lpNorm<Eigen::Infinity>(), 1e-6);
+    EXPECT_NE(d.stop_reason.find("solved"), std::string::npos);
+    EXPECT_NE(c.stop_reason.find("solved"), std::string::npos);
+  }
 }
 
 TEST(Ipopt, DerivativeCheckerCatchesAWrongGradient) {
