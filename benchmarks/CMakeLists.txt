@@ -7,4 +7,6 @@ if(benchmark_FOUND)
     target_link_libraries(${name} PRIVATE framework receptune_bench builtin_controllers builtin_optimizers benchmark::benchmark)
     target_compile_definitions(${name} PRIVATE RECEPTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   endforeach()
+  # BM_ExactRecheck runs a re-check in the gate's BatchPool (an internal header).
+  target_include_directories(bench_gate PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
 endif()

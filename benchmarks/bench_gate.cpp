@@ -6,8 +6,15 @@
 // difference drowns in the noise of the assessment itself, so the gate is also timed alone, on a
 // trivial objective of the same shape (3 gains, 2 inequalities): its time per evaluation over
 // BM_FitnessDirect's is the overhead.
+// BM_ExactRecheck/N: the gate's exact re-check of a new best (DesignObjective::confirm: grid
+// assessment, exact Nyquist analysis, simulation) at two_dof_colocated_tau5 PID's F5-IAE
+// reference, run as the gate runs one at the commit, in BatchPool::run_one on N threads (the
+// other threads take parts of the analysis): wall time, so /1 over /2 is the re-checks' own
+// speed-up on two threads (about a third of de's one-thread search there, docs/optimizers.md).
 // Run: build/benchmarks/bench_gate --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
+
+#include "batch_pool.hpp"
 
 #include <receptune/design.hpp>
 #include <receptune/formulation.hpp>
@@ -115,8 +122,36 @@ void BM_TrivialThroughGate(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(gate.evaluate(points[i++ % points.size()]).f);
 }
 
+void BM_ExactRecheck(benchmark::State& state) {
+  const Problem problem = load_problem("two_dof_colocated_tau5");
+  auto loop = std::make_shared<Loop>(problem.plant, std::shared_ptr<const Controller>(controller_registry().create("PID")),
+                                     problem.delay);
+  DesignSpec spec;
+  spec.formulation.kind = FormulationKind::F5;
+  spec.formulation.objective = PerformanceIndex::IAE;
+  spec.formulation.ms = problem.ms;
+  Eigen::VectorXd lower, upper;
+  search_box(problem, *loop, spec, lower, upper);
+  DesignObjective objective(loop, spec.formulation, lower, upper);
+  Eigen::VectorXd x;
+  for (const ReferenceValue& r : problem.references)
+    if (r.controller == "PID" && r.formulation == "F5")
+      x = Eigen::Map<const Eigen::VectorXd>(r.gains.data(), static_cast<Eigen::Index>(r.gains.size()));
+  if (x.size() != 3) {
+    state.SkipWithError("no PID F5 reference in two_dof_colocated_tau5");
+    return;
+  }
+  BatchPool pool(static_cast<int>(state.range(0)));
+  Fitness out;
+  for (auto _ : state) {
+    pool.run_one([&] { objective.confirm(x, out); });
+    benchmark::DoNotOptimize(out.f);
+  }
+}
+
 }  // namespace
 
+BENCHMARK(BM_ExactRecheck)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_TrivialDirect);
 BENCHMARK(BM_TrivialThroughGate);
 BENCHMARK(BM_FitnessDirect);
