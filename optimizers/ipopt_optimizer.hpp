@@ -70,8 +70,10 @@ struct IpoptOptions {
   /// over this many iterations; -1: kDefaultStallIterations when the run's stop rules are on,
   /// else off; 0: off.
   long stall_iterations = -1;
-  /// monotone | adaptive; adaptive used 6-8 % fewer evaluations than Ipopt's default monotone
-  /// on two_dof_tau05 (PID F5), mass_spring_1dof and three_dof_tau07 (RE F1), 5 starts each.
+  /// monotone | adaptive; adaptive (with the quality-function oracle) used 6-8 % fewer
+  /// evaluations than Ipopt's default monotone on two_dof_tau05 (PID F5), mass_spring_1dof and
+  /// three_dof_tau07 (RE F1), 5 starts each; with loqo, monotone lost up to 0.34 % in the verified
+  /// values of the papers' ipopt cells (docs/optimizers.md).
   std::string mu_strategy = "adaptive";
   /// Ipopt's oracle for the barrier parameter of the adaptive strategy: loqo (LOQO's centrality
   /// rule, from the current complementarity alone) | probing (Mehrotra's, one extra solve) |
