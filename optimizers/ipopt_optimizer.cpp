@@ -272,6 +272,12 @@ void IpoptOptions::describe(sdk::OptionTable& t) {
 void IpoptOptimizer::validate(const Objective& problem) const {
   if ((problem.has_model() ? problem.model_equality_count() : problem.equality_count()) > 0)
     throw Error("ipopt: equality constraints are not supported by this plugin yet");
+  // mu_oracle chooses the barrier parameter of the adaptive strategy only: another rule than the
+  // default, given with mu_strategy monotone, would be recorded but never used.
+  if (options_.mu_strategy == "monotone" && options_.mu_oracle != IpoptOptions{}.mu_oracle)
+    throw Error("ipopt: mu_oracle " + options_.mu_oracle +
+                " has no effect with mu_strategy monotone (it sets the barrier parameter of the adaptive strategy); "
+                "drop it or use mu_strategy adaptive");
 }
 
 std::string IpoptOptimizer::description() const {

@@ -498,6 +498,15 @@ TEST(Ipopt, BothLowRankSolversTakeTheSameSteps) {
   EXPECT_THROW(defaults.set_option("min_refinement_steps", "11"), Error);
   EXPECT_THROW(defaults.set_option("limited_memory_max_history", "-1"), Error);
   EXPECT_THROW(defaults.set_option("mu_oracle", "mehrotra"), Error);
+  // Cross-field: a barrier rule of the adaptive strategy given with the monotone one is refused
+  // before the first evaluation; the default rule with monotone runs (nothing was asked of it).
+  DiscQuadratic disc;
+  IpoptOptimizer monotone;
+  monotone.set_option("mu_strategy", "monotone");
+  monotone.set_option("restarts", "0");
+  EXPECT_NO_THROW(run(monotone, disc, 200, 1, {v2(-1.5, 1.5)}));
+  monotone.set_option("mu_oracle", "probing");
+  EXPECT_THROW(monotone.validate(disc), Error);
 }
 
 TEST(Ipopt, EveryBarrierOracleReachesTheKnownOptima) {
