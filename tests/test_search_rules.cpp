@@ -343,6 +343,12 @@ TEST(Wording, NotSettledAndCrossingsByFrequency) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_FALSE(j.at("settled").get<bool>());
   EXPECT_TRUE(j.at("settling_time").is_null());
+  // simulate --json of the same gains says the same (it gave the horizon, 2.0, before).
+  const CliRun sim = run_cli("simulate two_dof_tau05 --controller PID --gains 1.7283,1.0606,1.9955 --horizon 2 --json");
+  ASSERT_EQ(sim.code, 0);
+  const auto js = nlohmann::json::parse(sim.out);
+  EXPECT_FALSE(js.at("settled").get<bool>());
+  EXPECT_TRUE(js.at("settling_time").is_null()) << js.at("settling_time");
   const CliRun t = run_cli("analyze unstable_two_dof_tau05 --controller PID --gains -4.4787,-3.3738,-11.1194");
   const auto at = t.out.find("crossings (dB @ rad/s, by frequency):");
   ASSERT_NE(at, std::string::npos) << t.out;

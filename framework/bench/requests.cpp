@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include <receptune/bench/design_text.hpp>
 #include <receptune/controller.hpp>
 #include <receptune/design.hpp>
 #include <receptune/plant_scale.hpp>
@@ -131,7 +132,8 @@ nlohmann::json simulation_json(const Problem& problem, const Loop& loop, const E
   j["itae"] = ix.itae;
   j["itse"] = ix.itse;
   j["overshoot"] = ix.overshoot;
-  j["settling_time"] = ix.settling_time;
+  // Not settled within the horizon: null, as design and analyze report it (never the horizon).
+  j["settling_time"] = ix.settled ? number_or_null(ix.settling_time) : nlohmann::json(nullptr);
   j["settled"] = ix.settled;
   j["peak_control"] = ix.peak_control;
   // max |y - target| (tracking: max |e|) and max |y|, each under its own name.
