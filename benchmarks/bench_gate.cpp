@@ -26,30 +26,39 @@ using namespace receptune;
 
 namespace {
 
+/// 256 points drawn uniformly in the box (seed 1).
+std::vector<Eigen::VectorXd> points_in(const Eigen::VectorXd& lower, const Eigen::VectorXd& upper) {
+  sdk::Random random(1);
+  std::vector<Eigen::VectorXd> points;
+  for (int i = 0; i < 256; ++i) points.push_back(sdk::random_point(random, lower, upper));
+  return points;
+}
+
 struct Setup {
+  Problem problem;
   std::unique_ptr<DesignObjective> objective;
   std::vector<Eigen::VectorXd> points;
 };
 
-Setup make() {
+/// two_dof_colocated_tau5 / PID / F5 with the given objective, and points_in() its box.
+Setup make(PerformanceIndex index) {
   Setup s;
-  const Problem problem = load_problem("two_dof_colocated_tau5");
-  auto loop = std::make_shared<Loop>(problem.plant, std::shared_ptr<const Controller>(controller_registry().create("PID")),
-                                     problem.delay);
+  s.problem = load_problem("two_dof_colocated_tau5");
+  auto loop = std::make_shared<Loop>(s.problem.plant, std::shared_ptr<const Controller>(controller_registry().create("PID")),
+                                     s.problem.delay);
   DesignSpec spec;
   spec.formulation.kind = FormulationKind::F5;
-  spec.formulation.objective = PerformanceIndex::Tangency;
-  spec.formulation.ms = problem.ms;
+  spec.formulation.objective = index;
+  spec.formulation.ms = s.problem.ms;
   Eigen::VectorXd lower, upper;
-  search_box(problem, *loop, spec, lower, upper);
+  search_box(s.problem, *loop, spec, lower, upper);
   s.objective = std::make_unique<DesignObjective>(loop, spec.formulation, lower, upper);
-  sdk::Random random(1);
-  for (int i = 0; i < 256; ++i) s.points.push_back(sdk::random_point(random, lower, upper));
+  s.points = points_in(lower, upper);
   return s;
 }
 
 void BM_FitnessDirect(benchmark::State& state) {
-  Setup s = make();
+  Setup s = make(PerformanceIndex::Tangency);
   Fitness out;
   std::size_t i = 0;
   for (auto _ : state) {
@@ -59,7 +68,7 @@ void BM_FitnessDirect(benchmark::State& state) {
 }
 
 void BM_ThroughGate(benchmark::State& state) {
-  Setup s = make();
+  Setup s = make(PerformanceIndex::Tangency);
   RunOptions ro;
   ro.budget = 1L << 62;
   Tracker gate(*s.objective, ro);
@@ -68,7 +77,7 @@ void BM_ThroughGate(benchmark::State& state) {
 }
 
 void BM_ThroughGateBatch(benchmark::State& state) {
-  Setup s = make();
+  Setup s = make(PerformanceIndex::Tangency);
   RunOptions ro;
   ro.budget = 1L << 62;
   Tracker gate(*s.objective, ro);
@@ -100,9 +109,7 @@ class Trivial : public Objective {
 void BM_TrivialDirect(benchmark::State& state) {
   Trivial t;
   Fitness out;
-  sdk::Random random(1);
-  std::vector<Eigen::VectorXd> points;
-  for (int i = 0; i < 256; ++i) points.push_back(sdk::random_point(random, Eigen::VectorXd::Constant(3, -1.0), Eigen::VectorXd::Constant(3, 1.0)));
+  const std::vector<Eigen::VectorXd> points = points_in(Eigen::VectorXd::Constant(3, -1.0), Eigen::VectorXd::Constant(3, 1.0));
   std::size_t i = 0;
   for (auto _ : state) {
     t.fitness(points[i++ % points.size()], out);
@@ -115,26 +122,15 @@ void BM_TrivialThroughGate(benchmark::State& state) {
   RunOptions ro;
   ro.budget = 1L << 62;
   Tracker gate(t, ro);
-  sdk::Random random(1);
-  std::vector<Eigen::VectorXd> points;
-  for (int i = 0; i < 256; ++i) points.push_back(sdk::random_point(random, gate.lower(), gate.upper()));
+  const std::vector<Eigen::VectorXd> points = points_in(gate.lower(), gate.upper());
   std::size_t i = 0;
   for (auto _ : state) benchmark::DoNotOptimize(gate.evaluate(points[i++ % points.size()]).f);
 }
 
 void BM_ExactRecheck(benchmark::State& state) {
-  const Problem problem = load_problem("two_dof_colocated_tau5");
-  auto loop = std::make_shared<Loop>(problem.plant, std::shared_ptr<const Controller>(controller_registry().create("PID")),
-                                     problem.delay);
-  DesignSpec spec;
-  spec.formulation.kind = FormulationKind::F5;
-  spec.formulation.objective = PerformanceIndex::IAE;
-  spec.formulation.ms = problem.ms;
-  Eigen::VectorXd lower, upper;
-  search_box(problem, *loop, spec, lower, upper);
-  DesignObjective objective(loop, spec.formulation, lower, upper);
+  Setup s = make(PerformanceIndex::IAE);
   Eigen::VectorXd x;
-  for (const ReferenceValue& r : problem.references)
+  for (const ReferenceValue& r : s.problem.references)
     if (r.controller == "PID" && r.formulation == "F5")
       x = Eigen::Map<const Eigen::VectorXd>(r.gains.data(), static_cast<Eigen::Index>(r.gains.size()));
   if (x.size() != 3) {
@@ -144,7 +140,7 @@ void BM_ExactRecheck(benchmark::State& state) {
   BatchPool pool(static_cast<int>(state.range(0)));
   Fitness out;
   for (auto _ : state) {
-    pool.run_one([&] { objective.confirm(x, out); });
+    pool.run_one([&] { s.objective->confirm(x, out); });
     benchmark::DoNotOptimize(out.f);
   }
 }

@@ -70,7 +70,7 @@ OptimizationResult DifferentialEvolution::minimize(Tracker& tracker) {
   std::vector<Eigen::VectorXd> trial(n, Eigen::VectorXd(dim));
   std::vector<double> trial_F(n), trial_CR(n);
   std::vector<Evaluation> te(n);
-  sdk::StallCounter stall(sdk::rule_setting(tracker, o.stall_generations, sdk::kDefaultStallGenerations), o.stall_tol);
+  sdk::StallCounter stall(tracker, sdk::rule_setting(tracker, o.stall_generations, sdk::kDefaultStallGenerations), o.stall_tol);
   const double collapse = sdk::rule_setting(tracker, o.collapse_tol, sdk::kDefaultCollapseTol);
   for (;;) {
     if (stall.update(e[sdk::best_index(e)])) return tracker.result(stall.reason(), RunStatus::stalled);

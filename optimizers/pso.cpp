@@ -64,7 +64,7 @@ OptimizationResult ParticleSwarm::minimize(Tracker& tracker) {
 
   std::vector<Evaluation> xe(n);  // evaluations of the current positions
   std::vector<int> guide(n);  // index of the neighbourhood best of each particle
-  sdk::StallCounter stall(sdk::rule_setting(tracker, o.stall_generations, sdk::kDefaultStallGenerations), o.stall_tol);
+  sdk::StallCounter stall(tracker, sdk::rule_setting(tracker, o.stall_generations, sdk::kDefaultStallGenerations), o.stall_tol);
   const double collapse = sdk::rule_setting(tracker, o.collapse_tol, sdk::kDefaultCollapseTol);
   for (;;) {
     // Neighbourhood bests from the personal bests (gbest: one for everybody).

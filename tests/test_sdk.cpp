@@ -172,6 +172,65 @@ TEST(Sdk, EvaluationStallFiresAfterItsWindowWithoutImprovement) {
   EXPECT_FALSE(off.check(gate));
 }
 
+// f = x on [0, 1] with a goal: any f <= 0.01 meets it (as F1/F2's h <= tangency_tol).
+class LineWithTarget : public Line {
+ public:
+  double target_value() const override { return 0.01; }
+};
+
+TEST(Sdk, GainsBelowTheProblemsTargetAreNoProgressForEveryStopRule) {
+  // improves(): reaching the target is progress whatever its size; once the best is at or below
+  // it nothing is, not even a halving; above it the relative rule is unchanged; infeasible
+  // points are ranked by their violation whatever the target.
+  auto feasible = [](double f) { return Evaluation{f, 0.0, f}; };
+  const double t = 0.01;
+  EXPECT_TRUE(sdk::improves(feasible(0.01), feasible(0.0100001), 1e-3, t)) << "reaching the target";
+  EXPECT_FALSE(sdk::improves(feasible(0.0100001), feasible(0.0100002), 1e-3, t)) << "above it: relative rule";
+  EXPECT_FALSE(sdk::improves(feasible(0.001), feasible(0.005), 1e-9, t));
+  EXPECT_TRUE(sdk::improves(feasible(0.001), feasible(0.005), 1e-9)) << "no target: a gain";
+  EXPECT_TRUE(sdk::improves(Evaluation{0.5, 0.1, 1e6}, Evaluation{0.5, 0.2, 1e6}, 1e-9, t));
+
+  LineWithTarget line;
+  RunOptions ro;
+  ro.budget = 100;
+  // Restarts: starts at 0.3, 0.008, 0.004, 0.002, 0.001, ... each halving the best below the
+  // target: with stall_starts = 3 the loop ends after start 5 (starts 3..5 are not progress).
+  {
+    Tracker gate(line, ro);
+    const std::vector<double> xs = {0.3, 0.008, 0.004, 0.002, 0.001, 0.0005, 0.00025};
+    sdk::Restarts restarts(-1, 3);
+    EXPECT_EQ(restarts.run(gate, [&](long k) {
+      gate.evaluate(Eigen::VectorXd::Constant(1, xs[static_cast<std::size_t>(k)]));
+      return sdk::StartOutcome{"ok", RunStatus::converged, false};
+    }), RunStatus::stalled);
+    EXPECT_EQ(restarts.starts(), 5);
+    EXPECT_EQ(gate.best_evaluation().f, 0.001) << "the best is still the lowest f";
+  }
+  // EvaluationStall: the same halvings, one evaluation each, window 3.
+  {
+    Tracker gate(line, ro);
+    sdk::EvaluationStall stall(3, 1e-9);
+    const double xs[] = {0.3, 0.008, 0.004, 0.002, 0.001};
+    for (int k = 0; k < 5; ++k) {
+      gate.evaluate(Eigen::VectorXd::Constant(1, xs[k]));
+      EXPECT_EQ(stall.check(gate), k == 4) << k;
+    }
+  }
+  // StallCounter: generations whose best halves below the target; 2 generations.
+  {
+    Tracker gate(line, ro);
+    sdk::StallCounter stall(gate, 2, 1e-9);
+    EXPECT_FALSE(stall.update(feasible(0.3)));
+    EXPECT_FALSE(stall.update(feasible(0.008)));
+    EXPECT_FALSE(stall.update(feasible(0.004)));
+    EXPECT_TRUE(stall.update(feasible(0.002)));
+    Line plain;
+    Tracker gate2(plain, ro);
+    sdk::StallCounter counts(gate2, 2, 1e-9);
+    for (double f : {0.3, 0.008, 0.004, 0.002}) EXPECT_FALSE(counts.update(feasible(f))) << "no target: gains";
+  }
+}
+
 TEST(Sdk, RuleSettingsAndSpread) {
   Line line;
   RunOptions ro;

@@ -230,10 +230,12 @@ TEST(Building, PidF5IaeDesignIsVerified) {
 
 namespace {
 
-// f = x0 on [0, 1]; fitness() (the fast approximation) finds every point feasible, confirm() (the
-// exact one) finds x0 < 0.25 infeasible by 0.25 - x0: what a coarse grid misses.
+// f = x0 on [0, 1] with one inequality, as a coarse grid sees a design problem: fitness() (the fast
+// approximation) finds every point feasible and gives x0 - bias; confirm() (the exact one) gives
+// x0 and finds x0 < edge infeasible by edge - x0.
 class Approximate : public Objective {
  public:
+  Approximate(double bias, double edge) : bias_(bias), edge_(edge) {}
   int dimension() const override { return 1; }
   void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
     lower = Eigen::VectorXd::Zero(1);
@@ -241,16 +243,19 @@ class Approximate : public Objective {
   }
   int inequality_count() const override { return 1; }
   void fitness(const Eigen::VectorXd& x, Fitness& out) override {
-    out.f = x[0];
+    out.f = x[0] - bias_;
     out.c_ineq = Eigen::VectorXd::Constant(1, -1.0);
   }
   bool can_confirm() const override { return true; }
   void confirm(const Eigen::VectorXd& x, Fitness& out) override {
     ++confirmed;
     out.f = x[0];
-    out.c_ineq = Eigen::VectorXd::Constant(1, 0.25 - x[0]);
+    out.c_ineq = Eigen::VectorXd::Constant(1, edge_ - x[0]);
   }
   int confirmed = 0;
+
+ private:
+  double bias_, edge_;
 };
 
 }  // namespace
@@ -259,7 +264,7 @@ class Approximate : public Objective {
 // its exact values (infeasible, not the best) and the optimizer gets those back; the pool holds
 // the accepted feasible bests, best first; re-checks are counted in the cost, not the budget.
 TEST(ExactRecheck, TheGateRechecksWouldBeBestsAndKeepsAPool) {
-  Approximate obj;
+  Approximate obj(0.0, 0.25);  // the grid misses the exact infeasibility of x0 < 0.25
   RunOptions ro;
   ro.budget = 10;
   Tracker gate(obj, ro);
@@ -280,7 +285,7 @@ TEST(ExactRecheck, TheGateRechecksWouldBeBestsAndKeepsAPool) {
   EXPECT_DOUBLE_EQ(r.pool[2][0], 0.9);
   EXPECT_NE(full_report(r).find("4 exact re-checks (1 rejected)"), std::string::npos) << full_report(r);
   // The pool keeps the last pool_size feasible bests.
-  Approximate small;
+  Approximate small(0.0, 0.25);
   ro.pool_size = 2;
   Tracker g2(small, ro);
   for (double x : {0.9, 0.8, 0.7, 0.6}) g2.evaluate(vec({x}));
@@ -290,40 +295,13 @@ TEST(ExactRecheck, TheGateRechecksWouldBeBestsAndKeepsAPool) {
   EXPECT_DOUBLE_EQ(r2.pool[1][0], 0.7);
 }
 
-namespace {
-
-// f = x0 on [0, 1], always feasible; the fast values under-estimate it by 0.01 (fitness() gives
-// x0 - 0.01, confirm() the exact x0), as the search grid's tangency does near its optimum.
-class Biased : public Objective {
- public:
-  int dimension() const override { return 1; }
-  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
-    lower = Eigen::VectorXd::Zero(1);
-    upper = Eigen::VectorXd::Ones(1);
-  }
-  int inequality_count() const override { return 1; }
-  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
-    out.f = x[0] - 0.01;
-    out.c_ineq = Eigen::VectorXd::Constant(1, -1.0);
-  }
-  bool can_confirm() const override { return true; }
-  void confirm(const Eigen::VectorXd& x, Fitness& out) override {
-    ++confirmed;
-    out.f = x[0];
-    out.c_ineq = Eigen::VectorXd::Constant(1, -1.0);
-  }
-  int confirmed = 0;
-};
-
-}  // namespace
-
 // Like with like: a point is re-checked (and may become the best) only when its fast values beat
 // both the best's exact values and the best's own fast values. A copy of the best (fast 0.49
 // against the best's exact 0.5) and a point better only by the fast values' error (0.504: fast
 // 0.494 < 0.5 exact, but > 0.485, the fast value of the best 0.495) get no re-check, are not the
 // best and come back with their fast values; a real improvement (0.48) is re-checked.
 TEST(ExactRecheck, TheFastValuesErrorAtTheBestIsNoImprovement) {
-  Biased obj;
+  Approximate obj(0.01, -1.0);  // always feasible; the fast values 0.01 below the exact ones
   RunOptions ro;
   ro.budget = 10;
   Tracker gate(obj, ro);

@@ -798,6 +798,11 @@ void DesignObjective::to_fitness(const DesignEvaluation& e, Fitness& out) const 
 
 void DesignObjective::fitness(const Eigen::VectorXd& x, Fitness& out) { to_fitness(evaluate(x), out); }
 
+double DesignObjective::target_value() const {
+  if (o_.kind == FormulationKind::F1 || o_.kind == FormulationKind::F2) return o_.tangency_tol;
+  return Objective::target_value();
+}
+
 bool DesignObjective::has_analytic_gradient() const {
   return grid_->linear() && !objective_is_time() && o_.kind != FormulationKind::F2 && !o_.noise_gain &&
          !o_.max_effort && !o_.min_damping;

@@ -144,8 +144,10 @@ std::string StallCounter::reason() const {
   return "no improvement in " + std::to_string(generations_) + " generations";
 }
 
-bool improves(const Evaluation& now, const Evaluation& before, double tol) {
+bool improves(const Evaluation& now, const Evaluation& before, double tol, double target) {
   if (now.feasible() != before.feasible()) return better(now, before);
+  if (now.feasible() && before.fitness <= target) return false;  // the goal was already met
+  if (now.feasible() && now.fitness <= target) return true;      // ... and is met now
   const double a = now.feasible() ? now.fitness : now.violation;
   const double b = before.feasible() ? before.fitness : before.violation;
   return a < b - tol * (1.0 + std::abs(b));
@@ -169,7 +171,7 @@ double population_spread(const Tracker& tracker, const std::vector<Eigen::Vector
 
 bool EvaluationStall::check(const Tracker& tracker) {
   if (window_ <= 0 || !tracker.has_best()) return false;
-  if (!has_reference_ || improves(tracker.best_evaluation(), reference_, tol_)) {
+  if (!has_reference_ || improves(tracker.best_evaluation(), reference_, tol_, tracker.problem().target_value())) {
     has_reference_ = true;
     reference_ = tracker.best_evaluation();
     since_ = tracker.evaluations();
@@ -189,7 +191,7 @@ bool StallCounter::update(const Evaluation& best) {
     reference_ = best;
     return false;
   }
-  const bool improved = improves(best, reference_, tol_);
+  const bool improved = improves(best, reference_, tol_, target_);
   if (improved) {
     reference_ = best;
     stalled_ = 0;
@@ -230,7 +232,9 @@ RunStatus Restarts::run(Tracker& tracker, const std::function<StartOutcome(long)
     if (!outcome.cut) ++outcomes_[outcome.text];
     if (tracker.evaluations() == before) return status;  // a start that evaluates nothing: no progress
     if (stall_starts_ > 0 && !outcome.cut) {
-      const bool improved = tracker.has_best() && (!had_best || improves(tracker.best_evaluation(), best_before, stall_tol_));
+      const bool improved = tracker.has_best() &&
+                            (!had_best || improves(tracker.best_evaluation(), best_before, stall_tol_,
+                                                   tracker.problem().target_value()));
       stalled_ = improved ? 0 : stalled_ + 1;
       if (!improved && from_seed) points_->drop_seeds();
       if (stalled_ >= stall_starts_) {

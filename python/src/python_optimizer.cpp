@@ -473,6 +473,8 @@ void bind_python_optimizers(py::module_& m) {
       .def_property_readonly("equality_count", [](const ProblemView& v) { return v.open().problem().equality_count(); })
       .def_property_readonly("constraint_tolerance",
                              [](const ProblemView& v) { return v.open().problem().constraint_tolerance(); })
+      .def_property_readonly("target_value", [](const ProblemView& v) { return v.open().problem().target_value(); },
+                             "a feasible f at or below it meets the problem's goal (-inf: none); for stop rules")
       .def_property_readonly("seed", [](const ProblemView& v) { return v.open().options().seed; })
       .def_property_readonly("budget", [](const ProblemView& v) { return v.open().options().budget; })
       .def_property_readonly("evaluations", [](const ProblemView& v) { return v.open().evaluations(); })

@@ -50,7 +50,7 @@ def fresh():
     RandomSearch.seen.clear()
     register()
     yield
-    for name in ("py-random", "py-bad", "py-other"):
+    for name in ("py-random", "py-bad", "py-other", "py-reader"):
         try:
             receptune.unregister_optimizer(name)
         except receptune.Error:
@@ -318,3 +318,19 @@ def test_python_optimizers_in_threads_give_the_sequential_results():
     assert not any(t.is_alive() for t in threads)
     np.testing.assert_array_equal(got[1], alone[0])
     np.testing.assert_array_equal(got[2], alone[1])
+
+
+def test_the_problems_target_value_is_f1_f2s_tangency_tolerance_and_none_elsewhere():
+    # F1/F2's goal is h <= tangency_tol (1e-5 by default, docs/method.md section 5); F5 has none.
+    seen = []
+
+    class Reader:
+        def minimize(self, problem):
+            seen.append(problem.target_value)
+            problem.fitness(problem.lower)
+
+    receptune.register_optimizer("py-reader", lambda: Reader(), replace=True)
+    for formulation in ("F1", "F2", "F5"):
+        receptune.design("mass_spring_1dof", "RE", "py-reader", formulation=formulation, budget=60, seed=1)
+    assert seen[:2] == [1e-5, 1e-5]
+    assert seen[2] == float("-inf")

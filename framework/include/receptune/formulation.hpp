@@ -170,6 +170,9 @@ class DesignObjective final : public Objective {
   }
   // ---- the problem view (objective.hpp) ----
   int inequality_count() const override;
+  /// F1/F2: tangency_tol (f is h, or h + offset^2 >= h; h <= tangency_tol is their Ms target
+  /// met, ms_requirement, docs/method.md section 5); -inf for F3..F5 (no such goal).
+  double target_value() const override;
   void fitness(const Eigen::VectorXd& x, Fitness& out) override;
   ThreadSafety thread_safety() const override { return ThreadSafety::clone; }
   std::unique_ptr<Objective> clone() const override { return std::make_unique<DesignObjective>(*this); }

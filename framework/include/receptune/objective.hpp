@@ -11,6 +11,8 @@
 //   constraint_tolerance()                  a point is FEASIBLE when every c_ineq_i <= tol and
 //                                           every |c_eq_j| <= tol (default 0: margins the
 //                                           formulation needs are built into c itself);
+//   target_value()                          a feasible f at or below it meets the problem's
+//                                           own goal (default -inf: none); stop rules only;
 //   batch_fitness(X)                        many points at once (default: one by one);
 //   thread_safety() / clone()               whether fitness() may run on several threads;
 //   has_model() / model()                   a smooth (C1) model of the same problem for
@@ -26,6 +28,7 @@
 // Optimizers never call an Objective directly: they go through the Tracker (optimizer.hpp),
 // the one gate that counts, refuses past the budget and keeps the best.
 #include <Eigen/Dense>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -66,6 +69,13 @@ class Objective {
   virtual int inequality_count() const { return 0; }
   virtual int equality_count() const { return 0; }
   virtual double constraint_tolerance() const { return 0.0; }
+  /// A feasible f at or below this value meets the problem's own goal, which does not tell such
+  /// values apart (the design formulations F1/F2: the tangency h <= tangency_tol, their success
+  /// rule); -inf (the default) when there is none. The SDK's stop rules (sdk::improves) count
+  /// reaching it as progress and a gain between two values at or below it as none, so a run
+  /// that has met the goal is not kept going by gains the problem does not resolve. It changes
+  /// no value and no ranking: the gate's best is still the lowest f.
+  virtual double target_value() const { return -std::numeric_limits<double>::infinity(); }
   /// The one scalar for optimizers that cannot take constraints, given f and the total violation
   /// v (> 0) of an infeasible point. Default: kPenalty (1 + v) with kPenalty = 1e6 (any
   /// infeasible point above any feasible one with |f| < 1e6). A problem that knows its

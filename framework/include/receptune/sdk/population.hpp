@@ -4,6 +4,7 @@
 // evaluation as one batch (threads: Tracker::evaluate_batch), the best of a population by the
 // project's one ranking rule (better(), optimizer.hpp), and a stall counter for optional
 // "no improvement in N generations" stops.
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -49,11 +50,14 @@ double population_spread(const Tracker& tracker, const std::vector<Eigen::Vector
 
 /// True when `now` is an improvement on `before`: feasible after infeasible, or (both feasible)
 /// f lower by more than tol (1 + |f_before|), or (both infeasible) the violation lower by more
-/// than tol (1 + violation_before).
-bool improves(const Evaluation& now, const Evaluation& before, double tol);
+/// than tol (1 + violation_before). With the problem's target (Objective::target_value()), both
+/// feasible: f reaching the target from above is an improvement, and nothing is once f_before is
+/// at or below it.
+bool improves(const Evaluation& now, const Evaluation& before, double tol,
+              double target = -std::numeric_limits<double>::infinity());
 
-/// Stop rule on the gate's best: true once it has not improved (improves(), tol) within the last
-/// `window` evaluations (window 0: never). For optimizers whose generations the SDK does not see
+/// Stop rule on the gate's best: true once it has not improved (improves(), tol, the problem's
+/// target) within the last `window` evaluations (window 0: never). For optimizers whose generations the SDK does not see
 /// (pagmo's algorithms, NLopt's global methods): call check() after evaluations.
 class EvaluationStall {
  public:
@@ -71,12 +75,13 @@ class EvaluationStall {
   long since_ = 0;
 };
 
-/// Optional stop: no improvement of the best (better(), by more than tol * (1 + |value|) in
-/// fitness, or in violation while infeasible) in `generations` successive generations.
-/// generations = 0 disables it.
+/// Optional stop: no improvement of the best (improves() with the tracker's problem's target:
+/// by more than tol * (1 + |value|) in fitness, or in violation while infeasible) in
+/// `generations` successive generations. generations = 0 disables it.
 class StallCounter {
  public:
-  StallCounter(long generations, double tol) : generations_(generations), tol_(tol) {}
+  StallCounter(const Tracker& tracker, long generations, double tol)
+      : generations_(generations), tol_(tol), target_(tracker.problem().target_value()) {}
   /// Feed the best of the generation just finished; true when the run should stop.
   bool update(const Evaluation& best);
   /// The stop reason, "no improvement in N generations".
@@ -85,6 +90,7 @@ class StallCounter {
  private:
   long generations_;
   double tol_;
+  double target_;
   bool has_reference_ = false;
   Evaluation reference_;
   long stalled_ = 0;

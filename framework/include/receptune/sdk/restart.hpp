@@ -59,7 +59,7 @@ class Restarts {
  public:
   /// restarts >= 0: at most 1 + restarts starts; -1: while the budget lasts. stall_starts > 0:
   /// also stop (status stalled) after that many successive starts that did not improve the
-  /// gate's best (sdk::improves with stall_tol); 0: no such stop.
+  /// gate's best (sdk::improves with stall_tol and the problem's target); 0: no such stop.
   explicit Restarts(long restarts, long stall_starts = 0, double stall_tol = 1e-9)
       : restarts_(restarts), stall_starts_(stall_starts), stall_tol_(stall_tol) {}
   /// Calls start(k) for k = 0, 1, ... until the tracker is done, the limit is reached, or a
