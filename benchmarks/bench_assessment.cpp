@@ -40,6 +40,13 @@ Fixture make(const std::string& problem, const std::string& controller) {
                                        : Eigen::VectorXd(Eigen::Vector3d(d.gains[0], d.gains[1], d.gains[2]));
         break;
       }
+  // No published design (the PIDA cells): the cell's best-known design ([[reference]]).
+  if (f.gains.size() == 0)
+    for (const ReferenceValue& r : f.problem.references)
+      if (r.controller == controller) {
+        f.gains = Eigen::Map<const Eigen::VectorXd>(r.gains.data(), static_cast<Eigen::Index>(r.gains.size()));
+        break;
+      }
   if (f.gains.size() == 0) f.gains = 0.5 * (f.lower + f.upper);
   return f;
 }
@@ -90,6 +97,17 @@ RECEPTUNE_BENCH_PAIR(two_dof_tau5, PID);
 RECEPTUNE_BENCH_PAIR(two_dof_tau05, PID);
 RECEPTUNE_BENCH_PAIR(two_dof_tau05, PIDA);
 RECEPTUNE_BENCH_PAIR(unstable_1dof_tau015, PID);
+// Every other pair with a search box in its problem file (the papers' PIDA cells, the measured plant).
+RECEPTUNE_BENCH_PAIR(mass_spring_1dof, PIDA);
+RECEPTUNE_BENCH_PAIR(two_dof_colocated_tau5, PIDA);
+RECEPTUNE_BENCH_PAIR(two_dof_noncolocated_tau5, PIDA);
+RECEPTUNE_BENCH_PAIR(two_dof_tau5, PIDA);
+RECEPTUNE_BENCH_PAIR(unstable_two_dof_tau05, PIDA);
+RECEPTUNE_BENCH_PAIR(unstable_1dof_tau015, PIDA);
+RECEPTUNE_BENCH_PAIR(mass_spring_1dof_measured, RE);
+RECEPTUNE_BENCH_PAIR(mass_spring_1dof_measured, RD);
+RECEPTUNE_BENCH_PAIR(mass_spring_1dof_measured, PID);
+RECEPTUNE_BENCH_PAIR(mass_spring_1dof_measured, PIDA);
 RECEPTUNE_BENCH_PAIR(two_dof_colocated_tau5, PIDF);
 RECEPTUNE_BENCH_PAIR(unstable_two_dof_tau05, PIDF);
 // PIDF with its filter fixed through N (MATLAB's pidstd N), not linear in the gains either.
