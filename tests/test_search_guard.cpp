@@ -295,6 +295,36 @@ TEST(ExactRecheck, TheGateRechecksWouldBeBestsAndKeepsAPool) {
   EXPECT_DOUBLE_EQ(r2.pool[1][0], 0.7);
 }
 
+// A copy of a point the re-check refused gets the refused values back without a new re-check
+// (they depend on the point only); the memo holds the last 8 refused points, so a copy of one
+// refused 8 refusals ago is re-checked again (bounded memory).
+TEST(ExactRecheck, ACopyOfARefusedPointIsNotRecheckedAgain) {
+  Approximate obj(0.0, 0.25);  // exact: x0 < 0.25 infeasible by 0.25 - x0
+  RunOptions ro;
+  ro.budget = 100;
+  Tracker gate(obj, ro);
+  EXPECT_TRUE(gate.evaluate(vec({0.5})).feasible());
+  const Evaluation refused = gate.evaluate(vec({0.1}));
+  EXPECT_FALSE(refused.feasible());
+  EXPECT_DOUBLE_EQ(refused.violation, 0.15);
+  EXPECT_EQ(obj.confirmed, 2);
+  std::vector<Evaluation> e;
+  gate.evaluate_batch({vec({0.1}), vec({0.1})}, e);  // copies: the exact values, no re-check
+  EXPECT_EQ(obj.confirmed, 2);
+  EXPECT_EQ(e[0].violation, refused.violation);
+  EXPECT_EQ(e[1].violation, refused.violation);
+  EXPECT_EQ(gate.batch_fitness(1).c_ineq[0], 0.25 - 0.1) << "the batch's recorded values are the exact ones";
+  EXPECT_DOUBLE_EQ(gate.best()[0], 0.5);
+  for (int k = 1; k <= 8; ++k) gate.evaluate(vec({0.1 + 0.01 * k}));  // 8 more refusals
+  EXPECT_EQ(obj.confirmed, 10);
+  gate.evaluate(vec({0.1}));  // out of the memo: re-checked again
+  EXPECT_EQ(obj.confirmed, 11);
+  const OptimizationResult r = gate.result("done");
+  EXPECT_EQ(r.evaluations, 13);
+  EXPECT_EQ(r.cost.exact_checks, 11);
+  EXPECT_EQ(r.cost.exact_rejections, 10);
+}
+
 // Like with like: a point is re-checked (and may become the best) only when its fast values beat
 // both the best's exact values and the best's own fast values. A copy of the best (fast 0.49
 // against the best's exact 0.5) and a point better only by the fast values' error (0.504: fast

@@ -279,6 +279,11 @@ Evaluation Tracker::judge_and_confirm(const Eigen::VectorXd& y, const Fitness& f
     if (ahead) discard_ahead(index);  // computed ahead, not needed: its work is not counted
     return e;
   }
+  if (const Fitness* known = rejected_values(y)) {  // a copy of a refused point: its exact values
+    if (ahead) discard_ahead(index);
+    recorded = known;
+    return judge(*known);
+  }
   ++exact_checks_;
   const Fitness* exact_fx = &confirmed_;
   if (ahead) {
@@ -300,9 +305,23 @@ Evaluation Tracker::judge_and_confirm(const Eigen::VectorXd& y, const Fitness& f
   if (exact_fx->c_ineq.size() != m_ineq_ || exact_fx->c_eq.size() != m_eq_)
     throw ObjectiveFault("the objective's exact re-check returned arrays of the wrong size");
   const Evaluation exact = judge(*exact_fx);
-  if (!exact.feasible()) ++exact_rejections_;
+  if (!exact.feasible()) {
+    ++exact_rejections_;
+    if (rejected_.size() < kRejectedMemo) {
+      rejected_.emplace_back(y, *exact_fx);
+    } else {
+      rejected_[rejected_next_] = {y, *exact_fx};
+      rejected_next_ = (rejected_next_ + 1) % kRejectedMemo;
+    }
+  }
   recorded = exact_fx;
   return exact;
+}
+
+const Fitness* Tracker::rejected_values(const Eigen::VectorXd& y) const {
+  for (const auto& [x, fx] : rejected_)
+    if (x.size() == y.size() && (x.array() == y.array()).all()) return &fx;
+  return nullptr;
 }
 
 void Tracker::discard_ahead(std::size_t index) {
@@ -373,6 +392,7 @@ void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objec
     a.fast = judge(fx);
     batch_judged_[i].store(true, std::memory_order_release);
     if (!a.fast.feasible() || !may_become_best(a.fast, had_best, start_best, start_best_fast)) return;
+    if (rejected_values(batch_x_[i])) return;  // the commit takes the refused point's known values
     // An earlier point of the batch already known to be better makes this re-check unlikely to
     // be needed (the commit computes it then, should it be after all).
     for (std::size_t j = 0; j < i; ++j)

@@ -44,7 +44,12 @@
 //     superset of the points the commit will re-check), so the re-checks
 //     run in parallel; the commit in index order uses exactly the re-checks a one-thread run
 //     makes and discards the others (their work is not counted: the cost record is the same
-//     for any thread count; their CPU time is in cpu_seconds);
+//     for any thread count; their CPU time is in cpu_seconds). The exact values of the last
+//     kRejectedMemo points the re-check refused are kept: a copy of one of them (a population
+//     that keeps re-evaluating a point its fast values overrate: pagmo's sga on
+//     mass_spring_1dof RD F2 seed 2 did 1126 re-checks of one point) gets those values back
+//     without a new re-check, as the exact values depend on the point only (Objective::confirm);
+//     it is recorded as any rejected point and not counted as a re-check;
 //   - evaluate_model() computes the point and its forward-difference perturbations as one
 //     batch on the threads, committed in index order like evaluate_batch().
 // The design's result is always the gate's best, never what the optimizer says it found.
@@ -315,6 +320,12 @@ class Tracker {
   long gradients_ = 0;
   mutable long refusals_ = 0;
   long exact_checks_ = 0, exact_rejections_ = 0;
+  /// Points the exact re-check refused, with its values (a ring of kRejectedMemo entries).
+  static constexpr std::size_t kRejectedMemo = 8;
+  std::vector<std::pair<Eigen::VectorXd, Fitness>> rejected_;
+  std::size_t rejected_next_ = 0;
+  /// The memo's entry for y, or null.
+  const Fitness* rejected_values(const Eigen::VectorXd& y) const;
   std::vector<Eigen::VectorXd> best_pool_;  ///< feasible bests, oldest first
   Fitness confirmed_;                       ///< values of the last exact re-check
   bool has_best_ = false;
