@@ -124,14 +124,26 @@ class Analyzer {
   void sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped, std::vector<Sample>& out);
   void bisect(const double* w, std::size_t n, int& points, bool& capped, std::vector<Sample>& out) const;
   std::vector<double> magnitudes(const std::vector<double>& w) const;
-  void add_winding(const std::vector<Sample>& c, double& total) const;
-  void refine_minimum(const std::vector<Sample>& c, double& best, double& wbest) const;
   struct Crossings {
     std::vector<std::pair<double, double>> gain;  ///< (dB, w) where L crosses the negative real axis
     std::vector<double> phase, phase_w;           ///< phase margins (deg) where |L| crosses 1
   };
   void crossings(const std::vector<Sample>& c, std::size_t i0, std::size_t i1, Crossings& out) const;
-  double indentation(double w0, int order_hint, const Sample& before, const Sample& after);
+  double indentation(double w0, int order_hint, const Sample& before, const Sample& after) const;
+  /// An indentation's winding to compute (turn) from the samples on either side of it.
+  struct Indentation {
+    double w0;
+    int order_hint;
+    Sample before, after;
+    double weight;  ///< 1 at the origin (its half-circle is the whole detour), 2 at a pole +-j w0
+    double turn = 0.0;
+  };
+  static constexpr std::size_t kCrossingChunk = 256;
+  struct CurvePasses;
+  void curve_passes(const std::vector<std::vector<Sample>>& curves, std::vector<CurvePasses>& out,
+                    std::vector<Indentation>& indentations) const;
+  void refine_minima(const std::vector<std::vector<Sample>>& curves, const std::vector<CurvePasses>& passes,
+                     double& best, double& wbest) const;
   double choose_upper_frequency(double low, double scale, std::vector<std::string>& warnings, double& tail_sup);
 
   const LoopFunction& f_;
@@ -229,8 +241,11 @@ void Analyzer::sample_segment(double a, double b, const std::vector<double>& see
   // threads, batch_pool.hpp) give the samples of the whole, unless the point cap binds: then the
   // whole is sampled again in one sweep, the cap counted as one sweep does. Part k takes the
   // intervals [e_k, e_k+1) of the seed grid, so its last seed is the next part's first.
+  // Up to kSampleParts parts: the intervals near a resonance or a fast turn of the curve take
+  // many more bisections than the rest, so finer parts than in_parts' end closer together.
+  constexpr std::size_t kSampleParts = 64;
   const std::size_t intervals = w.empty() ? 0 : w.size() - 1;
-  const std::size_t p = part_count(intervals, 16);
+  const std::size_t p = parts_may_share() ? std::max<std::size_t>(1, std::min(kSampleParts, intervals / 8)) : 1;
   if (p >= 2) {
     std::vector<std::vector<Sample>> piece(p);
     std::vector<int> points(p, 0);
@@ -312,7 +327,7 @@ void Analyzer::bisect(const double* w, std::size_t n, int& points_out, bool& cap
 }
 
 // Winding of 1 + L along the right half-circle s = j w0 + eps e^{j phi}, phi: -pi/2 -> pi/2.
-double Analyzer::indentation(double w0, int order_hint, const Sample& before, const Sample& after) {
+double Analyzer::indentation(double w0, int order_hint, const Sample& before, const Sample& after) const {
   const double eps = o_.indentation_radius * std::max(unit_, w0);
   if (!f_.off_axis) {
     // Data known only on the axis: the exact eps -> 0 limit from the local pole order.
@@ -435,49 +450,113 @@ std::vector<double> Analyzer::magnitudes(const std::vector<double>& w) const {
   return m;
 }
 
-// Adds the change of arg(1 + L) along a sampled curve, doubled (the negative half of the axis
-// too), to total, step by step in order.
-void Analyzer::add_winding(const std::vector<Sample>& c, double& total) const {
-  std::vector<double> step(c.empty() ? 0 : c.size() - 1);
-  in_parts(step.size(), 1024, [&](std::size_t i0, std::size_t i1, std::size_t) {
-    for (std::size_t i = i0; i < i1; ++i) step[i] = step_angle(1.0 + c[i].L, 1.0 + c[i + 1].L);
+// The passes over the sampled curves that need only the samples: the change of arg(1 + L) step
+// by step (the winding number), |1 + L| at each sample (the minimum's candidates), the margin
+// crossings interval by interval, and the indentations' windings. They are independent, so all
+// of them are cut into one set of parts (run_parts: on the batch's threads inside one, in turn
+// otherwise): one round of parts rather than one per pass, so a thread that ends its share of one
+// pass takes another pass's parts instead of waiting for the slowest part of its own. Every part
+// writes its own elements; the results are put together afterwards in the order of a sweep, so
+// the figures do not depend on how the parts ran.
+struct Analyzer::CurvePasses {
+  std::vector<double> step;          ///< arg change from sample i to i + 1
+  std::vector<double> dist;          ///< |1 + L| at sample i
+  std::vector<Crossings> crossings;  ///< per chunk of kCrossingChunk intervals, in order
+};
+
+void Analyzer::curve_passes(const std::vector<std::vector<Sample>>& curves, std::vector<CurvePasses>& out,
+                            std::vector<Indentation>& indentations) const {
+  constexpr std::size_t kStepChunk = 1024, kDistChunk = 512;
+  struct Part {
+    int kind;  // 0 steps, 1 distances, 2 crossings, 3 an indentation
+    std::size_t curve, i0, i1;
+  };
+  std::vector<Part> parts;
+  out.resize(curves.size());
+  auto chunks = [&](int kind, std::size_t k, std::size_t n, std::size_t size) {
+    for (std::size_t i0 = 0; i0 < n; i0 += size) parts.push_back({kind, k, i0, std::min(n, i0 + size)});
+    return (n + size - 1) / size;
+  };
+  for (std::size_t k = 0; k < curves.size(); ++k) {
+    const std::vector<Sample>& c = curves[k];
+    const std::size_t intervals = c.empty() ? 0 : c.size() - 1;
+    out[k].step.assign(intervals, 0.0);
+    out[k].dist.assign(c.size(), 0.0);
+    out[k].crossings.assign(chunks(2, k, intervals, kCrossingChunk), Crossings{});
+    chunks(0, k, intervals, kStepChunk);
+    chunks(1, k, c.size(), kDistChunk);
+  }
+  for (std::size_t j = 0; j < indentations.size(); ++j) parts.push_back({3, j, 0, 0});
+  run_parts(parts.size(), [&](std::size_t p) {
+    const Part& q = parts[p];
+    if (q.kind == 3) {
+      Indentation& d = indentations[q.curve];
+      d.turn = indentation(d.w0, d.order_hint, d.before, d.after);
+      return;
+    }
+    const std::vector<Sample>& c = curves[q.curve];
+    CurvePasses& o = out[q.curve];
+    if (q.kind == 0) {
+      for (std::size_t i = q.i0; i < q.i1; ++i) o.step[i] = step_angle(1.0 + c[i].L, 1.0 + c[i + 1].L);
+    } else if (q.kind == 1) {
+      for (std::size_t i = q.i0; i < q.i1; ++i) o.dist[i] = std::abs(1.0 + c[i].L);
+    } else {
+      Crossings mine;  // filled here, stored once: neighbouring chunks share cache lines
+      crossings(c, q.i0, q.i1, mine);
+      o.crossings[q.i0 / kCrossingChunk] = std::move(mine);
+    }
   });
-  for (double a : step) total += 2.0 * a;
 }
 
-// The 40 deepest local minima of |1 + L| on a curve, each refined (Brent) between its neighbours;
-// best / wbest take the smallest found where it is below them (in that order).
-void Analyzer::refine_minimum(const std::vector<Sample>& c, double& best, double& wbest) const {
-  std::vector<double> dist_at(c.size());  // |1 + L| at each sample, once
-  in_parts(c.size(), 512, [&](std::size_t i0, std::size_t i1, std::size_t) {
-    for (std::size_t i = i0; i < i1; ++i) dist_at[i] = std::abs(1.0 + c[i].L);
-  });
-  std::vector<std::pair<double, size_t>> minima;
-  for (size_t i = 0; i < c.size(); ++i) {
-    const double d = dist_at[i];
-    const bool left = i == 0 || d <= dist_at[i - 1];
-    const bool right = i + 1 == c.size() || d <= dist_at[i + 1];
-    if (left && right) minima.push_back({d, i});
+// The 40 deepest local minima of |1 + L| on each curve (dist: |1 + L| at its samples), each
+// refined (Brent) between its neighbours, all curves' refinements as one set of parts; best /
+// wbest take the smallest found where it is below them, curve by curve, deepest first.
+void Analyzer::refine_minima(const std::vector<std::vector<Sample>>& curves, const std::vector<CurvePasses>& passes,
+                             double& best, double& wbest) const {
+  struct Minimum {
+    double d;
+    std::size_t i;
+    double w_refined, d_refined;
+  };
+  std::vector<std::vector<Minimum>> minima(curves.size());
+  std::vector<std::pair<std::size_t, std::size_t>> parts;  // (curve, first minimum), 3 minima each
+  for (std::size_t k = 0; k < curves.size(); ++k) {
+    const std::vector<double>& dist_at = passes[k].dist;
+    std::vector<std::pair<double, size_t>> found;
+    for (size_t i = 0; i < dist_at.size(); ++i) {
+      const double d = dist_at[i];
+      const bool left = i == 0 || d <= dist_at[i - 1];
+      const bool right = i + 1 == dist_at.size() || d <= dist_at[i + 1];
+      if (left && right) found.push_back({d, i});
+    }
+    std::sort(found.begin(), found.end());
+    if (found.size() > 40) found.resize(40);
+    for (const auto& [d, i] : found) minima[k].push_back({d, i, 0.0, 0.0});
+    for (std::size_t m = 0; m < found.size(); m += 3) parts.push_back({k, m});
   }
-  std::sort(minima.begin(), minima.end());
-  if (minima.size() > 40) minima.resize(40);
   auto dist = [&](double w) { return std::abs(1.0 + L(w)); };
-  std::vector<std::pair<double, double>> refined(minima.size());  // (w, d)
-  in_parts(minima.size(), 3, [&](std::size_t k0, std::size_t k1, std::size_t) {
-    for (std::size_t k = k0; k < k1; ++k) {
-      const auto [d, i] = minima[k];
-      refined[k] = {c[i].w, d};
-      if (i > 0 && i + 1 < c.size()) {
-        auto res = detail::brent_min_frequency(dist, c[i - 1].w, c[i + 1].w);
-        if (res.second < d) refined[k] = {res.first, res.second};
+  run_parts(parts.size(), [&](std::size_t p) {
+    const auto [k, m0] = parts[p];
+    const std::vector<Sample>& c = curves[k];
+    for (std::size_t m = m0; m < std::min(minima[k].size(), m0 + 3); ++m) {
+      Minimum& x = minima[k][m];
+      x.w_refined = c[x.i].w;
+      x.d_refined = x.d;
+      if (x.i > 0 && x.i + 1 < c.size()) {
+        auto res = detail::brent_min_frequency(dist, c[x.i - 1].w, c[x.i + 1].w);
+        if (res.second < x.d) {
+          x.w_refined = res.first;
+          x.d_refined = res.second;
+        }
       }
     }
   });
-  for (const auto& [wm, dm] : refined)
-    if (dm < best) {
-      best = dm;
-      wbest = wm;
-    }
+  for (const std::vector<Minimum>& curve : minima)
+    for (const Minimum& x : curve)
+      if (x.d_refined < best) {
+        best = x.d_refined;
+        wbest = x.w_refined;
+      }
 }
 
 // Gain-margin crossings of the negative real axis and phase-margin crossings of |L| = 1 in the
@@ -600,20 +679,24 @@ NyquistReport Analyzer::run() {
   }
   if (capped) r.warnings.push_back("grid capped at " + std::to_string(o_.max_points) + " points");
 
-  // ---- winding number ----
-  double total = 0.0;
-  for (const auto& c : curves) add_winding(c, total);
+  // The passes over the samples (winding steps, distances, crossings, indentations), together.
+  std::vector<Indentation> dents;
   if (f_.poles_at_origin > 0) {
     const Sample& after = curves.front().front();
-    Sample before{-after.w, std::conj(after.L)};
-    const double turn = indentation(0.0, f_.off_axis ? -1 : f_.poles_at_origin, before, after);
-    total += turn;
-    r.indentations.push_back({0.0, before.L, after.L, turn});
+    dents.push_back({0.0, f_.off_axis ? -1 : f_.poles_at_origin, Sample{-after.w, std::conj(after.L)}, after, 1.0});
   }
-  for (size_t k = 0; k < poles.size(); ++k) {
-    const double turn = indentation(poles[k], -1, curves[k].back(), curves[k + 1].front());
-    total += 2.0 * turn;
-    r.indentations.push_back({poles[k], curves[k].back().L, curves[k + 1].front().L, turn});
+  for (size_t k = 0; k < poles.size(); ++k)
+    dents.push_back({poles[k], -1, curves[k].back(), curves[k + 1].front(), 2.0});
+  std::vector<CurvePasses> passes;
+  curve_passes(curves, passes, dents);
+
+  // ---- winding number ----
+  double total = 0.0;
+  for (const CurvePasses& p : passes)
+    for (double a : p.step) total += 2.0 * a;
+  for (const Indentation& d : dents) {
+    total += d.weight * d.turn;
+    r.indentations.push_back({d.w0, d.before.L, d.after.L, d.turn});
   }
   // Closing: from +jW through the right half-plane to -jW. Beyond W, |L| < 1, so 1 + L stays in
   // the open right half-plane and the change is the difference of principal arguments.
@@ -643,7 +726,7 @@ NyquistReport Analyzer::run() {
 
   // ---- minimum distance to -1 (refined) ----
   double best = std::numeric_limits<double>::infinity(), wbest = 0.0;
-  for (const auto& c : curves) refine_minimum(c, best, wbest);
+  refine_minima(curves, passes, best, wbest);
   const bool sampled_through_minus_one = best <= 1e-12;
   if (constant_limit) {
     // No rotation: the tail stays at 1 + c.
@@ -668,18 +751,12 @@ NyquistReport Analyzer::run() {
 
   // ---- gain and phase margins ----
   std::vector<std::pair<double, double>> gms;  // (dB, w)
-  for (const auto& c : curves) {
-    if (&c == &curves.front() && c.front().w == 0.0 && c.front().L.real() < 0 &&
+  for (std::size_t k = 0; k < curves.size(); ++k) {
+    const std::vector<Sample>& c = curves[k];
+    if (k == 0 && c.front().w == 0.0 && c.front().L.real() < 0 &&
         std::abs(c.front().L.imag()) <= 1e-12 * std::abs(c.front().L))
       gms.push_back({-20 * std::log10(std::abs(c.front().L)), 0.0});
-    std::vector<Crossings> part(kMaxParts);
-    const std::size_t intervals = c.empty() ? 0 : c.size() - 1;
-    in_parts(intervals, 256, [&](std::size_t i0, std::size_t i1, std::size_t k) {
-      Crossings mine;  // filled here, stored once: part[k] and part[k + 1] share cache lines
-      crossings(c, i0, i1, mine);
-      part[k] = std::move(mine);
-    });
-    for (const Crossings& x : part) {
+    for (const Crossings& x : passes[k].crossings) {
       gms.insert(gms.end(), x.gain.begin(), x.gain.end());
       r.phase_margins_deg.insert(r.phase_margins_deg.end(), x.phase.begin(), x.phase.end());
       r.phase_margin_frequencies.insert(r.phase_margin_frequencies.end(), x.phase_w.begin(), x.phase_w.end());
