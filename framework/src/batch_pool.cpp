@@ -15,6 +15,12 @@ namespace {
 
 // How long a thread with nothing to do polls before it blocks on the condition variable.
 constexpr std::chrono::microseconds kSpin(50);
+// How long it goes on polling while another thread of the pool computes an item or a run_one,
+// which may offer parts at any moment (an exact re-check offers a dozen rounds of them within a
+// millisecond): a blocked thread woken by notify_all takes tens to hundreds of microseconds to run
+// again (an idle virtual core), by when the round's parts are all taken. Between polls the thread
+// yields its core, so another runnable task there is not kept waiting by the poll.
+constexpr std::chrono::microseconds kActiveSpin(2000);
 
 // claims_ holds a batch's item count in its high and the next item in its low 32 bits, so one
 // compare-and-swap both checks that an item is left and claims it (a thread holding a value read
@@ -56,6 +62,18 @@ class CurrentPool {
   BatchPool* outer_;
 };
 
+// Counts a thread in BatchPool::active_ for a scope.
+class Active {
+ public:
+  explicit Active(std::atomic<int>& count) : count_(count) { count_.fetch_add(1, std::memory_order_acq_rel); }
+  ~Active() { count_.fetch_sub(1, std::memory_order_acq_rel); }
+  Active(const Active&) = delete;
+  Active& operator=(const Active&) = delete;
+
+ private:
+  std::atomic<int>& count_;
+};
+
 }  // namespace
 
 BatchPool::BatchPool(int workers) : account_(current_cpu_account()) {
@@ -79,6 +97,18 @@ void BatchPool::notify() {
 template <typename Ready>
 void BatchPool::wait_until(Ready&& ready) {
   if (spin_until(ready)) return;
+  if (active_.load(std::memory_order_acquire) > 0) {
+    const auto end = std::chrono::steady_clock::now() + kActiveSpin;
+    for (unsigned i = 1; active_.load(std::memory_order_acquire) > 0; ++i) {
+      if (ready()) return;
+      if (i % 64 == 0) {
+        if (std::chrono::steady_clock::now() >= end) break;
+        std::this_thread::yield();
+      }
+      pause();
+    }
+    if (ready()) return;
+  }
   std::unique_lock<std::mutex> lock(mutex_);
   ++sleepers_;
   wake_.wait(lock, ready);
@@ -94,6 +124,7 @@ bool BatchPool::claim_item(int worker) {
   const std::size_t i = static_cast<std::size_t>(c & kLow);
   {
     CurrentPool scope(this);
+    Active busy(active_);
     (*task_)(worker, i);
   }
   if (left_.fetch_sub(1, std::memory_order_acq_rel) == 1) notify();
@@ -192,6 +223,7 @@ void BatchPool::run(std::size_t count, const std::function<void(int, std::size_t
 
 void BatchPool::run_one(const std::function<void()>& f) {
   CurrentPool scope(this);
+  Active busy(active_);
   f();
 }
 
