@@ -11,6 +11,7 @@
 #include <receptune/sdk/random.hpp>
 #include <receptune/sdk/sampling.hpp>
 
+#include "batch_pool.hpp"
 #include "interval_search.hpp"
 #include "number_text.hpp"
 
@@ -382,7 +383,24 @@ void DesignObjective::confirm(const Eigen::VectorXd& x, Fitness& out) {
   ++work_.assessments;
   NyquistOptions no = o_.grid.nyquist;
   no.keep_curve = false;
-  const NyquistReport n = analyze_nyquist(*loop_, x, no);
+  // Where the parts can run at the same time (batch_pool.hpp), the simulation that judged()
+  // makes of a stable candidate runs beside the analysis instead of after it (the re-check is on
+  // a batch's critical path); judged() takes it, and counts it, only where it simulates anyway,
+  // so the figures and the counts are those of the sequence. A simulation that fails here is
+  // made again in judged(), which then fails as it would have.
+  NyquistReport n;
+  std::optional<TimeIndices> time;
+  const bool beside = sim_ && needs_simulation() && parts_may_share();
+  run_parts(beside ? 2 : 1, [&](std::size_t part) {
+    if (part == 0) {
+      n = analyze_nyquist(*loop_, x, no);
+      return;
+    }
+    try {
+      time = sim_->simulate(x, time_request()).indices;
+    } catch (...) {
+    }
+  });
   ++work_.exact_analyses;
   a.stable = n.stable;
   a.encirclements_ccw = n.encirclements_ccw;
@@ -397,6 +415,10 @@ void DesignObjective::confirm(const Eigen::VectorXd& x, Fitness& out) {
     if (!std::isfinite(a.nearest_real_crossing) || std::abs(c + 1.0) < std::abs(a.nearest_real_crossing + 1.0))
       a.nearest_real_crossing = c;
   }
+  struct Beside {  // beside_ for judged() only, also when it throws
+    const TimeIndices*& p;
+    ~Beside() { p = nullptr; }
+  } scope{beside_ = time ? &*time : nullptr};
   to_fitness(judged(x, a, true), out);
 }
 
@@ -470,7 +492,7 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
   // (the re-check simulates again: the same count for any thread count)
   last_time_valid_ = sim;
   if (sim) {
-    last_time_ = sim_->simulate(x, time_request()).indices;
+    last_time_ = beside_ ? *beside_ : sim_->simulate(x, time_request()).indices;
     last_time_x_ = x;
     ++work_.simulations;
   }

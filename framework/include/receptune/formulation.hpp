@@ -248,6 +248,7 @@ class DesignObjective final : public Objective {
   Eigen::VectorXcd tail_L_;         ///< L there (preallocated)
   TimeIndices last_time_;           ///< indices of the last simulated evaluate()
   Eigen::VectorXd last_time_x_;     ///< ... and its point (confirm() reuses them)
+  const TimeIndices* beside_ = nullptr;  ///< confirm(): the point's simulation, run beside its analysis
   bool last_time_valid_ = false;
   bool skip_infeasible_sim_ = false;  ///< set_skip_infeasible_simulation
   PracticalFigures figures_;
