@@ -60,6 +60,66 @@ inline void minus_product(double cr, double ci, double gr, double gi, double& re
   im = -(cr * gi + ci * gr);
 }
 
+// A grid segment's samples s (the seeds, phi known) refined: every interval whose ends split(a,
+// b, wa, wb) finds too far apart gets its midpoint, pass after pass, until none splits (40 at
+// most), while the rows so far (`rows` before this segment) stay below `cap` (counted as one
+// sweep over the whole segment counts them). The midpoints of a pass are computed as parts (on
+// the pool's threads when the grid is built inside one, batch_pool.hpp).
+// Each interval is refined on its own, so parts of the seed intervals, each refined through all
+// its passes, give the samples of the whole sweep unless the cap could have bound: the sweep's
+// test counts at most rows plus twice the segment's final samples, so below the cap it never
+// bound; otherwise the segment is swept again as a whole. Part k takes the intervals [e_k,
+// e_k+1), so its last sample is the next part's first.
+template <typename Phi, typename Split>
+void refine_segment(std::vector<std::pair<double, Eigen::VectorXcd>>& s, const Phi& phi_at, std::size_t rows,
+                    int cap, const Split& split) {
+  using Row = std::pair<double, Eigen::VectorXcd>;
+  const auto refine = [&](std::vector<Row>& v, bool capped, bool parallel) {
+    std::vector<std::size_t> added;  // indices of a pass's new samples in `next`
+    for (int pass = 0; pass < 40; ++pass) {
+      std::vector<Row> next;
+      added.clear();
+      for (size_t i = 0; i + 1 < v.size(); ++i) {
+        next.push_back(v[i]);
+        const double wa = v[i].first, wb = v[i + 1].first;
+        if ((!capped || static_cast<int>(rows + v.size() + next.size()) < cap) &&
+            split(v[i].second, v[i + 1].second, wa, wb)) {
+          added.push_back(next.size());
+          next.push_back({0.5 * (wa + wb), Eigen::VectorXcd()});
+        }
+      }
+      next.push_back(v.back());
+      const auto at = [&](std::size_t i0, std::size_t i1, std::size_t) {
+        for (std::size_t k = i0; k < i1; ++k) next[added[k]].second = phi_at(next[added[k]].first);
+      };
+      if (parallel) in_parts(added.size(), 16, at);
+      else at(0, added.size(), 0);
+      v.swap(next);
+      if (added.empty()) break;
+    }
+  };
+  const std::size_t intervals = s.empty() ? 0 : s.size() - 1;
+  const std::size_t parts = parts_may_share() ? std::min<std::size_t>(64, intervals / 8) : 1;
+  if (parts >= 2) {
+    std::vector<std::vector<Row>> piece(parts);
+    run_parts(parts, [&](std::size_t k) {
+      piece[k].assign(s.begin() + static_cast<long>(k * intervals / parts),
+                      s.begin() + static_cast<long>((k + 1) * intervals / parts) + 1);
+      refine(piece[k], false, false);
+    });
+    std::size_t total = 1;
+    for (const std::vector<Row>& q : piece) total += q.size() - 1;
+    if (static_cast<long>(rows + 2 * total) < static_cast<long>(cap)) {
+      std::vector<Row> whole;
+      whole.reserve(total);
+      for (std::size_t k = 0; k < parts; ++k) whole.insert(whole.end(), piece[k].begin() + (k == 0 ? 0 : 1), piece[k].end());
+      s.swap(whole);
+      return;
+    }
+  }
+  refine(s, true, true);
+}
+
 }  // namespace
 
 LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) : loop_(std::move(loop)) {
@@ -229,35 +289,18 @@ LoopGrid::LoopGrid(std::shared_ptr<const Loop> loop, const LoopGridOptions& o) :
       if (x > segs[si].a && x < segs[si].b) ws.push_back(x);
     std::sort(ws.begin(), ws.end());
     ws.erase(std::unique(ws.begin(), ws.end()), ws.end());
-    // The samples of a pass are computed as parts (on the pool's threads when the grid is built
-    // inside one, batch_pool.hpp): which intervals split depends only on the samples before the
-    // pass, so the grid is the same however the parts ran.
+    // The seeds' samples as parts (on the pool's threads when the grid is built inside one), then
+    // the segment refined (refine_segment): the grid is the same however the parts ran.
     std::vector<std::pair<double, Eigen::VectorXcd>> s(ws.size());
     for (size_t i = 0; i < ws.size(); ++i) s[i].first = ws[i];
     in_parts(s.size(), 16, [&](std::size_t i0, std::size_t i1, std::size_t) {
       for (std::size_t i = i0; i < i1; ++i) s[i].second = phi_at(s[i].first);
     });
-    std::vector<std::size_t> added;  // indices of a pass's new samples in `next`
-    for (int pass = 0; pass < 40; ++pass) {
-      std::vector<std::pair<double, Eigen::VectorXcd>> next;
-      added.clear();
-      for (size_t i = 0; i + 1 < s.size(); ++i) {
-        next.push_back(s[i]);
-        const double wa = s[i].first, wb = s[i + 1].first;
-        if (wb - wa > 1e-13 * std::max(unit, wb) &&
-            static_cast<int>(rows.size() + s.size() + next.size()) < 4 * o.max_points &&
-            rough(s[i].second, s[i + 1].second, scale, max_angle, o.nyquist.max_relative_step)) {
-          added.push_back(next.size());
-          next.push_back({0.5 * (wa + wb), Eigen::VectorXcd()});
-        }
-      }
-      next.push_back(s.back());
-      in_parts(added.size(), 16, [&](std::size_t i0, std::size_t i1, std::size_t) {
-        for (std::size_t k = i0; k < i1; ++k) next[added[k]].second = phi_at(next[added[k]].first);
-      });
-      s.swap(next);
-      if (added.empty()) break;
-    }
+    refine_segment(s, phi_at, rows.size(), 4 * o.max_points,
+                   [&](const Eigen::VectorXcd& a, const Eigen::VectorXcd& b, double wa, double wb) {
+                     return wb - wa > 1e-13 * std::max(unit, wb) &&
+                            rough(a, b, scale, max_angle, o.nyquist.max_relative_step);
+                   });
     const int first = static_cast<int>(w_.size());
     for (auto& [x, r] : s) {
       w_.push_back(x);
