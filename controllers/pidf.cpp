@@ -7,10 +7,11 @@
 // left half-plane when kd and kp have opposite signs, and kp = 0 makes Tf infinite, i.e. no
 // derivative action. C is not linear in the gains either way: the search grid evaluates
 // output_transfer() at every point on the cached plant part (loop_grid.hpp).
-// Time-domain law: two states, xi = int e and the filter state w with Tf w' = -w + y_d, where
-// y_d = c r - y (setpoint weight c: 0 on the measurement, 1 on the error); then
-//     kd s/(1 + Tf s) y_d = (kd/Tf) (y_d - w),
-// so a reference step gives no impulse (Tf > 0). With Tf = 0 the law is the PID's.
+// Time-domain law: the PIDF written with a common denominator, a PID followed by a first-order lag,
+//     kp (b r - y) + ki/s (r - y) + kd s/(1 + Tf s) (c r - y) = s_law / (1 + Tf s),
+//     s_law = (kp + Tf ki)(b' r - y) + ki/s (r - y) + (kd + Tf kp) s (c' r - y)
+// with (kp + Tf ki) b' = kp b + Tf ki and (kd + Tf kp) c' = Tf kp b + kd c: one state xi = int e
+// and ControllerStateSpace::lag = Tf. No entry is of size 1/Tf, and Tf = 0 is the PID's law.
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -83,31 +84,20 @@ class PidfController final : public Controller {
     const Eigen::VectorXd& l = *lopt;
     const int n = plant.dofs();
     const Terms k = terms(t);
-    const double c = w.c;  // weight of r in the derivative's input y_d = c r - y
-    const bool filtered = k.kd != 0.0 && k.Tf > 0.0;
-    const int nc = filtered ? 2 : 1;
+    const bool filtered = k.kd != 0.0 && k.Tf > 0.0;  // (kd = 0: a PI, no filter)
+    const double Tf = filtered ? k.Tf : 0.0;
     ControllerStateSpace ss;
-    ss.A = Eigen::MatrixXd::Zero(nc, nc);
-    ss.Bz = Eigen::MatrixXd::Zero(nc, 3 * n);
-    ss.Br = Eigen::VectorXd::Zero(nc);
-    ss.C = Eigen::RowVectorXd::Zero(nc);
+    ss.A = Eigen::MatrixXd::Zero(1, 1);
+    ss.Bz = Eigen::MatrixXd::Zero(1, 3 * n);
+    ss.Br = Eigen::VectorXd::Ones(1);
+    ss.C = Eigen::RowVectorXd::Constant(1, k.ki);
     ss.Dz = Eigen::RowVectorXd::Zero(3 * n);
     ss.Bz.block(0, 0, 1, n) = -l.transpose();  // xi' = r - l x
-    ss.Br[0] = 1.0;
-    ss.C[0] = k.ki;
-    ss.Dz.segment(0, n) = -k.kp * l.transpose();
-    ss.Dr = w.b * k.kp;  // kp (b r - y)
-    if (filtered) {
-      ss.A(1, 1) = -1.0 / k.Tf;
-      ss.Bz.block(1, 0, 1, n) = -l.transpose() / k.Tf;  // w' = (y_d - w) / Tf
-      ss.Br[1] = c / k.Tf;
-      ss.C[1] = -k.kd / k.Tf;
-      ss.Dz.segment(0, n) -= (k.kd / k.Tf) * l.transpose();
-      ss.Dr += c * k.kd / k.Tf;
-    } else {
-      ss.Dz.segment(n, n) = -k.kd * l.transpose();
-      ss.Dr1 = c * k.kd;
-    }
+    ss.Dz.segment(0, n) = -(k.kp + Tf * k.ki) * l.transpose();
+    ss.Dz.segment(n, n) = -(k.kd + Tf * k.kp) * l.transpose();
+    ss.Dr = w.b * k.kp + Tf * k.ki;  // the proportional part of s_law on r, and its derivative part:
+    ss.Dr1 = Tf * w.b * k.kp + w.c * k.kd;
+    ss.lag = Tf;
     return ss;
   }
 

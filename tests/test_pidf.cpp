@@ -148,8 +148,9 @@ TEST(Pidf, OnAxisPassIsOutputTransferBitForBit) {
   }
 }
 
-// u = [Cc (sI - A)^-1 Bz + Dz] z + [Cc (sI - A)^-1 Br + Dr + Dr1 s] r with z = [x; s x; s^2 x]
-// must be -C(s) l x + (kp + ki/s + c kd s/(1 + Tf s)) r, c = 1 for the derivative on the error.
+// u = ([Cc (sI - A)^-1 Bz + Dz] z + [Cc (sI - A)^-1 Br + Dr + Dr1 s] r) / (1 + lag s) with
+// z = [x; s x; s^2 x] must be -C(s) l x + (kp + ki/s + c kd s/(1 + Tf s)) r, c = 1 for the
+// derivative on the error: one state (int e) and the output lag Tf (docs/method.md section 2).
 TEST(Pidf, TimeLawRealisesTheTransfer) {
   const MatrixPlantData d = testing_support::two_dof_test_plant();
   const MatrixPlant plant(d);
@@ -158,12 +159,14 @@ TEST(Pidf, TimeLawRealisesTheTransfer) {
     for (DerivativeOn on : {DerivativeOn::Measurement, DerivativeOn::Error}) {
       const ControllerStateSpace ss = c->time_law(plant, theta, SetpointWeights::derivative_on(on));
       const Eigen::Index nc = ss.A.rows();
-      EXPECT_EQ(nc, theta[3] > 0 ? 2 : 1);
+      EXPECT_EQ(nc, 1);
+      EXPECT_EQ(ss.lag, theta[3]);
       for (cplx s : {cplx(0.0, 0.7), cplx(0.3, 2.5), cplx(-0.2, 0.05)}) {
         const Eigen::MatrixXcd R = (s * Eigen::MatrixXcd::Identity(nc, nc) - ss.A.cast<cplx>()).inverse();
         const Eigen::RowVectorXcd g = ss.C.cast<cplx>() * R * ss.Bz.cast<cplx>() + ss.Dz.cast<cplx>();
-        const Eigen::RowVectorXcd from_x = g.segment(0, 2) + s * g.segment(2, 2) + s * s * g.segment(4, 2);
-        const cplx from_r = (ss.C.cast<cplx>() * R * ss.Br.cast<cplx>())(0) + ss.Dr + ss.Dr1 * s;
+        const cplx lag = 1.0 + ss.lag * s;
+        const Eigen::RowVectorXcd from_x = (g.segment(0, 2) + s * g.segment(2, 2) + s * s * g.segment(4, 2)) / lag;
+        const cplx from_r = ((ss.C.cast<cplx>() * R * ss.Br.cast<cplx>())(0) + ss.Dr + ss.Dr1 * s) / lag;
         const cplx dterm = theta[2] * s / (1.0 + theta[3] * s);
         const cplx q = theta[0] + theta[1] / s + dterm;
         EXPECT_LT((from_x + q * d.l.transpose().cast<cplx>()).norm(), 1e-12 * std::abs(q));
@@ -351,4 +354,182 @@ TEST(Pidf, Cli) {
   const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["controller"], "PIDF:N=10");
   EXPECT_TRUE(j["stable"].get<bool>());
+}
+
+namespace {
+
+// PIDF's law in the classic two-state realisation (the filter state w, Tf w' = -w + y_d, the
+// control (kd/Tf)(y_d - w) + ...; earlier versions' time law): a plain LTI law, simulated by the
+// lag-free scheme. Well conditioned where the step resolves the filter (h <= Tf / 4 below), so it
+// is an independent reference for the lagged law there.
+ControllerStateSpace classic_pidf(const MatrixPlant& plant, double kp, double ki, double kd, double Tf, double c) {
+  const Eigen::VectorXd l = *plant.sensor();
+  const int n = plant.dofs();
+  ControllerStateSpace ss;
+  ss.A = Eigen::MatrixXd::Zero(2, 2);
+  ss.A(1, 1) = -1.0 / Tf;
+  ss.Bz = Eigen::MatrixXd::Zero(2, 3 * n);
+  ss.Bz.block(0, 0, 1, n) = -l.transpose();
+  ss.Bz.block(1, 0, 1, n) = -l.transpose() / Tf;
+  ss.Br = Eigen::Vector2d(1.0, c / Tf);
+  ss.C = Eigen::RowVector2d(ki, -kd / Tf);
+  ss.Dz = Eigen::RowVectorXd::Zero(3 * n);
+  ss.Dz.segment(0, n) = -(kp + kd / Tf) * l.transpose();
+  ss.Dr = kp + c * kd / Tf;
+  return ss;
+}
+
+struct MassSpring {
+  Problem p = load_problem("mass_spring_1dof");
+  std::shared_ptr<const MatrixPlant> plant = std::dynamic_pointer_cast<const MatrixPlant>(p.plant);
+  SimulationOptions options(DerivativeOn on, int steps_per_delay = 0) const {
+    SimulationOptions o;
+    o.horizon = p.tracking_horizon;
+    o.setpoint = SetpointWeights::derivative_on(on);
+    o.steps_per_delay = steps_per_delay;
+    return o;
+  }
+};
+
+}  // namespace
+
+// The limit Tf -> 0 (docs/method.md section 6, "A law with an output lag"): with the lag solved
+// over each step in closed form, PIDF at Tf far below the step is the PID at the same step, for
+// the derivative on the measurement and on the error (whose reference pulse kd/Tf e^{-t/Tf} tends
+// to the PID's impulse). The exact loops differ by O(Tf): the control by kd Tf s^2/(1 + Tf s) y_d,
+// at most kd Tf |y''| (|y''| <= |u|/m + k|y|/m <= 5 + 5 here) and, for the error, the pulse's
+// first moment kd Tf; through a loop whose output moves at most ~1 per unit input over T = 100 s,
+// |dIAE| <= T (kd 10 Tf + kd Tf) ~ 330 Tf; 1e3 Tf asked. Both runs are different sums of the same
+// size (T/h = 18000 steps of O(1) terms): 1e-11 relative for their rounding. Earlier versions'
+// realisation gave 26.17 at Tf = 1e-11 and "diverged" at 1e-12 (the measurement) and 62.7 at 1e-8
+// (the error). A subnormal Tf (no finite 1/Tf) is the PID's law itself.
+TEST(Pidf, FilterFarBelowTheStepTendsToThePid) {
+  const MassSpring m;
+  ASSERT_TRUE(m.plant);
+  for (DerivativeOn on : {DerivativeOn::Measurement, DerivativeOn::Error}) {
+    SCOPED_TRACE(on == DerivativeOn::Error ? "error" : "measurement");
+    Simulator pidf(*m.plant, ctrl("PIDF"), m.p.delay, m.options(on));
+    const SimulationResult first = pidf.simulate(vec({0.5, 0.2, 0.3, 1e-9}));
+    const int steps = first.steps_per_delay;
+    EXPECT_EQ(steps, 18);  // the plant's step refined 16 times (0.2 / sqrt(5): 2 steps per delay), whole steps
+    const SimulationResult pid =
+        Simulator(*m.plant, ctrl("PID"), m.p.delay, m.options(on, steps)).simulate(vec({0.5, 0.2, 0.3}));
+    ASSERT_FALSE(pid.indices.diverged);
+    for (double Tf : {1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-20, 1e-300, 5e-324}) {
+      SCOPED_TRACE(Tf);
+      const SimulationResult r = pidf.simulate(vec({0.5, 0.2, 0.3, Tf}));
+      EXPECT_EQ(r.steps_per_delay, steps);
+      EXPECT_FALSE(r.indices.diverged);
+      EXPECT_NEAR(r.indices.iae, pid.indices.iae, 1e3 * Tf + 1e-11 * pid.indices.iae);
+      EXPECT_NEAR(r.indices.ise, pid.indices.ise, 1e3 * Tf + 1e-11 * pid.indices.ise);
+      EXPECT_NEAR(r.indices.itae, pid.indices.itae, 1e5 * Tf + 1e-11 * pid.indices.itae);  // (t <= T = 100)
+      if (on == DerivativeOn::Error && Tf >= std::numeric_limits<double>::min()) {
+        // The control's peak is the pulse's start, v(0+) = kp + kd / Tf (r = 1), not an impulse.
+        EXPECT_FALSE(r.indices.impulsive_control);
+        EXPECT_NEAR(r.indices.peak_control, 0.5 + 0.3 / Tf, 1e-12 * (0.5 + 0.3 / Tf));
+      } else {
+        EXPECT_NEAR(r.indices.peak_control, pid.indices.peak_control, 1e-9 * pid.indices.peak_control);
+      }
+    }
+  }
+}
+
+// Where the step resolves the filter the lagged law is the classic realisation's result: Tf from
+// twice the step down to a tenth of it (h = 0.1/18 s), against the classic law at 400 steps per
+// delay (h = 2.5e-4 s <= Tf / 4 for Tf >= 1e-3; its own error there is the documented fourth-order
+// one, < 1e-10 relative, measured). The lagged law at its default step: below the step its lag is
+// solved in closed form, so the derivative on the error (the pulse kd/Tf e^{-t/Tf}) is no longer
+// the cubic's boundary layer (earlier: 172.1 instead of 24.35 at Tf = 1e-4); measured <= 5.5e-10
+// relative, 1e-8 asked (the documented accuracy of a resolved filter). Tf = 1e-4 against the
+// classic law at 4000 steps per delay (h = Tf / 4).
+TEST(Pidf, FilterNearTheStepAgreesWithTheClassicRealisation) {
+  const MassSpring m;
+  ASSERT_TRUE(m.plant);
+  for (DerivativeOn on : {DerivativeOn::Measurement, DerivativeOn::Error}) {
+    SCOPED_TRACE(on == DerivativeOn::Error ? "error" : "measurement");
+    const double c = on == DerivativeOn::Error ? 1.0 : 0.0;
+    for (double Tf : {1e-2, 6e-3, 5e-3, 2e-3, 1e-3, 1e-4}) {
+      SCOPED_TRACE(Tf);
+      const SimulationResult r =
+          Simulator(*m.plant, ctrl("PIDF"), m.p.delay, m.options(on)).simulate(vec({0.5, 0.2, 0.3, Tf}));
+      Simulator classic(*m.plant, ctrl("PIDF"), m.p.delay, m.options(on, Tf >= 1e-3 ? 400 : 4000));
+      const SimulationResult ref = classic.simulate(classic_pidf(*m.plant, 0.5, 0.2, 0.3, Tf, c));
+      EXPECT_NEAR(r.indices.iae, ref.indices.iae, 1e-8 * ref.indices.iae);
+      EXPECT_NEAR(r.indices.ise, ref.indices.ise, 1e-8 * ref.indices.ise);
+    }
+  }
+}
+
+// The chains above 40 DOFs take the modal path, whose step is the plant's (h = 0.01 s on chain_50):
+// a lag below 8 steps is solved over each step in closed form there too (docs/method.md section
+// 6). The limit Tf -> 0 is the PID at the same step (tolerance as the test above: the loop's
+// output moves ~1 per unit input, T = 100 s, kd = 0.318); near the step it agrees with a run at
+// 40 steps per delay (h = 1.25e-3 s, where Tf >= 8 h is its plain form). Measured <= 1.5e-8 with
+// the derivative on the error (the layer's part of s left out, O(lag) of its own size) and 6e-12
+// on the measurement; 1e-7 asked (the documented step accuracy is 5e-6). Earlier versions gave
+// 1662.2 instead of 50.03 at Tf = 1e-4 on the error and "diverged" at 1e-12 on the measurement.
+TEST(Pidf, ChainFilterBelowTheStepOnTheModalPath) {
+  const Problem p = load_problem("chain_50");
+  const auto plant = std::dynamic_pointer_cast<const MatrixPlant>(p.plant);
+  ASSERT_TRUE(plant);
+  for (DerivativeOn on : {DerivativeOn::Measurement, DerivativeOn::Error}) {
+    SCOPED_TRACE(on == DerivativeOn::Error ? "error" : "measurement");
+    SimulationOptions o;
+    o.horizon = p.tracking_horizon;
+    o.setpoint = SetpointWeights::derivative_on(on);
+    const SimulationResult pid = Simulator(*plant, ctrl("PID"), p.delay, o).simulate(vec({0.0989, 0.0308, 0.318}));
+    Simulator pidf(*plant, ctrl("PIDF"), p.delay, o);
+    for (double Tf : {1e-9, 1e-12, 1e-14, 5e-324}) {
+      SCOPED_TRACE(Tf);
+      const SimulationResult r = pidf.simulate(vec({0.0989, 0.0308, 0.318, Tf}));
+      EXPECT_EQ(r.step, pid.step);
+      EXPECT_FALSE(r.indices.diverged);
+      EXPECT_NEAR(r.indices.iae, pid.indices.iae, 1e3 * Tf + 1e-11 * pid.indices.iae);
+      EXPECT_NEAR(r.indices.ise, pid.indices.ise, 1e3 * Tf + 1e-11 * pid.indices.ise);
+    }
+    SimulationOptions fine = o;
+    fine.steps_per_delay = 40;
+    for (double Tf : {1e-1, 3e-2, 1e-2, 1e-4}) {
+      SCOPED_TRACE(Tf);
+      const Eigen::VectorXd theta = vec({0.0989, 0.0308, 0.318, Tf});
+      const SimulationResult r = pidf.simulate(theta);
+      const SimulationResult ref = Simulator(*plant, ctrl("PIDF"), p.delay, fine).simulate(theta);
+      EXPECT_NEAR(r.indices.iae, ref.indices.iae, 1e-7 * ref.indices.iae);
+    }
+  }
+}
+
+// The saturated path integrates the lag's plain form by Runge-Kutta (h <= 0.05 Tf): a lag that
+// needs more than its step limit is one clear error naming it, never the "diverged" penalty that
+// Tf = 1e-12 gave (an int overflow of the step count); a lag below every normal double is the PID.
+TEST(Pidf, SaturatedFastFilterIsAClearError) {
+  const MassSpring m;
+  ASSERT_TRUE(m.plant);
+  SimulationOptions o = m.options(DerivativeOn::Measurement);
+  o.saturation.lo = -3.0;
+  o.saturation.hi = 3.0;
+  for (double Tf : {1e-6, 1e-12}) {
+    SCOPED_TRACE(Tf);
+    Simulator sim(*m.plant, ctrl("PIDF"), m.p.delay, o);
+    try {
+      sim.simulate(vec({0.5, 0.2, 0.3, Tf}));
+      ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("output lag"), std::string::npos) << e.what();
+    }
+  }
+  const SimulationResult pid = Simulator(*m.plant, ctrl("PID"), m.p.delay, o).simulate(vec({0.5, 0.2, 0.3}));
+  const SimulationResult sub = Simulator(*m.plant, ctrl("PIDF"), m.p.delay, o).simulate(vec({0.5, 0.2, 0.3, 5e-324}));
+  EXPECT_NEAR(sub.indices.iae, pid.indices.iae, 1e-12 * pid.indices.iae);
+}
+
+// A subnormal Tf inside the box [0, 1/w_ref] is a valid start: the design runs and is verified
+// (earlier: exit 2, "controller time law has non-finite entries").
+TEST(Pidf, SubnormalFilterIsAValidStart) {
+  const std::string dir = ::testing::TempDir() + "/receptune_pidf_subnormal";
+  const testing_support::CliRun r =
+      run("design mass_spring_1dof --controller PIDF --optimizer de --initial 0.3,0.05,0.5,5e-324 --budget 60 "
+          "--seed 1 --no-plots --out " + dir);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("RESULT: verified design"), std::string::npos) << r.out;
 }

@@ -92,7 +92,8 @@ TEST(SetpointWeights, IntegratedErrorHasTheClosedForm) {
 }
 
 // The reference path of the time law is C_r(s) = b kp + ki/s + c kd s (+ c ka s^2), for PIDF
-// c kd s/(1 + Tf s); the feedback path stays -C_y(s) l.
+// c kd s/(1 + Tf s) (its law ends in the output lag 1/(1 + Tf s), ControllerStateSpace::lag); the
+// feedback path stays -C_y(s) l.
 TEST(SetpointWeights, TimeLawRealisesTheReferencePath) {
   const MatrixPlantData d = testing_support::two_dof_test_plant();
   const MatrixPlant plant(d);
@@ -107,7 +108,8 @@ TEST(SetpointWeights, TimeLawRealisesTheReferencePath) {
     const Eigen::Index nc = ss.A.rows();
     for (cplx s : {cplx(0.0, 0.7), cplx(0.3, 2.5)}) {
       const Eigen::MatrixXcd R = (s * Eigen::MatrixXcd::Identity(nc, nc) - ss.A.cast<cplx>()).inverse();
-      const cplx from_r = (ss.C.cast<cplx>() * R * ss.Br.cast<cplx>())(0) + ss.Dr + ss.Dr1 * s + ss.Dr2 * s * s;
+      const cplx from_r = ((ss.C.cast<cplx>() * R * ss.Br.cast<cplx>())(0) + ss.Dr + ss.Dr1 * s + ss.Dr2 * s * s) /
+                          (1.0 + ss.lag * s);
       const bool pidf = std::string(c.name) == "PIDF", pida = std::string(c.name) == "PIDA";
       const cplx dterm = pidf ? c.t[2] * s / (1.0 + c.t[3] * s) : c.t[2] * s;
       const cplx want = w.b * c.t[0] + c.t[1] / s + w.c * dterm + (pida ? w.c * c.t[3] * s * s : 0.0);

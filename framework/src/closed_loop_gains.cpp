@@ -70,7 +70,7 @@ void NoiseTransfer::set_gains(const Eigen::VectorXd& theta, double crossover) {
       break;
     }
     case Kind::StateLaw: {
-      const ControllerStateSpace law = loop_->controller().time_law(loop_->plant(), theta, SetpointWeights{});
+      const ControllerStateSpace law = lag_as_state(loop_->controller().time_law(loop_->plant(), theta, SetpointWeights{}));
       A_ = law.A.cast<cplx>();
       Bz_ = law.Bz.cast<cplx>();
       Cc_ = law.C.cast<cplx>();

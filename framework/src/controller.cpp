@@ -2,6 +2,8 @@
 
 #include <receptune/error.hpp>
 
+#include <cmath>
+
 namespace receptune {
 
 bool ControllerStateSpace::uses_acceleration() const {
@@ -9,6 +11,30 @@ bool ControllerStateSpace::uses_acceleration() const {
   if (n3 == 0) return false;
   const Eigen::Index n = n3 / 3;
   return !Dz.tail(n).isZero(0.0);
+}
+
+ControllerStateSpace lag_as_state(const ControllerStateSpace& law) {
+  ControllerStateSpace p = law;
+  p.lag = 0.0;
+  const double g = 1.0 / law.lag;
+  if (!(law.lag > 0.0) || !std::isfinite(g)) return p;
+  const Eigen::Index nc = law.A.rows(), nz = law.Dz.size();
+  p.A = Eigen::MatrixXd::Zero(nc + 1, nc + 1);
+  p.A.topLeftCorner(nc, nc) = law.A;
+  p.A.block(nc, 0, 1, nc) = g * law.C;
+  p.A(nc, nc) = -g;
+  p.Bz = Eigen::MatrixXd::Zero(nc + 1, nz);
+  p.Bz.topRows(nc) = law.Bz;
+  p.Bz.row(nc) = g * law.Dz;
+  p.Br = Eigen::VectorXd::Zero(nc + 1);
+  p.Br.head(nc) = law.Br;
+  p.Br[nc] = g * (law.Dr - g * law.Dr1);
+  p.C = Eigen::RowVectorXd::Zero(nc + 1);
+  p.C[nc] = 1.0;
+  p.Dz = Eigen::RowVectorXd::Zero(nz);
+  p.Dr = g * law.Dr1;
+  p.Dr1 = 0.0;
+  return p;
 }
 
 void Controller::default_bounds(int dofs, Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {

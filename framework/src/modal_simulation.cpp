@@ -26,11 +26,13 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 
 #include <receptune/error.hpp>
 
 #include "index_kernel.hpp"
 #include "modal_form.hpp"
+#include "output_lag.hpp"
 #include "number_text.hpp"
 #include "vector4.hpp"
 
@@ -506,6 +508,11 @@ class DivergenceTest {
     restart(s);
     return false;
   }
+  /// A jump of the state whose bounds (in the sums' norms) are dx and dv: the triangle inequality.
+  void jump(double dx, double dv) {
+    ux_ += dx;
+    uv_ += dv;
+  }
 
  private:
   const ModalSimulation::Discretisation& D_;
@@ -515,6 +522,49 @@ class DivergenceTest {
 };
 
 }  // namespace
+
+/// A lagged law's lag below the step on the modal path (output_lag.hpp, simulation.cpp's LoopState):
+/// J1 = lag (I + lag F)^-1 G and J2 = (I + lag F)^-1 J1 in modal coordinates (per mode the 2 x 2
+/// [[1, lag], [-lag w^2, 1 - lag d]], then the controller's (I + lag A)), the rows of s and y on
+/// them, and their bounds in the divergence test's norms.
+struct ModalLag {
+  detail::LagStep step;
+  Eigen::VectorXd j1q, j1v, j1c, j2q, j2v, j2c;
+  double HJ1 = 0, HJ2 = 0, lJ1 = 0, lJ2 = 0;
+  double n1x = 0, n1v = 0, n2x = 0, n2v = 0;
+  ModalLag(const ModalForm& f, const ModalSimulation::Discretisation& D, const LawRows& L, const Eigen::VectorXd& out,
+           const Eigen::VectorXd& amp, double lag, double h, int nc)
+      : step(lag, h) {
+    const int n = f.size();
+    auto solve = [&](const Eigen::VectorXd& rq, const Eigen::VectorXd& rv, const Eigen::VectorXd& rc,
+                     Eigen::VectorXd& a, Eigen::VectorXd& b, Eigen::VectorXd& c) {
+      a.resize(n), b.resize(n);
+      for (int k = 0; k < n; ++k) {
+        const double det = (1.0 - lag * f.damping[k]) + lag * lag * f.omega2[k];
+        a[k] = ((1.0 - lag * f.damping[k]) * rq[k] - lag * rv[k]) / det;
+        b[k] = (rv[k] + lag * f.omega2[k] * rq[k]) / det;
+      }
+      c = Eigen::VectorXd::Zero(nc);
+      if (nc > 0)
+        c = (Eigen::MatrixXd::Identity(nc, nc) + lag * D.A).partialPivLu().solve(
+            Eigen::VectorXd(rc - lag * (D.Uq * a + D.Uv * b)));
+    };
+    solve(Eigen::VectorXd::Zero(n), lag * f.input, lag * D.gc, j1q, j1v, j1c);
+    solve(j1q, j1v, j1c, j2q, j2v, j2c);
+    HJ1 = L.hu.dot(j1q) + L.hv.dot(j1v) + (nc > 0 ? L.Cc.dot(j1c) : 0.0);
+    HJ2 = L.hu.dot(j2q) + L.hv.dot(j2v) + (nc > 0 ? L.Cc.dot(j2c) : 0.0);
+    lJ1 = out.dot(j1q);
+    lJ2 = out.dot(j2q);
+    if (!D.energy_bound) return;
+    constexpr double up = 1.0 + 1e-12;
+    for (int k = 0; k < n; ++k) {
+      const double w = std::sqrt(f.omega2[k]);
+      const double e1 = std::hypot(w * j1q[k], j1v[k]) * up, e2 = std::hypot(w * j2q[k], j2v[k]) * up;
+      n1x += amp[k] * e1 / w * up, n1v += amp[k] * e1 * up;
+      n2x += amp[k] * e2 / w * up, n2v += amp[k] * e2 * up;
+    }
+  }
+};
 
 SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures) {
   // The cut-off as simulation.cpp's: tested after every chunk of steps, only a proof below the
@@ -535,7 +585,10 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   res.step = h;
   res.steps_per_delay = m_;
   TimeIndices& ix = res.indices;
-  const double imp1 = tracking ? law.Dr1 * r : 0.0, imp2 = tracking ? law.Dr2 * r : 0.0;
+  // A lag (below the step: the Simulator passes no other) turns the reference impulse into the
+  // pulse Dr1 r / lag e^{-t/lag} of the lag's own state u (ModalLag, output_lag.hpp).
+  const bool lagged = law.lag > 0.0;
+  const double imp1 = tracking && !lagged ? law.Dr1 * r : 0.0, imp2 = tracking ? law.Dr2 * r : 0.0;
   ix.impulsive_control = imp1 != 0.0 || imp2 != 0.0;
   TimeSeries* ts = nullptr;
   if (opt_.record) ts = &res.series.emplace();
@@ -580,6 +633,16 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   outputs();
   divergence.restart(S);
   const double e_first = r - o[2];
+  std::optional<ModalLag> lag;
+  std::vector<double> beta, kappa;  // per slot: the lag's layer amplitudes (zero history)
+  double u_lag = 0.0, la = 0.0, lk = 0.0;
+  if (lagged) {
+    lag.emplace(f, D, L, out_, amp_, law.lag, h, nc);
+    beta.assign(static_cast<std::size_t>(m_), 0.0);
+    kappa.assign(beta.size(), 0.0);
+    // In equilibrium with the initial state, and the reference's pulse: v(0+) = s(0-) + Dr1 r / lag.
+    u_lag = o[0] + (tracking ? detail::lag_pulse(law.Dr1, law.lag, r) : 0.0);
+  }
   double vimp1 = imp1, vimp2 = imp2;
   if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({0.0, vimp1, vimp2});
   constexpr int kChunk = detail::Accumulator::kMaxSteps;
@@ -614,12 +677,28 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
         if (std::abs(vimp1) < 1e-300 && std::abs(vimp2) < 1e-300) vimp1 = vimp2 = 0.0;
         if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({tk, vimp1, vimp2});
       }
+      double b_lag = 0.0, k_lag = 0.0;
+      if (lag) {
+        // The layer of this step's lag output: the smooth state's jump by its change (ModalLag).
+        b_lag = beta[static_cast<std::size_t>(slot)];
+        k_lag = kappa[static_cast<std::size_t>(slot)];
+        const double jb = b_lag - la * lag->step.decay, jk = k_lag - lk * lag->step.decay;
+        for (int i = 0; i < n; ++i) {
+          S.z(i) += jb * lag->j1q[i] + jk * lag->j2q[i];
+          S.zd(i) += jb * lag->j1v[i] + jk * lag->j2v[i];
+        }
+        if (nc > 0) xc += jb * lag->j1c + jk * lag->j2c;
+        outputs();
+        divergence.jump(std::abs(jb) * lag->n1x + std::abs(jk) * lag->n2x, std::abs(jb) * lag->n1v + std::abs(jk) * lag->n2v);
+        la = b_lag + k_lag * lag->step.hl;
+        lk = k_lag;
+      }
       w0 = rs[0] + dist, dw0 = rs[1], w1 = rs[2] + dist, dw1 = rs[3];
       v_s = o[0] + L.J * w0 + L.Dr * r;
       dv_s = o[1] + L.HG * w0 + L.HE * r + L.J * dw0;
       const double y_s = o[2], dy_s = o[3];
       if (states && (k % opt_.record_every == 0 || k == last)) S.unpack(q, qd);
-      if (ts && k % opt_.record_every == 0) record(tk, y_s, v_s, w0);
+      if (ts && k % opt_.record_every == 0) record(tk, y_s, lag ? u_lag : v_s, w0 + b_lag);
       if (states && k == last) q_last = q, qd_last = qd;
       const double u[5] = {w0, h * dw0, w1, h * dw1, r};
       S.step(u, o, xacc.data());
@@ -638,11 +717,29 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
       v_e = o[0] + L.J * w1 + L.Dr * r;
       dv_e = o[1] + L.HG * w1 + L.HE * r + L.J * dw1;
       rs[0] = v_s, rs[1] = dv_s, rs[2] = v_e, rs[3] = dv_e;
-      double* vc = vchunk + 4 * j;
-      vc[0] = v_s, vc[1] = dv_s, vc[2] = v_e, vc[3] = dv_e;
       double* tr = trace.data() + 4 * k;
       tr[0] = r - y_s, tr[1] = -dy_s, tr[2] = r - o[2], tr[3] = -o[3];
-      if (divergence.diverged(u, v_e, S)) {
+      const double s_end = v_e;
+      if (lag) {
+        // The lag's response to this step's s (and to the layer's part of s), into the ring for the
+        // actuator m steps later; the control is the lag's state. e's layer: its integral (the trace).
+        const detail::LagStep& ls = lag->step;
+        double p[4];
+        detail::lag_response(rs, h, ls.eps, p);
+        const double c0 = -(b_lag * lag->HJ1 + k_lag * lag->HJ2);
+        const double bu = u_lag - p[0], u1 = p[2] + bu * ls.decay + c0 * ls.rho;
+        for (int i = 0; i < 4; ++i) rs[i] = p[i];
+        beta[static_cast<std::size_t>(slot)] = bu;
+        kappa[static_cast<std::size_t>(slot)] = c0;
+        v_s = u_lag, dv_s = p[1], v_e = u1, dv_e = p[3];
+        u_lag = u1;
+        tr[1] += (b_lag * lag->lJ1 * ls.I1 + k_lag * (lag->lJ2 * ls.I1 + lag->lJ1 * ls.I2)) * (12.0 / (h * h));
+        w0 += b_lag;
+        w1 += (b_lag + k_lag * ls.hl) * ls.decay;
+      }
+      double* vc = vchunk + 4 * j;
+      vc[0] = v_s, vc[1] = dv_s, vc[2] = v_e, vc[3] = dv_e;
+      if (!std::isfinite(v_e) || divergence.diverged(u, s_end, S)) {
         res.steps = k + 1;
         detail::mark_diverged(ix, opt_.divergence_penalty, T, std::min(T, tk + h));
         return res;

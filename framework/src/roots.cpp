@@ -175,10 +175,11 @@ bool finite(cplx z) { return std::isfinite(z.real()) && std::isfinite(z.imag());
 
 }  // namespace
 
-CharacteristicValue characteristic_function(const MatrixPlantData& plant, const ControllerStateSpace& law,
+CharacteristicValue characteristic_function(const MatrixPlantData& plant, const ControllerStateSpace& lagged_law,
                                             double delay, cplx s) {
   const int n = static_cast<int>(plant.M.rows());
-  check_time_law(law, n);
+  check_time_law(lagged_law, n);
+  const ControllerStateSpace law = lag_as_state(lagged_law);  // (a plain law: its own copy)
   CharacteristicMatrix cm{plant, law, delay, n, static_cast<int>(law.A.rows())};
   MatC T, dT;
   cm.build(s, T, &dT);
@@ -268,8 +269,10 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
   return closed_loop_roots(plant, law, tau, options, nullptr);
 }
 
-RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerStateSpace& law, double tau,
+RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerStateSpace& lagged_law, double tau,
                              const RootOptions& options, const ModalForm* modes) {
+  // A lagged law (ControllerStateSpace::lag) as its plain form: the same characteristic equation.
+  const ControllerStateSpace law = lag_as_state(lagged_law);
   if (!std::isfinite(tau) || tau < 0) throw Error("closed-loop roots: the delay must be a finite number >= 0");
   if (options.max_roots < 1) throw Error("closed-loop roots: max_roots must be >= 1");
   if (options.collocation_points < 0) throw Error("closed-loop roots: collocation_points must be >= 0");

@@ -17,6 +17,7 @@
 #include "saturated_simulation.hpp"
 
 #include "index_kernel.hpp"
+#include "number_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -68,11 +69,16 @@ SimulationResult simulate_saturated(const MatrixPlantData& plant, const Controll
                                     const SimulationOptions& o, const Eigen::RowVectorXd& out_row) {
   const Saturation& sat = o.saturation;
   sat.validate();
+  // A lagged law (ControllerStateSpace::lag) as its plain form: its lag state p~ = v - (Dr1/lag) r
+  // is the last controller state; the anti-windup acts on the integrators of the lagged law.
   const AugmentedLoop al = augment(plant, law);
   const int n = al.n, nc = al.nc, N = 2 * n + nc;
+  const bool lagged = law.lag > 0.0 && nc > law.A.rows();
   if (tau == 0.0 && al.J != 0.0)
     throw Error("saturation: a structure that feeds back x'' (neutral) needs a delay > 0 to be simulated saturated");
-  const AntiWindupLaw aw = anti_windup_law(plant, law, tau, sat);
+  AntiWindupLaw aw = anti_windup_law(plant, law, tau, sat);
+  aw.k.conservativeResize(nc);
+  if (lagged) aw.k[nc - 1] = 0.0;
   const double T = o.horizon;
   const bool tracking = o.scenario == Scenario::Tracking;
   const double r = tracking ? o.reference : 0.0;
@@ -83,8 +89,18 @@ SimulationResult simulate_saturated(const MatrixPlantData& plant, const Controll
   const double omega = N > 0 ? al.F.eigenvalues().cwiseAbs().maxCoeff() : 0.0;
   double hmax = o.max_step > 0 ? o.max_step : T / 20000.0;
   if (omega > 0) hmax = std::min(hmax, 0.05 / omega);
+  if (lagged) hmax = std::min(hmax, 0.05 * law.lag);  // (its pole -1/lag, whatever the eigensolver says)
   int m = 0;
   double h = hmax;
+  // (bounded before any integer conversion: a fast mode or lag asks for astronomically many steps)
+  if (!(std::max(T, tau) / hmax <= 2e7)) {
+    std::string why;
+    if (lagged && std::max(T, tau) / (0.05 * law.lag) > 2e7)
+      why = " (the law's output lag, e.g. a PIDF filter Tf, of " + detail::short_number(law.lag) +
+            " s needs h <= 0.05 Tf on the saturated path: docs/method.md section 6)";
+    throw Error("saturated simulation: " + detail::short_number(std::ceil(std::max(T, tau) / hmax)) +
+                " steps needed" + why + "; shorten the horizon");
+  }
   if (tau > 0) {
     m = std::max(2, static_cast<int>(std::ceil(tau / hmax - 1e-9)));
     if (o.steps_per_delay > 0) m = std::max(2, o.steps_per_delay);
@@ -92,7 +108,7 @@ SimulationResult simulate_saturated(const MatrixPlantData& plant, const Controll
   }
   const double nsteps = std::ceil(T / h - 1e-9);
   if (nsteps > 2e7)
-    throw Error("saturated simulation: " + std::to_string(static_cast<long>(nsteps)) + " steps needed; shorten the horizon");
+    throw Error("saturated simulation: " + detail::short_number(nsteps) + " steps needed; shorten the horizon");
   const long steps = std::max(1L, static_cast<long>(nsteps));
 
   SimulationResult res;
@@ -111,6 +127,8 @@ SimulationResult simulate_saturated(const MatrixPlantData& plant, const Controll
     if (o.x0.size()) X.head(n) = o.x0;
     if (o.v0.size()) X.segment(n, n) = o.v0;
   }
+  // A lagged law starts in equilibrium with the initial state: v(0-) = s(0-), so p~(0) = s(0-).
+  if (lagged) X[N - 1] = law.C.dot(X.segment(2 * n, law.A.rows())) + law.Dz.head(2 * n).dot(X.head(2 * n));
   Eigen::FullPivLU<Eigen::MatrixXd> klu(plant.K);
   double compliance = klu.isInvertible() ? klu.solve(plant.b).cwiseAbs().maxCoeff() : 1.0;
   if (!std::isfinite(compliance)) compliance = 1.0;

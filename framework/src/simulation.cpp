@@ -53,6 +53,7 @@
 #include "index_kernel.hpp"
 #include "modal_simulation.hpp"
 #include "number_text.hpp"
+#include "output_lag.hpp"
 #include "saturated_simulation.hpp"
 #include "vector4.hpp"
 
@@ -85,6 +86,33 @@ struct LoopState {
   int m = 0, n = 0, N = 0;
   bool delayed = true;
   double h = 0, T = 0, J = 0, Dr = 0, r = 0, dist = 0, HG = 0, HE = 0, cv0 = 0, cdv0 = 0, bound = 0;
+  // The constants of v and v' (tau > 0): Dr r and HE r (a lagged law: s and s', with HGd d in s').
+  double vc0 = 0, vc1 = 0;
+  // A lagged law (ControllerStateSpace::lag > 0, realised at the actuator; dist is then 0 here and
+  // enters through the constant input): the lag, the rows of delta = s - v and of the actuator's
+  // lag state p, the load d (lag_outputs).
+  double lag = 0, load = 0;
+  int i_delta = -1, i_lag = -1;
+  // A lag below the step (lag_input, tau > 0; docs/method.md section 6, "A lag below the step"):
+  // the plant loop is the lag-free one. Over a step the lag's output is P(t) + (beta + kappa
+  // sigma/lag) e^{-sigma/lag}, P cubic (lag_response): the ring holds P's Hermite data, beta and kappa
+  // the amplitudes. The state X carried is the loop's smooth part: the exact one is X minus the layer
+  // (beta J1 + kappa (J2 + J1 sigma/lag)) e^{-sigma/lag}, with J1 = lag (I + lag F)^-1 G and
+  // J2 = lag (I + lag F)^-2 G; at each step X jumps by the change of the layer's J1, J2 parts.
+  // The layer's part of s, -(beta H J1 + kappa H J2) e^{-sigma/lag}, enters the lag (its response:
+  // that amplitude times (sigma/lag) e^{-sigma/lag}, the next kappa); its kappa H J1 sigma/lag part,
+  // O(lag kappa), is left out. u: the lag's state at the step being written (v at its own time).
+  // The layer's part of e = r - y, l (beta J1 + kappa (J2 + J1 sigma/lag))_x e^{-sigma/lag}, is
+  // O(beta lag^2): its exact integral over the step, beta lJ1 I1 + kappa (lJ2 I1 + lJ1 I2), is
+  // given to the trace through e's start slope (+12/h^2 of it: the cubic's integral then matches).
+  bool lag_input = false;
+  double eps = 0, decay = 0, rho = 0, hl = 0, HJ1 = 0, HJ2 = 0, u = 0;
+  double la = 0, lk = 0;           // the layer's J1 and J2 amplitudes at the end of the last step / decay
+  double lJ1 = 0, lJ2 = 0, I1 = 0, I2 = 0;  // l J1_x, l J2_x; lag (1 - e^{-h/lag}), I1 - h e^{-h/lag}
+  double* beta = nullptr;          // 1 per slot
+  double* kappa = nullptr;         // 1 per slot
+  const double* J1 = nullptr;      // N
+  const double* J2 = nullptr;      // N
   // The divergence bound on |x'|: bound times the fastest mode (a velocity is a displacement
   // times a frequency; a loop at 1e11 rad/s must not diverge by moving at its own speed).
   double velocity_bound = 0;
@@ -146,6 +174,14 @@ __attribute__((noinline)) void next_impulse(LoopState& L, long k) {
   if (L.ts && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) L.ts->impulses.push_back({k * L.h, L.vimp1, L.vimp2});
 }
 
+/// lag_response (output_lag.hpp) on a V4.
+inline V4 lag_response(const V4& c, double h, double eps) {
+  const double in[4] = {c[0], c[1], c[2], c[3]};
+  double p[4];
+  detail::lag_response(in, h, eps, p);
+  return V4{p[0], p[1], p[2], p[3]};
+}
+
 // Four-double lanes (V4, vector4.hpp); eight for the wider variant of propagate_fixed.
 using V8 = double __attribute__((vector_size(64)));
 using V8i = long long __attribute__((vector_size(64)));
@@ -177,7 +213,7 @@ struct Vectors<8> {
 /// propagate_dynamic's. x: the state (NS doubles, in and out). Returns the ring slot of step k0 + c.
 // (an AVX2 clone under GCC: RECEPTUNE_KERNEL_CLONES, vector4.hpp)
 
-template <int NS, bool Delayed>
+template <int NS, bool Delayed, bool Lag = false>
 RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
                                                                                   long slot, double* x, Chunk& C) {
   constexpr int W = 4;
@@ -186,7 +222,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   constexpr int NV = (NS + W - 1) / W, NP = W * NV, half = NS / 2;
   static_assert(NP * sizeof(double) == sizeof(VW) * NV);
   const double h = L.h, J = L.J, HG = L.HG, r = L.r;
-  VW P[NS][NV], Gm[4][NV], g0[NV], Gj[NV], FGj[NV], xv[NV];
+  VW P[NS][NV], Gm[4][NV], g0[NV], Gj[NV], FGj[NV], xv[NV], J1v[NV], J2v[NV];
   VWi plant[NV];  // all ones on the plant's rows (the divergence test), zero elsewhere
   VW bound[NV];   // the divergence bound of each row: displacements, velocities (velocity_bound)
   V4 Rc[NS];      // column cc of [Rv0; Rv1; l (y); l (y')]
@@ -200,6 +236,8 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
       g0[v][l] = lane(L.g0, i);
       Gj[v][l] = lane(L.G, i);
       FGj[v][l] = lane(L.FG, i);
+      J1v[v][l] = Lag ? lane(L.J1, i) : 0.0;
+      J2v[v][l] = Lag ? lane(L.J2, i) : 0.0;
       plant[v][l] = i < 2 * n ? -1 : 0;
       bound[v][l] = i < n ? L.bound : L.velocity_bound;
       xv[v][l] = lane(x, i);
@@ -209,7 +247,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   const V4 zero = {0, 0, 0, 0};
   const VWi abs_bits = ~(VWi{} + (1LL << 63));
   const V4 wscale = {1.0, h, 1.0, h}, wshift = {L.dist, 0.0, L.dist, 0.0};
-  const V4 vconst = Delayed ? V4{L.Dr * r, L.HE * r, L.Dr * r, L.HE * r} : V4{L.cv0, L.cdv0, L.cv0, L.cdv0};
+  const V4 vconst = Delayed ? V4{L.vc0, L.vc1, L.vc0, L.vc1} : V4{L.cv0, L.cdv0, L.cv0, L.cdv0};
   const V4 rzero = {r, 0.0, r, 0.0};
   VW xc[NS];  // the state's entries, each in every lane of a W-vector ...
   V4 xs[NS];  // ... and of a 4-vector
@@ -231,6 +269,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   V4 w = zero, vv = zero;
   VW xa[NV], xb[NV];
   for (int j = 0; j < c; ++j) {
+    [[maybe_unused]] double b_lag = 0.0, k_lag = 0.0;  // (Lag: this step's layer amplitudes)
     if constexpr (Delayed) {
       if (slot == 0 && k0 + j > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
         // The impulse of v one delay ago: the exact state jump X += G c1 + FG c2.
@@ -238,6 +277,16 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
         spread();
         s = outputs();
         next_impulse(L, k0 + j);
+      }
+      if constexpr (Lag) {  // the layer of this step's lag output: the smooth state's jump (LoopState)
+        b_lag = L.beta[slot];
+        k_lag = L.kappa[slot];
+        const VW jb = VW{} + (b_lag - L.la * L.decay), jk = VW{} + (k_lag - L.lk * L.decay);
+        for (int v = 0; v < NV; ++v) xv[v] += J1v[v] * jb + J2v[v] * jk;
+        spread();
+        s = outputs();
+        L.la = b_lag + k_lag * L.hl;
+        L.lk = k_lag;
       }
       // The delayed controller output over this step: v on the step m steps earlier (zero history).
       __builtin_memcpy(&w, L.ring + 4 * slot, sizeof w);
@@ -265,20 +314,35 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
     spread();
     const V4 s1 = outputs();
     const V4 qq = RECEPTUNE_SHUFFLE(s, s1, 0, 1, 4, 5);
+    V4 vc;  // the control's data (a lag below the step: the lag's, LagInput)
     if constexpr (Delayed) {
       vv = qq + J * w + HG * RECEPTUNE_SHUFFLE(w, zero, 4, 0, 4, 2) + vconst;
+      vc = vv;
+      if constexpr (Lag) {
+        const V4 pr = lag_response(vv, h, L.eps);
+        const double c0 = -(b_lag * L.HJ1 + k_lag * L.HJ2);  // the layer's part of s
+        const double b = L.u - pr[0], u1 = pr[2] + b * L.decay + c0 * L.rho;
+        vc = V4{L.u, pr[1], u1, pr[3]};
+        L.u = u1;
+        L.beta[slot] = b;
+        L.kappa[slot] = c0;
+        vv = pr;
+        w += V4{b_lag, 0.0, (b_lag + k_lag * L.hl) * L.decay, 0.0};  // (the plant's input, recorded)
+      }
       __builtin_memcpy(L.ring + 4 * slot, &vv, sizeof vv);  // this slot is read again m steps later
       slot = slot + 1 == L.m ? 0 : slot + 1;
     } else {
       vv = qq + vconst;
       w = vv + wshift;  // w = v + d (no delay)
+      vc = vv;
     }
-    const V4 ee = rzero - RECEPTUNE_SHUFFLE(s, s1, 2, 3, 6, 7);
+    V4 ee = rzero - RECEPTUNE_SHUFFLE(s, s1, 2, 3, 6, 7);
+    if constexpr (Lag) ee[1] += (b_lag * L.lJ1 * L.I1 + k_lag * (L.lJ2 * L.I1 + L.lJ1 * L.I2)) * (12.0 / (h * h));
     __builtin_memcpy(tr + 4 * j, &ee, sizeof ee);
-    __builtin_memcpy(C.v + 4 * j, &vv, sizeof vv);
+    __builtin_memcpy(C.v + 4 * j, &vc, sizeof vc);
     __builtin_memcpy(C.w + 4 * j, &w, sizeof w);
     // Not finite v at the end: out of bound too (x - x = 0 iff x is finite).
-    long long bad = (vv[2] - vv[2] == 0.0) ? 0 : 1;
+    long long bad = (vc[2] - vc[2] == 0.0) ? 0 : 1;
     for (int l = 0; l < W; ++l) bad |= out_of_bound[l];
     C.bad[j] = bad;
     s = s1;
@@ -291,11 +355,11 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
 }
 
 /// The same recursion for a state size known at run time (column stride N; scratch: 2 N doubles).
-template <bool Delayed>
+template <bool Delayed, bool Lag = false>
 long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restrict x, double* __restrict scratch,
                        Chunk& C) {
   const int N = L.N, half = N / 2, n = L.n;
-  const double h = L.h, J = L.J, Dr = L.Dr, r = L.r, dist = L.dist, HG = L.HG, HE = L.HE;
+  const double h = L.h, J = L.J, vc0 = L.vc0, vc1 = L.vc1, r = L.r, dist = L.dist, HG = L.HG;
   const double* __restrict Phi = L.Phi;
   const double* __restrict Gam = L.Gam;
   const double* __restrict g0 = L.g0;
@@ -306,7 +370,22 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
   for (int j = 0; j < c; ++j) {
     const long k = k0 + j;
     double w0, dw0, w1, dw1, v_s, dv_s, v_e, dv_e;
+    [[maybe_unused]] double b_lag = 0.0, k_lag = 0.0;  // (Lag: this step's layer amplitudes)
     if constexpr (Delayed) {
+      if constexpr (Lag) {  // the layer of this step's lag output: the smooth state's jump (LoopState)
+        b_lag = L.beta[slot];
+        k_lag = L.kappa[slot];
+        const double jb = b_lag - L.la * L.decay, jk = k_lag - L.lk * L.decay;
+        q0 = q1 = 0.0;
+        for (int i = 0; i < N; ++i) {
+          x[i] += L.J1[i] * jb + L.J2[i] * jk;
+          q0 += Rv[i] * x[i];
+          q1 += Rv[N + i] * x[i];
+        }
+        output_of(L, x, y, dy);
+        L.la = b_lag + k_lag * L.hl;
+        L.lk = k_lag;
+      }
       if (slot == 0 && k > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
         q0 = q1 = 0.0;
         for (int i = 0; i < N; ++i) {
@@ -322,10 +401,10 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
       dw0 = rs[1];
       w1 = rs[2] + dist;
       dw1 = rs[3];
-      v_s = q0 + J * w0 + Dr * r;  // (the same order of sums as propagate_fixed)
-      dv_s = q1 + J * dw0 + HG * w0 + HE * r;
       const double u1 = dw0 * h, u3 = dw1 * h;
       for (int i = 0; i < N; ++i) xa[i] = g0[i] + Gam[i] * w0 + Gam[N + i] * u1 + Gam[2 * N + i] * w1 + Gam[3 * N + i] * u3;
+      v_s = q0 + J * w0 + vc0;  // (the same order of sums as propagate_fixed)
+      dv_s = q1 + J * dw0 + HG * w0 + vc1;
     } else {
       v_s = q0 + L.cv0;
       dv_s = q1 + L.cdv0;
@@ -340,6 +419,7 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
     double* tr = L.trace + 4 * k;
     tr[0] = r - y;
     tr[1] = -dy;
+    if constexpr (Lag) tr[1] += (b_lag * L.lJ1 * L.I1 + k_lag * (L.lJ2 * L.I1 + L.lJ1 * L.I2)) * (12.0 / (h * h));
     for (int cc = 0; cc < half; ++cc)
       for (int i = 0; i < N; ++i) xa[i] += Phi[cc * N + i] * x[cc];
     for (int cc = half + 1; cc < N; ++cc)
@@ -356,13 +436,28 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
     tr[2] = r - y;
     tr[3] = -dy;
     if constexpr (Delayed) {
-      v_e = q0 + J * w1 + Dr * r;
-      dv_e = q1 + J * dw1 + HG * w1 + HE * r;
+      v_e = q0 + J * w1 + vc0;
+      dv_e = q1 + J * dw1 + HG * w1 + vc1;
       double* rs = L.ring + 4 * slot;
       rs[0] = v_s;
       rs[1] = dv_s;
       rs[2] = v_e;
       rs[3] = dv_e;
+      if constexpr (Lag) {
+        const V4 pr = lag_response(V4{v_s, dv_s, v_e, dv_e}, h, L.eps);
+        const double c0 = -(b_lag * L.HJ1 + k_lag * L.HJ2);  // the layer's part of s
+        const double b = L.u - pr[0], u1 = pr[2] + b * L.decay + c0 * L.rho;
+        v_s = L.u;
+        dv_s = pr[1];
+        v_e = u1;
+        dv_e = pr[3];
+        L.u = u1;
+        L.beta[slot] = b;
+        L.kappa[slot] = c0;
+        for (int i = 0; i < 4; ++i) rs[i] = pr[i];
+        w0 += b_lag;  // (the plant's input, recorded)
+        w1 += (b_lag + k_lag * L.hl) * L.decay;
+      }
       slot = slot + 1 == L.m ? 0 : slot + 1;
     } else {
       v_e = q0 + L.cv0;
@@ -388,13 +483,41 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
   return slot;
 }
 
+/// A lagged law's control and actuator data of a chunk's steps (LoopState::lag > 0). The kernels
+/// wrote s, s' (the lag's input) into C.v and the delayed s, s' (tau = 0: s) into C.w; the control
+/// is v = s - delta and the plant's input p + d, with the states delta (= s - v) and p at both ends
+/// of each step. Their derivatives (s - v)/lag and (w_in - p)/lag are exact but, for a lag below
+/// the step, say nothing about the step: the fast transient they carry dies within it. The slope
+/// given to the cubics of v and w (the control peak, the recorded input) is therefore
+///     (s - v) / max(lag, h) + s' max(0, 1 - lag/h):
+/// the exact derivative for lag >= h, the transient's chord over the step plus the slow slope s'
+/// for lag < h (the same at lag = h; s' for lag -> 0, the lag-free law's one-sided slope).
+void lag_outputs(const LoopState& L, Chunk& C, int c) {
+  const double span = 1.0 / std::max(L.lag, L.h), slow = std::max(0.0, 1.0 - L.lag / L.h);
+  for (int j = 0; j < c; ++j) {
+    const double* x0 = C.X + static_cast<std::ptrdiff_t>(j) * C.np;
+    const double* x1 = x0 + C.np;
+    double* v = C.v + 4 * j;
+    double* w = C.w + 4 * j;
+    const double d0 = x0[L.i_delta], d1 = x1[L.i_delta], p0 = x0[L.i_lag], p1 = x1[L.i_lag];
+    v[1] = d0 * span + v[1] * slow;
+    v[3] = d1 * span + v[3] * slow;
+    v[0] -= d0;
+    v[2] -= d1;
+    w[1] = (w[0] - p0) * span + w[1] * slow;
+    w[3] = (w[2] - p1) * span + w[3] * slow;
+    w[0] = p0 + L.load;
+    w[2] = p1 + L.load;
+  }
+}
+
 /// The time loop, with the state size NS fixed at compile time for the common small loops or
 /// Eigen::Dynamic; Delayed (tau > 0) is a template flag. The steps run in chunks of
 /// Accumulator::kMaxSteps: propagate_*() runs the recursion (state, delayed input, v, the trace of
 /// e, the divergence test), then the chunk's recorded samples are formed, the index kernel takes the
 /// chunk at once (index_kernel.cpp), and the optional cut-off (LoopState::cutoff) is tested after
 /// it. On return the run's state and results are in L (the only copy run() reads).
-template <int NS, bool Delayed>
+template <int NS, bool Delayed, bool Lag = false>
 void time_loop(LoopState& L) {
   const int N = NS > 0 ? NS : L.N, n = L.n;
   const double h = L.h, r = L.r;
@@ -416,9 +539,10 @@ void time_loop(LoopState& L) {
     const long k0 = k;
     const int c = static_cast<int>(std::min<long>(kChunk, steps - k0));
     if constexpr (NS > 0)
-      slot = propagate_fixed<NS, Delayed>(L, k0, c, slot, x, C);
+      slot = propagate_fixed<NS, Delayed, Lag>(L, k0, c, slot, x, C);
     else
-      slot = propagate_dynamic<Delayed>(L, k0, c, slot, x, scratch, C);
+      slot = propagate_dynamic<Delayed, Lag>(L, k0, c, slot, x, scratch, C);
+    if (!Lag && L.lag > 0.0) lag_outputs(L, C, c);
     int done = c;  // the steps before the first diverged one
     for (int j = 0; j < c; ++j)
       if (C.bad[j] != 0) {
@@ -474,7 +598,9 @@ void time_loop(LoopState& L) {
 // are rare and use the dynamic-size loop.
 template <int NS>
 void time_loop_of_size(LoopState& L) {
-  if (L.delayed)
+  if (L.lag_input)
+    time_loop<NS, true, true>(L);
+  else if (L.delayed)
     time_loop<NS, true>(L);
   else
     time_loop<Eigen::Dynamic, false>(L);
@@ -525,6 +651,56 @@ AugmentedLoop augment_with_inverse(const MatrixPlantData& d, const Eigen::Matrix
   return a;
 }
 
+/// A lagged law (ControllerStateSpace::lag > 0) with its lag realised at the actuator, where it
+/// commutes with the delay: X = [x; x'; xc; delta; p], N = 2n + nc + 2. The plant's input is
+/// p + d with lag p' = -p + w_in, and w_in(t) = s(t - tau) is the step's cubic input (s = H X + Dr r,
+/// the law's output before the lag): X' = F X + G w_in + E r + Gd d, G = e_p / lag. The control
+/// v = s - delta at the controller's own time comes from delta' = s' - delta / lag (delta: what the
+/// lag still owes), for the indices only. No entry of F is of size 1/lag except the two poles
+/// -1/lag; J = 0 (a lagged law reads no x'').
+AugmentedLoop augment_lagged(const MatrixPlantData& d, const Eigen::MatrixXd& Minv, const ControllerStateSpace& law,
+                             Eigen::VectorXd& Gd) {
+  const int n = static_cast<int>(d.M.rows()), nc = static_cast<int>(law.A.rows());
+  const int N = 2 * n + nc + 2, id = 2 * n + nc, ip = id + 1;
+  const double g = 1.0 / law.lag;
+  Eigen::MatrixXd Zp = Eigen::MatrixXd::Zero(3 * n, 2 * n);
+  Zp.topLeftCorner(2 * n, 2 * n).setIdentity();
+  Zp.bottomLeftCorner(n, n) = -Minv * d.K;
+  Zp.bottomRightCorner(n, n) = -Minv * d.C;
+  const Eigen::VectorXd mb = Minv * d.b;
+  AugmentedLoop a;
+  a.n = n;
+  a.nc = nc + 2;
+  a.F = Eigen::MatrixXd::Zero(N, N);
+  a.F.block(0, n, n, n).setIdentity();
+  a.F.block(n, 0, n, 2 * n) = Zp.bottomRows(n);
+  a.F.block(n, ip, n, 1) = mb;  // the plant's force b p
+  Gd = Eigen::VectorXd::Zero(N);
+  Gd.segment(n, n) = mb;
+  a.H = Eigen::RowVectorXd::Zero(N);
+  a.H.head(2 * n) = law.Dz * Zp;  // (no x'' term: Dz's acceleration block is zero)
+  a.E = Eigen::VectorXd::Zero(N);
+  if (nc > 0) {
+    const Eigen::VectorXd bzw = law.Bz.rightCols(n) * mb;  // the law's states reading x''
+    a.F.block(2 * n, 0, nc, 2 * n) = law.Bz * Zp;
+    a.F.block(2 * n, 2 * n, nc, nc) = law.A;
+    a.F.block(2 * n, ip, nc, 1) = bzw;
+    Gd.segment(2 * n, nc) = bzw;
+    a.E.segment(2 * n, nc) = law.Br;
+    a.H.segment(2 * n, nc) = law.C;
+  }
+  a.F.row(id) = a.H * a.F;  // delta' = s' - delta / lag with s' = H (F X + E r + Gd d)
+  a.F(id, id) = -g;
+  a.E[id] = a.H.dot(a.E);
+  Gd[id] = a.H.dot(Gd);
+  a.F(ip, ip) = -g;
+  a.G = Eigen::VectorXd::Zero(N);
+  a.G[ip] = g;
+  a.J = 0.0;
+  a.Dr = law.Dr;
+  return a;
+}
+
 }  // namespace
 
 void check_time_law(const ControllerStateSpace& law, int n) {
@@ -535,11 +711,15 @@ void check_time_law(const ControllerStateSpace& law, int n) {
   if (!law.A.allFinite() || !law.Bz.allFinite() || !law.Br.allFinite() || !law.C.allFinite() ||
       !law.Dz.allFinite() || !std::isfinite(law.Dr) || !std::isfinite(law.Dr1) || !std::isfinite(law.Dr2))
     throw Error("controller time law has non-finite entries");
+  if (!(law.lag >= 0.0) || !std::isfinite(law.lag))
+    throw Error("controller time law: the output lag must be a finite number >= 0");
+  if (law.lag > 0.0 && (law.uses_acceleration() || law.Dr2 != 0.0))
+    throw Error("controller time law: a law with an output lag may not feed back x'' or r''");
 }
 
 AugmentedLoop augment(const MatrixPlantData& plant, const ControllerStateSpace& law) {
   check_time_law(law, static_cast<int>(plant.M.rows()));
-  return augment_with_inverse(plant, checked_inverse(plant.M), law);
+  return augment_with_inverse(plant, checked_inverse(plant.M), law.lag > 0.0 ? lag_as_state(law) : law);
 }
 
 std::string to_string(Scenario s) {
@@ -699,17 +879,21 @@ void Simulator::choose_step(double omega) {
 // refines the step up to kMaxStepRefinement times the plant's step (docs/method.md section 6: a
 // PIDF filter with Tf below that is a boundary layer the step does not resolve).
 double Simulator::step_frequency(const ControllerStateSpace& law) const {
-  if (opt_.steps_per_delay > 0 || law.A.rows() == 0) return omega_plant_;
+  if (opt_.steps_per_delay > 0 || (law.A.rows() == 0 && !(law.lag > 0.0))) return omega_plant_;
   // The plant's step as a frequency: h = step_accuracy / base.
   const double h_default = opt_.max_step > 0 ? opt_.max_step : opt_.horizon / 400.0;
   const double base = std::max(omega_plant_, opt_.step_accuracy / h_default);
-  const double omega_law = law.A.eigenvalues().cwiseAbs().maxCoeff();
+  // (an output lag is a mode 1/lag of the law, as the filter state of its plain form)
+  const double omega_law = std::max(law.A.rows() > 0 ? law.A.eigenvalues().cwiseAbs().maxCoeff() : 0.0,
+                                    law.lag > 0.0 ? 1.0 / law.lag : 0.0);
   if (!(omega_law > base)) return omega_plant_;  // the plant's step resolves the law too
   return std::min(omega_law, kMaxStepRefinement * base);
 }
 
 void Simulator::build_discretisation(const ControllerStateSpace& law) {
-  const AugmentedLoop al = augment_with_inverse(d_, Minv_, law);
+  const bool lag_input = law.lag > 0.0 && tau_ > 0 && law.lag < h_;  // (LoopState::lag_input)
+  const bool state_lag = law.lag > 0.0 && !lag_input;                    // (augment_lagged)
+  const AugmentedLoop al = state_lag ? augment_lagged(d_, Minv_, law, Gd_) : augment_with_inverse(d_, Minv_, law);
   const int N = 2 * n_ + al.nc;
   N_ = N;
   F_ = al.F;
@@ -717,28 +901,44 @@ void Simulator::build_discretisation(const ControllerStateSpace& law) {
   E_ = al.E;
   if (tau_ > 0) {
     // Van Loan: one exponential gives e^{Fh}, the responses R_j to w = s^j (j = 0..3, s = (t - t_k)/h)
-    // and to a constant r.
-    Eigen::MatrixXd big = Eigen::MatrixXd::Zero(N + 5, N + 5);
+    // and to a constant r (a lagged law: and to a constant load d, which bypasses the lag).
+    const int inputs = state_lag ? 6 : 5;
+    Eigen::MatrixXd big = Eigen::MatrixXd::Zero(N + inputs, N + inputs);
     big.topLeftCorner(N, N) = F_ * h_;
     big.block(0, N, N, 1) = G_ * h_;
     big(N, N + 1) = 1.0;
     big(N + 1, N + 2) = 1.0;
     big(N + 2, N + 3) = 1.0;
     big.block(0, N + 4, N, 1) = E_ * h_;
+    if (state_lag) big.block(0, N + 5, N, 1) = Gd_ * h_;
     Eigen::MatrixXd ex = detail::balanced_exp(big, N);
     Phi_ = ex.topLeftCorner(N, N);
     Eigen::VectorXd R0 = ex.block(0, N, N, 1), R1 = ex.block(0, N + 1, N, 1), R2 = 2.0 * ex.block(0, N + 2, N, 1),
                     R3 = 6.0 * ex.block(0, N + 3, N, 1);
-    Gam_.resize(N, 5);
+    Gam_.resize(N, inputs);
     Gam_.col(0) = R0 - 3.0 * R2 + 2.0 * R3;  // h00 = 1 - 3s^2 + 2s^3   (w0)
     Gam_.col(1) = R1 - 2.0 * R2 + R3;        // h10 = s - 2s^2 + s^3    (h w0')
     Gam_.col(2) = 3.0 * R2 - 2.0 * R3;       // h01 = 3s^2 - 2s^3       (w1)
     Gam_.col(3) = R3 - R2;                   // h11 = s^3 - s^2         (h w1')
     Gam_.col(4) = ex.block(0, N + 4, N, 1);  // constant r
+    if (state_lag) Gam_.col(5) = ex.block(0, N + 5, N, 1);  // constant d
+    if (lag_input) {
+      // The response at the step's end to the plant input e^{-sigma/lag} (LagInput's decaying part):
+      //     int_0^h e^{F (h - sigma)} G e^{-sigma/lag} dsigma = lag (I + lag F)^-1 (e^{Fh} - e^{-h/lag} I) G,
+      // well conditioned for lag < h (|lag F| < h |F|, the step's accuracy bound).
+      const double lag = law.lag;
+      const Eigen::PartialPivLU<Eigen::MatrixXd> IlF(Eigen::MatrixXd::Identity(N, N) + lag * F_);
+      J1_ = lag * IlF.solve(G_);
+      J2_ = IlF.solve(J1_);
+    }
   }
   cache_A_ = law.A;
   cache_Bz_ = law.Bz;
   cache_Br_ = law.Br;
+  cache_lag_ = law.lag;
+  cache_h_ = h_;
+  cache_C_ = law.C;  // (a lagged law's delta row reads its output row: the gains)
+  cache_Dz_ = law.Dz;
   have_disc_ = true;
 }
 
@@ -774,22 +974,68 @@ SimulationResult Simulator::simulate(const ControllerStateSpace& law, const Inde
   if (opt_.saturation.active()) return without_states(simulate_saturated(d_, law, tau_, opt_, out_));  // nonlinear path
   // A cut-off tests its index: the run accumulates it.
   const unsigned figures = request.figures | (cutoff ? detail::figure_of(cutoff->index) : 0u);
-  if (modal_) {
-    // A retarded law (SimulationOptions::retarded_step_accuracy) at the coarser step: no
-    // acceleration feedback, and the law's own modes within the bound (|A|_inf >= |eigenvalues|).
-    const bool retarded = modal_retarded_ && law.Dz.tail(n_).isZero(0.0) &&
-                          (law.A.rows() == 0 || law.A.cwiseAbs().rowwise().sum().maxCoeff() * modal_retarded_->step() <=
-                                                    opt_.retarded_step_accuracy);
-    return (retarded ? *modal_retarded_ : *modal_).run(law, cutoff, figures);
+  if (modal_) return run_modal(law, cutoff, figures);
+
+  // A lagged law (docs/method.md section 6), at the step its mode 1/lag refines: below the step its
+  // lag is the actuator's input recursion (LoopState::lag_input), from the step on its states in X
+  // (augment_lagged); without a delay, the closed loop's exponential. A lag whose reference pulse
+  // Dr1 / lag or pole 1/lag a double cannot hold (below 2^-1022 s) is the lag-free law: the limit, with the
+  // lag's part of Dr1 (below every normal double) dropped. Without a delay a lag below 2^-53 of the
+  // step is the limit too (its effect is lag/h of the input's), and one between 2^-53 and 2^-20 of
+  // the step is refused: the exponential of so stiff a loop loses lag/h of its accuracy.
+  ControllerStateSpace limit;
+  bool to_limit = false;
+  if (law.lag > 0.0) {
+    if (const double w = step_frequency(law); w != omega_step_) {
+      choose_step(w);
+      have_disc_ = false;
+    }
+    const bool representable = law.lag >= std::numeric_limits<double>::min() && std::isfinite(law.Dr1 / law.lag);
+    to_limit = !representable || (tau_ == 0.0 && law.lag < h_ * 0x1p-53);
+    if (!to_limit && tau_ == 0.0 && law.lag < h_ * 0x1p-20)
+      throw Error("simulation without a delay: the law's output lag (a PIDF filter Tf) of " +
+                  detail::short_number(law.lag) + " s is below 2^-20 of the step " + detail::short_number(h_) +
+                  " s, where the undelayed loop's exponential loses accuracy (docs/method.md section 6)");
   }
-  const Eigen::Index nc = law.A.rows();
-  const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == law.A && cache_Bz_ == law.Bz &&
-                    cache_Br_ == law.Br;
+  if (to_limit) {
+    limit = law;
+    limit.lag = 0.0;
+    if (std::abs(limit.Dr1) < std::numeric_limits<double>::min()) limit.Dr1 = 0.0;
+  }
+  const ControllerStateSpace& use = to_limit ? limit : law;
+  const Eigen::Index nc = use.A.rows();
+  const bool state_lag = use.lag > 0.0 && (tau_ == 0.0 || use.lag >= h_);  // (its delta row reads C, Dz)
+  const bool lag_same = cache_lag_ == use.lag && (!state_lag || (cache_C_ == use.C && cache_Dz_ == use.Dz));
+  const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == use.A && cache_Bz_ == use.Bz &&
+                    cache_Br_ == use.Br && lag_same && cache_h_ == h_;
   if (!same) {
-    if (const double w = step_frequency(law); w != omega_step_) choose_step(w);
-    build_discretisation(law);
+    if (const double w = step_frequency(law); w != omega_step_) choose_step(w);  // (the limit: at the lag's step)
+    build_discretisation(use);
   }
-  return without_states(run(law, cutoff, figures));
+  return without_states(run(use, cutoff, figures));
+}
+
+SimulationResult Simulator::run_modal(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures) {
+  // A retarded law (SimulationOptions::retarded_step_accuracy) at the coarser step: no
+  // acceleration feedback, and the law's own modes within the bound (|A|_inf >= |eigenvalues|; an
+  // output lag is the mode 1/lag).
+  const bool retarded = modal_retarded_ && law.Dz.tail(n_).isZero(0.0) &&
+                        (law.A.rows() == 0 || law.A.cwiseAbs().rowwise().sum().maxCoeff() * modal_retarded_->step() <=
+                                                  opt_.retarded_step_accuracy) &&
+                        !(modal_retarded_->step() > opt_.retarded_step_accuracy * law.lag);
+  ModalSimulation& path = retarded ? *modal_retarded_ : *modal_;
+  if (!(law.lag > 0.0)) return path.run(law, cutoff, figures);
+  // A lag below 8 steps: solved over each step in closed form (ModalLag, output_lag.hpp; its terms
+  // are at most (lag/h)^3 of the cubic's); from 8 steps on the plant's step resolves it: its plain
+  // form. A lag a double cannot hold (as the dense path): the lag-free law.
+  if (!(law.lag >= std::numeric_limits<double>::min() && std::isfinite(law.Dr1 / law.lag))) {
+    ControllerStateSpace limit = law;
+    limit.lag = 0.0;
+    if (std::abs(limit.Dr1) < std::numeric_limits<double>::min()) limit.Dr1 = 0.0;
+    return path.run(limit, cutoff, figures);
+  }
+  if (law.lag >= 8.0 * path.step()) return path.run(lag_as_state(law), cutoff, figures);
+  return path.run(law, cutoff, figures);
 }
 
 SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures) {
@@ -799,8 +1045,12 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   const double r = tracking ? opt_.reference : 0.0;
   const double dist = opt_.scenario == Scenario::Load ? opt_.disturbance : 0.0;
 
-  // Gain-dependent output maps (v = H X + J w + Dr r).
-  const AugmentedLoop al = augment_with_inverse(d_, Minv_, law);
+  // Gain-dependent output maps (v = H X + J w + Dr r; a lagged law: s = H X + Dr r, augment_lagged).
+  const bool lagged = law.lag > 0.0;
+  const bool lag_input = lagged && tau_ > 0 && law.lag < h;  // a lag below the step: LoopState::lag_input
+  const bool state_lag = lagged && !lag_input;              // else the lag's states in X: augment_lagged
+  Eigen::VectorXd Gd;
+  const AugmentedLoop al = state_lag ? augment_lagged(d_, Minv_, law, Gd) : augment_with_inverse(d_, Minv_, law);
   const Eigen::RowVectorXd& H = al.H;
   const double J = al.J;
   const double Dr = law.Dr;
@@ -810,7 +1060,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   res.step = h;
   res.steps_per_delay = m_;
   TimeIndices& ix = res.indices;
-  ix.impulsive_control = imp1 != 0.0 || imp2 != 0.0;
+  ix.impulsive_control = !lagged && (imp1 != 0.0 || imp2 != 0.0);  // (a lag turns them into pulses)
   TimeSeries* ts = nullptr;
   if (opt_.record) {
     res.series.emplace();
@@ -824,6 +1074,15 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   if (opt_.scenario == Scenario::Regulation) {
     if (opt_.x0.size()) X.head(n) = opt_.x0;
     if (opt_.v0.size()) X.segment(n, n) = opt_.v0;
+  }
+  // A lagged law starts in equilibrium with the initial state (v(0-) = s(0-) = H X(0): no kick
+  // from x0, as the lag-free law), and a reference step sends its term Dr1 r' through the lag:
+  // v(0+) = s(0-) + Dr1 r / lag and delta(0+) = s(0+) - v(0+) = (Dr - Dr1 / lag) r.
+  double v_start = 0.0;
+  if (lagged) {
+    const double pulse = tracking ? detail::lag_pulse(law.Dr1, law.lag, r) : 0.0;
+    v_start = H.dot(X) + pulse;
+    if (state_lag) X[N - 2] = tracking ? Dr * r - pulse : 0.0;
   }
   const double x0max = X.head(2 * n).size() ? X.head(2 * n).cwiseAbs().maxCoeff() : 0.0;
   const double scale = std::max(1.0, x0max) * std::max(1.0, compliance_) *
@@ -852,7 +1111,9 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
       return fail(0.0);  // improper closed loop (1 - J = 0): no solution; documented penalty
     const double g = 1.0 / (1.0 - J);
     const Eigen::MatrixXd Fcl = F_ + g * G_ * H;
-    const Eigen::VectorXd Ccl = g * (Dr * r + dist) * G_ + r * E_;  // constant input of the closed loop
+    // (a lagged law: the load bypasses the lag, and the plant's input p + d is a state)
+    const Eigen::VectorXd Ccl = state_lag ? Eigen::VectorXd(Dr * r * G_ + r * E_ + dist * Gd)
+                                       : Eigen::VectorXd(g * (Dr * r + dist) * G_ + r * E_);  // constant input
     Eigen::MatrixXd big = Eigen::MatrixXd::Zero(N + 1, N + 1);
     big.topLeftCorner(N, N) = Fcl * h;
     big.topRightCorner(N, 1) = Ccl * h;
@@ -862,13 +1123,21 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     Gam_cl.col(0) = ex.topRightCorner(N, 1);
     R.row(0) = g * H;
     R.row(1) = g * (H * Fcl);
-    L.cv0 = g * (Dr * r + dist) - dist;  // v = R0 X + cv0, v' = R1 X + cdv0
+    L.cv0 = state_lag ? Dr * r : g * (Dr * r + dist) - dist;  // v = R0 X + cv0, v' = R1 X + cdv0 (lagged: s)
     L.cdv0 = g * H.dot(Ccl);
   }
 
   std::fill(ring_.begin(), ring_.end(), 0.0);  // zero control history: v(t) = 0 for t < 0
   // Impulses at t = 0 (reference through Dr1, Dr2).
-  if (tau_ > 0) {
+  if (lagged) {
+    // The actuator's lag state p takes v(0+) when the first control arrives: at t = tau, as the jump
+    // G c1 of an impulse c1 = lag v(0+) of its input (which has no echo: J = 0, H G = 0); at once
+    // without a delay.
+    // (A lag below the step: the lag's own recursion starts at v(0+), LoopState::u.)
+    if (lag_input) L.u = v_start;
+    else if (tau_ > 0) L.vimp1 = law.lag * v_start;
+    else X[N - 1] = v_start;
+  } else if (tau_ > 0) {
     L.vimp1 = imp1;
     L.vimp2 = imp2;
   } else if (imp1 != 0.0 || imp2 != 0.0) {
@@ -879,7 +1148,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     L.vimp1 = a1;
     L.vimp2 = b2;
   }
-  if (ts && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) ts->impulses.push_back({0.0, L.vimp1, L.vimp2});
+  if (ts && !lagged && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) ts->impulses.push_back({0.0, L.vimp1, L.vimp2});
 
   L.steps = steps_;
   L.m = m_;
@@ -890,14 +1159,44 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   L.J = J;
   L.Dr = Dr;
   L.r = r;
-  L.dist = dist;
+  L.dist = state_lag ? 0.0 : dist;  // (the shift of the cubic input: a lagged law's load bypasses the lag)
   L.HG = H.dot(G_);
   L.HE = H.dot(E_);
+  L.vc0 = Dr * r;
+  L.vc1 = state_lag ? L.HE * r + H.dot(Gd) * dist : L.HE * r;
+  if (lag_input) {
+    const detail::LagStep ls(law.lag, h);
+    L.lag_input = true;
+    L.eps = ls.eps;
+    L.decay = ls.decay;
+    beta_.assign(static_cast<std::size_t>(std::max(m_, 1)), 0.0);  // (zero history: nothing decays)
+    kappa_.assign(beta_.size(), 0.0);
+    L.beta = beta_.data();
+    L.kappa = kappa_.data();
+    L.rho = ls.rho;
+    L.hl = ls.hl;
+    L.HJ1 = H.dot(J1_);
+    L.HJ2 = H.dot(J2_);
+    L.lJ1 = out_.dot(J1_.head(n));
+    L.lJ2 = out_.dot(J2_.head(n));
+    L.I1 = ls.I1;
+    L.I2 = ls.I2;
+    L.J1 = J1_.data();
+    L.J2 = J2_.data();
+  }
+  if (state_lag) {
+    L.lag = law.lag;
+    L.load = dist;
+    L.i_delta = N - 2;
+    L.i_lag = N - 1;
+  }
   L.bound = bound;
   L.velocity_bound = bound * std::max(1.0, omega_plant_);
   L.N = N;
   // The discretisation as plain arrays (LoopState): the constant input's response, the v and y rows.
-  const Eigen::VectorXd g0 = tau_ > 0 ? Eigen::VectorXd(Gam.col(4) * r) : Eigen::VectorXd(Gam.col(0));
+  const Eigen::VectorXd g0 = tau_ > 0 ? (state_lag ? Eigen::VectorXd(Gam.col(4) * r + Gam.col(5) * dist)
+                                                 : Eigen::VectorXd(Gam.col(4) * r))
+                                      : Eigen::VectorXd(Gam.col(0));
   const Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor> Rv = R.topRows(2);
   L.Phi = Phi.data();
   L.Gam = Gam.data();
@@ -952,8 +1251,9 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     // Last sample exactly at T: cubic Hermite interpolation over the last step (x with x', x' with
     // x'' = M^-1 (b w - C x' - K x)), consistent with the scheme.
     const double se = se_last;
-    const double wT = tau_ > 0 ? hermite(L.w0, L.dw0, L.w1, L.dw1, h)(se) : hermite(L.v_s, L.dv_s, L.v_e, L.dv_e, h)(se) + dist;
-    const double w_end = tau_ > 0 ? L.w1 : L.v_e + dist;
+    const bool w_data = tau_ > 0 || state_lag;  // (C.w holds the plant's input)
+    const double wT = w_data ? hermite(L.w0, L.dw0, L.w1, L.dw1, h)(se) : hermite(L.v_s, L.dv_s, L.v_e, L.dv_e, h)(se) + dist;
+    const double w_end = w_data ? L.w1 : L.v_e + dist;
     auto acc_of = [&](const Eigen::VectorXd& XX, double w) -> Eigen::VectorXd {
       return Ap_.bottomRows(n) * XX.head(2 * n) + Bp_.tail(n) * w;
     };

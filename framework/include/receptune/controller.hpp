@@ -40,6 +40,14 @@ struct SetpointWeights {
 /// between measurement and actuation). Dr1/Dr2 are nonzero only for an ideal derivative/acceleration
 /// that sees the reference (setpoint weight c != 0): a reference step then gives impulses
 /// (Dr1 delta, Dr2 delta').
+/// A law may end in a first-order lag (`lag` > 0, e.g. PIDF's derivative filter Tf, written with a
+/// common denominator): the output above is then s, and the control is
+///     v = s / (1 + lag d/dt),      i.e.  lag v' = -v + s,
+/// with no state or entry of size 1/lag in the law itself. The simulator realises the lag exactly
+/// at the actuator (it commutes with the delay), so a lag far below the step tends to the lag-free
+/// law instead of amplifying rounding (docs/method.md section 6); lag_as_state() gives the same law
+/// as a plain LTI law for the code that needs one (the roots). A lagged law reads no x'' (Dz's
+/// acceleration block is zero) and has Dr2 = 0.
 struct ControllerStateSpace {
   Eigen::MatrixXd A;      ///< nc x nc
   Eigen::MatrixXd Bz;     ///< nc x 3n
@@ -49,9 +57,17 @@ struct ControllerStateSpace {
   double Dr = 0.0;
   double Dr1 = 0.0;
   double Dr2 = 0.0;
+  double lag = 0.0;  ///< >= 0: the output lag (0: none; see above)
   /// True when Dz has nonzero acceleration entries: the closed loop is a neutral delay system.
   bool uses_acceleration() const;
 };
+
+/// A lagged law (lag > 0) as a plain LTI law with one more state, exactly: p~ = v - (Dr1/lag) r,
+///     p~' = (C xc + Dz z + (Dr - Dr1/lag) r - p~) / lag,     v = p~ + (Dr1/lag) r.
+/// Its entries are of size 1/lag (the conditioning the lagged form avoids; the reference terms only
+/// matter for a reference step). A law without a lag, or whose 1/lag is not a finite number (a lag
+/// below 2^-1024 s: its pole is beyond every double), is returned without it.
+ControllerStateSpace lag_as_state(const ControllerStateSpace& law);
 
 /// A PID-family law in parallel form, q(s) = kp + ki/s + kd s/(1 + Tf s) + ka s^2 (Tf = 0: the
 /// ideal derivative), u = q(s) e. What `receptune export` writes out (export.hpp).

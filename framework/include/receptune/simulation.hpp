@@ -215,6 +215,7 @@ class Simulator {
   double step_frequency(const ControllerStateSpace& law) const;
   void build_discretisation(const ControllerStateSpace& law);
   SimulationResult run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures);
+  SimulationResult run_modal(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures);
 
   // Plants known by their modes (the chain): the whole run mode by mode (modal_simulation.cpp);
   // then d_ stays empty and nothing below is formed.
@@ -245,13 +246,19 @@ class Simulator {
   bool have_disc_ = false;
   Eigen::MatrixXd cache_A_, cache_Bz_;
   Eigen::VectorXd cache_Br_;
-  int N_ = 0;              // augmented state size 2n + nc
+  double cache_h_ = 0.0;    // the step it was built for
+  double cache_lag_ = 0.0;  // a lagged law's discretisation also depends on its lag, C and Dz
+  Eigen::RowVectorXd cache_C_, cache_Dz_;
+  int N_ = 0;              // augmented state size 2n + nc (a lagged law: 2n + nc + 2)
   Eigen::MatrixXd F_;      // N x N
   Eigen::VectorXd G_, E_;  // N
+  Eigen::VectorXd Gd_;     // N: a lagged law's load column (the load bypasses the lag)
+  Eigen::VectorXd J1_, J2_;  // N: a lag below the step: its layer's vectors (simulation.cpp, LoopState)
   Eigen::MatrixXd Phi_;    // e^{F h}
-  Eigen::MatrixXd Gam_;    // N x 5: responses to the Hermite inputs w0, h w0', w1, h w1', and to r
+  Eigen::MatrixXd Gam_;    // N x 5: responses to the Hermite inputs w0, h w0', w1, h w1', and to r (and d: lagged)
   // ---- work buffers (sized once; reused by every run)
   std::vector<double> ring_;   // 4 per step: v_start, dv_start, v_end, dv_end
+  std::vector<double> beta_, kappa_;  // 1 per step of the delay: a lag's layer amplitudes (lag below the step)
   std::vector<double> ytrace_;  // 4 per step: e0, de0, e1, de1 (for the settling post-pass)
 };
 
