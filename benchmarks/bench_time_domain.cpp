@@ -8,6 +8,9 @@
 #include <receptune/roots.hpp>
 #include <receptune/simulation.hpp>
 
+#include <string>
+#include <vector>
+
 using namespace receptune;
 
 namespace {
@@ -81,6 +84,25 @@ const int registered = [] {
       benchmark::RegisterBenchmark(("BM_Roots/" + tag).c_str(), BM_Roots, name, d)->Unit(benchmark::kMicrosecond);
     }
   }
+  // PIDF (no published design): the PID's published gains (mass_spring_1dof: 0.5, 0.2, 0.3, the
+  // chain's below) and a filter resolved by the step (Tf = 0.05 s), below it (1e-3 s, and 1e-12 s:
+  // the limit), docs/method.md section 6, "A law with an output lag"; the chain on the modal path.
+  struct Pidf {
+    const char* problem;
+    std::vector<double> pid;
+  };
+  for (const Pidf& c : {Pidf{"mass_spring_1dof", {0.5, 0.2, 0.3}}, Pidf{"two_dof_colocated_tau5", {0.571, 0.2829, 0.4713}},
+                        Pidf{"chain_50", {0.0989, 0.0308, 0.318}}})
+    for (const double tf : {0.05, 1e-3, 1e-12}) {
+      PublishedDesign d;
+      d.controller = "PIDF";
+      d.label = "Tf=" + std::to_string(tf);
+      d.gains = c.pid;
+      d.gains.push_back(tf);
+      const std::string tag = std::string(c.problem) + "/PIDF/" + d.label;
+      benchmark::RegisterBenchmark(("BM_IaeObjective/" + tag).c_str(), BM_IaeObjective, std::string(c.problem), d)
+          ->Unit(benchmark::kMicrosecond);
+    }
   return 0;
 }();
 
