@@ -1022,7 +1022,7 @@ SimulationResult Simulator::run_modal(const ControllerStateSpace& law, const Ind
   const bool retarded = modal_retarded_ && law.Dz.tail(n_).isZero(0.0) &&
                         (law.A.rows() == 0 || law.A.cwiseAbs().rowwise().sum().maxCoeff() * modal_retarded_->step() <=
                                                   opt_.retarded_step_accuracy) &&
-                        !(modal_retarded_->step() > opt_.retarded_step_accuracy * law.lag);
+                        (law.lag == 0.0 || modal_retarded_->step() <= opt_.retarded_step_accuracy * law.lag);
   ModalSimulation& path = retarded ? *modal_retarded_ : *modal_;
   if (!(law.lag > 0.0)) return path.run(law, cutoff, figures);
   // A lag below 8 steps: solved over each step in closed form (ModalLag, output_lag.hpp; its terms
