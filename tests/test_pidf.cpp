@@ -21,6 +21,7 @@
 #include <receptune/matrix_plant.hpp>
 #include <receptune/nyquist.hpp>
 #include <receptune/problem.hpp>
+#include <receptune/roots.hpp>
 #include <receptune/simulation.hpp>
 #include <receptune/verification.hpp>
 
@@ -532,4 +533,24 @@ TEST(Pidf, SubnormalFilterIsAValidStart) {
           "--seed 1 --no-plots --out " + dir);
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("RESULT: verified design"), std::string::npos) << r.out;
+}
+
+// The roots take the lag as one more state (lag_as_state: p~' = (s - p~)/Tf): at Tf = 1e-14 and
+// 1e-20 the dominant root is the PID's (-0.0365513 on mass_spring_1dof), as it must be to O(Tf)
+// (the far root -1/Tf leaves the others unchanged to first order). The earlier two-state law lost
+// that root at 1e-14 (spectral abscissa -77.7) and called the loop unstable at 1e-20 (15.97).
+TEST(Pidf, RootsAtAVanishingFilterAreThePids) {
+  const Problem p = load_problem("mass_spring_1dof");
+  const Loop pid(p.plant, ctrl("PID"), p.delay), pidf(p.plant, ctrl("PIDF"), p.delay);
+  const RootReport ref = closed_loop_roots(pid, vec({0.5, 0.2, 0.3}));
+  ASSERT_TRUE(ref.stable);
+  for (double Tf : {1e-9, 1e-14, 1e-20, 5e-324}) {
+    SCOPED_TRACE(Tf);
+    const RootReport r = closed_loop_roots(pidf, vec({0.5, 0.2, 0.3, Tf}));
+    EXPECT_TRUE(r.stable);
+    // 1 + L moves by kd Tf s^2 |l H b| ~ 0.3 Tf 1.3e-3 / 5 ~ 1e-4 Tf at s = -0.0366 (|H(s)| ~ 1/k),
+    // the root by that over |dL/ds| = O(1): < 1e-13 for Tf <= 1e-9. 1e-9 relative asked (the root
+    // finder's own accuracy).
+    EXPECT_NEAR(r.spectral_abscissa, ref.spectral_abscissa, 1e-9 * std::abs(ref.spectral_abscissa));
+  }
 }
