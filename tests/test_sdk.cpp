@@ -231,6 +231,32 @@ TEST(Sdk, GainsBelowTheProblemsTargetAreNoProgressForEveryStopRule) {
   }
 }
 
+// A target that is NaN or +inf would end (or never end) every stop rule's count quietly: refused.
+class LineWithBadTarget : public Line {
+ public:
+  explicit LineWithBadTarget(double t) : t_(t) {}
+  double target_value() const override { return t_; }
+
+ private:
+  double t_;
+};
+
+TEST(Sdk, TheGateRefusesATargetThatIsNaNOrPlusInfinity) {
+  RunOptions ro;
+  for (double t : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    LineWithBadTarget line(t);
+    try {
+      Tracker gate(line, ro);
+      FAIL() << t;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("target value is"), std::string::npos) << e.what();
+    }
+  }
+  LineWithBadTarget none(-std::numeric_limits<double>::infinity()), finite(-1e300);
+  EXPECT_NO_THROW(Tracker(none, ro));
+  EXPECT_NO_THROW(Tracker(finite, ro));
+}
+
 TEST(Sdk, RuleSettingsAndSpread) {
   Line line;
   RunOptions ro;

@@ -821,7 +821,7 @@ void DesignObjective::to_fitness(const DesignEvaluation& e, Fitness& out) const 
 void DesignObjective::fitness(const Eigen::VectorXd& x, Fitness& out) { to_fitness(evaluate(x), out); }
 
 double DesignObjective::target_value() const {
-  if (o_.kind == FormulationKind::F1 || o_.kind == FormulationKind::F2) return o_.tangency_tol;
+  if (o_.kind == FormulationKind::F1 || o_.kind == FormulationKind::F2) return 1e-2 * o_.tangency_tol;
   return Objective::target_value();
 }
 

@@ -95,6 +95,10 @@ Tracker::Tracker(Objective& objective, const RunOptions& options)
   tol_ = objective_.constraint_tolerance();
   if (m_ineq_ < 0 || m_eq_ < 0 || !(tol_ >= 0.0) || !std::isfinite(tol_))
     throw Error("the problem declares negative constraint counts or a bad constraint tolerance");
+  // A finite number or -inf (none): NaN or +inf would make every feasible point meet the goal
+  // (or none), silently ending or never ending the stop rules' counts.
+  if (const double t = objective_.target_value(); std::isnan(t) || t == std::numeric_limits<double>::infinity())
+    throw Error("the problem's target value is " + number(t) + "; a finite number or -inf (none) is required");
   if (options_.threads < 1 || options_.threads > 1024)
     throw Error("threads must be between 1 and 1024 (got " + std::to_string(options_.threads) + ")");
   threads_ = objective_.thread_safety() == ThreadSafety::none ? 1 : options_.threads;

@@ -321,7 +321,8 @@ def test_python_optimizers_in_threads_give_the_sequential_results():
 
 
 def test_the_problems_target_value_is_f1_f2s_tangency_tolerance_and_none_elsewhere():
-    # F1/F2's goal is h <= tangency_tol (1e-5 by default, docs/method.md section 5); F5 has none.
+    # F1/F2's goal for the stop rules is h <= tangency_tol / 100 (tangency_tol 1e-5 by default,
+    # docs/optimizers.md "Default stopping rules"); F5 has none.
     seen = []
 
     class Reader:
@@ -332,5 +333,5 @@ def test_the_problems_target_value_is_f1_f2s_tangency_tolerance_and_none_elsewhe
     receptune.register_optimizer("py-reader", lambda: Reader(), replace=True)
     for formulation in ("F1", "F2", "F5"):
         receptune.design("mass_spring_1dof", "RE", "py-reader", formulation=formulation, budget=60, seed=1)
-    assert seen[:2] == [1e-5, 1e-5]
+    assert seen[:2] == [pytest.approx(1e-7, rel=1e-15)] * 2  # 1e-2 * 1e-5, one rounding
     assert seen[2] == float("-inf")

@@ -170,8 +170,10 @@ class DesignObjective final : public Objective {
   }
   // ---- the problem view (objective.hpp) ----
   int inequality_count() const override;
-  /// F1/F2: tangency_tol (f is h, or h + offset^2 >= h; h <= tangency_tol is their Ms target
-  /// met, ms_requirement, docs/method.md section 5); -inf for F3..F5 (no such goal).
+  /// F1/F2: tangency_tol / 100 (f is h, or h + offset^2 >= h). h <= tangency_tol is their Ms
+  /// target met (ms_requirement, docs/method.md section 5): min|1 + L| within 3.2e-3 of 1/Ms; the
+  /// stop rules ask for 100 times less, within 3.2e-4 of 1/Ms (0.06 % of Ms = 2), the precision
+  /// the default designs reached before the target existed. -inf for F3..F5 (no such goal).
   double target_value() const override;
   void fitness(const Eigen::VectorXd& x, Fitness& out) override;
   ThreadSafety thread_safety() const override { return ThreadSafety::clone; }

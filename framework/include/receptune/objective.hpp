@@ -70,11 +70,12 @@ class Objective {
   virtual int equality_count() const { return 0; }
   virtual double constraint_tolerance() const { return 0.0; }
   /// A feasible f at or below this value meets the problem's own goal, which does not tell such
-  /// values apart (the design formulations F1/F2: the tangency h <= tangency_tol, their success
-  /// rule); -inf (the default) when there is none. The SDK's stop rules (sdk::improves) count
-  /// reaching it as progress and a gain between two values at or below it as none, so a run
-  /// that has met the goal is not kept going by gains the problem does not resolve. It changes
-  /// no value and no ranking: the gate's best is still the lowest f.
+  /// values apart (the design formulations F1/F2: the tangency h <= tangency_tol / 100,
+  /// DesignObjective::target_value); -inf (the default) when there is none; a finite number
+  /// otherwise (NaN or +inf: the gate refuses the problem). The SDK's stop rules (sdk::improves)
+  /// count reaching it as progress and a gain between two values at or below it as none, so a
+  /// run that has met the goal is not kept going by gains the problem does not resolve. It
+  /// changes no value and no ranking: the gate's best is still the lowest f.
   virtual double target_value() const { return -std::numeric_limits<double>::infinity(); }
   /// The one scalar for optimizers that cannot take constraints, given f and the total violation
   /// v (> 0) of an infeasible point. Default: kPenalty (1 + v) with kPenalty = 1e6 (any
