@@ -93,12 +93,12 @@ const int registered = [] {
   };
   for (const Pidf& c : {Pidf{"mass_spring_1dof", {0.5, 0.2, 0.3}}, Pidf{"two_dof_colocated_tau5", {0.571, 0.2829, 0.4713}},
                         Pidf{"chain_50", {0.0989, 0.0308, 0.318}}})
-    for (const double tf : {0.05, 1e-3, 1e-12}) {
+    for (const char* tf : {"0.05", "1e-3", "1e-12"}) {
       PublishedDesign d;
       d.controller = "PIDF";
-      d.label = "Tf=" + std::to_string(tf);
+      d.label = std::string("Tf=") + tf;
       d.gains = c.pid;
-      d.gains.push_back(tf);
+      d.gains.push_back(std::stod(tf));
       const std::string tag = std::string(c.problem) + "/PIDF/" + d.label;
       benchmark::RegisterBenchmark(("BM_IaeObjective/" + tag).c_str(), BM_IaeObjective, std::string(c.problem), d)
           ->Unit(benchmark::kMicrosecond);
