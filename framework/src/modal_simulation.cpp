@@ -242,10 +242,15 @@ enum Coefficient {
 /// o[2] and o[3]) and the controller's coupling psi_q z + psi_v z' of the OLD z (xacc, nc entries). NC: nc when 0, 1 or 2 (folded into the one pass), -1 for any
 /// other nc (its own pass first). Q: the state, two V4 per group (z, then z'). Every sum is four
 /// lane sums (vector4.hpp): the same bits in both clones.
-template <int NC, bool Jump, bool OutputFeedback>
+/// Lag (a lagged law's lag below the step, ModalLag): the state also jumps by jb J1 + jk J2 at the
+/// step's start (u[4], u[5]), applied through its response E J1, E J2 (the four coefficients after
+/// the psi rows); the caller adds the jump's part of the outputs and of the coupling.
+template <int NC, bool Jump, bool OutputFeedback, bool Lag = false>
 RECEPTUNE_KERNEL_CLONES void modal_step(const V4u* __restrict pack, int groups, int stride, int nc, const double* u,
                                         V4u* __restrict Q, double* o, double* xacc) {
   const double u0 = u[0], u1 = u[1], d0 = u[2], d1 = u[3];
+  [[maybe_unused]] const double jb = Lag ? u[4] : 0.0, jk = Lag ? u[5] : 0.0;
+  [[maybe_unused]] const int kl = kPsi + 2 * (NC >= 0 ? NC : nc);
   if constexpr (NC < 0) {
     for (int j = 0; j < nc; ++j) {
       V4 x{};
@@ -268,6 +273,10 @@ RECEPTUNE_KERNEL_CLONES void modal_step(const V4u* __restrict pack, int groups, 
       na += c[kD0] * d0 + c[kD1] * d1;
       nb += c[kD2] * d0 + c[kD3] * d1;
     }
+    if constexpr (Lag) {
+      na += c[kl] * jb + c[kl + 1] * jk;
+      nb += c[kl + 2] * jb + c[kl + 3] * jk;
+    }
     Q[2 * g] = na;
     Q[2 * g + 1] = nb;
     if constexpr (!OutputFeedback) o0 += c[kHu] * na + c[kHv] * nb;
@@ -280,14 +289,14 @@ RECEPTUNE_KERNEL_CLONES void modal_step(const V4u* __restrict pack, int groups, 
   if constexpr (NC == 2) xacc[1] = hsum(x1);
 }
 
-template <bool Jump, bool F>
+template <bool Jump, bool F, bool Lag = false>
 void modal_step_of(int nc, const V4u* pack, int groups, int stride, const double* u, V4u* Q, double* o,
                    double* xacc) {
   switch (nc) {
-    case 0: return modal_step<0, Jump, F>(pack, groups, stride, nc, u, Q, o, xacc);
-    case 1: return modal_step<1, Jump, F>(pack, groups, stride, nc, u, Q, o, xacc);
-    case 2: return modal_step<2, Jump, F>(pack, groups, stride, nc, u, Q, o, xacc);
-    default: return modal_step<-1, Jump, F>(pack, groups, stride, nc, u, Q, o, xacc);
+    case 0: return modal_step<0, Jump, F, Lag>(pack, groups, stride, nc, u, Q, o, xacc);
+    case 1: return modal_step<1, Jump, F, Lag>(pack, groups, stride, nc, u, Q, o, xacc);
+    case 2: return modal_step<2, Jump, F, Lag>(pack, groups, stride, nc, u, Q, o, xacc);
+    default: return modal_step<-1, Jump, F, Lag>(pack, groups, stride, nc, u, Q, o, xacc);
   }
 }
 
@@ -391,9 +400,11 @@ void gb_term(const ModalSimulation::Discretisation& D, const Eigen::Ref<const Ei
 /// terms in u1 of the outputs and of the controller coupling.
 class ModalState {
  public:
+  /// lag (J1, J2 in modal coordinates, ModalLag) when the law's lag is solved over each step.
   ModalState(const ModalSimulation::Discretisation& D, const LawRows& L, const Eigen::VectorXd& out,
-             const Eigen::VectorXd& amp, int n, int nc)
-      : n_(n), nc_(nc), groups_((n + 3) / 4), stride_(kPsi + 2 * nc), output_feedback_(L.output_feedback),
+             const Eigen::VectorXd& amp, int n, int nc, const Eigen::MatrixXd* lag = nullptr)
+      : n_(n), nc_(nc), groups_((n + 3) / 4), stride_(kPsi + 2 * nc + (lag ? 4 : 0)), lag_(lag != nullptr),
+        output_feedback_(L.output_feedback),
         cx_(L.cx), cv_(L.cv),
         packed_(static_cast<std::size_t>(groups_) * stride_), state_(2 * static_cast<std::size_t>(groups_)) {
     for (int i = 0; i < n; ++i) {
@@ -409,6 +420,14 @@ class ModalState {
       for (int j = 0; j < nc; ++j) {
         coefficient(i, kPsi + 2 * j) = D.psi_q(j, i);
         coefficient(i, kPsi + 2 * j + 1) = D.psi_v(j, i);
+      }
+      if (lag) {  // E J1, E J2 of mode i (columns of *lag: J1 q, J1 q', J2 q, J2 q')
+        const Eigen::MatrixXd& J = *lag;
+        const int kl = kPsi + 2 * nc;
+        coefficient(i, kl) = e00 * J(i, 0) + e01 * J(i, 1);
+        coefficient(i, kl + 1) = e00 * J(i, 2) + e01 * J(i, 3);
+        coefficient(i, kl + 2) = e10 * J(i, 0) + e11 * J(i, 1);
+        coefficient(i, kl + 3) = e10 * J(i, 2) + e11 * J(i, 3);
       }
     }
     const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
@@ -435,11 +454,18 @@ class ModalState {
   }
   /// One step of every mode, u = (w0, h w0', w1, h w1'): o[0..3] the modal parts of the outputs of
   /// the new state, xacc the coupling psi_q q + psi_v q' of the old one.
-  void step(const double* u, double* o, double* xacc) {
-    const double ku[4] = {u[0], u[1], u1p_[0] - u[0], u1p_[1] - u[1]};
+  /// lag_jump: (jb, jk) of a lag solved over each step (ModalLag), applied before the step.
+  void step(const double* u, double* o, double* xacc, const double* lag_jump = nullptr) {
+    const double ku[6] = {u[0], u[1], u1p_[0] - u[0], u1p_[1] - u[1], lag_jump ? lag_jump[0] : 0.0,
+                          lag_jump ? lag_jump[1] : 0.0};
     const bool jump = ku[2] != 0.0 || ku[3] != 0.0;  // the input jumps at this grid point
     const V4u* p = packed_.data;
-    if (jump && output_feedback_) modal_step_of<true, true>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
+    if (lag_) {
+      if (jump && output_feedback_) modal_step_of<true, true, true>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
+      else if (jump) modal_step_of<true, false, true>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
+      else if (output_feedback_) modal_step_of<false, true, true>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
+      else modal_step_of<false, false, true>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
+    } else if (jump && output_feedback_) modal_step_of<true, true>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
     else if (jump) modal_step_of<true, false>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
     else if (output_feedback_) modal_step_of<false, true>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
     else modal_step_of<false, false>(nc_, p, groups_, stride_, ku, state_.data, o, xacc);
@@ -456,6 +482,7 @@ class ModalState {
  private:
   double& coefficient(int i, int slot) { return lane(packed_.data, i, stride_, slot); }
   int n_, nc_, groups_, stride_;
+  bool lag_;
   bool output_feedback_;
   double cx_, cv_;
   PackedArray packed_, state_;
@@ -530,7 +557,10 @@ class DivergenceTest {
 struct ModalLag {
   detail::LagStep step;
   Eigen::VectorXd j1q, j1v, j1c, j2q, j2v, j2c;
+  Eigen::MatrixXd J;                // n x 4: j1q, j1v, j2q, j2v (ModalState's coefficients)
   double HJ1 = 0, HJ2 = 0, lJ1 = 0, lJ2 = 0;
+  double o1[4] = {}, o2[4] = {};    // the jumps' parts of the outputs (s, s', y, y')
+  Eigen::VectorXd psi1, psi2;       // and of the controller's coupling psi_q q + psi_v q'
   double n1x = 0, n1v = 0, n2x = 0, n2v = 0;
   ModalLag(const ModalForm& f, const ModalSimulation::Discretisation& D, const LawRows& L, const Eigen::VectorXd& out,
            const Eigen::VectorXd& amp, double lag, double h, int nc)
@@ -555,6 +585,14 @@ struct ModalLag {
     HJ2 = L.hu.dot(j2q) + L.hv.dot(j2v) + (nc > 0 ? L.Cc.dot(j2c) : 0.0);
     lJ1 = out.dot(j1q);
     lJ2 = out.dot(j2q);
+    J.resize(n, 4);
+    J << j1q, j1v, j2q, j2v;
+    const double c1 = nc > 0 ? L.r1c.dot(j1c) : 0.0, c2 = nc > 0 ? L.r1c.dot(j2c) : 0.0;
+    const double a1[4] = {HJ1, L.r1q.dot(j1q) + L.r1v.dot(j1v) + c1, lJ1, out.dot(j1v)};
+    const double a2[4] = {HJ2, L.r1q.dot(j2q) + L.r1v.dot(j2v) + c2, lJ2, out.dot(j2v)};
+    for (int i = 0; i < 4; ++i) o1[i] = a1[i], o2[i] = a2[i];
+    psi1 = nc > 0 ? Eigen::VectorXd(D.psi_q * j1q + D.psi_v * j1v) : Eigen::VectorXd();
+    psi2 = nc > 0 ? Eigen::VectorXd(D.psi_q * j2q + D.psi_v * j2v) : Eigen::VectorXd();
     if (!D.energy_bound) return;
     constexpr double up = 1.0 + 1e-12;
     for (int k = 0; k < n; ++k) {
@@ -579,15 +617,17 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   const double r = tracking ? opt_.reference : 0.0;
   const double dist = opt_.scenario == Scenario::Load ? opt_.disturbance : 0.0;
   const LawRows L(f, D, law, row_);
-  ModalState S(D, L, out_, amp_, n, nc);
+  // A lag (below 8 steps: the Simulator passes no other) solved over each step (ModalLag).
+  const bool lagged = law.lag > 0.0;
+  std::optional<ModalLag> lag;
+  if (lagged) lag.emplace(f, D, L, out_, amp_, law.lag, h, nc);
+  ModalState S(D, L, out_, amp_, n, nc, lag ? &lag->J : nullptr);
 
   SimulationResult res;
   res.step = h;
   res.steps_per_delay = m_;
   TimeIndices& ix = res.indices;
-  // A lag (below the step: the Simulator passes no other) turns the reference impulse into the
-  // pulse Dr1 r / lag e^{-t/lag} of the lag's own state u (ModalLag, output_lag.hpp).
-  const bool lagged = law.lag > 0.0;
+  // A lag turns the reference impulse into the pulse Dr1 r / lag e^{-t/lag} of its own state u.
   const double imp1 = tracking && !lagged ? law.Dr1 * r : 0.0, imp2 = tracking ? law.Dr2 * r : 0.0;
   ix.impulsive_control = imp1 != 0.0 || imp2 != 0.0;
   TimeSeries* ts = nullptr;
@@ -633,11 +673,9 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   outputs();
   divergence.restart(S);
   const double e_first = r - o[2];
-  std::optional<ModalLag> lag;
   std::vector<double> beta, kappa;  // per slot: the lag's layer amplitudes (zero history)
-  double u_lag = 0.0, la = 0.0, lk = 0.0;
+  double u_lag = 0.0, la = 0.0, lk = 0.0, jump[2] = {0.0, 0.0};
   if (lagged) {
-    lag.emplace(f, D, L, out_, amp_, law.lag, h, nc);
     beta.assign(static_cast<std::size_t>(m_), 0.0);
     kappa.assign(beta.size(), 0.0);
     // In equilibrium with the initial state, and the reference's pulse: v(0+) = s(0-) + Dr1 r / lag.
@@ -683,12 +721,9 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
         b_lag = beta[static_cast<std::size_t>(slot)];
         k_lag = kappa[static_cast<std::size_t>(slot)];
         const double jb = b_lag - la * lag->step.decay, jk = k_lag - lk * lag->step.decay;
-        for (int i = 0; i < n; ++i) {
-          S.z(i) += jb * lag->j1q[i] + jk * lag->j2q[i];
-          S.zd(i) += jb * lag->j1v[i] + jk * lag->j2v[i];
-        }
+        jump[0] = jb, jump[1] = jk;  // (the modes' part inside the step: ModalState::step)
         if (nc > 0) xc += jb * lag->j1c + jk * lag->j2c;
-        outputs();
+        for (int c = 0; c < 4; ++c) o[c] += jb * lag->o1[c] + jk * lag->o2[c];
         divergence.jump(std::abs(jb) * lag->n1x + std::abs(jk) * lag->n2x, std::abs(jb) * lag->n1v + std::abs(jk) * lag->n2v);
         la = b_lag + k_lag * lag->step.hl;
         lk = k_lag;
@@ -697,11 +732,15 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
       v_s = o[0] + L.J * w0 + L.Dr * r;
       dv_s = o[1] + L.HG * w0 + L.HE * r + L.J * dw0;
       const double y_s = o[2], dy_s = o[3];
-      if (states && (k % opt_.record_every == 0 || k == last)) S.unpack(q, qd);
+      if (states && (k % opt_.record_every == 0 || k == last)) {
+        S.unpack(q, qd);
+        if (lag) q += jump[0] * lag->j1q + jump[1] * lag->j2q, qd += jump[0] * lag->j1v + jump[1] * lag->j2v;
+      }
       if (ts && k % opt_.record_every == 0) record(tk, y_s, lag ? u_lag : v_s, w0 + b_lag);
       if (states && k == last) q_last = q, qd_last = qd;
       const double u[5] = {w0, h * dw0, w1, h * dw1, r};
-      S.step(u, o, xacc.data());
+      S.step(u, o, xacc.data(), lag ? jump : nullptr);
+      if (lag && nc > 0) xacc += jump[0] * lag->psi1 + jump[1] * lag->psi2;
       if (nc > 0) {
         // xc <- e^{Ah} xc + (the modes' coupling) + the inputs' responses.
         for (int i = 0; i < nc; ++i) {

@@ -113,6 +113,9 @@ struct LoopState {
   double* kappa = nullptr;         // 1 per slot
   const double* J1 = nullptr;      // N
   const double* J2 = nullptr;      // N
+  const double* PJ1 = nullptr;     // N: e^{Fh} J1, e^{Fh} J2 (the jump through the step)
+  const double* PJ2 = nullptr;
+  double RJ1[4] = {}, RJ2[4] = {};  // the jumps' parts of [s, s', y, y']
   // The divergence bound on |x'|: bound times the fastest mode (a velocity is a displacement
   // times a frequency; a loop at 1e11 rad/s must not diverge by moving at its own speed).
   double velocity_bound = 0;
@@ -222,7 +225,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   constexpr int NV = (NS + W - 1) / W, NP = W * NV, half = NS / 2;
   static_assert(NP * sizeof(double) == sizeof(VW) * NV);
   const double h = L.h, J = L.J, HG = L.HG, r = L.r;
-  VW P[NS][NV], Gm[4][NV], g0[NV], Gj[NV], FGj[NV], xv[NV], J1v[NV], J2v[NV];
+  VW P[NS][NV], Gm[4][NV], g0[NV], Gj[NV], FGj[NV], xv[NV], J1v[NV], J2v[NV], PJ1v[NV], PJ2v[NV];
   VWi plant[NV];  // all ones on the plant's rows (the divergence test), zero elsewhere
   VW bound[NV];   // the divergence bound of each row: displacements, velocities (velocity_bound)
   V4 Rc[NS];      // column cc of [Rv0; Rv1; l (y); l (y')]
@@ -238,6 +241,8 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
       FGj[v][l] = lane(L.FG, i);
       J1v[v][l] = Lag ? lane(L.J1, i) : 0.0;
       J2v[v][l] = Lag ? lane(L.J2, i) : 0.0;
+      PJ1v[v][l] = Lag ? lane(L.PJ1, i) : 0.0;
+      PJ2v[v][l] = Lag ? lane(L.PJ2, i) : 0.0;
       plant[v][l] = i < 2 * n ? -1 : 0;
       bound[v][l] = i < n ? L.bound : L.velocity_bound;
       xv[v][l] = lane(x, i);
@@ -269,7 +274,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   V4 w = zero, vv = zero;
   VW xa[NV], xb[NV];
   for (int j = 0; j < c; ++j) {
-    [[maybe_unused]] double b_lag = 0.0, k_lag = 0.0;  // (Lag: this step's layer amplitudes)
+    [[maybe_unused]] double b_lag = 0.0, k_lag = 0.0, jb_lag = 0.0, jk_lag = 0.0;  // (Lag: this step's layer)
     if constexpr (Delayed) {
       if (slot == 0 && k0 + j > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
         // The impulse of v one delay ago: the exact state jump X += G c1 + FG c2.
@@ -278,13 +283,12 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
         s = outputs();
         next_impulse(L, k0 + j);
       }
-      if constexpr (Lag) {  // the layer of this step's lag output: the smooth state's jump (LoopState)
-        b_lag = L.beta[slot];
+      if constexpr (Lag) {  // the layer of this step's lag output: the smooth state's jump (LoopState),
+        b_lag = L.beta[slot];  // applied through the step (PJ1, PJ2) and to the outputs at its start
         k_lag = L.kappa[slot];
-        const VW jb = VW{} + (b_lag - L.la * L.decay), jk = VW{} + (k_lag - L.lk * L.decay);
-        for (int v = 0; v < NV; ++v) xv[v] += J1v[v] * jb + J2v[v] * jk;
-        spread();
-        s = outputs();
+        jb_lag = b_lag - L.la * L.decay;
+        jk_lag = k_lag - L.lk * L.decay;
+        s += V4{L.RJ1[0], L.RJ1[1], L.RJ1[2], L.RJ1[3]} * jb_lag + V4{L.RJ2[0], L.RJ2[1], L.RJ2[2], L.RJ2[3]} * jk_lag;
         L.la = b_lag + k_lag * L.hl;
         L.lk = k_lag;
       }
@@ -294,11 +298,19 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
       const V4 u = w * wscale;
       const VW u0 = VW{} + u[0], u1 = VW{} + u[1], u2 = VW{} + u[2], u3 = VW{} + u[3];
       for (int v = 0; v < NV; ++v) xa[v] = g0[v] + Gm[0][v] * u0 + Gm[1][v] * u1 + Gm[2][v] * u2 + Gm[3][v] * u3;
+      if constexpr (Lag) {
+        const VW jb = VW{} + jb_lag, jk = VW{} + jk_lag;
+        for (int v = 0; v < NV; ++v) xa[v] += PJ1v[v] * jb + PJ2v[v] * jk;
+      }
     } else {
       for (int v = 0; v < NV; ++v) xa[v] = g0[v];
     }
     VW* col = reinterpret_cast<VW*>(C.X) + static_cast<std::ptrdiff_t>(j) * NV;
     for (int v = 0; v < NV; ++v) col[v] = xv[v];
+    if constexpr (Lag) {  // (the state at the step's start: with its jump)
+      const VW jb = VW{} + jb_lag, jk = VW{} + jk_lag;
+      for (int v = 0; v < NV; ++v) col[v] += J1v[v] * jb + J2v[v] * jk;
+    }
     C.y0[j] = s[2];
     for (int v = 0; v < NV; ++v) xb[v] = P[half][v] * xc[half];
     for (int cc = 0; cc < half; ++cc)
@@ -1164,6 +1176,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   L.HE = H.dot(E_);
   L.vc0 = Dr * r;
   L.vc1 = state_lag ? L.HE * r + H.dot(Gd) * dist : L.HE * r;
+  Eigen::VectorXd PJ1, PJ2;  // (a lag below the step: LoopState::PJ1, PJ2)
   if (lag_input) {
     const detail::LagStep ls(law.lag, h);
     L.lag_input = true;
@@ -1183,6 +1196,12 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     L.I2 = ls.I2;
     L.J1 = J1_.data();
     L.J2 = J2_.data();
+    PJ1 = Phi_ * J1_;
+    PJ2 = Phi_ * J2_;
+    L.PJ1 = PJ1.data();
+    L.PJ2 = PJ2.data();
+    const Eigen::Vector4d r1 = R * J1_, r2 = R * J2_;  // (R: the rows [H; H F; y; y'])
+    for (int i = 0; i < 4; ++i) L.RJ1[i] = r1[i], L.RJ2[i] = r2[i];
   }
   if (state_lag) {
     L.lag = law.lag;
