@@ -61,6 +61,9 @@ namespace receptune {
 
 namespace {
 
+// A lag below this many steps is solved over each step in closed form (LoopState::lag_input).
+constexpr double kLagInputSteps = 8.0;
+
 using detail::Accumulator;
 using detail::Cubic;
 using detail::hermite;
@@ -273,6 +276,15 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   V4 s = {L.q[0], L.q[1], L.q[2], L.q[3]};
   V4 w = zero, vv = zero;
   VW xa[NV], xb[NV];
+  // (Lag: LoopState's lag constants and running values in locals: the stores to beta, kappa cannot
+  // alias them)
+  [[maybe_unused]] const double lg_decay = L.decay, lg_hl = L.hl, lg_rho = L.rho, lg_eps = L.eps, lg_HJ1 = L.HJ1,
+                                lg_HJ2 = L.HJ2, lg_e1 = L.lJ1 * L.I1 * (12.0 / (h * h)),
+                                lg_e2 = (L.lJ2 * L.I1 + L.lJ1 * L.I2) * (12.0 / (h * h));
+  [[maybe_unused]] const V4 lg_R1 = {L.RJ1[0], L.RJ1[1], L.RJ1[2], L.RJ1[3]}, lg_R2 = {L.RJ2[0], L.RJ2[1], L.RJ2[2], L.RJ2[3]};
+  [[maybe_unused]] double lg_u = L.u, lg_la = L.la, lg_lk = L.lk;
+  double* __restrict lg_beta = L.beta;
+  double* __restrict lg_kappa = L.kappa;
   for (int j = 0; j < c; ++j) {
     [[maybe_unused]] double b_lag = 0.0, k_lag = 0.0, jb_lag = 0.0, jk_lag = 0.0;  // (Lag: this step's layer)
     if constexpr (Delayed) {
@@ -284,13 +296,13 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
         next_impulse(L, k0 + j);
       }
       if constexpr (Lag) {  // the layer of this step's lag output: the smooth state's jump (LoopState),
-        b_lag = L.beta[slot];  // applied through the step (PJ1, PJ2) and to the outputs at its start
-        k_lag = L.kappa[slot];
-        jb_lag = b_lag - L.la * L.decay;
-        jk_lag = k_lag - L.lk * L.decay;
-        s += V4{L.RJ1[0], L.RJ1[1], L.RJ1[2], L.RJ1[3]} * jb_lag + V4{L.RJ2[0], L.RJ2[1], L.RJ2[2], L.RJ2[3]} * jk_lag;
-        L.la = b_lag + k_lag * L.hl;
-        L.lk = k_lag;
+        b_lag = lg_beta[slot];  // applied through the step (PJ1, PJ2) and to the outputs at its start
+        k_lag = lg_kappa[slot];
+        jb_lag = b_lag - lg_la * lg_decay;
+        jk_lag = k_lag - lg_lk * lg_decay;
+        s += lg_R1 * jb_lag + lg_R2 * jk_lag;
+        lg_la = b_lag + k_lag * lg_hl;
+        lg_lk = k_lag;
       }
       // The delayed controller output over this step: v on the step m steps earlier (zero history).
       __builtin_memcpy(&w, L.ring + 4 * slot, sizeof w);
@@ -331,15 +343,15 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
       vv = qq + J * w + HG * RECEPTUNE_SHUFFLE(w, zero, 4, 0, 4, 2) + vconst;
       vc = vv;
       if constexpr (Lag) {
-        const V4 pr = lag_response(vv, h, L.eps);
-        const double c0 = -(b_lag * L.HJ1 + k_lag * L.HJ2);  // the layer's part of s
-        const double b = L.u - pr[0], u1 = pr[2] + b * L.decay + c0 * L.rho;
-        vc = V4{L.u, pr[1], u1, pr[3]};
-        L.u = u1;
-        L.beta[slot] = b;
-        L.kappa[slot] = c0;
+        const V4 pr = lag_response(vv, h, lg_eps);
+        const double c0 = -(b_lag * lg_HJ1 + k_lag * lg_HJ2);  // the layer's part of s
+        const double b = lg_u - pr[0], u1 = pr[2] + b * lg_decay + c0 * lg_rho;
+        vc = V4{lg_u, pr[1], u1, pr[3]};
+        lg_u = u1;
+        lg_beta[slot] = b;
+        lg_kappa[slot] = c0;
         vv = pr;
-        w += V4{b_lag, 0.0, (b_lag + k_lag * L.hl) * L.decay, 0.0};  // (the plant's input, recorded)
+        w += V4{b_lag, 0.0, (b_lag + k_lag * lg_hl) * lg_decay, 0.0};  // (the plant's input, recorded)
       }
       __builtin_memcpy(L.ring + 4 * slot, &vv, sizeof vv);  // this slot is read again m steps later
       slot = slot + 1 == L.m ? 0 : slot + 1;
@@ -349,7 +361,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
       vc = vv;
     }
     V4 ee = rzero - RECEPTUNE_SHUFFLE(s, s1, 2, 3, 6, 7);
-    if constexpr (Lag) ee[1] += (b_lag * L.lJ1 * L.I1 + k_lag * (L.lJ2 * L.I1 + L.lJ1 * L.I2)) * (12.0 / (h * h));
+    if constexpr (Lag) ee[1] += b_lag * lg_e1 + k_lag * lg_e2;
     __builtin_memcpy(tr + 4 * j, &ee, sizeof ee);
     __builtin_memcpy(C.v + 4 * j, &vc, sizeof vc);
     __builtin_memcpy(C.w + 4 * j, &w, sizeof w);
@@ -363,6 +375,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   for (int v = 0; v < NV; ++v) col[v] = xv[v];
   for (int i = 0; i < NS; ++i) x[i] = xv[i / W][i % W];
   for (int i = 0; i < 4; ++i) L.q[i] = s[i];
+  if constexpr (Lag) L.u = lg_u, L.la = lg_la, L.lk = lg_lk;
   return slot;
 }
 
@@ -903,7 +916,7 @@ double Simulator::step_frequency(const ControllerStateSpace& law) const {
 }
 
 void Simulator::build_discretisation(const ControllerStateSpace& law) {
-  const bool lag_input = law.lag > 0.0 && tau_ > 0 && law.lag < h_;  // (LoopState::lag_input)
+  const bool lag_input = law.lag > 0.0 && tau_ > 0 && law.lag < kLagInputSteps * h_;  // (LoopState::lag_input)
   const bool state_lag = law.lag > 0.0 && !lag_input;                    // (augment_lagged)
   const AugmentedLoop al = state_lag ? augment_lagged(d_, Minv_, law, Gd_) : augment_with_inverse(d_, Minv_, law);
   const int N = 2 * n_ + al.nc;
@@ -1016,7 +1029,7 @@ SimulationResult Simulator::simulate(const ControllerStateSpace& law, const Inde
   }
   const ControllerStateSpace& use = to_limit ? limit : law;
   const Eigen::Index nc = use.A.rows();
-  const bool state_lag = use.lag > 0.0 && (tau_ == 0.0 || use.lag >= h_);  // (its delta row reads C, Dz)
+  const bool state_lag = use.lag > 0.0 && (tau_ == 0.0 || use.lag >= kLagInputSteps * h_);  // (its delta row reads C, Dz)
   const bool lag_same = cache_lag_ == use.lag && (!state_lag || (cache_C_ == use.C && cache_Dz_ == use.Dz));
   const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == use.A && cache_Bz_ == use.Bz &&
                     cache_Br_ == use.Br && lag_same && cache_h_ == h_;
@@ -1059,7 +1072,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
 
   // Gain-dependent output maps (v = H X + J w + Dr r; a lagged law: s = H X + Dr r, augment_lagged).
   const bool lagged = law.lag > 0.0;
-  const bool lag_input = lagged && tau_ > 0 && law.lag < h;  // a lag below the step: LoopState::lag_input
+  const bool lag_input = lagged && tau_ > 0 && law.lag < kLagInputSteps * h;  // a lag below the step: LoopState::lag_input
   const bool state_lag = lagged && !lag_input;              // else the lag's states in X: augment_lagged
   Eigen::VectorXd Gd;
   const AugmentedLoop al = state_lag ? augment_lagged(d_, Minv_, law, Gd) : augment_with_inverse(d_, Minv_, law);
