@@ -27,13 +27,14 @@ std::int64_t now_ns() {
 
 }  // namespace
 
-/// Marks a gate call in progress for the watchdog (Tracker::in_gate, seconds_since_gate).
+/// Marks a gate call in progress for the watchdog (Tracker::in_gate, seconds_since_gate). Only
+/// the exit is timed: while a call is in progress the watchdog counts no idle time (in_gate), and
+/// after it the idle time runs from the last exit (or the Tracker's construction). One clock read
+/// per call instead of two: on this project's 2-core VM a read costs ~24 ns, and the gate's
+/// whole per-evaluation cost is ~60 ns, against a 1-3 us assessment (benchmarks/bench_gate.cpp).
 class GateScope {
  public:
-  explicit GateScope(Tracker& t) : t_(t) {
-    t_.gate_time_ns_.store(now_ns(), std::memory_order_release);
-    t_.gate_depth_.fetch_add(1, std::memory_order_acq_rel);
-  }
+  explicit GateScope(Tracker& t) : t_(t) { t_.gate_depth_.fetch_add(1, std::memory_order_acq_rel); }
   ~GateScope() {
     t_.gate_time_ns_.store(now_ns(), std::memory_order_release);
     t_.gate_depth_.fetch_sub(1, std::memory_order_acq_rel);
