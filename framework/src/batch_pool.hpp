@@ -97,13 +97,13 @@ void run_parts(std::size_t count, const std::function<void(std::size_t)>& part);
 /// only pays off in parallel).
 bool parts_may_share();
 
-/// Inside a batch (or BatchPool::run_one) a long loop is cut into up to kMaxParts parts of at
-/// least min_part elements, claimed one at a time by this thread and the pool's threads without
-/// items (parts of uneven cost then still end together); elsewhere, one part.
+/// Inside a batch (or BatchPool::run_one) a long loop is cut into up to max_parts (default
+/// kMaxParts) parts of at least min_part elements, claimed one at a time by this thread and the
+/// pool's threads without items (parts of uneven cost then still end together); elsewhere, one part.
 inline constexpr std::size_t kMaxParts = 16;
 
-inline std::size_t part_count(std::size_t n, std::size_t min_part) {
-  return parts_may_share() ? std::max<std::size_t>(1, std::min(kMaxParts, n / min_part)) : 1;
+inline std::size_t part_count(std::size_t n, std::size_t min_part, std::size_t max_parts = kMaxParts) {
+  return parts_may_share() ? std::max<std::size_t>(1, std::min(max_parts, n / min_part)) : 1;
 }
 
 /// body(i0, i1, k) for the parts k of [0, n) (part_count above; part k is [k n / p, (k + 1) n / p));

@@ -74,7 +74,8 @@ template <typename Phi, typename Split>
 void refine_segment(std::vector<std::pair<double, Eigen::VectorXcd>>& s, const Phi& phi_at, std::size_t rows,
                     int cap, const Split& split) {
   using Row = std::pair<double, Eigen::VectorXcd>;
-  const auto refine = [&](std::vector<Row>& v, bool capped, bool parallel) {
+  // whole: the segment itself (the cap counted, new samples computed in parts), else one part.
+  const auto refine = [&](std::vector<Row>& v, bool whole) {
     std::vector<std::size_t> added;  // indices of a pass's new samples in `next`
     for (int pass = 0; pass < 40; ++pass) {
       std::vector<Row> next;
@@ -82,7 +83,7 @@ void refine_segment(std::vector<std::pair<double, Eigen::VectorXcd>>& s, const P
       for (size_t i = 0; i + 1 < v.size(); ++i) {
         next.push_back(v[i]);
         const double wa = v[i].first, wb = v[i + 1].first;
-        if ((!capped || static_cast<int>(rows + v.size() + next.size()) < cap) &&
+        if ((!whole || static_cast<int>(rows + v.size() + next.size()) < cap) &&
             split(v[i].second, v[i + 1].second, wa, wb)) {
           added.push_back(next.size());
           next.push_back({0.5 * (wa + wb), Eigen::VectorXcd()});
@@ -92,20 +93,20 @@ void refine_segment(std::vector<std::pair<double, Eigen::VectorXcd>>& s, const P
       const auto at = [&](std::size_t i0, std::size_t i1, std::size_t) {
         for (std::size_t k = i0; k < i1; ++k) next[added[k]].second = phi_at(next[added[k]].first);
       };
-      if (parallel) in_parts(added.size(), 16, at);
+      if (whole) in_parts(added.size(), 16, at);
       else at(0, added.size(), 0);
       v.swap(next);
       if (added.empty()) break;
     }
   };
   const std::size_t intervals = s.empty() ? 0 : s.size() - 1;
-  const std::size_t parts = parts_may_share() ? std::min<std::size_t>(64, intervals / 8) : 1;
+  const std::size_t parts = part_count(intervals, 8, 64);  // < 2: the whole in one sweep
   if (parts >= 2) {
     std::vector<std::vector<Row>> piece(parts);
     run_parts(parts, [&](std::size_t k) {
       piece[k].assign(s.begin() + static_cast<long>(k * intervals / parts),
                       s.begin() + static_cast<long>((k + 1) * intervals / parts) + 1);
-      refine(piece[k], false, false);
+      refine(piece[k], false);
     });
     std::size_t total = 1;
     for (const std::vector<Row>& q : piece) total += q.size() - 1;
@@ -117,7 +118,7 @@ void refine_segment(std::vector<std::pair<double, Eigen::VectorXcd>>& s, const P
       return;
     }
   }
-  refine(s, true, true);
+  refine(s, true);
 }
 
 }  // namespace

@@ -245,7 +245,7 @@ void Analyzer::sample_segment(double a, double b, const std::vector<double>& see
   // many more bisections than the rest, so finer parts than in_parts' end closer together.
   constexpr std::size_t kSampleParts = 64;
   const std::size_t intervals = w.empty() ? 0 : w.size() - 1;
-  const std::size_t p = parts_may_share() ? std::max<std::size_t>(1, std::min(kSampleParts, intervals / 8)) : 1;
+  const std::size_t p = part_count(intervals, 8, kSampleParts);
   if (p >= 2) {
     std::vector<std::vector<Sample>> piece(p);
     std::vector<int> points(p, 0);

@@ -31,7 +31,7 @@ std::int64_t now_ns() {
 /// the exit is timed: while a call is in progress the watchdog counts no idle time (in_gate), and
 /// after it the idle time runs from the last exit (or the Tracker's construction). One clock read
 /// per call instead of two: on this project's 2-core VM a read costs ~24 ns, and the gate's
-/// whole per-evaluation cost is ~60 ns, against a 1-3 us assessment (benchmarks/bench_gate.cpp).
+/// whole per-evaluation cost is 70-90 ns, against a 1-5 us assessment (benchmarks/bench_gate.cpp).
 class GateScope {
  public:
   explicit GateScope(Tracker& t) : t_(t) { t_.gate_depth_.fetch_add(1, std::memory_order_acq_rel); }
