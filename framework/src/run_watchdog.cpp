@@ -68,9 +68,21 @@ void RunWatchdog::watch() {
   if (o.idle_limit_s > 0.0) period = std::min(period, 0.1 * o.idle_limit_s);
   const double tick = std::max(period, 0.01);
   CreditedSeconds idle(4.0 * tick), overrun(4.0 * tick);
+  // The idle time runs from the look at which the gate was last seen in a call or with a new
+  // count of calls (the gate reads no clock): up to one look later than the call's exit, so a
+  // hang is reported up to one look late, never early.
+  std::uint32_t calls = tracker_.gate_calls();
+  auto idle_from = std::chrono::steady_clock::now();
   std::unique_lock<std::mutex> lock(mutex_);
   while (!wake_.wait_for(lock, std::chrono::duration<double>(tick), [this] { return stop_; })) {
-    const double idle_s = idle.update(tracker_.in_gate() ? 0.0 : tracker_.seconds_since_gate());
+    const bool in_gate = tracker_.in_gate();
+    const std::uint32_t now_calls = tracker_.gate_calls();
+    const auto now = std::chrono::steady_clock::now();
+    if (in_gate || now_calls != calls) {
+      calls = now_calls;
+      idle_from = now;
+    }
+    const double idle_s = idle.update(std::chrono::duration<double>(now - idle_from).count());
     const double overrun_s =
         o.time_limit_s > 0.0 ? overrun.update(std::max(0.0, tracker_.elapsed() - o.time_limit_s)) : 0.0;
     const std::string hung = diagnose(tracker_, optimizer_, idle_s, overrun_s);

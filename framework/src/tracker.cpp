@@ -20,25 +20,17 @@ std::string number(double v) {
   return buffer;
 }
 
-std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 }  // namespace
 
-/// Marks a gate call in progress for the watchdog (Tracker::in_gate, seconds_since_gate). Only
-/// the exit is timed: while a call is in progress the watchdog counts no idle time (in_gate), and
-/// after it the idle time runs from the last exit (or the Tracker's construction). One clock read
-/// per call instead of two: on this project's 2-core VM a read costs ~24 ns, and the gate's
-/// whole per-evaluation cost is 70-90 ns, against a 1-5 us assessment (benchmarks/bench_gate.cpp).
+/// Marks a gate call in progress for the watchdog (Tracker::in_gate, gate_calls): one atomic add
+/// at the entry (depth + 1, count + 1) and one at the exit (depth - 1, count + 1), no clock read
+/// (on this project's 2-core VM a read costs ~24 ns, about a third of the gate's whole
+/// per-evaluation cost: benchmarks/bench_gate.cpp). The watchdog times the idle periods itself.
 class GateScope {
  public:
-  explicit GateScope(Tracker& t) : t_(t) { t_.gate_depth_.fetch_add(1, std::memory_order_acq_rel); }
-  ~GateScope() {
-    t_.gate_time_ns_.store(now_ns(), std::memory_order_release);
-    t_.gate_depth_.fetch_sub(1, std::memory_order_acq_rel);
-  }
+  static constexpr std::uint64_t kCount = std::uint64_t{1} << 32;
+  explicit GateScope(Tracker& t) : t_(t) { t_.gate_activity_.fetch_add(kCount + 1, std::memory_order_acq_rel); }
+  ~GateScope() { t_.gate_activity_.fetch_add(kCount - 1, std::memory_order_acq_rel); }
   GateScope(const GateScope&) = delete;
   GateScope& operator=(const GateScope&) = delete;
 
@@ -107,16 +99,11 @@ Tracker::Tracker(Objective& objective, const RunOptions& options)
   cpu0_ = thread_cpu_seconds();
   start_ = std::chrono::steady_clock::now();
   last_progress_ = start_;
-  gate_time_ns_.store(now_ns(), std::memory_order_release);
   if (!(options_.idle_limit_s >= 0.0) || !std::isfinite(options_.idle_limit_s))
     throw Error("idle limit must be a finite number of seconds >= 0 (0: off)");
 }
 
 Tracker::~Tracker() = default;
-
-double Tracker::seconds_since_gate() const {
-  return 1e-9 * static_cast<double>(now_ns() - gate_time_ns_.load(std::memory_order_acquire));
-}
 
 double Tracker::elapsed() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();

@@ -250,11 +250,14 @@ class Tracker {
   /// True once the budget or the time limit is used up: the optimizer should return promptly.
   bool done() const;
   long evaluations() const { return evaluations_; }
-  /// Whether a gate call (evaluate, evaluate_batch, evaluate_model) is in progress, and the
-  /// seconds since the last one began or ended (the watchdog of run_optimizer reads both from
-  /// another thread).
-  bool in_gate() const { return gate_depth_.load(std::memory_order_acquire) > 0; }
-  double seconds_since_gate() const;
+  /// What the watchdog of run_optimizer reads from another thread: whether a gate call
+  /// (evaluate, evaluate_batch, evaluate_model) is in progress, and a count that changes at every
+  /// call's entry and exit (wrapping; only a change means anything). The gate reads no clock for
+  /// it: the watchdog times the idle periods itself (run_watchdog.cpp).
+  bool in_gate() const { return (gate_activity_.load(std::memory_order_acquire) & kGateDepthMask) != 0; }
+  std::uint32_t gate_calls() const {
+    return static_cast<std::uint32_t>(gate_activity_.load(std::memory_order_acquire) >> 32);
+  }
   long remaining() const { return options_.budget - evaluations_; }
   double elapsed() const;
   const RunOptions& options() const { return options_; }
@@ -354,8 +357,10 @@ class Tracker {
   std::chrono::steady_clock::time_point start_;
   mutable std::chrono::steady_clock::time_point last_progress_;
   friend class GateScope;
-  std::atomic<int> gate_depth_{0};
-  std::atomic<std::int64_t> gate_time_ns_{0};  ///< steady_clock time of the last gate entry or exit
+  /// Low 32 bits: gate calls in progress (nested calls count each); high 32 bits: entries plus
+  /// exits so far. One atomic add per entry and per exit (GateScope).
+  static constexpr std::uint64_t kGateDepthMask = 0xffffffffu;
+  std::atomic<std::uint64_t> gate_activity_{0};
 };
 
 class Optimizer {

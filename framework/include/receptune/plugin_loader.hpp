@@ -12,7 +12,8 @@ namespace receptune {
 /// ABI version of the plugin interface; bumped whenever a type a plugin compiles against changes
 /// its layout or virtual table (Controller, ControllerStateSpace, Optimizer, Objective, Tracker
 /// and the SDK's inline code). 4: Objective::target_value, the Tracker's memo of refused points.
-constexpr int kPluginAbiVersion = 4;
+/// 5: the Tracker's gate activity count (in_gate, gate_calls) instead of a time stamp.
+constexpr int kPluginAbiVersion = 5;
 
 /// Loads one plugin. Throws Error when the file is missing, is not a shared library, has no
 /// RECEPTUNE_PLUGIN entry points, was built for another ABI or framework major.minor version,
