@@ -44,6 +44,24 @@ find_package(Threads REQUIRED)
 # LAPACK (dstemr): the modes of tridiagonal plants (framework/src/modal_form.cpp).
 find_package(LAPACK REQUIRED)
 
+# Calls inside receptune's shared libraries go straight to their own functions instead of through
+# the PLT, and the compiler may inline them within a file: nothing interposes receptune's
+# functions (a plugin registers implementations, it replaces none). The gate's per-evaluation path
+# is a chain of such calls (benchmarks/bench_gate.cpp), and start-up resolves fewer symbols. Data
+# keeps its default binding, so the registries below stay one instance for all.
+include(CheckCXXCompilerFlag)
+include(CheckLinkerFlag)
+check_cxx_compiler_flag(-fno-semantic-interposition RECEPTUNE_HAVE_NO_SEMANTIC_INTERPOSITION)
+check_linker_flag(CXX "LINKER:-Bsymbolic-functions" RECEPTUNE_HAVE_BSYMBOLIC_FUNCTIONS)
+function(receptune_direct_calls target)
+  if(RECEPTUNE_HAVE_NO_SEMANTIC_INTERPOSITION)
+    target_compile_options(${target} PRIVATE -fno-semantic-interposition)
+  endif()
+  if(RECEPTUNE_HAVE_BSYMBOLIC_FUNCTIONS)
+    target_link_options(${target} PRIVATE "LINKER:-Bsymbolic-functions")
+  endif()
+endfunction()
+
 # The framework: a shared library so that the registries are one instance shared by the
 # executable, the built-in plugins and out-of-tree plugins loaded at run time.
 add_subdirectory(framework)

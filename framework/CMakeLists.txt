@@ -8,10 +8,22 @@ target_include_directories(framework PUBLIC
 target_link_libraries(framework PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_definitions(framework PUBLIC RECEPTUNE_VERSION_STRING="${PROJECT_VERSION}")
 target_compile_options(framework PRIVATE -Wall -Wextra)
+receptune_direct_calls(framework)  # CMakeLists.txt
 if(TARGET tomlplusplus::tomlplusplus)
   target_link_libraries(framework PRIVATE tomlplusplus::tomlplusplus)
 endif()
-target_link_libraries(framework PRIVATE Boost::boost LAPACK::LAPACK)
+target_link_libraries(framework PRIVATE Boost::boost)
+# LAPACK (dstemr, the modes of tridiagonal plants) is the built-in module receptune_lapack_module,
+# beside libreceptune.so in the build tree and installed, opened on first use (modal_form.cpp):
+# the library itself does not link LAPACK and its Fortran run-time, which every process would
+# otherwise load at start-up.
+add_library(receptune_lapack_module MODULE ${CMAKE_CURRENT_SOURCE_DIR}/lapack/lapack_module.cpp)
+target_link_libraries(receptune_lapack_module PRIVATE LAPACK::LAPACK)
+target_compile_options(receptune_lapack_module PRIVATE -Wall -Wextra)
+set_target_properties(receptune_lapack_module PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/framework
+                      CXX_VISIBILITY_PRESET hidden INSTALL_RPATH "$ORIGIN")
+target_compile_definitions(framework PRIVATE RECEPTUNE_LAPACK_MODULE="$<TARGET_FILE_NAME:receptune_lapack_module>")
+add_dependencies(framework receptune_lapack_module)
 # Where the bundled problems (benchmarks/problems) are: installed, relative to the library
 # (cmake/receptuneInstall.cmake puts them there), else in the source tree for a build-tree run.
 include(GNUInstallDirs)

@@ -9,6 +9,7 @@ set_target_properties(receptune_bench PROPERTIES VERSION ${PROJECT_VERSION})
 target_link_libraries(receptune_bench PUBLIC framework nlohmann_json::nlohmann_json
                       PRIVATE tomlplusplus::tomlplusplus Threads::Threads)
 target_compile_options(receptune_bench PRIVATE -Wall -Wextra)
+receptune_direct_calls(receptune_bench)  # CMakeLists.txt
 # The framework's internal headers (number_text.hpp, toml_input.hpp) are shared with the bench.
 target_include_directories(receptune_bench PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
 

@@ -5,19 +5,26 @@
 #include <numeric>
 
 #include <receptune/error.hpp>
-
-extern "C" {
-// LAPACK: eigenpairs of a symmetric tridiagonal matrix by multiple relatively robust
-// representations (Dhillon & Parlett), O(n^2) for all of them.
-void dstemr_(const char* jobz, const char* range, const int* n, double* d, double* e, const double* vl,
-             const double* vu, const int* il, const int* iu, int* m, double* w, double* z, const int* ldz,
-             const int* nzc, int* isuppz, int* tryrac, double* work, const int* lwork, int* iwork,
-             const int* liwork, int* info);
-}
+#include <receptune/plugin_loader.hpp>
 
 namespace receptune {
 
 namespace {
+
+// LAPACK's dstemr (eigenpairs of a symmetric tridiagonal matrix by multiple relatively robust
+// representations, Dhillon & Parlett, O(n^2) for all of them), from the built-in module
+// receptune_lapack_module (framework/lapack/lapack_module.cpp), opened on the first call: a
+// process whose plants are not tridiagonal does not load LAPACK.
+using Dstemr = void (*)(const char* jobz, const char* range, const int* n, double* d, double* e, const double* vl,
+                        const double* vu, const int* il, const int* iu, int* m, double* w, double* z,
+                        const int* ldz, const int* nzc, int* isuppz, int* tryrac, double* work, const int* lwork,
+                        int* iwork, const int* liwork, int* info);
+
+Dstemr dstemr() {
+  static const Dstemr f =
+      reinterpret_cast<Dstemr>(builtin_module_symbol(RECEPTUNE_LAPACK_MODULE, "receptune_lapack_dstemr"));
+  return f;
+}
 
 // The two roots of mu^2 + c mu + k = 0, without cancellation.
 void monic_quadratic_roots(double c, double k, std::vector<cplx>& out) {
@@ -47,6 +54,7 @@ void symmetric_tridiagonal_eigen(const Eigen::VectorXd& diag, const Eigen::Vecto
   const int ldz = n, nzc = n, il = 0, iu = 0;
   const double vl = 0.0, vu = 0.0;
   double work_query = 0.0;
+  const Dstemr dstemr_ = dstemr();
   dstemr_("V", "A", &n, d.data(), e.data(), &vl, &vu, &il, &iu, &m, w.data(), z.data(), &ldz, &nzc,
           isuppz.data(), &tryrac, &work_query, &lwork, &iwork_query, &liwork, &info);
   if (info != 0) throw Error("modal decomposition: LAPACK dstemr workspace query failed (info " + std::to_string(info) + ")");
