@@ -319,10 +319,15 @@ TEST(ExactRecheck, ACopyOfARefusedPointIsNotRecheckedAgain) {
   EXPECT_EQ(obj.confirmed, 10);
   gate.evaluate(vec({0.1}));  // out of the memo: re-checked again
   EXPECT_EQ(obj.confirmed, 11);
+  // A ring: 0.18 took 0.1's entry, and 0.1 again took the next oldest's, 0.11's.
+  gate.evaluate(vec({0.1 + 0.01 * 8}));
+  EXPECT_EQ(obj.confirmed, 11) << "the newest refusals stay in the memo";
+  gate.evaluate(vec({0.1 + 0.01 * 1}));
+  EXPECT_EQ(obj.confirmed, 12) << "the oldest refusal left the memo";
   const OptimizationResult r = gate.result("done");
-  EXPECT_EQ(r.evaluations, 13);
-  EXPECT_EQ(r.cost.exact_checks, 11);
-  EXPECT_EQ(r.cost.exact_rejections, 10);
+  EXPECT_EQ(r.evaluations, 15);
+  EXPECT_EQ(r.cost.exact_checks, 12);
+  EXPECT_EQ(r.cost.exact_rejections, 11);
 }
 
 // Like with like: a point is re-checked (and may become the best) only when its fast values beat

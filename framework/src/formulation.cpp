@@ -376,7 +376,7 @@ DesignEvaluation DesignObjective::evaluate(const Eigen::VectorXd& x) {
 
 // The exact re-check (objective.hpp): the frequency-domain verdict and figures of the exact
 // analysis (its own adaptive grid on this candidate's curve, refined minimum of |1 + L|), the
-// rest as in evaluate(); the time-domain indices are reused when x was the last point simulated.
+// rest as in evaluate(), the time-domain indices from a simulation of its own.
 void DesignObjective::confirm(const Eigen::VectorXd& x, Fitness& out) {
   GridAssessment a;
   grid_->assess(x, ws_, a);  // ws_.L() for the practical constraints
@@ -415,16 +415,13 @@ void DesignObjective::confirm(const Eigen::VectorXd& x, Fitness& out) {
     if (!std::isfinite(a.nearest_real_crossing) || std::abs(c + 1.0) < std::abs(a.nearest_real_crossing + 1.0))
       a.nearest_real_crossing = c;
   }
-  struct Beside {  // beside_ for judged() only, also when it throws
-    const TimeIndices*& p;
-    ~Beside() { p = nullptr; }
-  } scope{beside_ = time ? &*time : nullptr};
-  to_fitness(judged(x, a, true), out);
+  to_fitness(judged(x, a, true, time ? &*time : nullptr), out);
 }
 
 // Everything evaluate() derives from a frequency-domain assessment (the grid's or, for confirm(),
 // the exact analysis's).
-DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAssessment& a, bool exact) {
+DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAssessment& a, bool exact,
+                                         const TimeIndices* beside) {
   DesignEvaluation e;
   e.stable = a.stable;
   const double target = 1.0 / o_.ms;
@@ -492,8 +489,7 @@ DesignEvaluation DesignObjective::judged(const Eigen::VectorXd& x, const GridAss
   // (the re-check simulates again: the same count for any thread count)
   last_time_valid_ = sim;
   if (sim) {
-    last_time_ = beside_ ? *beside_ : sim_->simulate(x, time_request()).indices;
-    last_time_x_ = x;
+    last_time_ = beside ? *beside : sim_->simulate(x, time_request()).indices;
     ++work_.simulations;
   }
   const bool time_skipped = needs_simulation() && e.stable && !sim;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <sstream>
 
@@ -298,21 +299,23 @@ Evaluation Tracker::judge_and_confirm(const Eigen::VectorXd& y, const Fitness& f
     throw ObjectiveFault("the objective's exact re-check returned arrays of the wrong size");
   const Evaluation exact = judge(*exact_fx);
   if (!exact.feasible()) {
-    ++exact_rejections_;
-    if (rejected_.size() < kRejectedMemo) {
+    // One memo entry per rejection: the count gives the ring's next slot.
+    const std::size_t slot = static_cast<std::size_t>(exact_rejections_++) % kRejectedMemo;
+    if (slot == rejected_.size())
       rejected_.emplace_back(y, *exact_fx);
-    } else {
-      rejected_[rejected_next_] = {y, *exact_fx};
-      rejected_next_ = (rejected_next_ + 1) % kRejectedMemo;
-    }
+    else
+      rejected_[slot] = {y, *exact_fx};
   }
   recorded = exact_fx;
   return exact;
 }
 
 const Fitness* Tracker::rejected_values(const Eigen::VectorXd& y) const {
+  // The same point to the bit (-0.0 and +0.0 are two points: the exact values are only known to
+  // depend on the point, objective.hpp).
   for (const auto& [x, fx] : rejected_)
-    if (x.size() == y.size() && (x.array() == y.array()).all()) return &fx;
+    if (x.size() == y.size() && std::memcmp(x.data(), y.data(), sizeof(double) * static_cast<std::size_t>(y.size())) == 0)
+      return &fx;
   return nullptr;
 }
 

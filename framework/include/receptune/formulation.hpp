@@ -222,7 +222,9 @@ class DesignObjective final : public Objective {
 
  private:
   bool objective_is_time() const;
-  DesignEvaluation judged(const Eigen::VectorXd& x, const GridAssessment& a, bool exact);
+  /// `beside`: confirm()'s simulation of x, run beside its analysis (used where judged() simulates).
+  DesignEvaluation judged(const Eigen::VectorXd& x, const GridAssessment& a, bool exact,
+                          const TimeIndices* beside = nullptr);
   double pick_index(const TimeIndices& t) const;
   SimulationFigures time_request() const;
   double smooth_distance(const Eigen::VectorXd& x, Eigen::VectorXd* grad);
@@ -249,8 +251,6 @@ class DesignObjective final : public Objective {
   Eigen::MatrixXcd tail_phi_;       ///< regressor beyond the grid's top (noise gain, linear loops)
   Eigen::VectorXcd tail_L_;         ///< L there (preallocated)
   TimeIndices last_time_;           ///< indices of the last simulated evaluate()
-  Eigen::VectorXd last_time_x_;     ///< ... and its point (confirm() reuses them)
-  const TimeIndices* beside_ = nullptr;  ///< confirm(): the point's simulation, run beside its analysis
   bool last_time_valid_ = false;
   bool skip_infeasible_sim_ = false;  ///< set_skip_infeasible_simulation
   PracticalFigures figures_;

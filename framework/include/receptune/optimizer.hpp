@@ -326,7 +326,6 @@ class Tracker {
   /// Points the exact re-check refused, with its values (a ring of kRejectedMemo entries).
   static constexpr std::size_t kRejectedMemo = 8;
   std::vector<std::pair<Eigen::VectorXd, Fitness>> rejected_;
-  std::size_t rejected_next_ = 0;
   /// The memo's entry for y, or null.
   const Fitness* rejected_values(const Eigen::VectorXd& y) const;
   std::vector<Eigen::VectorXd> best_pool_;  ///< feasible bests, oldest first

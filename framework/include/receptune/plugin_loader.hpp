@@ -12,7 +12,8 @@ namespace receptune {
 /// ABI version of the plugin interface; bumped whenever a type a plugin compiles against changes
 /// its layout or virtual table (Controller, ControllerStateSpace, Optimizer, Objective, Tracker
 /// and the SDK's inline code). 4: Objective::target_value, the Tracker's memo of refused points.
-/// 5: the Tracker's gate activity count (in_gate, gate_calls) instead of a time stamp.
+/// 5: the Tracker's gate activity count (in_gate, gate_calls) instead of a time stamp, its
+/// memo's ring position from the rejection count.
 constexpr int kPluginAbiVersion = 5;
 
 /// Loads one plugin. Throws Error when the file is missing, is not a shared library, has no
