@@ -4,12 +4,15 @@
 #include <algorithm>
 #include <boost/math/tools/minima.hpp>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include <receptune/error.hpp>
 
 #include "batch_pool.hpp"
+#include "closed_loop_gains_beside.hpp"
 
 #include "interval_search.hpp"
 
@@ -300,46 +303,120 @@ double GridClosedLoopGains::smooth_noise_gain(const Eigen::VectorXcd& L, const N
 
 // ---------------------------------------------------------------- exact figures
 
+namespace {
+
+// Samples of a peak search per part (below): a part is a few hundred cheap comparisons plus the
+// Brent refinements of its local maxima.
+constexpr std::size_t kMinPeakPart = 256;
+
+// The largest g(L, w) on the samples (ww, LL), every local maximum refined by Brent on the exact L
+// in (w_{i-1}, w_{i+1}) (not across an axis pole), and in `arg` where it is (unchanged when no
+// figure is larger than -inf). The samples are cut into parts (batch_pool.hpp) whose bests are
+// compared in order, the first of equal ones kept: the figure of one sweep through the samples.
+template <class G, class Exact>
+double exact_peak(G&& g, Exact&& L, const std::vector<double>& ww, const std::vector<cplx>& LL,
+                  const std::vector<double>& poles, double& arg) {
+  struct Best {
+    double value = -kInf;
+    double arg = 0.0;
+  };
+  const std::size_t n = ww.size();
+  std::vector<Best> part(part_count(n, kMinPeakPart));
+  in_parts(n, kMinPeakPart, [&](std::size_t i0, std::size_t i1, std::size_t k) {
+    Best& b = part[k];
+    for (std::size_t i = i0; i < i1; ++i) {
+      const double gi = g(LL[i], ww[i]);
+      if (gi > b.value) {
+        b.value = gi;
+        b.arg = ww[i];
+      }
+      if (i == 0 || i + 1 == n) continue;
+      if (gi < g(LL[i - 1], ww[i - 1]) || gi < g(LL[i + 1], ww[i + 1])) continue;
+      if (straddles_pole(ww[i - 1], ww[i + 1], poles) || !std::isfinite(gi)) continue;
+      auto neg = [&](double x) { return -g(L(x), x); };
+      auto res = detail::brent_min_frequency(neg, ww[i - 1], ww[i + 1]);
+      if (-res.second > b.value) {
+        b.value = -res.second;
+        b.arg = res.first;
+      }
+    }
+  });
+  double best = -kInf;
+  for (const Best& b : part)
+    if (b.value > best) {
+      best = b.value;
+      arg = b.arg;
+    }
+  return best;
+}
+
+// The highest gain-crossover frequency of the report's curve, refined on the exact |L| (bisection
+// in log w between the bracketing samples).
+template <class Exact>
+double exact_crossover(Exact&& L, const NyquistReport& r, const std::vector<double>& poles) {
+  const std::vector<double>& w = r.w;
+  const std::size_t N = w.size();
+  for (std::size_t i = N - 1; i-- > 0;) {
+    const double a = std::abs(r.curve[i]), b = std::abs(r.curve[i + 1]);
+    if ((a >= 1.0) != (b >= 1.0) && w[i] > 0 && !straddles_pole(w[i], w[i + 1], poles)) {
+      double lo = w[i], hi = w[i + 1];
+      const bool a_above = a >= 1.0;
+      for (int it = 0; it < 60; ++it) {
+        const double m = std::sqrt(lo * hi);
+        ((std::abs(L(m)) >= 1.0) == a_above ? lo : hi) = m;
+      }
+      return std::sqrt(lo * hi);
+    }
+  }
+  return sampled_crossover(w.data(), r.curve.data(), static_cast<long>(N));
+}
+
+}  // namespace
+
 ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::VectorXd& theta, const NyquistReport& r,
                                              double filter_factor) {
+  return exact_closed_loop_gains(loop, theta, r, filter_factor, {});
+}
+
+ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::VectorXd& theta, const NyquistReport& r,
+                                             double filter_factor, const std::function<void(double)>& beside) {
   if (r.w.empty() || r.w.size() != r.curve.size())
     throw Error("closed-loop gains need the Nyquist curve (NyquistOptions::keep_curve)");
   const LoopFunction f = make_loop_function(loop, theta);
   auto L = [&f](double w) { return f.L(cplx(0.0, w)); };
   const std::vector<double>& w = r.w;
   const std::vector<double> poles = loop.axis_poles_positive();
-  const size_t N = w.size();
   ExactClosedLoopGains out;
-
-  // Every local maximum of g on the curve, refined by Brent on the exact L in (w_{i-1}, w_{i+1}).
-  auto peak = [&](auto&& g, const std::vector<double>& ww, const std::vector<cplx>& LL, double& arg) {
-    double best = -kInf;
-    for (size_t i = 0; i < ww.size(); ++i) {
-      const double gi = g(LL[i], ww[i]);
-      if (gi > best) {
-        best = gi;
-        arg = ww[i];
-      }
-      if (i == 0 || i + 1 == ww.size()) continue;
-      if (gi < g(LL[i - 1], ww[i - 1]) || gi < g(LL[i + 1], ww[i + 1])) continue;
-      if (straddles_pole(ww[i - 1], ww[i + 1], poles) || !std::isfinite(gi)) continue;
-      auto neg = [&](double x) { return -g(L(x), x); };
-      auto res = detail::brent_min_frequency(neg, ww[i - 1], ww[i + 1]);
-      if (-res.second > best) {
-        best = -res.second;
-        arg = res.first;
-      }
-    }
-    return best;
-  };
   const double J = r.high_frequency_gain.value_or(0.0);
   const bool neutral = loop.controller().neutral();
 
-  // Mt and the noise gain are independent (distinct fields of out): two parts, on two threads
-  // inside a BatchPool (batch_pool.hpp), in turn otherwise; the same figures either way.
-  run_parts(2, [&](std::size_t part) {
-    if (part == 0) {
-      out.mt = peak([](cplx l, double) { return t_mag(l); }, w, r.curve, out.w_mt);
+  // The noise path first (cheap): the crossover and K fix the PID filter's Tf, which `beside`
+  // needs. A failure here is the noise part's: it is raised in that part below, after Mt.
+  std::exception_ptr noise_failure;
+  std::optional<NoiseTransfer> K;
+  try {
+    out.crossover = exact_crossover(L, r, poles);
+    K.emplace(loop, filter_factor);
+    K->set_crossover_found(!r.phase_margins_deg.empty());
+    try {
+      K->set_gains(theta, out.crossover);
+      out.filter_time_constant = K->filter_time_constant();
+      out.noise_assumption = K->assumption();
+    } catch (const Error& e) {
+      out.noise_assumption = std::string("noise gain not computed: ") + e.what();
+      K.reset();
+    }
+  } catch (...) {
+    noise_failure = std::current_exception();
+  }
+
+  // Mt, the noise gain and `beside` are independent (distinct fields of out): parts, on the
+  // threads of a BatchPool (batch_pool.hpp), in turn otherwise; the same figures either way.
+  run_parts(beside && !noise_failure ? 3 : 2, [&](std::size_t part) {
+    if (part == 2) {
+      beside(out.filter_time_constant);
+    } else if (part == 0) {
+      out.mt = exact_peak([](cplx l, double) { return t_mag(l); }, L, w, r.curve, poles, out.w_mt);
       if (neutral && J > 0) {
         const double tail = J < 1.0 ? J / (1.0 - J) : kInf;
         if (tail > out.mt) {
@@ -347,55 +424,36 @@ ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::Vect
           out.w_mt = kInf;
         }
       }
-      return;
-    }
-    // Noise gain: the curve plus a sampled tail of three decades beyond it (K may still grow there),
-    // then the w -> inf limit.
-    out.crossover = sampled_crossover(w.data(), r.curve.data(), static_cast<long>(N));
-    // Refine the crossover on the exact |L| (bisection in log w between the bracketing samples).
-    for (size_t i = N - 1; i-- > 0;) {
-      const double a = std::abs(r.curve[i]), b = std::abs(r.curve[i + 1]);
-      if ((a >= 1.0) != (b >= 1.0) && w[i] > 0 && !straddles_pole(w[i], w[i + 1], poles)) {
-        double lo = w[i], hi = w[i + 1];
-        const bool a_above = a >= 1.0;
-        for (int it = 0; it < 60; ++it) {
-          const double m = std::sqrt(lo * hi);
-          ((std::abs(L(m)) >= 1.0) == a_above ? lo : hi) = m;
-        }
-        out.crossover = std::sqrt(lo * hi);
-        break;
+    } else {
+      if (noise_failure) std::rethrow_exception(noise_failure);
+      if (!K) return;
+      // Noise gain: the curve plus a sampled tail of three decades beyond it (K may still grow
+      // there), then the w -> inf limit.
+      constexpr int kTail = 3 * 20;
+      std::vector<double> ww = w;
+      std::vector<cplx> LL = r.curve;
+      const std::size_t N = w.size();
+      const double top = w.back();
+      ww.resize(N + kTail);
+      LL.resize(N + kTail);
+      for (int k = 1; k <= kTail; ++k) ww[N + k - 1] = top * std::pow(10.0, k / 20.0);
+      in_parts(kTail, 8, [&](std::size_t k0, std::size_t k1, std::size_t) {
+        for (std::size_t k = N + k0; k < N + k1; ++k) LL[k] = L(ww[k]);
+      });
+      const NoiseTransfer& Kn = *K;
+      out.noise_gain = exact_peak(
+          [&Kn](cplx l, double x) {
+            const double d = std::abs(1.0 + l);
+            return d > 0 ? Kn.magnitude(x) / d : kInf;
+          },
+          L, ww, LL, poles, out.w_noise_gain);
+      // Beyond: |S| -> 1 (strictly proper) or sup |S| = 1 / (1 - |J|) (neutral: e^{-jw tau} rotates).
+      const double s_tail = neutral ? (J < 1.0 ? 1.0 / (1.0 - J) : kInf) : 1.0;
+      const double tail = Kn.limit() * s_tail;
+      if (tail > out.noise_gain) {
+        out.noise_gain = tail;
+        out.w_noise_gain = kInf;
       }
-    }
-    NoiseTransfer K(loop, filter_factor);
-    K.set_crossover_found(!r.phase_margins_deg.empty());
-    try {
-      K.set_gains(theta, out.crossover);
-    } catch (const Error& e) {
-      out.noise_assumption = std::string("noise gain not computed: ") + e.what();
-      return;
-    }
-    out.filter_time_constant = K.filter_time_constant();
-    out.noise_assumption = K.assumption();
-    std::vector<double> ww = w;
-    std::vector<cplx> LL = r.curve;
-    const double top = w.back();
-    for (int k = 1; k <= 3 * 20; ++k) {
-      const double x = top * std::pow(10.0, k / 20.0);
-      ww.push_back(x);
-      LL.push_back(L(x));
-    }
-    out.noise_gain = peak(
-        [&K](cplx l, double x) {
-          const double d = std::abs(1.0 + l);
-          return d > 0 ? K.magnitude(x) / d : kInf;
-        },
-        ww, LL, out.w_noise_gain);
-    // Beyond: |S| -> 1 (strictly proper) or sup |S| = 1 / (1 - |J|) (neutral: e^{-jw tau} rotates).
-    const double s_tail = neutral ? (J < 1.0 ? 1.0 / (1.0 - J) : kInf) : 1.0;
-    const double tail = K.limit() * s_tail;
-    if (tail > out.noise_gain) {
-      out.noise_gain = tail;
-      out.w_noise_gain = kInf;
     }
   });
   return out;

@@ -1,6 +1,8 @@
 #include <receptune/verification.hpp>
 
+#include <exception>
 #include <limits>
+#include <optional>
 
 #include <receptune/registry.hpp>
 
@@ -8,6 +10,7 @@
 #include <sstream>
 
 #include "batch_pool.hpp"
+#include "closed_loop_gains_beside.hpp"
 
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
@@ -60,18 +63,18 @@ void add_time_domain(const Problem& problem, const Loop& loop, const Eigen::Vect
   v.load = li;
   }
 
-// A PID's derivative is implemented filtered: the same loop with the noise gain's filter, as the
-// built-in PIDF (docs/practical-criteria.md), judged by the exact analysis.
-void add_filtered_ms(const Loop& loop, const Eigen::VectorXd& theta, const NyquistOptions& options, Verification& v) {
+// A PID's derivative is implemented filtered: the same loop with the noise gain's filter (Tf, 0:
+// none), as the built-in PIDF (docs/practical-criteria.md), judged by the exact analysis. Empty
+// when the loop is not such a PID.
+std::optional<NyquistReport> filtered_pid_report(const Loop& loop, const Eigen::VectorXd& theta, double tf,
+                                                 const NyquistOptions& options) {
   const std::optional<PidForm> k = loop.controller().pid_form(theta);
-  const double tf = v.closed_loop.filter_time_constant;
-  if (!k || k->tf != 0.0 || k->ka != 0.0 || k->kd == 0.0 || !(tf > 0.0) || !controller_registry().contains("PIDF")) return;
+  if (!k || k->tf != 0.0 || k->ka != 0.0 || k->kd == 0.0 || !(tf > 0.0) || !controller_registry().contains("PIDF"))
+    return std::nullopt;
   const Loop filtered(loop.plant_ptr(), std::shared_ptr<const Controller>(controller_registry().create("PIDF")), loop.delay());
   NyquistOptions no = options;
   no.keep_curve = false;
-  const NyquistReport r = analyze_nyquist(filtered, Eigen::Vector4d(k->kp, k->ki, k->kd, tf), no);
-  v.filtered_stable = r.stable;
-  v.filtered_ms = r.stable ? r.ms : std::numeric_limits<double>::infinity();
+  return analyze_nyquist(filtered, Eigen::Vector4d(k->kp, k->ki, k->kd, tf), no);
 }
 
 // The frequency-domain half of a verification: the exact Nyquist analysis with its curve, the
@@ -94,9 +97,23 @@ void add_frequency_domain(const Problem& problem, const Loop& loop, const Eigen:
   v.ms_target = problem.ms;
   v.ms_met = v.nyquist.stable && v.nyquist.ms <= problem.ms * (1.0 + 1e-6);
   try {
-    v.closed_loop = exact_closed_loop_gains(loop, theta, v.nyquist, options.noise_filter);
+    // The filtered PID's analysis runs beside Mt and the noise gain (it needs only their Tf); its
+    // figures and failure count only once the gains are computed, as if it ran after them.
+    std::optional<NyquistReport> filtered;
+    std::exception_ptr filtered_failure;
+    v.closed_loop = exact_closed_loop_gains(loop, theta, v.nyquist, options.noise_filter, [&](double tf) {
+      try {
+        filtered = filtered_pid_report(loop, theta, tf, options.nyquist);
+      } catch (...) {
+        filtered_failure = std::current_exception();
+      }
+    });
     v.notes.push_back(v.closed_loop.noise_assumption);
-    add_filtered_ms(loop, theta, options.nyquist, v);
+    if (filtered_failure) std::rethrow_exception(filtered_failure);
+    if (filtered) {
+      v.filtered_stable = filtered->stable;
+      v.filtered_ms = filtered->stable ? filtered->ms : std::numeric_limits<double>::infinity();
+    }
   } catch (const Error& e) {
     v.notes.push_back(std::string("Mt and noise gain not computed: ") + e.what());
   }
