@@ -1,6 +1,5 @@
 // `receptune analyze`: the exact verified analysis of one gain vector.
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 
 #include <receptune/report_pictures.hpp>
@@ -27,11 +26,7 @@ void write_analysis_pictures(const std::string& dir, const Setup& s, const Eigen
   if (vo.horizon) po.scenario.horizon = *vo.horizon;
   po.full_horizon = full_horizon;
   po.title = s.problem.name + " / " + s.controller->name();
-  for (const Picture& pic : verification_pictures(s.problem, *s.loop, theta, v, po)) {
-    std::ofstream f(std::filesystem::path(dir) / pic.file);
-    if (!f) throw Error("cannot write '" + (std::filesystem::path(dir) / pic.file).string() + "'");
-    f << pic.svg;
-  }
+  write_verification_pictures(dir, s.problem, *s.loop, theta, v, po);
 }
 
 int run_analyze(const std::vector<std::string>& argv) {

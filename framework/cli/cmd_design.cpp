@@ -1,6 +1,6 @@
 // `receptune design`: from a problem file to a verified robust controller.
 #include <filesystem>
-#include <fstream>
+#include <functional>
 #include <iostream>
 #include <thread>
 
@@ -15,22 +15,17 @@
 namespace receptune::cli {
 namespace {
 
-void write_file(const std::filesystem::path& p, const std::string& text) {
-  std::ofstream f(p);
-  if (!f) throw Error("cannot write '" + p.string() + "'");
-  f << text;
-}
-
+// The pictures, with `beside` (writing the run's record) run beside their drawing.
 void write_pictures(const std::filesystem::path& dir, const Problem& problem, const Loop& loop,
-                    const DesignSpec& spec, const DesignOutcome& out, bool full_horizon) {
+                    const DesignSpec& spec, const DesignOutcome& out, bool full_horizon,
+                    const std::function<void()>& beside) {
   PictureOptions po;
   po.ms_target = spec.formulation.ms;
   po.scenario = spec.formulation.simulation;
   po.full_horizon = full_horizon;
   po.title = problem.name + " / " + loop.controller().name() + " / " + out.optimizer;
   po.threads = std::max(1, spec.run.threads);
-  for (const Picture& pic : verification_pictures(problem, loop, out.gains, out.verification, po))
-    write_file(dir / pic.file, pic.svg);
+  write_verification_pictures(dir, problem, loop, out.gains, out.verification, po, beside);
 }
 
 int run_design_cmd(const std::vector<std::string>& argv) {
@@ -98,10 +93,16 @@ int run_design_cmd(const std::vector<std::string>& argv) {
   require_writable_folder(dir);
   DesignOutcome out = run_design(s.problem, s.loop, spec);
   if (progress) std::cerr << "\r\x1b[K" << std::flush;
-  const std::string json_text = design_json(s.problem, *s.loop, spec, out).dump(2) + "\n";
-  write_file(dir / "result.json", json_text);
-  write_file(dir / "search_report.txt", full_report(out.search));
-  if (!a.has("no-plots")) write_pictures(dir, s.problem, *s.loop, spec, out, a.has("full-horizon"));
+  std::string json_text;
+  auto write_record = [&] {
+    json_text = design_json(s.problem, *s.loop, spec, out).dump(2) + "\n";
+    write_text_file(dir / "result.json", json_text);
+    write_text_file(dir / "search_report.txt", full_report(out.search));
+  };
+  if (a.has("no-plots"))
+    write_record();
+  else
+    write_pictures(dir, s.problem, *s.loop, spec, out, a.has("full-horizon"), write_record);
 
   if (a.has("json")) {
     std::cout << json_text;

@@ -99,14 +99,22 @@ void BatchPool::wait_until(Ready&& ready) {
   if (spin_until(ready)) return;
   if (active_.load(std::memory_order_acquire) > 0) {
     const auto end = std::chrono::steady_clock::now() + kActiveSpin;
+    bool expired = false;
     for (unsigned i = 1; active_.load(std::memory_order_acquire) > 0; ++i) {
       if (ready()) return;
       if (i % 64 == 0) {
-        if (std::chrono::steady_clock::now() >= end) break;
+        if (std::chrono::steady_clock::now() >= end) {
+          expired = true;
+          break;
+        }
         std::this_thread::yield();
       }
       pause();
     }
+    // The last active thread has just ended its item or run_one; what its thread does next (the
+    // next batch, another run_one, or ending the pool, whose join then need not wake a blocked
+    // thread) usually follows within microseconds.
+    if (!expired && spin_until(ready)) return;
     if (ready()) return;
   }
   std::unique_lock<std::mutex> lock(mutex_);

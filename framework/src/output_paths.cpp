@@ -50,4 +50,9 @@ void require_writable_folder(const std::filesystem::path& dir) {
   fs::remove(probe, ec);
 }
 
+void write_text_file(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream f(path);
+  if (!f || !(f << text) || !f.flush()) throw Error("cannot write '" + path.string() + "'");
+}
+
 }  // namespace receptune

@@ -8,6 +8,7 @@
 #include <receptune/design_plots.hpp>
 #include <receptune/error.hpp>
 #include <receptune/matrix_plant.hpp>
+#include <receptune/output_paths.hpp>
 
 #include "batch_pool.hpp"
 
@@ -50,12 +51,12 @@ bool response_picture(const Loop& loop, const Eigen::VectorXd& theta, Simulation
   return true;
 }
 
-}  // namespace
-
-std::vector<Picture> verification_pictures(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
-                                           const Verification& v, const PictureOptions& o) {
-  // Each picture is drawn by one job (jobs[k] fills slot k, or leaves it empty); the jobs run on
-  // o.threads threads and the pictures come out in the jobs' order.
+// The pictures, each drawn by one job (jobs[k] fills slot k, or leaves it empty) and handed to
+// `drawn` (if any) by the thread that drew it; the jobs and `beside` (if any, second: after the
+// longest picture) run on o.threads threads and the pictures come out in the jobs' order.
+std::vector<Picture> draw_pictures(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
+                                   const Verification& v, const PictureOptions& o,
+                                   const std::function<void(const Picture&)>& drawn, const std::function<void()>& beside) {
   const std::string& title = o.title;
   std::vector<std::function<void(Picture&)>> jobs;
   jobs.push_back([&](Picture& p) { p = {"nyquist.svg", nyquist_svg(v.nyquist, o.ms_target, "Nyquist: " + title)}; });
@@ -103,12 +104,33 @@ std::vector<Picture> verification_pictures(const Problem& problem, const Loop& l
     }
   }
   std::vector<Picture> slot(jobs.size());
+  const std::size_t extra = beside ? 1 : 0;
   BatchPool pool(std::max(1, o.threads));
-  pool.run_one([&] { run_parts(jobs.size(), [&](std::size_t k) { jobs[k](slot[k]); }); });
+  pool.run_one([&] {
+    run_parts(jobs.size() + extra, [&](std::size_t k) {
+      if (extra && k == 1) return beside();
+      const std::size_t j = k > 1 ? k - extra : k;
+      jobs[j](slot[j]);
+      if (drawn && !slot[j].file.empty()) drawn(slot[j]);
+    });
+  });
   std::vector<Picture> out;
   for (Picture& p : slot)
     if (!p.file.empty()) out.push_back(std::move(p));
   return out;
+}
+
+}  // namespace
+
+std::vector<Picture> verification_pictures(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
+                                           const Verification& v, const PictureOptions& o) {
+  return draw_pictures(problem, loop, theta, v, o, {}, {});
+}
+
+void write_verification_pictures(const std::filesystem::path& dir, const Problem& problem, const Loop& loop,
+                                 const Eigen::VectorXd& theta, const Verification& v, const PictureOptions& o,
+                                 const std::function<void()>& beside) {
+  draw_pictures(problem, loop, theta, v, o, [&](const Picture& p) { write_text_file(dir / p.file, p.svg); }, beside);
 }
 
 }  // namespace receptune

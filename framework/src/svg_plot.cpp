@@ -663,6 +663,127 @@ PanelGeometry Plot::layout(double x0, double y0, double width, double height) co
   return g;
 }
 
+// One item's SVG elements, appended to s, and the pixel points it covers, appended to occ.
+void Plot::render_item(const Item& it, const Frame& f, std::string& s, std::vector<std::pair<double, double>>& occ) {
+  switch (it.kind) {
+    case Kind::line: {
+      PathBuilder pb(f.left, f.top, f.w, f.h, &occ);
+      bool have_prev = false;
+      double pu = 0, pv = 0;
+      for (std::size_t i = 0; i < it.x.size(); ++i) {
+        const double uu = f.u(it.x[i]), vv = f.v(it.y[i]);
+        if (!std::isfinite(uu) || !std::isfinite(vv)) {
+          pb.break_line();
+          have_prev = false;
+          continue;
+        }
+        if (have_prev) {
+          double a = pu, b = pv, c = uu, d = vv;
+          if (clip_segment(a, b, c, d)) pb.segment(a, b, c, d);
+          else pb.break_line();
+        }
+        pu = uu;
+        pv = vv;
+        have_prev = true;
+      }
+      const std::string d = pb.take();
+      if (!d.empty())
+        s += "<path fill=\"none\"" + stroke_attributes(it.line) +
+             " stroke-linejoin=\"round\" stroke-linecap=\"round\" d=\"" + d + "\"/>\n";
+      break;
+    }
+    case Kind::markers: {
+      const auto& m = it.marker;
+      std::string body;
+      for (std::size_t i = 0; i < it.x.size(); ++i) {
+        const double uu = f.u(it.x[i]), vv = f.v(it.y[i]);
+        if (!(uu >= 0.0 && uu <= 1.0 && vv >= 0.0 && vv <= 1.0)) continue;
+        body += marker_element(m, f.px(uu), f.py(vv));
+        // A marker is a datum, not a stretch of line: hiding it costs as much as 40 line points.
+        occ.insert(occ.end(), 40, {f.px(uu), f.py(vv)});
+      }
+      if (!body.empty())
+        s += "<g stroke=\"" + escape_xml(m.color) + "\" stroke-width=\"" + num(m.width) + "\" fill=\"none\">" + body +
+             "</g>\n";
+      break;
+    }
+    case Kind::circle: {
+      const double cx = it.x[0], r = it.x[1], cy = it.y[0];
+      const std::string fill_attr = it.fill == "none" ? std::string(" fill=\"none\"")
+                                                      : " fill=\"" + escape_xml(it.fill) + "\" fill-opacity=\"" +
+                                                            num(it.fill_opacity) + "\"";
+      if (!f.x.log && !f.y.log) {
+        const double pcx = f.px(f.u(cx)), pcy = f.py(f.v(cy));
+        const double rx = r * f.w / (f.x.a1 - f.x.a0), ry = r * f.h / (f.y.a1 - f.y.a0);
+        // Entirely outside the area: nothing to draw.
+        if (pcx + rx < f.left || pcx - rx > f.left + f.w || pcy + ry < f.top || pcy - ry > f.top + f.h) break;
+        const double reach = kHugePx + f.w + f.h;
+        if (std::fabs(pcx - f.left) < reach && std::fabs(pcy - f.top) < reach && rx < reach && ry < reach) {
+          if (std::fabs(rx - ry) <= 1e-6 * rx)
+            s += "<circle cx=\"" + num(pcx) + "\" cy=\"" + num(pcy) + "\" r=\"" + num(rx) + "\"";
+          else
+            s += "<ellipse cx=\"" + num(pcx) + "\" cy=\"" + num(pcy) + "\" rx=\"" + num(rx) + "\" ry=\"" + num(ry) +
+                 "\"";
+          s += fill_attr + stroke_attributes(it.line) + "/>\n";
+          for (int k = 0; k < 64; ++k)
+            occ.emplace_back(pcx + rx * std::cos(0.09817477 * k), pcy + ry * std::sin(0.09817477 * k));
+          break;
+        }
+      }
+      // Huge or on a log axis: a polygon of 720 sides, clipped to the area.
+      std::vector<std::pair<double, double>> poly;
+      for (int k = 0; k < 720; ++k) {
+        const double t = 6.283185307179586 * k / 720.0;
+        const double uu = f.u(cx + r * std::cos(t)), vv = f.v(cy + r * std::sin(t));
+        if (std::isfinite(uu) && std::isfinite(vv)) poly.emplace_back(uu, vv);
+      }
+      std::string d;
+      if (it.fill != "none") {
+        const auto clipped = clip_polygon(poly);
+        for (std::size_t k = 0; k < clipped.size(); ++k)
+          d += (k == 0 ? "M" : "L") + num(f.px(clipped[k].first)) + " " + num(f.py(clipped[k].second));
+        if (!d.empty()) s += "<path d=\"" + d + "Z\"" + fill_attr + " stroke=\"none\"/>\n";
+      }
+      PathBuilder pb(f.left, f.top, f.w, f.h, &occ);
+      for (std::size_t k = 0; k < poly.size(); ++k) {
+        double a = poly[k].first, b = poly[k].second;
+        double c = poly[(k + 1) % poly.size()].first, e = poly[(k + 1) % poly.size()].second;
+        if (clip_segment(a, b, c, e)) pb.segment(a, b, c, e);
+        else pb.break_line();
+      }
+      d = pb.take();
+      if (!d.empty()) s += "<path fill=\"none\"" + stroke_attributes(it.line) + " d=\"" + d + "\"/>\n";
+      break;
+    }
+    case Kind::hline: {
+      const double vv = f.v(it.y[0]);
+      if (vv >= 0.0 && vv <= 1.0) {
+        s += "<path fill=\"none\"" + stroke_attributes(it.line) + " d=\"M" + num(f.left) + " " + num(f.py(vv)) + "H" +
+             num(f.left + f.w) + "\"/>\n";
+        for (double x = f.left; x <= f.left + f.w; x += 8.0) occ.emplace_back(x, f.py(vv));
+      }
+      break;
+    }
+    case Kind::vline: {
+      const double uu = f.u(it.x[0]);
+      if (uu >= 0.0 && uu <= 1.0) {
+        s += "<path fill=\"none\"" + stroke_attributes(it.line) + " d=\"M" + num(f.px(uu)) + " " + num(f.top) + "V" +
+             num(f.top + f.h) + "\"/>\n";
+        for (double y = f.top; y <= f.top + f.h; y += 8.0) occ.emplace_back(f.px(uu), y);
+      }
+      break;
+    }
+    case Kind::text: {
+      const double uu = f.u(it.x[0]), vv = f.v(it.y[0]);
+      if (!(uu >= 0.0 && uu <= 1.0 && vv >= 0.0 && vv <= 1.0)) break;
+      s += "<text x=\"" + num(f.px(uu) + it.dx) + "\" y=\"" + num(f.py(vv) + it.dy) + "\" fill=\"" +
+           escape_xml(it.marker.color) + "\" font-size=\"" + num(it.font_size) + "\" text-anchor=\"" +
+           anchor_name(it.anchor) + "\">" + escape_xml(it.label) + "</text>\n";
+      break;
+    }
+  }
+}
+
 std::string Plot::render(double x0, double y0, double width, double height, const std::string& id) const {
   const Frame f = frame(x0, y0, width, height);
   const std::string clip = "clip-" + id;
@@ -690,127 +811,17 @@ std::string Plot::render(double x0, double y0, double width, double height, cons
     if (!major.empty()) s += "<path class=\"grid\" d=\"" + major + "\" stroke=\"#e2e2e2\" stroke-width=\"1\"/>\n";
   }
 
-  // Data, in order, clipped. occ collects pixel points of what is drawn (legend placement).
+  // Data, in order, clipped: each item drawn as one part (on the threads of the BatchPool this
+  // runs in, if any: a long curve need not wait for the others), joined in their order. occ
+  // collects pixel points of what is drawn (legend placement).
+  std::vector<std::string> drawn(items_.size());
+  std::vector<std::vector<std::pair<double, double>>> covered(items_.size());
+  run_parts(items_.size(), [&](std::size_t k) { render_item(items_[k], f, drawn[k], covered[k]); });
   std::vector<std::pair<double, double>> occ;
   s += "<g clip-path=\"url(#" + clip + ")\">\n";
-  for (const auto& it : items_) {
-    switch (it.kind) {
-      case Kind::line: {
-        PathBuilder pb(f.left, f.top, f.w, f.h, &occ);
-        bool have_prev = false;
-        double pu = 0, pv = 0;
-        for (std::size_t i = 0; i < it.x.size(); ++i) {
-          const double uu = f.u(it.x[i]), vv = f.v(it.y[i]);
-          if (!std::isfinite(uu) || !std::isfinite(vv)) {
-            pb.break_line();
-            have_prev = false;
-            continue;
-          }
-          if (have_prev) {
-            double a = pu, b = pv, c = uu, d = vv;
-            if (clip_segment(a, b, c, d)) pb.segment(a, b, c, d);
-            else pb.break_line();
-          }
-          pu = uu;
-          pv = vv;
-          have_prev = true;
-        }
-        const std::string d = pb.take();
-        if (!d.empty())
-          s += "<path fill=\"none\"" + stroke_attributes(it.line) +
-               " stroke-linejoin=\"round\" stroke-linecap=\"round\" d=\"" + d + "\"/>\n";
-        break;
-      }
-      case Kind::markers: {
-        const auto& m = it.marker;
-        std::string body;
-        for (std::size_t i = 0; i < it.x.size(); ++i) {
-          const double uu = f.u(it.x[i]), vv = f.v(it.y[i]);
-          if (!(uu >= 0.0 && uu <= 1.0 && vv >= 0.0 && vv <= 1.0)) continue;
-          body += marker_element(m, f.px(uu), f.py(vv));
-          // A marker is a datum, not a stretch of line: hiding it costs as much as 40 line points.
-          occ.insert(occ.end(), 40, {f.px(uu), f.py(vv)});
-        }
-        if (!body.empty())
-          s += "<g stroke=\"" + escape_xml(m.color) + "\" stroke-width=\"" + num(m.width) + "\" fill=\"none\">" + body +
-               "</g>\n";
-        break;
-      }
-      case Kind::circle: {
-        const double cx = it.x[0], r = it.x[1], cy = it.y[0];
-        const std::string fill_attr = it.fill == "none" ? std::string(" fill=\"none\"")
-                                                        : " fill=\"" + escape_xml(it.fill) + "\" fill-opacity=\"" +
-                                                              num(it.fill_opacity) + "\"";
-        if (!f.x.log && !f.y.log) {
-          const double pcx = f.px(f.u(cx)), pcy = f.py(f.v(cy));
-          const double rx = r * f.w / (f.x.a1 - f.x.a0), ry = r * f.h / (f.y.a1 - f.y.a0);
-          // Entirely outside the area: nothing to draw.
-          if (pcx + rx < f.left || pcx - rx > f.left + f.w || pcy + ry < f.top || pcy - ry > f.top + f.h) break;
-          const double reach = kHugePx + f.w + f.h;
-          if (std::fabs(pcx - f.left) < reach && std::fabs(pcy - f.top) < reach && rx < reach && ry < reach) {
-            if (std::fabs(rx - ry) <= 1e-6 * rx)
-              s += "<circle cx=\"" + num(pcx) + "\" cy=\"" + num(pcy) + "\" r=\"" + num(rx) + "\"";
-            else
-              s += "<ellipse cx=\"" + num(pcx) + "\" cy=\"" + num(pcy) + "\" rx=\"" + num(rx) + "\" ry=\"" + num(ry) +
-                   "\"";
-            s += fill_attr + stroke_attributes(it.line) + "/>\n";
-            for (int k = 0; k < 64; ++k)
-              occ.emplace_back(pcx + rx * std::cos(0.09817477 * k), pcy + ry * std::sin(0.09817477 * k));
-            break;
-          }
-        }
-        // Huge or on a log axis: a polygon of 720 sides, clipped to the area.
-        std::vector<std::pair<double, double>> poly;
-        for (int k = 0; k < 720; ++k) {
-          const double t = 6.283185307179586 * k / 720.0;
-          const double uu = f.u(cx + r * std::cos(t)), vv = f.v(cy + r * std::sin(t));
-          if (std::isfinite(uu) && std::isfinite(vv)) poly.emplace_back(uu, vv);
-        }
-        std::string d;
-        if (it.fill != "none") {
-          const auto clipped = clip_polygon(poly);
-          for (std::size_t k = 0; k < clipped.size(); ++k)
-            d += (k == 0 ? "M" : "L") + num(f.px(clipped[k].first)) + " " + num(f.py(clipped[k].second));
-          if (!d.empty()) s += "<path d=\"" + d + "Z\"" + fill_attr + " stroke=\"none\"/>\n";
-        }
-        PathBuilder pb(f.left, f.top, f.w, f.h, &occ);
-        for (std::size_t k = 0; k < poly.size(); ++k) {
-          double a = poly[k].first, b = poly[k].second;
-          double c = poly[(k + 1) % poly.size()].first, e = poly[(k + 1) % poly.size()].second;
-          if (clip_segment(a, b, c, e)) pb.segment(a, b, c, e);
-          else pb.break_line();
-        }
-        d = pb.take();
-        if (!d.empty()) s += "<path fill=\"none\"" + stroke_attributes(it.line) + " d=\"" + d + "\"/>\n";
-        break;
-      }
-      case Kind::hline: {
-        const double vv = f.v(it.y[0]);
-        if (vv >= 0.0 && vv <= 1.0) {
-          s += "<path fill=\"none\"" + stroke_attributes(it.line) + " d=\"M" + num(f.left) + " " + num(f.py(vv)) + "H" +
-               num(f.left + f.w) + "\"/>\n";
-          for (double x = f.left; x <= f.left + f.w; x += 8.0) occ.emplace_back(x, f.py(vv));
-        }
-        break;
-      }
-      case Kind::vline: {
-        const double uu = f.u(it.x[0]);
-        if (uu >= 0.0 && uu <= 1.0) {
-          s += "<path fill=\"none\"" + stroke_attributes(it.line) + " d=\"M" + num(f.px(uu)) + " " + num(f.top) + "V" +
-               num(f.top + f.h) + "\"/>\n";
-          for (double y = f.top; y <= f.top + f.h; y += 8.0) occ.emplace_back(f.px(uu), y);
-        }
-        break;
-      }
-      case Kind::text: {
-        const double uu = f.u(it.x[0]), vv = f.v(it.y[0]);
-        if (!(uu >= 0.0 && uu <= 1.0 && vv >= 0.0 && vv <= 1.0)) break;
-        s += "<text x=\"" + num(f.px(uu) + it.dx) + "\" y=\"" + num(f.py(vv) + it.dy) + "\" fill=\"" +
-             escape_xml(it.marker.color) + "\" font-size=\"" + num(it.font_size) + "\" text-anchor=\"" +
-             anchor_name(it.anchor) + "\">" + escape_xml(it.label) + "</text>\n";
-        break;
-      }
-    }
+  for (std::size_t k = 0; k < items_.size(); ++k) {
+    s += drawn[k];
+    occ.insert(occ.end(), covered[k].begin(), covered[k].end());
   }
   s += "</g>\n";
 

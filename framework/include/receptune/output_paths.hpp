@@ -16,5 +16,8 @@ std::string path_safe_name(const std::string& name);
 /// Creates `dir` (and its parents) and writes and removes a probe file in it; throws Error with
 /// one line naming the folder and the reason when either fails.
 void require_writable_folder(const std::filesystem::path& dir);
+/// Writes `text` to the file `path` (replacing it); throws Error "cannot write 'PATH'" when the
+/// file cannot be opened or written.
+void write_text_file(const std::filesystem::path& path, const std::string& text);
 
 }  // namespace receptune

@@ -2,7 +2,10 @@
 // The set of pictures of one verified gain vector, shared by `design` (DIR/*.svg) and
 // `analyze --plots DIR`: nyquist.svg, bode.svg, sensitivity.svg, poles.svg (matrix plants) and the
 // time responses (response.svg for the scenario; response_load.svg, or for a load scenario the
-// setpoint/regulation response). Each is built by design_plots.hpp; the caller writes the files.
+// setpoint/regulation response). Each is built by design_plots.hpp; verification_pictures returns
+// them, write_verification_pictures writes them.
+#include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -33,5 +36,12 @@ struct PictureOptions {
 /// The verification must carry the Nyquist curve (NyquistOptions::keep_curve).
 std::vector<Picture> verification_pictures(const Problem& problem, const Loop& loop, const Eigen::VectorXd& theta,
                                            const Verification& v, const PictureOptions& options);
+/// The same pictures written to the folder `dir` (DIR/nyquist.svg, ...), each by the thread that
+/// drew it as soon as it is drawn; `beside` (if any: e.g. writing the run's other files; it must
+/// share no mutable state with the drawing) runs as one more job on the same threads. Throws
+/// Error naming a file that cannot be written (the exception of the lowest job that threw).
+void write_verification_pictures(const std::filesystem::path& dir, const Problem& problem, const Loop& loop,
+                                 const Eigen::VectorXd& theta, const Verification& v, const PictureOptions& options,
+                                 const std::function<void()>& beside = {});
 
 }  // namespace receptune

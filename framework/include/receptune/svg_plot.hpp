@@ -127,6 +127,7 @@ class Plot {
 
   Frame frame(double x0, double y0, double width, double height) const;
   void data_extent(bool along_x, double& lo, double& hi) const;
+  static void render_item(const Item& it, const Frame& f, std::string& s, std::vector<std::pair<double, double>>& occ);
 
   std::string title_;
   Axis x_, y_;
