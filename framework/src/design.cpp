@@ -177,6 +177,60 @@ std::unique_ptr<Optimizer> make_optimizer(const DesignSpec& spec) {
   return opt;
 }
 
+namespace {
+
+// The seeding and the search (with the uniform restarts) through one gate: the budget counts
+// both. The gate ends on return, while its threads still poll after their last batch (ended later,
+// it would first have to wake them from their block).
+void seed_and_search(Optimizer& opt, DesignObjective& objective, const DesignSpec& spec, DesignOutcome& out) {
+  Tracker gate(objective, spec.run);
+  std::vector<Eigen::VectorXd> seeds;
+  if (spec.seeding == "detuned") {
+    // Detuned seeds (method.md section 5), at most a quarter of the budget, factors from the seed.
+    Eigen::VectorXd theta0;
+    if (spec.initial) {
+      theta0 = *spec.initial;
+    } else {
+      theta0 = 0.5 * (out.lower + out.upper);
+      for (Eigen::Index k = 0; k < theta0.size(); ++k)
+        if (theta0[k] == 0.0) theta0[k] = 0.5 * out.upper[k] + 0.25 * out.lower[k];
+    }
+    const long seeding_cap = spec.run.budget / 4;
+    try {
+      // F5: detuned until feasible, not only stable (a stable but non-robust anchor can have no
+      // stable point between it and zero gain, and then seeds nothing the search can start from).
+      seeds = detuned_population(gate, theta0, std::max(0, std::min<int>(spec.seeds, static_cast<int>(seeding_cap))),
+                                 seeding_cap, spec.run.seed, 0.7, spec.formulation.kind == FormulationKind::F5);
+    } catch (const StopRequest&) {  // the time limit ended the seeding: search with what we have
+    }
+  } else if (spec.initial) {
+    seeds.push_back(*spec.initial);
+  }
+  out.seeding_evaluations = gate.evaluations();
+  seeds.insert(seeds.begin(), spec.run.initial_population.begin(), spec.run.initial_population.end());
+  // The optimizer sees the seeds as its initial population (RunOptions is read through the gate).
+  RunOptions run = spec.run;
+  run.initial_population = seeds;
+  gate.set_initial_population(std::move(run.initial_population));
+
+  out.search = run_optimizer(opt, gate);
+  // Uniform restarts: a run that ended by its own rule while budget and time remain.
+  auto own_end = [](RunStatus s) {
+    return s == RunStatus::converged || s == RunStatus::stalled || s == RunStatus::finished;
+  };
+  while (spec.restarts == "until-budget" && own_end(out.search.status) && !gate.done() && gate.remaining() > 0) {
+    const long before = gate.evaluations();
+    ++out.restarts;
+    gate.set_seed(sdk::derive_seed(spec.run.seed, 1000 + static_cast<std::uint64_t>(out.restarts)));
+    gate.set_initial_population({});
+    std::unique_ptr<Optimizer> fresh = make_optimizer(spec);
+    out.search = run_optimizer(*fresh, gate);
+    if (gate.evaluations() == before) break;  // it would end at once again: no endless loop
+  }
+}
+
+}  // namespace
+
 DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loop, const DesignSpec& spec) {
   const auto t0 = std::chrono::steady_clock::now();
   DesignOutcome out;
@@ -214,51 +268,7 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   // no simulation there (the clones of the gate's threads copy the setting; off again below).
   objective.set_skip_infeasible_simulation(!opt->uses_infeasible_objective());
 
-  // One gate for the seeding and the search: the budget counts both.
-  Tracker gate(objective, spec.run);
-  std::vector<Eigen::VectorXd> seeds;
-  if (spec.seeding == "detuned") {
-    // Detuned seeds (method.md section 5), at most a quarter of the budget, factors from the seed.
-    Eigen::VectorXd theta0;
-    if (spec.initial) {
-      theta0 = *spec.initial;
-    } else {
-      theta0 = 0.5 * (out.lower + out.upper);
-      for (Eigen::Index k = 0; k < theta0.size(); ++k)
-        if (theta0[k] == 0.0) theta0[k] = 0.5 * out.upper[k] + 0.25 * out.lower[k];
-    }
-    const long seeding_cap = spec.run.budget / 4;
-    try {
-      // F5: detuned until feasible, not only stable (a stable but non-robust anchor can have no
-      // stable point between it and zero gain, and then seeds nothing the search can start from).
-      seeds = detuned_population(gate, theta0, std::max(0, std::min<int>(spec.seeds, static_cast<int>(seeding_cap))),
-                                 seeding_cap, spec.run.seed, 0.7, spec.formulation.kind == FormulationKind::F5);
-    } catch (const StopRequest&) {  // the time limit ended the seeding: search with what we have
-    }
-  } else if (spec.initial) {
-    seeds.push_back(*spec.initial);
-  }
-  out.seeding_evaluations = gate.evaluations();
-  seeds.insert(seeds.begin(), spec.run.initial_population.begin(), spec.run.initial_population.end());
-  // The optimizer sees the seeds as its initial population (RunOptions is read through the gate).
-  RunOptions run = spec.run;
-  run.initial_population = seeds;
-  gate.set_initial_population(std::move(run.initial_population));
-
-  out.search = run_optimizer(*opt, gate);
-  // Uniform restarts: a run that ended by its own rule while budget and time remain.
-  auto own_end = [](RunStatus s) {
-    return s == RunStatus::converged || s == RunStatus::stalled || s == RunStatus::finished;
-  };
-  while (spec.restarts == "until-budget" && own_end(out.search.status) && !gate.done() && gate.remaining() > 0) {
-    const long before = gate.evaluations();
-    ++out.restarts;
-    gate.set_seed(sdk::derive_seed(spec.run.seed, 1000 + static_cast<std::uint64_t>(out.restarts)));
-    gate.set_initial_population({});
-    std::unique_ptr<Optimizer> fresh = make_optimizer(spec);
-    out.search = run_optimizer(*fresh, gate);
-    if (gate.evaluations() == before) break;  // it would end at once again: no endless loop
-  }
+  seed_and_search(*opt, objective, spec, out);
   out.evaluations = out.search.evaluations;
   if (out.search.best.size() != loop->gains()) {
     out.success = false;
