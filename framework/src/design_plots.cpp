@@ -50,20 +50,27 @@ void add_arrow(svg::Plot& p, cplx at, cplx dir, double size, const LineStyle& st
   p.add_line({a.real(), at.real(), b.real()}, {a.imag(), at.imag(), b.imag()}, style);
 }
 
-/// Direction arrows (increasing w) on the polyline (x, y) where it is inside the window: at 1/6,
-/// 1/2 and 5/6 of its visible length. `reverse`: w increases towards lower indices (the mirror
-/// branch w < 0, drawn from the positive-w samples).
-void add_direction_arrows(svg::Plot& p, const std::vector<double>& x, const std::vector<double>& y, bool reverse,
-                          double x0, double x1, double y0, double y1, const LineStyle& style) {
+/// The length of each segment of the polyline (x, y) inside the window [x0, x1] x [y0, y1] (0: not
+/// inside).
+std::vector<double> visible_lengths(const std::vector<double>& x, const std::vector<double>& y, double x0, double x1,
+                                    double y0, double y1) {
   auto inside = [&](std::size_t i) { return std::isfinite(x[i]) && x[i] >= x0 && x[i] <= x1 && y[i] >= y0 && y[i] <= y1; };
-  // The length of each segment inside the window (0: not inside), computed once.
   std::vector<double> length(x.empty() ? 0 : x.size() - 1, 0.0);
-  double total = 0.0;
   for (std::size_t i = 0; i + 1 < x.size(); ++i)
-    if (inside(i) && inside(i + 1)) {
-      length[i] = std::hypot(x[i + 1] - x[i], y[i + 1] - y[i]);
-      total += length[i];
-    }
+    if (inside(i) && inside(i + 1)) length[i] = std::hypot(x[i + 1] - x[i], y[i + 1] - y[i]);
+  return length;
+}
+
+/// Direction arrows (increasing w) on the polyline (x, y) where it is inside the window: at 1/6,
+/// 1/2 and 5/6 of its visible length (`length`: visible_lengths of the polyline and window).
+/// `reverse`: w increases towards lower indices (the mirror branch w < 0, drawn from the
+/// positive-w samples).
+void add_direction_arrows(svg::Plot& p, const std::vector<double>& x, const std::vector<double>& y,
+                          const std::vector<double>& length, bool reverse, double x0, double x1, double y0, double y1,
+                          const LineStyle& style) {
+  auto inside = [&](std::size_t i) { return std::isfinite(x[i]) && x[i] >= x0 && x[i] <= x1 && y[i] >= y0 && y[i] <= y1; };
+  double total = 0.0;
+  for (double l : length) total += l;  // 0 for the segments not inside
   if (!(total > 0.0)) return;
   const double size = 0.03 * std::max(x1 - x0, y1 - y0);
   int k = 0;
@@ -407,8 +414,12 @@ std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::str
         y0 = -2.5 * rc;
         y1 = 2.5 * rc;
       }
-      add_direction_arrows(p, x, y, false, x0, x1, y0, y1, curve);
-      add_direction_arrows(p, x, ym, true, x0, x1, y0, y1, mirror);
+      const std::vector<double> length = visible_lengths(x, y, x0, x1, y0, y1);
+      add_direction_arrows(p, x, y, length, false, x0, x1, y0, y1, curve);
+      // The mirror image (ym = -y) in a window symmetric about the real axis: the same segments
+      // are visible, of the same lengths.
+      add_direction_arrows(p, x, ym, y0 == -y1 ? length : visible_lengths(x, ym, x0, x1, y0, y1), true, x0, x1, y0, y1,
+                           mirror);
       // The arcs at infinity, inside the global view (between the unit circle and the frame).
       const double room = std::min({std::abs(x0), x1, y1});
       if (!zoom) add_indentation_arcs(p, r, std::max(1.15, 0.85 * room), LineStyle{"#9467bd", 1.4, "5 3", 1.0},
