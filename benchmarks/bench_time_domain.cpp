@@ -86,13 +86,14 @@ const int registered = [] {
   }
   // PIDF (no published design): the PID's published gains (mass_spring_1dof: 0.5, 0.2, 0.3, the
   // chain's below) and a filter resolved by the step (Tf = 0.05 s), below it (1e-3 s, and 1e-12 s:
-  // the limit), docs/method.md section 6, "A law with an output lag"; the chain on the modal path.
+  // the limit), docs/method.md section 6, "A law with an output lag"; the chain on the modal path,
+  // the shear building (9 states: the dense path's run-time size; gains of an F5-IAE PID design).
   struct Pidf {
     const char* problem;
     std::vector<double> pid;
   };
   for (const Pidf& c : {Pidf{"mass_spring_1dof", {0.5, 0.2, 0.3}}, Pidf{"two_dof_colocated_tau5", {0.571, 0.2829, 0.4713}},
-                        Pidf{"chain_50", {0.0989, 0.0308, 0.318}}})
+                        Pidf{"chain_50", {0.0989, 0.0308, 0.318}}, Pidf{"shear_building_4storey", {33.91, 166.1, 6.924}}})
     for (const char* tf : {"0.05", "1e-3", "1e-12"}) {
       PublishedDesign d;
       d.controller = "PIDF";

@@ -554,3 +554,50 @@ TEST(Pidf, RootsAtAVanishingFilterAreThePids) {
     EXPECT_NEAR(r.spectral_abscissa, ref.spectral_abscissa, 1e-9 * std::abs(ref.spectral_abscissa));
   }
 }
+
+// A lag below the smallest normal double (2^-1022 s) is the lag-free law everywhere (docs/method.md
+// section 6): in the simulators and in lag_as_state(), so in the roots. Between 2^-1024 and
+// 2^-1022 s the pole 1/lag is still a finite double (about 2^1023), and the plain form's state
+// carried entries of that size: no root finder could take it. From 2^-1022 s on the lag is a lag
+// (one more state). The roots at the edge are the PID's to the root finder's accuracy (1e-9
+// relative, as RootsAtAVanishingFilterAreThePids).
+TEST(Pidf, LagBelowTheSmallestNormalIsTheLimitEverywhere) {
+  const Problem p = load_problem("mass_spring_1dof");
+  const Loop pid(p.plant, ctrl("PID"), p.delay), pidf(p.plant, ctrl("PIDF"), p.delay);
+  const RootReport ref = closed_loop_roots(pid, vec({0.5, 0.2, 0.3}));
+  ASSERT_TRUE(ref.stable);
+  constexpr double kMin = std::numeric_limits<double>::min();
+  auto law = [&](double Tf) { return pidf.controller().time_law(*p.plant, vec({0.5, 0.2, 0.3, Tf}), SetpointWeights{}); };
+  for (double Tf : {0x1p-1023, std::nextafter(kMin, 0.0), std::nextafter(0x1p-1024, 1.0)}) {
+    SCOPED_TRACE(Tf);
+    const ControllerStateSpace lagged = law(Tf);
+    ASSERT_GT(lagged.lag, 0.0);
+    ASSERT_TRUE(std::isfinite(1.0 / lagged.lag));  // (the pole a double still holds)
+    const ControllerStateSpace plain = lag_as_state(lagged);
+    EXPECT_EQ(plain.lag, 0.0);
+    EXPECT_EQ(plain.A.rows(), lagged.A.rows());  // the limit: no state of size 1/lag
+    const RootReport r = closed_loop_roots(pidf, vec({0.5, 0.2, 0.3, Tf}));
+    EXPECT_TRUE(r.stable);
+    EXPECT_NEAR(r.spectral_abscissa, ref.spectral_abscissa, 1e-9 * std::abs(ref.spectral_abscissa));
+  }
+  const ControllerStateSpace normal = law(kMin);
+  EXPECT_EQ(lag_as_state(normal).A.rows(), normal.A.rows() + 1);  // a lag: one more state
+}
+
+// The discretisation cache is keyed on the law's own lag: a law whose lag no double holds is
+// simulated as its lag-free limit at the lag's (refined) step; a lag-free law with the same A, Bz, Br
+// simulated next by the same simulator runs at its own step, as from a fresh simulator.
+TEST(Pidf, LimitThenLagFreeLawAtItsOwnStep) {
+  const MassSpring m;
+  ASSERT_TRUE(m.plant);
+  const Eigen::VectorXd lag_free = vec({0.5, 0.2, 0.3, 0.0});
+  const SimulationResult fresh =
+      Simulator(*m.plant, ctrl("PIDF"), m.p.delay, m.options(DerivativeOn::Measurement)).simulate(lag_free);
+  Simulator sim(*m.plant, ctrl("PIDF"), m.p.delay, m.options(DerivativeOn::Measurement));
+  const SimulationResult limit = sim.simulate(vec({0.5, 0.2, 0.3, 5e-324}));
+  EXPECT_GT(limit.steps_per_delay, fresh.steps_per_delay);  // (the limit at the lag's step)
+  const SimulationResult after = sim.simulate(lag_free);
+  EXPECT_EQ(after.steps_per_delay, fresh.steps_per_delay);
+  EXPECT_EQ(after.indices.iae, fresh.indices.iae);  // the same run: the same bits
+  EXPECT_EQ(after.indices.ise, fresh.indices.ise);
+}

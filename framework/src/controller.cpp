@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "output_lag.hpp"
+
 namespace receptune {
 
 bool ControllerStateSpace::uses_acceleration() const {
@@ -16,8 +18,8 @@ bool ControllerStateSpace::uses_acceleration() const {
 ControllerStateSpace lag_as_state(const ControllerStateSpace& law) {
   ControllerStateSpace p = law;
   p.lag = 0.0;
+  if (!detail::lag_resolvable(law.lag)) return p;
   const double g = 1.0 / law.lag;
-  if (!(law.lag > 0.0) || !std::isfinite(g)) return p;
   const Eigen::Index nc = law.A.rows(), nz = law.Dz.size();
   p.A = Eigen::MatrixXd::Zero(nc + 1, nc + 1);
   p.A.topLeftCorner(nc, nc) = law.A;

@@ -555,16 +555,15 @@ class DivergenceTest {
 /// [[1, lag], [-lag w^2, 1 - lag d]], then the controller's (I + lag A)), the rows of s and y on
 /// them, and their bounds in the divergence test's norms.
 struct ModalLag {
-  detail::LagStep step;
+  detail::LagLoop lg;               // the step's constants, the layer's rows (HJ1, HJ2, lJ1, lJ2), u, la, lk
   Eigen::VectorXd j1q, j1v, j1c, j2q, j2v, j2c;
   Eigen::MatrixXd J;                // n x 4: j1q, j1v, j2q, j2v (ModalState's coefficients)
-  double HJ1 = 0, HJ2 = 0, lJ1 = 0, lJ2 = 0;
   double o1[4] = {}, o2[4] = {};    // the jumps' parts of the outputs (s, s', y, y')
   Eigen::VectorXd psi1, psi2;       // and of the controller's coupling psi_q q + psi_v q'
   double n1x = 0, n1v = 0, n2x = 0, n2v = 0;
   ModalLag(const ModalForm& f, const ModalSimulation::Discretisation& D, const LawRows& L, const Eigen::VectorXd& out,
            const Eigen::VectorXd& amp, double lag, double h, int nc)
-      : step(lag, h) {
+      : lg{detail::LagStep(lag, h)} {
     const int n = f.size();
     auto solve = [&](const Eigen::VectorXd& rq, const Eigen::VectorXd& rv, const Eigen::VectorXd& rc,
                      Eigen::VectorXd& a, Eigen::VectorXd& b, Eigen::VectorXd& c) {
@@ -581,10 +580,10 @@ struct ModalLag {
     };
     solve(Eigen::VectorXd::Zero(n), lag * f.input, lag * D.gc, j1q, j1v, j1c);
     solve(j1q, j1v, j1c, j2q, j2v, j2c);
-    HJ1 = L.hu.dot(j1q) + L.hv.dot(j1v) + (nc > 0 ? L.Cc.dot(j1c) : 0.0);
-    HJ2 = L.hu.dot(j2q) + L.hv.dot(j2v) + (nc > 0 ? L.Cc.dot(j2c) : 0.0);
-    lJ1 = out.dot(j1q);
-    lJ2 = out.dot(j2q);
+    const double HJ1 = L.hu.dot(j1q) + L.hv.dot(j1v) + (nc > 0 ? L.Cc.dot(j1c) : 0.0);
+    const double HJ2 = L.hu.dot(j2q) + L.hv.dot(j2v) + (nc > 0 ? L.Cc.dot(j2c) : 0.0);
+    const double lJ1 = out.dot(j1q), lJ2 = out.dot(j2q);
+    lg.HJ1 = HJ1, lg.HJ2 = HJ2, lg.lJ1 = lJ1, lg.lJ2 = lJ2;
     J.resize(n, 4);
     J << j1q, j1v, j2q, j2v;
     const double c1 = nc > 0 ? L.r1c.dot(j1c) : 0.0, c2 = nc > 0 ? L.r1c.dot(j2c) : 0.0;
@@ -674,12 +673,12 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   divergence.restart(S);
   const double e_first = r - o[2];
   std::vector<double> beta, kappa;  // per slot: the lag's layer amplitudes (zero history)
-  double u_lag = 0.0, la = 0.0, lk = 0.0, jump[2] = {0.0, 0.0};
+  double jump[2] = {0.0, 0.0};
   if (lagged) {
     beta.assign(static_cast<std::size_t>(m_), 0.0);
     kappa.assign(beta.size(), 0.0);
     // In equilibrium with the initial state, and the reference's pulse: v(0+) = s(0-) + Dr1 r / lag.
-    u_lag = o[0] + (tracking ? detail::lag_pulse(law.Dr1, law.lag, r) : 0.0);
+    lag->lg.u = o[0] + (tracking ? detail::lag_pulse(law.Dr1, law.lag, r) : 0.0);
   }
   double vimp1 = imp1, vimp2 = imp2;
   if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({0.0, vimp1, vimp2});
@@ -720,13 +719,12 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
         // The layer of this step's lag output: the smooth state's jump by its change (ModalLag).
         b_lag = beta[static_cast<std::size_t>(slot)];
         k_lag = kappa[static_cast<std::size_t>(slot)];
-        const double jb = b_lag - la * lag->step.decay, jk = k_lag - lk * lag->step.decay;
+        double jb, jk;
+        detail::layer_jump(lag->lg, b_lag, k_lag, jb, jk);
         jump[0] = jb, jump[1] = jk;  // (the modes' part inside the step: ModalState::step)
         if (nc > 0) xc += jb * lag->j1c + jk * lag->j2c;
         for (int c = 0; c < 4; ++c) o[c] += jb * lag->o1[c] + jk * lag->o2[c];
         divergence.jump(std::abs(jb) * lag->n1x + std::abs(jk) * lag->n2x, std::abs(jb) * lag->n1v + std::abs(jk) * lag->n2v);
-        la = b_lag + k_lag * lag->step.hl;
-        lk = k_lag;
       }
       w0 = rs[0] + dist, dw0 = rs[1], w1 = rs[2] + dist, dw1 = rs[3];
       v_s = o[0] + L.J * w0 + L.Dr * r;
@@ -736,7 +734,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
         S.unpack(q, qd);
         if (lag) q += jump[0] * lag->j1q + jump[1] * lag->j2q, qd += jump[0] * lag->j1v + jump[1] * lag->j2v;
       }
-      if (ts && k % opt_.record_every == 0) record(tk, y_s, lag ? u_lag : v_s, w0 + b_lag);
+      if (ts && k % opt_.record_every == 0) record(tk, y_s, lag ? lag->lg.u : v_s, w0 + b_lag);
       if (states && k == last) q_last = q, qd_last = qd;
       const double u[5] = {w0, h * dw0, w1, h * dw1, r};
       S.step(u, o, xacc.data(), lag ? jump : nullptr);
@@ -762,19 +760,13 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
       if (lag) {
         // The lag's response to this step's s (and to the layer's part of s), into the ring for the
         // actuator m steps later; the control is the lag's state. e's layer: its integral (the trace).
-        const detail::LagStep& ls = lag->step;
-        double p[4];
-        detail::lag_response(rs, h, ls.eps, p);
-        const double c0 = -(b_lag * lag->HJ1 + k_lag * lag->HJ2);
-        const double bu = u_lag - p[0], u1 = p[2] + bu * ls.decay + c0 * ls.rho;
-        for (int i = 0; i < 4; ++i) rs[i] = p[i];
-        beta[static_cast<std::size_t>(slot)] = bu;
-        kappa[static_cast<std::size_t>(slot)] = c0;
-        v_s = u_lag, dv_s = p[1], v_e = u1, dv_e = p[3];
-        u_lag = u1;
-        tr[1] += (b_lag * lag->lJ1 * ls.I1 + k_lag * (lag->lJ2 * ls.I1 + lag->lJ1 * ls.I2)) * (12.0 / (h * h));
+        double cv[4];
+        detail::lag_output(lag->lg, rs, h, b_lag, k_lag, rs, cv, beta[static_cast<std::size_t>(slot)],
+                           kappa[static_cast<std::size_t>(slot)]);
+        v_s = cv[0], dv_s = cv[1], v_e = cv[2], dv_e = cv[3];
+        tr[1] += detail::layer_trace_slope(lag->lg, b_lag, k_lag, 12.0 / (h * h));
         w0 += b_lag;
-        w1 += (b_lag + k_lag * ls.hl) * ls.decay;
+        w1 += detail::layer_input_end(lag->lg.step, b_lag, k_lag);
       }
       double* vc = vchunk + 4 * j;
       vc[0] = v_s, vc[1] = dv_s, vc[2] = v_e, vc[3] = dv_e;

@@ -10,8 +10,14 @@
 // J1 = lag (I + lag F)^-1 G, J2 = (I + lag F)^-1 J1, where X_s, the smooth part, is driven by P
 // alone (verify: (F + I/lag) J1 = G, (F + I/lag) J2 = J1 / lag).
 #include <cmath>
+#include <limits>
 
 namespace receptune::detail {
+
+/// Whether a lag is one (docs/method.md section 6): from the smallest normal double (2^-1022 s) on.
+/// Below it a lag's pole 1/lag may be beyond every double (from 2^-1024 s down it is): the law is
+/// its lag-free limit, in the simulators and in lag_as_state() alike.
+inline bool lag_resolvable(double lag) { return lag >= std::numeric_limits<double>::min(); }
 
 /// The per-step constants of a lag below the step.
 struct LagStep {
@@ -40,6 +46,55 @@ inline void lag_response(const double* c, double h, double eps, double* p) {
   p[1] = n0 * ih;
   p[2] = w1 - eps * n1;
   p[3] = n1 * ih;
+}
+
+/// A lag below the step inside a loop X' = F X + G p + ... (docs/method.md section 6): its step's
+/// constants, the rows of the layer's vectors J1, J2 (header), and the recursion's running values.
+/// The three recursions (simulation.cpp's fixed and dynamic sizes, modal_simulation.cpp) take every
+/// scalar of the lag's step from the functions below.
+struct LagLoop {
+  LagStep step;
+  double HJ1 = 0, HJ2 = 0;  ///< s = H X on J1, J2: the layer's part of s (the next step's lag input)
+  double lJ1 = 0, lJ2 = 0;  ///< y = l x on J1, J2 (their x rows): the layer's part of e
+  double u = 0;             ///< the lag's state at the step being written (the control at its time)
+  double la = 0, lk = 0;    ///< the layer's J1 and J2 amplitudes at the last step's end / e^{-h/lag}
+};
+
+/// The smooth state's jump jb J1 + jk J2 at the start of a step whose layer amplitudes are (b, k):
+/// the change of the layer's J1 and J2 parts since the last step's end. Carries (b, k) to the step's
+/// end.
+inline void layer_jump(LagLoop& g, double b, double k, double& jb, double& jk) {
+  jb = b - g.la * g.step.decay;
+  jk = k - g.lk * g.step.decay;
+  g.la = b + k * g.step.hl;
+  g.lk = k;
+}
+
+/// The layer's part of the plant's input at the step's end (at its start: b).
+inline double layer_input_end(const LagStep& s, double b, double k) { return (b + k * s.hl) * s.decay; }
+
+/// The layer's exact integral of e over the step, b lJ1 I1 + k (lJ2 I1 + lJ1 I2), given to the trace
+/// through e's start slope: times 12/h^2, the cubic's integral then matches (ih2 = 12 / h^2).
+inline double layer_trace_slope(const LagLoop& g, double b, double k, double ih2) {
+  return (b * g.lJ1 * g.step.I1 + k * (g.lJ2 * g.step.I1 + g.lJ1 * g.step.I2)) * ih2;
+}
+
+/// One step of the lag's own recursion. From s's Hermite data c over the step (per second) and the
+/// step's layer (b, k): P's data into p (the actuator's input, one delay later), the next layer
+/// (beta, kappa: the lag's response to its state's mismatch and to the layer's part of s) and the
+/// control's data [u(0), P'(0), u(h), P'(h)] into v; u moves to the step's end. (p may be c.)
+inline void lag_output(LagLoop& g, const double* c, double h, double b, double k, double* p, double* v, double& beta,
+                       double& kappa) {
+  lag_response(c, h, g.step.eps, p);
+  const double c0 = -(b * g.HJ1 + k * g.HJ2);  // the layer's part of s
+  const double bu = g.u - p[0], u1 = p[2] + bu * g.step.decay + c0 * g.step.rho;
+  v[0] = g.u;
+  v[1] = p[1];
+  v[2] = u1;
+  v[3] = p[3];
+  g.u = u1;
+  beta = bu;
+  kappa = c0;
 }
 
 /// Dr1 r / lag, the control's jump at a reference step (the lag's response to Dr1 r delta), with

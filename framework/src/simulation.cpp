@@ -64,6 +64,30 @@ namespace {
 // A lag below this many steps is solved over each step in closed form (LoopState::lag_input).
 constexpr double kLagInputSteps = 8.0;
 
+/// How a law's output lag is realised (docs/method.md section 6), on the dense and the modal path:
+/// none; at the plant's input, solved over each step in closed form (below kLagInputSteps steps of
+/// a delayed loop: LoopState::lag_input, ModalLag); or as states (augment_lagged, lag_as_state).
+enum class LagForm { None, Input, State };
+LagForm lag_form(double lag, double tau, double h) {
+  if (!(lag > 0.0)) return LagForm::None;
+  return tau > 0 && lag < kLagInputSteps * h ? LagForm::Input : LagForm::State;
+}
+
+/// Whether a double holds a lagged law's lag: its pole 1/lag (detail::lag_resolvable) and its
+/// reference pulse Dr1 / lag. A law whose lag it does not hold is simulated as lag_free_limit(law).
+bool lag_representable(const ControllerStateSpace& law) {
+  return detail::lag_resolvable(law.lag) && std::isfinite(law.Dr1 / law.lag);
+}
+
+/// The lag-free law of a lag far below the step: the limit, with the lag's part of Dr1 (below every
+/// normal double) dropped.
+ControllerStateSpace lag_free_limit(const ControllerStateSpace& law) {
+  ControllerStateSpace limit = law;
+  limit.lag = 0.0;
+  if (std::abs(limit.Dr1) < std::numeric_limits<double>::min()) limit.Dr1 = 0.0;
+  return limit;
+}
+
 using detail::Accumulator;
 using detail::Cubic;
 using detail::hermite;
@@ -109,9 +133,7 @@ struct LoopState {
   // O(beta lag^2): its exact integral over the step, beta lJ1 I1 + kappa (lJ2 I1 + lJ1 I2), is
   // given to the trace through e's start slope (+12/h^2 of it: the cubic's integral then matches).
   bool lag_input = false;
-  double eps = 0, decay = 0, rho = 0, hl = 0, HJ1 = 0, HJ2 = 0, u = 0;
-  double la = 0, lk = 0;           // the layer's J1 and J2 amplitudes at the end of the last step / decay
-  double lJ1 = 0, lJ2 = 0, I1 = 0, I2 = 0;  // l J1_x, l J2_x; lag (1 - e^{-h/lag}), I1 - h e^{-h/lag}
+  detail::LagLoop lg;              // the step's constants, the layer's rows, u and the layer's amplitudes
   double* beta = nullptr;          // 1 per slot
   double* kappa = nullptr;         // 1 per slot
   const double* J1 = nullptr;      // N
@@ -178,14 +200,6 @@ __attribute__((noinline)) void next_impulse(LoopState& L, long k) {
   L.vimp2 = L.J * c2;
   if (std::abs(L.vimp1) < 1e-300 && std::abs(L.vimp2) < 1e-300) L.vimp1 = L.vimp2 = 0.0;
   if (L.ts && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) L.ts->impulses.push_back({k * L.h, L.vimp1, L.vimp2});
-}
-
-/// lag_response (output_lag.hpp) on a V4.
-inline V4 lag_response(const V4& c, double h, double eps) {
-  const double in[4] = {c[0], c[1], c[2], c[3]};
-  double p[4];
-  detail::lag_response(in, h, eps, p);
-  return V4{p[0], p[1], p[2], p[3]};
 }
 
 // Four-double lanes (V4, vector4.hpp); eight for the wider variant of propagate_fixed.
@@ -276,13 +290,10 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   V4 s = {L.q[0], L.q[1], L.q[2], L.q[3]};
   V4 w = zero, vv = zero;
   VW xa[NV], xb[NV];
-  // (Lag: LoopState's lag constants and running values in locals: the stores to beta, kappa cannot
-  // alias them)
-  [[maybe_unused]] const double lg_decay = L.decay, lg_hl = L.hl, lg_rho = L.rho, lg_eps = L.eps, lg_HJ1 = L.HJ1,
-                                lg_HJ2 = L.HJ2, lg_e1 = L.lJ1 * L.I1 * (12.0 / (h * h)),
-                                lg_e2 = (L.lJ2 * L.I1 + L.lJ1 * L.I2) * (12.0 / (h * h));
+  // (Lag: LoopState's lag in a local: the stores to beta, kappa cannot alias it)
+  [[maybe_unused]] detail::LagLoop lg = L.lg;
+  [[maybe_unused]] const double lg_ih2 = 12.0 / (h * h);
   [[maybe_unused]] const V4 lg_R1 = {L.RJ1[0], L.RJ1[1], L.RJ1[2], L.RJ1[3]}, lg_R2 = {L.RJ2[0], L.RJ2[1], L.RJ2[2], L.RJ2[3]};
-  [[maybe_unused]] double lg_u = L.u, lg_la = L.la, lg_lk = L.lk;
   double* __restrict lg_beta = L.beta;
   double* __restrict lg_kappa = L.kappa;
   for (int j = 0; j < c; ++j) {
@@ -298,11 +309,8 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
       if constexpr (Lag) {  // the layer of this step's lag output: the smooth state's jump (LoopState),
         b_lag = lg_beta[slot];  // applied through the step (PJ1, PJ2) and to the outputs at its start
         k_lag = lg_kappa[slot];
-        jb_lag = b_lag - lg_la * lg_decay;
-        jk_lag = k_lag - lg_lk * lg_decay;
+        detail::layer_jump(lg, b_lag, k_lag, jb_lag, jk_lag);
         s += lg_R1 * jb_lag + lg_R2 * jk_lag;
-        lg_la = b_lag + k_lag * lg_hl;
-        lg_lk = k_lag;
       }
       // The delayed controller output over this step: v on the step m steps earlier (zero history).
       __builtin_memcpy(&w, L.ring + 4 * slot, sizeof w);
@@ -342,16 +350,12 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
     if constexpr (Delayed) {
       vv = qq + J * w + HG * RECEPTUNE_SHUFFLE(w, zero, 4, 0, 4, 2) + vconst;
       vc = vv;
-      if constexpr (Lag) {
-        const V4 pr = lag_response(vv, h, lg_eps);
-        const double c0 = -(b_lag * lg_HJ1 + k_lag * lg_HJ2);  // the layer's part of s
-        const double b = lg_u - pr[0], u1 = pr[2] + b * lg_decay + c0 * lg_rho;
-        vc = V4{lg_u, pr[1], u1, pr[3]};
-        lg_u = u1;
-        lg_beta[slot] = b;
-        lg_kappa[slot] = c0;
-        vv = pr;
-        w += V4{b_lag, 0.0, (b_lag + k_lag * lg_hl) * lg_decay, 0.0};  // (the plant's input, recorded)
+      if constexpr (Lag) {  // the lag's step: P into the ring, the lag's state as the control
+        double pv[4] = {vv[0], vv[1], vv[2], vv[3]}, cv[4];
+        detail::lag_output(lg, pv, h, b_lag, k_lag, pv, cv, lg_beta[slot], lg_kappa[slot]);
+        vc = V4{cv[0], cv[1], cv[2], cv[3]};
+        vv = V4{pv[0], pv[1], pv[2], pv[3]};
+        w += V4{b_lag, 0.0, detail::layer_input_end(lg.step, b_lag, k_lag), 0.0};  // (the plant's input, recorded)
       }
       __builtin_memcpy(L.ring + 4 * slot, &vv, sizeof vv);  // this slot is read again m steps later
       slot = slot + 1 == L.m ? 0 : slot + 1;
@@ -361,7 +365,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
       vc = vv;
     }
     V4 ee = rzero - RECEPTUNE_SHUFFLE(s, s1, 2, 3, 6, 7);
-    if constexpr (Lag) ee[1] += b_lag * lg_e1 + k_lag * lg_e2;
+    if constexpr (Lag) ee[1] += detail::layer_trace_slope(lg, b_lag, k_lag, lg_ih2);
     __builtin_memcpy(tr + 4 * j, &ee, sizeof ee);
     __builtin_memcpy(C.v + 4 * j, &vc, sizeof vc);
     __builtin_memcpy(C.w + 4 * j, &w, sizeof w);
@@ -375,7 +379,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   for (int v = 0; v < NV; ++v) col[v] = xv[v];
   for (int i = 0; i < NS; ++i) x[i] = xv[i / W][i % W];
   for (int i = 0; i < 4; ++i) L.q[i] = s[i];
-  if constexpr (Lag) L.u = lg_u, L.la = lg_la, L.lk = lg_lk;
+  if constexpr (Lag) L.lg = lg;
   return slot;
 }
 
@@ -400,7 +404,8 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
       if constexpr (Lag) {  // the layer of this step's lag output: the smooth state's jump (LoopState)
         b_lag = L.beta[slot];
         k_lag = L.kappa[slot];
-        const double jb = b_lag - L.la * L.decay, jk = k_lag - L.lk * L.decay;
+        double jb, jk;
+        detail::layer_jump(L.lg, b_lag, k_lag, jb, jk);
         q0 = q1 = 0.0;
         for (int i = 0; i < N; ++i) {
           x[i] += L.J1[i] * jb + L.J2[i] * jk;
@@ -408,8 +413,6 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
           q1 += Rv[N + i] * x[i];
         }
         output_of(L, x, y, dy);
-        L.la = b_lag + k_lag * L.hl;
-        L.lk = k_lag;
       }
       if (slot == 0 && k > 0 && (L.vimp1 != 0.0 || L.vimp2 != 0.0)) {
         q0 = q1 = 0.0;
@@ -444,7 +447,7 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
     double* tr = L.trace + 4 * k;
     tr[0] = r - y;
     tr[1] = -dy;
-    if constexpr (Lag) tr[1] += (b_lag * L.lJ1 * L.I1 + k_lag * (L.lJ2 * L.I1 + L.lJ1 * L.I2)) * (12.0 / (h * h));
+    if constexpr (Lag) tr[1] += detail::layer_trace_slope(L.lg, b_lag, k_lag, 12.0 / (h * h));
     for (int cc = 0; cc < half; ++cc)
       for (int i = 0; i < N; ++i) xa[i] += Phi[cc * N + i] * x[cc];
     for (int cc = half + 1; cc < N; ++cc)
@@ -468,20 +471,15 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
       rs[1] = dv_s;
       rs[2] = v_e;
       rs[3] = dv_e;
-      if constexpr (Lag) {
-        const V4 pr = lag_response(V4{v_s, dv_s, v_e, dv_e}, h, L.eps);
-        const double c0 = -(b_lag * L.HJ1 + k_lag * L.HJ2);  // the layer's part of s
-        const double b = L.u - pr[0], u1 = pr[2] + b * L.decay + c0 * L.rho;
-        v_s = L.u;
-        dv_s = pr[1];
-        v_e = u1;
-        dv_e = pr[3];
-        L.u = u1;
-        L.beta[slot] = b;
-        L.kappa[slot] = c0;
-        for (int i = 0; i < 4; ++i) rs[i] = pr[i];
+      if constexpr (Lag) {  // the lag's step (as propagate_fixed's): P into the ring, the lag's state as the control
+        double cv[4];
+        detail::lag_output(L.lg, rs, h, b_lag, k_lag, rs, cv, L.beta[slot], L.kappa[slot]);
+        v_s = cv[0];
+        dv_s = cv[1];
+        v_e = cv[2];
+        dv_e = cv[3];
         w0 += b_lag;  // (the plant's input, recorded)
-        w1 += (b_lag + k_lag * L.hl) * L.decay;
+        w1 += detail::layer_input_end(L.lg.step, b_lag, k_lag);
       }
       slot = slot + 1 == L.m ? 0 : slot + 1;
     } else {
@@ -915,9 +913,10 @@ double Simulator::step_frequency(const ControllerStateSpace& law) const {
   return std::min(omega_law, kMaxStepRefinement * base);
 }
 
-void Simulator::build_discretisation(const ControllerStateSpace& law) {
-  const bool lag_input = law.lag > 0.0 && tau_ > 0 && law.lag < kLagInputSteps * h_;  // (LoopState::lag_input)
-  const bool state_lag = law.lag > 0.0 && !lag_input;                    // (augment_lagged)
+void Simulator::build_discretisation(const ControllerStateSpace& law, double key_lag) {
+  const LagForm form = lag_form(law.lag, tau_, h_);
+  const bool lag_input = form == LagForm::Input;  // (LoopState::lag_input)
+  const bool state_lag = form == LagForm::State;  // (augment_lagged)
   const AugmentedLoop al = state_lag ? augment_lagged(d_, Minv_, law, Gd_) : augment_with_inverse(d_, Minv_, law);
   const int N = 2 * n_ + al.nc;
   N_ = N;
@@ -960,8 +959,7 @@ void Simulator::build_discretisation(const ControllerStateSpace& law) {
   cache_A_ = law.A;
   cache_Bz_ = law.Bz;
   cache_Br_ = law.Br;
-  cache_lag_ = law.lag;
-  cache_h_ = h_;
+  cache_lag_ = key_lag;
   cache_C_ = law.C;  // (a lagged law's delta row reads its output row: the gains)
   cache_Dz_ = law.Dz;
   have_disc_ = true;
@@ -1007,37 +1005,36 @@ SimulationResult Simulator::simulate(const ControllerStateSpace& law, const Inde
   // Dr1 / lag or pole 1/lag a double cannot hold (below 2^-1022 s) is the lag-free law: the limit, with the
   // lag's part of Dr1 (below every normal double) dropped. Without a delay a lag below 2^-53 of the
   // step is the limit too (its effect is lag/h of the input's), and one between 2^-53 and 2^-20 of
-  // the step is refused: the exponential of so stiff a loop loses lag/h of its accuracy.
+  // the step is refused: the exponential of so stiff a loop loses lag/h of its accuracy. The limit
+  // runs at the lag's step; the cache is keyed on the law's own lag (a lag-free law with the same
+  // A, Bz, Br has the plant's step).
   ControllerStateSpace limit;
-  bool to_limit = false;
+  const ControllerStateSpace* use = &law;
   if (law.lag > 0.0) {
     if (const double w = step_frequency(law); w != omega_step_) {
       choose_step(w);
       have_disc_ = false;
     }
-    const bool representable = law.lag >= std::numeric_limits<double>::min() && std::isfinite(law.Dr1 / law.lag);
-    to_limit = !representable || (tau_ == 0.0 && law.lag < h_ * 0x1p-53);
-    if (!to_limit && tau_ == 0.0 && law.lag < h_ * 0x1p-20)
+    if (!lag_representable(law) || (tau_ == 0.0 && law.lag < h_ * 0x1p-53)) {
+      limit = lag_free_limit(law);
+      use = &limit;
+    } else if (tau_ == 0.0 && law.lag < h_ * 0x1p-20) {
       throw Error("simulation without a delay: the law's output lag (a PIDF filter Tf) of " +
                   detail::short_number(law.lag) + " s is below 2^-20 of the step " + detail::short_number(h_) +
                   " s, where the undelayed loop's exponential loses accuracy (docs/method.md section 6)");
+    }
   }
-  if (to_limit) {
-    limit = law;
-    limit.lag = 0.0;
-    if (std::abs(limit.Dr1) < std::numeric_limits<double>::min()) limit.Dr1 = 0.0;
-  }
-  const ControllerStateSpace& use = to_limit ? limit : law;
-  const Eigen::Index nc = use.A.rows();
-  const bool state_lag = use.lag > 0.0 && (tau_ == 0.0 || use.lag >= kLagInputSteps * h_);  // (its delta row reads C, Dz)
-  const bool lag_same = cache_lag_ == use.lag && (!state_lag || (cache_C_ == use.C && cache_Dz_ == use.Dz));
-  const bool same = have_disc_ && cache_A_.rows() == nc && cache_A_ == use.A && cache_Bz_ == use.Bz &&
-                    cache_Br_ == use.Br && lag_same && cache_h_ == h_;
+  // (every change of the step, choose_step, is followed by have_disc_ = false or a new discretisation)
+  const bool state_lag = lag_form(use->lag, tau_, h_) == LagForm::State;  // (its delta row reads C, Dz)
+  const bool lag_same = cache_lag_ == law.lag && (!state_lag || (cache_C_ == use->C && cache_Dz_ == use->Dz));
+  const bool same = have_disc_ && cache_A_.rows() == use->A.rows() && cache_A_ == use->A && cache_Bz_ == use->Bz &&
+                    cache_Br_ == use->Br && lag_same;
   if (!same) {
-    if (const double w = step_frequency(law); w != omega_step_) choose_step(w);  // (the limit: at the lag's step)
-    build_discretisation(use);
+    if (!(law.lag > 0.0))  // (a lagged law's step, the limit's too, is chosen above)
+      if (const double w = step_frequency(law); w != omega_step_) choose_step(w);
+    build_discretisation(*use, law.lag);
   }
-  return without_states(run(use, cutoff, figures));
+  return without_states(run(*use, cutoff, figures));
 }
 
 SimulationResult Simulator::run_modal(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures) {
@@ -1053,13 +1050,8 @@ SimulationResult Simulator::run_modal(const ControllerStateSpace& law, const Ind
   // A lag below 8 steps: solved over each step in closed form (ModalLag, output_lag.hpp; its terms
   // are at most (lag/h)^3 of the cubic's); from 8 steps on the plant's step resolves it: its plain
   // form. A lag a double cannot hold (as the dense path): the lag-free law.
-  if (!(law.lag >= std::numeric_limits<double>::min() && std::isfinite(law.Dr1 / law.lag))) {
-    ControllerStateSpace limit = law;
-    limit.lag = 0.0;
-    if (std::abs(limit.Dr1) < std::numeric_limits<double>::min()) limit.Dr1 = 0.0;
-    return path.run(limit, cutoff, figures);
-  }
-  if (law.lag >= 8.0 * path.step()) return path.run(lag_as_state(law), cutoff, figures);
+  if (!lag_representable(law)) return path.run(lag_free_limit(law), cutoff, figures);
+  if (lag_form(law.lag, tau_, path.step()) == LagForm::State) return path.run(lag_as_state(law), cutoff, figures);
   return path.run(law, cutoff, figures);
 }
 
@@ -1071,9 +1063,10 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   const double dist = opt_.scenario == Scenario::Load ? opt_.disturbance : 0.0;
 
   // Gain-dependent output maps (v = H X + J w + Dr r; a lagged law: s = H X + Dr r, augment_lagged).
-  const bool lagged = law.lag > 0.0;
-  const bool lag_input = lagged && tau_ > 0 && law.lag < kLagInputSteps * h;  // a lag below the step: LoopState::lag_input
-  const bool state_lag = lagged && !lag_input;              // else the lag's states in X: augment_lagged
+  const LagForm form = lag_form(law.lag, tau_, h);
+  const bool lagged = form != LagForm::None;
+  const bool lag_input = form == LagForm::Input;  // a lag below the step: LoopState::lag_input
+  const bool state_lag = form == LagForm::State;  // else the lag's states in X: augment_lagged
   Eigen::VectorXd Gd;
   const AugmentedLoop al = state_lag ? augment_lagged(d_, Minv_, law, Gd) : augment_with_inverse(d_, Minv_, law);
   const Eigen::RowVectorXd& H = al.H;
@@ -1159,7 +1152,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     // G c1 of an impulse c1 = lag v(0+) of its input (which has no echo: J = 0, H G = 0); at once
     // without a delay.
     // (A lag below the step: the lag's own recursion starts at v(0+), LoopState::u.)
-    if (lag_input) L.u = v_start;
+    if (lag_input) L.lg.u = v_start;
     else if (tau_ > 0) L.vimp1 = law.lag * v_start;
     else X[N - 1] = v_start;
   } else if (tau_ > 0) {
@@ -1191,22 +1184,16 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
   L.vc1 = state_lag ? L.HE * r + H.dot(Gd) * dist : L.HE * r;
   Eigen::VectorXd PJ1, PJ2;  // (a lag below the step: LoopState::PJ1, PJ2)
   if (lag_input) {
-    const detail::LagStep ls(law.lag, h);
     L.lag_input = true;
-    L.eps = ls.eps;
-    L.decay = ls.decay;
+    L.lg.step = detail::LagStep(law.lag, h);
     beta_.assign(static_cast<std::size_t>(std::max(m_, 1)), 0.0);  // (zero history: nothing decays)
     kappa_.assign(beta_.size(), 0.0);
     L.beta = beta_.data();
     L.kappa = kappa_.data();
-    L.rho = ls.rho;
-    L.hl = ls.hl;
-    L.HJ1 = H.dot(J1_);
-    L.HJ2 = H.dot(J2_);
-    L.lJ1 = out_.dot(J1_.head(n));
-    L.lJ2 = out_.dot(J2_.head(n));
-    L.I1 = ls.I1;
-    L.I2 = ls.I2;
+    L.lg.HJ1 = H.dot(J1_);
+    L.lg.HJ2 = H.dot(J2_);
+    L.lg.lJ1 = out_.dot(J1_.head(n));
+    L.lg.lJ2 = out_.dot(J2_.head(n));
     L.J1 = J1_.data();
     L.J2 = J2_.data();
     PJ1 = Phi_ * J1_;

@@ -65,8 +65,9 @@ struct ControllerStateSpace {
 /// A lagged law (lag > 0) as a plain LTI law with one more state, exactly: p~ = v - (Dr1/lag) r,
 ///     p~' = (C xc + Dz z + (Dr - Dr1/lag) r - p~) / lag,     v = p~ + (Dr1/lag) r.
 /// Its entries are of size 1/lag (the conditioning the lagged form avoids; the reference terms only
-/// matter for a reference step). A law without a lag, or whose 1/lag is not a finite number (a lag
-/// below 2^-1024 s: its pole is beyond every double), is returned without it.
+/// matter for a reference step). A law without a lag, or with a lag below the smallest normal double
+/// (2^-1022 s; from 2^-1024 s down its pole is beyond every double), is returned without it: the
+/// lag-free limit, as the simulators take it (docs/method.md section 6).
 ControllerStateSpace lag_as_state(const ControllerStateSpace& law);
 
 /// A PID-family law in parallel form, q(s) = kp + ki/s + kd s/(1 + Tf s) + ka s^2 (Tf = 0: the

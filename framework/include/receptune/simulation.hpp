@@ -213,7 +213,8 @@ class Simulator {
  private:
   void choose_step(double omega);
   double step_frequency(const ControllerStateSpace& law) const;
-  void build_discretisation(const ControllerStateSpace& law);
+  /// key_lag: the lag of the law asked for (the cache key; law may be its lag-free limit).
+  void build_discretisation(const ControllerStateSpace& law, double key_lag);
   SimulationResult run(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures);
   SimulationResult run_modal(const ControllerStateSpace& law, const IndexCutoff* cutoff, unsigned figures);
 
@@ -242,12 +243,11 @@ class Simulator {
   long steps_ = 0;
   double compliance_ = 1.0;
 
-  // ---- discretisation cache: depends on the law's (A, Bz, Br) only (tau > 0)
+  // ---- discretisation cache: depends on the law's (A, Bz, Br) and its lag (tau > 0)
   bool have_disc_ = false;
   Eigen::MatrixXd cache_A_, cache_Bz_;
   Eigen::VectorXd cache_Br_;
-  double cache_h_ = 0.0;    // the step it was built for
-  double cache_lag_ = 0.0;  // a lagged law's discretisation also depends on its lag, C and Dz
+  double cache_lag_ = 0.0;  // the law's lag (a lagged law's discretisation also depends on its C and Dz)
   Eigen::RowVectorXd cache_C_, cache_Dz_;
   int N_ = 0;              // augmented state size 2n + nc (a lagged law: 2n + nc + 2)
   Eigen::MatrixXd F_;      // N x N
