@@ -555,7 +555,7 @@ class DivergenceTest {
 /// [[1, lag], [-lag w^2, 1 - lag d]], then the controller's (I + lag A)), the rows of s and y on
 /// them, and their bounds in the divergence test's norms.
 struct ModalLag {
-  detail::LagLoop lg;               // the step's constants, the layer's rows (HJ1, HJ2, lJ1, lJ2), u, la, lk
+  detail::LagLoop lg;               // the step's constants, the layer's rows (HJ1, HJ2, lJ1, lJ2); run() runs a copy
   Eigen::VectorXd j1q, j1v, j1c, j2q, j2v, j2c;
   Eigen::MatrixXd J;                // n x 4: j1q, j1v, j2q, j2v (ModalState's coefficients)
   double o1[4] = {}, o2[4] = {};    // the jumps' parts of the outputs (s, s', y, y')
@@ -674,11 +674,13 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
   const double e_first = r - o[2];
   std::vector<double> beta, kappa;  // per slot: the lag's layer amplitudes (zero history)
   double jump[2] = {0.0, 0.0};
+  detail::LagLoop lg;  // the lag's constants and running values (a local: the loop's stores leave it alone)
   if (lagged) {
     beta.assign(static_cast<std::size_t>(m_), 0.0);
     kappa.assign(beta.size(), 0.0);
+    lg = lag->lg;
     // In equilibrium with the initial state, and the reference's pulse: v(0+) = s(0-) + Dr1 r / lag.
-    lag->lg.u = o[0] + (tracking ? detail::lag_pulse(law.Dr1, law.lag, r) : 0.0);
+    lg.u = o[0] + (tracking ? detail::lag_pulse(law.Dr1, law.lag, r) : 0.0);
   }
   double vimp1 = imp1, vimp2 = imp2;
   if (ts && (vimp1 != 0.0 || vimp2 != 0.0)) ts->impulses.push_back({0.0, vimp1, vimp2});
@@ -720,7 +722,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
         b_lag = beta[static_cast<std::size_t>(slot)];
         k_lag = kappa[static_cast<std::size_t>(slot)];
         double jb, jk;
-        detail::layer_jump(lag->lg, b_lag, k_lag, jb, jk);
+        detail::layer_jump(lg, b_lag, k_lag, jb, jk);
         jump[0] = jb, jump[1] = jk;  // (the modes' part inside the step: ModalState::step)
         if (nc > 0) xc += jb * lag->j1c + jk * lag->j2c;
         for (int c = 0; c < 4; ++c) o[c] += jb * lag->o1[c] + jk * lag->o2[c];
@@ -734,7 +736,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
         S.unpack(q, qd);
         if (lag) q += jump[0] * lag->j1q + jump[1] * lag->j2q, qd += jump[0] * lag->j1v + jump[1] * lag->j2v;
       }
-      if (ts && k % opt_.record_every == 0) record(tk, y_s, lag ? lag->lg.u : v_s, w0 + b_lag);
+      if (ts && k % opt_.record_every == 0) record(tk, y_s, lag ? lg.u : v_s, w0 + b_lag);
       if (states && k == last) q_last = q, qd_last = qd;
       const double u[5] = {w0, h * dw0, w1, h * dw1, r};
       S.step(u, o, xacc.data(), lag ? jump : nullptr);
@@ -761,12 +763,12 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
         // The lag's response to this step's s (and to the layer's part of s), into the ring for the
         // actuator m steps later; the control is the lag's state. e's layer: its integral (the trace).
         double cv[4];
-        detail::lag_output(lag->lg, rs, h, b_lag, k_lag, rs, cv, beta[static_cast<std::size_t>(slot)],
+        detail::lag_output(lg, rs, h, b_lag, k_lag, rs, cv, beta[static_cast<std::size_t>(slot)],
                            kappa[static_cast<std::size_t>(slot)]);
         v_s = cv[0], dv_s = cv[1], v_e = cv[2], dv_e = cv[3];
-        tr[1] += detail::layer_trace_slope(lag->lg, b_lag, k_lag, 12.0 / (h * h));
+        tr[1] += detail::layer_trace_slope(lg, b_lag, k_lag, 12.0 / (h * h));
         w0 += b_lag;
-        w1 += detail::layer_input_end(lag->lg.step, b_lag, k_lag);
+        w1 += detail::layer_input_end(lg.step, b_lag, k_lag);
       }
       double* vc = vchunk + 4 * j;
       vc[0] = v_s, vc[1] = dv_s, vc[2] = v_e, vc[3] = dv_e;
