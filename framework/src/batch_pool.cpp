@@ -197,11 +197,13 @@ void BatchPool::share(const std::shared_ptr<Job>& job) {
 
 void BatchPool::work(int worker) {
   for (;;) {
+    const std::uint64_t run_ones = run_ones_.load(std::memory_order_acquire);
     if (help() || claim_item(worker)) continue;  // offered parts before new items
     if (stop_.load()) break;
     wait_until([&] {
       const std::uint64_t c = claims_.load(std::memory_order_acquire);
-      return stop_.load() || open_jobs_.load(std::memory_order_acquire) > 0 || (c & kLow) < (c >> 32);
+      return stop_.load() || open_jobs_.load(std::memory_order_acquire) > 0 || (c & kLow) < (c >> 32) ||
+             run_ones_.load(std::memory_order_acquire) != run_ones;
     });
   }
   if (account_) account_->add(thread_cpu_seconds());  // this thread's whole life
@@ -232,6 +234,12 @@ void BatchPool::run(std::size_t count, const std::function<void(int, std::size_t
 void BatchPool::run_one(const std::function<void()>& f) {
   CurrentPool scope(this);
   Active busy(active_);
+  // A blocked thread wakes now and polls while f runs (wait_until): the parts f offers then find
+  // it running instead of waiting for its wake-up (tens to hundreds of microseconds).
+  if (!threads_.empty()) {
+    run_ones_.fetch_add(1, std::memory_order_acq_rel);
+    notify();
+  }
   f();
 }
 

@@ -83,6 +83,7 @@ class BatchPool {
   std::vector<std::shared_ptr<Job>> jobs_;  ///< jobs whose parts may not all be claimed yet (mutex_)
   std::atomic<int> open_jobs_{0};  ///< jobs_.size(), read without the lock
   std::atomic<int> active_{0};     ///< threads computing an item or a run_one (they may offer parts)
+  std::atomic<std::uint64_t> run_ones_{0};  ///< run_one calls begun: each wakes the blocked threads
   CpuAccount* account_ = nullptr;  ///< the creator's account (current_cpu_account()), or none
 };
 

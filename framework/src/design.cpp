@@ -180,10 +180,12 @@ std::unique_ptr<Optimizer> make_optimizer(const DesignSpec& spec) {
 namespace {
 
 // The seeding and the search (with the uniform restarts) through one gate: the budget counts
-// both. The gate ends on return, while its threads still poll after their last batch (ended later,
-// it would first have to wake them from their block).
-void seed_and_search(Optimizer& opt, DesignObjective& objective, const DesignSpec& spec, DesignOutcome& out) {
-  Tracker gate(objective, spec.run);
+// both. The gate is returned: the caller ends it once the run's own threads are waking (ending
+// the gate joins the gate's threads, which waits for their wake-up: the two then overlap).
+std::unique_ptr<Tracker> seed_and_search(Optimizer& opt, DesignObjective& objective, const DesignSpec& spec,
+                                         DesignOutcome& out) {
+  auto owned = std::make_unique<Tracker>(objective, spec.run);
+  Tracker& gate = *owned;
   std::vector<Eigen::VectorXd> seeds;
   if (spec.seeding == "detuned") {
     // Detuned seeds (method.md section 5), at most a quarter of the budget, factors from the seed.
@@ -227,12 +229,17 @@ void seed_and_search(Optimizer& opt, DesignObjective& objective, const DesignSpe
     out.search = run_optimizer(*fresh, gate);
     if (gate.evaluations() == before) break;  // it would end at once again: no endless loop
   }
+  return owned;
 }
 
 }  // namespace
 
 DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loop, const DesignSpec& spec) {
   const auto t0 = std::chrono::steady_clock::now();
+  // The run's threads outside the gate's batches (started first: they start while the run is set
+  // up): the search grid's samples are computed as parts on them (loop_grid.cpp), and so are the
+  // verification's pieces below.
+  BatchPool threads(std::max(1, spec.run.threads));
   DesignOutcome out;
   std::unique_ptr<Optimizer> opt = make_optimizer(spec);
   out.optimizer = opt->name();
@@ -257,9 +264,6 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
     if (s.size() != loop->gains() || outside(s) >= 0)
       throw Error("an initial population point has the wrong size or lies outside the search box");
 
-  // The run's threads outside the gate's batches: the search grid's samples are computed as parts
-  // on them (loop_grid.cpp), and so are the verification's pieces below.
-  BatchPool threads(std::max(1, spec.run.threads));
   std::optional<DesignObjective> made;
   threads.run_one([&] { made.emplace(loop, spec.formulation, out.lower, out.upper); });
   DesignObjective& objective = *made;
@@ -268,7 +272,7 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   // no simulation there (the clones of the gate's threads copy the setting; off again below).
   objective.set_skip_infeasible_simulation(!opt->uses_infeasible_objective());
 
-  seed_and_search(*opt, objective, spec, out);
+  std::unique_ptr<Tracker> gate = seed_and_search(*opt, objective, spec, out);
   out.evaluations = out.search.evaluations;
   if (out.search.best.size() != loop->gains()) {
     out.success = false;
@@ -282,7 +286,11 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   out.search_belief = objective.evaluate(out.gains);
 
   // The verification's independent pieces and the parts of its exact analyses on the run's threads.
-  threads.run_one([&] { out.verification = verify_design(problem, *loop, spec, out.gains); });
+  // The search's gate ends first, its threads joining while the run's threads wake (run_one).
+  threads.run_one([&] {
+    gate.reset();
+    out.verification = verify_design(problem, *loop, spec, out.gains);
+  });
   ++out.verifications;
   out.failure = check_constraints(out.verification, spec.formulation);
   // The search judged its best feasible and the verification did not: try the pool's other
