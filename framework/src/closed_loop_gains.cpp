@@ -410,52 +410,68 @@ ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::Vect
     noise_failure = std::current_exception();
   }
 
-  // Mt, the noise gain and `beside` are independent (distinct fields of out): parts, on the
-  // threads of a BatchPool (batch_pool.hpp), in turn otherwise; the same figures either way.
-  run_parts(beside && !noise_failure ? 3 : 2, [&](std::size_t part) {
-    if (part == 2) {
-      beside(out.filter_time_constant);
-    } else if (part == 0) {
-      out.mt = exact_peak([](cplx l, double) { return t_mag(l); }, L, w, r.curve, poles, out.w_mt);
-      if (neutral && J > 0) {
-        const double tail = J < 1.0 ? J / (1.0 - J) : kInf;
-        if (tail > out.mt) {
-          out.mt = tail;
-          out.w_mt = kInf;
-        }
-      }
-    } else {
-      if (noise_failure) std::rethrow_exception(noise_failure);
-      if (!K) return;
-      // Noise gain: the curve plus a sampled tail of three decades beyond it (K may still grow
-      // there), then the w -> inf limit.
-      constexpr int kTail = 3 * 20;
-      std::vector<double> ww = w;
-      std::vector<cplx> LL = r.curve;
-      const std::size_t N = w.size();
-      const double top = w.back();
-      ww.resize(N + kTail);
-      LL.resize(N + kTail);
-      for (int k = 1; k <= kTail; ++k) ww[N + k - 1] = top * std::pow(10.0, k / 20.0);
-      in_parts(kTail, 8, [&](std::size_t k0, std::size_t k1, std::size_t) {
-        for (std::size_t k = N + k0; k < N + k1; ++k) LL[k] = L(ww[k]);
-      });
-      const NoiseTransfer& Kn = *K;
-      out.noise_gain = exact_peak(
-          [&Kn](cplx l, double x) {
-            const double d = std::abs(1.0 + l);
-            return d > 0 ? Kn.magnitude(x) / d : kInf;
-          },
-          L, ww, LL, poles, out.w_noise_gain);
-      // Beyond: |S| -> 1 (strictly proper) or sup |S| = 1 / (1 - |J|) (neutral: e^{-jw tau} rotates).
-      const double s_tail = neutral ? (J < 1.0 ? 1.0 / (1.0 - J) : kInf) : 1.0;
-      const double tail = Kn.limit() * s_tail;
-      if (tail > out.noise_gain) {
-        out.noise_gain = tail;
-        out.w_noise_gain = kInf;
+  auto mt = [&] {
+    out.mt = exact_peak([](cplx l, double) { return t_mag(l); }, L, w, r.curve, poles, out.w_mt);
+    if (neutral && J > 0) {
+      const double tail = J < 1.0 ? J / (1.0 - J) : kInf;
+      if (tail > out.mt) {
+        out.mt = tail;
+        out.w_mt = kInf;
       }
     }
+  };
+  auto noise = [&] {
+    if (noise_failure) std::rethrow_exception(noise_failure);
+    if (!K) return;
+    // Noise gain: the curve plus a sampled tail of three decades beyond it (K may still grow
+    // there), then the w -> inf limit.
+    constexpr int kTail = 3 * 20;
+    std::vector<double> ww = w;
+    std::vector<cplx> LL = r.curve;
+    const std::size_t N = w.size();
+    const double top = w.back();
+    ww.resize(N + kTail);
+    LL.resize(N + kTail);
+    for (int k = 1; k <= kTail; ++k) ww[N + k - 1] = top * std::pow(10.0, k / 20.0);
+    in_parts(kTail, 8, [&](std::size_t k0, std::size_t k1, std::size_t) {
+      for (std::size_t k = N + k0; k < N + k1; ++k) LL[k] = L(ww[k]);
+    });
+    const NoiseTransfer& Kn = *K;
+    out.noise_gain = exact_peak(
+        [&Kn](cplx l, double x) {
+          const double d = std::abs(1.0 + l);
+          return d > 0 ? Kn.magnitude(x) / d : kInf;
+        },
+        L, ww, LL, poles, out.w_noise_gain);
+    // Beyond: |S| -> 1 (strictly proper) or sup |S| = 1 / (1 - |J|) (neutral: e^{-jw tau} rotates).
+    const double s_tail = neutral ? (J < 1.0 ? 1.0 / (1.0 - J) : kInf) : 1.0;
+    const double tail = Kn.limit() * s_tail;
+    if (tail > out.noise_gain) {
+      out.noise_gain = tail;
+      out.w_noise_gain = kInf;
+    }
+  };
+  // Mt, the noise gain and `beside` are independent (distinct fields of out): parts, on the
+  // threads of a BatchPool (batch_pool.hpp), in turn otherwise; the same figures either way. The
+  // longest first (the noise gain with its tail, then `beside`, then Mt: on two threads they end
+  // about together); failures are raised in the order Mt, noise gain, beside.
+  const bool with_beside = beside && !noise_failure;
+  std::exception_ptr failure[3];
+  run_parts(with_beside ? 3 : 2, [&](std::size_t k) {
+    const std::size_t piece = k == 0 ? 1 : (with_beside && k == 1) ? 2 : 0;
+    try {
+      if (piece == 0)
+        mt();
+      else if (piece == 1)
+        noise();
+      else
+        beside(out.filter_time_constant);
+    } catch (...) {
+      failure[piece] = std::current_exception();
+    }
   });
+  for (const std::exception_ptr& e : failure)
+    if (e) std::rethrow_exception(e);
   return out;
 }
 
