@@ -100,7 +100,7 @@ void refine_segment(std::vector<std::pair<double, Eigen::VectorXcd>>& s, const P
     }
   };
   const std::size_t intervals = s.empty() ? 0 : s.size() - 1;
-  const std::size_t parts = part_count(intervals, 8, 64);  // < 2: the whole in one sweep
+  const std::size_t parts = part_count(intervals, 2, 64);  // < 2: the whole in one sweep
   if (parts >= 2) {
     std::vector<std::vector<Row>> piece(parts);
     run_parts(parts, [&](std::size_t k) {
