@@ -555,7 +555,7 @@ class DivergenceTest {
 /// [[1, lag], [-lag w^2, 1 - lag d]], then the controller's (I + lag A)), the rows of s and y on
 /// them, and their bounds in the divergence test's norms.
 struct ModalLag {
-  detail::LagLoop lg;               // the step's constants, the layer's rows (HJ1, HJ2, lJ1, lJ2); run() runs a copy
+  detail::LagLoop lg;               // the step's constants, the layer's rows (HJ1, HJ2, e1, e2); run() runs a copy
   Eigen::VectorXd j1q, j1v, j1c, j2q, j2v, j2c;
   Eigen::MatrixXd J;                // n x 4: j1q, j1v, j2q, j2v (ModalState's coefficients)
   double o1[4] = {}, o2[4] = {};    // the jumps' parts of the outputs (s, s', y, y')
@@ -583,7 +583,8 @@ struct ModalLag {
     const double HJ1 = L.hu.dot(j1q) + L.hv.dot(j1v) + (nc > 0 ? L.Cc.dot(j1c) : 0.0);
     const double HJ2 = L.hu.dot(j2q) + L.hv.dot(j2v) + (nc > 0 ? L.Cc.dot(j2c) : 0.0);
     const double lJ1 = out.dot(j1q), lJ2 = out.dot(j2q);
-    lg.HJ1 = HJ1, lg.HJ2 = HJ2, lg.lJ1 = lJ1, lg.lJ2 = lJ2;
+    lg.HJ1 = HJ1, lg.HJ2 = HJ2;
+    detail::set_layer_trace(lg, lJ1, lJ2, h);
     J.resize(n, 4);
     J << j1q, j1v, j2q, j2v;
     const double c1 = nc > 0 ? L.r1c.dot(j1c) : 0.0, c2 = nc > 0 ? L.r1c.dot(j2c) : 0.0;
@@ -766,7 +767,7 @@ SimulationResult ModalSimulation::run(const ControllerStateSpace& law, const Ind
         detail::lag_output(lg, rs, h, b_lag, k_lag, rs, cv, beta[static_cast<std::size_t>(slot)],
                            kappa[static_cast<std::size_t>(slot)]);
         v_s = cv[0], dv_s = cv[1], v_e = cv[2], dv_e = cv[3];
-        tr[1] += detail::layer_trace_slope(lg, b_lag, k_lag, 12.0 / (h * h));
+        tr[1] += detail::layer_trace_slope(lg, b_lag, k_lag);
         w0 += b_lag;
         w1 += detail::layer_input_end(lg.step, b_lag, k_lag);
       }

@@ -55,7 +55,7 @@ inline void lag_response(const double* c, double h, double eps, double* p) {
 struct LagLoop {
   LagStep step;
   double HJ1 = 0, HJ2 = 0;  ///< s = H X on J1, J2: the layer's part of s (the next step's lag input)
-  double lJ1 = 0, lJ2 = 0;  ///< y = l x on J1, J2 (their x rows): the layer's part of e
+  double e1 = 0, e2 = 0;    ///< the layer's part of e per unit b, k (set_layer_trace)
   double u = 0;             ///< the lag's state at the step being written (the control at its time)
   double la = 0, lk = 0;    ///< the layer's J1 and J2 amplitudes at the last step's end / e^{-h/lag}
 };
@@ -73,11 +73,17 @@ inline void layer_jump(LagLoop& g, double b, double k, double& jb, double& jk) {
 /// The layer's part of the plant's input at the step's end (at its start: b).
 inline double layer_input_end(const LagStep& s, double b, double k) { return (b + k * s.hl) * s.decay; }
 
-/// The layer's exact integral of e over the step, b lJ1 I1 + k (lJ2 I1 + lJ1 I2), given to the trace
-/// through e's start slope: times 12/h^2, the cubic's integral then matches (ih2 = 12 / h^2).
-inline double layer_trace_slope(const LagLoop& g, double b, double k, double ih2) {
-  return (b * g.lJ1 * g.step.I1 + k * (g.lJ2 * g.step.I1 + g.lJ1 * g.step.I2)) * ih2;
+/// The layer's part of e = r - y is O(b lag^2): its exact integral over the step,
+/// b lJ1 I1 + k (lJ2 I1 + lJ1 I2) (lJ1, lJ2: y = l x on J1, J2's x rows), is given to the trace
+/// through e's start slope, times 12/h^2 (the cubic's integral then matches): e1 and e2 per unit b, k.
+inline void set_layer_trace(LagLoop& g, double lJ1, double lJ2, double h) {
+  const double ih2 = 12.0 / (h * h);
+  g.e1 = lJ1 * g.step.I1 * ih2;
+  g.e2 = (lJ2 * g.step.I1 + lJ1 * g.step.I2) * ih2;
 }
+
+/// The layer's term in e's start slope (set_layer_trace).
+inline double layer_trace_slope(const LagLoop& g, double b, double k) { return b * g.e1 + k * g.e2; }
 
 /// One step of the lag's own recursion. From s's Hermite data c over the step (per second) and the
 /// step's layer (b, k): P's data into p (the actuator's input, one delay later), the next layer

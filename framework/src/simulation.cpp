@@ -292,7 +292,6 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
   VW xa[NV], xb[NV];
   // (Lag: LoopState's lag in a local: the stores to beta, kappa cannot alias it)
   [[maybe_unused]] detail::LagLoop lg = L.lg;
-  [[maybe_unused]] const double lg_ih2 = 12.0 / (h * h);
   [[maybe_unused]] const V4 lg_R1 = {L.RJ1[0], L.RJ1[1], L.RJ1[2], L.RJ1[3]}, lg_R2 = {L.RJ2[0], L.RJ2[1], L.RJ2[2], L.RJ2[3]};
   double* __restrict lg_beta = L.beta;
   double* __restrict lg_kappa = L.kappa;
@@ -365,7 +364,7 @@ RECEPTUNE_KERNEL_CLONES long propagate_fixed(LoopState& L, long k0, int c,
       vc = vv;
     }
     V4 ee = rzero - RECEPTUNE_SHUFFLE(s, s1, 2, 3, 6, 7);
-    if constexpr (Lag) ee[1] += detail::layer_trace_slope(lg, b_lag, k_lag, lg_ih2);
+    if constexpr (Lag) ee[1] += detail::layer_trace_slope(lg, b_lag, k_lag);
     __builtin_memcpy(tr + 4 * j, &ee, sizeof ee);
     __builtin_memcpy(C.v + 4 * j, &vc, sizeof vc);
     __builtin_memcpy(C.w + 4 * j, &w, sizeof w);
@@ -447,7 +446,7 @@ long propagate_dynamic(LoopState& L, long k0, int c, long slot, double* __restri
     double* tr = L.trace + 4 * k;
     tr[0] = r - y;
     tr[1] = -dy;
-    if constexpr (Lag) tr[1] += detail::layer_trace_slope(L.lg, b_lag, k_lag, 12.0 / (h * h));
+    if constexpr (Lag) tr[1] += detail::layer_trace_slope(L.lg, b_lag, k_lag);
     for (int cc = 0; cc < half; ++cc)
       for (int i = 0; i < N; ++i) xa[i] += Phi[cc * N + i] * x[cc];
     for (int cc = half + 1; cc < N; ++cc)
@@ -1192,8 +1191,7 @@ SimulationResult Simulator::run(const ControllerStateSpace& law, const IndexCuto
     L.kappa = kappa_.data();
     L.lg.HJ1 = H.dot(J1_);
     L.lg.HJ2 = H.dot(J2_);
-    L.lg.lJ1 = out_.dot(J1_.head(n));
-    L.lg.lJ2 = out_.dot(J2_.head(n));
+    detail::set_layer_trace(L.lg, out_.dot(J1_.head(n)), out_.dot(J2_.head(n)), h);
     L.J1 = J1_.data();
     L.J2 = J2_.data();
     PJ1 = Phi_ * J1_;
