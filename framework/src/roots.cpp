@@ -30,6 +30,7 @@
 #include "balance.hpp"
 #include "modal_form.hpp"
 #include "modal_roots.hpp"
+#include "number_text.hpp"
 #include "tridiagonal.hpp"
 
 namespace receptune {
@@ -349,6 +350,11 @@ RootReport closed_loop_roots(const MatrixPlantData& plant, const ControllerState
     // its fastest, 40 points per decade, plus each open-loop mode itself (a lightly damped peak).
     std::vector<double> ws;
     const double w_from = std::min(omega_lo, w_ref) * 1e-3, w_to = w_ref * 1e3;
+    // (a scale beyond double precision, e.g. a time constant near the smallest double, would make
+    // the scan endless: refused, not allocated until memory runs out)
+    if (!(w_from > 0.0) || !std::isfinite(w_to))
+      throw Error("closed-loop roots: the loop's frequency scales (up to " + detail::short_number(w_ref) +
+                  " rad/s) are beyond double precision's range");
     for (double w = w_from; w <= w_to * 1.0000001; w *= std::pow(10.0, 1.0 / 40.0)) ws.push_back(w);
     // (each visit is a dense solve: only the 64 most lightly damped modes, the ones whose peak
     // the log grid can step over)

@@ -107,3 +107,16 @@ expect_error gains-1e400 "" $AN --gains 1e400,1,1
 expect_output gains-hex "$(grep '^achieved Ms' g16.txt)" $R analyze mass_spring_1dof --controller PID --gains 0x10,1,1
 # An option given twice: the last one counts (as getopt).
 expect_output option-twice "(target 1.6," $AN --ms 1.5 --ms 1.6
+# A picture that cannot be written (its name is a folder) is the run's one-line error, but the
+# run's record and every other picture are still written, for 1 and 2 threads alike.
+for t in 1 2; do
+  rm -rf "pic$t"; mkdir -p "pic$t/nyquist.svg"
+  expect_error "picture-unwritable-t$t" "pic$t/nyquist.svg" $R design mass_spring_1dof --controller PID --optimizer pso \
+    --budget 60 --threads $t --out "$PWD/pic$t"
+  if [ -s "pic$t/result.json" ] && [ -s "pic$t/search_report.txt" ] && [ -s "pic$t/bode.svg" ]; then
+    report "picture-unwritable-keeps-record-t$t" 0 ""
+  else report "picture-unwritable-keeps-record-t$t" 1 "left: $(ls "pic$t" | tr '\n' ' ')"; fi
+done
+# A filter time constant just above the smallest normal double (its state has entries ~1/Tf):
+# the roots' frequency scan would never end (it allocated until std::bad_alloc); now a note.
+expect_output pidf-tf-1e-306 "beyond double precision's range" $R analyze two_dof_tau5 --controller PIDF --gains 1,0.5,0.1,1e-306
