@@ -267,6 +267,22 @@ void run_parts(std::size_t count, const std::function<void(std::size_t)>& part) 
   current_pool->share(job);
 }
 
+void run_every_part(std::size_t count, const std::function<void(std::size_t)>& part,
+                    const std::vector<std::size_t>& raise_order) {
+  std::vector<std::exception_ptr> failed(count);
+  run_parts(count, [&](std::size_t k) {
+    try {
+      part(k);
+    } catch (...) {
+      failed[k] = std::current_exception();
+    }
+  });
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::size_t k = raise_order.empty() ? i : raise_order[i];
+    if (failed[k]) std::rethrow_exception(failed[k]);
+  }
+}
+
 bool parts_may_share() { return current_pool != nullptr && current_pool->workers() > 1; }
 
 }  // namespace receptune

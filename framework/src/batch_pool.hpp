@@ -94,6 +94,13 @@ class BatchPool {
 /// Parts must not share mutable state.
 void run_parts(std::size_t count, const std::function<void(std::size_t)>& part);
 
+/// run_parts, but every part runs even when others throw: each part's exception is held, and once
+/// all have ended the one of the first part in `raise_order` that threw propagates (by default
+/// the order 0, 1, ..., count - 1; a given order names every part once). Which parts ran and what
+/// propagates are then the same for any thread count.
+void run_every_part(std::size_t count, const std::function<void(std::size_t)>& part,
+                    const std::vector<std::size_t>& raise_order = {});
+
 /// Whether run_parts, called here, could run its parts at the same time (to skip a split that
 /// only pays off in parallel).
 bool parts_may_share();

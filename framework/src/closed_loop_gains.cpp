@@ -456,22 +456,18 @@ ExactClosedLoopGains exact_closed_loop_gains(const Loop& loop, const Eigen::Vect
   // longest first (the noise gain with its tail, then `beside`, then Mt: on two threads they end
   // about together); failures are raised in the order Mt, noise gain, beside.
   const bool with_beside = beside && !noise_failure;
-  std::exception_ptr failure[3];
-  run_parts(with_beside ? 3 : 2, [&](std::size_t k) {
-    const std::size_t piece = k == 0 ? 1 : (with_beside && k == 1) ? 2 : 0;
-    try {
-      if (piece == 0)
-        mt();
-      else if (piece == 1)
-        noise();
-      else
-        beside(out.filter_time_constant);
-    } catch (...) {
-      failure[piece] = std::current_exception();
-    }
-  });
-  for (const std::exception_ptr& e : failure)
-    if (e) std::rethrow_exception(e);
+  const std::size_t mt_part = with_beside ? 2 : 1;  // parts: noise gain, (beside,) Mt
+  run_every_part(
+      mt_part + 1,
+      [&](std::size_t k) {
+        if (k == 0)
+          noise();
+        else if (k == mt_part)
+          mt();
+        else
+          beside(out.filter_time_constant);
+      },
+      with_beside ? std::vector<std::size_t>{2, 0, 1} : std::vector<std::size_t>{1, 0});
   return out;
 }
 

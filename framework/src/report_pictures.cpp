@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
 #include <functional>
 
 #include <receptune/design_plots.hpp>
@@ -106,25 +105,18 @@ std::vector<Picture> draw_pictures(const Problem& problem, const Loop& loop, con
   }
   std::vector<Picture> slot(jobs.size());
   // A picture that fails does not stop the others or `beside` (the run's record): every one is
-  // drawn and written that can be, for any thread count, and the first failure in the jobs'
-  // order is raised afterwards.
-  std::vector<std::exception_ptr> failed(jobs.size());
+  // drawn and written that can be, for any thread count, and the first failure (in the parts'
+  // order) is raised afterwards.
   const std::size_t extra = beside ? 1 : 0;
   BatchPool pool(std::max(1, o.threads));
   pool.run_one([&] {
-    run_parts(jobs.size() + extra, [&](std::size_t k) {
+    run_every_part(jobs.size() + extra, [&](std::size_t k) {
       if (extra && k == 1) return beside();
       const std::size_t j = k > 1 ? k - extra : k;
-      try {
-        jobs[j](slot[j]);
-        if (drawn && !slot[j].file.empty()) drawn(slot[j]);
-      } catch (...) {
-        failed[j] = std::current_exception();
-      }
+      jobs[j](slot[j]);
+      if (drawn && !slot[j].file.empty()) drawn(slot[j]);
     });
   });
-  for (const std::exception_ptr& e : failed)
-    if (e) std::rethrow_exception(e);
   std::vector<Picture> out;
   for (Picture& p : slot)
     if (!p.file.empty()) out.push_back(std::move(p));
