@@ -41,8 +41,16 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_package(nlohmann_json REQUIRED)
 find_package(tomlplusplus QUIET)
 find_package(Threads REQUIRED)
-# LAPACK (dstemr): the modes of tridiagonal plants (framework/src/modal_form.cpp).
-find_package(LAPACK REQUIRED)
+# LAPACK (dstemr): the modes of tridiagonal plants (framework/src/modal_form.cpp). Linked into
+# libreceptune from the position-independent static archives when the system has them (Debian's
+# liblapack-dev: liblapack_pic.a, libblas.a): only dstemr and the routines it calls are taken, as
+# hidden symbols, and no process loads liblapack.so, libblas.so and the Fortran run-time at
+# start-up (2-5 ms on a small VM, every command). Otherwise the shared LAPACK is linked.
+find_library(RECEPTUNE_LAPACK_PIC NAMES liblapack_pic.a)
+find_library(RECEPTUNE_BLAS_STATIC NAMES libblas.a)
+if(NOT RECEPTUNE_LAPACK_PIC OR NOT RECEPTUNE_BLAS_STATIC)
+  find_package(LAPACK REQUIRED)
+endif()
 
 # Calls inside receptune's shared libraries go straight to their own functions instead of through
 # the PLT, and the compiler may inline them within a file: nothing interposes receptune's

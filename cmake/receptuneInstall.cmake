@@ -32,8 +32,6 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/framework/include/receptune DESTINATION 
 install(TARGETS receptune_bench LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 # The built-in optimizers that link Ipopt and pagmo, opened on first use from beside libreceptune.so.
 install(TARGETS receptune_optimizer_module LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-# LAPACK's tridiagonal eigensolver (the modes of chain plants), opened on first use the same way.
-install(TARGETS receptune_lapack_module LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 # The bench's MPI calls, opened from beside libreceptune.so by a bench started by an MPI launcher.
 if(TARGET receptune_bench_mpi)
   install(TARGETS receptune_bench_mpi LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -13,17 +13,16 @@ if(TARGET tomlplusplus::tomlplusplus)
   target_link_libraries(framework PRIVATE tomlplusplus::tomlplusplus)
 endif()
 target_link_libraries(framework PRIVATE Boost::boost)
-# LAPACK (dstemr, the modes of tridiagonal plants) is the built-in module receptune_lapack_module,
-# beside libreceptune.so in the build tree and installed, opened on first use (modal_form.cpp):
-# the library itself does not link LAPACK and its Fortran run-time, which every process would
-# otherwise load at start-up.
-add_library(receptune_lapack_module MODULE ${CMAKE_CURRENT_SOURCE_DIR}/lapack/lapack_module.cpp)
-target_link_libraries(receptune_lapack_module PRIVATE LAPACK::LAPACK)
-target_compile_options(receptune_lapack_module PRIVATE -Wall -Wextra)
-set_target_properties(receptune_lapack_module PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/framework
-                      CXX_VISIBILITY_PRESET hidden INSTALL_RPATH "$ORIGIN")
-target_compile_definitions(framework PRIVATE RECEPTUNE_LAPACK_MODULE="$<TARGET_FILE_NAME:receptune_lapack_module>")
-add_dependencies(framework receptune_lapack_module)
+# LAPACK (dstemr, the modes of tridiagonal plants; top CMakeLists.txt): from the PIC archives,
+# their symbols hidden (nothing outside libreceptune sees or interposes them, and the shared LAPACK
+# another library of the process may load is not touched), or the shared LAPACK.
+if(RECEPTUNE_LAPACK_PIC AND RECEPTUNE_BLAS_STATIC)
+  target_link_libraries(framework PRIVATE ${RECEPTUNE_LAPACK_PIC} ${RECEPTUNE_BLAS_STATIC} m)
+  target_link_options(framework PRIVATE "LINKER:--exclude-libs,liblapack_pic.a:libblas.a")
+  target_compile_definitions(framework PRIVATE RECEPTUNE_LAPACK_STATIC=1)
+else()
+  target_link_libraries(framework PRIVATE LAPACK::LAPACK)
+endif()
 # Where the bundled problems (benchmarks/problems) are: installed, relative to the library
 # (cmake/receptuneInstall.cmake puts them there), else in the source tree for a build-tree run.
 include(GNUInstallDirs)

@@ -2,29 +2,30 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <numeric>
 
 #include <receptune/error.hpp>
-#include <receptune/plugin_loader.hpp>
-
-namespace receptune {
-
-namespace {
 
 // LAPACK's dstemr (eigenpairs of a symmetric tridiagonal matrix by multiple relatively robust
-// representations, Dhillon & Parlett, O(n^2) for all of them), from the built-in module
-// receptune_lapack_module (framework/lapack/lapack_module.cpp), opened on the first call: a
-// process whose plants are not tridiagonal does not load LAPACK.
-using Dstemr = void (*)(const char* jobz, const char* range, const int* n, double* d, double* e, const double* vl,
+// representations, Dhillon & Parlett, O(n^2) for all of them), linked into libreceptune
+// (framework/CMakeLists.txt).
+extern "C" void dstemr_(const char* jobz, const char* range, const int* n, double* d, double* e, const double* vl,
                         const double* vu, const int* il, const int* iu, int* m, double* w, double* z,
                         const int* ldz, const int* nzc, int* isuppz, int* tryrac, double* work, const int* lwork,
                         int* iwork, const int* liwork, int* info);
 
-Dstemr dstemr() {
-  static const Dstemr f =
-      reinterpret_cast<Dstemr>(builtin_module_symbol(RECEPTUNE_LAPACK_MODULE, "receptune_lapack_dstemr"));
-  return f;
-}
+#ifdef RECEPTUNE_LAPACK_STATIC
+// LAPACK's error handler for the static routines (hidden: the shared LAPACK of another library
+// keeps its own). The reference xerbla prints and stops through the Fortran run-time; its only
+// caller here sets info < 0 before the call and returns after it, and symmetric_tridiagonal_eigen
+// reports a non-zero info as an error, so nothing is lost by returning.
+extern "C" __attribute__((visibility("hidden"))) void xerbla_(const char*, const int*, std::size_t) {}
+#endif
+
+namespace receptune {
+
+namespace {
 
 // The two roots of mu^2 + c mu + k = 0, without cancellation.
 void monic_quadratic_roots(double c, double k, std::vector<cplx>& out) {
@@ -54,7 +55,6 @@ void symmetric_tridiagonal_eigen(const Eigen::VectorXd& diag, const Eigen::Vecto
   const int ldz = n, nzc = n, il = 0, iu = 0;
   const double vl = 0.0, vu = 0.0;
   double work_query = 0.0;
-  const Dstemr dstemr_ = dstemr();
   dstemr_("V", "A", &n, d.data(), e.data(), &vl, &vu, &il, &iu, &m, w.data(), z.data(), &ldz, &nzc,
           isuppz.data(), &tryrac, &work_query, &lwork, &iwork_query, &liwork, &info);
   if (info != 0) throw Error("modal decomposition: LAPACK dstemr workspace query failed (info " + std::to_string(info) + ")");
