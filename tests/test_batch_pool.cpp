@@ -291,5 +291,26 @@ TEST(BatchPool, SearchGridBuiltOnThreadsIsTheOneBuiltAlone) {
   }
 }
 
+// A stiff plant whose refinement never smooths the curve (the hostile verdict tests' case): the
+// refinement's cap binds, so the parts built on threads must give way to the capped sweep, with the
+// grid built alone, and stop early rather than refine every interval to its depth limit.
+TEST(BatchPool, SearchGridWhoseCapBindsOnThreadsIsTheOneBuiltAlone) {
+  const Problem p = parse_problem(
+      "delay = 0.1\n[plant]\ntype = \"matrices\"\nM = [[1e-12]]\nC = [[1e-14]]\nK = [[1e12]]\nb = [1.0]\nl = [1.0]\n",
+      "stiff.toml");
+  auto loop = std::make_shared<Loop>(p.plant, ctrl("RE"), p.delay);
+  LoopGridOptions go;
+  go.lower = Eigen::Vector2d(-10, -10);
+  go.upper = Eigen::Vector2d(10, 10);
+  const LoopGrid alone(loop, go);
+  EXPECT_LE(alone.size(), 4 * go.max_points + 64);  // the refinement's own cap (loop_grid.cpp)
+  EXPECT_GT(alone.size(), 3 * go.max_points) << "the cap binds in this case";
+  std::unique_ptr<LoopGrid> shared;
+  BatchPool pool(2);
+  pool.run_one([&] { shared = std::make_unique<LoopGrid>(loop, go); });
+  ASSERT_EQ(alone.frequencies(), shared->frequencies());
+  EXPECT_TRUE(alone.regressor() == shared->regressor());
+}
+
 }  // namespace
 }  // namespace receptune

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 
 #include <receptune/error.hpp>
@@ -60,65 +61,93 @@ inline void minus_product(double cr, double ci, double gr, double gi, double& re
   im = -(cr * gi + ci * gr);
 }
 
+using GridRow = std::pair<double, Eigen::VectorXcd>;
+
+// A refinement's depth limit: the sweep's passes (an interval made by d halvings is tested in pass d).
+constexpr int kRefinePasses = 40;
+
+// The halvings of the interval (a, b) made `depth` halvings ago, depth-first: its inner samples in
+// order, into out, while out holds fewer than `limit` rows (false once it reached them: the
+// refinement was cut short).
+template <typename Phi, typename Split>
+bool split_rows(const GridRow& a, const GridRow& b, int depth, const Phi& phi_at, const Split& split,
+                std::size_t limit, std::vector<GridRow>& out) {
+  if (depth >= kRefinePasses || !split(a.second, b.second, a.first, b.first)) return true;
+  if (out.size() >= limit) return false;
+  GridRow m{0.5 * (a.first + b.first), Eigen::VectorXcd()};
+  m.second = phi_at(m.first);
+  if (!split_rows(a, m, depth + 1, phi_at, split, limit, out)) return false;
+  const std::size_t slot = out.size();
+  out.emplace_back();
+  const bool whole = split_rows(m, b, depth + 1, phi_at, split, limit, out);
+  out[slot] = std::move(m);
+  return whole;
+}
+
 // A grid segment's samples s (the seeds, phi known) refined: every interval whose ends split(a,
 // b, wa, wb) finds too far apart gets its midpoint, pass after pass, until none splits (40 at
 // most), while the rows so far (`rows` before this segment) stay below `cap` (counted as one
-// sweep over the whole segment counts them). The midpoints of a pass are computed as parts (on
-// the pool's threads when the grid is built inside one, batch_pool.hpp).
-// Each interval is refined on its own, so parts of the seed intervals, each refined through all
-// its passes, give the samples of the whole sweep unless the cap could have bound: the sweep's
-// test counts at most rows plus twice the segment's final samples, so below the cap it never
-// bound; otherwise the segment is swept again as a whole. Part k takes the intervals [e_k,
-// e_k+1), so its last sample is the next part's first.
+// sweep over the whole segment counts them).
+// Each interval's halvings depend on that interval alone, so unless the cap binds the samples are
+// those of each interval split depth-first in turn (split_rows: each sample made once, where the
+// sweep copies every row in every pass), in parts of the seed intervals (on the pool's threads
+// when the grid is built inside one, batch_pool.hpp). The sweep's test counts at most rows plus
+// twice the segment's final samples, so below the cap it never bound; otherwise (a part stops
+// once it alone reaches half the room below the cap: the rest would be dropped) the segment is
+// swept again as a whole, the new samples of a pass computed in parts. Part k takes the intervals
+// [e_k, e_k+1), so its last sample is the next part's first.
 template <typename Phi, typename Split>
-void refine_segment(std::vector<std::pair<double, Eigen::VectorXcd>>& s, const Phi& phi_at, std::size_t rows,
-                    int cap, const Split& split) {
-  using Row = std::pair<double, Eigen::VectorXcd>;
-  // whole: the segment itself (the cap counted, new samples computed in parts), else one part.
-  const auto refine = [&](std::vector<Row>& v, bool whole) {
-    std::vector<std::size_t> added;  // indices of a pass's new samples in `next`
-    for (int pass = 0; pass < 40; ++pass) {
-      std::vector<Row> next;
-      added.clear();
-      for (size_t i = 0; i + 1 < v.size(); ++i) {
-        next.push_back(v[i]);
-        const double wa = v[i].first, wb = v[i + 1].first;
-        if ((!whole || static_cast<int>(rows + v.size() + next.size()) < cap) &&
-            split(v[i].second, v[i + 1].second, wa, wb)) {
-          added.push_back(next.size());
-          next.push_back({0.5 * (wa + wb), Eigen::VectorXcd()});
-        }
-      }
-      next.push_back(v.back());
-      const auto at = [&](std::size_t i0, std::size_t i1, std::size_t) {
-        for (std::size_t k = i0; k < i1; ++k) next[added[k]].second = phi_at(next[added[k]].first);
-      };
-      if (whole) in_parts(added.size(), 16, at);
-      else at(0, added.size(), 0);
-      v.swap(next);
-      if (added.empty()) break;
-    }
-  };
+void refine_segment(std::vector<GridRow>& s, const Phi& phi_at, std::size_t rows, int cap, const Split& split) {
   const std::size_t intervals = s.empty() ? 0 : s.size() - 1;
-  const std::size_t parts = part_count(intervals, 2, 64);  // < 2: the whole in one sweep
-  if (parts >= 2) {
-    std::vector<std::vector<Row>> piece(parts);
-    run_parts(parts, [&](std::size_t k) {
-      piece[k].assign(s.begin() + static_cast<long>(k * intervals / parts),
-                      s.begin() + static_cast<long>((k + 1) * intervals / parts) + 1);
-      refine(piece[k], false);
-    });
-    std::size_t total = 1;
-    for (const std::vector<Row>& q : piece) total += q.size() - 1;
-    if (static_cast<long>(rows + 2 * total) < static_cast<long>(cap)) {
-      std::vector<Row> whole;
-      whole.reserve(total);
-      for (std::size_t k = 0; k < parts; ++k) whole.insert(whole.end(), piece[k].begin() + (k == 0 ? 0 : 1), piece[k].end());
-      s.swap(whole);
-      return;
+  const std::size_t parts = std::max<std::size_t>(1, part_count(intervals, 2, 64));
+  const std::size_t room = static_cast<long>(rows) < cap ? (static_cast<std::size_t>(cap) - rows) / 2 : 0;
+  std::vector<std::vector<GridRow>> piece(parts);
+  std::vector<char> cut(parts, 0);
+  run_parts(parts, [&](std::size_t k) {
+    const std::size_t e0 = k * intervals / parts, e1 = (k + 1) * intervals / parts;
+    std::vector<GridRow>& q = piece[k];
+    if (!s.empty()) q.push_back(s[e0]);
+    for (std::size_t i = e0; i < e1; ++i) {
+      if (!split_rows(s[i], s[i + 1], 0, phi_at, split, room, q)) {
+        cut[k] = 1;
+        return;
+      }
+      q.push_back(s[i + 1]);
     }
+  });
+  std::size_t total = 1;
+  for (const std::vector<GridRow>& q : piece) total += q.size() - 1;
+  const bool whole = std::find(cut.begin(), cut.end(), 1) == cut.end();
+  if (s.empty() || (whole && static_cast<long>(rows + 2 * total) < static_cast<long>(cap))) {
+    if (s.empty()) return;
+    std::vector<GridRow> whole;
+    whole.reserve(total);
+    for (std::size_t k = 0; k < parts; ++k)
+      whole.insert(whole.end(), std::make_move_iterator(piece[k].begin() + (k == 0 ? 0 : 1)),
+                   std::make_move_iterator(piece[k].end()));
+    s.swap(whole);
+    return;
   }
-  refine(s, true);
+  // The sweep, the cap counted.
+  std::vector<std::size_t> added;  // indices of a pass's new samples in `next`
+  for (int pass = 0; pass < kRefinePasses; ++pass) {
+    std::vector<GridRow> next;
+    added.clear();
+    for (size_t i = 0; i + 1 < s.size(); ++i) {
+      next.push_back(s[i]);
+      const double wa = s[i].first, wb = s[i + 1].first;
+      if (static_cast<int>(rows + s.size() + next.size()) < cap && split(s[i].second, s[i + 1].second, wa, wb)) {
+        added.push_back(next.size());
+        next.push_back({0.5 * (wa + wb), Eigen::VectorXcd()});
+      }
+    }
+    next.push_back(s.back());
+    in_parts(added.size(), 16, [&](std::size_t i0, std::size_t i1, std::size_t) {
+      for (std::size_t k = i0; k < i1; ++k) next[added[k]].second = phi_at(next[added[k]].first);
+    });
+    s.swap(next);
+    if (added.empty()) break;
+  }
 }
 
 }  // namespace

@@ -123,6 +123,8 @@ class Analyzer {
   bool needs_split(const Sample& a, const Sample& b) const;
   void sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped, std::vector<Sample>& out);
   void bisect(const double* w, std::size_t n, int& points, bool& capped, std::vector<Sample>& out) const;
+  void bisect_sweep(const double* w, std::size_t n, int& points, bool& capped, std::vector<Sample>& out) const;
+  void split_down(const Sample& a, const Sample& b, int depth, int& points, std::vector<Sample>& out) const;
   std::vector<double> magnitudes(const std::vector<double>& w) const;
   struct Crossings {
     std::vector<std::pair<double, double>> gain;  ///< (dB, w) where L crosses the negative real axis
@@ -268,12 +270,52 @@ void Analyzer::sample_segment(double a, double b, const std::vector<double>& see
   bisect(w.data(), w.size(), points_, capped, out);
 }
 
+// The interval's depth limit: the sweep's passes (an interval made by d halvings is tested in pass d).
+constexpr int kBisectPasses = 60;
+
 // Samples at w[0..n-1] (ascending), then every interval that fails the smoothness test
 // bisected, pass after pass, while points < max_points (points counts every sample); into out.
-// The count is kept in a local and stored once at the end: the callers' counts of the parts of
-// one sweep (sample_segment) are neighbours in memory, and a count updated in place at every
-// interval would bounce their cache line between the threads running the parts.
+// Each interval's halvings depend on that interval alone (its two samples and its depth), so
+// unless the cap binds the samples are those of each interval split depth-first in turn
+// (split_down): one sample written per sample made, where the sweep copies every sample in every
+// pass. When the depth-first count reaches the cap, the cap may have bound: the sweep itself
+// (bisect_sweep) gives the samples then. The count is kept in a local and stored once at the end:
+// the callers' counts of the parts of one sweep (sample_segment) are neighbours in memory, and a
+// count updated in place at every interval would bounce their cache line between the threads
+// running the parts.
 void Analyzer::bisect(const double* w, std::size_t n, int& points_out, bool& capped, std::vector<Sample>& out) const {
+  int points = points_out + static_cast<int>(n);
+  out.clear();
+  if (n > 0) out.push_back({w[0], L(w[0])});
+  for (std::size_t i = 1; i < n && points < o_.max_points; ++i) {
+    const Sample b{w[i], L(w[i])};
+    const Sample a = out.back();
+    split_down(a, b, 0, points, out);
+    out.push_back(b);
+  }
+  if (points < o_.max_points) {
+    points_out = points;
+    return;
+  }
+  bisect_sweep(w, n, points_out, capped, out);
+}
+
+// The halvings of the interval (a, b) made `depth` halvings ago, depth-first: its inner samples
+// in order, into out (points counts them).
+void Analyzer::split_down(const Sample& a, const Sample& b, int depth, int& points, std::vector<Sample>& out) const {
+  if (depth >= kBisectPasses || points >= o_.max_points) return;
+  if (!((b.w - a.w) > 1e-13 * std::max(unit_, b.w)) || !needs_split(a, b)) return;
+  const double wm = 0.5 * (a.w + b.w);
+  const Sample m{wm, L(wm)};
+  ++points;
+  split_down(a, m, depth + 1, points, out);
+  out.push_back(m);
+  split_down(m, b, depth + 1, points, out);
+}
+
+// The pass-after-pass sweep of bisect, the cap counted in the sweep's order.
+void Analyzer::bisect_sweep(const double* w, std::size_t n, int& points_out, bool& capped,
+                            std::vector<Sample>& out) const {
   int points = points_out;
   std::vector<Sample> s, next;
   std::vector<char> settled, next_settled;
@@ -287,7 +329,7 @@ void Analyzer::bisect(const double* w, std::size_t n, int& points_out, bool& cap
   // An interval that passed (or cannot be resolved) keeps its two samples, so it passes again:
   // only the halves made in the last pass are tested (settled[i]: the interval s[i], s[i + 1]).
   settled.assign(s.size(), 0);
-  for (int pass = 0; pass < 60; ++pass) {
+  for (int pass = 0; pass < kBisectPasses; ++pass) {
     next.clear();
     next.reserve(s.size() * 2);
     next_settled.clear();
