@@ -3,6 +3,7 @@
 // prints, so "a circle of radius 1/Ms" is checked against what a reader of the picture sees.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -392,6 +393,163 @@ TEST(SvgPlot, HugeValuesAreClippedToThePlotArea) {
   EXPECT_TRUE(circles_with_stroke(s, "#654321").empty());
 }
 
+namespace {
+
+using Pt = std::pair<double, double>;
+
+/// The subpaths of a path of absolute M/L commands, as pixel points.
+std::vector<std::vector<Pt>> subpaths(const std::string& d) {
+  std::vector<std::vector<Pt>> out;
+  std::size_t i = 0;
+  while (i < d.size()) {
+    const char c = d[i++];
+    if (c != 'M' && c != 'L') continue;
+    char* end = nullptr;
+    const double x = std::strtod(d.c_str() + i, &end);
+    const double y = std::strtod(end, &end);
+    i = static_cast<std::size_t>(end - d.c_str());
+    if (c == 'M' || out.empty()) out.emplace_back();
+    out.back().emplace_back(x, y);
+  }
+  return out;
+}
+
+double distance_to_segment(Pt p, Pt a, Pt b) {
+  const double dx = b.first - a.first, dy = b.second - a.second, d2 = dx * dx + dy * dy;
+  const double t = d2 > 0 ? std::clamp(((p.first - a.first) * dx + (p.second - a.second) * dy) / d2, 0.0, 1.0) : 0.0;
+  return std::hypot(p.first - a.first - t * dx, p.second - a.second - t * dy);
+}
+
+/// Distance from p to the nearest segment of any of the polylines.
+double distance_to(Pt p, const std::vector<std::vector<Pt>>& lines) {
+  double best = HUGE_VAL;
+  for (const auto& l : lines) {
+    if (l.size() == 1) best = std::min(best, std::hypot(p.first - l[0].first, p.second - l[0].second));
+    for (std::size_t i = 0; i + 1 < l.size(); ++i) best = std::min(best, distance_to_segment(p, l[i], l[i + 1]));
+  }
+  return best;
+}
+
+/// Liang-Barsky: the part of a-b inside [x0, x1] x [y0, y1] (false: none).
+bool clip_to(Pt& a, Pt& b, double x0, double x1, double y0, double y1) {
+  double t0 = 0, t1 = 1;
+  const double dx = b.first - a.first, dy = b.second - a.second;
+  const double p[4] = {-dx, dx, -dy, dy}, q[4] = {a.first - x0, x1 - a.first, a.second - y0, y1 - a.second};
+  for (int i = 0; i < 4; ++i) {
+    if (p[i] == 0) {
+      if (q[i] < 0) return false;
+      continue;
+    }
+    const double t = q[i] / p[i];
+    if (p[i] < 0) t0 = std::max(t0, t);
+    else t1 = std::min(t1, t);
+  }
+  if (t0 > t1) return false;
+  const Pt a0 = a;
+  a = {a0.first + t0 * dx, a0.second + t0 * dy};
+  b = {a0.first + t1 * dx, a0.second + t1 * dy};
+  return true;
+}
+
+}  // namespace
+
+// A line is written at the picture's resolution (svg::kLineTolerancePx): far fewer points than its
+// data, every point of the data's polyline (clipped to the plot area, computed here from the data
+// and the panel's geometry) within the tolerance of the path written and the path within it of
+// the polyline, the first and last point kept and every point where the line leaves or enters the
+// plot area a subpath's end. Coordinates are written with 2 decimals: 0.0071 px more at most.
+TEST(SvgPlot, LinesAreWrittenWithinTheToleranceOfTheirData) {
+  // A shrinking Lissajous curve on 6000 points, starting outside the view and crossing its border
+  // repeatedly, smooth but for a one-point spike (a turn far sharper than the points' spacing)
+  // every 250 points.
+  std::vector<double> x, y;
+  const int n = 6000;
+  for (int i = 0; i < n; ++i) {
+    const double t = 30.0 * i / (n - 1), r = 1.6 * std::exp(-0.05 * t);
+    x.push_back(r * std::cos(3.0 * t));
+    y.push_back(r * std::sin(2.0 * t) + (i % 250 == 125 ? 0.02 : 0.0));
+  }
+  svg::Plot p;
+  p.set_x_range(-1.2, 1.2);
+  p.set_y_range(-1.0, 1.0);
+  p.set_grid(false);
+  p.set_legend(svg::LegendPlace::none);
+  p.add_line(x, y, {"#123456", 1.5, "", 1.0});
+  svg::Figure fig(1, 1, 700, 500);
+  fig.panel(0, 0) = p;
+  const std::string s = fig.svg();
+  const svg::PanelGeometry g = fig.geometry(0, 0);
+  auto pixel = [&](double vx, double vy) -> Pt {
+    return {g.left + (vx - g.x_min) / (g.x_max - g.x_min) * g.width,
+            g.top + (1.0 - (vy - g.y_min) / (g.y_max - g.y_min)) * g.height};
+  };
+  // The data's polyline clipped to the area, in pixels: one polyline per run inside.
+  std::vector<std::vector<Pt>> data;
+  std::vector<Pt> crossings;
+  bool open = false;
+  for (int i = 0; i + 1 < n; ++i) {
+    Pt a = pixel(x[i], y[i]), b = pixel(x[i + 1], y[i + 1]);
+    const Pt a0 = a, b0 = b;
+    if (!clip_to(a, b, g.left, g.left + g.width, g.top, g.top + g.height)) {
+      open = false;
+      continue;
+    }
+    if (!open) data.push_back({a});
+    open = true;
+    data.back().push_back(b);
+    if (a != a0) crossings.push_back(a);
+    if (b != b0) {
+      crossings.push_back(b);
+      open = false;
+    }
+  }
+  ASSERT_GE(crossings.size(), 6u);  // the spiral leaves and enters the area several times
+  const auto written = subpaths(path_data(s, "#123456"));
+  ASSERT_EQ(written.size(), data.size());
+  std::size_t points = 0, drawn = 0;
+  for (const auto& w : written) points += w.size();
+  for (const auto& d : data) drawn += d.size();
+  EXPECT_LT(points * 4, drawn) << points << " points written for " << drawn;
+  const double tol = svg::kLineTolerancePx + 0.0072;
+  // Data within the tolerance of the path: every data point and the middle of every segment.
+  double worst = 0.0;
+  for (const auto& d : data)
+    for (std::size_t i = 0; i < d.size(); ++i) {
+      worst = std::max(worst, distance_to(d[i], written));
+      if (i + 1 < d.size())
+        worst = std::max(worst, distance_to({0.5 * (d[i].first + d[i + 1].first), 0.5 * (d[i].second + d[i + 1].second)}, written));
+    }
+  EXPECT_LE(worst, tol);
+  // The path within the tolerance of the data: its points (data points or crossings, so within
+  // the rounding) and points along each of its segments.
+  worst = 0.0;
+  double worst_vertex = 0.0;
+  for (const auto& w : written)
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      worst_vertex = std::max(worst_vertex, distance_to(w[i], data));
+      for (int k = 1; i + 1 < w.size() && k < 8; ++k)
+        worst = std::max(worst, distance_to({w[i].first + k / 8.0 * (w[i + 1].first - w[i].first),
+                                             w[i].second + k / 8.0 * (w[i + 1].second - w[i].second)},
+                                            data));
+    }
+  EXPECT_LE(worst_vertex, 0.0072);
+  EXPECT_LE(worst, tol);
+  // The ends of every run inside are the ends of a subpath: the data's first and last point (or
+  // where it enters and leaves the area), within the rounding.
+  for (std::size_t k = 0; k < data.size(); ++k) {
+    EXPECT_NEAR(written[k].front().first, data[k].front().first, 0.0051);
+    EXPECT_NEAR(written[k].front().second, data[k].front().second, 0.0051);
+    EXPECT_NEAR(written[k].back().first, data[k].back().first, 0.0051);
+    EXPECT_NEAR(written[k].back().second, data[k].back().second, 0.0051);
+  }
+  for (const Pt& c : crossings) {
+    double nearest = HUGE_VAL;
+    for (const auto& w : written)
+      for (const Pt& e : {w.front(), w.back()}) nearest = std::min(nearest, std::hypot(c.first - e.first, c.second - e.second));
+    EXPECT_LE(nearest, 0.0072);
+  }
+}
+
 TEST(SvgPlot, TextIsEscaped) {
   svg::Plot p;
   p.set_title("a < b & c > \"d\"");
@@ -538,6 +696,70 @@ TEST(DesignPlots, NyquistDrawsIndentationArcsAndDirectionArrows) {
   const NyquistReport re = analyze_nyquist(Loop(ms, ctrl("RE"), 0.1), Eigen::Vector2d(-2.6097, -5.9599));
   EXPECT_TRUE(re.indentations.empty());
   EXPECT_EQ(nyquist_svg(re, 1.66, "RE").find("indentation arcs"), std::string::npos);
+}
+
+// The same loop: with its 5 s delay L spirals into the origin as w grows. The picture ends the
+// spiral once it is inside the curve's half width minus 0.1 px (0.8 px) and has made a full turn
+// there that every later point stays inside (design_plots.cpp, visible_count): every data point in
+// view is drawn (within the tolerance of the path written) or enclosed by such a turn of the path,
+// and so inside the disc that turn's stroke (0.9 px wide on either side) paints.
+TEST(DesignPlots, NyquistEndsTheDelaySpiralWithATurnInsideItsStroke) {
+  Eigen::Matrix2d M = Eigen::Matrix2d::Identity(), C, K;
+  C << 1, -1, -1, 1;
+  K << 3, -2, -2, 3;
+  auto plant = std::make_shared<MatrixPlant>(MatrixPlantData{M, C, K, Eigen::Vector2d(1, 0), Eigen::Vector2d(1, 0)});
+  const NyquistReport r = analyze_nyquist(Loop(plant, ctrl("PID"), 5.0), Eigen::Vector3d(0.5710, 0.2829, 0.4713));
+  const std::string s = nyquist_svg(r, 2.0, "two_dof_colocated_tau5 PID");
+  // Pixel positions from the ticks: printed to 0.01 px over about 400 px, so within 0.02 px here.
+  const double margin = 0.02;
+  for (int k = 0; k < 2; ++k) {
+    const std::string panel = panel_text(s, k);
+    const TickScale sx = tick_scale(panel, "xtick"), sy = tick_scale(panel, "ytick");
+    ASSERT_GE(sx.count, 3) << k;
+    ASSERT_GE(sy.count, 3) << k;
+    const std::size_t a = panel.find("<path fill=\"none\" stroke=\"#1f77b4\" stroke-width=\"1.80\"");
+    ASSERT_NE(a, std::string::npos) << k;
+    const auto written = subpaths(attribute_values(panel.substr(a, panel.find("/>", a) - a), "d").at(0));
+    ASSERT_FALSE(written.empty()) << k;
+    const Pt o{sx.origin_px, sy.origin_px};
+    auto pixel = [&](cplx L) -> Pt { return {o.first + L.real() * sx.px_per_unit, o.second - L.imag() * sy.px_per_unit}; };
+    auto radius = [&](Pt q) { return std::hypot(q.first - o.first, q.second - o.second); };
+    // The data do end inside 0.8 px of the origin (the rule applies).
+    ASSERT_LT(radius(pixel(r.curve.back())), 0.8) << k;
+    // The full turns of the path's end inside 0.8 px: the largest closest approach among them.
+    const auto& end = written.back();
+    std::size_t first = end.size();
+    while (first > 0 && radius(end[first - 1]) <= 0.8 + margin) --first;
+    double enclosing = 0.0;
+    for (std::size_t e = first + 1; e < end.size(); ++e) {
+      double turned = 0.0, closest = HUGE_VAL;
+      for (std::size_t i = e; i > first && std::fabs(turned) < 2.0 * kPiTest; --i) {
+        const double ax = end[i - 1].first - o.first, ay = end[i - 1].second - o.second;
+        const double bx = end[i].first - o.first, by = end[i].second - o.second;
+        turned += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+        closest = std::min(closest, distance_to_segment(o, end[i - 1], end[i]));
+      }
+      if (std::fabs(turned) >= 2.0 * kPiTest) enclosing = std::max(enclosing, closest);
+    }
+    EXPECT_GT(enclosing, 0.1) << k;  // a full turn is drawn, away from the origin itself
+    // Every data point in view: drawn, or inside such a turn (within the tolerance the turn was
+    // drawn with).
+    const std::size_t c = panel.find("<clipPath");
+    const std::vector<double> area = numbers_in(panel.substr(panel.find("<rect", c), 80));  // x, y, width, height
+    ASSERT_GE(area.size(), 4u);
+    std::size_t points = 0, hidden = 0;
+    for (const auto& w : written) points += w.size();
+    for (const cplx& L : r.curve) {
+      const Pt q = pixel(L);
+      if (!(q.first >= area[0] && q.first <= area[0] + area[2] && q.second >= area[1] && q.second <= area[1] + area[3]))
+        continue;  // not in view
+      if (distance_to(q, written) <= svg::kLineTolerancePx + 0.0072 + margin) continue;
+      EXPECT_LT(radius(q), enclosing + svg::kLineTolerancePx + margin) << k;
+      ++hidden;
+    }
+    EXPECT_GT(hidden, 100u) << k;  // most of the spiral's points are not written
+    EXPECT_LT(points * 3, r.curve.size()) << k;
+  }
 }
 
 TEST(DesignPlots, PolesDrawBothRootsOfEachPair) {

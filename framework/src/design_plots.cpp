@@ -41,13 +41,26 @@ std::optional<cplx> curve_at(const NyquistReport& r, double w) {
   return r.curve[i - 1] + t * (r.curve[i] - r.curve[i - 1]);
 }
 
+/// A line to draw later (after the lines it marks).
+struct Mark {
+  std::vector<double> x, y;
+  LineStyle style;
+};
+
 /// A chevron at `at` pointing along `dir`, `size` long (data units; the Nyquist panels have an
-/// equal aspect, so it looks the same in every direction).
-void add_arrow(svg::Plot& p, cplx at, cplx dir, double size, const LineStyle& style) {
+/// equal aspect, so it looks the same in every direction), added to `marks`.
+void add_arrow(std::vector<Mark>& marks, cplx at, cplx dir, double size, const LineStyle& style) {
   if (!(std::abs(dir) > 0.0) || !std::isfinite(std::abs(dir))) return;
   const cplx back = -dir / std::abs(dir) * size;
   const cplx a = at + back * std::exp(cplx(0.0, 0.45)), b = at + back * std::exp(cplx(0.0, -0.45));
-  p.add_line({a.real(), at.real(), b.real()}, {a.imag(), at.imag(), b.imag()}, style);
+  marks.push_back({{a.real(), at.real(), b.real()}, {a.imag(), at.imag(), b.imag()}, style});
+}
+
+/// The same chevron drawn at once.
+void add_arrow(svg::Plot& p, cplx at, cplx dir, double size, const LineStyle& style) {
+  std::vector<Mark> one;
+  add_arrow(one, at, dir, size, style);
+  for (Mark& m : one) p.add_line(std::move(m.x), std::move(m.y), m.style);
 }
 
 /// The length of each segment of the polyline (x, y) inside the window [x0, x1] x [y0, y1] (0: not
@@ -57,15 +70,18 @@ std::vector<double> visible_lengths(const std::vector<double>& x, const std::vec
   auto inside = [&](std::size_t i) { return std::isfinite(x[i]) && x[i] >= x0 && x[i] <= x1 && y[i] >= y0 && y[i] <= y1; };
   std::vector<double> length(x.empty() ? 0 : x.size() - 1, 0.0);
   for (std::size_t i = 0; i + 1 < x.size(); ++i)
-    if (inside(i) && inside(i + 1)) length[i] = std::hypot(x[i + 1] - x[i], y[i + 1] - y[i]);
+    if (inside(i) && inside(i + 1)) {
+      const double dx = x[i + 1] - x[i], dy = y[i + 1] - y[i];  // inside a finite window: no overflow
+      length[i] = std::sqrt(dx * dx + dy * dy);
+    }
   return length;
 }
 
 /// Direction arrows (increasing w) on the polyline (x, y) where it is inside the window: at 1/6,
 /// 1/2 and 5/6 of its visible length (`length`: visible_lengths of the polyline and window).
 /// `reverse`: w increases towards lower indices (the mirror branch w < 0, drawn from the
-/// positive-w samples).
-void add_direction_arrows(svg::Plot& p, const std::vector<double>& x, const std::vector<double>& y,
+/// positive-w samples). The arrows are added to `marks`.
+void add_direction_arrows(std::vector<Mark>& marks, const std::vector<double>& x, const std::vector<double>& y,
                           const std::vector<double>& length, bool reverse, double x0, double x1, double y0, double y1,
                           const LineStyle& style) {
   auto inside = [&](std::size_t i) { return std::isfinite(x[i]) && x[i] >= x0 && x[i] <= x1 && y[i] >= y0 && y[i] <= y1; };
@@ -83,11 +99,62 @@ void add_direction_arrows(svg::Plot& p, const std::vector<double>& x, const std:
       const double t = seg > 0 ? (targets[k] - run) / seg : 0.0;
       const cplx at(x[i] + t * (x[i + 1] - x[i]), y[i] + t * (y[i + 1] - y[i]));
       const cplx d(x[i + 1] - x[i], y[i + 1] - y[i]);
-      add_arrow(p, at, reverse ? -d : d, size, style);
+      add_arrow(marks, at, reverse ? -d : d, size, style);
       ++k;
     }
     run += seg;
   }
+}
+
+/// How many of the curve's points (x, y) a panel needs when a line of half width `half_width`
+/// pixels is drawn at `scale` pixels per unit: all, unless the curve ends spiralling into the
+/// origin (a delay: L(jw) turns ever faster as |L| -> 0) inside the radius R = half_width - 0.1 px.
+/// Then it ends with its first full turn inside R: that turn, all within R < half_width of the
+/// origin, is narrower than its own stroke, so its stroke paints the whole disc it encloses and a
+/// band of half_width outside it; every later point lies inside the turn (closer to the origin
+/// than any of its points), so its stroke is inside what the turn painted and adds nothing visible.
+/// (The mirror branch w < 0 has the same |L|: its tail, inside the same disc, is drawn over by the
+/// positive branch's, which is drawn after it and wider.)
+std::size_t visible_count(const std::vector<double>& x, const std::vector<double>& y, double half_width, double scale) {
+  const std::size_t n = x.size();
+  const double R = (half_width - 2.0 * svg::kLineTolerancePx) / scale;
+  if (!(R > 0.0) || n < 4) return n;
+  std::size_t first = n;  // the tail inside R
+  // (The points drawn are within 100 times the view's reach: squares do not overflow.)
+  auto radius = [&](std::size_t i) { return std::sqrt(x[i] * x[i] + y[i] * y[i]); };
+  while (first > 0 && std::isfinite(x[first - 1]) && std::isfinite(y[first - 1]) && radius(first - 1) <= R) --first;
+  const std::size_t m = n - first;
+  if (m < 4) return n;
+  // Along the tail (k = 0 .. m-1 for the points first + k): the angle turned about the origin,
+  // one way in steps well below a half turn (the grid's points are a few degrees apart), the
+  // distance of each segment k -> k+1 to the origin and the largest radius from k on.
+  std::vector<double> angle(m, 0.0), dist(m - 1), beyond(m + 1, 0.0);
+  for (std::size_t k = 0; k + 1 < m; ++k) {
+    const double ax = x[first + k], ay = y[first + k], bx = x[first + k + 1], by = y[first + k + 1];
+    const double step = std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+    if (!(std::fabs(step) < 0.5 * kPi) || (k > 0 && (step > 0.0) != (angle[k] > 0.0))) return n;
+    angle[k + 1] = angle[k] + step;
+    const double dx = bx - ax, dy = by - ay, d2 = dx * dx + dy * dy;
+    const double t = d2 > 0.0 ? std::clamp(-(ax * dx + ay * dy) / d2, 0.0, 1.0) : 0.0;
+    const double cx = ax + t * dx, cy = ay + t * dy;
+    dist[k] = std::sqrt(cx * cx + cy * cy);
+  }
+  for (std::size_t k = m; k-- > 0;) beyond[k] = std::max(beyond[k + 1], radius(first + k));
+  // The first e such that every point after it is closer to the origin than some full turn s .. e'
+  // (e' <= e, s the latest start of a full turn ending at e') comes: it is enclosed by that turn.
+  // A turn's closest approach is a sliding minimum (a queue of increasing dist).
+  std::vector<std::size_t> queue;
+  std::size_t head = 0, s = 0;
+  double enclosed = 0.0;  // the largest closest approach of the full turns so far
+  for (std::size_t e = 1; e < m; ++e) {
+    while (queue.size() > head && dist[queue.back()] >= dist[e - 1]) queue.pop_back();
+    queue.push_back(e - 1);
+    while (s + 1 < e && std::fabs(angle[e] - angle[s + 1]) >= 2.0 * kPi) ++s;
+    while (queue[head] < s) ++head;
+    if (std::fabs(angle[e] - angle[s]) >= 2.0 * kPi) enclosed = std::max(enclosed, dist[queue[head]]);
+    if (beyond[e + 1] < enclosed) return first + e + 1;
+  }
+  return n;
 }
 
 /// The closing arcs of the indentations (NyquistReport::indentations): L runs to infinity at a
@@ -404,8 +471,6 @@ std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::str
     p.add_vline(0.0, axis);
     p.add_circle(0.0, 0.0, 1.0, unit, "none", 0.0, zoom ? "" : "unit circle");
     p.add_circle(-1.0, 0.0, rc, ms_style, "#d62728", 0.08, ms_label);
-    p.add_line(x, ym, mirror, zoom ? "" : "ω < 0");
-    p.add_line(x, y, curve, zoom ? "" : "L(jω), ω > 0");
     {
       double x0 = xlo - pad, x1 = xhi + pad, y0 = -yhi - pad, y1 = yhi + pad;
       if (zoom) {
@@ -414,12 +479,27 @@ std::string nyquist_svg(const NyquistReport& r, double ms_target, const std::str
         y0 = -2.5 * rc;
         y1 = 2.5 * rc;
       }
+      // The arrows are placed on the whole curve and drawn over it.
+      std::vector<Mark> arrows;
       const std::vector<double> length = visible_lengths(x, y, x0, x1, y0, y1);
-      add_direction_arrows(p, x, y, length, false, x0, x1, y0, y1, curve);
+      add_direction_arrows(arrows, x, y, length, false, x0, x1, y0, y1, curve);
       // The mirror image (ym = -y) in a window symmetric about the real axis: the same segments
       // are visible, of the same lengths.
-      add_direction_arrows(p, x, ym, y0 == -y1 ? length : visible_lengths(x, ym, x0, x1, y0, y1), true, x0, x1, y0, y1,
-                           mirror);
+      add_direction_arrows(arrows, x, ym, y0 == -y1 ? length : visible_lengths(x, ym, x0, x1, y0, y1), true, x0, x1,
+                           y0, y1, mirror);
+      const svg::PanelGeometry g = fig.geometry(0, k);
+      const std::size_t keep = visible_count(x, y, 0.5 * curve.width, g.width / (g.x_max - g.x_min));
+      std::vector<double> xm(x.begin(), x.begin() + keep);
+      if (zoom) {  // the last panel: the curve's arrays are handed over
+        for (std::vector<double>* v : {&x, &y, &ym}) v->resize(keep);
+        p.add_line(std::move(xm), std::move(ym), mirror);
+        p.add_line(std::move(x), std::move(y), curve);
+      } else {
+        p.add_line(std::move(xm), std::vector<double>(ym.begin(), ym.begin() + keep), mirror, "ω < 0");
+        p.add_line(std::vector<double>(x.begin(), x.begin() + keep), std::vector<double>(y.begin(), y.begin() + keep),
+                   curve, "L(jω), ω > 0");
+      }
+      for (Mark& m : arrows) p.add_line(std::move(m.x), std::move(m.y), m.style);
       // The arcs at infinity, inside the global view (between the unit circle and the frame).
       const double room = std::min({std::abs(x0), x1, y1});
       if (!zoom) add_indentation_arcs(p, r, std::max(1.15, 0.85 * room), LineStyle{"#9467bd", 1.4, "5 3", 1.0},

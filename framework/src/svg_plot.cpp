@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <string_view>
 #include <utility>
 
 #include <receptune/error.hpp>
@@ -24,7 +25,7 @@ namespace {
 
 constexpr double kFont = 12.0;        // tick labels, legend
 constexpr double kCharWidth = 0.58;   // average advance of a sans-serif glyph, in font sizes
-constexpr double kMinStepPx = 0.35;   // polyline points closer than this (pixels) are merged
+constexpr double kOccupancyStepPx = 0.35;  // the legend's occupancy samples a line in steps of this (pixels)
 constexpr double kHugePx = 2.0e4;     // beyond this a circle is drawn as a clipped polygon
 
 /// Appends x with 2 decimals to `out` (no temporary string: a path appends thousands of them).
@@ -64,6 +65,18 @@ std::string stroke_attributes(const LineStyle& s) {
   if (!s.dash.empty()) a += " stroke-dasharray=\"" + escape_xml(s.dash) + "\"";
   if (s.opacity < 1.0) a += " stroke-opacity=\"" + num(s.opacity) + "\"";
   return a;
+}
+
+/// An unfilled path with path data d (none when d is empty), appended piece by piece: the path
+/// data, the bulk of a picture, is copied once.
+void append_line_path(std::string& s, const LineStyle& style, const char* attributes, const std::string& d) {
+  if (d.empty()) return;
+  s += "<path fill=\"none\"";
+  s += stroke_attributes(style);
+  s += attributes;
+  s += " d=\"";
+  s += d;
+  s += "\"/>\n";
 }
 
 /// Liang-Barsky: clip the segment p0-p1 to the unit square; false when nothing is left.
@@ -246,12 +259,33 @@ void make_ticks(AxisFrame& ax, int target) {
     }
 }
 
-/// Collects a path "M x y L x y ..." from clipped segments, merging sub-pixel steps.
+/// The legend's placement: the drawn points (sampled along lines, markers weighted) that fall in
+/// each of its candidate boxes (top right, top left, bottom right, bottom left), counted as they
+/// are drawn.
+struct CornerCounts {
+  std::array<std::array<double, 4>, 4> box{};  // x0, x1, y0, y1 of each candidate
+  std::array<std::size_t, 4> count{};
+  void add(double x, double y, std::size_t weight = 1) {
+    for (std::size_t c = 0; c < 4; ++c)
+      if (x >= box[c][0] && x <= box[c][1] && y >= box[c][2] && y <= box[c][3]) count[c] += weight;
+  }
+};
+
+/// Collects a path "M x y L x y ..." from clipped segments, written at the picture's resolution
+/// (kLineTolerancePx, svg_plot.hpp): a point is left out when the segment from the last point
+/// written to a later one passes within the tolerance of every point in between. Streaming, one
+/// pass: the directions from the last point written whose segments pass close enough to each
+/// point so far form a cone (a point at distance d allows directions within asin(tol / d) of its
+/// own), narrowed at every point; the next point is taken as the segment's new end when its
+/// direction is inside the cone and it is at least as far as every point in between (a curve
+/// that turns back is not cut short), else the previous point is written and starts the next
+/// segment. The first and last point of every subpath - where the line enters or leaves the plot
+/// area, or is broken by a non-finite point - are always written.
 class PathBuilder {
  public:
-  /// occupancy, when given, receives points along the drawn path (every few pixels), for the
+  /// occupancy, when given, counts points along the drawn path (every few pixels), for the
   /// legend placement.
-  PathBuilder(double left, double top, double w, double h, std::vector<std::pair<double, double>>* occupancy = nullptr)
+  PathBuilder(double left, double top, double w, double h, CornerCounts* occupancy = nullptr)
       : left_(left), top_(top), w_(w), h_(h), occ_(occupancy) {}
 
   /// Add the segment (u0,v0)-(u1,v1) (normalised, already clipped).
@@ -261,7 +295,7 @@ class PathBuilder {
     const double x1 = left_ + u1 * w_, y1 = top_ + (1.0 - v1) * h_;
     if (!open_ || squared(x0 - end_x_, y0 - end_y_) > 1e-12) {
       finish();
-      point('M', x0, y0);
+      start(x0, y0);
       last_x_ = x0;
       last_y_ = y0;
       open_ = true;
@@ -269,15 +303,16 @@ class PathBuilder {
     }
     end_x_ = x1;
     end_y_ = y1;
-    if (squared(x1 - last_x_, y1 - last_y_) >= kMinStepPx * kMinStepPx) {
+    line_to(x1, y1);
+    // The legend's occupancy follows the path in steps of at least kOccupancyStepPx, whatever is
+    // left out of the written path.
+    if (squared(x1 - last_x_, y1 - last_y_) >= kOccupancyStepPx * kOccupancyStepPx) {
       note(last_x_, last_y_, x1, y1);
-      point('L', x1, y1);
       last_x_ = x1;
       last_y_ = y1;
     }
   }
   void break_line() { finish(); }
-  void close() { d_ += "Z"; }
   std::string take() {
     finish();
     return std::move(d_);
@@ -285,29 +320,107 @@ class PathBuilder {
 
  private:
   static double squared(double dx, double dy) { return dx * dx + dy * dy; }
+  // A line-to whose text repeats the point before (closer than the 2 decimals) is left out.
   void point(char command, double x, double y) {
+    const std::size_t at = d_.size();
     d_ += command;
     append_num(d_, x);
     d_ += ' ';
     append_num(d_, y);
+    const std::string_view text(d_.data() + at + 1, d_.size() - at - 1);
+    if (command == 'L' && text == last_text_) d_.resize(at);
+    else last_text_.assign(text);
+  }
+  void start(double x, double y) {
+    point('M', x, y);
+    ax_ = x;
+    ay_ = y;
+    pending_ = false;
+    restart_cone();
+  }
+  void restart_cone() {
+    cone_ = false;
+    empty_ = false;
+    reach2_ = 0.0;
+  }
+  // (x, y) is the latest point of the open subpath: the pending end of the segment from the last
+  // point written (ax_, ay_), or, when the pending end is not good enough, after it.
+  void line_to(double x, double y) {
+    if (pending_) {
+      const double pdx = px_ - ax_, pdy = py_ - ay_;
+      narrow(pdx, pdy, squared(pdx, pdy));  // the pending end becomes a point in between
+      const double dx = x - ax_, dy = y - ay_;
+      // Points in between within the tolerance of the last written are within it of any segment
+      // from there: only the others (those that narrowed the cone) constrain the new end.
+      if (cone_ && !(squared(dx, dy) >= reach2_ && inside(dx, dy))) {
+        point('L', px_, py_);
+        ax_ = px_;
+        ay_ = py_;
+        restart_cone();
+      }
+    } else if (x == ax_ && y == ay_) {
+      return;  // nothing drawn yet from the subpath's first point
+    }
+    px_ = x;
+    py_ = y;
+    pending_ = true;
+  }
+  // Directions (dx, dy) from the last point written are kept as the tangent of their angle to the
+  // cone's reference direction e (that of the first point that narrowed it): each point's cone is
+  // within 90 degrees of its own direction, so a direction more than 90 degrees from e is outside.
+  bool inside(double dx, double dy) const {
+    if (empty_) return false;
+    const double c = ex_ * dx + ey_ * dy, s = ex_ * dy - ey_ * dx;
+    return c > 0.0 && s >= lo_ * c && s <= hi_ * c;
+  }
+  void narrow(double dx, double dy, double d2) {
+    constexpr double tol2 = kLineTolerancePx * kLineTolerancePx;
+    if (d2 <= tol2 || empty_) return;
+    reach2_ = std::max(reach2_, d2);
+    const double t = kLineTolerancePx / std::sqrt(d2 - tol2);  // tan of the allowed deviation
+    if (!cone_) {
+      const double d = std::sqrt(d2);
+      ex_ = dx / d;
+      ey_ = dy / d;
+      lo_ = -t;
+      hi_ = t;
+      cone_ = true;
+      return;
+    }
+    const double c = ex_ * dx + ey_ * dy, s = ex_ * dy - ey_ * dx;
+    if (!(c > 0.0)) {
+      empty_ = true;  // (a cone within 90 degrees of e could still meet it: writing more is safe)
+      return;
+    }
+    const double f = s / c;  // tan of the point's angle to e; tan(a +/- b) with a bound at 90 degrees
+    const double up = 1.0 - f * t, down = 1.0 + f * t;
+    if (up > 0.0) hi_ = std::min(hi_, (f + t) / up);
+    if (down > 0.0) lo_ = std::max(lo_, (f - t) / down);
+    if (lo_ > hi_) empty_ = true;
   }
   void finish() {
-    if (open_ && (end_x_ != last_x_ || end_y_ != last_y_)) {
-      note(last_x_, last_y_, end_x_, end_y_);
-      point('L', end_x_, end_y_);
+    if (open_) {
+      if (end_x_ != last_x_ || end_y_ != last_y_) note(last_x_, last_y_, end_x_, end_y_);
+      if (pending_) point('L', px_, py_);
+      pending_ = false;
     }
     open_ = false;
   }
   void note(double xa, double ya, double xb, double yb) {
     if (!occ_) return;
-    const int n = 1 + static_cast<int>(std::hypot(xb - xa, yb - ya) / 8.0);
-    for (int k = 1; k <= n; ++k) occ_->emplace_back(xa + (xb - xa) * k / n, ya + (yb - ya) * k / n);
+    const double dx = xb - xa, dy = yb - ya;  // pixels: no overflow
+    const int n = 1 + static_cast<int>(std::sqrt(dx * dx + dy * dy) / 8.0);
+    for (int k = 1; k <= n; ++k) occ_->add(xa + (xb - xa) * k / n, ya + (yb - ya) * k / n);
   }
   double left_, top_, w_, h_;
-  std::vector<std::pair<double, double>>* occ_;
-  std::string d_;
+  CornerCounts* occ_;
+  std::string d_, last_text_;
   bool open_ = false;
-  double last_x_ = 0, last_y_ = 0, end_x_ = 0, end_y_ = 0;
+  double last_x_ = 0, last_y_ = 0, end_x_ = 0, end_y_ = 0;  // occupancy: last step noted, subpath's end
+  // The written path: last point written, the pending end, the cone (reference e, tangent bounds).
+  double ax_ = 0, ay_ = 0, px_ = 0, py_ = 0;
+  bool pending_ = false, cone_ = false, empty_ = false;
+  double ex_ = 1, ey_ = 0, lo_ = 0, hi_ = 0, reach2_ = 0;
 };
 
 std::string marker_shape_svg(const MarkerStyle& m, double x, double y) {
@@ -435,6 +548,8 @@ struct Plot::Frame {
   double py(double vv) const { return top + (1.0 - vv) * h; }
 };
 
+struct Plot::Occupancy : CornerCounts {};
+
 namespace {
 void check_range(double lo, double hi, bool log, const char* axis) {
   if (!std::isfinite(lo) || !std::isfinite(hi) || !(hi > lo))
@@ -455,13 +570,12 @@ void Plot::set_y_range(double lo, double hi) {
   y_.hi = hi;
 }
 
-void Plot::add_line(const std::vector<double>& x, const std::vector<double>& y, const LineStyle& style,
-                    std::string label) {
+void Plot::add_line(std::vector<double> x, std::vector<double> y, const LineStyle& style, std::string label) {
   if (x.size() != y.size()) throw Error("plot: a line needs as many x as y values");
   Item it;
   it.kind = Kind::line;
-  it.x = x;
-  it.y = y;
+  it.x = std::move(x);
+  it.y = std::move(y);
   it.line = style;
   it.label = std::move(label);
   items_.push_back(std::move(it));
@@ -477,7 +591,7 @@ void Plot::add_steps(const std::vector<std::pair<double, double>>& points, const
     x.push_back(points[k].first);
     y.push_back(points[k].second);
   }
-  add_line(x, y, style, std::move(label));
+  add_line(std::move(x), std::move(y), style, std::move(label));
 }
 
 void Plot::add_markers(const std::vector<double>& x, const std::vector<double>& y, const MarkerStyle& style,
@@ -663,11 +777,11 @@ PanelGeometry Plot::layout(double x0, double y0, double width, double height) co
   return g;
 }
 
-// One item's SVG elements, appended to s, and the pixel points it covers, appended to occ.
-void Plot::render_item(const Item& it, const Frame& f, std::string& s, std::vector<std::pair<double, double>>& occ) {
+// One item's SVG elements, appended to s, and the pixel points it covers, counted in occ (if any).
+void Plot::render_item(const Item& it, const Frame& f, std::string& s, Occupancy* occ) {
   switch (it.kind) {
     case Kind::line: {
-      PathBuilder pb(f.left, f.top, f.w, f.h, &occ);
+      PathBuilder pb(f.left, f.top, f.w, f.h, occ);
       bool have_prev = false;
       double pu = 0, pv = 0;
       for (std::size_t i = 0; i < it.x.size(); ++i) {
@@ -678,18 +792,17 @@ void Plot::render_item(const Item& it, const Frame& f, std::string& s, std::vect
           continue;
         }
         if (have_prev) {
+          // Both ends beyond one side of the area: nothing to clip (clip_segment says the same).
+          const bool away = (pu < 0.0 && uu < 0.0) || (pu > 1.0 && uu > 1.0) || (pv < 0.0 && vv < 0.0) || (pv > 1.0 && vv > 1.0);
           double a = pu, b = pv, c = uu, d = vv;
-          if (clip_segment(a, b, c, d)) pb.segment(a, b, c, d);
+          if (!away && clip_segment(a, b, c, d)) pb.segment(a, b, c, d);
           else pb.break_line();
         }
         pu = uu;
         pv = vv;
         have_prev = true;
       }
-      const std::string d = pb.take();
-      if (!d.empty())
-        s += "<path fill=\"none\"" + stroke_attributes(it.line) +
-             " stroke-linejoin=\"round\" stroke-linecap=\"round\" d=\"" + d + "\"/>\n";
+      append_line_path(s, it.line, " stroke-linejoin=\"round\" stroke-linecap=\"round\"", pb.take());
       break;
     }
     case Kind::markers: {
@@ -700,7 +813,7 @@ void Plot::render_item(const Item& it, const Frame& f, std::string& s, std::vect
         if (!(uu >= 0.0 && uu <= 1.0 && vv >= 0.0 && vv <= 1.0)) continue;
         body += marker_element(m, f.px(uu), f.py(vv));
         // A marker is a datum, not a stretch of line: hiding it costs as much as 40 line points.
-        occ.insert(occ.end(), 40, {f.px(uu), f.py(vv)});
+        if (occ) occ->add(f.px(uu), f.py(vv), 40);
       }
       if (!body.empty())
         s += "<g stroke=\"" + escape_xml(m.color) + "\" stroke-width=\"" + num(m.width) + "\" fill=\"none\">" + body +
@@ -725,8 +838,8 @@ void Plot::render_item(const Item& it, const Frame& f, std::string& s, std::vect
             s += "<ellipse cx=\"" + num(pcx) + "\" cy=\"" + num(pcy) + "\" rx=\"" + num(rx) + "\" ry=\"" + num(ry) +
                  "\"";
           s += fill_attr + stroke_attributes(it.line) + "/>\n";
-          for (int k = 0; k < 64; ++k)
-            occ.emplace_back(pcx + rx * std::cos(0.09817477 * k), pcy + ry * std::sin(0.09817477 * k));
+          for (int k = 0; occ && k < 64; ++k)
+            occ->add(pcx + rx * std::cos(0.09817477 * k), pcy + ry * std::sin(0.09817477 * k));
           break;
         }
       }
@@ -744,15 +857,14 @@ void Plot::render_item(const Item& it, const Frame& f, std::string& s, std::vect
           d += (k == 0 ? "M" : "L") + num(f.px(clipped[k].first)) + " " + num(f.py(clipped[k].second));
         if (!d.empty()) s += "<path d=\"" + d + "Z\"" + fill_attr + " stroke=\"none\"/>\n";
       }
-      PathBuilder pb(f.left, f.top, f.w, f.h, &occ);
+      PathBuilder pb(f.left, f.top, f.w, f.h, occ);
       for (std::size_t k = 0; k < poly.size(); ++k) {
         double a = poly[k].first, b = poly[k].second;
         double c = poly[(k + 1) % poly.size()].first, e = poly[(k + 1) % poly.size()].second;
         if (clip_segment(a, b, c, e)) pb.segment(a, b, c, e);
         else pb.break_line();
       }
-      d = pb.take();
-      if (!d.empty()) s += "<path fill=\"none\"" + stroke_attributes(it.line) + " d=\"" + d + "\"/>\n";
+      append_line_path(s, it.line, "", pb.take());
       break;
     }
     case Kind::hline: {
@@ -760,7 +872,7 @@ void Plot::render_item(const Item& it, const Frame& f, std::string& s, std::vect
       if (vv >= 0.0 && vv <= 1.0) {
         s += "<path fill=\"none\"" + stroke_attributes(it.line) + " d=\"M" + num(f.left) + " " + num(f.py(vv)) + "H" +
              num(f.left + f.w) + "\"/>\n";
-        for (double x = f.left; x <= f.left + f.w; x += 8.0) occ.emplace_back(x, f.py(vv));
+        for (double x = f.left; occ && x <= f.left + f.w; x += 8.0) occ->add(x, f.py(vv));
       }
       break;
     }
@@ -769,7 +881,7 @@ void Plot::render_item(const Item& it, const Frame& f, std::string& s, std::vect
       if (uu >= 0.0 && uu <= 1.0) {
         s += "<path fill=\"none\"" + stroke_attributes(it.line) + " d=\"M" + num(f.px(uu)) + " " + num(f.top) + "V" +
              num(f.top + f.h) + "\"/>\n";
-        for (double y = f.top; y <= f.top + f.h; y += 8.0) occ.emplace_back(f.px(uu), y);
+        for (double y = f.top; occ && y <= f.top + f.h; y += 8.0) occ->add(f.px(uu), y);
       }
       break;
     }
@@ -811,18 +923,42 @@ std::string Plot::render(double x0, double y0, double width, double height, cons
     if (!major.empty()) s += "<path class=\"grid\" d=\"" + major + "\" stroke=\"#e2e2e2\" stroke-width=\"1\"/>\n";
   }
 
+  // The legend's size and its candidate corners (known before the data are drawn).
+  std::vector<const Item*> entries;
+  for (const auto& it : items_)
+    if (it.kind != Kind::text && !it.label.empty()) entries.push_back(&it);
+  constexpr double row = 18.0, sample = 28.0, pad = 8.0;
+  double tw = 0.0;
+  for (const Item* e : entries) tw = std::max(tw, text_width(e->label, kFont));
+  const double bw = pad + sample + 6.0 + tw + pad, bh = 6.0 + row * entries.size() + 4.0;
+  auto corner = [&](LegendPlace p, double& bx, double& by) {
+    const bool right_side = p == LegendPlace::top_right || p == LegendPlace::bottom_right;
+    const bool top_side = p == LegendPlace::top_right || p == LegendPlace::top_left;
+    bx = right_side ? f.left + f.w - 8.0 - bw : f.left + 8.0;
+    by = top_side ? f.top + 8.0 : f.top + f.h - 8.0 - bh;
+  };
+  constexpr std::array<LegendPlace, 4> corners{LegendPlace::top_right, LegendPlace::top_left, LegendPlace::bottom_right,
+                                               LegendPlace::bottom_left};
+  const bool place_best = legend_ == LegendPlace::best && !entries.empty();
+
   // Data, in order, clipped: each item drawn as one part (on the threads of the BatchPool this
-  // runs in, if any: a long curve need not wait for the others), joined in their order. occ
-  // collects pixel points of what is drawn (legend placement).
+  // runs in, if any: a long curve need not wait for the others), joined in their order. For the
+  // best legend place, each item counts the points it draws in each candidate corner.
   std::vector<std::string> drawn(items_.size());
-  std::vector<std::vector<std::pair<double, double>>> covered(items_.size());
-  run_parts(items_.size(), [&](std::size_t k) { render_item(items_[k], f, drawn[k], covered[k]); });
-  std::vector<std::pair<double, double>> occ;
-  s += "<g clip-path=\"url(#" + clip + ")\">\n";
-  for (std::size_t k = 0; k < items_.size(); ++k) {
-    s += drawn[k];
-    occ.insert(occ.end(), covered[k].begin(), covered[k].end());
+  Occupancy empty;
+  for (std::size_t c = 0; c < corners.size(); ++c) {
+    double cx, cy;
+    corner(corners[c], cx, cy);
+    empty.box[c] = {cx - 4, cx + bw + 4, cy - 4, cy + bh + 4};
   }
+  std::vector<Occupancy> covered(place_best ? items_.size() : 0, empty);
+  run_parts(items_.size(),
+            [&](std::size_t k) { render_item(items_[k], f, drawn[k], place_best ? &covered[k] : nullptr); });
+  std::size_t bytes = s.size() + 4096;
+  for (const std::string& d : drawn) bytes += d.size();
+  s.reserve(bytes);
+  s += "<g clip-path=\"url(#" + clip + ")\">\n";
+  for (const std::string& d : drawn) s += d;
   s += "</g>\n";
 
   // Frame, ticks, tick labels.
@@ -864,34 +1000,17 @@ std::string Plot::render(double x0, double y0, double width, double height, cons
          "</text>\n";
 
   // Legend.
-  std::vector<const Item*> entries;
-  for (const auto& it : items_)
-    if (it.kind != Kind::text && !it.label.empty()) entries.push_back(&it);
   if (legend_ != LegendPlace::none && !entries.empty()) {
-    constexpr double row = 18.0, sample = 28.0, pad = 8.0;
-    double tw = 0.0;
-    for (const Item* e : entries) tw = std::max(tw, text_width(e->label, kFont));
-    const double bw = pad + sample + 6.0 + tw + pad, bh = 6.0 + row * entries.size() + 4.0;
-    auto corner = [&](LegendPlace p, double& bx, double& by) {
-      const bool right_side = p == LegendPlace::top_right || p == LegendPlace::bottom_right;
-      const bool top_side = p == LegendPlace::top_right || p == LegendPlace::top_left;
-      bx = right_side ? f.left + f.w - 8.0 - bw : f.left + 8.0;
-      by = top_side ? f.top + 8.0 : f.top + f.h - 8.0 - bh;
-    };
     LegendPlace place = legend_;
-    if (place == LegendPlace::best) {
-      // The corner that hides the fewest drawn points (ties: the order below).
+    if (place_best) {
+      // The corner that hides the fewest drawn points (ties: the order of `corners`).
       std::size_t fewest = std::numeric_limits<std::size_t>::max();
-      for (LegendPlace p : {LegendPlace::top_right, LegendPlace::top_left, LegendPlace::bottom_right,
-                            LegendPlace::bottom_left}) {
-        double cx, cy;
-        corner(p, cx, cy);
+      for (std::size_t c = 0; c < corners.size(); ++c) {
         std::size_t n = 0;
-        for (const auto& q : occ)
-          if (q.first >= cx - 4 && q.first <= cx + bw + 4 && q.second >= cy - 4 && q.second <= cy + bh + 4) ++n;
+        for (const Occupancy& o : covered) n += o.count[c];
         if (n < fewest) {
           fewest = n;
-          place = p;
+          place = corners[c];
         }
       }
     }
@@ -977,6 +1096,9 @@ std::string Figure::svg() const {
     panels[k] = panel(r, c).render(c * panel_width_, header_height() + r * panel_height_, panel_width_, panel_height_,
                                    "p" + std::to_string(k));
   });
+  std::size_t bytes = s.size() + 8;
+  for (const std::string& p : panels) bytes += p.size();
+  s.reserve(bytes);
   for (const std::string& p : panels) s += p;
   s += "</svg>\n";
   return s;

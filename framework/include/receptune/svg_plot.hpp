@@ -12,13 +12,25 @@
 //     drawn as a circle), obtained by widening the range of one axis, never by shrinking the area;
 //   - ticks are 1-2-5 multiples of a power of ten (decades, plus 2 and 5 when few, on log axes)
 //     and automatic ranges are widened to the nearest ticks, so the ticks cover the data;
-//   - all text is XML-escaped; the output carries a viewBox and font-family sans-serif.
+//   - all text is XML-escaped; the output carries a viewBox and font-family sans-serif;
+//   - lines are written at the picture's resolution: a line's points that add nothing visible are
+//     left out, the path written staying within kLineTolerancePx of the polyline through the data
+//     (clipped), with every point where the line enters or leaves the plot area or is broken.
 #include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace receptune::svg {
+
+/// How far (pixels, SVG user units) the written path of a line may pass from the polyline through
+/// its data points (Hausdorff distance; the coordinates written with 2 decimals add at most
+/// 0.0071). A twentieth of a pixel is invisible: the lines drawn are 1 to 2 px wide, so the
+/// anti-aliased coverage of a pixel on a stroke's edge moves by at most 5 % of the colour step, and
+/// a stroke's outline by a twentieth of its width. Dense data (a Nyquist curve on thousands of grid
+/// points, a response on thousands of time steps) are thereby written with the few hundred points
+/// the picture can show.
+inline constexpr double kLineTolerancePx = 0.05;
 
 /// Line appearance. dash is an SVG stroke-dasharray in pixels ("6 4"); empty means solid.
 struct LineStyle {
@@ -80,8 +92,7 @@ class Plot {
   void set_grid(bool on) { grid_ = on; }
 
   /// A polyline through (x[i], y[i]); a non-finite point breaks it. Sizes must agree.
-  void add_line(const std::vector<double>& x, const std::vector<double>& y, const LineStyle& style,
-                std::string label = {});
+  void add_line(std::vector<double> x, std::vector<double> y, const LineStyle& style, std::string label = {});
   /// A staircase through (x, y) pairs in increasing x: each y holds until the next x (a
   /// best-so-far history, an empirical distribution function).
   void add_steps(const std::vector<std::pair<double, double>>& points, const LineStyle& style, std::string label = {});
@@ -123,11 +134,12 @@ class Plot {
     TextAnchor anchor = TextAnchor::start;
     double dx = 0, dy = 0, font_size = 11;
   };
-  struct Frame;  // computed layout, see svg_plot.cpp
+  struct Frame;      // computed layout, see svg_plot.cpp
+  struct Occupancy;  // drawn points counted in the legend's candidate corners, see svg_plot.cpp
 
   Frame frame(double x0, double y0, double width, double height) const;
   void data_extent(bool along_x, double& lo, double& hi) const;
-  static void render_item(const Item& it, const Frame& f, std::string& s, std::vector<std::pair<double, double>>& occ);
+  static void render_item(const Item& it, const Frame& f, std::string& s, Occupancy* occ);
 
   std::string title_;
   Axis x_, y_;
