@@ -324,21 +324,30 @@ double exact_peak(G&& g, Exact&& L, const std::vector<double>& ww, const std::ve
   std::vector<Best> part(part_count(n, kMinPeakPart));
   in_parts(n, kMinPeakPart, [&](std::size_t i0, std::size_t i1, std::size_t k) {
     Best& b = part[k];
-    for (std::size_t i = i0; i < i1; ++i) {
-      const double gi = g(LL[i], ww[i]);
+    // g at i - 1, i and i + 1, each computed once (g depends on its sample only).
+    auto at = [&](std::size_t i) { return g(LL[i], ww[i]); };
+    auto visit = [&](std::size_t i, double left, double gi, double right) {
       if (gi > b.value) {
         b.value = gi;
         b.arg = ww[i];
       }
-      if (i == 0 || i + 1 == n) continue;
-      if (gi < g(LL[i - 1], ww[i - 1]) || gi < g(LL[i + 1], ww[i + 1])) continue;
-      if (straddles_pole(ww[i - 1], ww[i + 1], poles) || !std::isfinite(gi)) continue;
+      if (i == 0 || i + 1 == n) return;
+      if (gi < left || gi < right) return;
+      if (straddles_pole(ww[i - 1], ww[i + 1], poles) || !std::isfinite(gi)) return;
       auto neg = [&](double x) { return -g(L(x), x); };
       auto res = detail::brent_min_frequency(neg, ww[i - 1], ww[i + 1]);
       if (-res.second > b.value) {
         b.value = -res.second;
         b.arg = res.first;
       }
+    };
+    if (i0 >= i1) return;
+    double left = i0 > 0 ? at(i0 - 1) : 0.0, gi = at(i0);
+    for (std::size_t i = i0; i < i1; ++i) {
+      const double right = i + 1 < n ? at(i + 1) : 0.0;
+      visit(i, left, gi, right);
+      left = gi;
+      gi = right;
     }
   });
   double best = -kInf;
