@@ -261,14 +261,9 @@ void Analyzer::sample_segment(double a, double b, const std::vector<double>& see
     for (int n : points) total += n;
     if (total < o_.max_points) {
       points_ = static_cast<int>(total);
-      // The pieces copied into place as parts too: one thread copying them all (thousands of
-      // samples, mostly made on the other threads) is a long serial step of every exact re-check.
-      std::vector<std::size_t> at(p + 1, 0);
-      for (std::size_t k = 0; k < p; ++k) at[k + 1] = at[k] + piece[k].size() - (k == 0 ? 0 : 1);
-      out.resize(at[p]);
-      run_parts(p, [&](std::size_t k) {
-        std::copy(piece[k].begin() + (k == 0 ? 0 : 1), piece[k].end(), out.begin() + static_cast<long>(at[k]));
-      });
+      out.clear();
+      out.reserve(static_cast<std::size_t>(total));
+      for (std::size_t k = 0; k < p; ++k) out.insert(out.end(), piece[k].begin() + (k == 0 ? 0 : 1), piece[k].end());
       return;
     }
   }
