@@ -5,17 +5,21 @@
 // several items once; the parts' exceptions reach the caller; and the exact Nyquist analysis,
 // whose loops split into parts inside a batch, gives the same report, bit for bit, inside a batch
 // as outside one (also where the point cap binds and the parts give way to one sweep), as do a
-// verification and its pictures run on several threads.
+// verification and its pictures run on several threads. A gate given its caller's pool
+// (Tracker::use_pool) runs its batches there, with its own results, and counts that pool's CPU.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <memory>
 #include <stdexcept>
 #include <thread>
 
 #include <receptune/design.hpp>
 #include <receptune/loop_grid.hpp>
 #include <receptune/nyquist.hpp>
+#include <receptune/optimizer.hpp>
 #include <receptune/problem.hpp>
 #include <receptune/report_pictures.hpp>
 #include <receptune/verification.hpp>
@@ -171,6 +175,75 @@ void expect_same_report(const NyquistReport& a, const NyquistReport& b, const st
   EXPECT_EQ(a.reason, b.reason) << what;
   EXPECT_EQ(a.w, b.w) << what;
   EXPECT_EQ(a.curve, b.curve) << what;
+}
+
+/// f = |x - 0.3|^2 on [-1, 1]^3 (feasible when x0 <= 0.5), 100 us of sleep per point so that
+/// every thread of a batch takes part; clones record the threads they ran on.
+class Sleeper : public Objective {
+ public:
+  explicit Sleeper(std::shared_ptr<std::atomic<int>> clone_points) : clone_points_(std::move(clone_points)) {}
+  int dimension() const override { return 3; }
+  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    lower = Eigen::VectorXd::Constant(3, -1.0);
+    upper = Eigen::VectorXd::Constant(3, 1.0);
+  }
+  int inequality_count() const override { return 1; }
+  void fitness(const Eigen::VectorXd& x, Fitness& out) override {
+    ++work_.assessments;
+    if (clone_) ++*clone_points_;
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+    out.f = (x.array() - 0.3).square().sum();
+    out.c_ineq = Eigen::VectorXd::Constant(1, x[0] - 0.5);
+  }
+  ThreadSafety thread_safety() const override { return ThreadSafety::clone; }
+  std::unique_ptr<Objective> clone() const override {
+    auto c = std::make_unique<Sleeper>(clone_points_);
+    c->clone_ = true;
+    return c;
+  }
+  WorkCount work() const override { return work_; }
+
+ private:
+  std::shared_ptr<std::atomic<int>> clone_points_;
+  bool clone_ = false;
+  WorkCount work_;
+};
+
+TEST(BatchPool, AGateOnTheRunsPoolGivesItsOwnResultsAndCountsThatPoolsCpu) {
+  std::vector<Eigen::VectorXd> X;
+  for (int i = 0; i < 64; ++i) X.push_back(Eigen::Vector3d(std::sin(i), std::cos(3.0 * i), std::sin(7.0 * i)));
+  auto run = [&](BatchPool* pool, double& pool_cpu, int& on_clones) {
+    auto clone_points = std::make_shared<std::atomic<int>>(0);
+    Sleeper objective(clone_points);
+    RunOptions ro;
+    ro.threads = 2;
+    Tracker gate(objective, ro);
+    if (pool) gate.use_pool(*pool);
+    const double before = pool ? pool->cpu_seconds() : 0.0;  // not before use_pool's own reading
+    std::vector<Evaluation> e;
+    for (int round = 0; round < 4; ++round) gate.evaluate_batch(X, e);
+    pool_cpu = pool ? pool->cpu_seconds() - before : 0.0;
+    on_clones = clone_points->load();
+    return gate.result("end");
+  };
+  double unused = 0.0;
+  int own_clone_points = 0, shared_clone_points = 0;
+  const OptimizationResult own = run(nullptr, unused, own_clone_points);
+  BatchPool pool(2);
+  double pool_cpu = 0.0;
+  const OptimizationResult shared = run(&pool, pool_cpu, shared_clone_points);
+  EXPECT_EQ(shared.history, own.history);
+  EXPECT_EQ(shared.best, own.best);
+  EXPECT_EQ(shared.evaluations, 256);
+  EXPECT_EQ(shared.cost.assessments, 256);
+  EXPECT_GT(shared_clone_points, 0) << "the pool's thread computed points";
+  EXPECT_GT(pool_cpu, 0.0);
+  // cost() was read after pool_cpu: the pool's CPU time during the gate is in the record.
+  EXPECT_GE(shared.cost.cpu_seconds, pool_cpu);
+  // The pool still serves its owner after the gate has ended.
+  std::vector<std::atomic<int>> seen(10);
+  pool.run(10, [&](int, std::size_t i) { ++seen[i]; });
+  for (const auto& s : seen) EXPECT_EQ(s.load(), 1);
 }
 
 TEST(BatchPool, ExactNyquistInsideABatchIsTheOneOutside) {

@@ -219,6 +219,125 @@ TEST(GateBatches, ReChecksAheadOnThreadsGiveTheOneThreadRun) {
   }
 }
 
+// Tracker::evaluate_scan: a walk that stops at the 4th point the gate records as feasible. The
+// scan's record (count, best, history, the cost's work and re-checks) must be the walk's made one
+// point at a time with evaluate(), for any thread count: the points computed ahead beyond the
+// stop, and their re-checks, are not counted.
+std::vector<Eigen::VectorXd> scrambled(int count) {
+  std::vector<Eigen::VectorXd> X;
+  for (int i = 0; i < count; ++i) {
+    const double a = std::fmod(0.6180339887 * (i + 1), 1.0), b = std::fmod(0.7548776662 * (i + 1), 1.0);
+    X.push_back(Eigen::Vector2d(2.0 * a - 1.0, 2.0 * b - 1.0));
+  }
+  return X;
+}
+
+struct ScanRecord {
+  OptimizationResult result;
+  std::size_t reached = 0;
+};
+
+ScanRecord walk_or_scan(int threads, bool scan, std::size_t chunk) {
+  Rechecked objective;
+  RunOptions ro;
+  ro.budget = 1000;
+  ro.threads = threads;
+  Tracker gate(objective, ro);
+  const std::vector<Eigen::VectorXd> X = scrambled(60);
+  int feasible = 0;
+  const auto stop = [&](const Evaluation& e) { return e.feasible() && ++feasible == 4; };
+  ScanRecord r;
+  if (!scan) {
+    while (r.reached < X.size())
+      if (stop(gate.evaluate(X[r.reached++]))) break;
+  } else {
+    // In pieces of `chunk` points, as detuned_population walks its ray.
+    std::vector<Evaluation> e;
+    bool stopped = false;
+    for (std::size_t first = 0; first < X.size() && !stopped; first += chunk) {
+      const std::vector<Eigen::VectorXd> piece(X.begin() + static_cast<long>(first),
+                                               X.begin() + static_cast<long>(std::min(X.size(), first + chunk)));
+      r.reached += gate.evaluate_scan(piece, e, [&](std::size_t i) { return stopped = stop(e[i]); });
+    }
+  }
+  r.result = gate.result("end");
+  return r;
+}
+
+TEST(GateScans, AScanRecordsThePointByPointWalk) {
+  const ScanRecord walk = walk_or_scan(1, false, 0);
+  EXPECT_GT(walk.result.cost.exact_checks, 1);
+  EXPECT_GT(walk.result.cost.exact_rejections, 0) << "a refused candidate: the scan goes on past it";
+  EXPECT_LT(walk.reached, 40u) << "the walk stops well before the end";
+  for (const int threads : {1, 2, 3})
+    for (const std::size_t chunk : {std::size_t{4}, std::size_t{60}}) {
+      const ScanRecord s = walk_or_scan(threads, true, chunk);
+      EXPECT_EQ(s.reached, walk.reached) << threads << " " << chunk;
+      EXPECT_EQ(s.result.evaluations, walk.result.evaluations);
+      EXPECT_EQ(s.result.history, walk.result.history);
+      EXPECT_EQ(s.result.best, walk.result.best);
+      EXPECT_EQ(s.result.pool, walk.result.pool);
+      EXPECT_EQ(s.result.cost.assessments, walk.result.cost.assessments) << "points beyond the stop not counted";
+      EXPECT_EQ(s.result.cost.simulations, walk.result.cost.simulations) << "nor their re-checks";
+      EXPECT_EQ(s.result.cost.exact_checks, walk.result.cost.exact_checks);
+      EXPECT_EQ(s.result.cost.exact_rejections, walk.result.cost.exact_rejections);
+    }
+}
+
+TEST(GateScans, FailuresAndTheBudgetAsAWalkMeetsThem) {
+  const std::vector<Eigen::VectorXd> X = points(40);
+  // A scan of X stopping at point `at`, on a gate with `budget` whose objective fails at point
+  // `fail` (none: 40): whether it threw the budget's StopRequest or an ObjectiveFault, and what
+  // the gate counted.
+  struct Scan {
+    std::size_t reached = 0;
+    bool budget = false, fault = false;
+    long evaluations = 0, assessments = 0, calls = 0;
+  };
+  const auto scan = [&](int threads, std::size_t at, std::size_t fail, long budget) {
+    auto shared = std::make_shared<Recorder::Shared>();
+    Recorder objective(shared, fail < X.size() ? X[fail][0] : 99.0);
+    RunOptions ro;
+    ro.threads = threads;
+    ro.budget = budget;
+    Tracker gate(objective, ro);
+    std::vector<Evaluation> e;
+    Scan s;
+    try {
+      s.reached = gate.evaluate_scan(X, e, [&](std::size_t i) { return i == at; });
+    } catch (const StopRequest&) {
+      s.budget = true;
+    } catch (const ObjectiveFault&) {
+      s.fault = true;
+    }
+    s.evaluations = gate.evaluations();
+    s.assessments = gate.cost().assessments;
+    s.calls = shared->calls.load();
+    return s;
+  };
+  for (const int threads : {1, 2}) {
+    // A point beyond the stop fails: the walk never reaches it, nor does the scan.
+    const Scan beyond = scan(threads, 9, 30, 1000);
+    EXPECT_FALSE(beyond.fault) << threads;
+    EXPECT_EQ(beyond.reached, 10u);
+    EXPECT_EQ(beyond.evaluations, 10);
+    EXPECT_EQ(beyond.assessments, 10) << "the points computed beyond the stop are not counted";
+    // A point before the stop fails: the ones before it are committed, then the fault.
+    const Scan before = scan(threads, 9, 5, 1000);
+    EXPECT_TRUE(before.fault) << threads;
+    EXPECT_EQ(before.evaluations, 5);
+    // The budget cuts the scan to its first remaining() points: StopRequest unless it stopped
+    // within them.
+    for (const std::size_t at : {std::size_t{6}, std::size_t{20}}) {
+      const Scan cut = scan(threads, at, 40, 12);
+      EXPECT_EQ(cut.budget, at >= 12) << threads << " " << at;
+      EXPECT_EQ(cut.evaluations, at >= 12 ? 12 : static_cast<long>(at) + 1);
+      if (at < 12) EXPECT_EQ(cut.reached, at + 1);
+      EXPECT_LE(cut.calls, 12) << "no point beyond the budget was computed";
+    }
+  }
+}
+
 TEST(GateBatches, ThreadsOutOfRangeAreRefused) {
   auto shared = std::make_shared<Recorder::Shared>();
   Recorder objective(shared);

@@ -180,12 +180,11 @@ std::unique_ptr<Optimizer> make_optimizer(const DesignSpec& spec) {
 namespace {
 
 // The seeding and the search (with the uniform restarts) through one gate: the budget counts
-// both. The gate is returned: the caller ends it once the run's own threads are waking (ending
-// the gate joins the gate's threads, which waits for their wake-up: the two then overlap).
-std::unique_ptr<Tracker> seed_and_search(Optimizer& opt, DesignObjective& objective, const DesignSpec& spec,
-                                         DesignOutcome& out) {
-  auto owned = std::make_unique<Tracker>(objective, spec.run);
-  Tracker& gate = *owned;
+// both. The gate runs its batches on the run's threads (no thread of its own to start or end).
+void seed_and_search(Optimizer& opt, DesignObjective& objective, const DesignSpec& spec, BatchPool& threads,
+                     DesignOutcome& out) {
+  Tracker gate(objective, spec.run);
+  gate.use_pool(threads);
   std::vector<Eigen::VectorXd> seeds;
   if (spec.seeding == "detuned") {
     // Detuned seeds (method.md section 5), at most a quarter of the budget, factors from the seed.
@@ -229,16 +228,15 @@ std::unique_ptr<Tracker> seed_and_search(Optimizer& opt, DesignObjective& object
     out.search = run_optimizer(*fresh, gate);
     if (gate.evaluations() == before) break;  // it would end at once again: no endless loop
   }
-  return owned;
 }
 
 }  // namespace
 
 DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loop, const DesignSpec& spec) {
   const auto t0 = std::chrono::steady_clock::now();
-  // The run's threads outside the gate's batches (started first: they start while the run is set
-  // up): the search grid's samples are computed as parts on them (loop_grid.cpp), and so are the
-  // verification's pieces below.
+  // The run's threads (started first: they start while the run is set up): the search grid's
+  // samples are computed as parts on them (loop_grid.cpp), the gate's batches and re-checks run
+  // on them, and so do the verification's pieces below.
   BatchPool threads(std::max(1, spec.run.threads));
   DesignOutcome out;
   std::unique_ptr<Optimizer> opt = make_optimizer(spec);
@@ -272,7 +270,7 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   // no simulation there (the clones of the gate's threads copy the setting; off again below).
   objective.set_skip_infeasible_simulation(!opt->uses_infeasible_objective());
 
-  std::unique_ptr<Tracker> gate = seed_and_search(*opt, objective, spec, out);
+  seed_and_search(*opt, objective, spec, threads, out);
   out.evaluations = out.search.evaluations;
   if (out.search.best.size() != loop->gains()) {
     out.success = false;
@@ -286,11 +284,7 @@ DesignOutcome run_design(const Problem& problem, std::shared_ptr<const Loop> loo
   out.search_belief = objective.evaluate(out.gains);
 
   // The verification's independent pieces and the parts of its exact analyses on the run's threads.
-  // The search's gate ends first, its threads joining while the run's threads wake (run_one).
-  threads.run_one([&] {
-    gate.reset();
-    out.verification = verify_design(problem, *loop, spec, out.gains);
-  });
+  threads.run_one([&] { out.verification = verify_design(problem, *loop, spec, out.gains); });
   ++out.verifications;
   out.failure = check_constraints(out.verification, spec.formulation);
   // The search judged its best feasible and the verification did not: try the pool's other

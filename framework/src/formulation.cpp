@@ -855,21 +855,31 @@ std::vector<Eigen::VectorXd> detuned_population(Tracker& gate, const Eigen::Vect
   Eigen::VectorXd theta = clip(theta0);
   // The ray's first stable point; with until_feasible, its first feasible one when the ray has
   // one (the ray may leave the stable set and enter it again: a lightly damped plant under
-  // integral action), else the first stable one.
+  // integral action), else the first stable one. Walked as a scan (Tracker::evaluate_scan): on
+  // the gate's threads a few points ahead, the points and the cost those of a point-by-point walk.
   Eigen::VectorXd anchor;
-  bool found = false;
-  for (int k = 0; k < 60 && count > 0 && gate.evaluations() < cap && !gate.done(); ++k) {
-    const Evaluation e = gate.evaluate(theta);
-    if (stable(gate.last_fitness()) && !found) {
-      found = true;
-      anchor = theta;
-      if (!until_feasible) break;
+  bool found = false, stopped = false;
+  std::vector<Eigen::VectorXd> ray;
+  std::vector<Evaluation> ray_e;
+  const long ahead = 2L * gate.threads();
+  for (long k = 0; k < 60 && !stopped && count > 0 && gate.evaluations() < cap && !gate.done();) {
+    ray.resize(static_cast<std::size_t>(std::min({ahead, 60 - k, cap - gate.evaluations(), gate.remaining()})));
+    for (Eigen::VectorXd& t : ray) {
+      t = theta;
+      theta = clip(theta * shrink);
     }
-    if (until_feasible && e.feasible()) {
-      anchor = theta;
-      break;
-    }
-    theta = clip(theta * shrink);
+    k += static_cast<long>(gate.evaluate_scan(ray, ray_e, [&](std::size_t j) {
+      if (stable(gate.last_fitness()) && !found) {
+        found = true;
+        anchor = ray[j];
+        if (!until_feasible) return stopped = true;
+      }
+      if (until_feasible && ray_e[j].feasible()) {
+        anchor = ray[j];
+        return stopped = true;
+      }
+      return false;
+    }));
   }
   theta = anchor;
   if (found) {
@@ -885,21 +895,20 @@ std::vector<Eigen::VectorXd> detuned_population(Tracker& gate, const Eigen::Vect
   Eigen::VectorXd shift = Eigen::VectorXd::Zero(p);
   if (seed != 0)
     for (int k = 0; k < p; ++k) shift[k] = random.uniform();
-  // As one batch (the gate's threads) of as many points as are still needed: the points, and so
-  // the seeds, are those of a point-by-point scan that stops at the count-th stable one.
+  // A scan (the gate's threads computing up to 16 points each ahead) that stops at the count-th
+  // stable point: the points, the seeds and the cost are those of a point-by-point scan.
   std::vector<Eigen::VectorXd> batch;
   std::vector<Evaluation> evaluations;
   for (long i = 1; static_cast<int>(pop.size()) < count && i <= 40L * count && gate.evaluations() < cap && !gate.done();) {
-    const long k = std::min({static_cast<long>(count) - static_cast<long>(pop.size()), 40L * count - i + 1,
-                             cap - gate.evaluations()});
+    const long needed = static_cast<long>(count) - static_cast<long>(pop.size());
+    const long k = std::min({std::max(needed, 16L * gate.threads()), 40L * count - i + 1, cap - gate.evaluations(),
+                             gate.remaining()});
     batch.resize(static_cast<std::size_t>(k));
     for (long j = 0; j < k; ++j) batch[static_cast<std::size_t>(j)] = sdk::halton_point(i + j, lo, hi, shift);
-    gate.evaluate_batch(batch, evaluations);
-    for (long j = 0; j < k; ++j) {
-      const Fitness& fx = gate.batch_fitness(static_cast<std::size_t>(j));
-      if (fx.c_ineq.size() > 0 && fx.c_ineq[0] <= 0.0) pop.push_back(batch[static_cast<std::size_t>(j)]);
-    }
-    i += k;
+    i += static_cast<long>(gate.evaluate_scan(batch, evaluations, [&](std::size_t j) {
+      if (stable(gate.last_fitness())) pop.push_back(batch[j]);
+      return static_cast<int>(pop.size()) >= count;
+    }));
   }
   return pop;
 }

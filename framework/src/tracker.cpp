@@ -21,6 +21,13 @@ std::string number(double v) {
   return buffer;
 }
 
+// What `objective` has computed since its work() was `before`.
+WorkCount work_since(const Objective& objective, const WorkCount& before) {
+  const WorkCount now = objective.work();
+  return {now.assessments - before.assessments, now.simulations - before.simulations,
+          now.exact_analyses - before.exact_analyses};
+}
+
 }  // namespace
 
 /// Marks a gate call in progress for the watchdog (Tracker::in_gate, gate_calls): one atomic add
@@ -287,9 +294,8 @@ Evaluation Tracker::judge_and_confirm(const Eigen::VectorXd& y, const Fitness& f
   } else if (threads_ > 1) {
     // On this thread, the gate's other threads taking parts of the re-check's analyses
     // (run_parts): a re-check at the commit or of a single point is no longer one thread's work.
-    if (!pool_) pool_ = std::make_unique<BatchPool>(threads_);
     std::string failure;
-    pool_->run_one([&] { failure = run_confirm(objective_, y, fx, confirmed_); });
+    worker_pool().run_one([&] { failure = run_confirm(objective_, y, fx, confirmed_); });
     if (!failure.empty()) throw ObjectiveFault(failure);
   } else {
     const std::string failure = run_confirm(objective_, y, fx, confirmed_);
@@ -338,6 +344,20 @@ Evaluation Tracker::evaluate(const Eigen::VectorXd& x) {
   return exact(batch_x_[0]);
 }
 
+BatchPool& Tracker::worker_pool() {
+  if (!pool_) {
+    own_pool_ = std::make_unique<BatchPool>(threads_);
+    pool_ = own_pool_.get();
+  }
+  return *pool_;
+}
+
+void Tracker::use_pool(BatchPool& pool) {
+  if (pool_ || pool.workers() != threads_) return;
+  pool_ = &pool;
+  pool_cpu0_ = pool.cpu_seconds();
+}
+
 Objective& Tracker::worker_objective(int worker) {
   if (worker == 0 || objective_.thread_safety() == ThreadSafety::shared) return objective_;
   return *clones_[static_cast<std::size_t>(worker - 1)];
@@ -355,8 +375,12 @@ void Tracker::reserve_batch(std::size_t k) {
 // feasible and better than the gate's best at the start of the batch computes the exact re-check
 // at once (on its own clone), so the re-checks, the longest part of a design's serial path, run
 // in parallel too; the commit in index order then uses them or discards them (a discarded one's
-// work is not counted, so the cost record is the same for any thread count).
-void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objective&, std::size_t)>& point) {
+// work is not counted, so the cost record is the same for any thread count). For a scan
+// (evaluate_scan), only the first point that may need a re-check computes it ahead (the points
+// after the scan's stop are discarded: a re-check there would be wasted on the batch's critical
+// path), and each point's work is kept in batch_work_ (discarded with the point).
+void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objective&, std::size_t)>& point,
+                            bool scan) {
   if (judged_capacity_ < k) {
     batch_judged_ = std::make_unique<std::atomic<bool>[]>(k);
     judged_capacity_ = k;
@@ -365,6 +389,7 @@ void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objec
     batch_error_[i].clear();
     batch_ahead_[i].state = Ahead::none;
     batch_judged_[i].store(false, std::memory_order_relaxed);
+    if (scan) batch_work_[i] = WorkCount{};
   }
   batch_first_error_.store(k);
   const bool parallel = threads_ > 1 && k > 1;
@@ -374,7 +399,9 @@ void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objec
   const auto task = [&](int worker, std::size_t i) {
     if (i > batch_first_error_.load()) return;  // an earlier point failed: this one is discarded
     Objective& objective = worker_objective(worker);
+    const WorkCount before = scan ? objective.work() : WorkCount{};
     batch_error_[i] = point(objective, i);
+    if (scan) batch_work_[i] = work_since(objective, before);
     if (!batch_error_[i].empty()) {
       std::size_t seen = batch_first_error_.load();
       while (i < seen && !batch_first_error_.compare_exchange_weak(seen, i)) {
@@ -386,19 +413,23 @@ void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objec
     Ahead& a = batch_ahead_[i];
     a.fast = judge(fx);
     batch_judged_[i].store(true, std::memory_order_release);
-    if (!a.fast.feasible() || !may_become_best(a.fast, had_best, start_best, start_best_fast)) return;
+    const auto candidate = [&](const Evaluation& fast) {
+      return fast.feasible() && may_become_best(fast, had_best, start_best, start_best_fast);
+    };
+    if (!candidate(a.fast)) return;
     if (rejected_values(batch_x_[i])) return;  // the commit takes the refused point's known values
-    // An earlier point of the batch already known to be better makes this re-check unlikely to
-    // be needed (the commit computes it then, should it be after all).
-    for (std::size_t j = 0; j < i; ++j)
-      if (batch_judged_[j].load(std::memory_order_acquire) && batch_ahead_[j].fast.feasible() &&
-          better(batch_ahead_[j].fast, a.fast))
-        return;
+    for (std::size_t j = 0; j < i; ++j) {
+      const bool judged = batch_judged_[j].load(std::memory_order_acquire);
+      // A scan: only when every earlier point is known to need none (the commit computes it
+      // otherwise, should it be needed after all).
+      if (scan && (!judged || candidate(batch_ahead_[j].fast))) return;
+      // An earlier point of the batch already known to be better makes this re-check unlikely
+      // to be needed (the commit computes it then, should it be after all).
+      if (judged && batch_ahead_[j].fast.feasible() && better(batch_ahead_[j].fast, a.fast)) return;
+    }
     const WorkCount w0 = objective.work();
     a.error = run_confirm(objective, batch_x_[i], fx, a.fx);
-    const WorkCount w1 = objective.work();
-    a.work = {w1.assessments - w0.assessments, w1.simulations - w0.simulations,
-              w1.exact_analyses - w0.exact_analyses};
+    a.work = work_since(objective, w0);
     a.state = Ahead::done;
   };
   if (parallel) {
@@ -416,8 +447,7 @@ void Tracker::compute_batch(std::size_t k, const std::function<std::string(Objec
         }
       }
     }
-    if (!pool_) pool_ = std::make_unique<BatchPool>(threads_);
-    pool_->run(k, task);
+    worker_pool().run(k, task);
   } else {
     for (std::size_t i = 0; i < k && i <= batch_first_error_.load(); ++i) task(0, i);
   }
@@ -459,12 +489,63 @@ void Tracker::evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::size_t 
   for (std::size_t i = 0; i < k; ++i) clip_into(X[first + i], batch_x_[i]);
   compute_batch(k, [this](Objective& objective, std::size_t i) { return compute(objective, batch_x_[i], batch_fx_[i]); });
   // Commit in index order on this thread: count, best-so-far and history as for any thread count.
-  commit_batch(k, [&](std::size_t i) {
-    const Fitness* recorded = nullptr;
-    out[first + i] = commit_recorded(batch_x_[i], batch_fx_[i], i, recorded);
-    if (recorded != &batch_fx_[i]) batch_fx_[i] = *recorded;  // batch_fitness(i): the recorded values
-  });
+  commit_batch(k, [&](std::size_t i) { commit_point(i, out[first + i]); });
   if (k < count) throw StopRequest{RunStatus::budget_exhausted};
+}
+
+void Tracker::commit_point(std::size_t i, Evaluation& out) {
+  const Fitness* recorded = nullptr;
+  out = commit_recorded(batch_x_[i], batch_fx_[i], i, recorded);
+  if (recorded != &batch_fx_[i]) batch_fx_[i] = *recorded;  // batch_fitness(i): the recorded values
+}
+
+std::size_t Tracker::evaluate_scan(const std::vector<Eigen::VectorXd>& X, std::vector<Evaluation>& out,
+                                   const std::function<bool(std::size_t)>& stop) {
+  GateScope scope(*this);
+  for (const Eigen::VectorXd& x : X) check_point(x);
+  if (out.size() < X.size()) out.resize(X.size());
+  if (X.empty()) return 0;
+  refuse_if_done(1);
+  const std::size_t k = std::min<std::size_t>(X.size(), static_cast<std::size_t>(remaining()));
+  reserve_batch(k);
+  for (std::size_t i = 0; i < k; ++i) clip_into(X[i], batch_x_[i]);
+  // Per-point work is known only on objectives of their own (clones): a shared one scans in turn.
+  const bool batched = threads_ > 1 && k > 1 && objective_.thread_safety() == ThreadSafety::clone;
+  if (batched) {
+    if (batch_work_.size() < k) batch_work_.resize(k);
+    compute_batch(k, [this](Objective& objective, std::size_t i) { return compute(objective, batch_x_[i], batch_fx_[i]); },
+                  true);
+  }
+  std::size_t reached = 0;  // points the scan has reached (committed, or failed there)
+  bool stopped = false;
+  // The points not reached are discarded: their work, and any re-check computed ahead for them.
+  const auto discard_rest = [&] {
+    if (!batched) return;
+    for (std::size_t i = reached; i < k; ++i) {
+      discarded_.assessments += batch_work_[i].assessments;
+      discarded_.simulations += batch_work_[i].simulations;
+      discarded_.exact_analyses += batch_work_[i].exact_analyses;
+      discard_ahead(i);
+    }
+  };
+  try {
+    while (!stopped && reached < k) {
+      const std::size_t i = reached++;
+      if (!batched) {
+        batch_ahead_[i].state = Ahead::none;
+        batch_error_[i] = compute(objective_, batch_x_[i], batch_fx_[i]);
+      }
+      if (!batch_error_[i].empty()) throw ObjectiveFault(batch_error_[i]);
+      commit_point(i, out[i]);
+      stopped = stop(i);
+    }
+  } catch (...) {
+    discard_rest();
+    throw;
+  }
+  discard_rest();
+  if (!stopped && k < X.size()) throw StopRequest{RunStatus::budget_exhausted};
+  return reached;
 }
 
 Evaluation Tracker::commit_recorded(const Eigen::VectorXd& y, const Fitness& fx, std::size_t index,
@@ -565,7 +646,7 @@ Cost Tracker::cost() const {
   c.gradient_evaluations = gradients_;
   c.exact_checks = exact_checks_;
   c.exact_rejections = exact_rejections_;
-  c.cpu_seconds = std::max(0.0, thread_cpu_seconds() - cpu0_) + (pool_ ? pool_->cpu_seconds() : 0.0);
+  c.cpu_seconds = std::max(0.0, thread_cpu_seconds() - cpu0_) + (pool_ ? pool_->cpu_seconds() - pool_cpu0_ : 0.0);
   c.wall_seconds = elapsed();
   return c;
 }

@@ -51,7 +51,11 @@
 //     without a new re-check, as the exact values depend on the point only (Objective::confirm);
 //     it is recorded as any rejected point and not counted as a re-check;
 //   - evaluate_model() computes the point and its forward-difference perturbations as one
-//     batch on the threads, committed in index order like evaluate_batch().
+//     batch on the threads, committed in index order like evaluate_batch();
+//   - evaluate_scan() is a point-by-point scan that stops at a point the caller recognises
+//     (a ray's first stable point, a sample's n-th stable one): its next points are computed as
+//     one batch on the threads, committed in index order up to the stopping point, and the
+//     points beyond it are discarded (their work not counted: the cost record is the scan's).
 // The design's result is always the gate's best, never what the optimizer says it found.
 #include <atomic>
 #include <chrono>
@@ -223,6 +227,21 @@ class Tracker {
   /// X.size() when smaller): a generation's new part without copying it.
   void evaluate_batch(const std::vector<Eigen::VectorXd>& X, std::size_t first, std::size_t count,
                       std::vector<Evaluation>& out);
+  /// The scan X[0], X[1], ... evaluated point by point until stop(i), called once point i is
+  /// committed (out[i] and last_fitness() are its), returns true: on more than one thread the
+  /// points are computed ahead as one batch (a worker re-checks ahead only the first point that
+  /// may need it), and those after the stopping point are discarded, their work not counted; on
+  /// one thread each is computed when the scan reaches it. Returns the number of points
+  /// committed. The budget cuts the scan as it cuts a batch (the first remaining() points, then
+  /// StopRequest unless stop() ended the scan within them); a failure of a point the scan
+  /// reaches throws ObjectiveFault. stop() must not evaluate through the gate.
+  std::size_t evaluate_scan(const std::vector<Eigen::VectorXd>& X, std::vector<Evaluation>& out,
+                            const std::function<bool(std::size_t)>& stop);
+  /// Runs the gate's batches and re-checks on `pool` instead of threads of its own (run_design:
+  /// the run's threads, so no thread starts or ends mid-run); ignored unless it has threads()
+  /// workers. The pool must outlive the gate; its threads' CPU time from this call on counts in
+  /// cost().
+  void use_pool(BatchPool& pool);
   /// Counted evaluation of the smooth model (Objective::model) at x: `smooth` gets the model's
   /// values; with `derivatives`, also its derivatives (analytic, or forward differences that the
   /// gate computes and counts). The exact fitness at x is recorded as by evaluate().
@@ -300,7 +319,11 @@ class Tracker {
   /// objective.confirm(y) into out (starting from fx); "" or the failure in words (never throws).
   std::string run_confirm(Objective& objective, const Eigen::VectorXd& y, const Fitness& fx, Fitness& out) const;
   void reserve_batch(std::size_t k);
-  void compute_batch(std::size_t k, const std::function<std::string(Objective&, std::size_t)>& point);
+  /// The gate's threads (the pool of use_pool(), else one of its own, made at the first use).
+  BatchPool& worker_pool();
+  void compute_batch(std::size_t k, const std::function<std::string(Objective&, std::size_t)>& point,
+                     bool scan = false);
+  void commit_point(std::size_t i, Evaluation& out);
   template <typename Commit>
   void commit_batch(std::size_t k, Commit&& commit_point);
   void discard_ahead(std::size_t index);
@@ -338,7 +361,9 @@ class Tracker {
   Fitness scratch_;                             ///< evaluate()'s values (reused: no allocation)
   std::vector<std::pair<long, double>> history_;
   int threads_ = 1;
-  std::unique_ptr<BatchPool> pool_;             ///< created at the first batch of >= 2 points or re-check on >= 2 threads
+  BatchPool* pool_ = nullptr;                   ///< worker_pool(): own_pool_ or the one of use_pool()
+  std::unique_ptr<BatchPool> own_pool_;         ///< created at the first batch of >= 2 points or re-check on >= 2 threads
+  double pool_cpu0_ = 0.0;                      ///< the pool's threads' CPU seconds when the gate took it
   std::vector<std::unique_ptr<Objective>> clones_;  ///< workers 1.. (ThreadSafety::clone)
   std::vector<WorkCount> clone_work0_;          ///< their work() when cloned
   std::vector<Eigen::VectorXd> batch_x_;        ///< clipped points of the batch
@@ -346,6 +371,7 @@ class Tracker {
   std::vector<std::string> batch_error_;        ///< their failures ("" when computed)
   std::vector<Fitness> batch_model_;            ///< model values of evaluate_model's batch
   std::vector<Ahead> batch_ahead_;              ///< re-checks computed ahead, by batch point
+  std::vector<WorkCount> batch_work_;           ///< what each point of a scan's batch cost (evaluate_scan)
   std::unique_ptr<std::atomic<bool>[]> batch_judged_;  ///< Ahead::fast is set, by batch point
   std::size_t judged_capacity_ = 0;
   WorkCount discarded_;                         ///< work of re-checks computed ahead and not needed
