@@ -285,15 +285,22 @@ constexpr int kBisectPasses = 60;
 // running the parts.
 void Analyzer::bisect(const double* w, std::size_t n, int& points_out, bool& capped, std::vector<Sample>& out) const {
   int points = points_out + static_cast<int>(n);
-  out.clear();
-  if (n > 0) out.push_back({w[0], L(w[0])});
+  // Made in this thread's scratch (its capacity kept from call to call: no allocation as it grows),
+  // then copied into out at its size, as the sweep does.
+  std::vector<Sample> s;
+  s.swap(scratch.a);
+  s.clear();
+  if (n > 0) s.push_back({w[0], L(w[0])});
   for (std::size_t i = 1; i < n && points < o_.max_points; ++i) {
     const Sample b{w[i], L(w[i])};
-    const Sample a = out.back();
-    split_down(a, b, 0, points, out);
-    out.push_back(b);
+    const Sample a = s.back();
+    split_down(a, b, 0, points, s);
+    s.push_back(b);
   }
-  if (points < o_.max_points) {
+  const bool whole = points < o_.max_points;
+  if (whole) out.assign(s.begin(), s.end());
+  s.swap(scratch.a);
+  if (whole) {
     points_out = points;
     return;
   }
