@@ -13,8 +13,9 @@ namespace receptune {
 /// its layout or virtual table (Controller, ControllerStateSpace, Optimizer, Objective, Tracker
 /// and the SDK's inline code). 4: Objective::target_value, the Tracker's memo of refused points.
 /// 5: the Tracker's gate activity count (in_gate, gate_calls) instead of a time stamp, its
-/// memo's ring position from the rejection count.
-constexpr int kPluginAbiVersion = 5;
+/// memo's ring position from the rejection count. 6: the Tracker's pool of threads may be the
+/// run's (use_pool), its scans (evaluate_scan).
+constexpr int kPluginAbiVersion = 6;
 
 /// Loads one plugin. Throws Error when the file is missing, is not a shared library, has no
 /// RECEPTUNE_PLUGIN entry points, was built for another ABI or framework major.minor version,
