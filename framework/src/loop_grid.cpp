@@ -98,7 +98,8 @@ bool split_rows(const GridRow& a, const GridRow& b, int depth, const Phi& phi_at
 // [e_k, e_k+1), so its last sample is the next part's first.
 template <typename Phi, typename Split>
 void refine_segment(std::vector<GridRow>& s, const Phi& phi_at, std::size_t rows, int cap, const Split& split) {
-  const std::size_t intervals = s.empty() ? 0 : s.size() - 1;
+  if (s.empty()) return;
+  const std::size_t intervals = s.size() - 1;
   const std::size_t parts = std::max<std::size_t>(1, part_count(intervals, 2, 64));
   const std::size_t room = static_cast<long>(rows) < cap ? (static_cast<std::size_t>(cap) - rows) / 2 : 0;
   std::vector<std::vector<GridRow>> piece(parts);
@@ -106,7 +107,7 @@ void refine_segment(std::vector<GridRow>& s, const Phi& phi_at, std::size_t rows
   run_parts(parts, [&](std::size_t k) {
     const std::size_t e0 = k * intervals / parts, e1 = (k + 1) * intervals / parts;
     std::vector<GridRow>& q = piece[k];
-    if (!s.empty()) q.push_back(s[e0]);
+    q.push_back(s[e0]);
     for (std::size_t i = e0; i < e1; ++i) {
       if (!split_rows(s[i], s[i + 1], 0, phi_at, split, room, q)) {
         cut[k] = 1;
@@ -117,9 +118,8 @@ void refine_segment(std::vector<GridRow>& s, const Phi& phi_at, std::size_t rows
   });
   std::size_t total = 1;
   for (const std::vector<GridRow>& q : piece) total += q.size() - 1;
-  const bool whole = std::find(cut.begin(), cut.end(), 1) == cut.end();
-  if (s.empty() || (whole && static_cast<long>(rows + 2 * total) < static_cast<long>(cap))) {
-    if (s.empty()) return;
+  const bool complete = std::find(cut.begin(), cut.end(), 1) == cut.end();
+  if (complete && static_cast<long>(rows + 2 * total) < static_cast<long>(cap)) {
     std::vector<GridRow> whole;
     whole.reserve(total);
     for (std::size_t k = 0; k < parts; ++k)

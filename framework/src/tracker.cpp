@@ -28,6 +28,13 @@ WorkCount work_since(const Objective& objective, const WorkCount& before) {
           now.exact_analyses - before.exact_analyses};
 }
 
+// Adds the work w to `into` (the discarded work of re-checks ahead and of a scan's points).
+void add_work(WorkCount& into, const WorkCount& w) {
+  into.assessments += w.assessments;
+  into.simulations += w.simulations;
+  into.exact_analyses += w.exact_analyses;
+}
+
 }  // namespace
 
 /// Marks a gate call in progress for the watchdog (Tracker::in_gate, gate_calls): one atomic add
@@ -329,9 +336,7 @@ void Tracker::discard_ahead(std::size_t index) {
   Ahead& a = batch_ahead_[index];
   if (a.state != Ahead::done) return;
   a.state = Ahead::none;
-  discarded_.assessments += a.work.assessments;
-  discarded_.simulations += a.work.simulations;
-  discarded_.exact_analyses += a.work.exact_analyses;
+  add_work(discarded_, a.work);
   ++discarded_checks_;
 }
 
@@ -522,9 +527,7 @@ std::size_t Tracker::evaluate_scan(const std::vector<Eigen::VectorXd>& X, std::v
   const auto discard_rest = [&] {
     if (!batched) return;
     for (std::size_t i = reached; i < k; ++i) {
-      discarded_.assessments += batch_work_[i].assessments;
-      discarded_.simulations += batch_work_[i].simulations;
-      discarded_.exact_analyses += batch_work_[i].exact_analyses;
+      add_work(discarded_, batch_work_[i]);
       discard_ahead(i);
     }
   };
