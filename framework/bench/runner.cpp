@@ -201,7 +201,14 @@ void run_pending(const Suite& suite, const std::vector<BenchRun>& runs, const st
   auto record_done = [&](const std::string& line, const nlohmann::json& rec) {
     writer->write(line);
     std::lock_guard<std::mutex> lock(observer_mutex);
-    observer.finished(rec);
+    try {
+      observer.finished(rec);
+    } catch (...) {
+      // Stop before the lock is released: a worker waiting for it has written its record and must
+      // see the stop before it starts another run (at most one run per worker after the failure).
+      stop = true;
+      throw;
+    }
   };
   auto worker = [&] {
     try {
