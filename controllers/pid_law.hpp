@@ -34,14 +34,17 @@ class PidLaw : public Controller {
     if (Acceleration) return {"kp", "ki", "kd", "ka"};
     return {"kp", "ki", "kd"};
   }
-  Eigen::RowVectorXcd transfer(cplx s, const Eigen::VectorXd& t, int) const override {
+  cplx output_transfer(cplx s, const Eigen::VectorXd& t, int) const override {
     // ki = 0: no integrator (integrators() says so, and the Nyquist sweep then starts at s = 0,
     // where ki/s would be 0 * inf = NaN).
     cplx q = t[0] + t[2] * s;
     if (t[1] != 0.0) q += t[1] / s;
     if (Acceleration) q += t[3] * s * s;
+    return -q;
+  }
+  Eigen::RowVectorXcd transfer(cplx s, const Eigen::VectorXd& t, int dofs) const override {
     Eigen::RowVectorXcd c(1);
-    c(0) = -q;
+    c(0) = output_transfer(s, t, dofs);
     return c;
   }
   int integrators(const Eigen::VectorXd& theta) const override { return theta[1] != 0.0 ? 1 : 0; }

@@ -401,5 +401,15 @@ TEST(Nyquist, ControllerTransferOfTheWrongSizeIsAnError) {
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find("controller WRONG: transfer() returned"), std::string::npos) << e.what();
     }
+    // The scalar C(s) the exact analysis and the search grid read (the default goes through
+    // transfer()) is checked the same way.
+    if (f == Feedback::Output) {
+      try {
+        loop.controller().output_transfer(cplx(0.0, 1.0), vec({0.5}), 1);
+        ADD_FAILURE() << "no error from output_transfer for size " << size;
+      } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("controller WRONG: transfer() returned"), std::string::npos) << e.what();
+      }
+    }
   }
 }

@@ -45,6 +45,20 @@ void Controller::default_bounds(int dofs, Eigen::VectorXd& lower, Eigen::VectorX
   upper = Eigen::VectorXd::Constant(p, 10.0);
 }
 
+Eigen::RowVectorXcd Controller::checked_transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const {
+  Eigen::RowVectorXcd c = transfer(s, theta, dofs);
+  const Eigen::Index want = feedback() == Feedback::State ? dofs : 1;
+  if (c.size() != want)
+    throw Error("controller " + name() + ": transfer() returned " + std::to_string(c.size()) + " entries, expected " +
+                std::to_string(want) +
+                (want == 1 ? " (output feedback: C(s) is 1 x 1)" : " (state feedback: C(s) is 1 x n, n = DOFs)"));
+  return c;
+}
+
+cplx Controller::output_transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const {
+  return checked_transfer(s, theta, dofs)(0);
+}
+
 void Controller::output_transfer_on_axis(const double* w, int n, const Eigen::VectorXd& theta, int dofs, double* re,
                                          double* im) const {
   for (int i = 0; i < n; ++i) {

@@ -4,6 +4,7 @@
 
 #include <receptune/error.hpp>
 
+#include "complex_exp.hpp"
 #include "number_text.hpp"
 
 namespace receptune {
@@ -32,31 +33,23 @@ void Loop::check_gains(const Eigen::VectorXd& theta) const {
 }
 
 Eigen::RowVectorXcd Loop::controller_transfer(cplx s, const Eigen::VectorXd& theta) const {
-  const int n = plant_->dofs();
-  Eigen::RowVectorXcd c = controller_->transfer(s, theta, n);
-  const Eigen::Index want = controller_->feedback() == Feedback::State ? n : 1;
-  if (c.size() != want)
-    throw Error("controller " + controller_->name() + ": transfer() returned " + std::to_string(c.size()) +
-                " entries, expected " + std::to_string(want) +
-                (want == 1 ? " (output feedback: C(s) is 1 x 1)" : " (state feedback: C(s) is 1 x n, n = DOFs)"));
-  return c;
+  return controller_->checked_transfer(s, theta, plant_->dofs());
 }
 
 cplx Loop::L_undelayed(cplx s, const Eigen::VectorXd& theta) const {
-  Eigen::RowVectorXcd c = controller_transfer(s, theta);
-  if (controller_->feedback() == Feedback::State) return -(c * plant_->receptance_column(s))(0);
-  return -c(0) * plant_->output_receptance(s);
+  if (controller_->feedback() == Feedback::State) return -(controller_transfer(s, theta) * plant_->receptance_column(s))(0);
+  return -controller_->output_transfer(s, theta, plant_->dofs()) * plant_->output_receptance(s);
 }
 
 cplx Loop::L(cplx s, const Eigen::VectorXd& theta) const {
-  return L_undelayed(s, theta) * std::exp(-s * tau_);
+  return L_undelayed(s, theta) * detail::complex_exp(-s * tau_);
 }
 
 Eigen::VectorXcd Loop::regressor(cplx s) const {
   if (!controller_->linear_in_gains())
     throw Error("controller " + controller_->name() + " is not linear in its gains: no regressor");
   Eigen::VectorXcd phi(p_);
-  const cplx delay = std::exp(-s * tau_);
+  const cplx delay = detail::complex_exp(-s * tau_);
   Eigen::VectorXd e = Eigen::VectorXd::Zero(p_);
   if (controller_->feedback() == Feedback::State) {
     Eigen::VectorXcd hb = plant_->receptance_column(s);

@@ -18,6 +18,7 @@
 #include <receptune/error.hpp>
 
 #include "batch_pool.hpp"
+#include "complex_exp.hpp"
 #include "interval_search.hpp"
 
 namespace receptune {
@@ -953,7 +954,7 @@ LoopFunction make_loop_function(const Loop& loop, const Eigen::VectorXd& theta) 
     // State feedback on measured columns: the loop held below, decaying like its structure above.
     return w < lo ? edge : edge * std::pow(hi / w, hf_power);
   };
-  f.L = [plant_point, tau](cplx s) { return plant_point(s) * std::exp(-s * tau); };
+  f.L = [plant_point, tau](cplx s) { return plant_point(s) * detail::complex_exp(-s * tau); };
   f.magnitude = [plant_point](double w) { return std::abs(plant_point(cplx(0.0, w))); };
   f.off_axis = !measured;
   f.poles_at_origin = loop.poles_at_origin(theta);

@@ -90,10 +90,14 @@ class Controller {
 
   /// C(s; theta): 1 x n (State) or 1 x 1 (Output).
   virtual Eigen::RowVectorXcd transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const = 0;
-  /// C(s; theta) of an output-feedback structure as a scalar. The search grid of a structure that
-  /// is not linear in its gains calls it at every grid point (loop_grid.hpp): override it without
-  /// allocating when that speed matters (the default goes through transfer()).
-  virtual cplx output_transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const { return transfer(s, theta, dofs)(0); }
+  /// transfer() with its size checked: 1 x n (State) or 1 x 1 (Output); another size (a plugin's
+  /// mistake) is refused with an Error naming the controller, never indexed blindly.
+  Eigen::RowVectorXcd checked_transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const;
+  /// C(s; theta) of an output-feedback structure as a scalar: the exact analysis (Loop::L) and the
+  /// search grid of a structure that is not linear in its gains call it at every frequency
+  /// (loop_grid.hpp). The default goes through checked_transfer() (a heap-allocated row per call);
+  /// an override that does not allocate must give the same value bit for bit.
+  virtual cplx output_transfer(cplx s, const Eigen::VectorXd& theta, int dofs) const;
   /// output_transfer(j w[i]) for i = 0..n-1 at once, as re[i] + j im[i] (w[i] >= 0): the search
   /// grid of a structure that is not linear in its gains calls it once per assessment. The default
   /// calls output_transfer point by point; an override (a loop the compiler vectorises) must give
