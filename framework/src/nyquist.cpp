@@ -68,6 +68,7 @@ struct SampleScratch {
   std::vector<Sample> a, b;
   std::vector<char> settled_a, settled_b;
   std::vector<std::vector<Sample>> curves;
+  std::vector<Sample> seed_values;
 };
 thread_local SampleScratch scratch;
 
@@ -121,12 +122,17 @@ class Analyzer {
     return v;
   }
   double mag(double w) const { return f_.magnitude ? f_.magnitude(w) : std::abs(L(w)); }
+  /// L(w) at a sample of the sampling: the value computed for the delay's seeds (seed_values_)
+  /// when w is one of them, else L(w) itself. `k` is the caller's cursor into seed_values_, its
+  /// calls in ascending w.
+  cplx sample_L(double w, std::size_t& k) const;
   bool needs_split(const Sample& a, const Sample& b) const;
   void sample_segment(double a, double b, const std::vector<double>& seeds, bool& capped, std::vector<Sample>& out);
   void bisect(const double* w, std::size_t n, int& points, bool& capped, std::vector<Sample>& out) const;
   void bisect_sweep(const double* w, std::size_t n, int& points, bool& capped, std::vector<Sample>& out) const;
   void split_down(const Sample& a, const Sample& b, int depth, int& points, std::vector<Sample>& out) const;
   std::vector<double> magnitudes(const std::vector<double>& w) const;
+  void delay_seeds(double W, std::vector<double>& seeds);
   struct Crossings {
     std::vector<std::pair<double, double>> gain;  ///< (dB, w) where L crosses the negative real axis
     std::vector<double> phase, phase_w;           ///< phase margins (deg) where |L| crosses 1
@@ -154,6 +160,9 @@ class Analyzer {
   double max_angle_;
   StepTests tests_;
   int points_ = 0;
+  // L at the delay's seeds kept (ascending w): each is sampled again by bisect, which takes the
+  // value from here instead of evaluating L twice (the storage is the thread's scratch).
+  std::vector<Sample> seed_values_;
   // Frequency unit: 1 rad/s, or the lowest feature of a loop whose features all lie far below it,
   // so that every tolerance written as "relative to max(unit, w)" is relative at any scale.
   double unit_ = 1.0;
@@ -291,9 +300,14 @@ void Analyzer::bisect(const double* w, std::size_t n, int& points_out, bool& cap
   std::vector<Sample> s;
   s.swap(scratch.a);
   s.clear();
-  if (n > 0) s.push_back({w[0], L(w[0])});
+  std::size_t k = n > 0 ? static_cast<std::size_t>(
+                              std::lower_bound(seed_values_.begin(), seed_values_.end(), w[0],
+                                               [](const Sample& x, double v) { return x.w < v; }) -
+                              seed_values_.begin())
+                        : 0;
+  if (n > 0) s.push_back({w[0], sample_L(w[0], k)});
   for (std::size_t i = 1; i < n && points < o_.max_points; ++i) {
-    const Sample b{w[i], L(w[i])};
+    const Sample b{w[i], sample_L(w[i], k)};
     const Sample a = s.back();
     split_down(a, b, 0, points, s);
     s.push_back(b);
@@ -500,6 +514,38 @@ std::vector<double> Analyzer::magnitudes(const std::vector<double>& w) const {
   return m;
 }
 
+// The delay's seeds (the rotation, pi/4 per step), only where L is not negligible (|L| >
+// 1e-3 tail_level) to keep the sampling cheap. At most max_points of them: an axis pole far above
+// the delay-resolved band (W >= 2 w_pole) would otherwise ask for w_pole tau / (pi/4) seeds. L
+// at each is computed here (in parts) and kept in seed_values_ for bisect.
+void Analyzer::delay_seeds(double W, std::vector<double>& seeds) {
+  const double dw = (kPi / 4) / f_.delay / std::max(0.1, o_.density);
+  const double w_seed_end = std::min(W, dw * o_.max_points);
+  std::vector<double> xs;
+  for (double x = dw; x < w_seed_end; x += dw) xs.push_back(x);
+  if (f_.neutral) {  // |L| tends to |L(j inf)|: every seed
+    seeds.insert(seeds.end(), xs.begin(), xs.end());
+    return;
+  }
+  seed_values_.resize(xs.size());
+  in_parts(xs.size(), 128, [&](std::size_t i0, std::size_t i1, std::size_t) {
+    for (std::size_t i = i0; i < i1; ++i) seed_values_[i] = {xs[i], L(xs[i])};
+  });
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < xs.size(); ++i)
+    if (std::abs(seed_values_[i].L) > 1e-3 * o_.tail_level) {
+      seeds.push_back(xs[i]);
+      seed_values_[kept++] = seed_values_[i];
+    }
+  seed_values_.resize(kept);
+}
+
+cplx Analyzer::sample_L(double w, std::size_t& k) const {
+  while (k < seed_values_.size() && seed_values_[k].w < w) ++k;
+  if (k < seed_values_.size() && seed_values_[k].w == w) return seed_values_[k].L;
+  return L(w);
+}
+
 // The passes over the sampled curves that need only the samples: the change of arg(1 + L) step
 // by step (the winding number), |1 + L| at each sample (the minimum's candidates), the margin
 // crossings interval by interval, and the indentations' windings. They are independent, so all
@@ -670,18 +716,9 @@ NyquistReport Analyzer::run() {
   const double w_start = std::max(low * 1e-4, 1e-12 * unit_);
   const int per_decade = static_cast<int>(std::ceil(40 * dens));
   for (double x = w_start; x < W; x *= std::pow(10.0, 1.0 / per_decade)) seeds.push_back(x);
-  if (f_.delay > 0) {
-    const double dw = (kPi / 4) / f_.delay / dens;
-    // Only where L is not negligible (judged on the delay-free magnitude) to keep it cheap.
-    // At most max_points of them: an axis pole far above the delay-resolved band (W >= 2 w_pole)
-    // would otherwise ask for w_pole tau / (pi/4) seeds.
-    const double w_seed_end = std::min(W, dw * o_.max_points);
-    std::vector<double> xs;
-    for (double x = dw; x < w_seed_end; x += dw) xs.push_back(x);
-    const std::vector<double> mx = f_.neutral ? std::vector<double>() : magnitudes(xs);
-    for (std::size_t i = 0; i < xs.size(); ++i)
-      if (f_.neutral || mx[i] > 1e-3 * o_.tail_level) seeds.push_back(xs[i]);
-  }
+  seed_values_.swap(scratch.seed_values);
+  seed_values_.clear();
+  if (f_.delay > 0) delay_seeds(W, seeds);
   for (size_t i = 0; i < f_.hint_frequencies.size(); ++i) {
     const double w0 = f_.hint_frequencies[i];
     const double bw = i < f_.hint_bandwidths.size() ? std::max(f_.hint_bandwidths[i], 1e-9 * w0) : 1e-3 * w0;
@@ -879,6 +916,7 @@ NyquistReport Analyzer::run() {
         r.curve.push_back(s.L);
       }
   curves.swap(scratch.curves);  // the storage, for the next analysis on this thread
+  seed_values_.swap(scratch.seed_values);
   if (f_.band_lo > 0) {
     std::ostringstream os;
     os << "below the measured band (w < " << f_.band_lo << ") the plant is held at its value at the band edge";
