@@ -660,16 +660,24 @@ void Analyzer::refine_minima(const std::vector<std::vector<Sample>>& curves, con
 void Analyzer::crossings(const std::vector<Sample>& c, std::size_t i0, std::size_t i1, Crossings& out) const {
   auto im_at = [&](double w) { return L(w).imag(); };
   auto mag1_at = [&](double w) { return std::abs(L(w)) - 1.0; };
+  // |L| - 1 at each sample once: an interval's end is the next interval's start.
+  double m_next = 0.0;
+  bool have_next = false;
   for (std::size_t i = i0; i < i1; ++i) {
     const Sample &p = c[i], &q = c[i + 1];
-    if (p.w == 0.0) continue;
+    if (p.w == 0.0) {
+      have_next = false;
+      continue;
+    }
     const double ip = p.L.imag(), iq = q.L.imag();
     if ((ip < 0) != (iq < 0) && (p.L.real() < 0 || q.L.real() < 0)) {
       const double w = bracketed_root(im_at, p.w, q.w, ip, iq);
       const cplx Lw = L(w);
       if (Lw.real() < 0) out.gain.push_back({-20 * std::log10(std::abs(Lw)), w});
     }
-    const double mp = std::abs(p.L) - 1.0, mq = std::abs(q.L) - 1.0;
+    const double mp = have_next ? m_next : std::abs(p.L) - 1.0, mq = std::abs(q.L) - 1.0;
+    m_next = mq;
+    have_next = true;
     if ((mp < 0) != (mq < 0)) {
       const double w = bracketed_root(mag1_at, p.w, q.w, mp, mq);
       double pm = 180.0 + std::arg(L(w)) * 180.0 / kPi;
