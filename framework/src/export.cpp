@@ -12,6 +12,8 @@
 #include <receptune/margins.hpp>
 #include <receptune/nyquist.hpp>
 
+#include "complex_exp.hpp"
+
 namespace receptune {
 
 namespace {
@@ -125,7 +127,7 @@ void sampled_figures(const Loop& loop, const Eigen::VectorXd& theta, const std::
   LoopFunction f = make_loop_function(loop, theta);
   const auto L0 = f.L;
   const auto m0 = f.magnitude;
-  f.L = [L0, ratio, extra_delay](cplx s) { return L0(s) * ratio(s) * std::exp(-s * extra_delay); };
+  f.L = [L0, ratio, extra_delay](cplx s) { return L0(s) * ratio(s) * detail::complex_exp(-s * extra_delay); };
   f.magnitude = [m0, L0, ratio](double w) {
     const cplx s(0.0, w);
     return (m0 ? m0(w) : std::abs(L0(s))) * std::abs(ratio(s));
