@@ -179,15 +179,10 @@ void expect_same_report(const NyquistReport& a, const NyquistReport& b, const st
 
 /// f = |x - 0.3|^2 on [-1, 1]^3 (feasible when x0 <= 0.5), 100 us of sleep per point so that
 /// every thread of a batch takes part; clones record the threads they ran on.
-class Sleeper : public Objective {
+class Sleeper : public testing_support::BoxObjective {
  public:
-  explicit Sleeper(std::shared_ptr<std::atomic<int>> clone_points) : clone_points_(std::move(clone_points)) {}
-  int dimension() const override { return 3; }
-  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
-    lower = Eigen::VectorXd::Constant(3, -1.0);
-    upper = Eigen::VectorXd::Constant(3, 1.0);
-  }
-  int inequality_count() const override { return 1; }
+  explicit Sleeper(std::shared_ptr<std::atomic<int>> clone_points)
+      : BoxObjective(3, -1.0, 1.0, 1), clone_points_(std::move(clone_points)) {}
   void fitness(const Eigen::VectorXd& x, Fitness& out) override {
     ++work_.assessments;
     if (clone_) ++*clone_points_;

@@ -17,12 +17,14 @@
 
 #include <receptune/optimizer.hpp>
 
+#include "test_support.hpp"
+
 namespace receptune {
 namespace {
 
 /// f = sum of squares on [-1, 1]^2; c = x0 - 0.5. Clones share the counters; optional failure at
 /// one point (x0 == fail_x0) and an optional pause per point (to make the threads overlap).
-class Recorder : public Objective {
+class Recorder : public testing_support::BoxObjective {
  public:
   struct Shared {
     std::atomic<long> calls{0};
@@ -30,13 +32,7 @@ class Recorder : public Objective {
     std::set<std::thread::id> threads;
   };
   explicit Recorder(std::shared_ptr<Shared> shared, double fail_x0 = 99.0, int pause_us = 0)
-      : shared_(std::move(shared)), fail_x0_(fail_x0), pause_us_(pause_us) {}
-  int dimension() const override { return 2; }
-  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
-    lower = Eigen::VectorXd::Constant(2, -1.0);
-    upper = Eigen::VectorXd::Constant(2, 1.0);
-  }
-  int inequality_count() const override { return 1; }
+      : BoxObjective(2, -1.0, 1.0, 1), shared_(std::move(shared)), fail_x0_(fail_x0), pause_us_(pause_us) {}
   void fitness(const Eigen::VectorXd& x, Fitness& out) override {
     ++shared_->calls;
     ++work_.assessments;
@@ -142,14 +138,9 @@ TEST(GateBatches, AFailingPointCommitsTheOnesBeforeIt) {
 /// its own work, so both the re-checks computed ahead and the ones the commit computes itself
 /// (after a refusal) occur. The fast f is 1e-3 below the exact one, so that re-evaluated copies
 /// of the best exercise the like-with-like rule (optimizer.hpp, RE-CHECKS) on threads too.
-class Rechecked : public Objective {
+class Rechecked : public testing_support::BoxObjective {
  public:
-  int dimension() const override { return 2; }
-  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
-    lower = Eigen::VectorXd::Constant(2, -1.0);
-    upper = Eigen::VectorXd::Constant(2, 1.0);
-  }
-  int inequality_count() const override { return 1; }
+  Rechecked() : BoxObjective(2, -1.0, 1.0, 1) {}
   void fitness(const Eigen::VectorXd& x, Fitness& out) override {
     ++work_.assessments;
     std::this_thread::sleep_for(std::chrono::microseconds(50));  // make the threads overlap

@@ -25,15 +25,18 @@
 #include <receptune/plugin_loader.hpp>
 #include <receptune/registry.hpp>
 
+#include "test_support.hpp"
+
 namespace receptune {
 namespace {
 
 /// min |x - c|^2 s.t. x0 + x1 + x2 <= 1 on [-2, 2]^3, c = (0.9, 0.4, -0.3) (the constraint is
 /// active at the optimum). Counts its own calls and the points outside the box; optional faults.
-class CountingToy : public Objective {
+class CountingToy : public testing_support::BoxObjective {
  public:
   enum class Fault { none, throws_error, throws_int, nan_half };
-  explicit CountingToy(Fault fault = Fault::none, long fault_at = 50) : fault_(fault), fault_at_(fault_at) {}
+  explicit CountingToy(Fault fault = Fault::none, long fault_at = 50)
+      : BoxObjective(3, -2.0, 2.0, 1), fault_(fault), fault_at_(fault_at) {}
   /// Thread-safe for the --threads check: clones share atomic counters (fault-free only).
   static CountingToy threaded() {
     CountingToy t;
@@ -48,12 +51,6 @@ class CountingToy : public Objective {
     return copy;
   }
   long shared_calls() const { return shared_ ? shared_->calls.load() : calls; }
-  int dimension() const override { return 3; }
-  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
-    lower = Eigen::VectorXd::Constant(3, -2.0);
-    upper = Eigen::VectorXd::Constant(3, 2.0);
-  }
-  int inequality_count() const override { return 1; }
   void fitness(const Eigen::VectorXd& x, Fitness& out) override {
     if (shared_) {
       ++shared_->calls;

@@ -14,6 +14,7 @@
 
 #include <receptune/controller.hpp>
 #include <receptune/matrix_plant.hpp>
+#include <receptune/optimizer.hpp>
 #include <receptune/registry.hpp>
 
 namespace receptune::testing_support {
@@ -66,6 +67,25 @@ inline std::shared_ptr<MatrixPlant> shuffled_plant(const MatrixPlant& p, unsigne
   q.l = P * d.l;
   return std::make_shared<MatrixPlant>(q);
 }
+
+/// The frame of the tests' toy objectives: the box [lo, hi]^dimension and `inequalities`
+/// constraints c <= 0; fitness (and any capability) is the test's own.
+class BoxObjective : public Objective {
+ public:
+  BoxObjective(int dimension, double lo, double hi, int inequalities)
+      : dimension_(dimension), lo_(lo), hi_(hi), inequalities_(inequalities) {}
+  int dimension() const override { return dimension_; }
+  void bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const override {
+    lower = Eigen::VectorXd::Constant(dimension_, lo_);
+    upper = Eigen::VectorXd::Constant(dimension_, hi_);
+  }
+  int inequality_count() const override { return inequalities_; }
+
+ private:
+  int dimension_;
+  double lo_, hi_;
+  int inequalities_;
+};
 
 /// A registered controller structure by name (RE, RD, PID, PIDA or a loaded plugin's).
 inline std::shared_ptr<const Controller> ctrl(const std::string& name) {
